@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(wxroute VERSION 0.1.0 LANGUAGES CXX)
+
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_BINARY_DIR)
+  message(FATAL_ERROR "In-source builds are refused: use 'make' or 'cmake --preset release' "
+                      "(build directory build/release). Remove CMakeCache.txt and CMakeFiles/ first.")
+endif()
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(WXROUTE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+option(WXROUTE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(WXROUTE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
+                    -Wcast-align -Wunused -Woverloaded-virtual -Wnull-dereference
+                    -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
+if(WXROUTE_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+find_package(absl CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(core)
+if(EXISTS "${PROJECT_SOURCE_DIR}/client/CMakeLists.txt")
+  add_subdirectory(client)
+endif()
+
+if(WXROUTE_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest CONFIG REQUIRED)
+  add_subdirectory(tests)
+endif()
+if(WXROUTE_BUILD_BENCH)
+  find_package(benchmark CONFIG REQUIRED)
+  if(EXISTS "${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt")
+    add_subdirectory(bench)
+  endif()
+endif()
