@@ -1,0 +1,61 @@
+// One or more scalar components on a regular latitude/longitude grid with a time axis, stored
+// as float with NaN for missing values. The building block of gridded weather (synthetic fields
+// now, GRIB and NetCDF readers later).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/common/status.h"
+#include "core/weather/weather.h"
+
+namespace wxroute {
+
+struct LatLonGrid {
+  double lat0_deg = 0;  // latitude of row 0
+  double dlat_deg = 1;  // row step, positive (south to north) or negative (north to south)
+  int nlat = 0;
+  double lon0_deg = 0;  // longitude of column 0, any convention
+  double dlon_deg = 1;  // column step, > 0 (west to east)
+  int nlon = 0;
+  // True when the columns wrap all the way round the globe (nlon * dlon == 360).
+  bool IsGlobal() const;
+};
+
+class GriddedField {
+ public:
+  // values: [time][component][lat][lon], size times * components * nlat * nlon; NaN = missing.
+  // times_hours strictly increasing epoch hours (one step is allowed: it covers that instant).
+  static StatusOr<GriddedField> Create(std::string name, LatLonGrid grid,
+                                       std::vector<double> times_hours, int components,
+                                       std::vector<float> values);
+
+  // Bilinear in space, linear or nearest in time, per component, into out[0..components).
+  // False when outside the grid or the time axis, or when any grid value used is missing.
+  bool Sample(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
+              double* out) const;
+
+  const std::string& name() const { return name_; }
+  const LatLonGrid& grid() const { return grid_; }
+  const std::vector<double>& times_hours() const { return times_hours_; }
+  int components() const { return components_; }
+  TimeCoverage time_coverage() const { return {times_hours_.front(), times_hours_.back()}; }
+  float value(size_t t, int component, int lat_index, int lon_index) const {
+    return values_[((t * components_ + component) * grid_.nlat + lat_index) * grid_.nlon +
+                   lon_index];
+  }
+
+ private:
+  GriddedField() = default;
+  // Bilinear at one time step; false when outside or masked.
+  bool SampleStep(size_t t, double row, double col_wrapped, double* out) const;
+  bool Locate(double lat_deg, double lon_deg, double* row, double* col) const;
+
+  std::string name_;
+  LatLonGrid grid_;
+  std::vector<double> times_hours_;
+  int components_ = 0;
+  std::vector<float> values_;
+};
+
+}  // namespace wxroute

@@ -1,0 +1,25 @@
+// Weather named by a short text, as the CLI takes it:
+//   uniform:tws=KN,twd=DEG[,hs=M][,cu=KN,cv=KN]   the same everywhere and always; twd is the
+//       direction the wind blows from; cu/cv the current in knots towards east and north
+//   synthetic:seed=N[,step=H][,res=DEG][,days=D][,waves=0|1][,currents=0|1]
+//       trade winds with travelling disturbances (core/weather/synthetic_weather.h) over the
+//       route's region, from 6 h before the departure for D days (default 45) at H-hour steps
+//       (default 6) on a RES-degree grid (default 0.5)
+#pragma once
+
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "core/common/status.h"
+#include "core/grid/route_grid.h"
+#include "core/weather/weather.h"
+
+namespace wxroute {
+
+// Builds the weather a spec names. `region` and `departure_hours` place synthetic fields.
+StatusOr<std::shared_ptr<const WeatherSource>> MakeWeatherFromSpec(std::string_view spec,
+                                                                   const BoundingBox& region,
+                                                                   double departure_hours);
+
+}  // namespace wxroute
