@@ -1,0 +1,214 @@
+#include "core/cost/arc_cost.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/common/units.h"
+#include "core/cost/wave_factor.h"
+#include "core/weather/gridded_weather.h"
+
+// Function multi-versioning: the arc loops are compiled for AVX-512, AVX2+FMA and the baseline,
+// and the best the CPU supports is picked at load time, so one binary is both portable and
+// fast. (FMA contraction stays off under -std=c++20, so every version gives the same bits.)
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(WXROUTE_NO_MULTIVERSION)
+#define WXROUTE_KERNEL __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define WXROUTE_KERNEL
+#endif
+
+namespace wxroute {
+namespace {
+
+constexpr int kBlock = 64;
+// Fixed-point steps of the heading that holds the course against the current (see SailArc).
+constexpr int kCurrentIterations = 3;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// |angle| after wrapping to [-180, 180): the TWA of a heading relative to the wind's "from".
+inline double AbsWrap180(double a) {
+  return std::fabs(a - 360.0 * std::floor((a + 180.0) * (1.0 / 360.0)));
+}
+
+// asin for |x| <= 1 without branches or library calls, so that it vectorises: glibc's vector
+// asin is only reachable under -ffast-math, which would break the infinities the recursion
+// relies on. Cephes' asinf polynomial, relative error below 3e-7; it only steers the heading
+// iteration, the constraint itself uses x exactly.
+inline double PolyAsin(double x) {
+  const double a = std::fabs(x);
+  const bool big = a > 0.5;
+  const double z = big ? 0.5 * (1.0 - a) : a * a;
+  const double s = big ? std::sqrt(z) : a;
+  const double p =
+      ((((4.2163199048E-2 * z + 2.4181311049E-2) * z + 4.5470025998E-2) * z + 7.4953002686E-2) * z +
+       1.6666752422E-1) *
+          z * s +
+      s;
+  const double r = big ? kPi / 2 - 2.0 * p : p;
+  return std::copysign(r, x);
+}
+
+// Speeds on the curve for twa[0..len) into speed[0..len).
+inline void CurveSpeeds(const PolarCurve& curve, const double* twa, int len, double* speed) {
+  for (int t = 0; t < len; ++t) speed[t] = curve.base_kn;
+  for (int k = 0; k < curve.knot_count; ++k) {
+    const double knot = curve.knot_deg[k], change = curve.slope_change[k];
+    for (int t = 0; t < len; ++t) speed[t] += change * std::max(0.0, twa[t] - knot);
+  }
+  const double first = curve.first_twa_deg;
+  for (int t = 0; t < len; ++t) speed[t] = twa[t] < first ? 0.0 : speed[t];
+}
+
+inline int64_t UpdateLabels(const double* cost, const double* ok, double f_i, int64_t i, int len,
+                            double* f_next, int64_t* pred_next) {
+  int64_t no_speed = 0;
+  for (int t = 0; t < len; ++t) {
+    const double candidate = f_i + cost[t];
+    no_speed += ok[t] > 0 ? 0 : 1;
+    const bool better = candidate < f_next[t];
+    f_next[t] = better ? candidate : f_next[t];
+    pred_next[t] = better ? i : pred_next[t];
+  }
+  return no_speed;
+}
+
+WXROUTE_KERNEL
+int64_t RelaxArcsNoCurrent(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                           const double* frame_bearing_deg, int m, double* f_next,
+                           int64_t* pred_next) {
+  alignas(64) double twa[kBlock], speed[kBlock], cost[kBlock];
+  const double psi = node.wind_from_frame_deg;
+  int64_t no_speed = 0;
+  for (int j0 = 0; j0 < m; j0 += kBlock) {
+    const int len = std::min(kBlock, m - j0);
+    const double* brg = frame_bearing_deg + j0;
+    const double* d = distance_nm + j0;
+    for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] - psi);
+    CurveSpeeds(node.curve, twa, len, speed);
+    for (int t = 0; t < len; ++t) cost[t] = d[t] / speed[t];  // +inf where the speed is 0
+    no_speed += UpdateLabels(cost, speed, f_i, i, len, f_next + j0, pred_next + j0);
+  }
+  return no_speed;
+}
+
+WXROUTE_KERNEL
+int64_t RelaxArcsWithCurrent(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                             const double* frame_bearing_deg, const double* sin_b,
+                             const double* cos_b, int m, double* f_next, int64_t* pred_next) {
+  alignas(64) double twa[kBlock], speed[kBlock], delta[kBlock], c_par[kBlock], c_perp[kBlock],
+      cost[kBlock], sog[kBlock];
+  const double psi = node.wind_from_frame_deg;
+  const double cx = node.current_x_kn, cy = node.current_y_kn;
+  int64_t no_speed = 0;
+  for (int j0 = 0; j0 < m; j0 += kBlock) {
+    const int len = std::min(kBlock, m - j0);
+    const double* brg = frame_bearing_deg + j0;
+    const double* d = distance_nm + j0;
+    const double* sb = sin_b + j0;
+    const double* cb = cos_b + j0;
+    for (int t = 0; t < len; ++t) {
+      c_par[t] = cx * sb[t] + cy * cb[t];   // current along the arc
+      c_perp[t] = cx * cb[t] - cy * sb[t];  // current to the right of the arc
+      delta[t] = 0;
+    }
+    for (int it = 0; it < kCurrentIterations; ++it) {
+      for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] + delta[t] - psi);
+      CurveSpeeds(node.curve, twa, len, speed);
+      if (it + 1 == kCurrentIterations) break;
+      for (int t = 0; t < len; ++t) {
+        const double x = speed[t] > 0 ? -c_perp[t] / speed[t] : 0.0;
+        delta[t] = RadToDeg(PolyAsin(std::clamp(x, -1.0, 1.0)));
+      }
+    }
+    for (int t = 0; t < len; ++t) {
+      const double p = speed[t];
+      const double x = p > 0 ? -c_perp[t] / p : 2.0;
+      const double along = p * std::sqrt(std::max(0.0, 1.0 - x * x)) + c_par[t];
+      const bool ok = p > 0 && std::fabs(x) < 1.0 && along > 0;
+      sog[t] = ok ? along : 0.0;
+      cost[t] = ok ? d[t] / along : kInf;
+    }
+    no_speed += UpdateLabels(cost, sog, f_i, i, len, f_next + j0, pred_next + j0);
+  }
+  return no_speed;
+}
+
+}  // namespace
+
+NodeConditions ConditionsFromSample(const WeatherSample& sample) {
+  NodeConditions c;
+  double wu = sample.wind_u_mps, wv = sample.wind_v_mps;
+  if (sample.has_current) {
+    c.has_current = true;
+    c.current_kn = std::hypot(sample.current_u_mps, sample.current_v_mps) * kKnotsPerMps;
+    c.current_towards_deg = TowardsDirectionDeg(sample.current_u_mps, sample.current_v_mps);
+    wu -= sample.current_u_mps;
+    wv -= sample.current_v_mps;
+  }
+  c.tws_kn = std::hypot(wu, wv) * kKnotsPerMps;
+  c.twd_deg = FromDirectionDeg(wu, wv);
+  if (sample.has_waves) {
+    c.hs_m = sample.hs_m;
+    c.wave_factor = WaveSpeedFactor(sample.hs_m);
+  }
+  return c;
+}
+
+void MakeNodeCost(const NodeConditions& conditions, const Polar& polar, double performance_scale,
+                  double north_offset_deg, NodeCost* out) {
+  polar.CurveAtTws(conditions.tws_kn, performance_scale * conditions.wave_factor, &out->curve);
+  out->wind_from_frame_deg = Wrap360(conditions.twd_deg - north_offset_deg);
+  out->has_current = conditions.has_current && conditions.current_kn > 0;
+  const double towards_frame = DegToRad(conditions.current_towards_deg - north_offset_deg);
+  out->current_x_kn = out->has_current ? conditions.current_kn * std::sin(towards_frame) : 0.0;
+  out->current_y_kn = out->has_current ? conditions.current_kn * std::cos(towards_frame) : 0.0;
+}
+
+ArcSailing SailArc(const NodeCost& node, double distance_nm, double frame_bearing_deg,
+                   double frame_bearing_sin, double frame_bearing_cos) {
+  ArcSailing s;
+  const double psi = node.wind_from_frame_deg;
+  if (!node.has_current) {
+    s.twa_deg = AbsWrap180(frame_bearing_deg - psi);
+    CurveSpeeds(node.curve, &s.twa_deg, 1, &s.stw_kn);
+    s.heading_frame_deg = frame_bearing_deg;
+    s.sog_kn = s.stw_kn;
+    s.feasible = s.stw_kn > 0;
+    s.hours = distance_nm / s.stw_kn;
+    return s;
+  }
+  const double c_par =
+      node.current_x_kn * frame_bearing_sin + node.current_y_kn * frame_bearing_cos;
+  const double c_perp =
+      node.current_x_kn * frame_bearing_cos - node.current_y_kn * frame_bearing_sin;
+  double delta = 0, twa = 0, p = 0;
+  for (int it = 0; it < kCurrentIterations; ++it) {
+    twa = AbsWrap180(frame_bearing_deg + delta - psi);
+    CurveSpeeds(node.curve, &twa, 1, &p);
+    if (it + 1 == kCurrentIterations) break;
+    const double x = p > 0 ? -c_perp / p : 0.0;
+    delta = RadToDeg(PolyAsin(std::clamp(x, -1.0, 1.0)));
+  }
+  const double x = p > 0 ? -c_perp / p : 2.0;
+  const double along = p * std::sqrt(std::max(0.0, 1.0 - x * x)) + c_par;
+  s.feasible = p > 0 && std::fabs(x) < 1.0 && along > 0;
+  s.twa_deg = twa;
+  s.stw_kn = p;
+  s.heading_frame_deg = Wrap360(frame_bearing_deg + RadToDeg(PolyAsin(std::clamp(x, -1.0, 1.0))));
+  s.sog_kn = s.feasible ? along : 0.0;
+  s.hours = s.feasible ? distance_nm / along : kInf;
+  return s;
+}
+
+int64_t RelaxArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                  const double* frame_bearing_deg, const double* frame_bearing_sin,
+                  const double* frame_bearing_cos, int m, double* f_next, int64_t* pred_next) {
+  if (node.has_current) {
+    return RelaxArcsWithCurrent(node, f_i, i, distance_nm, frame_bearing_deg, frame_bearing_sin,
+                                frame_bearing_cos, m, f_next, pred_next);
+  }
+  return RelaxArcsNoCurrent(node, f_i, i, distance_nm, frame_bearing_deg, m, f_next, pred_next);
+}
+
+}  // namespace wxroute

@@ -1,0 +1,291 @@
+#include "core/solver/earliest_arrival.h"
+
+#include <algorithm>
+#include <barrier>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include "core/common/time_utc.h"
+#include "core/common/units.h"
+#include "core/cost/arc_cost.h"
+
+namespace wxroute {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int64_t kFromStart = -1;
+
+struct Counters {
+  int64_t arcs = 0;
+  int64_t no_speed = 0;
+  int64_t no_data = 0;
+};
+
+// Samples the weather at a node and time and prepares the node's arc cost; false = no data.
+class NodeCostMaker {
+ public:
+  NodeCostMaker(const Polar& polar, const WeatherSource& weather, const SolveOptions& options)
+      : polar_(polar), weather_(weather), options_(options) {}
+
+  bool Make(const LatLon& p, double t_hours, double north_offset_deg, NodeCost* out,
+            NodeConditions* conditions = nullptr) const {
+    WeatherSample sample;
+    if (!weather_.Sample(p.lat_deg, p.lon_deg, t_hours, options_.time_interpolation,
+                         {options_.use_waves, options_.use_currents}, &sample)) {
+      return false;
+    }
+    const NodeConditions c = ConditionsFromSample(sample);
+    MakeNodeCost(c, polar_, options_.performance_scale, north_offset_deg, out);
+    if (conditions) *conditions = c;
+    return true;
+  }
+
+ private:
+  const Polar& polar_;
+  const WeatherSource& weather_;
+  const SolveOptions& options_;
+};
+
+// Relaxes the arcs from nodes [i_begin, i_end) of rank k into (f_out, pred_out).
+void RelaxRange(const RouteGrid& grid, const NodeCostMaker& maker, const double* earliest_k, int k,
+                int i_begin, int i_end, double* f_out, int64_t* pred_out, Counters* counters) {
+  const int m = grid.nodes_per_rank();
+  NodeCost node;
+  for (int i = i_begin; i < i_end; ++i) {
+    const double f_i = earliest_k[i];
+    if (!(f_i < kInf)) continue;
+    counters->arcs += m;
+    if (!maker.Make(grid.node(k, i), f_i, grid.north_offset_deg(k, i), &node)) {
+      counters->no_data += m;
+      continue;
+    }
+    counters->no_speed +=
+        RelaxArcs(node, f_i, i, grid.arc_distance_nm(i), grid.arc_frame_bearing_deg(i),
+                  grid.arc_frame_bearing_sin(i), grid.arc_frame_bearing_cos(i), m, f_out, pred_out);
+  }
+}
+
+// Fills in the sailing and the conditions of a waypoint for the leg from it along (row, col)
+// of the arc tables; returns the leg's hours (inf when infeasible or no data).
+double DescribeLeg(const RouteGrid& grid, const NodeCostMaker& maker, double north_offset_deg,
+                   int row, int col, Waypoint* w) {
+  NodeCost node;
+  NodeConditions c;
+  const size_t idx = size_t(col);
+  if (!maker.Make(w->position, w->time_hours, north_offset_deg, &node, &c)) return kInf;
+  const ArcSailing s =
+      SailArc(node, grid.arc_distance_nm(row)[idx], grid.arc_frame_bearing_deg(row)[idx],
+              grid.arc_frame_bearing_sin(row)[idx], grid.arc_frame_bearing_cos(row)[idx]);
+  w->tws_kn = c.tws_kn;
+  w->twd_deg = c.twd_deg;
+  w->hs_m = c.hs_m;
+  w->current_kn = c.current_kn;
+  w->current_towards_deg = c.has_current ? c.current_towards_deg : 0.0;
+  w->twa_deg = s.twa_deg;
+  w->stw_kn = s.stw_kn;
+  w->sog_kn = s.sog_kn;
+  w->heading_deg = Wrap360(s.heading_frame_deg + north_offset_deg);
+  w->cog_deg = Wrap360(grid.arc_frame_bearing_deg(row)[idx] + north_offset_deg);
+  w->leg_nm = grid.arc_distance_nm(row)[idx];
+  return s.hours;
+}
+
+void DescribeFinish(const NodeCostMaker& maker, Waypoint* w) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  NodeCost node;
+  NodeConditions c;
+  const bool has = maker.Make(w->position, w->time_hours, 0.0, &node, &c);
+  w->tws_kn = has ? c.tws_kn : nan;
+  w->twd_deg = has ? c.twd_deg : nan;
+  w->hs_m = has ? c.hs_m : nan;
+  w->current_kn = has ? c.current_kn : nan;
+  w->current_towards_deg = has && c.has_current ? c.current_towards_deg : (has ? 0.0 : nan);
+  w->heading_deg = w->cog_deg = w->sog_kn = w->stw_kn = w->twa_deg = nan;
+  w->leg_nm = 0;
+}
+
+}  // namespace
+
+StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
+                                    const WeatherSource& weather, double departure_hours,
+                                    const SolveOptions& options, const CancelToken* cancel,
+                                    SolverScratch* scratch) {
+  const auto started = std::chrono::steady_clock::now();
+  if (!std::isfinite(options.performance_scale) || options.performance_scale <= 0) {
+    return InvalidArgument(
+        "performance scale P = %g is not allowed; it must be a number > 0 "
+        "(1.0 sails the polar as published)",
+        options.performance_scale);
+  }
+  if (options.threads < 1 || options.threads > 64) {
+    return InvalidArgument("threads = %d is not allowed; use 1 to 64", options.threads);
+  }
+  if (!std::isfinite(departure_hours)) {
+    return InvalidArgument("departure time is not a finite time");
+  }
+  const TimeCoverage coverage = weather.wind_time_coverage();
+  if (!coverage.Contains(departure_hours)) {
+    return absl::OutOfRangeError(absl::StrFormat(
+        "departure %s is outside the weather's time coverage (%s to %s); choose a departure "
+        "inside it or other weather",
+        FormatUtcHours(departure_hours), FormatUtcHours(coverage.begin_hours),
+        FormatUtcHours(coverage.end_hours)));
+  }
+
+  SolverScratch local_scratch;
+  SolverScratch& buf = scratch ? *scratch : local_scratch;
+  const int n = grid.ranks();
+  const int m = grid.nodes_per_rank();
+  const int centre = grid.centre();
+  const int threads = std::min(options.threads, m);
+  buf.earliest.assign(size_t(n) * m, kInf);
+  buf.pred.assign(size_t(n) * m, kFromStart);
+  const NodeCostMaker maker(polar, weather, options);
+
+  RouteSolution result;
+  result.dn_nm = grid.dn_nm();
+  result.departure_hours = departure_hours;
+  result.stats.ranks = n;
+  result.stats.nodes_per_rank = m;
+  result.stats.arcs_in_grid = grid.arc_count();
+  Counters total;
+
+  // S -> rank 1: S is the centre node of a virtual rank 0.
+  {
+    NodeCost node;
+    total.arcs += m;
+    if (maker.Make(grid.start(), departure_hours, grid.start_north_offset_deg(), &node)) {
+      total.no_speed +=
+          RelaxArcs(node, departure_hours, kFromStart, grid.arc_distance_nm(centre),
+                    grid.arc_frame_bearing_deg(centre), grid.arc_frame_bearing_sin(centre),
+                    grid.arc_frame_bearing_cos(centre), m, buf.earliest.data(), buf.pred.data());
+    } else {
+      total.no_data += m;
+    }
+  }
+
+  // Rank k -> rank k+1.
+  bool cancelled = false;
+  if (threads == 1) {
+    for (int k = 0; k + 1 < n; ++k) {
+      if (cancel && cancel->IsCancelled()) {
+        cancelled = true;
+        break;
+      }
+      RelaxRange(grid, maker, &buf.earliest[size_t(k) * m], k, 0, m,
+                 &buf.earliest[size_t(k + 1) * m], &buf.pred[size_t(k + 1) * m], &total);
+    }
+  } else if (n > 1) {
+    buf.thread_f.assign(size_t(threads) * m, kInf);
+    buf.thread_pred.assign(size_t(threads) * m, kFromStart);
+    std::vector<Counters> counters(threads);
+    int k = 0;  // the rank being relaxed; advanced by the barrier's completion step
+    bool stop = cancel && cancel->IsCancelled();
+    auto merge = [&]() noexcept {
+      double* f_next = &buf.earliest[size_t(k + 1) * m];
+      int64_t* p_next = &buf.pred[size_t(k + 1) * m];
+      for (int t = 0; t < threads; ++t) {
+        double* tf = &buf.thread_f[size_t(t) * m];
+        int64_t* tp = &buf.thread_pred[size_t(t) * m];
+        for (int j = 0; j < m; ++j) {
+          if (tf[j] < f_next[j]) {
+            f_next[j] = tf[j];
+            p_next[j] = tp[j];
+          }
+          tf[j] = kInf;
+        }
+      }
+      ++k;
+      stop = k + 1 >= n || (cancel && cancel->IsCancelled());
+      if (k + 1 < n && stop) cancelled = true;
+    };
+    std::barrier sync(threads, merge);
+    auto work = [&](int t) {
+      const int begin = int(int64_t{t} * m / threads), end = int(int64_t{t + 1} * m / threads);
+      while (!stop) {
+        RelaxRange(grid, maker, &buf.earliest[size_t(k) * m], k, begin, end,
+                   &buf.thread_f[size_t(t) * m], &buf.thread_pred[size_t(t) * m], &counters[t]);
+        sync.arrive_and_wait();
+      }
+    };
+    if (stop) {
+      cancelled = true;
+    } else {
+      std::vector<std::jthread> team;
+      team.reserve(threads - 1);
+      for (int t = 1; t < threads; ++t) team.emplace_back(work, t);
+      work(0);
+    }
+    for (const Counters& c : counters) {
+      total.arcs += c.arcs;
+      total.no_speed += c.no_speed;
+      total.no_data += c.no_data;
+    }
+  }
+  if (cancelled) return absl::CancelledError("the solve was cancelled");
+
+  // Rank n -> F: F is the centre node of a virtual rank n+1.
+  double best_finish = kInf;
+  int best_i = -1;
+  {
+    NodeCost node;
+    const double* last = &buf.earliest[size_t(n - 1) * m];
+    for (int i = 0; i < m; ++i) {
+      if (!(last[i] < kInf)) continue;
+      ++total.arcs;
+      if (!maker.Make(grid.node(n - 1, i), last[i], grid.north_offset_deg(n - 1, i), &node)) {
+        ++total.no_data;
+        continue;
+      }
+      const ArcSailing s =
+          SailArc(node, grid.arc_distance_nm(i)[centre], grid.arc_frame_bearing_deg(i)[centre],
+                  grid.arc_frame_bearing_sin(i)[centre], grid.arc_frame_bearing_cos(i)[centre]);
+      if (!s.feasible) {
+        ++total.no_speed;
+        continue;
+      }
+      if (last[i] + s.hours < best_finish) {
+        best_finish = last[i] + s.hours;
+        best_i = i;
+      }
+    }
+  }
+
+  result.stats.arcs_evaluated = total.arcs;
+  result.stats.infeasible.no_speed = total.no_speed;
+  result.stats.infeasible.no_data = total.no_data;
+  result.reachable = best_i >= 0;
+  result.voyage_hours = result.reachable ? best_finish - departure_hours : kInf;
+  if (result.reachable) {
+    // Read the path back through the predecessors.
+    std::vector<int> path(n);
+    path[n - 1] = best_i;
+    for (int k = n - 1; k > 0; --k) path[k - 1] = int(buf.pred[size_t(k) * m + path[k]]);
+    result.waypoints.resize(size_t(n) + 2);
+    Waypoint& s = result.waypoints.front();
+    s.time_hours = departure_hours;
+    s.position = grid.start();
+    DescribeLeg(grid, maker, grid.start_north_offset_deg(), centre, path[0], &s);
+    double distance = s.leg_nm;
+    for (int k = 0; k < n; ++k) {
+      Waypoint& w = result.waypoints[size_t(k) + 1];
+      w.time_hours = buf.earliest[size_t(k) * m + path[k]];
+      w.position = grid.node(k, path[k]);
+      const int next_col = k + 1 < n ? path[k + 1] : centre;
+      DescribeLeg(grid, maker, grid.north_offset_deg(k, path[k]), path[k], next_col, &w);
+      distance += w.leg_nm;
+    }
+    Waypoint& f = result.waypoints.back();
+    f.time_hours = best_finish;
+    f.position = grid.finish();
+    DescribeFinish(maker, &f);
+    result.distance_nm = distance;
+  }
+  result.stats.solve_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  return result;
+}
+
+}  // namespace wxroute

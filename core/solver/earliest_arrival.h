@@ -1,0 +1,85 @@
+// The forward earliest-arrival recursion of METHOD.md §2 on a RouteGrid, with the path read
+// back and described waypoint by waypoint.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/common/status.h"
+#include "core/geodesy/great_circle.h"
+#include "core/grid/route_grid.h"
+#include "core/polar/polar.h"
+#include "core/solver/cancel.h"
+#include "core/weather/weather.h"
+
+namespace wxroute {
+
+struct SolveOptions {
+  double performance_scale = 1.0;  // P: multiplies every polar speed; > 0
+  TimeInterpolation time_interpolation = TimeInterpolation::kLinear;
+  bool use_waves = true;
+  bool use_currents = true;
+  int threads = 1;  // threads over the nodes of a rank, 1..64
+};
+
+struct InfeasibleCounts {
+  int64_t no_speed = 0;  // no positive speed over ground towards the next node
+  int64_t no_data = 0;   // no weather at the departure node and time
+  int64_t land = 0;      // (land avoidance arrives with GSHHG)
+};
+
+struct SolveStats {
+  int ranks = 0;
+  int nodes_per_rank = 0;
+  int64_t arcs_in_grid = 0;
+  int64_t arcs_evaluated = 0;  // arcs whose cost was computed (from reached nodes)
+  InfeasibleCounts infeasible;
+  double solve_ms = 0;
+};
+
+// One point of the route. Sailing fields describe the leg that starts here; at the finish they
+// are NaN. Conditions are those at the point and time (NaN where there is no weather).
+struct Waypoint {
+  double time_hours = 0;  // epoch hours
+  LatLon position;
+  double heading_deg = 0;  // heading through the water, true
+  double cog_deg = 0;      // course over ground (the leg's initial bearing), true
+  double sog_kn = 0;
+  double stw_kn = 0;
+  double tws_kn = 0;   // water-relative
+  double twd_deg = 0;  // from, true
+  double twa_deg = 0;
+  double hs_m = 0;
+  double current_kn = 0;
+  double current_towards_deg = 0;
+  double leg_nm = 0;
+};
+
+struct RouteSolution {
+  bool reachable = false;
+  double dn_nm = 0;
+  double departure_hours = 0;
+  double voyage_hours = 0;          // +inf when not reachable
+  double distance_nm = 0;           // sailed along the path
+  std::vector<Waypoint> waypoints;  // start, one per rank, finish (empty when not reachable)
+  SolveStats stats;
+};
+
+// Per-solve buffers, reusable across solves of one thread (allocation-free after warm-up).
+struct SolverScratch {
+  std::vector<double> earliest;  // n x m labels, epoch hours
+  std::vector<int64_t> pred;     // n x m predecessor node index in the previous rank
+  std::vector<double> thread_f;  // per thread m labels for the rank being filled
+  std::vector<int64_t> thread_pred;
+};
+
+// Solves one departure on one grid. Errors: InvalidArgument (P <= 0 or not finite, threads out
+// of range, departure outside the wind's time coverage), Cancelled. "No route" is a successful
+// result with reachable == false and the reasons counted in stats.infeasible.
+// Thread safety: the grid, polar and weather are shared read-only; scratch must not be shared.
+StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
+                                    const WeatherSource& weather, double departure_hours,
+                                    const SolveOptions& options, const CancelToken* cancel,
+                                    SolverScratch* scratch = nullptr);
+
+}  // namespace wxroute
