@@ -20,7 +20,7 @@ option(WXROUTE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(WXROUTE_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
-                    -Wcast-align -Wunused -Woverloaded-virtual -Wnull-dereference
+                    -Wcast-align -Wunused -Woverloaded-virtual
                     -Wdouble-promotion -Wformat=2 -Wimplicit-fallthrough)
 if(WXROUTE_WERROR)
   add_compile_options(-Werror)

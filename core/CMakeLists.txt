@@ -11,8 +11,10 @@ add_library(wxroute_core STATIC ${WXROUTE_CORE_SOURCES})
 add_library(wxroute::core ALIAS wxroute_core)
 target_include_directories(wxroute_core PUBLIC "${PROJECT_SOURCE_DIR}")
 # No FMA contraction: the multi-versioned arc loops (core/cost/arc_cost.cc) must give the same bits
-# on every CPU and agree with the scalar path that describes the waypoints.
-target_compile_options(wxroute_core PRIVATE -ffp-contract=off)
+# on every CPU and agree with the scalar path that describes the waypoints. No errno from math
+# functions and no trapping FP (the core reads neither), so selects and sqrt vectorise; neither
+# changes a rounded result.
+target_compile_options(wxroute_core PRIVATE -ffp-contract=off -fno-math-errno -fno-trapping-math)
 target_compile_definitions(wxroute_core PUBLIC WXROUTE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(wxroute_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format absl::time

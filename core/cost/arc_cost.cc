@@ -27,37 +27,80 @@ constexpr int kCurrentIterations = 3;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // |angle| after wrapping to [-180, 180): the TWA of a heading relative to the wind's "from".
-inline double AbsWrap180(double a) {
-  return std::fabs(a - 360.0 * std::floor((a + 180.0) * (1.0 / 360.0)));
+// Valid for a in [-540, 540): frame bearings and the wind's frame direction are in [0, 360) and
+// the heading correction for a current is within +-90. Two selects instead of floor(), which
+// the vectoriser does not take.
+template <typename T>
+inline T AbsWrap180(T a) {
+  a += a < T(-180) ? T(360) : T(0);
+  a -= a >= T(180) ? T(360) : T(0);
+  return std::fabs(a);
 }
 
 // asin for |x| <= 1 without branches or library calls, so that it vectorises: glibc's vector
 // asin is only reachable under -ffast-math, which would break the infinities the recursion
 // relies on. Cephes' asinf polynomial, relative error below 3e-7; it only steers the heading
 // iteration, the constraint itself uses x exactly.
-inline double PolyAsin(double x) {
-  const double a = std::fabs(x);
-  const bool big = a > 0.5;
-  const double z = big ? 0.5 * (1.0 - a) : a * a;
-  const double s = big ? std::sqrt(z) : a;
-  const double p =
-      ((((4.2163199048E-2 * z + 2.4181311049E-2) * z + 4.5470025998E-2) * z + 7.4953002686E-2) * z +
-       1.6666752422E-1) *
-          z * s +
-      s;
-  const double r = big ? kPi / 2 - 2.0 * p : p;
+template <typename T>
+inline T PolyAsin(T x) {
+  const T a = std::fabs(x);
+  const bool big = a > T(0.5);
+  const T z = big ? T(0.5) * (T(1) - a) : a * a;
+  const T root = std::sqrt(z);  // z >= 0; computed on every lane so the loop vectorises
+  const T s = big ? root : a;
+  const T p = ((((T(4.2163199048E-2) * z + T(2.4181311049E-2)) * z + T(4.5470025998E-2)) * z +
+                T(7.4953002686E-2)) *
+                   z +
+               T(1.6666752422E-1)) *
+                  z * s +
+              s;
+  const T r = big ? T(kPi / 2) - T(2) * p : p;
   return std::copysign(r, x);
 }
 
-// Speeds on the curve for twa[0..len) into speed[0..len).
-inline void CurveSpeeds(const PolarCurve& curve, const double* twa, int len, double* speed) {
-  for (int t = 0; t < len; ++t) speed[t] = curve.base_kn;
-  for (int k = 0; k < curve.knot_count; ++k) {
-    const double knot = curve.knot_deg[k], change = curve.slope_change[k];
-    for (int t = 0; t < len; ++t) speed[t] += change * std::max(0.0, twa[t] - knot);
+// A PolarCurve in the arithmetic of the loop that evaluates it.
+template <typename T>
+struct Curve {
+  T first_twa, base;
+  int knot_count;
+  T knot[PolarCurve::kMaxKnots], change[PolarCurve::kMaxKnots];
+  explicit Curve(const PolarCurve& c)
+      : first_twa(T(c.first_twa_deg)), base(T(c.base_kn)), knot_count(c.knot_count) {
+    for (int k = 0; k < knot_count; ++k) {
+      knot[k] = T(c.knot_deg[k]);
+      change[k] = T(c.slope_change[k]);
+    }
   }
-  const double first = curve.first_twa_deg;
-  for (int t = 0; t < len; ++t) speed[t] = twa[t] < first ? 0.0 : speed[t];
+};
+
+// Speeds on the curve for twa[0..len) into speed[0..len).
+template <typename T>
+inline void CurveSpeeds(const Curve<T>& curve, const T* twa, int len, T* speed) {
+  for (int t = 0; t < len; ++t) speed[t] = curve.base;
+  for (int k = 0; k < curve.knot_count; ++k) {
+    const T knot = curve.knot[k], change = curve.change[k];
+    for (int t = 0; t < len; ++t) speed[t] += change * std::max(T(0), twa[t] - knot);
+  }
+  const T first = curve.first_twa;
+  for (int t = 0; t < len; ++t) speed[t] = twa[t] < first ? T(0) : speed[t];
+}
+
+// The heading correction (degrees) that holds the course against a current, by fixed-point
+// steps delta <- asin(-c_perp / p(heading + delta)) from delta = 0. Single precision: it only
+// chooses where the polar is read; the speed over ground is computed in double from it.
+inline void HeadingCorrection(const Curve<float>& curve, const double* brg, double psi,
+                              const float* c_perp, int len, float* twa, float* speed,
+                              float* delta) {
+  for (int t = 0; t < len; ++t) delta[t] = 0;
+  for (int it = 0; it + 1 < kCurrentIterations; ++it) {
+    for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(float(brg[t] - psi) + delta[t]);
+    CurveSpeeds(curve, twa, len, speed);
+    for (int t = 0; t < len; ++t) {
+      const float p = speed[t] > 0 ? speed[t] : 1.0f;
+      const float x = speed[t] > 0 ? -c_perp[t] / p : 0.0f;
+      delta[t] = float(kDegPerRad) * PolyAsin(std::clamp(x, -1.0f, 1.0f));
+    }
+  }
 }
 
 inline int64_t UpdateLabels(const double* cost, const double* ok, double f_i, int64_t i, int len,
@@ -78,6 +121,7 @@ int64_t RelaxArcsNoCurrent(const NodeCost& node, double f_i, int64_t i, const do
                            const double* frame_bearing_deg, int m, double* f_next,
                            int64_t* pred_next) {
   alignas(64) double twa[kBlock], speed[kBlock], cost[kBlock];
+  const Curve<double> curve(node.curve);
   const double psi = node.wind_from_frame_deg;
   int64_t no_speed = 0;
   for (int j0 = 0; j0 < m; j0 += kBlock) {
@@ -85,7 +129,7 @@ int64_t RelaxArcsNoCurrent(const NodeCost& node, double f_i, int64_t i, const do
     const double* brg = frame_bearing_deg + j0;
     const double* d = distance_nm + j0;
     for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] - psi);
-    CurveSpeeds(node.curve, twa, len, speed);
+    CurveSpeeds(curve, twa, len, speed);
     for (int t = 0; t < len; ++t) cost[t] = d[t] / speed[t];  // +inf where the speed is 0
     no_speed += UpdateLabels(cost, speed, f_i, i, len, f_next + j0, pred_next + j0);
   }
@@ -96,8 +140,11 @@ WXROUTE_KERNEL
 int64_t RelaxArcsWithCurrent(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
                              const double* frame_bearing_deg, const double* sin_b,
                              const double* cos_b, int m, double* f_next, int64_t* pred_next) {
-  alignas(64) double twa[kBlock], speed[kBlock], delta[kBlock], c_par[kBlock], c_perp[kBlock],
-      cost[kBlock], sog[kBlock];
+  alignas(64) double twa[kBlock], speed[kBlock], c_par[kBlock], c_perp[kBlock], cost[kBlock],
+      sog[kBlock];
+  alignas(64) float twa_f[kBlock], speed_f[kBlock], delta_f[kBlock], c_perp_f[kBlock];
+  const Curve<double> curve(node.curve);
+  const Curve<float> curve_f(node.curve);
   const double psi = node.wind_from_frame_deg;
   const double cx = node.current_x_kn, cy = node.current_y_kn;
   int64_t no_speed = 0;
@@ -110,24 +157,18 @@ int64_t RelaxArcsWithCurrent(const NodeCost& node, double f_i, int64_t i, const 
     for (int t = 0; t < len; ++t) {
       c_par[t] = cx * sb[t] + cy * cb[t];   // current along the arc
       c_perp[t] = cx * cb[t] - cy * sb[t];  // current to the right of the arc
-      delta[t] = 0;
+      c_perp_f[t] = float(c_perp[t]);
     }
-    for (int it = 0; it < kCurrentIterations; ++it) {
-      for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] + delta[t] - psi);
-      CurveSpeeds(node.curve, twa, len, speed);
-      if (it + 1 == kCurrentIterations) break;
-      for (int t = 0; t < len; ++t) {
-        const double x = speed[t] > 0 ? -c_perp[t] / speed[t] : 0.0;
-        delta[t] = RadToDeg(PolyAsin(std::clamp(x, -1.0, 1.0)));
-      }
-    }
+    HeadingCorrection(curve_f, brg, psi, c_perp_f, len, twa_f, speed_f, delta_f);
+    for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] + double(delta_f[t]) - psi);
+    CurveSpeeds(curve, twa, len, speed);
     for (int t = 0; t < len; ++t) {
       const double p = speed[t];
-      const double x = p > 0 ? -c_perp[t] / p : 2.0;
+      const double x = -c_perp[t] / (p > 0 ? p : 1.0);
       const double along = p * std::sqrt(std::max(0.0, 1.0 - x * x)) + c_par[t];
       const bool ok = p > 0 && std::fabs(x) < 1.0 && along > 0;
       sog[t] = ok ? along : 0.0;
-      cost[t] = ok ? d[t] / along : kInf;
+      cost[t] = ok ? d[t] / (ok ? along : 1.0) : kInf;
     }
     no_speed += UpdateLabels(cost, sog, f_i, i, len, f_next + j0, pred_next + j0);
   }
@@ -167,11 +208,14 @@ void MakeNodeCost(const NodeConditions& conditions, const Polar& polar, double p
 
 ArcSailing SailArc(const NodeCost& node, double distance_nm, double frame_bearing_deg,
                    double frame_bearing_sin, double frame_bearing_cos) {
+  // The same steps as the vector loops, one lane wide, so the waypoints report exactly what the
+  // solver used.
   ArcSailing s;
+  const Curve<double> curve(node.curve);
   const double psi = node.wind_from_frame_deg;
   if (!node.has_current) {
     s.twa_deg = AbsWrap180(frame_bearing_deg - psi);
-    CurveSpeeds(node.curve, &s.twa_deg, 1, &s.stw_kn);
+    CurveSpeeds(curve, &s.twa_deg, 1, &s.stw_kn);
     s.heading_frame_deg = frame_bearing_deg;
     s.sog_kn = s.stw_kn;
     s.feasible = s.stw_kn > 0;
@@ -182,20 +226,18 @@ ArcSailing SailArc(const NodeCost& node, double distance_nm, double frame_bearin
       node.current_x_kn * frame_bearing_sin + node.current_y_kn * frame_bearing_cos;
   const double c_perp =
       node.current_x_kn * frame_bearing_cos - node.current_y_kn * frame_bearing_sin;
-  double delta = 0, twa = 0, p = 0;
-  for (int it = 0; it < kCurrentIterations; ++it) {
-    twa = AbsWrap180(frame_bearing_deg + delta - psi);
-    CurveSpeeds(node.curve, &twa, 1, &p);
-    if (it + 1 == kCurrentIterations) break;
-    const double x = p > 0 ? -c_perp / p : 0.0;
-    delta = RadToDeg(PolyAsin(std::clamp(x, -1.0, 1.0)));
-  }
-  const double x = p > 0 ? -c_perp / p : 2.0;
+  const float c_perp_f = float(c_perp);
+  float twa_f = 0, speed_f = 0, delta_f = 0;
+  HeadingCorrection(Curve<float>(node.curve), &frame_bearing_deg, psi, &c_perp_f, 1, &twa_f,
+                    &speed_f, &delta_f);
+  double p = 0;
+  s.twa_deg = AbsWrap180(frame_bearing_deg + double(delta_f) - psi);
+  CurveSpeeds(curve, &s.twa_deg, 1, &p);
+  const double x = -c_perp / (p > 0 ? p : 1.0);
   const double along = p * std::sqrt(std::max(0.0, 1.0 - x * x)) + c_par;
   s.feasible = p > 0 && std::fabs(x) < 1.0 && along > 0;
-  s.twa_deg = twa;
   s.stw_kn = p;
-  s.heading_frame_deg = Wrap360(frame_bearing_deg + RadToDeg(PolyAsin(std::clamp(x, -1.0, 1.0))));
+  s.heading_frame_deg = Wrap360(frame_bearing_deg + RadToDeg(std::asin(std::clamp(x, -1.0, 1.0))));
   s.sog_kn = s.feasible ? along : 0.0;
   s.hours = s.feasible ? distance_nm / along : kInf;
   return s;

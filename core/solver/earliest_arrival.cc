@@ -1,7 +1,6 @@
 #include "core/solver/earliest_arrival.h"
 
 #include <algorithm>
-#include <barrier>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -10,6 +9,7 @@
 #include "core/common/time_utc.h"
 #include "core/common/units.h"
 #include "core/cost/arc_cost.h"
+#include "core/solver/spin_barrier.h"
 
 namespace wxroute {
 namespace {
@@ -48,23 +48,28 @@ class NodeCostMaker {
   const SolveOptions& options_;
 };
 
-// Relaxes the arcs from nodes [i_begin, i_end) of rank k into (f_out, pred_out).
+// Relaxes the arcs from nodes [i_begin, i_end) of rank k into (f_out, pred_out). Counts go to a
+// local first: threads' counters share cache lines, and per-node updates would bounce them.
 void RelaxRange(const RouteGrid& grid, const NodeCostMaker& maker, const double* earliest_k, int k,
                 int i_begin, int i_end, double* f_out, int64_t* pred_out, Counters* counters) {
   const int m = grid.nodes_per_rank();
   NodeCost node;
+  Counters local;
   for (int i = i_begin; i < i_end; ++i) {
     const double f_i = earliest_k[i];
     if (!(f_i < kInf)) continue;
-    counters->arcs += m;
+    local.arcs += m;
     if (!maker.Make(grid.node(k, i), f_i, grid.north_offset_deg(k, i), &node)) {
-      counters->no_data += m;
+      local.no_data += m;
       continue;
     }
-    counters->no_speed +=
+    local.no_speed +=
         RelaxArcs(node, f_i, i, grid.arc_distance_nm(i), grid.arc_frame_bearing_deg(i),
                   grid.arc_frame_bearing_sin(i), grid.arc_frame_bearing_cos(i), m, f_out, pred_out);
   }
+  counters->arcs += local.arcs;
+  counters->no_speed += local.no_speed;
+  counters->no_data += local.no_data;
 }
 
 // Fills in the sailing and the conditions of a waypoint for the leg from it along (row, col)
@@ -201,13 +206,13 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
       stop = k + 1 >= n || (cancel && cancel->IsCancelled());
       if (k + 1 < n && stop) cancelled = true;
     };
-    std::barrier sync(threads, merge);
+    SpinBarrier sync(threads, merge);
     auto work = [&](int t) {
       const int begin = int(int64_t{t} * m / threads), end = int(int64_t{t + 1} * m / threads);
       while (!stop) {
         RelaxRange(grid, maker, &buf.earliest[size_t(k) * m], k, begin, end,
                    &buf.thread_f[size_t(t) * m], &buf.thread_pred[size_t(t) * m], &counters[t]);
-        sync.arrive_and_wait();
+        sync.ArriveAndWait();
       }
     };
     if (stop) {
