@@ -97,11 +97,11 @@ StatusOr<std::shared_ptr<const GriddedWeather>> MakeSyntheticWeather(
     v.t_peak_hours = u.In(t_lo, t_hi);
     v.lat0 = r.lat_min_deg + u.In(-0.1, 1.1) * lat_span;
     v.lon0 = r.lon_min_deg + u.In(-0.1, 1.1) * lon_span;
-    v.dlon_per_h = -u.In(2.0, 5.0) / 24.0;  // westwards, 2-5 degrees a day
+    v.dlon_per_h = -u.In(1.0, 3.0) / 24.0;  // westwards, 1-3 degrees a day
     v.dlat_per_h = u.In(-1.0, 1.0) / 24.0;
-    v.lifetime_hours = u.In(36, 96);
-    v.radius_deg = u.In(2.5, 6.0);
-    v.peak_mps = u.In(3.0, 9.0);
+    v.lifetime_hours = u.In(48, 120);
+    v.radius_deg = u.In(4.0, 9.0);
+    v.peak_mps = u.In(2.0, 5.5);
     v.sense = u() < 0.7 ? -1.0 : 1.0;  // mostly clockwise: southern-hemisphere cyclonic
     vortices.push_back(v);
   }
