@@ -1,0 +1,89 @@
+// The one way in: the façade that the CLI, the server and the tests all call.
+//
+// Router::Solve takes a route request, solves it on the fine grid and, with error bars on
+// (the default), on the coarser grids of the ladder, and returns the fine route with its Grid
+// Convergence Index analysis. Grids are cached (they depend only on start, finish, d_n and
+// half-width) and shared by every departure and performance factor.
+//
+// Thread safety: Solve may be called from many threads at once; the cache is locked, grids,
+// polars and weather are shared read-only.
+#pragma once
+
+#include <list>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/common/status.h"
+#include "core/gci/gci.h"
+#include "core/grid/route_grid.h"
+#include "core/polar/polar.h"
+#include "core/solver/cancel.h"
+#include "core/solver/earliest_arrival.h"
+#include "core/weather/weather.h"
+
+namespace wxroute {
+
+struct RouteRequest {
+  LatLon start;
+  LatLon finish;
+  double departure_hours = 0;  // epoch hours, UTC
+  double dn_nm = 10;           // fine grid spacing, > 0
+  std::optional<double> half_width_nm;
+  SolveOptions solve;  // performance scale, time interpolation, waves, currents, threads
+  bool error_bars = true;
+  // Coarser grids of the ladder as multiples of dn_nm: strictly increasing, the first > 1.
+  std::vector<double> ladder_ratios = {1.5, 2.0};
+  int64_t max_arcs = kDefaultMaxArcs;  // per grid
+};
+
+struct GridRun {
+  double dn_nm = 0;
+  bool reachable = false;
+  double voyage_hours = 0;
+  SolveStats stats;
+};
+
+struct ErrorBar {
+  std::vector<GridRun> grids;  // finest first
+  GciAnalysis gci;
+  double half_width_hours = 0;  // gci_fine * V1 (NaN when no error bar can be given)
+};
+
+struct RouteResult {
+  RouteSolution route;  // on the fine grid
+  std::optional<ErrorBar> error_bar;
+  double total_ms = 0;
+};
+
+class Router {
+ public:
+  explicit Router(size_t grid_cache_capacity = 64);
+
+  // Validates the request, then solves it. Errors as SolveOnGrid and RouteGrid::Build, plus
+  // InvalidArgument for a bad ladder. An unreachable finish is a result, not an error.
+  StatusOr<RouteResult> Solve(const RouteRequest& request, const Polar& polar,
+                              const WeatherSource& weather, const CancelToken* cancel = nullptr);
+
+  // The grid for a spec, from the cache or built and cached.
+  StatusOr<std::shared_ptr<const RouteGrid>> Grid(const GridSpec& spec);
+
+  // The d_n of every grid a request solves on, finest first.
+  static StatusOr<std::vector<double>> LadderFor(const RouteRequest& request);
+
+  // The region every grid of the request covers (for choosing or generating weather).
+  StatusOr<BoundingBox> Region(const RouteRequest& request);
+
+  size_t cached_grids() const;
+
+ private:
+  size_t capacity_;
+  mutable std::mutex mu_;
+  std::list<std::pair<std::string, std::shared_ptr<const RouteGrid>>> lru_;
+  std::map<std::string, decltype(lru_)::iterator> index_;
+};
+
+}  // namespace wxroute

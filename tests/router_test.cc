@@ -1,0 +1,166 @@
+// The façade: error bars over the grid ladder, grid caching, request validation, and grid
+// convergence on the smooth synthetic field.
+#include "core/router/router.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/polar/polar_io.h"
+#include "core/weather/gridded_weather.h"
+#include "core/weather/synthetic_weather.h"
+
+namespace wxroute {
+namespace {
+
+const LatLon kUpolu{-13.917, -171.750};
+const LatLon kMoorea{-17.530, -149.830};
+constexpr double k1985 = 131496.0;  // 1985-01-01T00:00Z in epoch hours
+
+Polar Boeck() { return *ReadPolarFile(std::string(WXROUTE_DATA_DIR) + "/polars/boeck-v2.csv"); }
+
+RouteRequest UpoluMoorea(double dn) {
+  RouteRequest r;
+  r.start = kUpolu;
+  r.finish = kMoorea;
+  r.departure_hours = k1985;
+  r.dn_nm = dn;
+  return r;
+}
+
+// The synthetic field over the region of every grid from 40 nm down (its own router, so the
+// grids cached by the test's router are only those the test solves on).
+std::shared_ptr<const GriddedWeather> Synthetic(bool currents) {
+  Router router;
+  RouteRequest widest = UpoluMoorea(40);
+  SyntheticWeatherSpec s;
+  s.seed = 1985;
+  s.region = PadBox(*router.Region(widest), 3.0);
+  s.begin_hours = k1985 - 6;
+  s.end_hours = k1985 + 40 * 24;
+  s.currents = currents;
+  return *MakeSyntheticWeather(s);
+}
+
+TEST(Router, ErrorBarOnAConstantSpeedRouteIsZero) {
+  Router router;
+  const Polar polar = *Polar::Create("constant", {0, 180}, {0, 40}, {6, 6, 6, 6});
+  const UniformWeather wind(10, 0, std::nullopt, 0, 0);
+  auto r = router.Solve(UpoluMoorea(10), polar, wind);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const double d = HaversineNm(kUpolu, kMoorea);
+  EXPECT_NEAR(r->route.voyage_hours, d / 6, 1e-6 * d / 6);
+  ASSERT_TRUE(r->error_bar.has_value());
+  ASSERT_EQ(r->error_bar->grids.size(), 3u);
+  EXPECT_EQ(r->error_bar->grids[1].dn_nm, 15);
+  EXPECT_EQ(r->error_bar->grids[2].dn_nm, 20);
+  // Every grid holds the straight course: the grids agree and the bar is (numerically) zero.
+  EXPECT_EQ(r->error_bar->gci.convergence, ConvergenceCase::kDegenerate);
+  EXPECT_LT(r->error_bar->half_width_hours, 1e-6);
+}
+
+TEST(Router, ErrorBarIsTheGciOfTheLadder) {
+  Router router;
+  auto weather = Synthetic(true);
+  auto r = router.Solve(UpoluMoorea(10), Boeck(), *weather);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_TRUE(r->route.reachable);
+  const ErrorBar& bar = *r->error_bar;
+  for (int g = 0; g < 3; ++g) {
+    EXPECT_EQ(bar.gci.h[g], bar.grids[g].dn_nm);
+    EXPECT_EQ(bar.gci.value[g], bar.grids[g].voyage_hours);
+  }
+  EXPECT_EQ(bar.grids[0].voyage_hours, r->route.voyage_hours);
+  EXPECT_NEAR(bar.half_width_hours, bar.gci.gci_fine * r->route.voyage_hours, 1e-12);
+  // Paper scale: a few hundred hours, an error bar of a fraction of a percent to a few percent.
+  EXPECT_GT(r->route.voyage_hours, 150);
+  EXPECT_LT(r->route.voyage_hours, 600);
+  EXPECT_LT(bar.gci.gci_fine, 0.05);
+  EXPECT_EQ(router.cached_grids(), 3u);
+  // The waypoints' times advance and the last one is the arrival.
+  const auto& w = r->route.waypoints;
+  for (size_t i = 1; i < w.size(); ++i) EXPECT_GT(w[i].time_hours, w[i - 1].time_hours);
+  EXPECT_NEAR(w.back().time_hours - k1985, r->route.voyage_hours, 1e-9);
+  EXPECT_NEAR(w.back().position.lat_deg, kMoorea.lat_deg, 1e-12);
+}
+
+TEST(Router, GridsAreCachedAndReused) {
+  Router router(4);
+  const UniformWeather wind(12, 90, std::nullopt, 0, 0);
+  const Polar polar = Boeck();
+  ASSERT_TRUE(router.Solve(UpoluMoorea(20), polar, wind).ok());
+  auto first = router.Grid({kUpolu, kMoorea, 20, std::nullopt, kDefaultMaxArcs});
+  ASSERT_TRUE(router.Solve(UpoluMoorea(20), polar, wind).ok());
+  auto second = router.Grid({kUpolu, kMoorea, 20, std::nullopt, kDefaultMaxArcs});
+  EXPECT_EQ(first->get(), second->get());
+  EXPECT_EQ(router.cached_grids(), 3u);
+  ASSERT_TRUE(router.Solve(UpoluMoorea(12), polar, wind).ok());
+  EXPECT_EQ(router.cached_grids(), 4u);  // capacity 4: the least recently used went
+}
+
+TEST(Router, BadLaddersAndBudgetsFailBeforeAnySolve) {
+  Router router;
+  const UniformWeather wind(12, 90, std::nullopt, 0, 0);
+  const Polar polar = Boeck();
+  RouteRequest r = UpoluMoorea(10);
+  r.ladder_ratios = {2.0, 1.5};
+  EXPECT_THAT(router.Solve(r, polar, wind).status().message(),
+              testing::HasSubstr("strictly increasing"));
+  r.ladder_ratios = {0.5, 2.0};
+  EXPECT_FALSE(router.Solve(r, polar, wind).ok());
+  r.ladder_ratios = {1.5};
+  EXPECT_THAT(router.Solve(r, polar, wind).status().message(), testing::HasSubstr("exactly 2"));
+  r = UpoluMoorea(0.5);
+  r.max_arcs = 50'000'000;
+  auto over = router.Solve(r, polar, wind);
+  EXPECT_EQ(over.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(over.status().message(), testing::HasSubstr("smallest d_n that fits"));
+  r = UpoluMoorea(-1);
+  EXPECT_EQ(router.Solve(r, polar, wind).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(Convergence, DifferencesShrinkAsTheGridIsHalved) {
+  // The smooth synthetic field (wind and waves, seed 1985, as in the benchmarks):
+  // |V_t(d_n) - V_t(d_n / 2)| shrinks for d_n = 40, 20, 10.
+  Router router;
+  auto weather = Synthetic(false);
+  const Polar polar = Boeck();
+  std::vector<double> v;
+  for (double dn : {40.0, 20.0, 10.0, 5.0}) {
+    RouteRequest r = UpoluMoorea(dn);
+    r.error_bars = false;
+    r.solve.threads = 2;
+    auto s = router.Solve(r, polar, *weather);
+    ASSERT_TRUE(s.ok()) << s.status();
+    ASSERT_TRUE(s->route.reachable);
+    v.push_back(s->route.voyage_hours);
+  }
+  const double d40 = std::fabs(v[0] - v[1]), d20 = std::fabs(v[1] - v[2]),
+               d10 = std::fabs(v[2] - v[3]);
+  EXPECT_GT(d40, d20) << v[0] << " " << v[1] << " " << v[2] << " " << v[3];
+  EXPECT_GT(d20, d10) << v[0] << " " << v[1] << " " << v[2] << " " << v[3];
+  EXPECT_LT(d10, 0.005 * v[3]);
+}
+
+TEST(Convergence, WithCurrentsTheFineGridsAgreeWithinAPercent) {
+  // Currents make the sequence noisier (it need not shrink at every halving), but the 10 and
+  // 5 nm answers stay within 1 % of each other.
+  Router router;
+  auto weather = Synthetic(true);
+  const Polar polar = Boeck();
+  double v[2];
+  int i = 0;
+  for (double dn : {10.0, 5.0}) {
+    RouteRequest r = UpoluMoorea(dn);
+    r.error_bars = false;
+    r.solve.threads = 2;
+    auto s = router.Solve(r, polar, *weather);
+    ASSERT_TRUE(s.ok()) << s.status();
+    v[i++] = s->route.voyage_hours;
+  }
+  EXPECT_LT(std::fabs(v[0] - v[1]), 0.01 * v[1]) << v[0] << " " << v[1];
+}
+
+}  // namespace
+}  // namespace wxroute
