@@ -1,0 +1,11 @@
+# The `wxroute` command-line client.
+add_library(wxroute_cli STATIC
+  cli_common.cc
+  route_command.cc
+  gci_command.cc
+  route_output.cc)
+target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(wxroute_cli PUBLIC wxroute::core nlohmann_json::nlohmann_json CLI11::CLI11)
+
+add_executable(wxroute wxroute_main.cc)
+target_link_libraries(wxroute PRIVATE wxroute_cli)

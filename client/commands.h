@@ -1,0 +1,22 @@
+// The wxroute commands. Each Add*Command registers a subcommand; Run* executes it after
+// parsing and returns the process exit code (see cli_common.h).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "CLI/CLI.hpp"
+
+namespace wxroute::cli {
+
+struct RouteArgs;
+struct GciArgs;
+
+// Registers `route`; the returned state is filled in by CLI11 and read by RunRoute.
+std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app);
+int RunRoute(const RouteArgs& args);
+
+std::shared_ptr<GciArgs> AddGciCommand(CLI::App& app);
+int RunGci(const GciArgs& args);
+
+}  // namespace wxroute::cli

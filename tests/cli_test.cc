@@ -1,0 +1,163 @@
+// The wxroute binary as a user runs it: output formats, exit codes and error messages.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "nlohmann/json.hpp"
+
+namespace {
+
+struct CliRun {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+CliRun Wxroute(const std::string& args) {
+  const std::string err_path = testing::TempDir() + "/wxroute_stderr.txt";
+  const std::string cmd = std::string(WXROUTE_CLI_PATH) + " " + args + " 2>" + err_path;
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf;
+  size_t n = 0;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream err(err_path);
+  r.err.assign(std::istreambuf_iterator<char>(err), {});
+  return r;
+}
+
+const std::string kPolar = std::string(WXROUTE_DATA_DIR) + "/polars/boeck-v2.csv";
+const std::string kRoute =
+    "route --local --from -13.917,-171.750 --to -17.530,-149.830 "
+    "--depart 1985-01-01T00:00Z --polar " +
+    kPolar;
+
+TEST(Cli, RouteJsonHasTheDocumentedFields) {
+  const CliRun r = Wxroute(kRoute + " --dn 20 --weather synthetic:seed=7 --format json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["reachable"].get<bool>());
+  EXPECT_GT(j["voyageHours"].get<double>(), 100);
+  EXPECT_GT(j["distanceNm"].get<double>(), 1280);
+  EXPECT_EQ(j["departure"], "1985-01-01T00:00:00Z");
+  ASSERT_GT(j["waypoints"].size(), 10u);
+  for (const char* key : {"time", "lat", "lon", "headingDeg", "cogDeg", "sogKn", "stwKn", "twsKn",
+                          "twdDeg", "twaDeg", "hsM", "currentKn"}) {
+    EXPECT_TRUE(j["waypoints"][0].contains(key)) << key;
+  }
+  const auto& bar = j["errorBar"];
+  ASSERT_EQ(bar["grids"].size(), 3u);
+  EXPECT_EQ(bar["grids"][0]["dnNm"], 20.0);
+  EXPECT_EQ(bar["grids"][1]["dnNm"], 30.0);
+  EXPECT_EQ(bar["grids"][2]["dnNm"], 40.0);
+  EXPECT_EQ(bar["grids"][0]["voyageHours"], j["voyageHours"]);
+  for (const char* key :
+       {"order", "extrapolatedHours", "gciFine", "halfWidthHours", "eA", "eExt", "convergence"}) {
+    EXPECT_TRUE(bar.contains(key)) << key;
+  }
+}
+
+TEST(Cli, RouteTableShowsTheErrorBarAndTheVerdict) {
+  const CliRun r = Wxroute(kRoute + " --dn 20 --weather synthetic:seed=7");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, testing::HasSubstr(" h ± "));
+  EXPECT_THAT(r.out, testing::HasSubstr("ETA"));
+  EXPECT_THAT(r.out, testing::HasSubstr("Convergence"));
+}
+
+TEST(Cli, UniformWeatherWithoutErrorBars) {
+  // 10 kn of wind from the north-east over the Boeck canoe: a reachable route, one grid.
+  const CliRun r = Wxroute(kRoute +
+                           " --dn 20 --weather uniform:tws=10,twd=45 --no-error-bars "
+                           "--format json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["errorBar"].is_null());
+  EXPECT_EQ(j["waypoints"].back()["stwKn"], nullptr);  // no leg from the finish
+}
+
+TEST(Cli, NoRouteExitsWithThree) {
+  const std::string polar = testing::TempDir() + "/downwind_only.csv";
+  std::ofstream(polar) << "TWA\\TWS;0;20\n95;0;6\n180;0;6\n";
+  const CliRun r = Wxroute(
+      "route --local --from 0,0 --to 0,10 --depart 2000-07-01T00:00Z --dn 20 "
+      "--polar " +
+      polar + " --weather uniform:tws=15,twd=90");
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_THAT(r.out, testing::HasSubstr("No route"));
+}
+
+TEST(Cli, BadInputExitsWithTwoAndSaysWhatIsAllowed) {
+  struct Case {
+    std::string args, message;
+  };
+  const Case cases[] = {
+      {kRoute + " --dn 0", "must be a number > 0"},
+      {kRoute + " --dn -5", "must be a number > 0"},
+      {kRoute + " --perf 0", "performance scale"},
+      {kRoute + " --perf nan", "performance scale"},
+      {"route --local --from 91,0 --to 0,10 --depart 2000-07-01T00:00Z --polar " + kPolar,
+       "-90 to 90"},
+      {"route --local --from nan,0 --to 0,10 --depart 2000-07-01T00:00Z --polar " + kPolar,
+       "not a finite number"},
+      {"route --local --from 1,2,3 --to 0,10 --depart 2000-07-01T00:00Z --polar " + kPolar,
+       "LAT,LON"},
+      {"route --local --from 0,10 --to 0,10 --depart 2000-07-01T00:00Z --polar " + kPolar,
+       "same point"},
+      {"route --local --from 0,0 --to 0,10 --depart 2000-07-01 00:00 --polar " + kPolar, ""},
+      {"route --local --from 0,0 --to 0,10 --depart 2000-07-01T00:00 --polar " + kPolar,
+       "ISO-8601"},
+      {"route --local --from 0,0 --to 0,10 --depart 2000-07-01T00:00Z --polar /no/such.csv",
+       "does not exist"},
+      {kRoute + " --dn 0.2 --max-arcs 1000000", "smallest d_n that fits"},
+      {kRoute + " --weather uniform:tws=10", "needs tws and twd"},
+      {kRoute + " --ladder 2,1.5", "strictly increasing"},
+      {kRoute + " --threads 0", "threads"},
+      {kRoute + " --format xml", ""},
+      {"route --local", ""},
+      {"frobnicate", ""},
+  };
+  for (const Case& c : cases) {
+    const CliRun r = Wxroute(c.args);
+    EXPECT_EQ(r.exit_code, 2) << c.args << "\n" << r.err;
+    EXPECT_FALSE(r.err.empty()) << c.args;
+    if (!c.message.empty()) {
+      EXPECT_THAT(r.err, testing::HasSubstr(c.message)) << c.args;
+    }
+  }
+}
+
+TEST(Cli, GciReproducesTheNasaExample) {
+  const CliRun r = Wxroute("gci --h 1,2,4 --values 0.97050,0.96854,0.96178 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["order"].get<double>(), 1.786170, 5e-7);
+  EXPECT_NEAR(j["extrapolatedHours"].get<double>(), 0.971300, 5e-7);
+  EXPECT_NEAR(j["eA"].get<double>(), 0.002020, 5e-7);
+  EXPECT_NEAR(j["eExt"].get<double>(), 0.000824, 5e-7);
+  EXPECT_NEAR(j["gciFine"].get<double>(), 0.001031, 5e-7);
+  EXPECT_EQ(j["convergence"], "monotone");
+  const CliRun table = Wxroute("gci --h 1,2,4 --values 0.97050,0.96854,0.96178");
+  EXPECT_EQ(table.exit_code, 0);
+  EXPECT_THAT(table.out, testing::HasSubstr("monotone"));
+  EXPECT_EQ(Wxroute("gci --h 1,2 --values 1,2").exit_code, 2);
+  EXPECT_EQ(Wxroute("gci --h 4,2,1 --values 1,2,3").exit_code, 2);
+}
+
+TEST(Cli, HelpOnEveryCommand) {
+  for (const char* args : {"--help", "route --help", "gci --help"}) {
+    const CliRun r = Wxroute(args);
+    EXPECT_EQ(r.exit_code, 0) << args;
+    EXPECT_THAT(r.out, testing::HasSubstr("Usage")) << args;
+  }
+}
+
+}  // namespace
