@@ -1,0 +1,9 @@
+# Benchmarks (never run by `make test`): Google Benchmark for the inner loop, and an end-to-end
+# program that prints the figures recorded in bench/RESULTS.md. `make bench` runs both.
+add_executable(arc_kernel_bench arc_kernel_bench.cc)
+target_link_libraries(arc_kernel_bench PRIVATE wxroute::core benchmark::benchmark)
+target_compile_definitions(arc_kernel_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+add_executable(route_bench route_bench.cc)
+target_link_libraries(route_bench PRIVATE wxroute::core)
+target_compile_definitions(route_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -1,0 +1,169 @@
+// End-to-end figures for bench/RESULTS.md: Upolu -> Moorea on the synthetic field with the
+// Boeck canoe. Prints a table; run by `make bench` (bench/run_benchmarks.sh).
+//
+//   route_bench                 all figures
+//   route_bench --peak-memory DN  (internal) one solve at d_n = DN, prints peak RSS in MB
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "bench/bench_fixture.h"
+
+namespace wxroute::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+RouteRequest Request(double dn, bool error_bars, int threads = 1) {
+  RouteRequest r;
+  r.start = kUpolu;
+  r.finish = kMoorea;
+  r.departure_hours = kDeparture1985;
+  r.dn_nm = dn;
+  r.error_bars = error_bars;
+  r.solve.threads = threads;
+  return r;
+}
+
+// Median wall time of `repeats` solves, geometry already built.
+double TimeSolve(Router& router, const RouteRequest& r, const Polar& polar, const WeatherSource& w,
+                 int repeats, RouteResult* last = nullptr) {
+  std::vector<double> times;
+  for (int i = 0; i < repeats; ++i) {
+    const auto t0 = Clock::now();
+    auto result = router.Solve(r, polar, w);
+    const auto t1 = Clock::now();
+    if (!result.ok()) {
+      std::fprintf(stderr, "solve failed: %s\n", std::string(result.status().message()).c_str());
+      std::exit(1);
+    }
+    times.push_back(Ms(t0, t1));
+    if (last) *last = *result;
+  }
+  return Median(times);
+}
+
+double PeakRssMb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+
+int PeakMemory(double dn) {
+  Router router;
+  const Polar polar = LoadBoeck();
+  auto weather = SyntheticFor(router, dn, true);
+  const double before = PeakRssMb();
+  auto r = router.Solve(Request(dn, false), polar, *weather);
+  if (!r.ok()) return 1;
+  std::printf("%.1f %.1f\n", PeakRssMb(), before);
+  return 0;
+}
+
+int All(const char* self) {
+  const Polar polar = LoadBoeck();
+  std::printf(
+      "wxroute route_bench: Upolu -> Moorea, Boeck canoe, synthetic seed 1985, "
+      "departure 1985-01-01T00Z\n\n");
+  for (bool currents : {false, true}) {
+    Router router;
+    auto weather = SyntheticFor(router, 10, currents);
+    std::printf("== %s\n", currents ? "wind, waves and currents" : "wind and waves");
+    // First solve with geometry: a fresh router builds the three grids.
+    Router fresh;
+    const auto t0 = Clock::now();
+    auto first = fresh.Solve(Request(10, true), polar, *weather);
+    const auto t1 = Clock::now();
+    if (!first.ok()) return 1;
+    RouteResult result;
+    const double warm = TimeSolve(router, Request(10, true), polar, *weather, 21, &result);
+    int64_t arcs = 0;
+    for (const GridRun& g : result.error_bar->grids) arcs += g.stats.arcs_evaluated;
+    std::printf("d_n 10 nm with error bars (10/15/20 nm): %.2f M arcs\n", arcs / 1e6);
+    std::printf("  first solve, geometry built too : %8.2f ms\n", Ms(t0, t1));
+    std::printf("  solve, geometry cached (median) : %8.2f ms   (%.2f ns per arc end to end)\n",
+                warm, warm * 1e6 / double(arcs));
+    std::printf("  V_t %.2f h +- %.2f h (%s), GCI %.3f %%\n", result.route.voyage_hours,
+                result.error_bar->half_width_hours,
+                std::string(ConvergenceCaseName(result.error_bar->gci.convergence)).c_str(),
+                100 * result.error_bar->gci.gci_fine);
+
+    std::printf(
+        "  single-grid solve times:\n     d_n   ranks x nodes        arcs     ms    "
+        "ns/arc   V_t (h)\n");
+    std::vector<double> xs, ys;
+    for (double dn : {40.0, 20.0, 15.0, 10.0, 5.0}) {
+      RouteResult r;
+      const int repeats = dn >= 10 ? 11 : 3;
+      const double ms = TimeSolve(router, Request(dn, false), polar, *weather, repeats, &r);
+      std::printf("  %6.1f   %5d x %-5d %11lld %7.2f %8.2f %9.2f\n", dn, r.route.stats.ranks,
+                  r.route.stats.nodes_per_rank,
+                  static_cast<long long>(r.route.stats.arcs_evaluated), ms,
+                  ms * 1e6 / double(r.route.stats.arcs_evaluated), r.route.voyage_hours);
+      xs.push_back(std::log(1.0 / dn));
+      ys.push_back(std::log(ms));
+    }
+    // Least-squares slope of log(time) against log(1/d_n).
+    const double n = double(xs.size());
+    double sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (size_t i = 0; i < xs.size(); ++i) {
+      sx += xs[i];
+      sy += ys[i];
+      sxx += xs[i] * xs[i];
+      sxy += xs[i] * ys[i];
+    }
+    std::printf("  fitted exponent of time against 1/d_n: %.2f (arcs grow as 1/d_n^3)\n",
+                (n * sxy - sx * sy) / (n * sxx - sx * sx));
+
+    std::printf("  threads within one solve (geometry cached, median):\n");
+    for (double dn : {10.0, 5.0}) {
+      const int repeats = dn >= 10 ? 11 : 3;
+      const double one = TimeSolve(router, Request(dn, false, 1), polar, *weather, repeats);
+      const double two = TimeSolve(router, Request(dn, false, 2), polar, *weather, repeats);
+      std::printf("    d_n %4.1f nm: 1 thread %8.2f ms, 2 threads %8.2f ms, speed-up %.2fx\n", dn,
+                  one, two, one / two);
+    }
+    std::printf("\n");
+  }
+  // Peak memory in a child process, so nothing else this run allocated counts.
+  const std::string cmd = std::string(self) + " --peak-memory 5";
+  if (FILE* p = popen(cmd.c_str(), "r")) {
+    double peak = 0, before = 0;
+    if (std::fscanf(p, "%lf %lf", &peak, &before) == 2) {
+      std::printf(
+          "peak memory, d_n 5 nm solve with currents: %.1f MB resident "
+          "(%.1f MB before the solve: polar, weather, binary)\n",
+          peak, before);
+    }
+    pclose(p);
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace wxroute::bench
+
+int main(int argc, char** argv) {
+  if (argc == 3 && std::strcmp(argv[1], "--peak-memory") == 0) {
+    return wxroute::bench::PeakMemory(std::atof(argv[2]));
+  }
+  char self[4096] = {};
+  const ssize_t len = readlink("/proc/self/exe", self, sizeof(self) - 1);
+  return wxroute::bench::All(len > 0 ? self : argv[0]);
+}
