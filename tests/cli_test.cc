@@ -2,6 +2,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -19,7 +20,10 @@ struct CliRun {
 };
 
 CliRun Wxroute(const std::string& args) {
-  const std::string err_path = testing::TempDir() + "/wxroute_stderr.txt";
+  // One file per call and process: CTest runs the test cases in parallel.
+  static int calls = 0;
+  const std::string err_path = testing::TempDir() + "/wxroute_stderr_" +
+                               std::to_string(getpid()) + "_" + std::to_string(++calls) + ".txt";
   const std::string cmd = std::string(WXROUTE_CLI_PATH) + " " + args + " 2>" + err_path;
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
@@ -31,6 +35,7 @@ CliRun Wxroute(const std::string& args) {
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   std::ifstream err(err_path);
   r.err.assign(std::istreambuf_iterator<char>(err), {});
+  std::remove(err_path.c_str());
   return r;
 }
 
