@@ -1,6 +1,6 @@
 # The solver library: plain C++ in, plain C++ out. No gRPC, protobuf, HTTP or SQLite here.
 # Each folder is one module; its sources are listed by folder so a new file needs no edit here.
-set(WXROUTE_CORE_MODULES common geodesy grid polar weather cost solver gci router)
+set(WXROUTE_CORE_MODULES common geodesy grid polar weather land cost solver gci router)
 set(WXROUTE_CORE_SOURCES "")
 foreach(module IN LISTS WXROUTE_CORE_MODULES)
   file(GLOB module_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cc")
@@ -18,4 +18,4 @@ target_compile_options(wxroute_core PRIVATE -ffp-contract=off -fno-math-errno -f
 target_compile_definitions(wxroute_core PUBLIC WXROUTE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(wxroute_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format absl::time
-  PRIVATE Threads::Threads)
+  PRIVATE Threads::Threads eccodes netCDF::netcdf OpenSSL::Crypto)

@@ -8,6 +8,9 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config clang-format
   # core and CLI
   libabsl-dev nlohmann-json3-dev libcli11-dev
+  # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF),
+  # provenance hashes, coastlines (GSHHG c/l/i)
+  libeccodes-dev libeccodes-tools libnetcdf-dev netcdf-bin libssl-dev gmt-gshhg-low
   # tests and benchmarks
   libgtest-dev libgmock-dev libbenchmark-dev
 )

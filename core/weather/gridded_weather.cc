@@ -72,6 +72,15 @@ StatusOr<GriddedWeather> GriddedWeather::Create(std::string description, Gridded
   return w;
 }
 
+StatusOr<GriddedWeather> GriddedWeather::Create(std::string description, WeatherFields fields) {
+  if (!fields.wind) {
+    return InvalidArgument("weather '%s' has no wind field (10 m u and v); wind is required",
+                           description);
+  }
+  return Create(std::move(description), std::move(*fields.wind), std::move(fields.waves),
+                std::move(fields.currents));
+}
+
 bool GriddedWeather::Sample(double lat_deg, double lon_deg, double t_hours,
                             TimeInterpolation interp, FieldSelection fields,
                             WeatherSample* out) const {

@@ -8,6 +8,7 @@
 #include "core/common/status.h"
 #include "core/weather/gridded_field.h"
 #include "core/weather/weather.h"
+#include "core/weather/weather_fields.h"
 
 namespace wxroute {
 
@@ -18,6 +19,8 @@ class GriddedWeather final : public WeatherSource {
   static StatusOr<GriddedWeather> Create(std::string description, GriddedField wind,
                                          std::optional<GriddedField> waves,
                                          std::optional<GriddedField> currents);
+  // The same from a WeatherFields; the wind is required.
+  static StatusOr<GriddedWeather> Create(std::string description, WeatherFields fields);
 
   bool Sample(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
               FieldSelection fields, WeatherSample* out) const override;

@@ -42,8 +42,21 @@ BoundingBox PadBox(const BoundingBox& box, double margin_deg) {
           box.lon_max_deg + margin_deg};
 }
 
+std::string DescribeSyntheticSpec(const SyntheticWeatherSpec& spec) {
+  return absl::StrFormat("synthetic trade winds, seed %d, %.2f deg, %.0f h steps", spec.seed,
+                         spec.resolution_deg, spec.step_hours);
+}
+
 StatusOr<std::shared_ptr<const GriddedWeather>> MakeSyntheticWeather(
     const SyntheticWeatherSpec& spec) {
+  auto fields = MakeSyntheticFields(spec);
+  if (!fields.ok()) return fields.status();
+  auto weather = GriddedWeather::Create(DescribeSyntheticSpec(spec), std::move(*fields));
+  if (!weather.ok()) return weather.status();
+  return std::make_shared<const GriddedWeather>(std::move(*weather));
+}
+
+StatusOr<WeatherFields> MakeSyntheticFields(const SyntheticWeatherSpec& spec) {
   const BoundingBox& r = spec.region;
   if (!(r.lat_max_deg > r.lat_min_deg) || r.lat_min_deg < -90 || r.lat_max_deg > 90 ||
       !(r.lon_max_deg > r.lon_min_deg) || !std::isfinite(r.lon_min_deg) ||
@@ -168,25 +181,21 @@ StatusOr<std::shared_ptr<const GriddedWeather>> MakeSyntheticWeather(
     }
   }
   const std::string tag = absl::StrFormat("synthetic seed %d", spec.seed);
+  WeatherFields out;
   auto wind_field = GriddedField::Create(tag + " wind", g, times, 2, std::move(wind));
   if (!wind_field.ok()) return wind_field.status();
-  std::optional<GriddedField> wave_field, current_field;
+  out.wind = std::move(*wind_field);
   if (spec.waves) {
     auto f = GriddedField::Create(tag + " waves", g, times, 2, std::move(waves));
     if (!f.ok()) return f.status();
-    wave_field = std::move(*f);
+    out.waves = std::move(*f);
   }
   if (spec.currents) {
     auto f = GriddedField::Create(tag + " current", g, times, 2, std::move(current));
     if (!f.ok()) return f.status();
-    current_field = std::move(*f);
+    out.currents = std::move(*f);
   }
-  auto weather = GriddedWeather::Create(
-      absl::StrFormat("synthetic trade winds, seed %d, %.2f deg, %.0f h steps, %d vortices",
-                      spec.seed, spec.resolution_deg, spec.step_hours, vortex_count),
-      std::move(*wind_field), std::move(wave_field), std::move(current_field));
-  if (!weather.ok()) return weather.status();
-  return std::make_shared<const GriddedWeather>(std::move(*weather));
+  return out;
 }
 
 }  // namespace wxroute

@@ -14,6 +14,7 @@
 #include "core/common/status.h"
 #include "core/grid/route_grid.h"
 #include "core/weather/gridded_weather.h"
+#include "core/weather/weather_fields.h"
 
 namespace wxroute {
 
@@ -29,9 +30,15 @@ struct SyntheticWeatherSpec {
 };
 
 // Validates the spec (a region of positive size within +-90 latitude, end after begin, steps and
-// resolution > 0, at most 2e9 values) and generates the fields.
+// resolution > 0, at most 2e9 values) and generates the fields (waves as Hs and direction).
+StatusOr<WeatherFields> MakeSyntheticFields(const SyntheticWeatherSpec& spec);
+
+// The same fields behind the WeatherSource interface.
 StatusOr<std::shared_ptr<const GriddedWeather>> MakeSyntheticWeather(
     const SyntheticWeatherSpec& spec);
+
+// One line describing the spec ("synthetic trade winds, seed 7, 0.50 deg, 6 h steps").
+std::string DescribeSyntheticSpec(const SyntheticWeatherSpec& spec);
 
 // The region a route needs: its grid's bounding box widened by `margin_deg` on every side.
 BoundingBox PadBox(const BoundingBox& box, double margin_deg);
