@@ -1,0 +1,71 @@
+// Reading wind, waves and surface currents from CF-convention NetCDF files (NetCDF-3 classic,
+// 64-bit offset and CDF5, and NetCDF-4/HDF5) with the netCDF-C library.
+//
+// Variables are found by their CF standard_name (eastward_wind, northward_wind,
+// sea_surface_wave_significant_height, sea_surface_wave_from_direction,
+// eastward_sea_water_velocity, northward_sea_water_velocity) or, when they have no standard_name,
+// by the common names u10/v10 (ERA5, GFS via grib_to_netcdf), swh/mwd (ECMWF waves), VHM0/VMDR
+// (Copernicus Marine waves), uo/vo (Copernicus Marine currents), utotal/vtotal (GlobCurrent) and
+// u/v (OSCAR currents). A variable whose standard_name is something else (sea_water_x_velocity on
+// a rotated model grid, say) is not used under its name either.
+//
+// What is accepted, and what is refused with a message naming the file and the variable:
+//  * dimensions (time, [depth or height of size 1], latitude, longitude), in that order; a level
+//    dimension of size > 1 is refused (which level is the surface is not guessed);
+//  * regular grids only: latitude ascending or descending, longitude increasing in any
+//    convention (0..360, -180..180, OSCAR's 20..420); columns that repeat the first ones 360
+//    degrees further east are dropped and such a grid is global; spacing that varies by more
+//    than 1e-4 of the step is refused;
+//  * packed integers (scale_factor, add_offset, _Unsigned) and floats; _FillValue,
+//    missing_value, valid_min/valid_max/valid_range and the netCDF default fill mark missing
+//    points, which become NaN (never interpolated over);
+//  * time units "<seconds|minutes|hours|days> since <date>[ <time>][ <zone>]" in the standard,
+//    gregorian or proleptic_gregorian calendars (others are refused);
+//  * units from the variables' own attributes: velocities in m s-1 (m/s, m s**-1, ...), knots or
+//    cm s-1; heights in m; directions in degree(s) / degree_true; anything else is refused;
+//  * the two wind (and the two current) components must share grid and time axis; wave height
+//    and direction likewise. Different groups may have different grids.
+//
+// Thread safety: netCDF-C is not thread-safe. Every netCDF-C call in this project is made while
+// holding NetcdfMutex(); the functions here take it themselves (do not hold it when calling them).
+#pragma once
+
+#include <cstddef>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/common/status.h"
+#include "core/weather/weather_fields.h"
+
+namespace wxroute {
+
+// The process-wide mutex that guards every netCDF-C call (reader, writer, land module). Lock it
+// around any direct use of the netCDF-C API; it is not recursive.
+std::mutex& NetcdfMutex();
+
+struct NetcdfVariable {
+  std::string name;
+  std::string standard_name;  // "" when the variable has none
+  std::string units;          // the units attribute as written in the file, "" when absent
+  // What ReadNetcdfFile uses the variable for: "wind_u", "wind_v", "wave_height",
+  // "wave_from_direction", "current_u", "current_v", or "" if it is not used.
+  std::string role;
+  std::vector<size_t> shape;  // dimension lengths, slowest first; empty for a scalar
+};
+
+// Every variable of the file's root group (coordinates included) in file order, with the role
+// ReadNetcdfFile would give it. NotFound when the file does not exist; InvalidArgument when it
+// is empty, truncated or not NetCDF. Takes NetcdfMutex().
+StatusOr<std::vector<NetcdfVariable>> ListNetcdfVariables(const std::string& path);
+
+// Reads the wind, waves and currents of a NetCDF file into the core's units (u/v in m/s towards
+// east/north, Hs in m, wave direction "from" in degrees 0..360, times in epoch hours). Fields
+// keep the file's row order (dlat < 0 for north-to-south files) and longitude convention.
+// format is "netcdf3" or "netcdf4"; notes say what was ignored or converted. NotFound when the
+// file does not exist; InvalidArgument for anything the file holds that cannot be used (see
+// above), and when it has none of the variables (the message lists those it has).
+// Takes NetcdfMutex() for the whole read.
+StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path);
+
+}  // namespace wxroute
