@@ -15,7 +15,8 @@ target_include_directories(wxroute_core PUBLIC "${PROJECT_SOURCE_DIR}")
 # functions and no trapping FP (the core reads neither), so selects and sqrt vectorise; neither
 # changes a rounded result.
 target_compile_options(wxroute_core PRIVATE -ffp-contract=off -fno-math-errno -fno-trapping-math)
-target_compile_definitions(wxroute_core PUBLIC WXROUTE_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(wxroute_core PUBLIC WXROUTE_VERSION="${PROJECT_VERSION}"
+  PRIVATE WXROUTE_BUILT_IN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 target_link_libraries(wxroute_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format absl::time
   PRIVATE Threads::Threads eccodes netCDF::netcdf OpenSSL::Crypto)

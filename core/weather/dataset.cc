@@ -1,0 +1,392 @@
+#include "core/weather/dataset.h"
+
+#include <openssl/evp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <system_error>
+
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "core/weather/grib_reader.h"
+#include "core/weather/netcdf_reader.h"
+#include "nlohmann/json.hpp"
+
+namespace wxroute {
+namespace fs = std::filesystem;
+namespace {
+
+bool IsId(const std::string& s) {
+  if (s.empty() || s.size() > 64) return false;
+  return std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' ||
+           c == '_';
+  });
+}
+
+bool IsHex64(const std::string& s) {
+  return s.size() == 64 && std::all_of(s.begin(), s.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
+}
+
+// A relative path that stays inside its base folder, lexically: no root, no "..", no empty.
+bool StaysInside(const std::string& p) {
+  const fs::path path(p);
+  if (p.empty() || path.is_absolute() || path.has_root_name() || path.has_root_directory()) {
+    return false;
+  }
+  for (const auto& part : path.lexically_normal()) {
+    if (part == "..") return false;
+  }
+  return true;
+}
+
+std::string GetString(const nlohmann::json& j, const char* key, bool required,
+                      std::string_view source, Status* error) {
+  if (!j.contains(key)) {
+    if (required && error->ok()) {
+      *error = InvalidArgument("manifest %s: \"%s\" is missing", std::string(source), key);
+    }
+    return "";
+  }
+  if (!j[key].is_string()) {
+    if (error->ok()) {
+      *error = InvalidArgument("manifest %s: \"%s\" must be a string", std::string(source), key);
+    }
+    return "";
+  }
+  return j[key].get<std::string>();
+}
+
+bool SameGrid(const LatLonGrid& a, const LatLonGrid& b) {
+  auto close = [](double x, double y) {
+    return std::fabs(x - y) <= 1e-9 * std::max(1.0, std::fabs(x));
+  };
+  return a.nlat == b.nlat && a.nlon == b.nlon && close(a.lat0_deg, b.lat0_deg) &&
+         close(a.dlat_deg, b.dlat_deg) &&
+         close(std::remainder(a.lon0_deg - b.lon0_deg, 360.0), 0) && close(a.dlon_deg, b.dlon_deg);
+}
+
+FieldSummary Summarise(const std::string& kind, const GriddedField& f) {
+  FieldSummary s;
+  s.kind = kind;
+  s.grid = f.grid();
+  const auto& t = f.times_hours();
+  s.steps = t.size();
+  s.begin_hours = t.front();
+  s.end_hours = t.back();
+  if (t.size() > 1) {
+    const double step = t[1] - t[0];
+    bool regular = true;
+    for (size_t i = 2; i < t.size(); ++i) regular &= std::fabs((t[i] - t[i - 1]) - step) < 1e-6;
+    s.step_hours = regular ? step : 0.0;
+  }
+  return s;
+}
+
+// Adds `field` (of `kind`, from `path`) to `slot`, merging along time with what is there.
+Status AddField(const std::string& kind, const std::string& path, GriddedField field,
+                std::optional<GriddedField>* slot, std::map<std::string, std::string>* origin) {
+  if (!slot->has_value()) {
+    *slot = std::move(field);
+    (*origin)[kind] = path;
+    return absl::OkStatus();
+  }
+  auto merged = MergeAlongTime(**slot, field);
+  if (!merged.ok()) {
+    return InvalidArgument("%s in \"%s\" cannot be joined with the %s from \"%s\": %s", kind, path,
+                           kind, (*origin)[kind], std::string(merged.status().message()));
+  }
+  *slot = std::move(*merged);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+StatusOr<DatasetManifest> ParseDatasetManifest(std::string_view json_text,
+                                               std::string_view source) {
+  const nlohmann::json j = nlohmann::json::parse(json_text.begin(), json_text.end(), nullptr,
+                                                 /*allow_exceptions=*/false);
+  if (j.is_discarded()) {
+    return InvalidArgument("manifest %s is not valid JSON", std::string(source));
+  }
+  if (!j.is_object()) {
+    return InvalidArgument(
+        "manifest %s must be a JSON object with id, description, licence and "
+        "files",
+        std::string(source));
+  }
+  Status error;
+  DatasetManifest m;
+  m.id = GetString(j, "id", true, source, &error);
+  m.description = GetString(j, "description", true, source, &error);
+  m.licence = GetString(j, "licence", true, source, &error);
+  m.attribution = GetString(j, "attribution", false, source, &error);
+  if (!error.ok()) return error;
+  if (!IsId(m.id)) {
+    return InvalidArgument(
+        "manifest %s: id \"%s\" is not allowed; use 1-64 letters, digits, '-' "
+        "or '_'",
+        std::string(source), m.id);
+  }
+  if (!j.contains("files") || !j["files"].is_array() || j["files"].empty()) {
+    return InvalidArgument("manifest %s: \"files\" must be a non-empty array of {\"path\": ...}",
+                           std::string(source));
+  }
+  for (const auto& f : j["files"]) {
+    if (!f.is_object()) {
+      return InvalidArgument("manifest %s: each entry of \"files\" must be an object with a path",
+                             std::string(source));
+    }
+    DatasetFileEntry e;
+    e.path = GetString(f, "path", true, source, &error);
+    e.sha256 = GetString(f, "sha256", false, source, &error);
+    if (!error.ok()) return error;
+    if (!StaysInside(e.path)) {
+      return InvalidArgument(
+          "manifest %s: file path \"%s\" would leave the manifest's folder; "
+          "paths must be relative, without '..'",
+          std::string(source), e.path);
+    }
+    std::transform(e.sha256.begin(), e.sha256.end(), e.sha256.begin(),
+                   [](char c) { return (c >= 'A' && c <= 'F') ? char(c - 'A' + 'a') : c; });
+    if (!e.sha256.empty() && !IsHex64(e.sha256)) {
+      return InvalidArgument("manifest %s: sha256 of \"%s\" must be 64 hex digits",
+                             std::string(source), e.path);
+    }
+    m.files.push_back(std::move(e));
+  }
+  return m;
+}
+
+StatusOr<std::string> Sha256OfFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrFormat("cannot open \"%s\"", path));
+  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
+  if (ctx == nullptr || EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr) != 1) {
+    EVP_MD_CTX_free(ctx);
+    return absl::InternalError("OpenSSL could not start a SHA-256 digest");
+  }
+  std::vector<char> buf(1 << 20);
+  while (in) {
+    in.read(buf.data(), std::streamsize(buf.size()));
+    if (in.gcount() > 0) EVP_DigestUpdate(ctx, buf.data(), size_t(in.gcount()));
+  }
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int len = 0;
+  EVP_DigestFinal_ex(ctx, digest, &len);
+  EVP_MD_CTX_free(ctx);
+  std::string hex;
+  for (unsigned int i = 0; i < len; ++i) hex += absl::StrFormat("%02x", digest[i]);
+  return hex;
+}
+
+StatusOr<WeatherFileContents> ReadWeatherFile(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    return absl::NotFoundError(absl::StrFormat("weather file \"%s\" does not exist", path));
+  }
+  if (!fs::is_regular_file(path, ec)) {
+    return InvalidArgument("weather file \"%s\" is not a regular file", path);
+  }
+  std::ifstream in(path, std::ios::binary);
+  char magic[8] = {};
+  in.read(magic, sizeof(magic));
+  const auto got = in.gcount();
+  if (got == 0) return InvalidArgument("weather file \"%s\" is empty", path);
+  const std::string head(magic, size_t(got));
+  if (head.rfind("GRIB", 0) == 0) return ReadGribFile(path);
+  if (head.rfind("CDF\x01", 0) == 0 || head.rfind("CDF\x02", 0) == 0 ||
+      head.rfind("CDF\x05", 0) == 0 || head.rfind("\x89HDF", 0) == 0) {
+    return ReadNetcdfFile(path);
+  }
+  return InvalidArgument(
+      "weather file \"%s\" is neither GRIB (starts with \"GRIB\") nor NetCDF "
+      "(\"CDF\" or HDF5); supported: GRIB1, GRIB2, NetCDF-3, NetCDF-4",
+      path);
+}
+
+StatusOr<GriddedField> MergeAlongTime(const GriddedField& a, const GriddedField& b) {
+  if (a.components() != b.components()) {
+    return InvalidArgument("%d components against %d", a.components(), b.components());
+  }
+  if (!SameGrid(a.grid(), b.grid())) return InvalidArgument("the grids differ");
+  std::vector<std::pair<double, std::pair<const GriddedField*, size_t>>> steps;
+  for (size_t t = 0; t < a.times_hours().size(); ++t)
+    steps.push_back({a.times_hours()[t], {&a, t}});
+  for (size_t t = 0; t < b.times_hours().size(); ++t)
+    steps.push_back({b.times_hours()[t], {&b, t}});
+  std::sort(steps.begin(), steps.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  for (size_t i = 1; i < steps.size(); ++i) {
+    if (steps[i].first == steps[i - 1].first) {
+      return InvalidArgument("both hold the time step %.3f h", steps[i].first);
+    }
+  }
+  const LatLonGrid& g = a.grid();
+  const size_t plane = size_t(g.nlat) * g.nlon;
+  std::vector<double> times;
+  std::vector<float> values;
+  values.reserve(steps.size() * a.components() * plane);
+  for (const auto& [t, src] : steps) {
+    times.push_back(t);
+    for (int c = 0; c < a.components(); ++c)
+      for (int r = 0; r < g.nlat; ++r)
+        for (int k = 0; k < g.nlon; ++k) values.push_back(src.first->value(src.second, c, r, k));
+  }
+  return GriddedField::Create(a.name(), g, std::move(times), a.components(), std::move(values));
+}
+
+StatusOr<std::shared_ptr<const Dataset>> Dataset::Load(DatasetManifest manifest,
+                                                       std::vector<std::string> resolved) {
+  auto ds = std::shared_ptr<Dataset>(new Dataset());
+  WeatherFields fields;
+  std::map<std::string, std::string> origin;
+  for (size_t i = 0; i < resolved.size(); ++i) {
+    const std::string& path = resolved[i];
+    auto sha = Sha256OfFile(path);
+    if (!sha.ok()) {
+      return absl::NotFoundError(
+          absl::StrFormat("dataset %s: file \"%s\" (from the manifest) "
+                          "cannot be read",
+                          manifest.id, path));
+    }
+    if (!manifest.files[i].sha256.empty() && manifest.files[i].sha256 != *sha) {
+      return InvalidArgument(
+          "dataset %s: file \"%s\" has SHA-256 %s but the manifest says %s; "
+          "the file changed or the manifest is wrong",
+          manifest.id, path, *sha, manifest.files[i].sha256);
+    }
+    auto contents = ReadWeatherFile(path);
+    if (!contents.ok()) return contents.status();
+    DatasetFile file{path, *sha, contents->format, {}, contents->notes};
+    struct Slot {
+      const char* kind;
+      std::optional<GriddedField>* from;
+      std::optional<GriddedField>* to;
+    };
+    for (const Slot& slot : {Slot{"wind", &contents->fields.wind, &fields.wind},
+                             Slot{"waves", &contents->fields.waves, &fields.waves},
+                             Slot{"currents", &contents->fields.currents, &fields.currents}}) {
+      if (!slot.from->has_value()) continue;
+      file.fields.push_back(slot.kind);
+      if (Status s = AddField(slot.kind, path, std::move(**slot.from), slot.to, &origin); !s.ok()) {
+        return s;
+      }
+    }
+    if (file.fields.empty()) {
+      return InvalidArgument("dataset %s: file \"%s\" holds no wind, waves or currents",
+                             manifest.id, path);
+    }
+    ds->files_.push_back(std::move(file));
+  }
+  if (!fields.wind) {
+    return InvalidArgument(
+        "dataset %s has no wind field (10 m u and v) in any of its %d files; "
+        "wind is required",
+        manifest.id, resolved.size());
+  }
+  auto add_summary = [&](const char* kind, const std::optional<GriddedField>& f) {
+    if (!f) return;
+    ds->summaries_.push_back(Summarise(kind, *f));
+    ds->bytes_ += f->times_hours().size() * size_t(f->components()) * f->grid().nlat *
+                  f->grid().nlon * sizeof(float);
+  };
+  add_summary("wind", fields.wind);
+  add_summary("waves", fields.waves);
+  add_summary("currents", fields.currents);
+  const std::string description = manifest.id + ": " + manifest.description;
+  auto weather = GriddedWeather::Create(description, std::move(fields));
+  if (!weather.ok()) return weather.status();
+  ds->weather_ = std::make_shared<const GriddedWeather>(std::move(*weather));
+  ds->manifest_ = std::move(manifest);
+  return std::shared_ptr<const Dataset>(std::move(ds));
+}
+
+std::vector<FieldSummary> Dataset::Summaries() const { return summaries_; }
+
+StatusOr<std::shared_ptr<const Dataset>> Dataset::FromManifest(const std::string& manifest_path) {
+  std::ifstream in(manifest_path, std::ios::binary);
+  if (!in) {
+    return absl::NotFoundError(
+        absl::StrFormat("dataset manifest \"%s\" cannot be opened", manifest_path));
+  }
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (text.size() > (1u << 20)) {
+    return InvalidArgument("dataset manifest \"%s\" is larger than 1 MiB", manifest_path);
+  }
+  auto manifest = ParseDatasetManifest(text, manifest_path);
+  if (!manifest.ok()) return manifest.status();
+  std::error_code ec;
+  const fs::path base = fs::weakly_canonical(fs::absolute(manifest_path).parent_path(), ec);
+  std::vector<std::string> resolved;
+  for (const DatasetFileEntry& e : manifest->files) {
+    const fs::path full = fs::weakly_canonical(base / e.path, ec);
+    // Links may not lead out of the manifest's folder either.
+    const auto rel = full.lexically_relative(base);
+    if (ec || rel.empty() || *rel.begin() == "..") {
+      return InvalidArgument("manifest %s: file \"%s\" resolves outside the manifest's folder %s",
+                             manifest_path, e.path, base.string());
+    }
+    resolved.push_back(full.string());
+  }
+  return Load(std::move(*manifest), std::move(resolved));
+}
+
+StatusOr<std::shared_ptr<const Dataset>> Dataset::FromFiles(const std::vector<std::string>& paths) {
+  if (paths.empty()) return InvalidArgument("no weather files given");
+  DatasetManifest m;
+  m.id = "files";
+  m.description = absl::StrJoin(paths, ", ");
+  m.licence = "as the files' own terms";
+  for (const std::string& p : paths) m.files.push_back({p, ""});
+  return Load(std::move(m), paths);
+}
+
+StatusOr<std::vector<std::pair<DatasetManifest, std::string>>> ListDatasetManifests(
+    const std::string& data_dir) {
+  std::vector<std::pair<DatasetManifest, std::string>> out;
+  std::error_code ec;
+  const fs::path dir = fs::path(data_dir) / "weather";
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    if (entry.path().extension() != ".json") continue;
+    std::ifstream in(entry.path(), std::ios::binary);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    auto m = ParseDatasetManifest(text, entry.path().string());
+    if (!m.ok()) return m.status();
+    out.push_back({std::move(*m), entry.path().string()});
+  }
+  std::sort(out.begin(), out.end(),
+            [](const auto& a, const auto& b) { return a.first.id < b.first.id; });
+  return out;
+}
+
+StatusOr<std::shared_ptr<const Dataset>> LoadDataset(const std::string& id_or_path,
+                                                     const std::string& data_dir) {
+  if (IsId(id_or_path)) {
+    auto manifests = ListDatasetManifests(data_dir);
+    if (!manifests.ok()) return manifests.status();
+    std::vector<std::string> ids;
+    for (const auto& [m, path] : *manifests) {
+      if (m.id == id_or_path) return Dataset::FromManifest(path);
+      ids.push_back(m.id);
+    }
+    std::error_code ec;
+    if (!fs::exists(id_or_path, ec)) {
+      return absl::NotFoundError(absl::StrFormat(
+          "dataset '%s' is not known; known datasets (in %s/weather): %s", id_or_path, data_dir,
+          ids.empty() ? std::string("none") : absl::StrJoin(ids, ", ")));
+    }
+  }
+  if (id_or_path.size() > 5 && id_or_path.substr(id_or_path.size() - 5) == ".json") {
+    return Dataset::FromManifest(id_or_path);
+  }
+  std::vector<std::string> paths = absl::StrSplit(id_or_path, ',', absl::SkipEmpty());
+  return Dataset::FromFiles(paths);
+}
+
+}  // namespace wxroute

@@ -1,0 +1,108 @@
+// Weather datasets: one or more files (wind, waves and currents may come from separate files
+// with their own grids and steps) described by a small JSON manifest:
+//
+//   {
+//     "id": "tahiti-2000-07",
+//     "description": "ERA-Interim wind and waves around Tahiti, July 2000",
+//     "licence": "...", "attribution": "...",
+//     "files": [ {"path": "erainterim_wind_2000-07_tahiti.nc", "sha256": "9f2c..."}, ... ]
+//   }
+//
+// File paths are relative to the manifest's folder and may not leave it (no absolute paths, no
+// "..", no links out). A "sha256" given in the manifest is checked; every file's SHA-256 is kept
+// for provenance either way. Formats are sniffed from the first bytes (GRIB, NetCDF classic,
+// NetCDF-4/HDF5), never from the file name. Datasets are immutable after loading and safe to
+// share between threads.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/common/status.h"
+#include "core/weather/gridded_weather.h"
+#include "core/weather/weather_fields.h"
+
+namespace wxroute {
+
+struct DatasetFileEntry {
+  std::string path;    // as written in the manifest
+  std::string sha256;  // lower-case hex, or empty when the manifest gives none
+};
+
+struct DatasetManifest {
+  std::string id;
+  std::string description;
+  std::string licence;
+  std::string attribution;
+  std::vector<DatasetFileEntry> files;
+};
+
+// Parses and validates a manifest's JSON text (`source` names it in messages): id made of
+// letters, digits, '-', '_' (1-64 characters), at least one file, relative paths inside the
+// manifest's folder, sha256 of 64 hex digits when present. Pure; used by the fuzz target.
+StatusOr<DatasetManifest> ParseDatasetManifest(std::string_view json_text, std::string_view source);
+
+// What one loaded file contributed.
+struct DatasetFile {
+  std::string path;  // resolved
+  std::string sha256;
+  std::string format;
+  std::vector<std::string> fields;  // "wind", "waves", "currents"
+  std::vector<std::string> notes;
+};
+
+// A summary of one field for listings.
+struct FieldSummary {
+  std::string kind;  // "wind", "waves", "currents"
+  LatLonGrid grid;
+  size_t steps = 0;
+  double begin_hours = 0, end_hours = 0;
+  double step_hours = 0;  // 0 when there is one step or the steps are irregular
+};
+
+class Dataset {
+ public:
+  // Loads the manifest at `manifest_path` and every file it lists.
+  static StatusOr<std::shared_ptr<const Dataset>> FromManifest(const std::string& manifest_path);
+  // A dataset of files given directly (id "files:<first file name>").
+  static StatusOr<std::shared_ptr<const Dataset>> FromFiles(const std::vector<std::string>& paths);
+
+  const DatasetManifest& manifest() const { return manifest_; }
+  const std::vector<DatasetFile>& files() const { return files_; }
+  std::vector<FieldSummary> Summaries() const;
+  std::shared_ptr<const GriddedWeather> weather() const { return weather_; }
+  // Approximate bytes held by the fields.
+  size_t MemoryBytes() const { return bytes_; }
+
+ private:
+  static StatusOr<std::shared_ptr<const Dataset>> Load(DatasetManifest manifest,
+                                                       std::vector<std::string> resolved_paths);
+  DatasetManifest manifest_;
+  std::vector<DatasetFile> files_;
+  std::vector<FieldSummary> summaries_;
+  std::shared_ptr<const GriddedWeather> weather_;
+  size_t bytes_ = 0;
+};
+
+// The manifests in <data_dir>/weather/*.json, by id (not loaded).
+StatusOr<std::vector<std::pair<DatasetManifest, std::string>>> ListDatasetManifests(
+    const std::string& data_dir);
+
+// An id names <data_dir>/weather/<id>.json (unknown ids are NotFound listing the known ones); a
+// path ending in .json is a manifest; anything else is one or more weather files separated by
+// commas.
+StatusOr<std::shared_ptr<const Dataset>> LoadDataset(const std::string& id_or_path,
+                                                     const std::string& data_dir);
+
+// Reads one weather file of any supported format (sniffed from its first bytes).
+StatusOr<WeatherFileContents> ReadWeatherFile(const std::string& path);
+
+// SHA-256 of a file, lower-case hex.
+StatusOr<std::string> Sha256OfFile(const std::string& path);
+
+// Joins two fields of the same kind, grid and components along time (steps must not repeat).
+StatusOr<GriddedField> MergeAlongTime(const GriddedField& a, const GriddedField& b);
+
+}  // namespace wxroute
