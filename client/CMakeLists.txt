@@ -3,6 +3,9 @@ add_library(wxroute_cli STATIC
   cli_common.cc
   route_command.cc
   gci_command.cc
+  polar_command.cc
+  svg.cc
+  weather_command.cc
   route_output.cc)
 target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(wxroute_cli PUBLIC wxroute::core nlohmann_json::nlohmann_json CLI11::CLI11)

@@ -11,6 +11,8 @@ namespace wxroute::cli {
 
 struct RouteArgs;
 struct GciArgs;
+struct PolarArgs;
+struct WeatherArgs;
 
 // Registers `route`; the returned state is filled in by CLI11 and read by RunRoute.
 std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app);
@@ -18,5 +20,15 @@ int RunRoute(const RouteArgs& args);
 
 std::shared_ptr<GciArgs> AddGciCommand(CLI::App& app);
 int RunGci(const GciArgs& args);
+
+// `polar lint`, `polar show` and `polars`.
+std::shared_ptr<PolarArgs> AddPolarCommands(CLI::App& app);
+bool PolarCommandParsed(const PolarArgs& args);
+int RunPolar(const PolarArgs& args);
+
+// `datasets` and `weather synth`.
+std::shared_ptr<WeatherArgs> AddWeatherCommands(CLI::App& app);
+bool WeatherCommandParsed(const WeatherArgs& args);
+int RunWeather(const WeatherArgs& args);
 
 }  // namespace wxroute::cli

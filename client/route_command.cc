@@ -4,9 +4,11 @@
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/route_output.h"
+#include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
-#include "core/polar/polar_io.h"
+#include "core/polar/polar_catalog.h"
 #include "core/router/router.h"
+#include "core/weather/dataset.h"
 #include "core/weather/weather_spec.h"
 
 namespace wxroute::cli {
@@ -14,7 +16,8 @@ namespace wxroute::cli {
 struct RouteArgs {
   CLI::App* command = nullptr;
   bool local = false;
-  std::string from, to, depart, polar, weather = "synthetic:seed=1";
+  std::string from, to, depart, polar = "boeck-v2", weather = "synthetic:seed=1";
+  std::string data_dir;
   double dn_nm = 10;
   double perf = 1.0;
   std::optional<double> half_width_nm;
@@ -42,11 +45,15 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--perf", a->perf, "Performance scale P applied to the polar (> 0)")
       ->capture_default_str();
-  c->add_option("--polar", a->polar, "Polar file (grid CSV family or Expedition)")->required();
-  c->add_option("--weather", a->weather,
-                "uniform:tws=KN,twd=DEG[,hs=M][,cu=KN,cv=KN] or synthetic:seed=N[,step=H]"
-                "[,res=DEG][,days=D]")
+  c->add_option("--polar", a->polar,
+                "Polar id (see `wxroute polars`) or file (grid CSV family or Expedition)")
       ->capture_default_str();
+  c->add_option("--weather", a->weather,
+                "Dataset id (see `wxroute datasets`), a manifest (.json), weather files "
+                "(GRIB or NetCDF, comma-separated), uniform:tws=KN,twd=DEG[,hs=M][,cu=KN,cv=KN] "
+                "or synthetic:seed=N[,step=H][,res=DEG][,days=D]")
+      ->capture_default_str();
+  c->add_option("--data-dir", a->data_dir, "Data directory (default: the built-in one)");
   c->add_option("--half-width", a->half_width_nm,
                 "Half-width of the grid across the track in nm (default: as wide as the "
                 "route is long)");
@@ -91,17 +98,26 @@ int RunRoute(const RouteArgs& a) {
   if (!ladder.ok()) return ReportError(cmd, ladder.status());
   request.ladder_ratios = *ladder;
 
-  auto polar = ReadPolarFile(a.polar);
+  const std::string data_dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
+  auto polar = LoadPolar(a.polar, data_dir);
   if (!polar.ok()) return ReportError(cmd, polar.status());
   Router router;
   auto region = router.Region(request);
   if (!region.ok()) return ReportError(cmd, region.status());
-  auto weather = MakeWeatherFromSpec(a.weather, *region, request.departure_hours);
-  if (!weather.ok()) return ReportError(cmd, weather.status());
+  std::shared_ptr<const WeatherSource> weather;
+  if (IsGeneratedWeatherSpec(a.weather)) {
+    auto generated = MakeWeatherFromSpec(a.weather, *region, request.departure_hours);
+    if (!generated.ok()) return ReportError(cmd, generated.status());
+    weather = *generated;
+  } else {
+    auto dataset = LoadDataset(a.weather, data_dir);
+    if (!dataset.ok()) return ReportError(cmd, dataset.status());
+    weather = (*dataset)->weather();
+  }
 
-  auto result = router.Solve(request, *polar, **weather);
+  auto result = router.Solve(request, *polar, *weather);
   if (!result.ok()) return ReportError(cmd, result.status());
-  const RouteContext context{polar->name(), (*weather)->Describe(), a.perf};
+  const RouteContext context{polar->name(), weather->Describe(), a.perf};
   if (a.format == "json") {
     std::cout << RouteResultToJson(*result, context).dump(2) << "\n";
   } else {

@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", WXROUTE_VERSION);
   auto route = AddRouteCommand(app);
   auto gci = AddGciCommand(app);
+  auto polar = AddPolarCommands(app);
+  auto weather = AddWeatherCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -27,6 +29,8 @@ int main(int argc, char** argv) {
   try {
     if (app.got_subcommand("route")) return RunRoute(*route);
     if (app.got_subcommand("gci")) return RunGci(*gci);
+    if (PolarCommandParsed(*polar)) return RunPolar(*polar);
+    if (WeatherCommandParsed(*weather)) return RunWeather(*weather);
   } catch (const std::exception& e) {
     std::cerr << "wxroute: internal error: " << e.what() << "\n";
     return kExitInternal;

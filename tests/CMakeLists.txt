@@ -10,6 +10,8 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     WXROUTE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     WXROUTE_CLI_PATH="${PROJECT_BINARY_DIR}/client/wxroute")
-  add_dependencies(${test_name} wxroute)  # cli_test runs the binary
+  if(test_name STREQUAL "cli_test")
+    add_dependencies(${test_name} wxroute)  # it runs the binary
+  endif()
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endforeach()

@@ -54,6 +54,10 @@ StatusOr<std::map<std::string, double>> ParseParams(std::string_view params,
 
 }  // namespace
 
+bool IsGeneratedWeatherSpec(std::string_view spec) {
+  return spec.rfind("uniform:", 0) == 0 || spec.rfind("synthetic:", 0) == 0 || spec == "synthetic";
+}
+
 StatusOr<std::shared_ptr<const WeatherSource>> MakeWeatherFromSpec(std::string_view spec,
                                                                    const BoundingBox& region,
                                                                    double departure_hours) {

@@ -22,4 +22,7 @@ StatusOr<std::shared_ptr<const WeatherSource>> MakeWeatherFromSpec(std::string_v
                                                                    const BoundingBox& region,
                                                                    double departure_hours);
 
+// True for the `uniform:` and `synthetic:` forms; anything else names a dataset.
+bool IsGeneratedWeatherSpec(std::string_view spec);
+
 }  // namespace wxroute
