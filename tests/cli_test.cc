@@ -22,8 +22,8 @@ struct CliRun {
 CliRun Wxroute(const std::string& args) {
   // One file per call and process: CTest runs the test cases in parallel.
   static int calls = 0;
-  const std::string err_path = testing::TempDir() + "/wxroute_stderr_" +
-                               std::to_string(getpid()) + "_" + std::to_string(++calls) + ".txt";
+  const std::string err_path = testing::TempDir() + "/wxroute_stderr_" + std::to_string(getpid()) +
+                               "_" + std::to_string(++calls) + ".txt";
   const std::string cmd = std::string(WXROUTE_CLI_PATH) + " " + args + " 2>" + err_path;
   CliRun r;
   FILE* p = popen(cmd.c_str(), "r");
@@ -157,8 +157,81 @@ TEST(Cli, GciReproducesTheNasaExample) {
   EXPECT_EQ(Wxroute("gci --h 4,2,1 --values 1,2,3").exit_code, 2);
 }
 
+TEST(Cli, PolarLintShowAndList) {
+  const std::string good = std::string(WXROUTE_DATA_DIR) + "/polars/first40-orgi.csv";
+  const CliRun ok = Wxroute("polar lint " + good);
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_THAT(ok.out, testing::HasSubstr("ok (grid ';', 8 TWA x 7 TWS)"));
+  const std::string bad = testing::TempDir() + "/bad_polar.csv";
+  std::ofstream(bad) << "TWA\\TWS;6;8\n40;1;2\n30;x;3;4\n";
+  const CliRun lint = Wxroute("polar lint " + bad);
+  EXPECT_EQ(lint.exit_code, 2);
+  EXPECT_THAT(lint.out, testing::HasSubstr(bad + ":3:1: TWA \"30\" is not greater"));
+  EXPECT_THAT(lint.out, testing::HasSubstr(bad + ":3:4: boat speed \"x\" is not a number"));
+  EXPECT_THAT(lint.out, testing::HasSubstr(bad + ":3:8:"));  // one cell too many
+  const std::string svg = testing::TempDir() + "/tongiaki.svg";
+  const CliRun show = Wxroute("polar show tongiaki --svg " + svg);
+  ASSERT_EQ(show.exit_code, 0) << show.err;
+  EXPECT_THAT(show.out, testing::HasSubstr("8.53"));  // TWA 60, TWS 20 of the table
+  std::ifstream in(svg);
+  const std::string text((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_THAT(text, testing::HasSubstr("<svg"));
+  EXPECT_THAT(text, testing::HasSubstr("TWS 20.0 kn"));
+  const CliRun list = Wxroute("polars");
+  EXPECT_EQ(list.exit_code, 0);
+  for (const char* id : {"boeck-v2", "tongiaki", "first40-orgi", "first40-farr"}) {
+    EXPECT_THAT(list.out, testing::HasSubstr(id));
+  }
+  EXPECT_EQ(Wxroute("polar show catamaran").exit_code, 2);
+}
+
+TEST(Cli, DatasetsAndRoutesOnRealWeather) {
+  const CliRun list = Wxroute("datasets");
+  ASSERT_EQ(list.exit_code, 0) << list.err;
+  EXPECT_THAT(list.out, testing::HasSubstr("tahiti-2000-07"));
+  EXPECT_THAT(list.out,
+              testing::HasSubstr("56 steps 2000-07-01T00:00Z to 2000-07-14T18:00Z every 6 h"));
+  EXPECT_THAT(list.out, testing::HasSubstr("gfs-2023-06-01"));
+  const CliRun route = Wxroute(
+      "route --from -17.53,-149.83 --to -9.80,-139.03 --depart 2000-07-01T00:00Z "
+      "--weather tahiti-2000-07 --dn 20 --format json");
+  ASSERT_EQ(route.exit_code, 0) << route.err;
+  const auto j = nlohmann::json::parse(route.out);
+  EXPECT_TRUE(j["reachable"].get<bool>());
+  EXPECT_THAT(j["weather"].get<std::string>(), testing::HasSubstr("tahiti-2000-07"));
+  const CliRun unknown = Wxroute(kRoute + " --weather atlantis-1999");
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_THAT(unknown.err, testing::HasSubstr("not known"));
+}
+
+TEST(Cli, WeatherSynthWritesAFileTheReaderLoads) {
+  const std::string out = testing::TempDir() + "/synth_cli.nc";
+  const CliRun synth = Wxroute(
+      "weather synth --region -20,-175,-10,-160 --from 1985-01-01T00:00Z "
+      "--to 1985-01-02T00:00Z --step 3h --seed 4 -o " +
+      out);
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  const CliRun ds = Wxroute("datasets " + out);
+  ASSERT_EQ(ds.exit_code, 0) << ds.err;
+  EXPECT_THAT(ds.out,
+              testing::HasSubstr("9 steps 1985-01-01T00:00Z to 1985-01-02T00:00Z every 3 h"));
+  EXPECT_THAT(ds.out, testing::HasSubstr("currents"));
+  EXPECT_EQ(Wxroute("weather synth --region -20,-175,-10 --from 1985-01-01T00:00Z --to "
+                    "1985-01-02T00:00Z -o " +
+                    out)
+                .exit_code,
+            2);
+  EXPECT_EQ(Wxroute("weather synth --region -20,-175,-10,-160 --from 1985-01-01T00:00Z --to "
+                    "1985-01-02T00:00Z --step 3 -o " +
+                    out)
+                .exit_code,
+            2);
+}
+
 TEST(Cli, HelpOnEveryCommand) {
-  for (const char* args : {"--help", "route --help", "gci --help"}) {
+  for (const char* args :
+       {"--help", "route --help", "gci --help", "polar lint --help", "polar show --help",
+        "polars --help", "datasets --help", "weather synth --help"}) {
     const CliRun r = Wxroute(args);
     EXPECT_EQ(r.exit_code, 0) << args;
     EXPECT_THAT(r.out, testing::HasSubstr("Usage")) << args;
