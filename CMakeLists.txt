@@ -18,6 +18,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(WXROUTE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 option(WXROUTE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(WXROUTE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(WXROUTE_FUZZ "Build the libFuzzer targets (clang; everything built with ASan/UBSan)" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast
                     -Wcast-align -Wunused -Woverloaded-virtual
@@ -34,6 +35,15 @@ find_package(eccodes CONFIG REQUIRED)
 find_package(netCDF CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)
 
+if(WXROUTE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "WXROUTE_FUZZ needs clang++ (libFuzzer): configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++, as `make fuzz` does")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(core)
 add_subdirectory(client)
 
@@ -41,6 +51,9 @@ if(WXROUTE_BUILD_TESTS)
   enable_testing()
   find_package(GTest CONFIG REQUIRED)
   add_subdirectory(tests)
+endif()
+if(WXROUTE_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(WXROUTE_BUILD_BENCH)
   find_package(benchmark CONFIG REQUIRED)

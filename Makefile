@@ -5,7 +5,9 @@ PRESET ?= $(if $(CI),ci,release)
 BUILD_DIR := build/$(PRESET)
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
-.PHONY: all setup configure build test demo bench format clean
+FUZZ_SECONDS ?= 30
+
+.PHONY: all setup configure build test demo bench fuzz format clean
 
 all: build
 
@@ -27,6 +29,17 @@ demo: build
 
 bench: build
 	@bash bench/run_benchmarks.sh $(BUILD_DIR)
+
+# libFuzzer: the polar parser and the manifest loader, FUZZ_SECONDS each, seeded with the real files.
+fuzz: setup
+	@cmake -S . -B build/fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ \
+	  -DWXROUTE_FUZZ=ON -DWXROUTE_BUILD_TESTS=OFF -DWXROUTE_BUILD_BENCH=OFF >/dev/null
+	@cmake --build build/fuzz -j $(JOBS) --target polar_parser_fuzzer manifest_fuzzer
+	@mkdir -p build/fuzz/corpus/polar build/fuzz/corpus/manifest
+	@cp -f data/polars/*.csv tests/data/polars/* build/fuzz/corpus/polar/ 2>/dev/null || true
+	@cp -f data/weather/*.json build/fuzz/corpus/manifest/
+	build/fuzz/tests/fuzz/polar_parser_fuzzer -max_total_time=$(FUZZ_SECONDS) -max_len=4096 build/fuzz/corpus/polar
+	build/fuzz/tests/fuzz/manifest_fuzzer -max_total_time=$(FUZZ_SECONDS) -max_len=4096 build/fuzz/corpus/manifest
 
 format:
 	@git ls-files '*.h' '*.cc' | xargs clang-format -i

@@ -11,8 +11,8 @@ PACKAGES=(
   # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF),
   # provenance hashes, coastlines (GSHHG c/l/i)
   libeccodes-dev libeccodes-tools libnetcdf-dev netcdf-bin libssl-dev gmt-gshhg-low
-  # tests and benchmarks
-  libgtest-dev libgmock-dev libbenchmark-dev
+  # tests, benchmarks, and `make fuzz` (clang's libFuzzer)
+  libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
 )
 
 missing=()

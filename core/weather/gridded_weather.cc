@@ -56,8 +56,8 @@ StatusOr<GriddedWeather> GriddedWeather::Create(std::string description, Gridded
           if (std::isnan(hs)) {
             s = co = std::nanf("");
           } else if (!std::isnan(dir)) {
-            s = static_cast<float>(std::sin(DegToRad(dir)));
-            co = static_cast<float>(std::cos(DegToRad(dir)));
+            s = static_cast<float>(std::sin(DegToRad(double(dir))));
+            co = static_cast<float>(std::cos(DegToRad(double(dir))));
           }
           packed[(t * 3 + 0) * plane + cell] = hs;
           packed[(t * 3 + 1) * plane + cell] = s;

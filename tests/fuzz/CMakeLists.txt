@@ -1,0 +1,6 @@
+# libFuzzer targets (clang only), built by `make fuzz` in build/fuzz and run for a fixed time.
+foreach(target polar_parser_fuzzer manifest_fuzzer)
+  add_executable(${target} ${target}.cc)
+  target_link_libraries(${target} PRIVATE wxroute::core)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+endforeach()
