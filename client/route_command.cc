@@ -18,6 +18,8 @@ struct RouteArgs {
   bool local = false;
   std::string from, to, depart, polar = "boeck-v2", weather = "synthetic:seed=1";
   std::string data_dir;
+  std::string land = "i";
+  double max_snap_nm = 10;
   double dn_nm = 10;
   double perf = 1.0;
   std::optional<double> half_width_nm;
@@ -54,6 +56,12 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
                 "or synthetic:seed=N[,step=H][,res=DEG][,days=D]")
       ->capture_default_str();
   c->add_option("--data-dir", a->data_dir, "Data directory (default: the built-in one)");
+  c->add_option("--land", a->land,
+                "Land avoidance with GSHHG coastlines: c, l, i (default), h, f, or off")
+      ->capture_default_str();
+  c->add_option("--max-snap", a->max_snap_nm,
+                "A start or finish on land moves to the nearest sea within this many nm")
+      ->capture_default_str();
   c->add_option("--half-width", a->half_width_nm,
                 "Half-width of the grid across the track in nm (default: as wide as the "
                 "route is long)");
@@ -94,6 +102,14 @@ int RunRoute(const RouteArgs& a) {
   request.solve.threads = a.threads;
   request.error_bars = !a.no_error_bars;
   request.max_arcs = a.max_arcs;
+  request.max_snap_nm = a.max_snap_nm;
+  if (a.land == "off" || a.land == "none") {
+    request.land.reset();
+  } else {
+    auto resolution = ParseCoastResolution(a.land);
+    if (!resolution.ok()) return ReportError(cmd, resolution.status());
+    request.land = *resolution;
+  }
   auto ladder = ParseNumberList(a.ladder, "--ladder");
   if (!ladder.ok()) return ReportError(cmd, ladder.status());
   request.ladder_ratios = *ladder;

@@ -83,6 +83,25 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
       {"waypoints", waypoints},
       {"stats", StatsToJson(s.stats)},
       {"totalMs", r.total_ms}};
+  if (r.land) {
+    auto moved = [](const std::optional<MovedPoint>& m) {
+      if (!m) return nlohmann::json();
+      return nlohmann::json{{"fromLat", m->from.lat_deg},
+                            {"fromLon", m->from.lon_deg},
+                            {"toLat", m->to.lat_deg},
+                            {"toLon", m->to.lon_deg},
+                            {"distanceNm", m->distance_nm}};
+    };
+    out["land"] = {{"resolution", CoastResolutionLetter(r.land->resolution)},
+                   {"startMoved", moved(r.land->start_moved)},
+                   {"finishMoved", moved(r.land->finish_moved)},
+                   {"landNodes", r.land->land_nodes},
+                   {"blockedArcs", r.land->blocked_arcs},
+                   {"maskMs", r.land->mask_ms},
+                   {"gridLandMs", r.land->grid_land_ms}};
+  } else {
+    out["land"] = nullptr;
+  }
   if (r.error_bar) {
     nlohmann::json bar = GciToJson(r.error_bar->gci);
     bar["halfWidthHours"] = Num(r.error_bar->half_width_hours);
@@ -124,8 +143,8 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
   if (!s.reachable) {
     out += absl::StrFormat(
         "No route     the finish cannot be reached on the %.1f nm grid: %d arcs without speed, "
-        "%d without weather data\n",
-        s.dn_nm, s.stats.infeasible.no_speed, s.stats.infeasible.no_data);
+        "%d without weather data, %d across land\n",
+        s.dn_nm, s.stats.infeasible.no_speed, s.stats.infeasible.no_data, s.stats.infeasible.land);
   } else {
     const double half = r.error_bar ? r.error_bar->half_width_hours : std::nan("");
     out += absl::StrFormat("ETA          %s\n", FormatUtcHours(s.departure_hours + s.voyage_hours));
@@ -153,6 +172,23 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
       out += absl::StrFormat("             observed order %.2f%s, extrapolated %s\n", g.order,
                              g.order_plausible ? "" : " (implausible)", Hours(g.extrapolated));
     }
+  }
+  if (r.land) {
+    out += absl::StrFormat(
+        "Land         avoided (GSHHG %s): %d nodes on land dropped, %d arcs "
+        "across land refused\n",
+        CoastResolutionName(r.land->resolution), r.land->land_nodes, r.land->blocked_arcs);
+    for (const auto& [what, m] :
+         {std::pair{"start", &r.land->start_moved}, std::pair{"finish", &r.land->finish_moved}}) {
+      if (!*m) continue;
+      out += absl::StrFormat(
+          "             the %s (%.4f, %.4f) is on land: moved %.2f nm to the "
+          "sea at (%.4f, %.4f)\n",
+          what, (*m)->from.lat_deg, (*m)->from.lon_deg, (*m)->distance_nm, (*m)->to.lat_deg,
+          (*m)->to.lon_deg);
+    }
+  } else {
+    out += "Land         not checked (--land off)\n";
   }
   out += absl::StrFormat("Polar        %s at P = %.2f\n", c.polar_name, c.performance_scale);
   out += absl::StrFormat("Weather      %s\n", c.weather);

@@ -20,12 +20,15 @@ constexpr double k1985 = 131496.0;  // 1985-01-01T00:00Z in epoch hours
 
 Polar Boeck() { return *ReadPolarFile(std::string(WXROUTE_DATA_DIR) + "/polars/boeck-v2.csv"); }
 
+// The paper's case without land avoidance (its coordinates are on the islands themselves);
+// LandIsAvoided below turns it on.
 RouteRequest UpoluMoorea(double dn) {
   RouteRequest r;
   r.start = kUpolu;
   r.finish = kMoorea;
   r.departure_hours = k1985;
   r.dn_nm = dn;
+  r.land.reset();
   return r;
 }
 
@@ -118,6 +121,33 @@ TEST(Router, BadLaddersAndBudgetsFailBeforeAnySolve) {
   EXPECT_THAT(over.status().message(), testing::HasSubstr("smallest d_n that fits"));
   r = UpoluMoorea(-1);
   EXPECT_EQ(router.Solve(r, polar, wind).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(Router, LandIsAvoidedAndEndsOnLandAreMovedToTheSea) {
+  Router router;
+  auto weather = Synthetic(true);
+  RouteRequest r = UpoluMoorea(10);
+  r.land = CoastResolution::kIntermediate;
+  auto result = router.Solve(r, Boeck(), *weather);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_TRUE(result->land.has_value());
+  // The paper's Upolu and Moorea points lie on the islands at GSHHG i.
+  ASSERT_TRUE(result->land->start_moved.has_value());
+  ASSERT_TRUE(result->land->finish_moved.has_value());
+  EXPECT_GT(result->land->start_moved->distance_nm, 0.1);
+  EXPECT_LT(result->land->start_moved->distance_nm, 10);
+  EXPECT_LT(result->land->finish_moved->distance_nm, 10);
+  const auto& w = result->route.waypoints;
+  ASSERT_TRUE(result->route.reachable);
+  EXPECT_EQ(w.front().position.lat_deg, result->land->start_moved->to.lat_deg);
+  EXPECT_EQ(w.back().position.lon_deg, result->land->finish_moved->to.lon_deg);
+  EXPECT_GT(result->route.stats.infeasible.land, 0);
+  EXPECT_GT(result->land->blocked_arcs, 0);
+  // With no room to move, a start on land is refused.
+  r.max_snap_nm = 0;
+  auto refused = router.Solve(r, Boeck(), *weather);
+  EXPECT_FALSE(refused.ok());
+  EXPECT_THAT(refused.status().message(), testing::HasSubstr("is on land"));
 }
 
 TEST(Convergence, DifferencesShrinkAsTheGridIsHalved) {

@@ -8,6 +8,12 @@
 namespace wxroute {
 namespace {
 
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
 std::string GridKey(const GridSpec& s) {
   return absl::StrFormat("%.17g,%.17g,%.17g,%.17g,%.17g,%s,%d", s.start.lat_deg, s.start.lon_deg,
                          s.finish.lat_deg, s.finish.lon_deg, s.dn_nm,
@@ -25,36 +31,100 @@ GridSpec SpecFor(const RouteRequest& r, double dn_nm) {
   return s;
 }
 
+// Moves a point on land to the nearest sea within the limit; nullopt when it is at sea.
+StatusOr<std::optional<MovedPoint>> SnapToSea(const LandMask& mask, const LatLon& p, double max_nm,
+                                              const char* what) {
+  if (!mask.IsLand(p)) return std::optional<MovedPoint>();
+  auto sea = mask.NearestSea(p, max_nm);
+  if (!sea.ok()) {
+    return absl::Status(
+        sea.status().code(),
+        absl::StrFormat("the %s (%.4f, %.4f) is on land at %s resolution: %s", what, p.lat_deg,
+                        p.lon_deg, CoastResolutionName(mask.coastline().resolution()),
+                        std::string(sea.status().message())));
+  }
+  return std::optional<MovedPoint>(MovedPoint{p, *sea, HaversineNm(p, *sea)});
+}
+
 }  // namespace
 
-Router::Router(size_t grid_cache_capacity) : capacity_(std::max<size_t>(1, grid_cache_capacity)) {}
+template <typename T>
+std::shared_ptr<const T> Router::Cache<T>::Get(const std::string& key) {
+  auto it = index_.find(key);
+  if (it == index_.end()) return nullptr;
+  lru_.splice(lru_.begin(), lru_, it->second);
+  return it->second->second;
+}
+
+template <typename T>
+void Router::Cache<T>::Put(const std::string& key, std::shared_ptr<const T> value) {
+  if (index_.count(key)) return;
+  lru_.emplace_front(key, std::move(value));
+  index_[key] = lru_.begin();
+  while (lru_.size() > capacity_) {
+    index_.erase(lru_.back().first);
+    lru_.pop_back();
+  }
+}
+
+Router::Router(size_t grid_cache_capacity)
+    : grids_(std::max<size_t>(1, grid_cache_capacity)),
+      masks_(8),
+      grid_lands_(std::max<size_t>(1, grid_cache_capacity)) {}
 
 size_t Router::cached_grids() const {
   std::lock_guard lock(mu_);
-  return lru_.size();
+  return grids_.size();
 }
 
 StatusOr<std::shared_ptr<const RouteGrid>> Router::Grid(const GridSpec& spec) {
   const std::string key = GridKey(spec);
   {
     std::lock_guard lock(mu_);
-    if (auto it = index_.find(key); it != index_.end()) {
-      lru_.splice(lru_.begin(), lru_, it->second);
-      return it->second->second;
-    }
+    if (auto g = grids_.Get(key)) return g;
   }
   // Built outside the lock; two threads may build the same grid once each, which is harmless.
   auto grid = RouteGrid::Build(spec);
   if (!grid.ok()) return grid.status();
   std::lock_guard lock(mu_);
-  if (auto it = index_.find(key); it != index_.end()) return it->second->second;
-  lru_.emplace_front(key, *grid);
-  index_[key] = lru_.begin();
-  while (lru_.size() > capacity_) {
-    index_.erase(lru_.back().first);
-    lru_.pop_back();
-  }
+  grids_.Put(key, *grid);
   return *grid;
+}
+
+StatusOr<std::shared_ptr<const LandMask>> Router::Mask(CoastResolution resolution,
+                                                       const BoundingBox& region,
+                                                       double* build_ms) {
+  const std::string key = absl::StrFormat(
+      "%s,%.6f,%.6f,%.6f,%.6f", CoastResolutionLetter(resolution), region.lat_min_deg,
+      region.lat_max_deg, region.lon_min_deg, region.lon_max_deg);
+  {
+    std::lock_guard lock(mu_);
+    if (auto m = masks_.Get(key)) return m;
+  }
+  const auto t0 = Clock::now();
+  auto mask = LandMask::Build(resolution, region);
+  if (!mask.ok()) return mask.status();
+  *build_ms = MsSince(t0);
+  std::lock_guard lock(mu_);
+  masks_.Put(key, *mask);
+  return *mask;
+}
+
+StatusOr<std::shared_ptr<const GridLand>> Router::LandFor(const std::string& grid_key,
+                                                          const RouteGrid& grid,
+                                                          const LandMask& mask, double* build_ms) {
+  const std::string key = absl::StrFormat("%s|%p", grid_key, static_cast<const void*>(&mask));
+  {
+    std::lock_guard lock(mu_);
+    if (auto l = grid_lands_.Get(key)) return l;
+  }
+  const auto t0 = Clock::now();
+  auto land = GridLand::Build(grid, mask);
+  if (!land.ok()) return land.status();
+  *build_ms += MsSince(t0);
+  std::lock_guard lock(mu_);
+  grid_lands_.Put(key, *land);
+  return *land;
 }
 
 StatusOr<std::vector<double>> Router::LadderFor(const RouteRequest& request) {
@@ -106,24 +176,66 @@ StatusOr<BoundingBox> Router::Region(const RouteRequest& request) {
   return box;
 }
 
-StatusOr<RouteResult> Router::Solve(const RouteRequest& request, const Polar& polar,
+StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& polar,
                                     const WeatherSource& weather, const CancelToken* cancel) {
-  const auto started = std::chrono::steady_clock::now();
+  const auto started = Clock::now();
+  RouteRequest request = original;
+  RouteResult result;
   auto ladder = LadderFor(request);
   if (!ladder.ok()) return ladder.status();
+
+  // Land: one raster over the region of every grid (with a margin that also covers grids whose
+  // ends moved off the land), then the start and finish moved to the sea if they are on land.
+  std::shared_ptr<const LandMask> mask;
+  if (request.land) {
+    if (!std::isfinite(request.max_snap_nm) || request.max_snap_nm < 0 ||
+        request.max_snap_nm > 50) {
+      return InvalidArgument("max snap distance %g nm is not allowed; use 0 to 50 nm",
+                             request.max_snap_nm);
+    }
+    auto region = Region(request);
+    if (!region.ok()) return region.status();
+    LandReport report;
+    report.resolution = *request.land;
+    auto m = Mask(*request.land, *region, &report.mask_ms);
+    if (!m.ok()) return m.status();
+    mask = *m;
+    auto s = SnapToSea(*mask, request.start, request.max_snap_nm, "start");
+    if (!s.ok()) return s.status();
+    auto f = SnapToSea(*mask, request.finish, request.max_snap_nm, "finish");
+    if (!f.ok()) return f.status();
+    report.start_moved = *s;
+    report.finish_moved = *f;
+    if (*s) request.start = (*s)->to;
+    if (*f) request.finish = (*f)->to;
+    result.land = report;
+  }
+
   // Build (or fetch) every grid first so that a budget error comes before any solving.
   std::vector<std::shared_ptr<const RouteGrid>> grids;
+  std::vector<std::shared_ptr<const GridLand>> lands;
   for (double dn : *ladder) {
-    auto grid = Grid(SpecFor(request, dn));
+    const GridSpec spec = SpecFor(request, dn);
+    auto grid = Grid(spec);
     if (!grid.ok()) return grid.status();
     grids.push_back(*grid);
+    if (mask) {
+      auto land = LandFor(GridKey(spec), **grid, *mask, &result.land->grid_land_ms);
+      if (!land.ok()) return land.status();
+      lands.push_back(*land);
+    } else {
+      lands.push_back(nullptr);
+    }
   }
-  RouteResult result;
+  if (result.land) {
+    result.land->land_nodes = lands[0]->land_node_count();
+    result.land->blocked_arcs = lands[0]->blocked_arc_count();
+  }
   SolverScratch scratch;
   std::vector<GridRun> runs;
   for (size_t g = 0; g < grids.size(); ++g) {
     auto solution = SolveOnGrid(*grids[g], polar, weather, request.departure_hours, request.solve,
-                                cancel, &scratch);
+                                cancel, &scratch, lands[g].get());
     if (!solution.ok()) return solution.status();
     runs.push_back({(*ladder)[g], solution->reachable, solution->voyage_hours, solution->stats});
     if (g == 0) result.route = std::move(*solution);
@@ -138,8 +250,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& request, const Polar& po
     bar.half_width_hours = gci->HalfWidth();
     result.error_bar = std::move(bar);
   }
-  result.total_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();
+  result.total_ms = MsSince(started);
   return result;
 }
 

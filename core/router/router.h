@@ -20,6 +20,8 @@
 #include "core/common/status.h"
 #include "core/gci/gci.h"
 #include "core/grid/route_grid.h"
+#include "core/land/grid_land.h"
+#include "core/land/land_mask.h"
 #include "core/polar/polar.h"
 #include "core/solver/cancel.h"
 #include "core/solver/earliest_arrival.h"
@@ -38,6 +40,17 @@ struct RouteRequest {
   // Coarser grids of the ladder as multiples of dn_nm: strictly increasing, the first > 1.
   std::vector<double> ladder_ratios = {1.5, 2.0};
   int64_t max_arcs = kDefaultMaxArcs;  // per grid
+  // Land avoidance with GSHHG coastlines of this resolution; nullopt turns it off.
+  std::optional<CoastResolution> land = CoastResolution::kIntermediate;
+  // A start or finish on land is moved to the nearest sea point within this distance.
+  double max_snap_nm = 10.0;
+};
+
+// A start or finish that was on land and has been moved to the sea.
+struct MovedPoint {
+  LatLon from;
+  LatLon to;
+  double distance_nm = 0;
 };
 
 struct GridRun {
@@ -53,9 +66,20 @@ struct ErrorBar {
   double half_width_hours = 0;  // gci_fine * V1 (NaN when no error bar can be given)
 };
 
+struct LandReport {
+  CoastResolution resolution = CoastResolution::kIntermediate;
+  std::optional<MovedPoint> start_moved;
+  std::optional<MovedPoint> finish_moved;
+  int64_t land_nodes = 0;    // on the fine grid
+  int64_t blocked_arcs = 0;  // on the fine grid
+  double mask_ms = 0;        // building the land raster (0 when it came from the cache)
+  double grid_land_ms = 0;   // flagging the grids' nodes and arcs (0 when cached)
+};
+
 struct RouteResult {
   RouteSolution route;  // on the fine grid
   std::optional<ErrorBar> error_bar;
+  std::optional<LandReport> land;  // when land avoidance was on
   double total_ms = 0;
 };
 
@@ -80,10 +104,31 @@ class Router {
   size_t cached_grids() const;
 
  private:
-  size_t capacity_;
+  // A small LRU cache of immutable values by key.
+  template <typename T>
+  class Cache {
+   public:
+    explicit Cache(size_t capacity) : capacity_(capacity) {}
+    std::shared_ptr<const T> Get(const std::string& key);
+    void Put(const std::string& key, std::shared_ptr<const T> value);
+    size_t size() const { return lru_.size(); }
+
+   private:
+    size_t capacity_;
+    std::list<std::pair<std::string, std::shared_ptr<const T>>> lru_;
+    std::map<std::string, typename decltype(lru_)::iterator> index_;
+  };
+
+  StatusOr<std::shared_ptr<const LandMask>> Mask(CoastResolution resolution,
+                                                 const BoundingBox& region, double* build_ms);
+  StatusOr<std::shared_ptr<const GridLand>> LandFor(const std::string& grid_key,
+                                                    const RouteGrid& grid, const LandMask& mask,
+                                                    double* build_ms);
+
   mutable std::mutex mu_;
-  std::list<std::pair<std::string, std::shared_ptr<const RouteGrid>>> lru_;
-  std::map<std::string, decltype(lru_)::iterator> index_;
+  Cache<RouteGrid> grids_;
+  Cache<LandMask> masks_;
+  Cache<GridLand> grid_lands_;
 };
 
 }  // namespace wxroute

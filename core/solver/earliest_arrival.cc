@@ -21,7 +21,32 @@ struct Counters {
   int64_t arcs = 0;
   int64_t no_speed = 0;
   int64_t no_data = 0;
+  int64_t land = 0;
 };
+
+// Relaxes the arcs from one node whose row has arcs that cross land: the kernel fills
+// (tmp_f, tmp_pred) and only the arcs that stay at sea are merged into (f_out, pred_out).
+// Returns the no-speed count of the sea arcs; blocked arcs are counted as land.
+int64_t RelaxMasked(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                    const double* bearing, const double* sin_b, const double* cos_b,
+                    const uint8_t* blocked, int m, double* f_out, int64_t* pred_out, double* tmp_f,
+                    int64_t* tmp_pred, int64_t* land) {
+  std::fill(tmp_f, tmp_f + m, kInf);
+  int64_t no_speed =
+      RelaxArcs(node, f_i, i, distance_nm, bearing, sin_b, cos_b, m, tmp_f, tmp_pred);
+  for (int j = 0; j < m; ++j) {
+    if (blocked[j]) {
+      ++*land;
+      no_speed -= tmp_f[j] < kInf ? 0 : 1;
+      continue;
+    }
+    if (tmp_f[j] < f_out[j]) {
+      f_out[j] = tmp_f[j];
+      pred_out[j] = i;
+    }
+  }
+  return no_speed;
+}
 
 // Samples the weather at a node and time and prepares the node's arc cost; false = no data.
 class NodeCostMaker {
@@ -50,26 +75,44 @@ class NodeCostMaker {
 
 // Relaxes the arcs from nodes [i_begin, i_end) of rank k into (f_out, pred_out). Counts go to a
 // local first: threads' counters share cache lines, and per-node updates would bounce them.
-void RelaxRange(const RouteGrid& grid, const NodeCostMaker& maker, const double* earliest_k, int k,
-                int i_begin, int i_end, double* f_out, int64_t* pred_out, Counters* counters) {
+void RelaxRange(const RouteGrid& grid, const GridLand* land, const NodeCostMaker& maker,
+                const double* earliest_k, int k, int i_begin, int i_end, double* f_out,
+                int64_t* pred_out, double* tmp_f, int64_t* tmp_pred, Counters* counters) {
   const int m = grid.nodes_per_rank();
   NodeCost node;
   Counters local;
   for (int i = i_begin; i < i_end; ++i) {
     const double f_i = earliest_k[i];
-    if (!(f_i < kInf)) continue;
+    if (!(f_i < kInf)) continue;  // unreached, or on land (DropLandNodes)
     local.arcs += m;
     if (!maker.Make(grid.node(k, i), f_i, grid.north_offset_deg(k, i), &node)) {
       local.no_data += m;
       continue;
     }
-    local.no_speed +=
-        RelaxArcs(node, f_i, i, grid.arc_distance_nm(i), grid.arc_frame_bearing_deg(i),
-                  grid.arc_frame_bearing_sin(i), grid.arc_frame_bearing_cos(i), m, f_out, pred_out);
+    const uint8_t* blocked = land ? land->BlockedArcs(k, i) : nullptr;
+    if (blocked) {
+      local.no_speed +=
+          RelaxMasked(node, f_i, i, grid.arc_distance_nm(i), grid.arc_frame_bearing_deg(i),
+                      grid.arc_frame_bearing_sin(i), grid.arc_frame_bearing_cos(i), blocked, m,
+                      f_out, pred_out, tmp_f, tmp_pred, &local.land);
+    } else {
+      local.no_speed += RelaxArcs(node, f_i, i, grid.arc_distance_nm(i),
+                                  grid.arc_frame_bearing_deg(i), grid.arc_frame_bearing_sin(i),
+                                  grid.arc_frame_bearing_cos(i), m, f_out, pred_out);
+    }
   }
   counters->arcs += local.arcs;
   counters->no_speed += local.no_speed;
   counters->no_data += local.no_data;
+  counters->land += local.land;
+}
+
+// Nodes on land keep no label: nothing may leave from them or be read back through them.
+void DropLandNodes(const GridLand* land, int k, int m, double* f_k) {
+  if (!land) return;
+  for (int j = 0; j < m; ++j) {
+    if (land->NodeOnLand(k, j)) f_k[j] = kInf;
+  }
 }
 
 // Fills in the sailing and the conditions of a waypoint for the leg from it along (row, col)
@@ -116,7 +159,7 @@ void DescribeFinish(const NodeCostMaker& maker, Waypoint* w) {
 StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
                                     const WeatherSource& weather, double departure_hours,
                                     const SolveOptions& options, const CancelToken* cancel,
-                                    SolverScratch* scratch) {
+                                    SolverScratch* scratch, const GridLand* land) {
   const auto started = std::chrono::steady_clock::now();
   if (!std::isfinite(options.performance_scale) || options.performance_scale <= 0) {
     return InvalidArgument(
@@ -139,6 +182,11 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
         FormatUtcHours(coverage.end_hours)));
   }
 
+  if (land && (land->ranks() != grid.ranks() || land->nodes_per_rank() != grid.nodes_per_rank())) {
+    return InvalidArgument("the land flags were built for a %d x %d grid, not this %d x %d one",
+                           land->ranks(), land->nodes_per_rank(), grid.ranks(),
+                           grid.nodes_per_rank());
+  }
   SolverScratch local_scratch;
   SolverScratch& buf = scratch ? *scratch : local_scratch;
   const int n = grid.ranks();
@@ -147,6 +195,8 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   const int threads = std::min(options.threads, m);
   buf.earliest.assign(size_t(n) * m, kInf);
   buf.pred.assign(size_t(n) * m, kFromStart);
+  buf.masked_f.resize(size_t(threads) * m);
+  buf.masked_pred.resize(size_t(threads) * m);
   const NodeCostMaker maker(polar, weather, options);
 
   RouteSolution result;
@@ -179,8 +229,10 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
         cancelled = true;
         break;
       }
-      RelaxRange(grid, maker, &buf.earliest[size_t(k) * m], k, 0, m,
-                 &buf.earliest[size_t(k + 1) * m], &buf.pred[size_t(k + 1) * m], &total);
+      RelaxRange(grid, land, maker, &buf.earliest[size_t(k) * m], k, 0, m,
+                 &buf.earliest[size_t(k + 1) * m], &buf.pred[size_t(k + 1) * m],
+                 buf.masked_f.data(), buf.masked_pred.data(), &total);
+      DropLandNodes(land, k + 1, m, &buf.earliest[size_t(k + 1) * m]);
     }
   } else if (n > 1) {
     buf.thread_f.assign(size_t(threads) * m, kInf);
@@ -202,6 +254,7 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
           tf[j] = kInf;
         }
       }
+      DropLandNodes(land, k + 1, m, f_next);
       ++k;
       stop = k + 1 >= n || (cancel && cancel->IsCancelled());
       if (k + 1 < n && stop) cancelled = true;
@@ -210,8 +263,9 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
     auto work = [&](int t) {
       const int begin = int(int64_t{t} * m / threads), end = int(int64_t{t + 1} * m / threads);
       while (!stop) {
-        RelaxRange(grid, maker, &buf.earliest[size_t(k) * m], k, begin, end,
-                   &buf.thread_f[size_t(t) * m], &buf.thread_pred[size_t(t) * m], &counters[t]);
+        RelaxRange(grid, land, maker, &buf.earliest[size_t(k) * m], k, begin, end,
+                   &buf.thread_f[size_t(t) * m], &buf.thread_pred[size_t(t) * m],
+                   &buf.masked_f[size_t(t) * m], &buf.masked_pred[size_t(t) * m], &counters[t]);
         sync.ArriveAndWait();
       }
     };
@@ -227,6 +281,7 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
       total.arcs += c.arcs;
       total.no_speed += c.no_speed;
       total.no_data += c.no_data;
+      total.land += c.land;
     }
   }
   if (cancelled) return absl::CancelledError("the solve was cancelled");
@@ -240,6 +295,10 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
     for (int i = 0; i < m; ++i) {
       if (!(last[i] < kInf)) continue;
       ++total.arcs;
+      if (land && land->BlockedToFinish(i)) {
+        ++total.land;
+        continue;
+      }
       if (!maker.Make(grid.node(n - 1, i), last[i], grid.north_offset_deg(n - 1, i), &node)) {
         ++total.no_data;
         continue;
@@ -261,6 +320,7 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   result.stats.arcs_evaluated = total.arcs;
   result.stats.infeasible.no_speed = total.no_speed;
   result.stats.infeasible.no_data = total.no_data;
+  result.stats.infeasible.land = total.land;
   result.reachable = best_i >= 0;
   result.voyage_hours = result.reachable ? best_finish - departure_hours : kInf;
   if (result.reachable) {

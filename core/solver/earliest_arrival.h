@@ -8,6 +8,7 @@
 #include "core/common/status.h"
 #include "core/geodesy/great_circle.h"
 #include "core/grid/route_grid.h"
+#include "core/land/grid_land.h"
 #include "core/polar/polar.h"
 #include "core/solver/cancel.h"
 #include "core/weather/weather.h"
@@ -25,7 +26,7 @@ struct SolveOptions {
 struct InfeasibleCounts {
   int64_t no_speed = 0;  // no positive speed over ground towards the next node
   int64_t no_data = 0;   // no weather at the departure node and time
-  int64_t land = 0;      // (land avoidance arrives with GSHHG)
+  int64_t land = 0;      // the arc crosses land (only with a GridLand)
 };
 
 struct SolveStats {
@@ -71,15 +72,21 @@ struct SolverScratch {
   std::vector<int64_t> pred;     // n x m predecessor node index in the previous rank
   std::vector<double> thread_f;  // per thread m labels for the rank being filled
   std::vector<int64_t> thread_pred;
+  std::vector<double> masked_f;  // per thread m labels for arcs near land
+  std::vector<int64_t> masked_pred;
 };
 
-// Solves one departure on one grid. Errors: InvalidArgument (P <= 0 or not finite, threads out
-// of range, departure outside the wind's time coverage), Cancelled. "No route" is a successful
-// result with reachable == false and the reasons counted in stats.infeasible.
-// Thread safety: the grid, polar and weather are shared read-only; scratch must not be shared.
+// Solves one departure on one grid. With `land` (built for this grid), nodes on land are
+// dropped and arcs that cross land are infeasible (reason `land`). Errors: InvalidArgument
+// (P <= 0 or not finite, threads out of range, a GridLand of another grid), OutOfRange
+// (departure outside the wind's time coverage), Cancelled. "No route" is a successful result
+// with reachable == false and the reasons counted in stats.infeasible.
+// Thread safety: the grid, land, polar and weather are shared read-only; scratch must not be
+// shared.
 StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
                                     const WeatherSource& weather, double departure_hours,
                                     const SolveOptions& options, const CancelToken* cancel,
-                                    SolverScratch* scratch = nullptr);
+                                    SolverScratch* scratch = nullptr,
+                                    const GridLand* land = nullptr);
 
 }  // namespace wxroute
