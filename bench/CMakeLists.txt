@@ -7,3 +7,10 @@ target_compile_definitions(arc_kernel_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_
 add_executable(route_bench route_bench.cc)
 target_link_libraries(route_bench PRIVATE wxroute::core)
 target_compile_definitions(route_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+add_executable(data_bench data_bench.cc)
+target_link_libraries(data_bench PRIVATE wxroute::core)
+target_compile_definitions(data_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+add_executable(land_bench land_bench.cc)
+target_link_libraries(land_bench PRIVATE wxroute::core)
