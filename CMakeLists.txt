@@ -34,6 +34,13 @@ find_package(Threads REQUIRED)
 find_package(eccodes CONFIG REQUIRED)
 find_package(netCDF CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)
+# The server and the CLI's gRPC client.
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 if(WXROUTE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -45,6 +52,8 @@ if(WXROUTE_FUZZ)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(proto)
+add_subdirectory(server)
 add_subdirectory(client)
 
 if(WXROUTE_BUILD_TESTS)

@@ -11,6 +11,10 @@ PACKAGES=(
   # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF),
   # provenance hashes, coastlines (GSHHG c/l/i)
   libeccodes-dev libeccodes-tools libnetcdf-dev netcdf-bin libssl-dev gmt-gshhg-low
+  # the server: gRPC (CMake's find_package(gRPC) also needs protobuf-compiler-grpc), protobuf,
+  # REST (cpp-httplib), logging, the SQLite run log
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libcpp-httplib-dev
+  libspdlog-dev libsqlite3-dev
   # tests, benchmarks, and `make fuzz` (clang's libFuzzer)
   libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
 )

@@ -1,0 +1,11 @@
+# wxroute-server: gRPC and REST adapters over the core, caches, worker pool, SQLite run log.
+# Every server/*.cc but main.cc goes into wxroute_server_lib, which the tests link too.
+file(GLOB WXROUTE_SERVER_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
+list(REMOVE_ITEM WXROUTE_SERVER_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/main.cc")
+if(WXROUTE_SERVER_SOURCES)
+  add_library(wxroute_server_lib STATIC ${WXROUTE_SERVER_SOURCES})
+  target_include_directories(wxroute_server_lib PUBLIC "${PROJECT_SOURCE_DIR}")
+  target_link_libraries(wxroute_server_lib
+    PUBLIC wxroute::core SQLite::SQLite3 spdlog::spdlog nlohmann_json::nlohmann_json
+           Threads::Threads)
+endif()
