@@ -211,14 +211,22 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   {
     NodeCost node;
     total.arcs += m;
-    if (maker.Make(grid.start(), departure_hours, grid.start_north_offset_deg(), &node)) {
-      total.no_speed +=
-          RelaxArcs(node, departure_hours, kFromStart, grid.arc_distance_nm(centre),
-                    grid.arc_frame_bearing_deg(centre), grid.arc_frame_bearing_sin(centre),
-                    grid.arc_frame_bearing_cos(centre), m, buf.earliest.data(), buf.pred.data());
-    } else {
+    const uint8_t* blocked = land ? land->BlockedFromStart() : nullptr;
+    const double* d = grid.arc_distance_nm(centre);
+    const double* b = grid.arc_frame_bearing_deg(centre);
+    const double* sb = grid.arc_frame_bearing_sin(centre);
+    const double* cb = grid.arc_frame_bearing_cos(centre);
+    if (!maker.Make(grid.start(), departure_hours, grid.start_north_offset_deg(), &node)) {
       total.no_data += m;
+    } else if (blocked) {
+      total.no_speed += RelaxMasked(node, departure_hours, kFromStart, d, b, sb, cb, blocked, m,
+                                    buf.earliest.data(), buf.pred.data(), buf.masked_f.data(),
+                                    buf.masked_pred.data(), &total.land);
+    } else {
+      total.no_speed += RelaxArcs(node, departure_hours, kFromStart, d, b, sb, cb, m,
+                                  buf.earliest.data(), buf.pred.data());
     }
+    DropLandNodes(land, 0, m, buf.earliest.data());
   }
 
   // Rank k -> rank k+1.
