@@ -9,3 +9,7 @@ echo
 "$build/bench/arc_kernel_bench" --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 echo
 "$build/bench/route_bench"
+echo
+"$build/bench/data_bench"
+echo
+"$build/bench/land_bench"
