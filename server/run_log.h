@@ -1,0 +1,142 @@
+// The run log of wxroute-server: every request (successes, failures and rejections) is one row
+// of a SQLite database, written before the response is acknowledged.
+//
+// Durability: WAL journal with synchronous=FULL, so a row whose Insert returned OK is on disk and
+// survives a process crash, a restart or a power cut.
+// Concurrency: one sqlite3 connection per RunLog, every call serialised by a mutex, so all methods
+// are safe to call from any thread. Several processes may open the same file (busy_timeout 5 s).
+// Schema: PRAGMA user_version holds the schema version (kSchemaVersion = 2); Open creates a fresh
+// database by applying every migration from 0 and migrates older files forward in one transaction.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/common/status.h"
+
+struct sqlite3;
+struct sqlite3_stmt;
+
+namespace wxroute::server {
+
+// One request as the server saw it. Times are Unix epoch milliseconds, 0 = did not happen.
+struct RunRecord {
+  std::string id;         // Insert assigns 32 lower-case hex chars (std::random_device) when empty
+  std::string method;     // e.g. "SolveRoute", "PutPolar", "GET /v1/runs"
+  std::string transport;  // "grpc" or "http"
+  int64_t received_unix_ms = 0;
+  int64_t started_unix_ms = 0;   // 0 for a rejection: it never started
+  int64_t finished_unix_ms = 0;  // 0 if it never finished
+  std::string peer;              // e.g. "ipv4:127.0.0.1:53522"
+  // The request as JSON. Insert stores at most kMaxStoredRequestJsonBytes bytes (cut at a UTF-8
+  // character boundary); when it cuts, request_json_truncated is true and request_json_bytes keeps
+  // the original size. Insert sets both fields; the values passed in are ignored.
+  std::string request_json;
+  bool request_json_truncated = false;
+  int64_t request_json_bytes = 0;  // size of the request JSON as received, in bytes
+  std::string status_code;         // gRPC code name: "OK", "INVALID_ARGUMENT", "NOT_FOUND", ...
+  std::string status_message;
+  std::string route_key;  // "START_LAT,START_LON>FINISH_LAT,FINISH_LON" (3 decimals), "" if none
+  // NaN is stored as NULL (SQLite has no NaN) and reads back as nullopt.
+  std::optional<double> voyage_hours;
+  std::optional<double> gci_fine;
+  std::optional<double> half_width_hours;
+  std::string convergence;  // "monotone", ... or ""
+  int grids = 0;
+  int64_t arcs = 0;
+  double solve_ms = 0;  // wall time of the solve in milliseconds; must not be NaN
+  std::string dataset_id;
+  std::string dataset_sha256;  // sha256s of the dataset's files joined with ','
+  std::string polar_id;
+  std::string polar_sha256;
+  std::string server_version;
+
+  friend bool operator==(const RunRecord&, const RunRecord&) = default;
+};
+
+// Builds a route_key: "%.3f,%.3f>%.3f,%.3f" of the start and finish (degrees), never "-0.000".
+std::string MakeRouteKey(double start_lat, double start_lon, double finish_lat, double finish_lon);
+
+// A filter and page request for RunLog::List. Unset filters match everything.
+struct RunQuery {
+  std::optional<int64_t> received_from_unix_ms;  // inclusive, epoch ms
+  std::optional<int64_t> received_to_unix_ms;    // inclusive, epoch ms
+  std::optional<std::string> route_key;          // exact match
+  std::optional<std::string> status_code;        // exact match
+  std::optional<std::string> method;             // exact match
+  int page_size = 50;                            // 1..1000
+  // Opaque, from RunPage::next_page_token of a previous List with the same filters; "" = first
+  // page. A malformed token, or one issued for other filters, is InvalidArgument.
+  std::string page_token;
+};
+
+struct RunPage {
+  std::vector<RunRecord> runs;  // newest first: received_unix_ms descending, then id descending
+  std::string next_page_token;  // "" on the last page
+};
+
+class RunLog {
+ public:
+  static constexpr int kSchemaVersion = 2;
+  static constexpr int64_t kMaxStoredRequestJsonBytes = int64_t{1} << 20;  // 1 MiB
+  static constexpr int kMaxPageSize = 1000;
+
+  // Opens the database file at `path`, creating it (and its schema) if absent. Sets WAL,
+  // synchronous=FULL and a 5 s busy_timeout, and migrates an older schema forward in one
+  // transaction. Errors: InvalidArgument for an empty path or a directory; NotFound when the
+  // parent directory does not exist; FailedPrecondition for a file with a newer schema version
+  // than kSchemaVersion (naming both), a SQLite file that is not a run log, or not a database;
+  // other SQLite failures carry the SQLite message. A refused file is not modified.
+  static StatusOr<std::unique_ptr<RunLog>> Open(const std::string& path);
+
+  ~RunLog();
+  RunLog(const RunLog&) = delete;
+  RunLog& operator=(const RunLog&) = delete;
+
+  // Appends `record` durably (on disk when it returns OK) and returns its id, assigning a random
+  // one if record.id is empty. AlreadyExists if the id is taken; InvalidArgument for an id longer
+  // than 128 bytes or a NaN solve_ms. Thread-safe.
+  StatusOr<std::string> Insert(RunRecord record);
+
+  // The run with this id; NotFound naming the id if there is none. Thread-safe.
+  StatusOr<RunRecord> Get(const std::string& id) const;
+
+  // One page of runs matching `query`, newest first, with keyset paging (pages stay consistent
+  // while rows are inserted: no duplicates, no gaps among rows older than the first page).
+  // InvalidArgument for page_size outside 1..1000, a reversed time range or a bad page_token.
+  // Thread-safe.
+  StatusOr<RunPage> List(const RunQuery& query) const;
+
+  // The number of runs stored. Thread-safe.
+  StatusOr<int64_t> Count() const;
+
+  // The schema version of the open database (kSchemaVersion once Open succeeded).
+  int schema_version() const { return schema_version_; }
+
+  // The path given to Open.
+  const std::string& path() const { return path_; }
+
+ private:
+  RunLog(std::string path, sqlite3* db);
+  Status Prepare(const char* sql, sqlite3_stmt** stmt) const;
+  Status Error(const std::string& what) const;  // needs mutex_ held (reads sqlite3_errmsg)
+  std::string NewId();                          // needs mutex_ held
+
+  std::string path_;
+  int schema_version_ = 0;
+  mutable std::mutex mutex_;
+  sqlite3* db_ = nullptr;
+  sqlite3_stmt* insert_stmt_ = nullptr;
+  sqlite3_stmt* get_stmt_ = nullptr;
+  sqlite3_stmt* count_stmt_ = nullptr;
+  mutable std::map<unsigned, sqlite3_stmt*> list_stmts_;  // by filter mask
+  std::random_device random_;
+};
+
+}  // namespace wxroute::server
