@@ -2,10 +2,11 @@
 # Every server/*.cc but main.cc goes into wxroute_server_lib, which the tests link too.
 file(GLOB WXROUTE_SERVER_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
 list(REMOVE_ITEM WXROUTE_SERVER_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/main.cc")
-if(WXROUTE_SERVER_SOURCES)
-  add_library(wxroute_server_lib STATIC ${WXROUTE_SERVER_SOURCES})
-  target_include_directories(wxroute_server_lib PUBLIC "${PROJECT_SOURCE_DIR}")
-  target_link_libraries(wxroute_server_lib
-    PUBLIC wxroute::core SQLite::SQLite3 spdlog::spdlog nlohmann_json::nlohmann_json
-           Threads::Threads)
-endif()
+add_library(wxroute_server_lib STATIC ${WXROUTE_SERVER_SOURCES})
+target_include_directories(wxroute_server_lib PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(wxroute_server_lib
+  PUBLIC wxroute::core wxroute_proto gRPC::grpc++ gRPC::grpc++_reflection SQLite::SQLite3
+         spdlog::spdlog nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
+
+add_executable(wxroute-server main.cc)
+target_link_libraries(wxroute-server PRIVATE wxroute_server_lib CLI11::CLI11)

@@ -18,6 +18,11 @@ class CancelToken {
   void SetDeadline(std::chrono::steady_clock::time_point deadline) {
     deadline_ns_.store(deadline.time_since_epoch().count(), std::memory_order_relaxed);
   }
+  // True when a deadline was set and has passed (as opposed to an explicit Cancel()).
+  bool DeadlinePassed() const {
+    const auto d = deadline_ns_.load(std::memory_order_relaxed);
+    return d != 0 && std::chrono::steady_clock::now().time_since_epoch().count() >= d;
+  }
   bool IsCancelled() const {
     if (cancelled_.load(std::memory_order_relaxed)) return true;
     const auto d = deadline_ns_.load(std::memory_order_relaxed);

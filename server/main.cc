@@ -1,0 +1,81 @@
+// wxroute-server: configuration from a JSON file plus flags, then serve until SIGTERM/SIGINT.
+#include <signal.h>
+#include <spdlog/spdlog.h>
+
+#include <iostream>
+
+#include "CLI/CLI.hpp"
+#include "server/wxroute_server.h"
+
+int main(int argc, char** argv) {
+  using wxroute::server::ServerConfig;
+  CLI::App app{"wxroute-server: marine weather routing over gRPC and REST", "wxroute-server"};
+  app.set_version_flag("--version", WXROUTE_VERSION);
+  std::string config_file;
+  ServerConfig flags;
+  app.add_option("--config", config_file, "JSON configuration file (flags override it)");
+  auto* grpc = app.add_option("--grpc-listen", flags.grpc_listen, "gRPC HOST:PORT (port 0: any)")
+                   ->capture_default_str();
+  auto* http = app.add_option("--http-listen", flags.http_listen, "REST HOST:PORT (port 0: any)")
+                   ->capture_default_str();
+  auto* db = app.add_option("--db", flags.db_path, "SQLite run log")->capture_default_str();
+  auto* data = app.add_option("--data-dir", flags.data_dir, "Data directory (default built-in)");
+  auto* workers =
+      app.add_option("--workers", flags.workers, "Solver threads (1-64)")->capture_default_str();
+  auto* queue = app.add_option("--queue", flags.queue_capacity, "Queued requests (0-10000)")
+                    ->capture_default_str();
+  auto* token = app.add_option("--token", flags.bearer_token,
+                               "Require \"authorization: Bearer TOKEN\" on every call");
+  auto* drain = app.add_option("--drain-ms", flags.drain_ms, "Drain bound on shutdown, ms")
+                    ->capture_default_str();
+  std::string port_file;
+  app.add_option("--port-file", port_file,
+                 "Write \"GRPC_PORT HTTP_PORT\" here once listening (for scripts and tests)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return e.get_exit_code() == 0 ? rc : 2;
+  }
+  ServerConfig config;
+  if (!config_file.empty()) {
+    if (auto s = wxroute::server::LoadServerConfigFile(config_file, &config); !s.ok()) {
+      std::cerr << "wxroute-server: " << s.message() << "\n";
+      return 2;
+    }
+  }
+  // Flags given on the command line override the file.
+  if (grpc->count()) config.grpc_listen = flags.grpc_listen;
+  if (http->count()) config.http_listen = flags.http_listen;
+  if (db->count()) config.db_path = flags.db_path;
+  if (data->count()) config.data_dir = flags.data_dir;
+  if (workers->count()) config.workers = flags.workers;
+  if (queue->count()) config.queue_capacity = flags.queue_capacity;
+  if (token->count()) config.bearer_token = flags.bearer_token;
+  if (drain->count()) config.drain_ms = flags.drain_ms;
+
+  // Signals are taken by a dedicated thread (sigwait), not by a handler.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto server = wxroute::server::WxrouteServer::Start(config);
+  if (!server.ok()) {
+    std::cerr << "wxroute-server: " << server.status().message() << "\n";
+    return server.status().code() == absl::StatusCode::kInvalidArgument ? 2 : 1;
+  }
+  if (!port_file.empty()) {
+    FILE* f = std::fopen(port_file.c_str(), "w");
+    if (f) {
+      std::fprintf(f, "%d %d\n", (*server)->grpc_port(), (*server)->http_port());
+      std::fclose(f);
+    }
+  }
+  int sig = 0;
+  sigwait(&signals, &sig);
+  spdlog::info("signal {} received", sig);
+  (*server)->Shutdown();
+  return 0;
+}

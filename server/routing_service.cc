@@ -1,0 +1,355 @@
+#include "server/routing_service.h"
+
+#include <cmath>
+
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/weather/weather_spec.h"
+#include "google/protobuf/util/time_util.h"
+
+namespace wxroute::server {
+namespace {
+
+using google::protobuf::Timestamp;
+using google::protobuf::util::TimeUtil;
+
+constexpr double kSecondsPerHour = 3600.0;
+
+Timestamp ToTimestamp(double epoch_hours) {
+  return TimeUtil::MillisecondsToTimestamp(std::llround(epoch_hours * kSecondsPerHour * 1000.0));
+}
+
+double ToEpochHours(const Timestamp& t) {
+  return double(TimeUtil::TimestampToMilliseconds(t)) / (kSecondsPerHour * 1000.0);
+}
+
+absl::Status FieldError(const std::string& field, const absl::Status& s) {
+  return absl::Status(s.code(), absl::StrFormat("%s: %s", field, std::string(s.message())));
+}
+
+template <typename Setter>
+void SetIfFinite(double v, Setter set) {
+  if (std::isfinite(v)) set(v);
+}
+
+void StatsToProto(const SolveStats& s, v1::SolveStats* out) {
+  out->set_ranks(s.ranks);
+  out->set_nodes_per_rank(s.nodes_per_rank);
+  out->set_arcs_in_grid(s.arcs_in_grid);
+  out->set_arcs_evaluated(s.arcs_evaluated);
+  out->mutable_infeasible_arcs()->set_no_speed(s.infeasible.no_speed);
+  out->mutable_infeasible_arcs()->set_no_data(s.infeasible.no_data);
+  out->mutable_infeasible_arcs()->set_land(s.infeasible.land);
+  out->set_solve_ms(s.solve_ms);
+}
+
+void MovedToProto(const MovedPoint& m, v1::MovedPoint* out) {
+  out->mutable_from()->set_lat(m.from.lat_deg);
+  out->mutable_from()->set_lon(m.from.lon_deg);
+  out->mutable_to()->set_lat(m.to.lat_deg);
+  out->mutable_to()->set_lon(m.to.lon_deg);
+  out->set_distance_nm(m.distance_nm);
+}
+
+absl::Status ValidatePositionField(const char* field, bool present, const v1::LatLon& p) {
+  if (!present) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s is required: {\"lat\": -90..90, \"lon\": -180..360}", field));
+  }
+  if (!std::isfinite(p.lat()) || p.lat() < -90 || p.lat() > 90) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s.lat = %g is out of range; allowed: -90 to 90 degrees", field, p.lat()));
+  }
+  if (!std::isfinite(p.lon()) || p.lon() < -180 || p.lon() > 360) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "%s.lon = %g is out of range; allowed: -180 to 360 degrees", field, p.lon()));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+RoutingService::RoutingService(DataCache* cache, ServiceLimits limits)
+    : cache_(cache), limits_(limits) {}
+
+std::string RoutingService::RouteKey(const v1::SolveRouteRequest& r) {
+  return absl::StrFormat("%.3f,%.3f>%.3f,%.3f", r.start().lat(), r.start().lon(), r.finish().lat(),
+                         r.finish().lon());
+}
+
+absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const CancelToken* cancel,
+                                        v1::SolveRouteResponse* out, RunRecord* record) {
+  if (absl::Status s = ValidatePositionField("start", in.has_start(), in.start()); !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = ValidatePositionField("finish", in.has_finish(), in.finish()); !s.ok()) {
+    return s;
+  }
+  record->route_key = RouteKey(in);
+  if (!in.has_departure()) {
+    return absl::InvalidArgumentError(
+        "departure is required: an RFC 3339 UTC time such as \"2000-07-01T00:00:00Z\"");
+  }
+  RouteRequest request;
+  request.start = {in.start().lat(), in.start().lon()};
+  request.finish = {in.finish().lat(), in.finish().lon()};
+  request.departure_hours = ToEpochHours(in.departure());
+  request.dn_nm = in.dn_nm() == 0 ? 10.0 : in.dn_nm();
+  if (!std::isfinite(request.dn_nm) || request.dn_nm <= 0) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "dn_nm = %g is not allowed; the grid spacing must be > 0 nm (default 10)", in.dn_nm()));
+  }
+  const double scale = in.performance_scale() == 0 ? 1.0 : in.performance_scale();
+  if (!std::isfinite(scale) || scale <= 0 || scale > 10) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "performance_scale = %g is not allowed; use a number above 0 and at most 10 (default 1)",
+        in.performance_scale()));
+  }
+  request.solve.performance_scale = scale;
+  request.solve.threads = 1;  // the server runs solves side by side on its workers
+  request.max_arcs = limits_.max_arcs_per_grid;
+  request.error_bars = !in.error_bars().disabled();
+  if (in.error_bars().ladder_ratios_size() > 0) {
+    request.ladder_ratios.assign(in.error_bars().ladder_ratios().begin(),
+                                 in.error_bars().ladder_ratios().end());
+  }
+  const v1::RouteOptions& o = in.options();
+  if (o.half_width_nm() < 0 || !std::isfinite(o.half_width_nm())) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "options.half_width_nm = %g is not allowed; use a distance > 0 nm, or 0 for the default",
+        o.half_width_nm()));
+  }
+  if (o.half_width_nm() > 0) request.half_width_nm = o.half_width_nm();
+  request.solve.time_interpolation = o.time_interpolation() == v1::TIME_INTERPOLATION_NEAREST
+                                         ? TimeInterpolation::kNearest
+                                         : TimeInterpolation::kLinear;
+  request.solve.use_waves = !o.no_waves();
+  request.solve.use_currents = !o.no_currents();
+  if (o.land_resolution() == "off") {
+    request.land.reset();
+  } else if (!o.land_resolution().empty()) {
+    auto r = ParseCoastResolution(o.land_resolution());
+    if (!r.ok()) return FieldError("options.land_resolution", r.status());
+    request.land = *r;
+  }
+  if (o.max_snap_nm() != 0) request.max_snap_nm = o.max_snap_nm();
+
+  // Polar: an id (default boeck-v2) or an inline table.
+  std::optional<Polar> polar;
+  if (in.has_polar_table()) {
+    const v1::PolarTable& t = in.polar_table();
+    auto p = Polar::Create(
+        t.name().empty() ? "inline" : t.name(), {t.twa_deg().begin(), t.twa_deg().end()},
+        {t.tws_kn().begin(), t.tws_kn().end()}, {t.speeds_kn().begin(), t.speeds_kn().end()});
+    if (!p.ok()) return FieldError("polar_table", p.status());
+    polar = *p;
+    record->polar_id = "inline:" + polar->name();
+  } else {
+    const std::string id = in.polar_id().empty() ? "boeck-v2" : in.polar_id();
+    auto p = cache_->GetPolar(id);
+    if (!p.ok()) return FieldError("polar_id", p.status());
+    polar = *p->polar;
+    record->polar_id = id;
+    record->polar_sha256 = p->sha256;
+  }
+
+  // Weather: a dataset id, or a generated field spec.
+  if (in.dataset_id().empty()) {
+    return absl::InvalidArgumentError(
+        "dataset_id is required: a dataset id (see ListDatasets), \"synthetic:seed=N\" or "
+        "\"uniform:tws=KN,twd=DEG\"");
+  }
+  std::shared_ptr<const WeatherSource> weather;
+  std::vector<std::string> hashes;
+  record->dataset_id = in.dataset_id();
+  if (IsGeneratedWeatherSpec(in.dataset_id())) {
+    auto region = router_.Region(request);
+    if (!region.ok()) return region.status();
+    auto w = MakeWeatherFromSpec(in.dataset_id(), *region, request.departure_hours);
+    if (!w.ok()) return FieldError("dataset_id", w.status());
+    weather = *w;
+  } else {
+    auto d = cache_->GetDataset(in.dataset_id());
+    if (!d.ok()) return FieldError("dataset_id", d.status());
+    weather = (*d)->weather();
+    for (const DatasetFile& f : (*d)->files()) hashes.push_back(f.sha256);
+    record->dataset_sha256 = absl::StrJoin(hashes, ",");
+  }
+
+  auto result = router_.Solve(request, *polar, *weather, cancel);
+  if (!result.ok()) return result.status();
+
+  // The response.
+  const RouteSolution& s = result->route;
+  out->set_reachable(s.reachable);
+  *out->mutable_departure() = ToTimestamp(s.departure_hours);
+  if (s.reachable) {
+    *out->mutable_eta() = ToTimestamp(s.departure_hours + s.voyage_hours);
+    out->set_voyage_hours(s.voyage_hours);
+    out->set_distance_nm(s.distance_nm);
+  }
+  out->set_dn_nm(s.dn_nm);
+  out->set_performance_scale(scale);
+  for (const Waypoint& w : s.waypoints) {
+    v1::Waypoint* p = out->add_waypoints();
+    *p->mutable_time() = ToTimestamp(w.time_hours);
+    p->set_lat(w.position.lat_deg);
+    p->set_lon(w.position.lon_deg);
+    SetIfFinite(w.heading_deg, [&](double v) { p->set_heading_deg(v); });
+    SetIfFinite(w.cog_deg, [&](double v) { p->set_cog_deg(v); });
+    SetIfFinite(w.sog_kn, [&](double v) { p->set_sog_kn(v); });
+    SetIfFinite(w.stw_kn, [&](double v) { p->set_stw_kn(v); });
+    SetIfFinite(w.twa_deg, [&](double v) { p->set_twa_deg(v); });
+    SetIfFinite(w.tws_kn, [&](double v) { p->set_tws_kn(v); });
+    SetIfFinite(w.twd_deg, [&](double v) { p->set_twd_deg(v); });
+    SetIfFinite(w.hs_m, [&](double v) { p->set_hs_m(v); });
+    SetIfFinite(w.current_kn, [&](double v) { p->set_current_kn(v); });
+    SetIfFinite(w.current_towards_deg, [&](double v) { p->set_current_towards_deg(v); });
+    p->set_leg_nm(w.leg_nm);
+  }
+  StatsToProto(s.stats, out->mutable_stats());
+  int64_t arcs = s.stats.arcs_evaluated;
+  double solve_ms = s.stats.solve_ms;
+  if (result->error_bar) {
+    const ErrorBar& b = *result->error_bar;
+    const GciAnalysis& g = b.gci;
+    v1::ErrorBar* e = out->mutable_error_bar();
+    arcs = 0;
+    solve_ms = 0;
+    for (const GridRun& run : b.grids) {
+      v1::GridResult* r = e->add_grids();
+      r->set_dn_nm(run.dn_nm);
+      if (run.reachable) r->set_voyage_hours(run.voyage_hours);
+      StatsToProto(run.stats, r->mutable_stats());
+      arcs += run.stats.arcs_evaluated;
+      solve_ms += run.stats.solve_ms;
+    }
+    e->set_convergence(std::string(ConvergenceCaseName(g.convergence)));
+    e->set_verdict(std::string(ConvergenceCaseDescription(g.convergence)));
+    SetIfFinite(g.order, [&](double v) { e->set_order(v); });
+    e->set_order_plausible(g.order_plausible);
+    SetIfFinite(g.extrapolated, [&](double v) { e->set_extrapolated_hours(v); });
+    SetIfFinite(g.e_a, [&](double v) { e->set_e_a(v); });
+    SetIfFinite(g.e_ext, [&](double v) { e->set_e_ext(v); });
+    SetIfFinite(g.gci_fine, [&](double v) { e->set_gci_fine(v); });
+    SetIfFinite(g.gci_coarse, [&](double v) { e->set_gci_coarse(v); });
+    SetIfFinite(g.asymptotic_ratio, [&](double v) { e->set_asymptotic_ratio(v); });
+    SetIfFinite(b.half_width_hours, [&](double v) { e->set_half_width_hours(v); });
+    record->convergence = e->convergence();
+    if (e->has_gci_fine()) record->gci_fine = e->gci_fine();
+    if (e->has_half_width_hours()) record->half_width_hours = e->half_width_hours();
+    record->grids = int(b.grids.size());
+  } else {
+    record->grids = 1;
+  }
+  if (result->land) {
+    v1::LandReport* l = out->mutable_land();
+    l->set_resolution(CoastResolutionLetter(result->land->resolution));
+    if (result->land->start_moved)
+      MovedToProto(*result->land->start_moved, l->mutable_start_moved());
+    if (result->land->finish_moved) {
+      MovedToProto(*result->land->finish_moved, l->mutable_finish_moved());
+    }
+    l->set_land_nodes(result->land->land_nodes);
+    l->set_blocked_arcs(result->land->blocked_arcs);
+  }
+  v1::Provenance* prov = out->mutable_provenance();
+  prov->set_dataset_id(in.dataset_id());
+  for (const std::string& h : hashes) prov->add_dataset_sha256(h);
+  prov->set_polar_id(record->polar_id);
+  prov->set_polar_sha256(record->polar_sha256);
+  prov->set_server_version(WXROUTE_VERSION);
+  out->set_total_ms(result->total_ms);
+  if (s.reachable) record->voyage_hours = s.voyage_hours;
+  record->arcs = arcs;
+  record->solve_ms = solve_ms;
+  return absl::OkStatus();
+}
+
+absl::Status RoutingService::ListDatasets(v1::ListDatasetsResponse* out) {
+  for (const DatasetInfo& info : cache_->ListDatasets()) {
+    auto d = cache_->GetDataset(info.id);
+    if (!d.ok()) return d.status();
+    v1::DatasetInfo* p = out->add_datasets();
+    p->set_id(info.id);
+    p->set_description(info.description);
+    p->set_licence(info.licence);
+    p->set_attribution(info.attribution);
+    for (const FieldSummary& f : (*d)->Summaries()) {
+      v1::FieldInfo* fi = p->add_fields();
+      fi->set_kind(f.kind);
+      fi->set_nlat(f.grid.nlat);
+      fi->set_nlon(f.grid.nlon);
+      const double lat_end = f.grid.lat0_deg + f.grid.dlat_deg * (f.grid.nlat - 1);
+      fi->set_lat_min(std::min(f.grid.lat0_deg, lat_end));
+      fi->set_lat_max(std::max(f.grid.lat0_deg, lat_end));
+      fi->set_lon_min(f.grid.lon0_deg);
+      fi->set_lon_max(f.grid.lon0_deg + f.grid.dlon_deg * (f.grid.nlon - 1));
+      fi->set_steps(int32_t(f.steps));
+      *fi->mutable_begin() = ToTimestamp(f.begin_hours);
+      *fi->mutable_end() = ToTimestamp(f.end_hours);
+      fi->set_step_hours(f.step_hours);
+    }
+    for (const DatasetFile& f : (*d)->files()) p->add_sha256(f.sha256);
+  }
+  return absl::OkStatus();
+}
+
+namespace {
+absl::Status FillPolarInfo(DataCache* cache, const std::string& id, bool user, v1::PolarInfo* p) {
+  auto h = cache->GetPolar(id);
+  if (!h.ok()) return h.status();
+  p->set_id(id);
+  p->set_twa_count(int32_t(h->polar->twa_deg().size()));
+  p->set_tws_count(int32_t(h->polar->tws_kn().size()));
+  p->set_max_speed_kn(h->polar->max_speed_kn());
+  p->set_sha256(h->sha256);
+  p->set_user(user);
+  return absl::OkStatus();
+}
+}  // namespace
+
+absl::Status RoutingService::ListPolars(v1::ListPolarsResponse* out) {
+  for (const PolarInfo& info : cache_->ListPolars()) {
+    if (absl::Status s = FillPolarInfo(cache_, info.id, !info.shipped, out->add_polars());
+        !s.ok()) {
+      return s;
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status RoutingService::PutPolar(const v1::PutPolarRequest& in, v1::PutPolarResponse* out) {
+  if (absl::Status s = cache_->PutPolar(in.id(), in.text()); !s.ok()) return s;
+  return FillPolarInfo(cache_, in.id(), true, out->mutable_polar());
+}
+
+void RunToProto(const RunRecord& r, v1::Run* run) {
+  run->set_id(r.id);
+  run->set_method(r.method);
+  run->set_transport(r.transport);
+  if (r.received_unix_ms)
+    *run->mutable_received() = TimeUtil::MillisecondsToTimestamp(r.received_unix_ms);
+  if (r.started_unix_ms)
+    *run->mutable_started() = TimeUtil::MillisecondsToTimestamp(r.started_unix_ms);
+  if (r.finished_unix_ms)
+    *run->mutable_finished() = TimeUtil::MillisecondsToTimestamp(r.finished_unix_ms);
+  run->set_peer(r.peer);
+  run->set_request_json(r.request_json);
+  run->set_status_code(r.status_code);
+  run->set_status_message(r.status_message);
+  run->set_route_key(r.route_key);
+  if (r.voyage_hours) run->set_voyage_hours(*r.voyage_hours);
+  if (r.gci_fine) run->set_gci_fine(*r.gci_fine);
+  run->set_convergence(r.convergence);
+  run->set_grids(r.grids);
+  run->set_arcs(r.arcs);
+  run->set_solve_ms(r.solve_ms);
+  run->set_dataset_id(r.dataset_id);
+  run->set_dataset_sha256(r.dataset_sha256);
+  run->set_polar_id(r.polar_id);
+  run->set_polar_sha256(r.polar_sha256);
+  run->set_server_version(r.server_version);
+}
+
+}  // namespace wxroute::server

@@ -1,0 +1,51 @@
+// The server's one way into the core: turns wxroute.v1 messages into core requests, resolves
+// datasets and polars through the cache, solves through the Router, fills the response and
+// the run-log record. The gRPC and REST adapters both call it, so they answer alike.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "absl/status/status.h"
+#include "core/router/router.h"
+#include "core/solver/cancel.h"
+#include "server/data_cache.h"
+#include "server/run_log.h"
+#include "wxroute/v1/routing.pb.h"
+
+namespace wxroute::server {
+
+struct ServiceLimits {
+  int64_t max_arcs_per_grid = kDefaultMaxArcs;
+  size_t max_request_bytes = 1 << 20;
+};
+
+class RoutingService {
+ public:
+  RoutingService(DataCache* cache, ServiceLimits limits);
+
+  // Validates and solves. Every validation error is INVALID_ARGUMENT naming the field and the
+  // allowed range; unknown ids NOT_FOUND. `record` gets what the run log keeps (route key,
+  // hours, GCI, grids, arcs, hashes); the caller fills times, peer, status. Thread safe.
+  absl::Status SolveRoute(const v1::SolveRouteRequest& request, const CancelToken* cancel,
+                          v1::SolveRouteResponse* response, RunRecord* record);
+
+  absl::Status ListDatasets(v1::ListDatasetsResponse* response);
+  absl::Status ListPolars(v1::ListPolarsResponse* response);
+  absl::Status PutPolar(const v1::PutPolarRequest& request, v1::PutPolarResponse* response);
+
+  // The route key the run log files a request under ("-13.917,-171.750>-17.530,-149.830").
+  static std::string RouteKey(const v1::SolveRouteRequest& request);
+
+  Router& router() { return router_; }
+
+ private:
+  DataCache* cache_;
+  ServiceLimits limits_;
+  Router router_;
+};
+
+// Run-log record <-> API message.
+void RunToProto(const RunRecord& record, v1::Run* run);
+
+}  // namespace wxroute::server

@@ -1,0 +1,37 @@
+// wxroute-server's configuration: a JSON file (--config) overridden by flags.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/common/status.h"
+
+namespace wxroute::server {
+
+struct ServerConfig {
+  std::string grpc_listen = "127.0.0.1:50051";  // HOST:PORT; port 0 picks a free port
+  std::string http_listen = "127.0.0.1:8080";
+  std::string db_path = "wxroute-runs.db";  // the SQLite run log
+  std::string data_dir;                     // empty: the built-in data directory
+  std::string user_polar_dir;               // empty: <db dir>/polars
+  int workers = 2;                          // solver threads
+  int queue_capacity = 16;                  // requests waiting for a worker
+  int64_t cache_bytes = 1LL << 30;          // datasets and polars held in memory
+  int64_t max_request_bytes = 1 << 20;
+  int64_t max_arcs_per_grid = 250'000'000;
+  int64_t http_timeout_ms = 120'000;  // a REST solve is cancelled after this
+  int64_t drain_ms = 10'000;          // on SIGTERM, how long running work may finish
+  std::string bearer_token;           // when set, every call must carry it
+};
+
+// Reads a JSON config file whose keys are the fields above ("grpc_listen", "workers", ...);
+// unknown keys and wrong types are errors naming the key.
+Status LoadServerConfigFile(const std::string& path, ServerConfig* config);
+
+// Checks ranges (workers 1-64, queue 0-10000, ...) and HOST:PORT forms.
+Status ValidateServerConfig(const ServerConfig& config);
+
+// One line per setting, for the start-up log (the token is shown as set/unset only).
+std::string DescribeServerConfig(const ServerConfig& config);
+
+}  // namespace wxroute::server

@@ -1,0 +1,566 @@
+#include "server/wxroute_server.h"
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <httplib.h>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <future>
+#include <thread>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "core/common/data_dir.h"
+#include "google/protobuf/util/json_util.h"
+#include "google/protobuf/util/time_util.h"
+#include "nlohmann/json.hpp"
+#include "server/data_cache.h"
+#include "server/metrics.h"
+#include "server/routing_service.h"
+#include "server/run_log.h"
+#include "server/status_map.h"
+#include "server/worker_pool.h"
+#include "wxroute/v1/routing.grpc.pb.h"
+
+namespace wxroute::server {
+namespace {
+
+using google::protobuf::util::JsonPrintOptions;
+using google::protobuf::util::TimeUtil;
+
+int64_t NowUnixMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string ToJson(const google::protobuf::Message& m) {
+  std::string out;
+  JsonPrintOptions options;
+  options.preserve_proto_field_names = false;  // lowerCamelCase, as the CLI prints
+  (void)google::protobuf::util::MessageToJsonString(m, &out, options);
+  return out;
+}
+
+grpc::Status ToGrpc(const absl::Status& s) {
+  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
+}
+
+std::string ErrorJson(const absl::Status& s) {
+  return nlohmann::json{{"code", StatusCodeName(s.code())}, {"message", std::string(s.message())}}
+      .dump();
+}
+
+// Splits "HOST:PORT" (an IPv6 host may be in brackets).
+bool SplitListen(const std::string& listen, std::string* host, int* port) {
+  const size_t colon = listen.rfind(':');
+  if (colon == std::string::npos) return false;
+  *host = listen.substr(0, colon);
+  if (host->size() > 2 && host->front() == '[' && host->back() == ']') {
+    *host = host->substr(1, host->size() - 2);
+  }
+  return absl::SimpleAtoi(listen.substr(colon + 1), port);
+}
+
+}  // namespace
+
+class WxrouteServer::Impl {
+ public:
+  explicit Impl(ServerConfig c) : config(std::move(c)) {}
+
+  // What every request leaves in the run log, whatever its outcome.
+  struct Call {
+    std::string method, transport, peer, request_json;
+    int64_t received_ms = 0;
+  };
+
+  absl::Status Authorize(const std::string& authorization) const {
+    if (config.bearer_token.empty()) return absl::OkStatus();
+    if (authorization == "Bearer " + config.bearer_token) return absl::OkStatus();
+    return absl::UnauthenticatedError(authorization.empty()
+                                          ? "this server needs a bearer token: send the header "
+                                            "\"authorization: Bearer <token>\""
+                                          : "the bearer token is wrong");
+  }
+
+  // Writes the run-log row (before the client is answered: nothing acknowledged is lost) and
+  // counts the request. Returns the run id ("" if the log failed, which is logged).
+  std::string Record(const Call& call, RunRecord record, const absl::Status& status) {
+    record.method = call.method;
+    record.transport = call.transport;
+    record.peer = call.peer;
+    record.request_json = call.request_json;
+    record.received_unix_ms = call.received_ms;
+    if (record.finished_unix_ms == 0) record.finished_unix_ms = NowUnixMs();
+    record.status_code = StatusCodeName(status.code());
+    record.status_message = std::string(status.message());
+    record.server_version = WXROUTE_VERSION;
+    metrics->requests.Labels({call.method, record.status_code, call.transport}).Increment();
+    auto id = log->Insert(std::move(record));
+    if (!id.ok()) {
+      spdlog::error("run log: {}", std::string(id.status().message()));
+      return "";
+    }
+    return *id;
+  }
+
+  // Runs a solve on the worker pool; `reply` is called exactly once with the outcome (on a
+  // worker, or at once when the queue is full or the server is stopping).
+  void SubmitSolve(Call call, std::shared_ptr<v1::SolveRouteRequest> request,
+                   std::shared_ptr<CancelToken> token,
+                   std::function<void(absl::Status, const v1::SolveRouteResponse&)> reply) {
+    auto response = std::make_shared<v1::SolveRouteResponse>();
+    if (stopping.load()) {
+      const absl::Status s = absl::UnavailableError("the server is shutting down");
+      Record(call, {}, s);
+      reply(s, *response);
+      return;
+    }
+    auto finished = std::make_shared<std::atomic<bool>>(false);
+    WorkerPool::Job job;
+    job.run = [this, call, request, token, reply, response]() {
+      RunRecord record;
+      record.started_unix_ms = NowUnixMs();
+      absl::Status s = service->SolveRoute(*request, token.get(), response.get(), &record);
+      if (s.code() == absl::StatusCode::kCancelled && token->DeadlinePassed()) {
+        s = absl::DeadlineExceededError("the deadline passed during the solve; it was stopped");
+      }
+      record.finished_unix_ms = NowUnixMs();
+      metrics->solve_seconds.Get().Observe(
+          double(record.finished_unix_ms - record.started_unix_ms) / 1000.0);
+      const std::string id = Record(call, std::move(record), s);
+      response->set_run_id(id);
+      reply(s, *response);
+    };
+    job.on_drop = [this, call, reply, response]() {
+      const absl::Status s =
+          absl::UnavailableError("the server shut down before this request could be solved");
+      Record(call, {}, s);
+      reply(s, *response);
+    };
+    if (!pool->TrySubmit(std::move(job))) {
+      const absl::Status s = absl::ResourceExhaustedError(
+          absl::StrFormat("all %d workers are busy and the queue of %d is full; retry later",
+                          config.workers, config.queue_capacity));
+      Record(call, {}, s);
+      reply(s, *response);
+    }
+  }
+
+  // Runs a quick request inline and logs it.
+  template <typename Fn>
+  absl::Status Quick(Call call, Fn fn) {
+    absl::Status s = stopping.load() ? absl::UnavailableError("the server is shutting down") : fn();
+    Record(call, {}, s);
+    return s;
+  }
+
+  absl::Status ListRuns(const v1::ListRunsRequest& in, v1::ListRunsResponse* out) {
+    RunQuery q;
+    if (in.has_received_from())
+      q.received_from_unix_ms = TimeUtil::TimestampToMilliseconds(in.received_from());
+    if (in.has_received_to())
+      q.received_to_unix_ms = TimeUtil::TimestampToMilliseconds(in.received_to());
+    if (!in.route_key().empty()) q.route_key = in.route_key();
+    if (!in.status_code().empty()) q.status_code = in.status_code();
+    q.page_size = in.page_size() == 0 ? 50 : in.page_size();
+    q.page_token = in.page_token();
+    auto page = log->List(q);
+    if (!page.ok()) return page.status();
+    for (const RunRecord& r : page->runs) RunToProto(r, out->add_runs());
+    out->set_next_page_token(page->next_page_token);
+    return absl::OkStatus();
+  }
+
+  absl::Status GetRun(const v1::GetRunRequest& in, v1::Run* out) {
+    if (in.id().empty()) return absl::InvalidArgumentError("id is required");
+    auto r = log->Get(in.id());
+    if (!r.ok()) return r.status();
+    RunToProto(*r, out);
+    return absl::OkStatus();
+  }
+
+  void StartHttp();
+
+  ServerConfig config;
+  std::unique_ptr<RunLog> log;
+  std::unique_ptr<DataCache> cache;
+  MetricsRegistry registry;
+  std::unique_ptr<ServerMetrics> metrics;
+  std::unique_ptr<WorkerPool> pool;
+  std::unique_ptr<RoutingService> service;
+  std::unique_ptr<v1::Routing::CallbackService> grpc_service;
+  std::unique_ptr<grpc::Server> grpc_server;
+  int grpc_port = 0;
+  httplib::Server http;
+  std::thread http_thread;
+  int http_port = 0;
+  std::atomic<bool> stopping{false};
+  std::mutex done_mu;
+  std::condition_variable done_cv;
+  bool done = false;
+  std::once_flag shutdown_once;
+};
+
+namespace {
+
+// The gRPC side: solves go to the pool through a reactor that cancels the solve when the client
+// goes away or the deadline passes; the quick calls answer inline.
+class GrpcRouting final : public v1::Routing::CallbackService {
+ public:
+  explicit GrpcRouting(WxrouteServer::Impl* s) : s_(s) {}
+  // The callback overloads below replace the (disabled) synchronous ones; keep those visible.
+  using v1::Routing::CallbackService::GetRun;
+  using v1::Routing::CallbackService::ListDatasets;
+  using v1::Routing::CallbackService::ListPolars;
+  using v1::Routing::CallbackService::ListRuns;
+  using v1::Routing::CallbackService::PutPolar;
+  using v1::Routing::CallbackService::SolveRoute;
+
+  grpc::ServerUnaryReactor* SolveRoute(grpc::CallbackServerContext* ctx,
+                                       const v1::SolveRouteRequest* request,
+                                       v1::SolveRouteResponse* response) override {
+    class Reactor final : public grpc::ServerUnaryReactor {
+     public:
+      explicit Reactor(std::shared_ptr<CancelToken> token) : token_(std::move(token)) {}
+      void OnCancel() override { token_->Cancel(); }
+      void OnDone() override { delete this; }
+
+     private:
+      std::shared_ptr<CancelToken> token_;
+    };
+    auto token = std::make_shared<CancelToken>();
+    const auto deadline = ctx->deadline();
+    if (deadline != std::chrono::system_clock::time_point::max()) {
+      token->SetDeadline(std::chrono::steady_clock::now() +
+                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                             deadline - std::chrono::system_clock::now()));
+    }
+    auto* reactor = new Reactor(token);
+    WxrouteServer::Impl::Call call{"SolveRoute", "grpc", ctx->peer(), ToJson(*request),
+                                   NowUnixMs()};
+    const absl::Status auth = s_->Authorize(Authorization(ctx));
+    if (!auth.ok()) {
+      s_->Record(call, {}, auth);
+      reactor->Finish(ToGrpc(auth));
+      return reactor;
+    }
+    auto copy = std::make_shared<v1::SolveRouteRequest>(*request);
+    s_->SubmitSolve(std::move(call), copy, token,
+                    [reactor, response](absl::Status st, const v1::SolveRouteResponse& r) {
+                      if (st.ok()) *response = r;
+                      reactor->Finish(ToGrpc(st));
+                    });
+    return reactor;
+  }
+
+  grpc::ServerUnaryReactor* ListDatasets(grpc::CallbackServerContext* ctx,
+                                         const v1::ListDatasetsRequest* request,
+                                         v1::ListDatasetsResponse* response) override {
+    return Inline(ctx, "ListDatasets", *request,
+                  [&] { return s_->service->ListDatasets(response); });
+  }
+  grpc::ServerUnaryReactor* ListPolars(grpc::CallbackServerContext* ctx,
+                                       const v1::ListPolarsRequest* request,
+                                       v1::ListPolarsResponse* response) override {
+    return Inline(ctx, "ListPolars", *request, [&] { return s_->service->ListPolars(response); });
+  }
+  grpc::ServerUnaryReactor* PutPolar(grpc::CallbackServerContext* ctx,
+                                     const v1::PutPolarRequest* request,
+                                     v1::PutPolarResponse* response) override {
+    return Inline(ctx, "PutPolar", *request,
+                  [&] { return s_->service->PutPolar(*request, response); });
+  }
+  grpc::ServerUnaryReactor* GetRun(grpc::CallbackServerContext* ctx,
+                                   const v1::GetRunRequest* request, v1::Run* response) override {
+    return Inline(ctx, "GetRun", *request, [&] { return s_->GetRun(*request, response); });
+  }
+  grpc::ServerUnaryReactor* ListRuns(grpc::CallbackServerContext* ctx,
+                                     const v1::ListRunsRequest* request,
+                                     v1::ListRunsResponse* response) override {
+    return Inline(ctx, "ListRuns", *request, [&] { return s_->ListRuns(*request, response); });
+  }
+
+ private:
+  static std::string Authorization(grpc::CallbackServerContext* ctx) {
+    const auto& md = ctx->client_metadata();
+    auto it = md.find("authorization");
+    return it == md.end() ? "" : std::string(it->second.data(), it->second.size());
+  }
+
+  template <typename Fn>
+  grpc::ServerUnaryReactor* Inline(grpc::CallbackServerContext* ctx, const char* method,
+                                   const google::protobuf::Message& request, Fn fn) {
+    auto* reactor = ctx->DefaultReactor();
+    WxrouteServer::Impl::Call call{method, "grpc", ctx->peer(), ToJson(request), NowUnixMs()};
+    absl::Status s;
+    try {
+      s = s_->Quick(call, [&]() -> absl::Status {
+        const absl::Status auth = s_->Authorize(Authorization(ctx));
+        return auth.ok() ? fn() : auth;
+      });
+    } catch (const std::exception& e) {
+      spdlog::error("{}: {}", method, e.what());
+      s = absl::InternalError("internal error");
+    }
+    reactor->Finish(ToGrpc(s));
+    return reactor;
+  }
+
+  WxrouteServer::Impl* s_;
+};
+
+}  // namespace
+
+void WxrouteServer::Impl::StartHttp() {
+  http.set_payload_max_length(size_t(config.max_request_bytes));
+  auto reply_error = [](httplib::Response& res, const absl::Status& s) {
+    res.status = HttpStatusFor(s.code());
+    res.set_content(ErrorJson(s), "application/json");
+  };
+  auto peer = [](const httplib::Request& req) {
+    return absl::StrFormat("http:%s:%d", req.remote_addr, req.remote_port);
+  };
+  // The quick endpoints: run inline, log, answer JSON.
+  auto quick = [this, reply_error, peer](const char* method, const httplib::Request& req,
+                                         httplib::Response& res, auto fn) {
+    Call call{method, "http", peer(req), req.body, NowUnixMs()};
+    const google::protobuf::Message* message = nullptr;
+    absl::Status s = Quick(call, [&]() -> absl::Status {
+      const absl::Status auth = Authorize(req.get_header_value("Authorization"));
+      if (!auth.ok()) return auth;
+      return fn(&message);
+    });
+    if (!s.ok()) return reply_error(res, s);
+    res.set_content(message ? ToJson(*message) : "{}", "application/json");
+  };
+
+  http.Post("/v1/routes:solve", [this, reply_error, peer](const httplib::Request& req,
+                                                          httplib::Response& res) {
+    Call call{"SolveRoute", "http", peer(req), req.body, NowUnixMs()};
+    const absl::Status auth = Authorize(req.get_header_value("Authorization"));
+    if (!auth.ok()) {
+      Record(call, {}, auth);
+      return reply_error(res, auth);
+    }
+    auto request = std::make_shared<v1::SolveRouteRequest>();
+    const auto parsed = google::protobuf::util::JsonStringToMessage(req.body, request.get());
+    if (!parsed.ok()) {
+      const absl::Status s = absl::InvalidArgumentError(
+          "the body is not a SolveRouteRequest in JSON: " + std::string(parsed.message()));
+      Record(call, {}, s);
+      return reply_error(res, s);
+    }
+    auto token = std::make_shared<CancelToken>();
+    token->SetDeadline(std::chrono::steady_clock::now() +
+                       std::chrono::milliseconds(config.http_timeout_ms));
+    std::promise<std::pair<absl::Status, std::string>> promise;
+    auto future = promise.get_future();
+    SubmitSolve(std::move(call), request, token,
+                [&promise](absl::Status s, const v1::SolveRouteResponse& r) {
+                  promise.set_value({s, s.ok() ? ToJson(r) : std::string()});
+                });
+    auto [status, body] = future.get();
+    if (!status.ok()) return reply_error(res, status);
+    res.set_content(body, "application/json");
+  });
+  http.Get("/v1/datasets", [quick, this](const httplib::Request& req, httplib::Response& res) {
+    v1::ListDatasetsResponse out;
+    quick("ListDatasets", req, res, [&](const google::protobuf::Message** m) {
+      *m = &out;
+      return service->ListDatasets(&out);
+    });
+  });
+  http.Get("/v1/polars", [quick, this](const httplib::Request& req, httplib::Response& res) {
+    v1::ListPolarsResponse out;
+    quick("ListPolars", req, res, [&](const google::protobuf::Message** m) {
+      *m = &out;
+      return service->ListPolars(&out);
+    });
+  });
+  http.Put(R"(/v1/polars/([^/]+))",
+           [quick, this](const httplib::Request& req, httplib::Response& res) {
+             v1::PutPolarResponse out;
+             quick("PutPolar", req, res, [&](const google::protobuf::Message** m) {
+               *m = &out;
+               v1::PutPolarRequest in;
+               in.set_id(req.matches[1]);
+               in.set_text(req.body);
+               return service->PutPolar(in, &out);
+             });
+           });
+  http.Get("/v1/runs", [quick, this](const httplib::Request& req, httplib::Response& res) {
+    v1::ListRunsResponse out;
+    quick("ListRuns", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
+      *m = &out;
+      v1::ListRunsRequest in;
+      for (const char* key : {"receivedFrom", "receivedTo"}) {
+        if (!req.has_param(key)) continue;
+        google::protobuf::Timestamp t;
+        if (!TimeUtil::FromString(req.get_param_value(key), &t)) {
+          return absl::InvalidArgumentError(
+              absl::StrFormat("%s must be an RFC 3339 time such as 2000-07-01T00:00:00Z", key));
+        }
+        *(std::string(key) == "receivedFrom" ? in.mutable_received_from()
+                                             : in.mutable_received_to()) = t;
+      }
+      in.set_route_key(req.get_param_value("routeKey"));
+      in.set_status_code(req.get_param_value("statusCode"));
+      in.set_page_token(req.get_param_value("pageToken"));
+      if (req.has_param("pageSize")) {
+        int size = 0;
+        if (!absl::SimpleAtoi(req.get_param_value("pageSize"), &size)) {
+          return absl::InvalidArgumentError("pageSize must be a whole number from 1 to 1000");
+        }
+        in.set_page_size(size);
+      }
+      return ListRuns(in, &out);
+    });
+  });
+  http.Get(R"(/v1/runs/([^/]+))",
+           [quick, this](const httplib::Request& req, httplib::Response& res) {
+             v1::Run out;
+             quick("GetRun", req, res, [&](const google::protobuf::Message** m) {
+               *m = &out;
+               v1::GetRunRequest in;
+               in.set_id(req.matches[1]);
+               return GetRun(in, &out);
+             });
+           });
+  http.Get("/healthz", [this](const httplib::Request&, httplib::Response& res) {
+    const bool serving = !stopping.load();
+    res.status = serving ? 200 : 503;
+    res.set_content(serving ? R"({"status":"SERVING"})" : R"({"status":"NOT_SERVING"})",
+                    "application/json");
+  });
+  http.Get("/metrics", [this, reply_error](const httplib::Request& req, httplib::Response& res) {
+    const absl::Status auth = Authorize(req.get_header_value("Authorization"));
+    if (!auth.ok()) return reply_error(res, auth);
+    res.set_content(registry.Render(), "text/plain; version=0.0.4");
+  });
+  http.set_exception_handler(
+      [reply_error](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+        std::string what = "unknown";
+        try {
+          std::rethrow_exception(ep);
+        } catch (const std::exception& e) {
+          what = e.what();
+        } catch (...) {
+        }
+        spdlog::error("HTTP {} {}: {}", req.method, req.path, what);
+        reply_error(res, absl::InternalError("internal error"));
+      });
+  http.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (!res.body.empty()) return;
+    const absl::Status s =
+        res.status == 404 ? absl::NotFoundError("no such endpoint: " + req.method + " " + req.path)
+                          : absl::Status(absl::StatusCode::kInvalidArgument,
+                                         absl::StrFormat("HTTP %d", res.status));
+    res.set_content(ErrorJson(s), "application/json");
+  });
+}
+
+StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig& config) {
+  if (Status s = ValidateServerConfig(config); !s.ok()) return s;
+  auto impl = std::make_unique<Impl>(config);
+  spdlog::info("wxroute-server {} starting: {}", WXROUTE_VERSION, DescribeServerConfig(config));
+  auto log = RunLog::Open(config.db_path);
+  if (!log.ok()) return log.status();
+  impl->log = std::move(*log);
+  const std::string data_dir = config.data_dir.empty() ? DefaultDataDir() : config.data_dir;
+  std::string polar_dir = config.user_polar_dir;
+  if (polar_dir.empty()) {
+    polar_dir = (std::filesystem::absolute(config.db_path).parent_path() / "polars").string();
+  }
+  impl->cache = std::make_unique<DataCache>(data_dir, polar_dir, config.cache_bytes);
+  impl->metrics = std::make_unique<ServerMetrics>(impl->registry);
+  impl->pool = std::make_unique<WorkerPool>(config.workers, size_t(config.queue_capacity));
+  {
+    WorkerPool* pool = impl->pool.get();
+    DataCache* cache = impl->cache.get();
+    impl->metrics->queue_depth.Bind({}, [pool] { return double(pool->queue_depth()); });
+    impl->metrics->busy_workers.Bind({}, [pool] { return double(pool->busy_workers()); });
+    for (const char* kind : {"dataset", "polar"}) {
+      const bool ds = std::string(kind) == "dataset";
+      auto stats = [cache, ds] { return ds ? cache->DatasetStats() : cache->PolarStats(); };
+      impl->metrics->cache_hits.Bind({kind}, [stats] { return double(stats().hits); });
+      impl->metrics->cache_misses.Bind({kind}, [stats] { return double(stats().misses); });
+      impl->metrics->cache_evictions.Bind({kind}, [stats] { return double(stats().evictions); });
+      impl->metrics->cache_bytes.Bind({kind}, [stats] { return double(stats().bytes); });
+    }
+  }
+  ServiceLimits limits;
+  limits.max_arcs_per_grid = config.max_arcs_per_grid;
+  limits.max_request_bytes = size_t(config.max_request_bytes);
+  impl->service = std::make_unique<RoutingService>(impl->cache.get(), limits);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  impl->grpc_service = std::make_unique<GrpcRouting>(impl.get());
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config.grpc_listen, grpc::InsecureServerCredentials(), &impl->grpc_port);
+  builder.RegisterService(impl->grpc_service.get());
+  builder.SetMaxReceiveMessageSize(int(config.max_request_bytes));
+  impl->grpc_server = builder.BuildAndStart();
+  if (!impl->grpc_server || impl->grpc_port == 0) {
+    return absl::UnavailableError(absl::StrFormat(
+        "cannot listen for gRPC on %s (in use, or not a local address?)", config.grpc_listen));
+  }
+  impl->grpc_server->GetHealthCheckService()->SetServingStatus(true);
+
+  impl->StartHttp();
+  std::string host;
+  int port = 0;
+  if (!SplitListen(config.http_listen, &host, &port)) {
+    return InvalidArgument("http_listen \"%s\" is not HOST:PORT", config.http_listen);
+  }
+  impl->http_port = port == 0 ? impl->http.bind_to_any_port(host)
+                              : (impl->http.bind_to_port(host, port) ? port : -1);
+  if (impl->http_port <= 0) {
+    impl->grpc_server->Shutdown();
+    return absl::UnavailableError(absl::StrFormat(
+        "cannot listen for HTTP on %s (in use, or not a local address?)", config.http_listen));
+  }
+  Impl* raw = impl.get();
+  impl->http_thread = std::thread([raw] { raw->http.listen_after_bind(); });
+  spdlog::info("serving gRPC on port {} and REST on port {} with {} workers", impl->grpc_port,
+               impl->http_port, config.workers);
+  return std::unique_ptr<WxrouteServer>(new WxrouteServer(std::move(impl)));
+}
+
+WxrouteServer::WxrouteServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+
+WxrouteServer::~WxrouteServer() { Shutdown(); }
+
+int WxrouteServer::grpc_port() const { return impl_->grpc_port; }
+int WxrouteServer::http_port() const { return impl_->http_port; }
+
+void WxrouteServer::Shutdown() {
+  std::call_once(impl_->shutdown_once, [this] {
+    Impl& s = *impl_;
+    spdlog::info("shutting down: NOT_SERVING, draining for up to {} ms", s.config.drain_ms);
+    s.grpc_server->GetHealthCheckService()->SetServingStatus(false);
+    s.stopping.store(true);
+    // Running and queued solves finish (or are answered UNAVAILABLE) before the transports go.
+    s.pool->Shutdown(std::chrono::milliseconds(s.config.drain_ms));
+    s.grpc_server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
+    s.http.stop();
+    if (s.http_thread.joinable()) s.http_thread.join();
+    spdlog::info("stopped");
+    std::lock_guard lock(s.done_mu);
+    s.done = true;
+    s.done_cv.notify_all();
+  });
+}
+
+void WxrouteServer::Wait() {
+  std::unique_lock lock(impl_->done_mu);
+  impl_->done_cv.wait(lock, [this] { return impl_->done; });
+}
+
+}  // namespace wxroute::server
