@@ -6,9 +6,12 @@ add_library(wxroute_cli STATIC
   polar_command.cc
   svg.cc
   weather_command.cc
-  route_output.cc)
+  route_output.cc
+  runs_command.cc
+  server_client.cc)
 target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(wxroute_cli PUBLIC wxroute::core nlohmann_json::nlohmann_json CLI11::CLI11)
+target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto gRPC::grpc++
+                                          nlohmann_json::nlohmann_json CLI11::CLI11)
 
 add_executable(wxroute wxroute_main.cc)
 target_link_libraries(wxroute PRIVATE wxroute_cli)

@@ -13,6 +13,7 @@ struct RouteArgs;
 struct GciArgs;
 struct PolarArgs;
 struct WeatherArgs;
+struct RunsArgs;
 
 // Registers `route`; the returned state is filled in by CLI11 and read by RunRoute.
 std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app);
@@ -30,5 +31,10 @@ int RunPolar(const PolarArgs& args);
 std::shared_ptr<WeatherArgs> AddWeatherCommands(CLI::App& app);
 bool WeatherCommandParsed(const WeatherArgs& args);
 int RunWeather(const WeatherArgs& args);
+
+// `runs list` and `runs show ID` (through the server).
+std::shared_ptr<RunsArgs> AddRunsCommands(CLI::App& app);
+bool RunsCommandParsed(const RunsArgs& args);
+int RunRuns(const RunsArgs& args);
 
 }  // namespace wxroute::cli

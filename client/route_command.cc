@@ -1,12 +1,16 @@
 // `wxroute route`: solve one route with its error bar.
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/route_output.h"
+#include "client/server_client.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
 #include "core/polar/polar_catalog.h"
+#include "core/polar/polar_io.h"
 #include "core/router/router.h"
 #include "core/weather/dataset.h"
 #include "core/weather/weather_spec.h"
@@ -30,15 +34,18 @@ struct RouteArgs {
   int threads = 1;
   int64_t max_arcs = kDefaultMaxArcs;
   std::string format = "table";
+  std::string server = "localhost:50051";
+  std::string token;
+  std::string geojson_out, gpx_out, csv_out;
 };
 
 std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
   auto a = std::make_shared<RouteArgs>();
   CLI::App* c = app.add_subcommand("route", "Solve the minimum-time route with its error bar");
   a->command = c;
-  c->add_flag("--local", a->local,
-              "Solve in this process (this build always does; a later build talks to "
-              "wxroute-server by default)");
+  c->add_flag("--local", a->local, "Solve in this process instead of asking the server");
+  c->add_option("--server", a->server, "wxroute-server gRPC address")->capture_default_str();
+  c->add_option("--token", a->token, "Bearer token, when the server needs one");
   c->add_option("--from", a->from, "Start LAT,LON in decimal degrees")->required();
   c->add_option("--to", a->to, "Finish LAT,LON in decimal degrees")->required();
   c->add_option("--depart", a->depart, "Departure time, ISO-8601 UTC (2000-07-01T00:00Z)")
@@ -74,9 +81,12 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
   c->add_flag("--no-currents", a->no_currents, "Ignore currents");
   c->add_option("--threads", a->threads, "Threads within one solve (1-64)")->capture_default_str();
   c->add_option("--max-arcs", a->max_arcs, "Arc budget per grid")->capture_default_str();
-  c->add_option("--format", a->format, "Output: table or json")
+  c->add_option("--format", a->format, "Output: table, json, geojson, gpx or csv (hourly)")
       ->capture_default_str()
-      ->check(CLI::IsMember({"table", "json"}));
+      ->check(CLI::IsMember({"table", "json", "geojson", "gpx", "csv"}));
+  c->add_option("--geojson", a->geojson_out, "Also write the route as GeoJSON to this file");
+  c->add_option("--gpx", a->gpx_out, "Also write the route as GPX to this file");
+  c->add_option("--csv", a->csv_out, "Also write the hourly table as CSV to this file");
   return a;
 }
 
@@ -115,32 +125,76 @@ int RunRoute(const RouteArgs& a) {
   request.ladder_ratios = *ladder;
 
   const std::string data_dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
-  auto polar = LoadPolar(a.polar, data_dir);
-  if (!polar.ok()) return ReportError(cmd, polar.status());
-  Router router;
-  auto region = router.Region(request);
-  if (!region.ok()) return ReportError(cmd, region.status());
-  std::shared_ptr<const WeatherSource> weather;
-  if (IsGeneratedWeatherSpec(a.weather)) {
-    auto generated = MakeWeatherFromSpec(a.weather, *region, request.departure_hours);
-    if (!generated.ok()) return ReportError(cmd, generated.status());
-    weather = *generated;
+  StatusOr<RouteResult> result = absl::UnknownError("not solved");
+  RouteContext context{a.polar, a.weather, a.perf};
+  if (a.local) {
+    auto polar = LoadPolar(a.polar, data_dir);
+    if (!polar.ok()) return ReportError(cmd, polar.status());
+    Router router;
+    auto region = router.Region(request);
+    if (!region.ok()) return ReportError(cmd, region.status());
+    std::shared_ptr<const WeatherSource> weather;
+    if (IsGeneratedWeatherSpec(a.weather)) {
+      auto generated = MakeWeatherFromSpec(a.weather, *region, request.departure_hours);
+      if (!generated.ok()) return ReportError(cmd, generated.status());
+      weather = *generated;
+    } else {
+      auto dataset = LoadDataset(a.weather, data_dir);
+      if (!dataset.ok()) return ReportError(cmd, dataset.status());
+      weather = (*dataset)->weather();
+    }
+    result = router.Solve(request, *polar, *weather);
+    context = {polar->name(), weather->Describe(), a.perf};
   } else {
-    auto dataset = LoadDataset(a.weather, data_dir);
-    if (!dataset.ok()) return ReportError(cmd, dataset.status());
-    weather = (*dataset)->weather();
+    std::error_code ec;
+    v1::SolveRouteRequest message = ToProto(request, a.weather, a.polar);
+    if (std::filesystem::is_regular_file(a.polar, ec)) {
+      // A local polar file travels inline.
+      auto polar = ReadPolarFile(a.polar);
+      if (!polar.ok()) return ReportError(cmd, polar.status());
+      v1::PolarTable* t = message.mutable_polar_table();
+      t->set_name(polar->name());
+      for (double v : polar->twa_deg()) t->add_twa_deg(v);
+      for (double v : polar->tws_kn()) t->add_tws_kn(v);
+      for (double v : polar->speed_kn()) t->add_speeds_kn(v);
+    }
+    if (!IsGeneratedWeatherSpec(a.weather) && std::filesystem::exists(a.weather, ec)) {
+      return ReportError(
+          cmd, InvalidArgument("--weather %s is a local file: the server routes on its own "
+                               "datasets (see `wxroute datasets`); use --local for local files",
+                               a.weather));
+    }
+    ServerClient client(a.server, a.token);
+    auto response = client.SolveRoute(message);
+    if (!response.ok()) return ReportError(cmd, response.status());
+    result = FromProto(*response);
+    context = {response->provenance().polar_id(), response->provenance().dataset_id(), a.perf};
+    if (a.format == "table")
+      std::cout << "Run          " << response->run_id() << " on " << a.server << "\n";
   }
-
-  auto result = router.Solve(request, *polar, *weather);
   if (!result.ok()) return ReportError(cmd, result.status());
-  const RouteContext context{polar->name(), weather->Describe(), a.perf};
+  for (const auto& [path, kind] : {std::pair{&a.geojson_out, "geojson"},
+                                   std::pair{&a.gpx_out, "gpx"}, std::pair{&a.csv_out, "csv"}}) {
+    if (path->empty()) continue;
+    std::ofstream f(*path);
+    if (std::string(kind) == "geojson") f << RouteResultToGeoJson(*result, context).dump(1) << "\n";
+    if (std::string(kind) == "gpx") f << RouteResultToGpx(*result, context);
+    if (std::string(kind) == "csv") f << RouteResultToCsv(*result);
+    if (!f) return ReportError(cmd, InvalidArgument("cannot write %s to \"%s\"", kind, *path));
+  }
   if (a.format == "json") {
     std::cout << RouteResultToJson(*result, context).dump(2) << "\n";
+  } else if (a.format == "geojson") {
+    std::cout << RouteResultToGeoJson(*result, context).dump(1) << "\n";
+  } else if (a.format == "gpx") {
+    std::cout << RouteResultToGpx(*result, context);
+  } else if (a.format == "csv") {
+    std::cout << RouteResultToCsv(*result);
   } else {
     std::cout << RouteResultToTable(*result, context);
   }
   if (!result->route.reachable) {
-    if (a.format == "json") {
+    if (a.format != "table") {
       std::cerr << "wxroute route: no route: the finish cannot be reached ("
                 << result->route.stats.infeasible.no_speed << " arcs without speed, "
                 << result->route.stats.infeasible.no_data << " without weather data)\n";

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
+#include "core/geodesy/great_circle.h"
 
 namespace wxroute::cli {
 namespace {
@@ -111,6 +112,105 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
     out["errorBar"] = bar;
   } else {
     out["errorBar"] = nullptr;
+  }
+  return out;
+}
+
+nlohmann::json RouteResultToGeoJson(const RouteResult& r, const RouteContext& c) {
+  const nlohmann::json full = RouteResultToJson(r, c);
+  nlohmann::json features = nlohmann::json::array();
+  nlohmann::json line = nlohmann::json::array();
+  for (const Waypoint& w : r.route.waypoints)
+    line.push_back({w.position.lon_deg, w.position.lat_deg});
+  nlohmann::json summary = full;
+  summary.erase("waypoints");
+  features.push_back({{"type", "Feature"},
+                      {"geometry", {{"type", "LineString"}, {"coordinates", line}}},
+                      {"properties", summary}});
+  size_t i = 0;
+  for (const auto& w : full["waypoints"]) {
+    nlohmann::json props = w;
+    props["index"] = i++;
+    features.push_back({{"type", "Feature"},
+                        {"geometry", {{"type", "Point"}, {"coordinates", {w["lon"], w["lat"]}}}},
+                        {"properties", props}});
+  }
+  return {{"type", "FeatureCollection"}, {"features", features}};
+}
+
+std::string RouteResultToGpx(const RouteResult& r, const RouteContext& c) {
+  const auto& wps = r.route.waypoints;
+  std::string points_rte, points_trk;
+  for (size_t i = 0; i < wps.size(); ++i) {
+    const Waypoint& w = wps[i];
+    std::string ext;
+    auto add = [&](const char* tag, double v) {
+      if (std::isfinite(v)) ext += absl::StrFormat("<wxroute:%s>%.3f</wxroute:%s>", tag, v, tag);
+    };
+    add("tws_kn", w.tws_kn);
+    add("twd_deg", w.twd_deg);
+    add("twa_deg", w.twa_deg);
+    add("stw_kn", w.stw_kn);
+    add("sog_kn", w.sog_kn);
+    add("heading_deg", w.heading_deg);
+    add("hs_m", w.hs_m);
+    const std::string body =
+        absl::StrFormat("<time>%s</time><name>%d</name><extensions>%s</extensions>",
+                        FormatUtcHours(w.time_hours, true), i, ext);
+    points_rte += absl::StrFormat("    <rtept lat=\"%.6f\" lon=\"%.6f\">%s</rtept>\n",
+                                  w.position.lat_deg, w.position.lon_deg, body);
+    points_trk += absl::StrFormat("      <trkpt lat=\"%.6f\" lon=\"%.6f\">%s</trkpt>\n",
+                                  w.position.lat_deg, w.position.lon_deg, body);
+  }
+  const std::string desc = absl::StrFormat(
+      "wxroute: %s, polar %s, P %.2f, weather %s",
+      r.route.reachable ? absl::StrFormat("%.2f h", r.route.voyage_hours) : std::string("no route"),
+      c.polar_name, c.performance_scale, c.weather);
+  std::string escaped;
+  for (char ch : desc) {
+    if (ch == '&')
+      escaped += "&amp;";
+    else if (ch == '<')
+      escaped += "&lt;";
+    else if (ch == '>')
+      escaped += "&gt;";
+    else
+      escaped += ch;
+  }
+  return absl::StrFormat(
+      "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+      "<gpx version=\"1.1\" creator=\"wxroute %s\" xmlns=\"http://www.topografix.com/GPX/1/1\" "
+      "xmlns:wxroute=\"https://wxroute.invalid/gpx/1\">\n"
+      "  <metadata><desc>%s</desc></metadata>\n"
+      "  <rte><name>wxroute route</name>\n%s  </rte>\n"
+      "  <trk><name>wxroute track</name><trkseg>\n%s    </trkseg></trk>\n</gpx>\n",
+      WXROUTE_VERSION, escaped, points_rte, points_trk);
+}
+
+std::string RouteResultToCsv(const RouteResult& r) {
+  const auto& w = r.route.waypoints;
+  std::string out =
+      "time_utc,lat,lon,heading_deg,cog_deg,sog_kn,stw_kn,tws_kn,twd_deg,twa_deg,hs_m,current_kn\n";
+  if (w.empty()) return out;
+  auto num = [](double v) { return std::isfinite(v) ? absl::StrFormat("%.3f", v) : std::string(); };
+  // Every whole hour from the departure, positions along each leg's great circle (linear in
+  // time), sailing values of the leg under way.
+  const double t0 = w.front().time_hours, t1 = w.back().time_hours;
+  size_t leg = 0;
+  for (double t = t0; t <= t1 + 1e-9; t += 1.0) {
+    while (leg + 2 < w.size() && w[leg + 1].time_hours <= t) ++leg;
+    const Waypoint& a = w[leg];
+    const Waypoint& b = w[std::min(leg + 1, w.size() - 1)];
+    const double span = b.time_hours - a.time_hours;
+    const double f = span > 0 ? std::clamp((t - a.time_hours) / span, 0.0, 1.0) : 0.0;
+    const double d = HaversineNm(a.position, b.position);
+    const LatLon p =
+        d > 0 ? DestinationPoint(a.position, InitialBearingDeg(a.position, b.position), f * d)
+              : a.position;
+    out += absl::StrFormat("%s,%.5f,%.5f,%s,%s,%s,%s,%s,%s,%s,%s,%s\n", FormatUtcHours(t, true),
+                           p.lat_deg, p.lon_deg, num(a.heading_deg), num(a.cog_deg), num(a.sog_kn),
+                           num(a.stw_kn), num(a.tws_kn), num(a.twd_deg), num(a.twa_deg),
+                           num(a.hs_m), num(a.current_kn));
   }
   return out;
 }

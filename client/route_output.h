@@ -20,6 +20,13 @@ struct RouteContext {
 nlohmann::json GciToJson(const GciAnalysis& gci);
 nlohmann::json RouteResultToJson(const RouteResult& result, const RouteContext& context);
 
+// A FeatureCollection: the path as a LineString, the waypoints as Points with their detail.
+nlohmann::json RouteResultToGeoJson(const RouteResult& result, const RouteContext& context);
+// GPX 1.1: a route (rtept) and a track (trkpt) with times; TWS, TWA, STW, SOG in extensions.
+std::string RouteResultToGpx(const RouteResult& result, const RouteContext& context);
+// The hourly table along the route: position and conditions interpolated between waypoints.
+std::string RouteResultToCsv(const RouteResult& result);
+
 std::string GciToTable(const GciAnalysis& gci);
 std::string RouteResultToTable(const RouteResult& result, const RouteContext& context);
 

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   auto gci = AddGciCommand(app);
   auto polar = AddPolarCommands(app);
   auto weather = AddWeatherCommands(app);
+  auto runs = AddRunsCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -31,6 +32,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("gci")) return RunGci(*gci);
     if (PolarCommandParsed(*polar)) return RunPolar(*polar);
     if (WeatherCommandParsed(*weather)) return RunWeather(*weather);
+    if (RunsCommandParsed(*runs)) return RunRuns(*runs);
   } catch (const std::exception& e) {
     std::cerr << "wxroute: internal error: " << e.what() << "\n";
     return kExitInternal;

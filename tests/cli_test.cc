@@ -5,7 +5,9 @@
 #include <unistd.h>
 
 #include <array>
+#include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
@@ -193,7 +195,7 @@ TEST(Cli, DatasetsAndRoutesOnRealWeather) {
               testing::HasSubstr("56 steps 2000-07-01T00:00Z to 2000-07-14T18:00Z every 6 h"));
   EXPECT_THAT(list.out, testing::HasSubstr("gfs-2023-06-01"));
   const CliRun route = Wxroute(
-      "route --from -17.53,-149.83 --to -9.80,-139.03 --depart 2000-07-01T00:00Z "
+      "route --local --from -17.53,-149.83 --to -9.80,-139.03 --depart 2000-07-01T00:00Z "
       "--weather tahiti-2000-07 --dn 20 --format json");
   ASSERT_EQ(route.exit_code, 0) << route.err;
   const auto j = nlohmann::json::parse(route.out);
@@ -226,6 +228,92 @@ TEST(Cli, WeatherSynthWritesAFileTheReaderLoads) {
                     out)
                 .exit_code,
             2);
+}
+
+// The real wxroute-server on loopback port 0, started for one test and stopped with SIGTERM.
+class ServerProcess {
+ public:
+  ServerProcess() {
+    const std::string dir = testing::TempDir() + "/cli_server_" + std::to_string(getpid());
+    std::filesystem::create_directories(dir);
+    port_file_ = dir + "/ports";
+    std::remove(port_file_.c_str());
+    std::string binary = WXROUTE_CLI_PATH;
+    binary.replace(binary.rfind("client/wxroute"), std::string("client/wxroute").size(),
+                   "server/wxroute-server");
+    pid_ = fork();
+    if (pid_ == 0) {
+      const std::string db = dir + "/runs.db";
+      execl(binary.c_str(), binary.c_str(), "--grpc-listen", "127.0.0.1:0", "--http-listen",
+            "127.0.0.1:0", "--db", db.c_str(), "--port-file", port_file_.c_str(), nullptr);
+      _exit(127);
+    }
+    for (int i = 0; i < 200 && grpc_port_ == 0; ++i) {
+      std::ifstream in(port_file_);
+      int http = 0;
+      if (in >> grpc_port_ >> http) break;
+      grpc_port_ = 0;
+      usleep(50'000);
+    }
+  }
+  ~ServerProcess() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      int status = 0;
+      waitpid(pid_, &status, 0);
+      exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    }
+  }
+  int grpc_port() const { return grpc_port_; }
+
+ private:
+  std::string port_file_;
+  pid_t pid_ = -1;
+  int grpc_port_ = 0;
+  int exit_code_ = -1;
+};
+
+TEST(Cli, RouteThroughTheServerIsTheLocalRoute) {
+  ServerProcess server;
+  ASSERT_GT(server.grpc_port(), 0) << "wxroute-server did not start";
+  const std::string route =
+      "route --from -17.53,-149.83 --to -9.80,-139.03 --depart 2000-07-01T00:00Z "
+      "--weather tahiti-2000-07 --dn 20 --format json";
+  const CliRun served =
+      Wxroute(route + " --server 127.0.0.1:" + std::to_string(server.grpc_port()));
+  ASSERT_EQ(served.exit_code, 0) << served.err;
+  const CliRun local = Wxroute(route + " --local");
+  ASSERT_EQ(local.exit_code, 0) << local.err;
+  const auto a = nlohmann::json::parse(served.out), b = nlohmann::json::parse(local.out);
+  EXPECT_EQ(a["voyageHours"], b["voyageHours"]);
+  EXPECT_EQ(a["waypoints"].size(), b["waypoints"].size());
+  EXPECT_EQ(a["errorBar"]["gciFine"], b["errorBar"]["gciFine"]);
+  EXPECT_EQ(a["waypoints"][3]["lat"], b["waypoints"][3]["lat"]);
+  const std::string gpx = testing::TempDir() + "/served.gpx";
+  const std::string geojson = testing::TempDir() + "/served.geojson";
+  const CliRun files = Wxroute(
+      "route --from -17.53,-149.83 --to -9.80,-139.03 --depart "
+      "2000-07-01T00:00Z --weather tahiti-2000-07 --dn 20 --server "
+      "127.0.0.1:" +
+      std::to_string(server.grpc_port()) + " --gpx " + gpx + " --geojson " + geojson +
+      " --format csv");
+  ASSERT_EQ(files.exit_code, 0) << files.err;
+  EXPECT_THAT(files.out, testing::StartsWith("time_utc,lat,lon,"));
+  std::ifstream g(geojson);
+  const auto fc = nlohmann::json::parse(g);
+  EXPECT_EQ(fc["type"], "FeatureCollection");
+  EXPECT_EQ(fc["features"][0]["geometry"]["type"], "LineString");
+  std::ifstream x(gpx);
+  const std::string text((std::istreambuf_iterator<char>(x)), {});
+  EXPECT_THAT(text, testing::HasSubstr("<trkpt lat="));
+  EXPECT_THAT(text, testing::HasSubstr("<wxroute:tws_kn>"));
+  const CliRun runs = Wxroute("runs list --server 127.0.0.1:" + std::to_string(server.grpc_port()));
+  ASSERT_EQ(runs.exit_code, 0) << runs.err;
+  EXPECT_THAT(runs.out, testing::HasSubstr("SolveRoute grpc  OK"));
+  // No server there: a clear message, not a hang.
+  const CliRun none = Wxroute(route + " --server 127.0.0.1:1");
+  EXPECT_NE(none.exit_code, 0);
+  EXPECT_THAT(none.err, testing::HasSubstr("not answering"));
 }
 
 TEST(Cli, HelpOnEveryCommand) {
