@@ -23,11 +23,11 @@ build: configure
 test: build
 	@ctest --preset $(PRESET) -j $(JOBS)
 
-# The main job on the embedded data: Moorea -> Hiva Oa on ERA-Interim July 2000, Boeck canoe,
-# land avoided (GSHHG i), with its error bar.
+# The main job on the embedded data, through the real server: Moorea -> Hiva Oa on ERA-Interim
+# July 2000, Boeck canoe, land avoided (GSHHG i), with its error bar; writes route.geojson and
+# route.gpx.
 demo: build
-	@$(BUILD_DIR)/client/wxroute route --local --from -17.53,-149.83 --to -9.80,-139.03 \
-	  --depart 2000-07-01T00:00Z --dn 10 --polar boeck-v2 --weather tahiti-2000-07 --land i
+	@bash scripts/demo.sh $(BUILD_DIR)
 
 bench: build
 	@bash bench/run_benchmarks.sh $(BUILD_DIR)
