@@ -41,6 +41,7 @@ find_package(spdlog CONFIG REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5)  # netCDF-4 goes through HDF5 (NetcdfMutex)
 
 if(WXROUTE_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")

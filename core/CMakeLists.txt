@@ -19,4 +19,4 @@ target_compile_definitions(wxroute_core PUBLIC WXROUTE_VERSION="${PROJECT_VERSIO
   PRIVATE WXROUTE_BUILT_IN_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 target_link_libraries(wxroute_core
   PUBLIC absl::status absl::statusor absl::strings absl::str_format absl::time
-  PRIVATE Threads::Threads eccodes netCDF::netcdf OpenSSL::Crypto)
+  PRIVATE Threads::Threads eccodes netCDF::netcdf PkgConfig::HDF5 OpenSSL::Crypto)

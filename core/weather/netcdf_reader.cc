@@ -1,5 +1,6 @@
 #include "core/weather/netcdf_reader.h"
 
+#include <H5Epublic.h>
 #include <netcdf.h>
 
 #include <algorithm>
@@ -23,6 +24,14 @@
 namespace wxroute {
 
 std::mutex& NetcdfMutex() {
+  // HDF5 prints its error stack for every attribute netCDF-C merely probes (the quantize
+  // attributes of NetCDF-4 files) unless printing is turned off, and that setting is per thread
+  // in a thread-safe HDF5: turn it off for every thread that is about to make netCDF calls.
+  thread_local const bool quiet = [] {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    return true;
+  }();
+  (void)quiet;
   static std::mutex mutex;
   return mutex;
 }
