@@ -14,3 +14,6 @@ target_compile_definitions(data_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE
 
 add_executable(land_bench land_bench.cc)
 target_link_libraries(land_bench PRIVATE wxroute::core)
+
+add_executable(serve_bench serve_bench.cc)
+target_link_libraries(serve_bench PRIVATE wxroute_server_lib)

@@ -13,3 +13,5 @@ echo
 "$build/bench/data_bench"
 echo
 "$build/bench/land_bench"
+echo
+"$build/bench/serve_bench" 2>&1 | grep -v "\[info\]"
