@@ -7,6 +7,7 @@
 #include "absl/strings/str_format.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
+#include "client/server_client.h"
 #include "client/svg.h"
 #include "core/common/data_dir.h"
 #include "core/common/units.h"
@@ -16,6 +17,8 @@
 namespace wxroute::cli {
 
 struct PolarArgs {
+  bool local = false;
+  std::string server = "localhost:50051", token;
   CLI::App* lint = nullptr;
   CLI::App* show = nullptr;
   CLI::App* list = nullptr;
@@ -37,6 +40,10 @@ std::shared_ptr<PolarArgs> AddPolarCommands(CLI::App& app) {
   a->show->add_option("--data-dir", a->data_dir, "Data directory (default: the built-in one)");
   a->list = app.add_subcommand("polars", "List the shipped polars");
   a->list->add_option("--data-dir", a->data_dir, "Data directory (default: the built-in one)");
+  a->list->add_flag("--local", a->local,
+                    "Read the local data directory instead of asking the server");
+  a->list->add_option("--server", a->server, "wxroute-server gRPC address")->capture_default_str();
+  a->list->add_option("--token", a->token, "Bearer token, when the server needs one");
   return a;
 }
 
@@ -132,7 +139,23 @@ int Show(const PolarArgs& a) {
   return kExitOk;
 }
 
+int ListFromServer(const PolarArgs& a) {
+  ServerClient client(a.server, a.token);
+  client.set_deadline_seconds(30);
+  auto list = client.ListPolars();
+  if (!list.ok()) return ReportError("polars", list.status());
+  std::cout << absl::StrFormat("%-14s %5s %5s %8s  %-8s %s\n", "id", "TWA", "TWS", "max kn", "kind",
+                               "sha256");
+  for (const v1::PolarInfo& p : list->polars()) {
+    std::cout << absl::StrFormat("%-14s %5d %5d %8.2f  %-8s %s\n", p.id(), p.twa_count(),
+                                 p.tws_count(), p.max_speed_kn(), p.user() ? "user" : "shipped",
+                                 p.sha256());
+  }
+  return kExitOk;
+}
+
 int List(const PolarArgs& a) {
+  if (!a.local) return ListFromServer(a);
   const std::string dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
   const auto entries = ListPolars(dir);
   if (entries.empty()) {

@@ -6,16 +6,20 @@
 #include "absl/strings/str_join.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
+#include "client/server_client.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
 #include "core/weather/dataset.h"
 #include "core/weather/netcdf_writer.h"
 #include "core/weather/synthetic_weather.h"
+#include "google/protobuf/util/time_util.h"
 
 namespace wxroute::cli {
 
 struct WeatherArgs {
   CLI::App* datasets = nullptr;
+  bool local = false;
+  std::string server = "localhost:50051", token;
   CLI::App* synth = nullptr;
   std::string data_dir;
   std::string id;  // datasets: one dataset to describe, else all
@@ -32,6 +36,11 @@ std::shared_ptr<WeatherArgs> AddWeatherCommands(CLI::App& app) {
       "datasets", "List weather datasets with their variables, grids and coverage");
   a->datasets->add_option("dataset", a->id, "Only this dataset id, manifest or file");
   a->datasets->add_option("--data-dir", a->data_dir, "Data directory (default: the built-in one)");
+  a->datasets->add_flag("--local", a->local,
+                        "Read the local data directory instead of asking the server");
+  a->datasets->add_option("--server", a->server, "wxroute-server gRPC address")
+      ->capture_default_str();
+  a->datasets->add_option("--token", a->token, "Bearer token, when the server needs one");
   CLI::App* weather = app.add_subcommand("weather", "Weather tools");
   weather->require_subcommand(1);
   a->synth = weather->add_subcommand(
@@ -98,7 +107,33 @@ void Describe(const Dataset& d) {
   std::cout << absl::StrFormat("  memory: %.1f MB\n", d.MemoryBytes() / 1e6);
 }
 
+int DatasetsFromServer(const WeatherArgs& a) {
+  ServerClient client(a.server, a.token);
+  client.set_deadline_seconds(60);
+  auto list = client.ListDatasets();
+  if (!list.ok()) return ReportError("datasets", list.status());
+  for (const v1::DatasetInfo& d : list->datasets()) {
+    if (!a.id.empty() && d.id() != a.id) continue;
+    std::cout << absl::StrFormat("%s: %s\n  licence: %s\n", d.id(), d.description(), d.licence());
+    if (!d.attribution().empty()) std::cout << "  attribution: " << d.attribution() << "\n";
+    for (const v1::FieldInfo& f : d.fields()) {
+      std::cout << absl::StrFormat(
+          "  %-8s %d x %d, lat %.2f..%.2f, lon %.2f..%.2f\n           %d step%s %s to %s%s\n",
+          f.kind(), f.nlat(), f.nlon(), f.lat_min(), f.lat_max(), f.lon_min(), f.lon_max(),
+          f.steps(), f.steps() == 1 ? "" : "s",
+          FormatUtcHours(
+              double(google::protobuf::util::TimeUtil::TimestampToMilliseconds(f.begin())) / 3.6e6),
+          FormatUtcHours(
+              double(google::protobuf::util::TimeUtil::TimestampToMilliseconds(f.end())) / 3.6e6),
+          f.step_hours() > 0 ? absl::StrFormat(" every %g h", f.step_hours()) : std::string());
+    }
+    for (const std::string& h : d.sha256()) std::cout << "  file sha256 " << h << "\n";
+  }
+  return kExitOk;
+}
+
 int Datasets(const WeatherArgs& a) {
+  if (!a.local) return DatasetsFromServer(a);
   const std::string dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
   if (!a.id.empty()) {
     auto d = LoadDataset(a.id, dir);

@@ -24,9 +24,8 @@ for _ in $(seq 1 100); do
 done
 read -r grpc_port http_port <"$work/ports"
 for _ in $(seq 1 100); do
-  if "$build/client/wxroute" polars >/dev/null 2>&1 && \
-     { exec 3<>"/dev/tcp/127.0.0.1/$http_port" && printf 'GET /healthz HTTP/1.0\r\n\r\n' >&3 &&
-       grep -q SERVING <&3; } 2>/dev/null; then
+  if { exec 3<>"/dev/tcp/127.0.0.1/$http_port" && printf 'GET /healthz HTTP/1.0\r\n\r\n' >&3 &&
+       grep -q '"SERVING"' <&3; } 2>/dev/null; then
     break
   fi
   sleep 0.1

@@ -179,7 +179,7 @@ TEST(Cli, PolarLintShowAndList) {
   const std::string text((std::istreambuf_iterator<char>(in)), {});
   EXPECT_THAT(text, testing::HasSubstr("<svg"));
   EXPECT_THAT(text, testing::HasSubstr("TWS 20.0 kn"));
-  const CliRun list = Wxroute("polars");
+  const CliRun list = Wxroute("polars --local");
   EXPECT_EQ(list.exit_code, 0);
   for (const char* id : {"boeck-v2", "tongiaki", "first40-orgi", "first40-farr"}) {
     EXPECT_THAT(list.out, testing::HasSubstr(id));
@@ -188,7 +188,7 @@ TEST(Cli, PolarLintShowAndList) {
 }
 
 TEST(Cli, DatasetsAndRoutesOnRealWeather) {
-  const CliRun list = Wxroute("datasets");
+  const CliRun list = Wxroute("datasets --local");
   ASSERT_EQ(list.exit_code, 0) << list.err;
   EXPECT_THAT(list.out, testing::HasSubstr("tahiti-2000-07"));
   EXPECT_THAT(list.out,
@@ -213,7 +213,7 @@ TEST(Cli, WeatherSynthWritesAFileTheReaderLoads) {
       "--to 1985-01-02T00:00Z --step 3h --seed 4 -o " +
       out);
   ASSERT_EQ(synth.exit_code, 0) << synth.err;
-  const CliRun ds = Wxroute("datasets " + out);
+  const CliRun ds = Wxroute("datasets --local " + out);
   ASSERT_EQ(ds.exit_code, 0) << ds.err;
   EXPECT_THAT(ds.out,
               testing::HasSubstr("9 steps 1985-01-01T00:00Z to 1985-01-02T00:00Z every 3 h"));
