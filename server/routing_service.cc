@@ -73,8 +73,8 @@ RoutingService::RoutingService(DataCache* cache, ServiceLimits limits)
     : cache_(cache), limits_(limits) {}
 
 std::string RoutingService::RouteKey(const v1::SolveRouteRequest& r) {
-  return absl::StrFormat("%.3f,%.3f>%.3f,%.3f", r.start().lat(), r.start().lon(), r.finish().lat(),
-                         r.finish().lon());
+  // The run log's format (never "-0.000"), so a client's MakeRouteKey finds the runs.
+  return MakeRouteKey(r.start().lat(), r.start().lon(), r.finish().lat(), r.finish().lon());
 }
 
 absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const CancelToken* cancel,

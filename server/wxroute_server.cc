@@ -5,12 +5,17 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <httplib.h>
 #include <spdlog/spdlog.h>
+#include <sys/socket.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
 #include <filesystem>
 #include <future>
+#include <set>
 #include <thread>
 
 #include "absl/strings/numbers.h"
@@ -126,9 +131,15 @@ class WxrouteServer::Impl {
     job.run = [this, call, request, token, reply, response]() {
       RunRecord record;
       record.started_unix_ms = NowUnixMs();
+      RegisterRunning(token.get());
       absl::Status s = service->SolveRoute(*request, token.get(), response.get(), &record);
+      UnregisterRunning(token.get());
       if (s.code() == absl::StatusCode::kCancelled && token->DeadlinePassed()) {
         s = absl::DeadlineExceededError("the deadline passed during the solve; it was stopped");
+      } else if (s.code() == absl::StatusCode::kCancelled && drain_expired.load()) {
+        s = absl::UnavailableError(
+            "the server shut down before this solve finished (drain bound reached); it was "
+            "stopped");
       }
       record.finished_unix_ms = NowUnixMs();
       metrics->solve_seconds.Get().Observe(
@@ -150,6 +161,28 @@ class WxrouteServer::Impl {
       Record(call, {}, s);
       reply(s, *response);
     }
+  }
+
+  // The tokens of the running solves, so that Shutdown can stop them at the drain bound. A
+  // solve that starts after that is stopped at once.
+  void RegisterRunning(CancelToken* token) {
+    std::lock_guard lock(running_mu);
+    running.insert(token);
+    if (drain_expired.load()) token->Cancel();
+  }
+  void UnregisterRunning(CancelToken* token) {
+    std::lock_guard lock(running_mu);
+    running.erase(token);
+  }
+  // Waits for the drain bound (or until `drained`), then cancels the running solves.
+  void CancelAtDrainBound() {
+    const auto bound =
+        std::clamp(std::chrono::milliseconds(config.drain_ms), std::chrono::milliseconds(0),
+                   std::chrono::milliseconds(std::chrono::hours(24 * 365)));
+    std::unique_lock lock(running_mu);
+    if (drained_cv.wait_for(lock, bound, [this] { return drained; })) return;
+    drain_expired.store(true);
+    for (CancelToken* t : running) t->Cancel();
   }
 
   // Runs a quick request inline and logs it.
@@ -200,7 +233,13 @@ class WxrouteServer::Impl {
   httplib::Server http;
   std::thread http_thread;
   int http_port = 0;
+  int http_listen_fd = -1;  // the listening socket, seen through the socket-options hook
   std::atomic<bool> stopping{false};
+  std::mutex running_mu;
+  std::set<CancelToken*> running;  // guarded by running_mu
+  std::condition_variable drained_cv;
+  bool drained = false;  // guarded by running_mu: the pool has drained
+  std::atomic<bool> drain_expired{false};
   std::mutex done_mu;
   std::condition_variable done_cv;
   bool done = false;
@@ -319,6 +358,10 @@ class GrpcRouting final : public v1::Routing::CallbackService {
 
 void WxrouteServer::Impl::StartHttp() {
   http.set_payload_max_length(size_t(config.max_request_bytes));
+  http.set_socket_options([this](socket_t sock) {
+    httplib::default_socket_options(sock);
+    http_listen_fd = sock;
+  });
   auto reply_error = [](httplib::Response& res, const absl::Status& s) {
     res.status = HttpStatusFor(s.code());
     res.set_content(ErrorJson(s), "application/json");
@@ -526,6 +569,12 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
     return absl::UnavailableError(absl::StrFormat(
         "cannot listen for HTTP on %s (in use, or not a local address?)", config.http_listen));
   }
+  // cpp-httplib 0.11 listens with a backlog of 5: a burst of new connections overflows it and
+  // the kernel drops or resets some of them, unanswered and unlogged. Listening again on the
+  // bound socket raises the backlog (Linux updates it in place).
+  if (impl->http_listen_fd >= 0 && ::listen(impl->http_listen_fd, SOMAXCONN) != 0) {
+    spdlog::warn("cannot raise the HTTP listen backlog: {}", std::strerror(errno));
+  }
   Impl* raw = impl.get();
   impl->http_thread = std::thread([raw] { raw->http.listen_after_bind(); });
   spdlog::info("serving gRPC on port {} and REST on port {} with {} workers", impl->grpc_port,
@@ -547,7 +596,16 @@ void WxrouteServer::Shutdown() {
     s.grpc_server->GetHealthCheckService()->SetServingStatus(false);
     s.stopping.store(true);
     // Running and queued solves finish (or are answered UNAVAILABLE) before the transports go.
+    // At the drain bound the pool drops what is queued and the solves still running are
+    // cancelled, so shutdown takes the bound plus one rank, not the rest of the longest solve.
+    std::thread canceller([&s] { s.CancelAtDrainBound(); });
     s.pool->Shutdown(std::chrono::milliseconds(s.config.drain_ms));
+    {
+      std::lock_guard lock(s.running_mu);
+      s.drained = true;
+    }
+    s.drained_cv.notify_all();
+    canceller.join();
     s.grpc_server->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
     s.http.stop();
     if (s.http_thread.joinable()) s.http_thread.join();
