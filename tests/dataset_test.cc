@@ -21,7 +21,10 @@ std::string Manifest(const std::string& files) {
 }
 
 TEST(Manifest, ParsesAndValidates) {
-  auto m = ParseDatasetManifest(Manifest(R"([{"path": "a.nc", "sha256": "ABCDEF0123456789abcdef0123456789ABCDEF0123456789abcdef0123456789"}])"), "m.json");
+  auto m = ParseDatasetManifest(
+      Manifest(
+          R"([{"path": "a.nc", "sha256": "ABCDEF0123456789abcdef0123456789ABCDEF0123456789abcdef0123456789"}])"),
+      "m.json");
   ASSERT_TRUE(m.ok()) << m.status();
   EXPECT_EQ(m->id, "t1");
   ASSERT_EQ(m->files.size(), 1u);
@@ -33,8 +36,10 @@ TEST(Manifest, ParsesAndValidates) {
       {"{", "not valid JSON"},
       {"[]", "must be a JSON object"},
       {R"({"description": "d", "licence": "l", "files": [{"path": "a"}]})", "\"id\" is missing"},
-      {R"({"id": "a/b", "description": "d", "licence": "l", "files": [{"path": "a"}]})", "not allowed"},
-      {R"({"id": 3, "description": "d", "licence": "l", "files": [{"path": "a"}]})", "must be a string"},
+      {R"({"id": "a/b", "description": "d", "licence": "l", "files": [{"path": "a"}]})",
+       "not allowed"},
+      {R"({"id": 3, "description": "d", "licence": "l", "files": [{"path": "a"}]})",
+       "must be a string"},
       {Manifest("[]"), "non-empty array"},
       {Manifest(R"([{"path": "../outside.nc"}])"), "would leave the manifest's folder"},
       {Manifest(R"([{"path": "/etc/passwd"}])"), "would leave the manifest's folder"},
@@ -53,7 +58,8 @@ TEST(Sha256, KnownDigest) {
   // sha256sum of the three bytes "abc" (FIPS 180-2 example).
   const std::string path = testing::TempDir() + "/abc.txt";
   std::ofstream(path, std::ios::binary) << "abc";
-  EXPECT_EQ(*Sha256OfFile(path), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(*Sha256OfFile(path),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
 }
 
 TEST(ShippedDatasets, TahitiJuly2000) {
@@ -106,7 +112,8 @@ class TempDir : public testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::path(testing::TempDir()) /
-           ("wxroute_ds_" + std::string(testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("wxroute_ds_" +
+            std::string(testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -175,7 +182,8 @@ TEST(PolarCatalog, IdsAndFiles) {
   const auto polars = ListPolars(kData);
   std::vector<std::string> ids;
   for (const auto& p : polars) ids.push_back(p.id);
-  EXPECT_EQ(ids, (std::vector<std::string>{"boeck-v2", "first40-farr", "first40-orgi", "tongiaki"}));
+  EXPECT_EQ(ids,
+            (std::vector<std::string>{"boeck-v2", "first40-farr", "first40-orgi", "tongiaki"}));
   auto tongiaki = LoadPolar("tongiaki", kData);
   ASSERT_TRUE(tongiaki.ok()) << tongiaki.status();
   EXPECT_EQ(tongiaki->twa_deg().size(), 8u);

@@ -27,7 +27,8 @@ TEST(Formats, CdsNetcdfAndItsGribAgreeEverywhere) {
   ASSERT_EQ(g.grid().nlat, n.grid().nlat);
   ASSERT_EQ(g.grid().nlon, n.grid().nlon);
   // Packed shorts: u10 scale 7.157e-4, v10 scale 7.297e-4 (ncdump -h): half a step each.
-  const double tolerance[2] = {0.5 * 0.000715669967802481 + 1e-6, 0.5 * 0.000729708696381976 + 1e-6};
+  const double tolerance[2] = {0.5 * 0.000715669967802481 + 1e-6,
+                               0.5 * 0.000729708696381976 + 1e-6};
   double worst[2] = {0, 0};
   for (int c = 0; c < 2; ++c) {
     for (int r = 0; r < g.grid().nlat; ++r) {
