@@ -33,6 +33,7 @@
 #include "server/run_log.h"
 #include "server/server_config.h"
 #include "server/wxroute_server.h"
+#include "tests/server_test_support.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
 namespace wxroute::server {
@@ -48,23 +49,6 @@ using Clock = std::chrono::steady_clock;
 constexpr char kTahiti[] = "tahiti-2000-07";
 constexpr char kUniform[] = "uniform:tws=12,twd=90";
 constexpr char kToken[] = "e2e-s3cret";
-
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-
-v1::SolveRouteRequest Route(double start_lat, double start_lon, double finish_lat,
-                            double finish_lon, double dn_nm, const std::string& dataset) {
-  v1::SolveRouteRequest r;
-  r.mutable_start()->set_lat(start_lat);
-  r.mutable_start()->set_lon(start_lon);
-  r.mutable_finish()->set_lat(finish_lat);
-  r.mutable_finish()->set_lon(finish_lon);
-  EXPECT_TRUE(TimeUtil::FromString("2000-07-01T00:00:00Z", r.mutable_departure()));
-  r.set_dn_nm(dn_nm);
-  r.set_dataset_id(dataset);
-  return r;
-}
 
 // Tahiti to the Marquesas over the ERA-Interim July 2000 fields; dn 10 solves in ~50 ms and
 // converges (so the error bar has a GCI), dn 5 in ~100 ms.
@@ -83,13 +67,6 @@ v1::SolveRouteRequest SlowRequest() {
 }
 const std::string kSlowKey = MakeRouteKey(-13.917, -171.75, -17.53, -149.83);
 
-std::string ToJson(const google::protobuf::Message& m) {
-  std::string out;
-  const auto s = google::protobuf::util::MessageToJsonString(m, &out);
-  EXPECT_TRUE(s.ok()) << s.ToString();
-  return out;
-}
-
 // Strict parse (unknown fields are errors): the REST answers must be the protobuf JSON mapping.
 template <typename M>
 M FromJson(const std::string& json) {
@@ -97,10 +74,6 @@ M FromJson(const std::string& json) {
   const auto s = google::protobuf::util::JsonStringToMessage(json, &m);
   EXPECT_TRUE(s.ok()) << s.ToString() << "\n" << json.substr(0, 2000);
   return m;
-}
-
-std::string CodeName(grpc::StatusCode code) {
-  return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
 }
 
 // A REST error body: {"code": "INVALID_ARGUMENT", "message": "..."}.
@@ -112,50 +85,6 @@ RestError ParseError(const std::string& body) {
   const auto j = nlohmann::json::parse(body, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) return {"<not a JSON object>", body};
   return {j.value("code", "<no code>"), j.value("message", "<no message>")};
-}
-
-void Prepare(grpc::ClientContext* ctx, int deadline_ms, const std::string& token = "") {
-  ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(deadline_ms));
-  if (!token.empty()) ctx->AddMetadata("authorization", "Bearer " + token);
-}
-
-// grpc.health.v1.Health/Check through a GenericStub: the health proto is not installed, so
-// HealthCheckRequest {string service = 1} and HealthCheckResponse {ServingStatus status = 1}
-// are encoded by hand. `serving` gets 0 UNKNOWN, 1 SERVING, 2 NOT_SERVING (or -1 on error).
-grpc::Status HealthCheck(const std::shared_ptr<grpc::Channel>& channel, const std::string& service,
-                         int* serving) {
-  std::string bytes;
-  if (!service.empty()) {
-    bytes.push_back('\x0a');  // field 1, length-delimited
-    bytes.push_back(char(service.size()));
-    bytes += service;
-  }
-  grpc::Slice slice(bytes);
-  grpc::ByteBuffer request(&slice, 1);
-  grpc::ByteBuffer response;
-  grpc::ClientContext ctx;
-  Prepare(&ctx, 5000);
-  grpc::GenericStub stub(channel);
-  std::promise<grpc::Status> result;
-  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
-                 [&result](grpc::Status s) { result.set_value(std::move(s)); });
-  grpc::Status s = result.get_future().get();
-  *serving = -1;
-  if (!s.ok()) return s;
-  std::vector<grpc::Slice> slices;
-  std::string out;
-  if (response.Dump(&slices).ok()) {
-    for (const grpc::Slice& sl : slices)
-      out.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
-  }
-  if (out.empty()) {
-    *serving = 0;
-  } else if (out.size() == 2 && out[0] == '\x08') {
-    *serving = out[1];
-  } else {
-    *serving = -2;  // not a HealthCheckResponse we understand
-  }
-  return s;
 }
 
 class ServerE2eTest : public ::testing::Test {
@@ -1046,10 +975,10 @@ TEST_F(ServerE2eTest, HealthAndMetrics) {
   EXPECT_THAT(res->body, HasSubstr("\"SERVING\""));
 
   int serving = -1;
-  grpc::Status s = HealthCheck(channel_, "", &serving);
+  grpc::Status s = HealthCheck(channel_, "", 5000, &serving);
   ASSERT_TRUE(s.ok()) << CodeName(s.error_code()) << ": " << s.error_message();
   EXPECT_EQ(serving, 1) << "SERVING";
-  s = HealthCheck(channel_, "no.such.Service", &serving);
+  s = HealthCheck(channel_, "no.such.Service", 5000, &serving);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND);
 
   const v1::SolveRouteRequest request = UniformRequest();
@@ -1135,7 +1064,7 @@ TEST_F(ServerE2eTest, ShutdownRefusesNewWorkAndStopsSolvesAtTheDrainBound) {
     ASSERT_LT(MsSince(t0), 2000.0) << "/healthz never said NOT_SERVING";
   }
   int serving = -1;
-  grpc::Status s = HealthCheck(channel_, "", &serving);
+  grpc::Status s = HealthCheck(channel_, "", 5000, &serving);
   EXPECT_TRUE(s.ok()) << s.error_message();
   EXPECT_EQ(serving, 2) << "NOT_SERVING";
   s = Solve(UniformRequest(), &unused, 5000);

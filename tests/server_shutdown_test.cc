@@ -34,6 +34,7 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "server/run_log.h"
+#include "tests/server_test_support.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
 extern char** environ;
@@ -45,10 +46,6 @@ namespace fs = std::filesystem;
 using ::google::protobuf::util::TimeUtil;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // The server binary sits next to the CLI's directory: <build>/server/wxroute-server.
 std::string ServerBinary() {
@@ -65,60 +62,6 @@ std::string ReadFile(const fs::path& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
-}
-
-v1::SolveRouteRequest Route(double start_lat, double start_lon, double finish_lat,
-                            double finish_lon, double dn_nm, const std::string& dataset) {
-  v1::SolveRouteRequest r;
-  r.mutable_start()->set_lat(start_lat);
-  r.mutable_start()->set_lon(start_lon);
-  r.mutable_finish()->set_lat(finish_lat);
-  r.mutable_finish()->set_lon(finish_lon);
-  EXPECT_TRUE(TimeUtil::FromString("2000-07-01T00:00:00Z", r.mutable_departure()));
-  r.set_dn_nm(dn_nm);
-  r.set_dataset_id(dataset);
-  return r;
-}
-
-std::string ToJson(const google::protobuf::Message& m) {
-  std::string out;
-  EXPECT_TRUE(google::protobuf::util::MessageToJsonString(m, &out).ok());
-  return out;
-}
-
-std::string CodeName(grpc::StatusCode code) {
-  return absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
-}
-
-void Prepare(grpc::ClientContext* ctx, int deadline_ms) {
-  ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(deadline_ms));
-}
-
-// grpc.health.v1.Health/Check with a hand-encoded empty HealthCheckRequest (the health proto
-// is not installed). `serving` gets 1 SERVING, 2 NOT_SERVING, 0 UNKNOWN, -1 on error.
-grpc::Status HealthCheck(const std::shared_ptr<grpc::Channel>& channel, int deadline_ms,
-                         int* serving) {
-  grpc::Slice empty;
-  grpc::ByteBuffer request(&empty, 1);
-  grpc::ByteBuffer response;
-  grpc::ClientContext ctx;
-  Prepare(&ctx, deadline_ms);
-  grpc::GenericStub stub(channel);
-  std::promise<grpc::Status> result;
-  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
-                 [&result](grpc::Status s) { result.set_value(std::move(s)); });
-  grpc::Status s = result.get_future().get();
-  *serving = -1;
-  if (!s.ok()) return s;
-  std::vector<grpc::Slice> slices;
-  std::string bytes;
-  if (response.Dump(&slices).ok()) {
-    for (const grpc::Slice& sl : slices) {
-      bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
-    }
-  }
-  *serving = bytes.empty() ? 0 : (bytes.size() == 2 && bytes[0] == '\x08') ? bytes[1] : -2;
-  return s;
 }
 
 // The server's own refusals while it stops (as opposed to a transport failure, which the
@@ -381,7 +324,7 @@ TEST_F(ServerShutdownTest, SigtermMidLoadDrainsAndLosesNothingAcknowledged) {
         EXPECT_EQ(res->status, 200);
       }
       int serving = -1;
-      if (HealthCheck(channel, 200, &serving).ok() && serving == 2) saw_grpc_not_serving = true;
+      if (HealthCheck(channel, "", 200, &serving).ok() && serving == 2) saw_grpc_not_serving = true;
       if (saw_http_closed) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
@@ -527,7 +470,7 @@ TEST_F(ServerShutdownTest, DrainBoundStopsALongSolve) {
   bool exited = false;
   while (!exited && MsSince(term0) < 20000.0) {
     int serving = -1;
-    (void)HealthCheck(channel, 100, &serving);
+    (void)HealthCheck(channel, "", 100, &serving);
     exited = process_->WaitExit(5, &status);
   }
   const double exit_ms = MsSince(term0);
