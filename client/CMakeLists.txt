@@ -4,7 +4,6 @@ add_library(wxroute_cli STATIC
   route_command.cc
   gci_command.cc
   polar_command.cc
-  svg.cc
   weather_command.cc
   route_output.cc
   runs_command.cc

@@ -8,7 +8,7 @@
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/server_client.h"
-#include "client/svg.h"
+#include "core/common/svg.h"
 #include "core/common/data_dir.h"
 #include "core/common/units.h"
 #include "core/polar/polar_catalog.h"

@@ -128,6 +128,24 @@ StatusOr<std::shared_ptr<const GridLand>> Router::LandFor(const std::string& gri
 }
 
 StatusOr<std::vector<double>> Router::LadderFor(const RouteRequest& request) {
+  if (!request.grids_nm.empty()) {
+    const auto& g = request.grids_nm;
+    if (request.error_bars && g.size() < 3) {
+      return InvalidArgument("error bars need at least 3 grid spacings, got %d", g.size());
+    }
+    for (size_t i = 0; i < g.size(); ++i) {
+      if (!std::isfinite(g[i]) || g[i] <= 0) {
+        return InvalidArgument("grid spacing %g nm is not allowed; it must be a number > 0 nm",
+                               g[i]);
+      }
+      if (i > 0 && g[i] <= g[i - 1] * 1.0001) {
+        return InvalidArgument(
+            "grid spacings must be strictly increasing, finest first; %g nm follows %g nm", g[i],
+            g[i - 1]);
+      }
+    }
+    return g;
+  }
   if (!std::isfinite(request.dn_nm) || request.dn_nm <= 0) {
     return InvalidArgument("grid spacing d_n = %g nm is not allowed; it must be a number > 0 nm",
                            request.dn_nm);
@@ -183,6 +201,11 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   RouteResult result;
   auto ladder = LadderFor(request);
   if (!ladder.ok()) return ladder.status();
+  if (!std::isfinite(request.isochrone_every_hours) || request.isochrone_every_hours < 0) {
+    return InvalidArgument(
+        "isochrone interval %g h is not allowed; use a number > 0 (or 0 for none)",
+        request.isochrone_every_hours);
+  }
 
   // Land: one raster over the region of every grid (with a margin that also covers grids whose
   // ends moved off the land), then the start and finish moved to the sea if they are on land.
@@ -238,7 +261,13 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
                                 cancel, &scratch, lands[g].get());
     if (!solution.ok()) return solution.status();
     runs.push_back({(*ladder)[g], solution->reachable, solution->voyage_hours, solution->stats});
-    if (g == 0) result.route = std::move(*solution);
+    if (g == 0) {
+      result.route = std::move(*solution);
+      if (request.isochrone_every_hours > 0) {
+        result.isochrones = TraceIsochrones(*grids[0], scratch.earliest, request.departure_hours,
+                                            request.isochrone_every_hours);
+      }
+    }
   }
   if (request.error_bars) {
     ErrorBar bar;

@@ -25,6 +25,7 @@
 #include "core/polar/polar.h"
 #include "core/solver/cancel.h"
 #include "core/solver/earliest_arrival.h"
+#include "core/solver/isochrones.h"
 #include "core/weather/weather.h"
 
 namespace wxroute {
@@ -39,11 +40,16 @@ struct RouteRequest {
   bool error_bars = true;
   // Coarser grids of the ladder as multiples of dn_nm: strictly increasing, the first > 1.
   std::vector<double> ladder_ratios = {1.5, 2.0};
+  // Explicit grid spacings, finest first and strictly increasing; when set they replace dn_nm
+  // and ladder_ratios (the route is the first grid's; the GCI uses the first three).
+  std::vector<double> grids_nm;
   int64_t max_arcs = kDefaultMaxArcs;  // per grid
   // Land avoidance with GSHHG coastlines of this resolution; nullopt turns it off.
   std::optional<CoastResolution> land = CoastResolution::kIntermediate;
   // A start or finish on land is moved to the nearest sea point within this distance.
   double max_snap_nm = 10.0;
+  // Isochrones of the fine grid every this many hours after departure; 0 for none.
+  double isochrone_every_hours = 0;
 };
 
 // A start or finish that was on land and has been moved to the sea.
@@ -79,7 +85,8 @@ struct LandReport {
 struct RouteResult {
   RouteSolution route;  // on the fine grid
   std::optional<ErrorBar> error_bar;
-  std::optional<LandReport> land;  // when land avoidance was on
+  std::optional<LandReport> land;     // when land avoidance was on
+  std::vector<Isochrone> isochrones;  // when asked for
   double total_ms = 0;
 };
 

@@ -1,8 +1,8 @@
-#include "client/svg.h"
+#include "core/common/svg.h"
 
 #include "absl/strings/str_format.h"
 
-namespace wxroute::cli {
+namespace wxroute {
 
 std::string SvgEscape(const std::string& s) {
   std::string out;
@@ -48,6 +48,35 @@ void Svg::Polyline(const std::vector<std::pair<double, double>>& points, const s
       pts, stroke, width);
 }
 
+void Svg::Polyline(const std::vector<std::pair<double, double>>& points, const std::string& stroke,
+                   double width, const std::string& dash) {
+  std::string pts;
+  for (const auto& [x, y] : points) pts += absl::StrFormat("%.2f,%.2f ", x, y);
+  body_ += absl::StrFormat(
+      "<polyline points=\"%s\" fill=\"none\" stroke=\"%s\" stroke-width=\"%.2f\" "
+      "stroke-linejoin=\"round\"%s/>\n",
+      pts, stroke, width,
+      dash.empty() ? std::string() : absl::StrFormat(" stroke-dasharray=\"%s\"", dash));
+}
+
+void Svg::Polygon(const std::vector<std::pair<double, double>>& points, const std::string& fill,
+                  double fill_opacity, const std::string& stroke, double width) {
+  std::string pts;
+  for (const auto& [x, y] : points) pts += absl::StrFormat("%.2f,%.2f ", x, y);
+  body_ += absl::StrFormat(
+      "<polygon points=\"%s\" fill=\"%s\" fill-opacity=\"%.3f\" stroke=\"%s\" "
+      "stroke-width=\"%.2f\"/>\n",
+      pts, fill, fill_opacity, stroke, width);
+}
+
+void Svg::Rect(double x, double y, double w, double h, const std::string& stroke, double width,
+               const std::string& fill) {
+  body_ += absl::StrFormat(
+      "<rect x=\"%.2f\" y=\"%.2f\" width=\"%.2f\" height=\"%.2f\" stroke=\"%s\" "
+      "stroke-width=\"%.2f\" fill=\"%s\"/>\n",
+      x, y, w, h, stroke, width, fill);
+}
+
 void Svg::Circle(double cx, double cy, double r, const std::string& stroke, double width,
                  const std::string& fill, const std::string& dash) {
   body_ += absl::StrFormat(
@@ -63,6 +92,14 @@ void Svg::Text(double x, double y, const std::string& text, double size, const s
       "<text x=\"%.2f\" y=\"%.2f\" font-size=\"%.1f\" text-anchor=\"%s\" fill=\"%s\" "
       "font-family=\"sans-serif\">%s</text>\n",
       x, y, size, anchor, fill, SvgEscape(text));
+}
+
+void Svg::RotatedText(double x, double y, double degrees, const std::string& text, double size,
+                      const std::string& anchor, const std::string& fill) {
+  body_ += absl::StrFormat(
+      "<text x=\"%.2f\" y=\"%.2f\" font-size=\"%.1f\" text-anchor=\"%s\" fill=\"%s\" "
+      "font-family=\"sans-serif\" transform=\"rotate(%.1f %.2f %.2f)\">%s</text>\n",
+      x, y, size, anchor, fill, degrees, x, y, SvgEscape(text));
 }
 
 std::string Svg::str() const {
@@ -82,4 +119,4 @@ std::string Svg::Colour(size_t i) {
   return kColours[i % (sizeof(kColours) / sizeof(kColours[0]))];
 }
 
-}  // namespace wxroute::cli
+}  // namespace wxroute

@@ -1,0 +1,367 @@
+#include "core/study/study.h"
+
+#include <openssl/sha.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/common/time_utc.h"
+
+namespace wxroute {
+namespace {
+
+constexpr int64_t kMaxDepartures = 100000;
+constexpr double kMinLadderRatio = 1.1;
+constexpr double kRefineRatio = 0.75;
+
+std::string Num(double v) { return absl::StrFormat("%.17g", v); }
+
+const char* InterpName(TimeInterpolation t) {
+  return t == TimeInterpolation::kNearest ? "nearest" : "linear";
+}
+
+}  // namespace
+
+std::vector<double> DefaultStudyFactors() {
+  std::vector<double> f;
+  for (int i = 0; i <= 20; ++i) f.push_back((50 + 5 * i) / 100.0);
+  return f;
+}
+
+std::vector<double> DefaultStudyLadder() { return {10, 15, 20}; }
+
+StudySpec NormalizedStudySpec(StudySpec spec) {
+  if (spec.factors.empty()) spec.factors = DefaultStudyFactors();
+  if (spec.ladder_nm.empty()) spec.ladder_nm = DefaultStudyLadder();
+  spec.start.lon_deg = NormalizeLonDeg(spec.start.lon_deg);
+  spec.finish.lon_deg = NormalizeLonDeg(spec.finish.lon_deg);
+  return spec;
+}
+
+int64_t DepartureCount(const DepartureSchedule& s) {
+  if (!std::isfinite(s.from_hours) || !std::isfinite(s.to_hours) || !std::isfinite(s.every_hours) ||
+      s.every_hours <= 0 || s.to_hours < s.from_hours) {
+    return 0;
+  }
+  // A small tolerance so that "to" itself counts when it lies on the schedule.
+  return static_cast<int64_t>(std::floor((s.to_hours - s.from_hours) / s.every_hours + 1e-9)) + 1;
+}
+
+double DepartureHours(const DepartureSchedule& s, int64_t index) {
+  return s.from_hours + static_cast<double>(index) * s.every_hours;
+}
+
+int64_t PlannedSolves(const StudySpec& raw) {
+  const StudySpec spec = NormalizedStudySpec(raw);
+  return DepartureCount(spec.schedule) * static_cast<int64_t>(spec.factors.size()) *
+         static_cast<int64_t>(spec.ladder_nm.size());
+}
+
+Status ValidateStudySpec(const StudySpec& raw, const StudyLimits& limits) {
+  const StudySpec spec = NormalizedStudySpec(raw);
+  auto point_ok = [](const LatLon& p) {
+    return std::isfinite(p.lat_deg) && std::isfinite(p.lon_deg) && p.lat_deg >= -90 &&
+           p.lat_deg <= 90;
+  };
+  if (!point_ok(spec.start)) {
+    return InvalidArgument("start %g,%g is not allowed; latitude must be -90 to 90 degrees",
+                           spec.start.lat_deg, spec.start.lon_deg);
+  }
+  if (!point_ok(spec.finish)) {
+    return InvalidArgument("finish %g,%g is not allowed; latitude must be -90 to 90 degrees",
+                           spec.finish.lat_deg, spec.finish.lon_deg);
+  }
+  if (std::fabs(spec.start.lat_deg - spec.finish.lat_deg) < 1e-9 &&
+      std::fabs(spec.start.lon_deg - spec.finish.lon_deg) < 1e-9) {
+    return InvalidArgument("start and finish are the same point; a study needs two places");
+  }
+  const DepartureSchedule& s = spec.schedule;
+  if (!std::isfinite(s.every_hours) || s.every_hours <= 0) {
+    return InvalidArgument(
+        "departure interval every = %g h is not allowed; it must be > 0 hours (e.g. 6h)",
+        s.every_hours);
+  }
+  if (!std::isfinite(s.from_hours) || !std::isfinite(s.to_hours) || s.to_hours < s.from_hours) {
+    return InvalidArgument(
+        "the departure schedule from %s to %s has no departures; 'to' must not be before 'from'",
+        FormatUtcHours(s.from_hours), FormatUtcHours(s.to_hours));
+  }
+  const int64_t departures = DepartureCount(s);
+  if (departures > kMaxDepartures) {
+    return InvalidArgument("the schedule has %d departures; at most %d are allowed", departures,
+                           kMaxDepartures);
+  }
+  for (size_t i = 0; i < spec.factors.size(); ++i) {
+    const double f = spec.factors[i];
+    if (!std::isfinite(f) || f <= 0 || f > 10) {
+      return InvalidArgument(
+          "performance factor %g is not allowed; factors must be numbers > 0 and <= 10", f);
+    }
+    for (size_t j = 0; j < i; ++j) {
+      if (std::fabs(spec.factors[j] - f) < 1e-9) {
+        return InvalidArgument("performance factor %g is given twice; each factor once", f);
+      }
+    }
+  }
+  if (spec.factors.size() > 1000) {
+    return InvalidArgument("%d performance factors given; at most 1000 are allowed",
+                           spec.factors.size());
+  }
+  const auto& l = spec.ladder_nm;
+  if (l.size() < 3 || l.size() > 10) {
+    return InvalidArgument(
+        "the grid ladder has %d spacings; it needs 3 to 10 (finest first, e.g. 10,15,20)",
+        l.size());
+  }
+  for (size_t i = 0; i < l.size(); ++i) {
+    if (!std::isfinite(l[i]) || l[i] <= 0) {
+      return InvalidArgument("grid spacing %g nm in the ladder is not allowed; it must be > 0",
+                             l[i]);
+    }
+    if (i > 0 && !(l[i] > l[i - 1])) {
+      return InvalidArgument(
+          "the grid ladder must be strictly increasing, finest first; %g nm follows %g nm", l[i],
+          l[i - 1]);
+    }
+    if (i > 0 && l[i] / l[i - 1] < kMinLadderRatio - 1e-12) {
+      return InvalidArgument(
+          "the grid ladder ratio %g / %g = %.3f is below the allowed minimum of %.1f (neighbouring "
+          "grids too alike for a grid convergence analysis)",
+          l[i], l[i - 1], l[i] / l[i - 1], kMinLadderRatio);
+    }
+  }
+  if (spec.weather.empty()) return InvalidArgument("a study needs weather (a dataset id)");
+  if (spec.polar.empty()) return InvalidArgument("a study needs a polar (an id such as boeck-v2)");
+  if (spec.adaptive.enabled) {
+    const AdaptiveOptions& a = spec.adaptive;
+    if (!std::isfinite(a.target_gci) || a.target_gci <= 0 || a.target_gci >= 1) {
+      return InvalidArgument(
+          "adaptive target GCI %g is not allowed; it is a fraction between 0 and 1 (0.005 = "
+          "0.5 %%)",
+          a.target_gci);
+    }
+    if (a.max_arcs <= 0) {
+      return InvalidArgument("adaptive arc budget %d is not allowed; it must be > 0", a.max_arcs);
+    }
+    if (a.max_refinements < 1 || a.max_refinements > 20) {
+      return InvalidArgument("adaptive max refinements %d is not allowed; use 1 to 20",
+                             a.max_refinements);
+    }
+  }
+  if (!std::isfinite(spec.max_snap_nm) || spec.max_snap_nm < 0 || spec.max_snap_nm > 50) {
+    return InvalidArgument("max snap distance %g nm is not allowed; use 0 to 50 nm",
+                           spec.max_snap_nm);
+  }
+  const int64_t solves = PlannedSolves(spec);
+  if (solves > limits.max_solves) {
+    return InvalidArgument(
+        "the study asks for %d solves (%d departures x %d factors x %d grids), more than the "
+        "limit of %d; shorten the schedule, widen 'every' or use fewer factors",
+        solves, departures, spec.factors.size(), spec.ladder_nm.size(), limits.max_solves);
+  }
+  return absl::OkStatus();
+}
+
+std::string StudySpecCanonical(const StudySpec& raw) {
+  const StudySpec s = NormalizedStudySpec(raw);
+  std::vector<std::string> factors, ladder;
+  for (double f : s.factors) factors.push_back(Num(f));
+  for (double d : s.ladder_nm) ladder.push_back(Num(d));
+  return absl::StrFormat(
+      "wxroute-study-v1|start=%s,%s|finish=%s,%s|from=%s|to=%s|every=%s|factors=%s|ladder=%s|"
+      "weather=%s|polar=%s|interp=%s|waves=%d|currents=%d|land=%s|snap=%s|half=%s|"
+      "adaptive=%d,%s,%d,%d",
+      Num(s.start.lat_deg), Num(s.start.lon_deg), Num(s.finish.lat_deg), Num(s.finish.lon_deg),
+      Num(s.schedule.from_hours), Num(s.schedule.to_hours), Num(s.schedule.every_hours),
+      absl::StrJoin(factors, ","), absl::StrJoin(ladder, ","), s.weather, s.polar,
+      InterpName(s.time_interpolation), s.use_waves, s.use_currents,
+      s.land ? CoastResolutionLetter(*s.land) : "off", Num(s.max_snap_nm),
+      s.half_width_nm ? Num(*s.half_width_nm) : "-", s.adaptive.enabled,
+      s.adaptive.enabled ? Num(s.adaptive.target_gci) : "-",
+      s.adaptive.enabled ? s.adaptive.max_arcs : 0,
+      s.adaptive.enabled ? s.adaptive.max_refinements : 0);
+}
+
+std::string StudyId(const StudySpec& spec) {
+  const std::string text = StudySpecCanonical(spec);
+  unsigned char digest[SHA256_DIGEST_LENGTH];
+  SHA256(reinterpret_cast<const unsigned char*>(text.data()), text.size(), digest);
+  std::string hex;
+  for (int i = 0; i < 16; ++i) hex += absl::StrFormat("%02x", digest[i]);
+  return hex;
+}
+
+const char* RefineStopName(RefineStop stop) {
+  switch (stop) {
+    case RefineStop::kNone:
+      return "none";
+    case RefineStop::kTargetMet:
+      return "target_met";
+    case RefineStop::kArcBudget:
+      return "arc_budget";
+    case RefineStop::kMaxRefinements:
+      return "max_refinements";
+    case RefineStop::kNoRoute:
+      return "no_route";
+    case RefineStop::kError:
+      return "error";
+  }
+  return "none";
+}
+
+const StudyGridResult* FinestGrid(const StudySample& sample) {
+  const StudyGridResult* best = nullptr;
+  for (const auto& g : sample.grids) {
+    if (!best || g.dn_nm < best->dn_nm) best = &g;
+  }
+  return best;
+}
+
+StatusOr<GciAnalysis> SampleGci(const StudySample& sample) {
+  if (sample.grids.size() < 3) {
+    return InvalidArgument("a grid convergence analysis needs 3 grids, the sample has %d",
+                           sample.grids.size());
+  }
+  std::vector<const StudyGridResult*> sorted;
+  for (const auto& g : sample.grids) sorted.push_back(&g);
+  std::sort(sorted.begin(), sorted.end(),
+            [](const StudyGridResult* a, const StudyGridResult* b) { return a->dn_nm < b->dn_nm; });
+  std::array<double, 3> h{}, v{};
+  for (int i = 0; i < 3; ++i) {
+    h[i] = sorted[i]->dn_nm;
+    v[i] = sorted[i]->reachable ? sorted[i]->voyage_hours : std::numeric_limits<double>::infinity();
+  }
+  return AnalyzeGci(h, v);
+}
+
+RouteRequest StudyRouteRequest(const StudySpec& raw, int32_t departure, int32_t factor) {
+  const StudySpec spec = NormalizedStudySpec(raw);
+  RouteRequest r;
+  r.start = spec.start;
+  r.finish = spec.finish;
+  r.departure_hours = DepartureHours(spec.schedule, departure);
+  r.dn_nm = spec.ladder_nm.front();
+  r.grids_nm = spec.ladder_nm;
+  r.half_width_nm = spec.half_width_nm;
+  r.solve.performance_scale = spec.factors[static_cast<size_t>(factor)];
+  r.solve.time_interpolation = spec.time_interpolation;
+  r.solve.use_waves = spec.use_waves;
+  r.solve.use_currents = spec.use_currents;
+  r.error_bars = true;
+  r.land = spec.land;
+  r.max_snap_nm = spec.max_snap_nm;
+  if (spec.adaptive.enabled) r.max_arcs = spec.adaptive.max_arcs;
+  return r;
+}
+
+namespace {
+
+StudyGridResult FromRun(const GridRun& run) {
+  StudyGridResult g;
+  g.dn_nm = run.dn_nm;
+  g.reachable = run.reachable;
+  g.voyage_hours = run.reachable ? run.voyage_hours : std::numeric_limits<double>::infinity();
+  g.arcs = run.stats.arcs_evaluated;
+  g.solve_ms = run.stats.solve_ms;
+  return g;
+}
+
+// Refines below the ladder until the GCI of the three finest grids meets the target.
+void Refine(const StudySpec& spec, const RouteRequest& base, const StudyContext& context,
+            const CancelToken* cancel, StudySample* sample, Status* cancelled) {
+  for (int step = 0;; ++step) {
+    auto gci = SampleGci(*sample);
+    if (!gci.ok()) {
+      sample->stop = RefineStop::kError;
+      sample->error = std::string(gci.status().message());
+      return;
+    }
+    if (gci->convergence == ConvergenceCase::kNoRoute) {
+      sample->stop = RefineStop::kNoRoute;
+      return;
+    }
+    if (std::isfinite(gci->gci_fine) && gci->gci_fine < spec.adaptive.target_gci) {
+      sample->stop = RefineStop::kTargetMet;
+      return;
+    }
+    if (step >= spec.adaptive.max_refinements) {
+      sample->stop = RefineStop::kMaxRefinements;
+      return;
+    }
+    RouteRequest r = base;
+    r.grids_nm = {FinestGrid(*sample)->dn_nm * kRefineRatio};
+    r.dn_nm = r.grids_nm.front();
+    r.error_bars = false;
+    auto result = context.router->Solve(r, *context.polar, *context.weather, cancel);
+    if (!result.ok()) {
+      if (absl::IsCancelled(result.status()) || absl::IsDeadlineExceeded(result.status())) {
+        *cancelled = result.status();
+        return;
+      }
+      if (absl::IsResourceExhausted(result.status())) {
+        sample->stop = RefineStop::kArcBudget;
+        return;
+      }
+      sample->stop = RefineStop::kError;
+      sample->error = std::string(result.status().message());
+      return;
+    }
+    StudyGridResult g;
+    g.dn_nm = r.dn_nm;
+    g.reachable = result->route.reachable;
+    g.voyage_hours =
+        g.reachable ? result->route.voyage_hours : std::numeric_limits<double>::infinity();
+    g.arcs = result->route.stats.arcs_evaluated;
+    g.solve_ms = result->route.stats.solve_ms;
+    sample->grids.push_back(g);
+  }
+}
+
+}  // namespace
+
+StatusOr<std::vector<StudySample>> SolveStudyDeparture(const StudySpec& raw, int32_t departure,
+                                                       const StudyContext& context,
+                                                       const CancelToken* cancel) {
+  const StudySpec spec = NormalizedStudySpec(raw);
+  if (!context.polar || !context.weather || !context.router) {
+    return absl::InvalidArgumentError("study context needs a polar, weather and a router");
+  }
+  if (departure < 0 || departure >= DepartureCount(spec.schedule)) {
+    return InvalidArgument("departure index %d is outside the schedule (0 to %d)", departure,
+                           DepartureCount(spec.schedule) - 1);
+  }
+  std::vector<StudySample> samples;
+  for (size_t f = 0; f < spec.factors.size(); ++f) {
+    if (cancel && (cancel->IsCancelled())) {
+      return absl::CancelledError("study cancelled");
+    }
+    StudySample sample;
+    sample.departure = departure;
+    sample.factor = static_cast<int32_t>(f);
+    RouteRequest request = StudyRouteRequest(spec, departure, sample.factor);
+    request.solve.threads = std::max(1, context.threads);
+    auto result = context.router->Solve(request, *context.polar, *context.weather, cancel);
+    if (!result.ok()) {
+      if (absl::IsCancelled(result.status()) || absl::IsDeadlineExceeded(result.status())) {
+        return result.status();
+      }
+      sample.error = std::string(result.status().message());
+      sample.stop = spec.adaptive.enabled ? RefineStop::kError : RefineStop::kNone;
+      samples.push_back(std::move(sample));
+      continue;
+    }
+    for (const GridRun& run : result->error_bar->grids) sample.grids.push_back(FromRun(run));
+    if (spec.adaptive.enabled) {
+      Status cancelled = absl::OkStatus();
+      Refine(spec, request, context, cancel, &sample, &cancelled);
+      if (!cancelled.ok()) return cancelled;
+    }
+    samples.push_back(std::move(sample));
+  }
+  return samples;
+}
+
+}  // namespace wxroute

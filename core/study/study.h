@@ -1,0 +1,134 @@
+// Uncertainty studies: one route solved for many departures, performance factors and grids
+// (METHOD.md §5). This header holds what a study is (StudySpec), what one solve of it gives
+// (StudySample: one departure and factor on every grid of its ladder), the checks made before
+// any work, and the solve of one departure. Statistics and figures are in study_stats.h and
+// study_figures.h; storing, streaming and fanning out are the server's and the CLI's.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/common/status.h"
+#include "core/geodesy/great_circle.h"
+#include "core/land/coastline.h"
+#include "core/polar/polar.h"
+#include "core/router/router.h"
+#include "core/solver/cancel.h"
+#include "core/weather/weather.h"
+
+namespace wxroute {
+
+// Departures from `from_hours` to `to_hours` inclusive, every `every_hours` (epoch hours, UTC).
+struct DepartureSchedule {
+  double from_hours = 0;
+  double to_hours = 0;
+  double every_hours = 6;
+};
+
+// Adaptive refinement: after the ladder, keep refining (d_n <- 0.75 d_n, the three finest grids
+// giving the GCI) until GCI_fine is below `target_gci` or the next grid would exceed `max_arcs`.
+struct AdaptiveOptions {
+  bool enabled = false;
+  double target_gci = 0.005;           // a fraction, > 0
+  int64_t max_arcs = kDefaultMaxArcs;  // per grid
+  int max_refinements = 8;             // a bound on the steps, 1..20
+};
+
+struct StudySpec {
+  LatLon start;
+  LatLon finish;
+  DepartureSchedule schedule;
+  std::vector<double> factors;    // performance factors P; empty means DefaultStudyFactors()
+  std::vector<double> ladder_nm;  // grid spacings, finest first; empty means {10, 15, 20}
+  std::string weather;            // dataset id, manifest, or generated spec ("synthetic:...")
+  std::string polar = "boeck-v2";
+  TimeInterpolation time_interpolation = TimeInterpolation::kLinear;
+  bool use_waves = true;
+  bool use_currents = true;
+  std::optional<CoastResolution> land = CoastResolution::kIntermediate;
+  double max_snap_nm = 10.0;
+  std::optional<double> half_width_nm;
+  AdaptiveOptions adaptive;
+};
+
+// 0.50, 0.55, ..., 1.50 (21 factors), the paper's sweep.
+std::vector<double> DefaultStudyFactors();
+// {10, 15, 20} nm.
+std::vector<double> DefaultStudyLadder();
+
+// The spec with defaults filled in (factors, ladder) and longitudes normalised to [-180, 180).
+StudySpec NormalizedStudySpec(StudySpec spec);
+
+struct StudyLimits {
+  int64_t max_solves = 200000;  // departures x factors x grids
+};
+
+// Every check made before any work: at least one departure (from <= to, every > 0), at most
+// 100000 departures, factors > 0 and finite with no repeats, a ladder of >= 3 spacings, strictly
+// increasing with every ratio >= 1.1, start != finish, weather and polar named, adaptive target
+// in (0, 1), and no more solves than `limits.max_solves`. InvalidArgument naming the field, the
+// value and what is allowed.
+Status ValidateStudySpec(const StudySpec& spec, const StudyLimits& limits = {});
+
+// Number of departures (>= 1 for a valid schedule) and the i-th departure time.
+int64_t DepartureCount(const DepartureSchedule& schedule);
+double DepartureHours(const DepartureSchedule& schedule, int64_t index);
+// Solves the spec asks for: departures x factors x ladder grids (adaptive refinements extra).
+int64_t PlannedSolves(const StudySpec& spec);
+
+// A stable identifier of the normalised spec: 32 hex digits of the SHA-256 of its canonical
+// text (StudySpecCanonical). The same spec gives the same id on every machine, so replicas
+// and restarts agree on which results belong together.
+std::string StudyId(const StudySpec& spec);
+std::string StudySpecCanonical(const StudySpec& spec);
+
+// Why adaptive refinement stopped (kNone when it was off).
+enum class RefineStop { kNone, kTargetMet, kArcBudget, kMaxRefinements, kNoRoute, kError };
+const char* RefineStopName(RefineStop stop);  // "none", "target_met", "arc_budget", ...
+
+// One grid of one sample.
+struct StudyGridResult {
+  double dn_nm = 0;
+  bool reachable = false;
+  double voyage_hours = 0;  // +inf when not reachable
+  int64_t arcs = 0;         // arcs evaluated
+  double solve_ms = 0;
+};
+
+// One departure and factor on every grid of its ladder.
+struct StudySample {
+  int32_t departure = 0;  // index into the schedule
+  int32_t factor = 0;     // index into spec.factors
+  // In the order solved: the ladder finest first, then adaptive refinements (each finer).
+  std::vector<StudyGridResult> grids;
+  RefineStop stop = RefineStop::kNone;
+  std::string error;  // non-empty when the solve failed (the grids then may be empty)
+};
+
+// The finest grid's result, and the GCI of the three finest grids (kNoRoute when any of them
+// found no route; InvalidArgument with fewer than three grids).
+const StudyGridResult* FinestGrid(const StudySample& sample);
+StatusOr<GciAnalysis> SampleGci(const StudySample& sample);
+
+// Everything the solves of one study share: the polar and weather it names, a Router whose
+// caches serve every departure and factor. Read-only during the study; thread safe.
+struct StudyContext {
+  const Polar* polar = nullptr;
+  const WeatherSource* weather = nullptr;
+  Router* router = nullptr;
+  int threads = 1;  // threads inside each solve
+};
+
+// Solves one departure for every factor of the spec (the unit of work that is stored, streamed
+// and spread over replicas). A failed solve is recorded in the sample's `error`, not returned;
+// the status is an error only for a bad spec or index, or Cancelled.
+StatusOr<std::vector<StudySample>> SolveStudyDeparture(const StudySpec& spec, int32_t departure,
+                                                       const StudyContext& context,
+                                                       const CancelToken* cancel = nullptr);
+
+// The route request for one (departure, factor) on the spec's ladder (used by the above).
+RouteRequest StudyRouteRequest(const StudySpec& spec, int32_t departure, int32_t factor);
+
+}  // namespace wxroute

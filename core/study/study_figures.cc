@@ -1,0 +1,734 @@
+#include "core/study/study_figures.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "core/common/svg.h"
+#include "core/common/time_utc.h"
+
+namespace wxroute {
+namespace {
+
+// ---- CSV ----
+
+// A number with fixed decimals, or an empty field when it is undefined.
+std::string Num(double v, int decimals) {
+  if (!std::isfinite(v)) return "";
+  std::string s = absl::StrFormat("%.*f", decimals, v);
+  if (s.size() > 1 && s[0] == '-' && s.find_first_not_of("-0.") == std::string::npos) {
+    s.erase(0, 1);  // "-0.0000" would read as a sign where there is none
+  }
+  return s;
+}
+
+std::string Field(const std::string& s) {
+  if (s.find_first_of(",\"\r\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  return out + "\"";
+}
+
+std::string Row(const std::vector<std::string>& fields) {
+  std::string line;
+  for (size_t i = 0; i < fields.size(); ++i) {
+    if (i > 0) line += ',';
+    line += Field(fields[i]);
+  }
+  return line + "\n";
+}
+
+std::string FactorText(double factor) { return absl::StrFormat("%.6g", factor); }
+std::string Hours(double v) { return Num(v, 4); }
+std::string Fraction(double v) { return Num(v, 6); }
+std::string Percent(double v) { return Num(100.0 * v, 4); }
+std::string Count(int64_t n) { return absl::StrFormat("%d", n); }
+std::string CaseName(ConvergenceCase c) { return std::string(ConvergenceCaseName(c)); }
+
+// ---- Plot: axes, ticks and the mapping from data to pixels ----
+
+int TickDecimals(double step) {
+  if (!(step > 0)) return 0;
+  const double exponent = std::floor(std::log10(step) + 1e-9);
+  const double mantissa = step / std::pow(10.0, exponent);
+  int decimals = std::max(0, static_cast<int>(-exponent));
+  if (std::fabs(mantissa - 2.5) < 1e-6 && exponent <= 0) ++decimals;
+  return decimals;
+}
+
+struct Range {
+  double lo = std::numeric_limits<double>::infinity();
+  double hi = -std::numeric_limits<double>::infinity();
+  void Include(double v) {
+    if (!std::isfinite(v)) return;
+    lo = std::min(lo, v);
+    hi = std::max(hi, v);
+  }
+  bool Empty() const { return !(lo <= hi); }
+};
+
+struct LegendEntry {
+  std::string colour;
+  std::string label;
+  bool band = false;    // a faint filled swatch instead of a line
+  bool dashed = false;  // a dashed line
+  bool marker = false;  // a filled square swatch (a series of markers without a line)
+};
+
+class Plot {
+ public:
+  Plot(const FigureOptions& options, std::string title, std::string subtitle, std::string x_label,
+       std::string y_label)
+      : svg_(options.width, options.height),
+        width_(options.width),
+        height_(options.height),
+        title_(std::move(title)),
+        subtitle_(std::move(subtitle)),
+        x_label_(std::move(x_label)),
+        y_label_(std::move(y_label)) {
+    // The subtitle is "; "-separated facts, wrapped to the width (about 6.6 px a character).
+    const size_t max_chars =
+        static_cast<size_t>(std::max(20.0, (width_ - 2 * kTextLeft) / kSmallCharWidth));
+    size_t start = 0;
+    std::string line;
+    while (start <= subtitle_.size() && !subtitle_.empty()) {
+      size_t end = subtitle_.find("; ", start);
+      if (end == std::string::npos) end = subtitle_.size();
+      const std::string piece = subtitle_.substr(start, end - start);
+      if (!line.empty() && line.size() + 2 + piece.size() > max_chars) {
+        subtitle_lines_.push_back(line);
+        line.clear();
+      }
+      line += (line.empty() ? "" : "; ") + piece;
+      start = end + 2;
+    }
+    if (!line.empty()) subtitle_lines_.push_back(line);
+    left_ = 84;
+    right_ = width_ - 24;
+    top_ = 44 + 16 * static_cast<double>(subtitle_lines_.size()) + 8;
+    bottom_ = height_ - 58;
+  }
+
+  Range& x() { return x_; }
+  Range& y() { return y_; }
+  bool HasData() const { return !x_.Empty() && !y_.Empty(); }
+
+  // Fixes the axes on the ranges included so far and draws the frame, grid and labels.
+  void DrawAxes() {
+    x_ticks_ = NiceTicks(x_.lo, x_.hi, 6);
+    y_ticks_ = NiceTicks(y_.lo, y_.hi, 6);
+    x_.lo = x_ticks_.front();
+    x_.hi = x_ticks_.back();
+    y_.lo = y_ticks_.front();
+    y_.hi = y_ticks_.back();
+    DrawTitles();
+    const int xd = TickDecimals(x_ticks_.size() > 1 ? x_ticks_[1] - x_ticks_[0] : 0);
+    const int yd = TickDecimals(y_ticks_.size() > 1 ? y_ticks_[1] - y_ticks_[0] : 0);
+    for (const double t : x_ticks_) {
+      const double px = X(t);
+      svg_.Line(px, top_, px, bottom_, "#e4e4e4", 1);
+      svg_.Line(px, bottom_, px, bottom_ + 5, "#444", 1);
+      svg_.Text(px, bottom_ + 19, Num(t, xd), 12, "middle", "#333");
+    }
+    for (const double t : y_ticks_) {
+      const double py = Y(t);
+      svg_.Line(left_, py, right_, py, "#e4e4e4", 1);
+      svg_.Line(left_ - 5, py, left_, py, "#444", 1);
+      svg_.Text(left_ - 8, py + 4, Num(t, yd), 12, "end", "#333");
+    }
+    svg_.Rect(left_, top_, right_ - left_, bottom_ - top_, "#444", 1);
+    svg_.Text(0.5 * (left_ + right_), height_ - 16, x_label_, 13, "middle", "#222");
+    svg_.RotatedText(20, 0.5 * (top_ + bottom_), -90, y_label_, 13, "middle", "#222");
+  }
+
+  // Data to pixels; only called with finite values inside the fixed ranges.
+  double X(double v) const { return left_ + (v - x_.lo) / (x_.hi - x_.lo) * (right_ - left_); }
+  double Y(double v) const { return bottom_ - (v - y_.lo) / (y_.hi - y_.lo) * (bottom_ - top_); }
+
+  void Marker(double x, double y, const std::string& colour, bool filled = true) {
+    if (!std::isfinite(x) || !std::isfinite(y)) return;
+    Occupy(X(x), Y(y));
+    svg_.Circle(X(x), Y(y), 4, colour, 1.5, filled ? colour : "white");
+  }
+
+  // A vertical error bar from y_lo to y_hi at x, with caps.
+  void ErrorBar(double x, double y_lo, double y_hi, const std::string& colour) {
+    if (!std::isfinite(x) || !std::isfinite(y_lo) || !std::isfinite(y_hi)) return;
+    const double px = X(x);
+    for (int i = 0; i <= 4; ++i) Occupy(px, Y(y_lo + (y_hi - y_lo) * static_cast<double>(i) / 4));
+    svg_.Line(px, Y(y_lo), px, Y(y_hi), colour, 1.2);
+    svg_.Line(px - 4, Y(y_lo), px + 4, Y(y_lo), colour, 1.2);
+    svg_.Line(px - 4, Y(y_hi), px + 4, Y(y_hi), colour, 1.2);
+  }
+
+  void Curve(const std::vector<std::pair<double, double>>& points, const std::string& colour,
+             double width, const std::string& dash = "") {
+    std::vector<std::pair<double, double>> pixels;
+    for (const auto& [x, y] : points) {
+      if (std::isfinite(x) && std::isfinite(y)) {
+        pixels.emplace_back(X(x), Y(y));
+        Occupy(X(x), Y(y));
+      }
+    }
+    if (pixels.size() >= 2) svg_.Polyline(pixels, colour, width, dash);
+  }
+
+  // A faint band between lower and upper curves sharing the x values.
+  void Band(const std::vector<double>& xs, const std::vector<double>& lower,
+            const std::vector<double>& upper, const std::string& colour) {
+    std::vector<std::pair<double, double>> pixels;
+    for (size_t i = 0; i < xs.size(); ++i) pixels.emplace_back(X(xs[i]), Y(lower[i]));
+    for (size_t i = xs.size(); i-- > 0;) pixels.emplace_back(X(xs[i]), Y(upper[i]));
+    for (const auto& [px, py] : pixels) Occupy(px, py);
+    if (pixels.size() >= 4) svg_.Polygon(pixels, colour, 0.15);
+  }
+
+  void HorizontalLine(double y, const std::string& colour, const std::string& dash) {
+    if (!std::isfinite(y)) return;
+    svg_.Line(left_, Y(y), right_, Y(y), colour, 1, dash);
+  }
+
+  void Diamond(double x, double y, const std::string& colour) {
+    if (!std::isfinite(x) || !std::isfinite(y)) return;
+    const double px = X(x), py = Y(y), r = 6;
+    Occupy(px, py);
+    svg_.Polygon({{px, py - r}, {px + r, py}, {px, py + r}, {px - r, py}}, "white", 1.0, colour,
+                 1.5);
+  }
+
+  // A legend box in the corner of the plot area that covers the fewest drawn points (top right
+  // first on a tie). Call after drawing the data.
+  void Legend(const std::vector<LegendEntry>& entries) {
+    if (entries.empty()) return;
+    size_t longest = 0;
+    for (const LegendEntry& e : entries) longest = std::max(longest, e.label.size());
+    const double w = 44 + kSmallCharWidth * static_cast<double>(longest);
+    const double h = 8 + 18 * static_cast<double>(entries.size());
+    const std::pair<double, double> corners[] = {{right_ - w - 8, top_ + 8},
+                                                 {left_ + 8, top_ + 8},
+                                                 {right_ - w - 8, bottom_ - h - 8},
+                                                 {left_ + 8, bottom_ - h - 8}};
+    double x0 = corners[0].first, y0 = corners[0].second;
+    size_t fewest = std::numeric_limits<size_t>::max();
+    for (const auto& [cx, cy] : corners) {
+      size_t covered = 0;
+      for (const auto& [px, py] : occupied_) {
+        if (px >= cx - 6 && px <= cx + w + 6 && py >= cy - 6 && py <= cy + h + 6) ++covered;
+      }
+      if (covered < fewest) {
+        fewest = covered;
+        x0 = cx;
+        y0 = cy;
+      }
+    }
+    svg_.Polygon({{x0, y0}, {x0 + w, y0}, {x0 + w, y0 + h}, {x0, y0 + h}}, "white", 0.85, "#999",
+                 1);
+    for (size_t i = 0; i < entries.size(); ++i) {
+      const LegendEntry& e = entries[i];
+      const double cy = y0 + 13 + 18 * static_cast<double>(i);
+      if (e.band) {
+        svg_.Polygon({{x0 + 8, cy - 5}, {x0 + 32, cy - 5}, {x0 + 32, cy + 5}, {x0 + 8, cy + 5}},
+                     e.colour, 0.15);
+      } else if (e.marker) {
+        svg_.Rect(x0 + 16, cy - 4, 8, 8, e.colour, 1, e.colour);
+      } else {
+        svg_.Line(x0 + 8, cy, x0 + 32, cy, e.colour, 2.5, e.dashed ? "6,4" : "");
+      }
+      svg_.Text(x0 + 38, cy + 4, e.label, 12, "start", "#222");
+    }
+  }
+
+  // The whole figure when there is nothing to draw yet.
+  std::string NoData() {
+    DrawTitles();
+    svg_.Rect(left_, top_, right_ - left_, bottom_ - top_, "#bbb", 1);
+    svg_.Text(0.5 * (left_ + right_), 0.5 * (top_ + bottom_), "no data yet", 18, "middle", "#777");
+    return svg_.str();
+  }
+
+  std::string str() const { return svg_.str(); }
+
+ private:
+  void DrawTitles() {
+    svg_.Text(kTextLeft, 26, title_, 16, "start", "#111");
+    for (size_t i = 0; i < subtitle_lines_.size(); ++i) {
+      svg_.Text(kTextLeft, 46 + 16 * static_cast<double>(i), subtitle_lines_[i], 12, "start",
+                "#555");
+    }
+  }
+
+  void Occupy(double px, double py) { occupied_.emplace_back(px, py); }
+
+  static constexpr double kTextLeft = 16;
+  static constexpr double kSmallCharWidth = 6.6;  // at 12 px sans-serif, on average
+
+  Svg svg_;
+  double width_, height_;
+  double left_, right_, top_, bottom_;
+  std::string title_, subtitle_, x_label_, y_label_;
+  Range x_, y_;
+  std::vector<double> x_ticks_, y_ticks_;
+  std::vector<std::string> subtitle_lines_;
+  std::vector<std::pair<double, double>> occupied_;  // pixels drawn on, for the legend
+};
+
+std::string Subtitle(const StudySpec& spec, const StudyStatistics& stats) {
+  std::string s =
+      absl::StrFormat("%.2f,%.2f to %.2f,%.2f; %s; %s", spec.start.lat_deg, spec.start.lon_deg,
+                      spec.finish.lat_deg, spec.finish.lon_deg, spec.weather, spec.polar);
+  if (!spec.ladder_nm.empty()) s += absl::StrFormat("; d_n %g nm", spec.ladder_nm.front());
+  s += absl::StrFormat("; %d of %d departures", static_cast<int64_t>(stats.departures.size()),
+                       stats.summary.departures);
+  return s;
+}
+
+std::string ReferenceText(const StudyStatistics& stats) {
+  return absl::StrFormat("P = %s", std::isfinite(stats.reference_factor)
+                                       ? FactorText(stats.reference_factor)
+                                       : std::string("1"));
+}
+
+// Svg::Colour(0) and (1), and a neutral grey.
+constexpr const char* kBlue = "#1f77b4";
+constexpr const char* kOrange = "#ff7f0e";
+constexpr const char* kGrey = "#7f7f7f";
+
+// ---- The figures ----
+
+StudyFigure VtVsFactor(const StudySpec& spec, const StudyStatistics& stats,
+                       const FigureOptions& options) {
+  StudyFigure fig;
+  fig.name = "vt_vs_factor";
+  fig.title = "Voyage time against performance factor";
+  fig.csv = Row({"factor", "n", "mean_hours", "sd_hours", "min_hours", "max_hours"});
+  Plot plot(options, fig.title + " (mean ± 1 sd, min to max)", Subtitle(spec, stats),
+            "performance factor P", "voyage time V_t (h)");
+  std::vector<double> xs, lo, hi;
+  for (const FactorStatistics& f : stats.factors) {
+    fig.csv += Row({FactorText(f.factor), Count(f.n), Hours(f.mean_hours), Hours(f.sd_hours),
+                    Hours(f.min_hours), Hours(f.max_hours)});
+    if (f.n < 1 || !std::isfinite(f.mean_hours)) continue;
+    plot.x().Include(f.factor);
+    plot.y().Include(f.min_hours);
+    plot.y().Include(f.max_hours);
+    if (std::isfinite(f.sd_hours)) {
+      plot.y().Include(f.mean_hours - f.sd_hours);
+      plot.y().Include(f.mean_hours + f.sd_hours);
+    }
+    xs.push_back(f.factor);
+    lo.push_back(f.min_hours);
+    hi.push_back(f.max_hours);
+  }
+  if (!plot.HasData()) {
+    fig.svg = plot.NoData();
+    return fig;
+  }
+  plot.DrawAxes();
+  plot.Band(xs, lo, hi, kBlue);
+  if (xs.size() == 1) plot.ErrorBar(xs[0], lo[0], hi[0], "#b9d3ea");  // a band of one factor
+  std::vector<std::pair<double, double>> means;
+  for (const FactorStatistics& f : stats.factors) {
+    if (f.n < 1 || !std::isfinite(f.mean_hours)) continue;
+    means.emplace_back(f.factor, f.mean_hours);
+    if (std::isfinite(f.sd_hours)) {
+      plot.ErrorBar(f.factor, f.mean_hours - f.sd_hours, f.mean_hours + f.sd_hours, kBlue);
+    }
+  }
+  plot.Curve(means, kBlue, 1.5);
+  for (const auto& [x, y] : means) plot.Marker(x, y, kBlue);
+  plot.Legend({{kBlue, "mean ± 1 sd"}, {kBlue, "min to max", true}});
+  fig.svg = plot.str();
+  return fig;
+}
+
+StudyFigure NondimVsFactor(const StudySpec& spec, const StudyStatistics& stats,
+                           const FigureOptions& options) {
+  StudyFigure fig;
+  fig.name = "nondim_vs_factor";
+  fig.title = "Non-dimensional voyage time against performance factor";
+  fig.csv = Row({"factor", "nondim_n", "nondim_mean", "nondim_sd"});
+  const std::string ref = ReferenceText(stats);
+  Plot plot(options, fig.title + " (mean ± 1 sd)", Subtitle(spec, stats), "performance factor P",
+            "V_t(P) / V_t(" + ref + ") (-)");
+  std::vector<std::pair<double, double>> means;
+  for (const FactorStatistics& f : stats.factors) {
+    fig.csv += Row(
+        {FactorText(f.factor), Count(f.nondim_n), Fraction(f.nondim_mean), Fraction(f.nondim_sd)});
+    if (f.nondim_n < 1 || !std::isfinite(f.nondim_mean)) continue;
+    plot.x().Include(f.factor);
+    plot.y().Include(f.nondim_mean);
+    if (std::isfinite(f.nondim_sd)) {
+      plot.y().Include(f.nondim_mean - f.nondim_sd);
+      plot.y().Include(f.nondim_mean + f.nondim_sd);
+    }
+    means.emplace_back(f.factor, f.nondim_mean);
+  }
+  if (!plot.HasData()) {
+    fig.svg = plot.NoData();
+    return fig;
+  }
+  plot.y().Include(1.0);
+  plot.DrawAxes();
+  plot.HorizontalLine(1.0, kGrey, "4,4");
+  for (const FactorStatistics& f : stats.factors) {
+    if (f.nondim_n < 1 || !std::isfinite(f.nondim_mean) || !std::isfinite(f.nondim_sd)) continue;
+    plot.ErrorBar(f.factor, f.nondim_mean - f.nondim_sd, f.nondim_mean + f.nondim_sd, kBlue);
+  }
+  plot.Curve(means, kBlue, 1.5);
+  for (const auto& [x, y] : means) plot.Marker(x, y, kBlue);
+  fig.svg = plot.str();
+  return fig;
+}
+
+StudyFigure NondimSdVsFactor(const StudySpec& spec, const StudyStatistics& stats,
+                             const FigureOptions& options) {
+  StudyFigure fig;
+  fig.name = "nondim_sd_vs_factor";
+  fig.title = "Standard deviation of non-dimensional time, and numerical error";
+  fig.csv = Row({"factor", "nondim_n", "nondim_sd_percent", "gci_n", "mean_gci_fine_percent"});
+  Plot plot(options, fig.title, Subtitle(spec, stats), "performance factor P",
+            "standard deviation or GCI_fine (% of V_t)");
+  std::vector<std::pair<double, double>> sd, gci;
+  for (const FactorStatistics& f : stats.factors) {
+    fig.csv += Row({FactorText(f.factor), Count(f.nondim_n), Percent(f.nondim_sd), Count(f.gci_n),
+                    Percent(f.mean_gci_fine)});
+    if (std::isfinite(f.nondim_sd)) sd.emplace_back(f.factor, 100.0 * f.nondim_sd);
+    if (std::isfinite(f.mean_gci_fine)) gci.emplace_back(f.factor, 100.0 * f.mean_gci_fine);
+  }
+  for (const auto& series : {sd, gci}) {
+    for (const auto& [x, y] : series) {
+      plot.x().Include(x);
+      plot.y().Include(y);
+    }
+  }
+  if (!plot.HasData()) {
+    fig.svg = plot.NoData();
+    return fig;
+  }
+  plot.y().Include(0.0);
+  plot.DrawAxes();
+  plot.Curve(sd, kBlue, 1.5);
+  plot.Curve(gci, kOrange, 1.5, "6,4");
+  for (const auto& [x, y] : sd) plot.Marker(x, y, kBlue);
+  for (const auto& [x, y] : gci) plot.Marker(x, y, kOrange, false);
+  plot.Legend({{kBlue, "sd of V_t(P) / V_t(" + ReferenceText(stats) + ")"},
+               {kOrange, "mean GCI_fine (numerical error)", false, true}});
+  fig.svg = plot.str();
+  return fig;
+}
+
+StudyFigure GciVsVt(const StudySpec& spec, const StudyStatistics& stats,
+                    const FigureOptions& options) {
+  StudyFigure fig;
+  fig.name = "gci_vs_vt";
+  fig.title = "Numerical error against voyage time, one point per departure";
+  fig.csv = Row({"departure", "departure_utc", "vt_hours", "gci_fine_percent", "error_hours",
+                 "convergence", "order"});
+  Plot plot(options, fig.title + " (" + ReferenceText(stats) + ")", Subtitle(spec, stats),
+            "voyage time V_t (h)", "GCI_fine (% of V_t)");
+  // Colour by convergence case, with a legend of the cases present.
+  std::array<bool, kConvergenceCaseCount> present = {};
+  for (const DepartureStatistics& d : stats.departures) {
+    if (!std::isfinite(d.gci_fine) || !std::isfinite(d.reference_hours)) continue;
+    fig.csv +=
+        Row({Count(d.index), FormatUtcHours(d.departure_hours), Hours(d.reference_hours),
+             Percent(d.gci_fine), Hours(d.error_hours), CaseName(d.convergence), Num(d.order, 6)});
+    plot.x().Include(d.reference_hours);
+    plot.y().Include(100.0 * d.gci_fine);
+    present[static_cast<size_t>(d.convergence)] = true;
+  }
+  if (!plot.HasData()) {
+    fig.svg = plot.NoData();
+    return fig;
+  }
+  plot.y().Include(0.0);
+  plot.DrawAxes();
+  std::vector<LegendEntry> legend;
+  for (size_t c = 0; c < present.size(); ++c) {
+    if (present[c]) {
+      legend.push_back(
+          {Svg::Colour(c), CaseName(static_cast<ConvergenceCase>(c)), false, false, true});
+    }
+  }
+  for (const DepartureStatistics& d : stats.departures) {
+    if (!std::isfinite(d.gci_fine) || !std::isfinite(d.reference_hours)) continue;
+    plot.Marker(d.reference_hours, 100.0 * d.gci_fine,
+                Svg::Colour(static_cast<size_t>(d.convergence)));
+  }
+  plot.Legend(legend);
+  fig.svg = plot.str();
+  return fig;
+}
+
+const StudySample* FindSample(const std::vector<StudySample>& samples, int64_t departure,
+                              int32_t factor) {
+  for (const StudySample& s : samples) {
+    if (s.departure == departure && s.factor == factor && s.error.empty()) return &s;
+  }
+  return nullptr;
+}
+
+int ReachableGrids(const StudySample& s) {
+  int n = 0;
+  for (const StudyGridResult& g : s.grids) {
+    if (g.reachable && std::isfinite(g.voyage_hours)) ++n;
+  }
+  return n;
+}
+
+StudyFigure VtVsDn(const StudySpec& spec, const StudyStatistics& stats,
+                   const std::vector<StudySample>& samples, const FigureOptions& options) {
+  StudyFigure fig;
+  fig.name = "vt_vs_dn";
+  fig.title = "Voyage time against grid spacing";
+  fig.csv = Row({"departure", "departure_utc", "kind", "grid", "dn_nm", "reachable", "voyage_hours",
+                 "half_width_hours"});
+  const int32_t ref = stats.reference_factor_index;
+  const StudySample* sample = nullptr;
+  if (options.departure.has_value()) {
+    sample = FindSample(samples, *options.departure, ref);
+  } else {
+    for (const DepartureStatistics& d : stats.departures) {  // by increasing index
+      const StudySample* s = FindSample(samples, d.index, ref);
+      if (s != nullptr && ReachableGrids(*s) >= 3) {
+        sample = s;
+        break;
+      }
+    }
+  }
+  std::string subtitle = Subtitle(spec, stats);
+  if (sample == nullptr) {
+    Plot plot(options, fig.title, subtitle, "grid spacing d_n (nm)", "voyage time V_t (h)");
+    fig.svg = plot.NoData();
+    return fig;
+  }
+  const std::string departure_utc =
+      FormatUtcHours(DepartureHours(spec.schedule, sample->departure));
+  const StatusOr<GciAnalysis> analysis = SampleGci(*sample);
+  const StudyGridResult* finest = FinestGrid(*sample);
+  double half_width = kGciUndefined, extrapolated = kGciUndefined, order = kGciUndefined;
+  std::string verdict = "no GCI";
+  if (analysis.ok()) {
+    verdict = CaseName(analysis->convergence);
+    if (finest != nullptr && finest->reachable && std::isfinite(analysis->gci_fine)) {
+      half_width = analysis->gci_fine * finest->voyage_hours;
+      verdict += absl::StrFormat(", GCI_fine %.3f %%", 100.0 * analysis->gci_fine);
+    }
+    if (std::isfinite(analysis->extrapolated) && std::isfinite(analysis->order)) {
+      extrapolated = analysis->extrapolated;
+      order = analysis->order;
+      verdict += absl::StrFormat(", order %.2f", order);
+    }
+  }
+  Plot plot(options,
+            absl::StrFormat("%s: departure %d (%s), %s", fig.title, sample->departure,
+                            departure_utc, ReferenceText(stats)),
+            subtitle + "; " + verdict, "grid spacing d_n (nm)", "voyage time V_t (h)");
+  const std::string dep = Count(sample->departure);
+  std::vector<std::pair<double, double>> points;
+  for (size_t i = 0; i < sample->grids.size(); ++i) {
+    const StudyGridResult& g = sample->grids[i];
+    const bool ok = g.reachable && std::isfinite(g.voyage_hours);
+    const bool is_finest = &g == finest;
+    fig.csv +=
+        Row({dep, departure_utc, "grid", Count(static_cast<int64_t>(i)), Num(g.dn_nm, 3),
+             ok ? "1" : "0", ok ? Hours(g.voyage_hours) : "", is_finest ? Hours(half_width) : ""});
+    if (!ok || !std::isfinite(g.dn_nm)) continue;
+    points.emplace_back(g.dn_nm, g.voyage_hours);
+    plot.x().Include(g.dn_nm);
+    plot.y().Include(g.voyage_hours);
+  }
+  if (std::isfinite(extrapolated)) {
+    fig.csv +=
+        Row({dep, departure_utc, "extrapolated", "", Num(0.0, 3), "", Hours(extrapolated), ""});
+  }
+  if (!plot.HasData()) {
+    fig.svg = plot.NoData();
+    return fig;
+  }
+  plot.x().Include(0.0);
+  plot.y().Include(extrapolated);
+  if (std::isfinite(half_width)) {
+    plot.y().Include(finest->voyage_hours - half_width);
+    plot.y().Include(finest->voyage_hours + half_width);
+  }
+  // The Richardson fit V(h) = V_ext + (V_1 - V_ext) (h / h_1)^p, through the two finest grids,
+  // from d_n = 0 to the coarsest grid.
+  std::vector<std::pair<double, double>> fit;
+  if (std::isfinite(extrapolated) && finest != nullptr && finest->dn_nm > 0) {
+    double h_max = 0;
+    for (const auto& [h, v] : points) h_max = std::max(h_max, h);
+    constexpr int kSteps = 60;
+    for (int i = 0; i <= kSteps; ++i) {
+      const double h = h_max * static_cast<double>(i) / kSteps;
+      const double v =
+          extrapolated + (finest->voyage_hours - extrapolated) * std::pow(h / finest->dn_nm, order);
+      if (!std::isfinite(v)) continue;
+      fit.emplace_back(h, v);
+      plot.y().Include(v);
+    }
+  }
+  plot.DrawAxes();
+  std::vector<LegendEntry> legend = {{kBlue, "solved grids", false, false, true}};
+  if (std::isfinite(extrapolated)) {
+    plot.Curve(fit, kOrange, 1.5, "6,4");
+    plot.Diamond(0.0, extrapolated, kOrange);
+    legend.push_back(
+        {kOrange, absl::StrFormat("Richardson extrapolation %.2f h", extrapolated), false, true});
+  }
+  if (std::isfinite(half_width)) {
+    plot.ErrorBar(finest->dn_nm, finest->voyage_hours - half_width,
+                  finest->voyage_hours + half_width, kBlue);
+    legend.push_back({kBlue, absl::StrFormat("± GCI_fine V_1 = %.2f h", half_width)});
+  }
+  for (const auto& [x, y] : points) plot.Marker(x, y, kBlue);
+  plot.Legend(legend);
+  fig.svg = plot.str();
+  return fig;
+}
+
+}  // namespace
+
+std::vector<double> NiceTicks(double lo, double hi, int target) {
+  if (!std::isfinite(lo) || !std::isfinite(hi)) return {0.0, 1.0};
+  if (lo > hi) std::swap(lo, hi);
+  if (hi - lo <= 1e-12 * std::max(1.0, std::fabs(lo))) {
+    const double pad = lo != 0 ? 0.05 * std::fabs(lo) : 0.5;
+    lo -= pad;
+    hi += pad;
+  }
+  target = std::clamp(target, 1, 100);
+  const double raw = (hi - lo) / target;
+  const double magnitude = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = 10 * magnitude;
+  for (const double m : {1.0, 2.0, 2.5, 5.0}) {
+    if (m * magnitude >= raw * (1 - 1e-9)) {
+      step = m * magnitude;
+      break;
+    }
+  }
+  const double first = std::floor(lo / step + 1e-9);
+  const double last = std::ceil(hi / step - 1e-9);
+  std::vector<double> ticks;
+  for (double k = first; k <= last && ticks.size() < 1000; k += 1) {
+    const double t = k * step;
+    ticks.push_back(std::fabs(t) < 1e-9 * step ? 0.0 : t);
+  }
+  if (ticks.size() < 2) ticks.push_back(ticks.empty() ? lo : ticks.back() + step);
+  return ticks;
+}
+
+std::vector<StudyFigure> MakeStudyFigures(const StudySpec& spec, const StudyStatistics& stats,
+                                          const std::vector<StudySample>& samples,
+                                          const FigureOptions& options) {
+  std::vector<StudyFigure> figures;
+  figures.push_back(VtVsFactor(spec, stats, options));
+  figures.push_back(NondimVsFactor(spec, stats, options));
+  figures.push_back(NondimSdVsFactor(spec, stats, options));
+  figures.push_back(GciVsVt(spec, stats, options));
+  figures.push_back(VtVsDn(spec, stats, samples, options));
+  return figures;
+}
+
+std::string StudyResultsCsv(const StudySpec& spec, const std::vector<StudySample>& samples) {
+  std::vector<const StudySample*> sorted;
+  sorted.reserve(samples.size());
+  for (const StudySample& s : samples) sorted.push_back(&s);
+  std::stable_sort(sorted.begin(), sorted.end(), [](const StudySample* a, const StudySample* b) {
+    return std::pair(a->departure, a->factor) < std::pair(b->departure, b->factor);
+  });
+  std::string csv = Row({"departure", "departure_utc", "factor", "grid", "dn_nm", "reachable",
+                         "voyage_hours", "arcs", "solve_ms", "stop", "error"});
+  for (const StudySample* s : sorted) {
+    const std::string departure = Count(s->departure);
+    const std::string utc = FormatUtcHours(DepartureHours(spec.schedule, s->departure));
+    const std::string factor =
+        s->factor >= 0 && static_cast<size_t>(s->factor) < spec.factors.size()
+            ? FactorText(spec.factors[static_cast<size_t>(s->factor)])
+            : "";
+    const std::string stop = RefineStopName(s->stop);
+    if (s->grids.empty()) {
+      csv += Row({departure, utc, factor, "", "", "", "", "", "", stop, s->error});
+      continue;
+    }
+    for (size_t i = 0; i < s->grids.size(); ++i) {
+      const StudyGridResult& g = s->grids[i];
+      const bool ok = g.reachable && std::isfinite(g.voyage_hours);
+      csv += Row({departure, utc, factor, Count(static_cast<int64_t>(i)), Num(g.dn_nm, 3),
+                  ok ? "1" : "0", ok ? Hours(g.voyage_hours) : "", Count(g.arcs),
+                  Num(g.solve_ms, 1), stop, s->error});
+    }
+  }
+  return csv;
+}
+
+std::string StudyDeparturesCsv(const StudyStatistics& stats) {
+  std::vector<std::string> header = {"departure",          "departure_utc", "reference_hours",
+                                     "convergence",        "order",         "gci_fine",
+                                     "extrapolated_hours", "error_hours",   "reachable_grids"};
+  for (const FactorStatistics& f : stats.factors)
+    header.push_back("nondim_" + FactorText(f.factor));
+  std::string csv = Row(header);
+  for (const DepartureStatistics& d : stats.departures) {
+    std::vector<std::string> row = {Count(d.index),
+                                    FormatUtcHours(d.departure_hours),
+                                    Hours(d.reference_hours),
+                                    d.has_gci_analysis ? CaseName(d.convergence) : "",
+                                    Num(d.order, 6),
+                                    Fraction(d.gci_fine),
+                                    Hours(d.extrapolated_hours),
+                                    Hours(d.error_hours),
+                                    Count(d.reachable_grids)};
+    for (const double v : d.nondim) row.push_back(Fraction(v));
+    csv += Row(row);
+  }
+  return csv;
+}
+
+std::string StudyFactorsCsv(const StudyStatistics& stats) {
+  std::string csv = Row({"factor", "n", "unreachable", "failed", "mean_hours", "sd_hours",
+                         "min_hours", "max_hours", "nondim_n", "nondim_mean", "nondim_sd", "gci_n",
+                         "mean_gci_fine", "mean_error_hours"});
+  for (const FactorStatistics& f : stats.factors) {
+    csv += Row({FactorText(f.factor), Count(f.n), Count(f.unreachable), Count(f.failed),
+                Hours(f.mean_hours), Hours(f.sd_hours), Hours(f.min_hours), Hours(f.max_hours),
+                Count(f.nondim_n), Fraction(f.nondim_mean), Fraction(f.nondim_sd), Count(f.gci_n),
+                Fraction(f.mean_gci_fine), Hours(f.mean_error_hours)});
+  }
+  return csv;
+}
+
+std::string StudySummaryCsv(const StudyStatistics& stats) {
+  const StudySummary& s = stats.summary;
+  std::string csv = Row({"key", "value"});
+  auto add = [&csv](const std::string& key, const std::string& value) { csv += Row({key, value}); };
+  add("reference_factor",
+      std::isfinite(stats.reference_factor) ? FactorText(stats.reference_factor) : std::string());
+  add("reference_is_one", stats.reference_is_one ? "1" : "0");
+  add("departures", Count(s.departures));
+  add("departures_with_gci_analysis", Count(s.departures_with_gci_analysis));
+  add("departures_with_gci", Count(s.departures_with_gci));
+  add("monotone_order_above_one_share", Fraction(s.monotone_order_above_one_share));
+  for (int c = 0; c < kConvergenceCaseCount; ++c) {
+    add("convergence_" + CaseName(static_cast<ConvergenceCase>(c)),
+        Count(s.convergence_counts[static_cast<size_t>(c)]));
+  }
+  add("mean_gci_fine", Fraction(s.mean_gci_fine));
+  add("median_gci_fine", Fraction(s.median_gci_fine));
+  add("mean_error_hours", Hours(s.mean_error_hours));
+  add("reference_reachable", Count(s.reference_reachable));
+  add("mean_hours", Hours(s.mean_hours));
+  add("samples_expected", Count(s.samples_expected));
+  add("samples_present", Count(s.samples_present));
+  add("samples_failed", Count(s.samples_failed));
+  add("samples_ignored", Count(s.samples_ignored));
+  return csv;
+}
+
+}  // namespace wxroute

@@ -1,0 +1,226 @@
+#include "core/study/study_stats.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+namespace wxroute {
+namespace {
+
+constexpr double kNaN = kGciUndefined;
+
+// n, mean, sample sd (n - 1), min and max of a set of finite values.
+struct Moments {
+  int64_t n = 0;
+  double mean = kNaN;
+  double sd = kNaN;
+  double min = kNaN;
+  double max = kNaN;
+};
+
+Moments ComputeMoments(const std::vector<double>& values) {
+  Moments m;
+  m.n = static_cast<int64_t>(values.size());
+  if (values.empty()) return m;
+  // Two passes: the mean first, then the squared deviations from it. The one-pass formula
+  // (sum of squares minus n mean^2) loses every digit when the spread of voyage times of
+  // hundreds of hours is a fraction of an hour.
+  double sum = 0;
+  for (const double v : values) sum += v;
+  m.mean = sum / static_cast<double>(values.size());
+  m.min = *std::min_element(values.begin(), values.end());
+  m.max = *std::max_element(values.begin(), values.end());
+  if (values.size() >= 2) {
+    double squares = 0;
+    for (const double v : values) squares += (v - m.mean) * (v - m.mean);
+    m.sd = std::sqrt(squares / static_cast<double>(values.size() - 1));
+  }
+  return m;
+}
+
+double Mean(const std::vector<double>& values) { return ComputeMoments(values).mean; }
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return kNaN;
+  std::sort(values.begin(), values.end());
+  const size_t mid = values.size() / 2;
+  if (values.size() % 2 == 1) return values[mid];
+  return 0.5 * (values[mid - 1] + values[mid]);
+}
+
+enum class SampleState { kMissing, kFailed, kUnreachable, kReachable };
+
+SampleState StateOf(const StudySample* sample) {
+  if (sample == nullptr) return SampleState::kMissing;
+  if (!sample->error.empty()) return SampleState::kFailed;
+  const StudyGridResult* finest = FinestGrid(*sample);
+  if (finest == nullptr) return SampleState::kFailed;
+  if (!finest->reachable || !std::isfinite(finest->voyage_hours) || finest->voyage_hours <= 0) {
+    return SampleState::kUnreachable;
+  }
+  return SampleState::kReachable;
+}
+
+// V_t of a sample, NaN unless it is reachable.
+double VoyageHours(const StudySample* sample) {
+  if (StateOf(sample) != SampleState::kReachable) return kNaN;
+  return FinestGrid(*sample)->voyage_hours;
+}
+
+}  // namespace
+
+int32_t ReferenceFactorIndex(const std::vector<double>& factors) {
+  int32_t best = -1;
+  double best_distance = 0;
+  for (size_t i = 0; i < factors.size(); ++i) {
+    const double distance = std::fabs(factors[i] - 1.0);
+    if (distance <= 1e-9) return static_cast<int32_t>(i);
+    if (best < 0 || distance < best_distance) {
+      best = static_cast<int32_t>(i);
+      best_distance = distance;
+    }
+  }
+  return best;
+}
+
+StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
+                                       const std::vector<StudySample>& samples) {
+  StudyStatistics stats;
+  const size_t factor_count = spec.factors.size();
+  const int64_t departure_count = std::max<int64_t>(0, DepartureCount(spec.schedule));
+  stats.reference_factor_index = ReferenceFactorIndex(spec.factors);
+  if (stats.reference_factor_index >= 0) {
+    stats.reference_factor = spec.factors[static_cast<size_t>(stats.reference_factor_index)];
+    stats.reference_is_one = std::fabs(stats.reference_factor - 1.0) <= 1e-9;
+  }
+  StudySummary& summary = stats.summary;
+  summary.departures = departure_count;
+  summary.samples_expected = departure_count * static_cast<int64_t>(factor_count);
+
+  // Departure -> one sample per factor (nullptr where missing). A map, not a dense table: a
+  // study in progress of 100000 departures may hold a handful of samples.
+  std::map<int32_t, std::vector<const StudySample*>> table;
+  for (const StudySample& sample : samples) {
+    if (sample.departure < 0 || sample.departure >= departure_count || sample.factor < 0 ||
+        static_cast<size_t>(sample.factor) >= factor_count) {
+      ++summary.samples_ignored;
+      continue;
+    }
+    std::vector<const StudySample*>& row = table[sample.departure];
+    if (row.empty()) row.assign(factor_count, nullptr);
+    const StudySample*& slot = row[static_cast<size_t>(sample.factor)];
+    if (slot != nullptr) {
+      ++summary.samples_ignored;
+      continue;
+    }
+    slot = &sample;
+  }
+
+  // Per-factor values, gathered over departures.
+  std::vector<std::vector<double>> hours(factor_count), nondim(factor_count), gci(factor_count),
+      error_hours(factor_count);
+  stats.factors.resize(factor_count);
+  for (size_t f = 0; f < factor_count; ++f) stats.factors[f].factor = spec.factors[f];
+
+  std::vector<double> summary_gci, summary_error, summary_hours;
+  int64_t monotone_above_one = 0;
+  const size_t ref = static_cast<size_t>(std::max(0, stats.reference_factor_index));
+
+  for (const auto& [departure, row] : table) {
+    DepartureStatistics d;
+    d.index = departure;
+    d.departure_hours = DepartureHours(spec.schedule, departure);
+    d.nondim.assign(factor_count, kNaN);
+    const double reference_hours = VoyageHours(row[ref]);
+    d.reference_hours = reference_hours;
+
+    for (size_t f = 0; f < factor_count; ++f) {
+      const StudySample* sample = row[f];
+      FactorStatistics& fs = stats.factors[f];
+      const SampleState state = StateOf(sample);
+      if (state == SampleState::kMissing) continue;
+      ++summary.samples_present;
+      if (state == SampleState::kFailed) {
+        ++fs.failed;
+        ++summary.samples_failed;
+        continue;
+      }
+      if (state == SampleState::kUnreachable) {
+        ++fs.unreachable;
+      } else {
+        const double v = VoyageHours(sample);
+        hours[f].push_back(v);
+        if (std::isfinite(reference_hours)) {
+          d.nondim[f] = v / reference_hours;
+          nondim[f].push_back(d.nondim[f]);
+        }
+      }
+      const StatusOr<GciAnalysis> analysis = SampleGci(*sample);
+      if (analysis.ok() && std::isfinite(analysis->gci_fine) && state == SampleState::kReachable) {
+        gci[f].push_back(analysis->gci_fine);
+        error_hours[f].push_back(analysis->gci_fine * VoyageHours(sample));
+      }
+    }
+
+    // The GCI of the reference-factor sample.
+    const StudySample* reference = row[ref];
+    const SampleState reference_state = StateOf(reference);
+    if (reference_state == SampleState::kReachable ||
+        reference_state == SampleState::kUnreachable) {
+      for (const StudyGridResult& grid : reference->grids) {
+        if (grid.reachable && std::isfinite(grid.voyage_hours)) ++d.reachable_grids;
+      }
+      const StatusOr<GciAnalysis> analysis = SampleGci(*reference);
+      if (analysis.ok()) {
+        d.has_gci_analysis = true;
+        d.convergence = analysis->convergence;
+        d.order = analysis->order;
+        d.extrapolated_hours = analysis->extrapolated;
+        ++summary.departures_with_gci_analysis;
+        const int c = static_cast<int>(analysis->convergence);
+        if (c >= 0 && c < kConvergenceCaseCount)
+          ++summary.convergence_counts[static_cast<size_t>(c)];
+        if (std::isfinite(analysis->gci_fine) && std::isfinite(reference_hours)) {
+          d.gci_fine = analysis->gci_fine;
+          d.error_hours = analysis->gci_fine * reference_hours;
+          ++summary.departures_with_gci;
+          summary_gci.push_back(d.gci_fine);
+          summary_error.push_back(d.error_hours);
+          if (d.convergence == ConvergenceCase::kMonotone && d.order > 1.0) ++monotone_above_one;
+        }
+      }
+    }
+    if (std::isfinite(reference_hours)) summary_hours.push_back(reference_hours);
+    stats.departures.push_back(std::move(d));
+  }
+
+  for (size_t f = 0; f < factor_count; ++f) {
+    FactorStatistics& fs = stats.factors[f];
+    const Moments m = ComputeMoments(hours[f]);
+    fs.n = m.n;
+    fs.mean_hours = m.mean;
+    fs.sd_hours = m.sd;
+    fs.min_hours = m.min;
+    fs.max_hours = m.max;
+    const Moments nd = ComputeMoments(nondim[f]);
+    fs.nondim_n = nd.n;
+    fs.nondim_mean = nd.mean;
+    fs.nondim_sd = nd.sd;
+    fs.gci_n = static_cast<int64_t>(gci[f].size());
+    fs.mean_gci_fine = Mean(gci[f]);
+    fs.mean_error_hours = Mean(error_hours[f]);
+  }
+
+  if (summary.departures_with_gci > 0) {
+    summary.monotone_order_above_one_share =
+        static_cast<double>(monotone_above_one) / static_cast<double>(summary.departures_with_gci);
+  }
+  summary.mean_gci_fine = Mean(summary_gci);
+  summary.median_gci_fine = Median(summary_gci);
+  summary.mean_error_hours = Mean(summary_error);
+  summary.reference_reachable = static_cast<int64_t>(summary_hours.size());
+  summary.mean_hours = Mean(summary_hours);
+  return stats;
+}
+
+}  // namespace wxroute
