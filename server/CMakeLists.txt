@@ -8,5 +8,8 @@ target_link_libraries(wxroute_server_lib
   PUBLIC wxroute::core wxroute_proto gRPC::grpc++ gRPC::grpc++_reflection SQLite::SQLite3
          spdlog::spdlog nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads)
 
+target_compile_definitions(wxroute_server_lib
+  PRIVATE WXROUTE_BUILT_IN_WEB_DIR="${PROJECT_SOURCE_DIR}/client/web/dist")
+
 add_executable(wxroute-server main.cc)
 target_link_libraries(wxroute-server PRIVATE wxroute_server_lib CLI11::CLI11)

@@ -28,6 +28,10 @@ int main(int argc, char** argv) {
                                "Require \"authorization: Bearer TOKEN\" on every call");
   auto* drain = app.add_option("--drain-ms", flags.drain_ms, "Drain bound on shutdown, ms")
                     ->capture_default_str();
+  auto* study_db = app.add_option("--study-db", flags.study_db_path,
+                                  "SQLite study store (default <db dir>/studies.db)");
+  auto* web = app.add_option("--web-dir", flags.web_dir,
+                             "Web front end served at / (default the built client/web/dist)");
   std::string port_file;
   app.add_option("--port-file", port_file,
                  "Write \"GRPC_PORT HTTP_PORT\" here once listening (for scripts and tests)");
@@ -53,6 +57,8 @@ int main(int argc, char** argv) {
   if (queue->count()) config.queue_capacity = flags.queue_capacity;
   if (token->count()) config.bearer_token = flags.bearer_token;
   if (drain->count()) config.drain_ms = flags.drain_ms;
+  if (study_db->count()) config.study_db_path = flags.study_db_path;
+  if (web->count()) config.web_dir = flags.web_dir;
 
   // Signals are taken by a dedicated thread (sigwait), not by a handler.
   sigset_t signals;

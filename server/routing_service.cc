@@ -1,11 +1,16 @@
 #include "server/routing_service.h"
 
 #include <cmath>
+#include <numbers>
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "core/common/time_utc.h"
+#include "core/common/units.h"
+#include "core/land/shoreline.h"
 #include "core/weather/weather_spec.h"
 #include "google/protobuf/util/time_util.h"
+#include "nlohmann/json.hpp"
 
 namespace wxroute::server {
 namespace {
@@ -133,6 +138,16 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
     request.land = *r;
   }
   if (o.max_snap_nm() != 0) request.max_snap_nm = o.max_snap_nm();
+  if (in.has_isochrones()) {
+    const double every = in.isochrones().every_hours();
+    if (!std::isfinite(every) || every <= 0 || every > 1000) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "isochrones.every_hours = %g is not allowed; use a number of hours above 0 and at most "
+          "1000 (e.g. 12)",
+          every));
+    }
+    request.isochrone_every_hours = every;
+  }
 
   // Polar: an id (default boeck-v2) or an inline table.
   std::optional<Polar> polar;
@@ -260,10 +275,145 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   prov->set_polar_sha256(record->polar_sha256);
   prov->set_server_version(WXROUTE_VERSION);
   out->set_total_ms(result->total_ms);
+  for (const Isochrone& line : result->isochrones) {
+    v1::Isochrone* iso = out->add_isochrones();
+    iso->set_hours(line.hours);
+    *iso->mutable_time() = ToTimestamp(s.departure_hours + line.hours);
+    for (const LatLon& p : line.points) {
+      v1::LatLon* q = iso->add_points();
+      q->set_lat(p.lat_deg);
+      q->set_lon(p.lon_deg);
+    }
+  }
   if (s.reachable) record->voyage_hours = s.voyage_hours;
   record->arcs = arcs;
   record->solve_ms = solve_ms;
   return absl::OkStatus();
+}
+
+StatusOr<std::shared_ptr<const WeatherSource>> RoutingService::Weather(const std::string& id,
+                                                                       const BoundingBox& region,
+                                                                       double hours) {
+  if (id.empty()) {
+    return absl::InvalidArgumentError(
+        "dataset_id is required: a dataset id (see ListDatasets), \"synthetic:seed=N\" or "
+        "\"uniform:tws=KN,twd=DEG\"");
+  }
+  if (IsGeneratedWeatherSpec(id)) {
+    auto w = MakeWeatherFromSpec(id, region, hours);
+    if (!w.ok()) return FieldError("dataset_id", w.status());
+    return *w;
+  }
+  auto d = cache_->GetDataset(id);
+  if (!d.ok()) return FieldError("dataset_id", d.status());
+  return (*d)->weather();
+}
+
+absl::Status RoutingService::GetWindField(const v1::GetWindFieldRequest& in, v1::WindField* out) {
+  if (!in.has_time()) {
+    return absl::InvalidArgumentError(
+        "time is required: an RFC 3339 UTC time such as \"2000-07-01T00:00:00Z\"");
+  }
+  const double step = in.step_deg() == 0 ? 1.0 : in.step_deg();
+  if (!std::isfinite(step) || step < 0.05 || step > 10) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "step_deg = %g is not allowed; use 0.05 to 10 degrees (default 1)", in.step_deg()));
+  }
+  const bool lat_ok = std::isfinite(in.lat_min()) && std::isfinite(in.lat_max()) &&
+                      in.lat_min() >= -90 && in.lat_max() <= 90 && in.lat_min() < in.lat_max();
+  const bool lon_ok = std::isfinite(in.lon_min()) && std::isfinite(in.lon_max()) &&
+                      in.lon_min() >= -360 && in.lon_max() <= 360 && in.lon_min() < in.lon_max() &&
+                      in.lon_max() - in.lon_min() <= 360;
+  if (!lat_ok || !lon_ok) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "the box lat %g..%g, lon %g..%g is not allowed; need -90 <= lat_min < lat_max <= 90 and "
+        "lon_min < lon_max within -360..360, at most 360 degrees wide",
+        in.lat_min(), in.lat_max(), in.lon_min(), in.lon_max()));
+  }
+  const int64_t rows = int64_t(std::floor((in.lat_max() - in.lat_min()) / step)) + 1;
+  const int64_t cols = int64_t(std::floor((in.lon_max() - in.lon_min()) / step)) + 1;
+  if (rows * cols > 2500) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "the box at step_deg %g has %d x %d = %d points; at most 2500 are allowed (use a larger "
+        "step or a smaller box)",
+        step, rows, cols, rows * cols));
+  }
+  const double hours = ToEpochHours(in.time());
+  BoundingBox region{in.lat_min(), in.lat_max(), in.lon_min(), in.lon_max()};
+  auto weather = Weather(in.dataset_id(), region, hours);
+  if (!weather.ok()) return weather.status();
+  const TimeCoverage cover = (*weather)->wind_time_coverage();
+  if (hours < cover.begin_hours || hours > cover.end_hours) {
+    return absl::OutOfRangeError(absl::StrFormat(
+        "time %s is outside the wind of dataset %s (%s to %s)", FormatUtcHours(hours),
+        in.dataset_id(), FormatUtcHours(cover.begin_hours), FormatUtcHours(cover.end_hours)));
+  }
+  *out->mutable_time() = in.time();
+  for (int64_t r = 0; r < rows; ++r) {
+    for (int64_t c = 0; c < cols; ++c) {
+      const double lat = in.lat_min() + double(r) * step;
+      const double lon = in.lon_min() + double(c) * step;
+      WeatherSample w;
+      if (!(*weather)->Sample(lat, lon, hours, TimeInterpolation::kLinear, {false, false}, &w)) {
+        continue;
+      }
+      v1::WindVector* vec = out->add_vectors();
+      vec->set_lat(lat);
+      vec->set_lon(NormalizeLonDeg(lon));
+      vec->set_speed_kn(std::hypot(w.wind_u_mps, w.wind_v_mps) * kKnotsPerMps);
+      // Blowing towards atan2(u, v); it comes from the opposite direction.
+      double from = std::atan2(-w.wind_u_mps, -w.wind_v_mps) * 180.0 / std::numbers::pi;
+      if (from < 0) from += 360;
+      vec->set_from_deg(from);
+    }
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<std::string> RoutingService::LandGeoJson(const BoundingBox& box,
+                                                  const std::string& resolution) {
+  auto r = ParseCoastResolution(resolution.empty() ? "l" : resolution);
+  if (!r.ok()) return FieldError("resolution", r.status());
+  const bool lat_ok = std::isfinite(box.lat_min_deg) && std::isfinite(box.lat_max_deg) &&
+                      box.lat_min_deg >= -90 && box.lat_max_deg <= 90 &&
+                      box.lat_min_deg < box.lat_max_deg;
+  const bool lon_ok = std::isfinite(box.lon_min_deg) && std::isfinite(box.lon_max_deg) &&
+                      box.lon_min_deg < box.lon_max_deg && box.lon_max_deg - box.lon_min_deg <= 360;
+  if (!lat_ok || !lon_ok) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "bbox %g,%g,%g,%g is not allowed; give WEST,SOUTH,EAST,NORTH in degrees with south < "
+        "north and west < east, at most 360 degrees wide",
+        box.lon_min_deg, box.lat_min_deg, box.lon_max_deg, box.lat_max_deg));
+  }
+  const double area = (box.lat_max_deg - box.lat_min_deg) * (box.lon_max_deg - box.lon_min_deg);
+  const double max_area = *r == CoastResolution::kCrude ? 1e6
+                          : *r == CoastResolution::kLow ? 8000
+                                                        : 1500;
+  if (area > max_area) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "a bbox of %.0f square degrees is too large at resolution %s (at most %.0f); use a coarser "
+        "resolution (c for the globe, l up to 8000, i up to 1500) or a smaller box",
+        area, CoastResolutionLetter(*r), max_area));
+  }
+  auto coast = Coastline::Load(*r, box);
+  if (!coast.ok()) return coast.status();
+  nlohmann::json features = nlohmann::json::array();
+  for (const ShorelinePiece& p : ShorelinePieces(**coast, box, 2)) {
+    nlohmann::json coords = nlohmann::json::array();
+    for (const LatLon& q : p.points) coords.push_back({q.lon_deg, q.lat_deg});
+    nlohmann::json geometry =
+        p.closed
+            ? nlohmann::json{{"type", "Polygon"}, {"coordinates", nlohmann::json::array({coords})}}
+            : nlohmann::json{{"type", "LineString"}, {"coordinates", coords}};
+    features.push_back({{"type", "Feature"},
+                        {"geometry", geometry},
+                        {"properties", {{"level", p.level}, {"closed", p.closed}}}});
+  }
+  nlohmann::json out = {{"type", "FeatureCollection"},
+                        {"resolution", CoastResolutionLetter(*r)},
+                        {"attribution", "GSHHG 2.3.7 (Wessel and Smith), LGPL"},
+                        {"features", features}};
+  return out.dump();
 }
 
 absl::Status RoutingService::ListDatasets(v1::ListDatasetsResponse* out) {

@@ -31,6 +31,15 @@ class RoutingService {
                           v1::SolveRouteResponse* response, RunRecord* record);
 
   absl::Status ListDatasets(v1::ListDatasetsResponse* response);
+  // The wind on a lattice over a box at one time.
+  absl::Status GetWindField(const v1::GetWindFieldRequest& request, v1::WindField* response);
+  // Shorelines in the box (W,S,E,N) as a GeoJSON FeatureCollection: closed pieces as Polygons,
+  // pieces of larger polygons (cut at GSHHG's bin sides) as LineStrings; property "level".
+  StatusOr<std::string> LandGeoJson(const BoundingBox& box, const std::string& resolution);
+  // A dataset id or generated spec as a weather source (generated over `region` from `hours`).
+  StatusOr<std::shared_ptr<const WeatherSource>> Weather(const std::string& id,
+                                                         const BoundingBox& region, double hours);
+  DataCache* cache() { return cache_; }
   absl::Status ListPolars(v1::ListPolarsResponse* response);
   absl::Status PutPolar(const v1::PutPolarRequest& request, v1::PutPolarResponse* response);
 

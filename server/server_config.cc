@@ -66,6 +66,12 @@ Status LoadServerConfigFile(const std::string& path, ServerConfig* c) {
       s = SetInt(v, key, &c->http_timeout_ms);
     else if (key == "drain_ms")
       s = SetInt(v, key, &c->drain_ms);
+    else if (key == "study_db_path")
+      s = SetString(v, key, &c->study_db_path);
+    else if (key == "max_study_solves")
+      s = SetInt(v, key, &c->max_study_solves);
+    else if (key == "web_dir")
+      s = SetString(v, key, &c->web_dir);
     else
       return InvalidArgument("config file \"%s\": unknown key \"%s\"", path, key);
     if (!s.ok()) return InvalidArgument("config file \"%s\": %s", path, std::string(s.message()));
@@ -94,6 +100,7 @@ Status ValidateServerConfig(const ServerConfig& c) {
     return InvalidArgument("http_timeout_ms must be > 0 and drain_ms >= 0");
   }
   if (c.db_path.empty()) return InvalidArgument("db_path must not be empty");
+  if (c.max_study_solves < 1) return InvalidArgument("max_study_solves must be >= 1");
   return absl::OkStatus();
 }
 
@@ -101,11 +108,14 @@ std::string DescribeServerConfig(const ServerConfig& c) {
   return absl::StrFormat(
       "grpc_listen=%s http_listen=%s db_path=%s data_dir=%s user_polar_dir=%s workers=%d "
       "queue_capacity=%d cache_bytes=%d max_request_bytes=%d max_arcs_per_grid=%d "
-      "http_timeout_ms=%d drain_ms=%d bearer_token=%s",
+      "http_timeout_ms=%d drain_ms=%d bearer_token=%s study_db_path=%s max_study_solves=%d "
+      "web_dir=%s",
       c.grpc_listen, c.http_listen, c.db_path, c.data_dir.empty() ? "(built-in)" : c.data_dir,
       c.user_polar_dir.empty() ? "(<db dir>/polars)" : c.user_polar_dir, c.workers,
       c.queue_capacity, c.cache_bytes, c.max_request_bytes, c.max_arcs_per_grid, c.http_timeout_ms,
-      c.drain_ms, c.bearer_token.empty() ? "unset" : "set");
+      c.drain_ms, c.bearer_token.empty() ? "unset" : "set",
+      c.study_db_path.empty() ? "(<db dir>/studies.db)" : c.study_db_path, c.max_study_solves,
+      c.web_dir.empty() ? "(built-in)" : c.web_dir);
 }
 
 }  // namespace wxroute::server

@@ -19,9 +19,12 @@ struct ServerConfig {
   int64_t cache_bytes = 1LL << 30;          // datasets and polars held in memory
   int64_t max_request_bytes = 1 << 20;
   int64_t max_arcs_per_grid = 250'000'000;
-  int64_t http_timeout_ms = 120'000;  // a REST solve is cancelled after this
-  int64_t drain_ms = 10'000;          // on SIGTERM, how long running work may finish
-  std::string bearer_token;           // when set, every call must carry it
+  int64_t http_timeout_ms = 120'000;   // a REST solve is cancelled after this
+  int64_t drain_ms = 10'000;           // on SIGTERM, how long running work may finish
+  std::string bearer_token;            // when set, every call must carry it
+  std::string study_db_path;           // the SQLite study store; empty: <db dir>/studies.db
+  int64_t max_study_solves = 200'000;  // a study asking for more is refused
+  std::string web_dir;  // the web front end served at /; empty: the built-in client/web/dist
 };
 
 // Reads a JSON config file whose keys are the fields above ("grpc_listen", "workers", ...);

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstring>
+#include <deque>
 #include <filesystem>
 #include <future>
 #include <set>
@@ -20,6 +21,7 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "core/common/data_dir.h"
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/time_util.h"
@@ -29,6 +31,9 @@
 #include "server/routing_service.h"
 #include "server/run_log.h"
 #include "server/status_map.h"
+#include "server/study_convert.h"
+#include "server/study_service.h"
+#include "server/study_store.h"
 #include "server/worker_pool.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
@@ -227,6 +232,8 @@ class WxrouteServer::Impl {
   std::unique_ptr<ServerMetrics> metrics;
   std::unique_ptr<WorkerPool> pool;
   std::unique_ptr<RoutingService> service;
+  std::unique_ptr<StudyStore> studies_store;
+  std::unique_ptr<StudyService> studies;
   std::unique_ptr<v1::Routing::CallbackService> grpc_service;
   std::unique_ptr<grpc::Server> grpc_server;
   int grpc_port = 0;
@@ -254,12 +261,164 @@ class GrpcRouting final : public v1::Routing::CallbackService {
  public:
   explicit GrpcRouting(WxrouteServer::Impl* s) : s_(s) {}
   // The callback overloads below replace the (disabled) synchronous ones; keep those visible.
+  using v1::Routing::CallbackService::CancelStudy;
   using v1::Routing::CallbackService::GetRun;
+  using v1::Routing::CallbackService::GetStudy;
+  using v1::Routing::CallbackService::GetWindField;
   using v1::Routing::CallbackService::ListDatasets;
   using v1::Routing::CallbackService::ListPolars;
   using v1::Routing::CallbackService::ListRuns;
+  using v1::Routing::CallbackService::ListStudies;
+  using v1::Routing::CallbackService::ListStudyResults;
   using v1::Routing::CallbackService::PutPolar;
+  using v1::Routing::CallbackService::RunStudy;
   using v1::Routing::CallbackService::SolveRoute;
+
+  // A server stream fed by a producer thread: one write in flight, the rest queued (the
+  // producer waits while 256 are queued), Finish after the last write.
+  class StudyStream final : public grpc::ServerWriteReactor<v1::StudyEvent> {
+   public:
+    explicit StudyStream(std::shared_ptr<CancelToken> token) : token_(std::move(token)) {}
+    bool Push(const v1::StudyEvent& e) {
+      std::unique_lock lock(mu_);
+      cv_.wait(lock, [&] { return broken_ || queue_.size() < 256; });
+      if (broken_) return false;
+      if (writing_) {
+        queue_.push_back(e);
+        return true;
+      }
+      writing_ = true;
+      current_ = e;
+      lock.unlock();
+      StartWrite(&current_);
+      return true;
+    }
+    void Done(const grpc::Status& status) {
+      std::unique_lock lock(mu_);
+      if (writing_) {
+        finish_pending_ = true;
+        finish_ = status;
+        return;
+      }
+      lock.unlock();
+      Finish(status);
+    }
+    void OnWriteDone(bool ok) override {
+      std::unique_lock lock(mu_);
+      if (!ok) {
+        broken_ = true;
+        queue_.clear();
+      }
+      if (ok && !queue_.empty()) {
+        current_ = std::move(queue_.front());
+        queue_.pop_front();
+        cv_.notify_all();
+        lock.unlock();
+        StartWrite(&current_);
+        return;
+      }
+      writing_ = false;
+      cv_.notify_all();
+      if (finish_pending_) {
+        finish_pending_ = false;
+        const grpc::Status status = finish_;
+        lock.unlock();
+        Finish(status);
+      }
+    }
+    void OnCancel() override {
+      token_->Cancel();
+      std::lock_guard lock(mu_);
+      broken_ = true;
+      cv_.notify_all();
+    }
+    void OnDone() override { delete this; }
+
+   private:
+    std::shared_ptr<CancelToken> token_;
+    std::mutex mu_;
+    std::condition_variable cv_;
+    std::deque<v1::StudyEvent> queue_;
+    v1::StudyEvent current_;
+    bool writing_ = false, broken_ = false, finish_pending_ = false;
+    grpc::Status finish_;
+  };
+
+  grpc::ServerWriteReactor<v1::StudyEvent>* RunStudy(grpc::CallbackServerContext* ctx,
+                                                     const v1::RunStudyRequest* request) override {
+    auto token = std::make_shared<CancelToken>();
+    const auto deadline = ctx->deadline();
+    if (deadline != std::chrono::system_clock::time_point::max()) {
+      token->SetDeadline(std::chrono::steady_clock::now() +
+                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                             deadline - std::chrono::system_clock::now()));
+    }
+    auto* stream = new StudyStream(token);
+    WxrouteServer::Impl::Call call{"RunStudy", "grpc", ctx->peer(), ToJson(*request), NowUnixMs()};
+    absl::Status auth = s_->Authorize(Authorization(ctx));
+    if (auth.ok() && s_->stopping.load())
+      auth = absl::UnavailableError("the server is shutting down");
+    if (!auth.ok()) {
+      s_->Record(call, {}, auth);
+      stream->Done(ToGrpc(auth));
+      return stream;
+    }
+    auto copy = std::make_shared<v1::RunStudyRequest>(*request);
+    WxrouteServer::Impl* s = s_;
+    s_->studies->Spawn([s, stream, token, copy, call] {
+      RunRecord record;
+      record.started_unix_ms = NowUnixMs();
+      record.route_key = MakeRouteKey(copy->spec().start().lat(), copy->spec().start().lon(),
+                                      copy->spec().finish().lat(), copy->spec().finish().lon());
+      record.dataset_id = copy->spec().dataset_id();
+      record.polar_id = copy->spec().polar_id();
+      auto sink = [stream](const v1::StudyEvent& e) { return stream->Push(e); };
+      absl::Status st = copy->departures_size() > 0 ? s->studies->RunShard(*copy, token.get(), sink)
+                                                    : s->studies->Follow(*copy, token.get(), sink);
+      record.finished_unix_ms = NowUnixMs();
+      s->Record(call, std::move(record), st);
+      stream->Done(ToGrpc(st));
+    });
+    return stream;
+  }
+
+  grpc::ServerUnaryReactor* GetWindField(grpc::CallbackServerContext* ctx,
+                                         const v1::GetWindFieldRequest* request,
+                                         v1::WindField* response) override {
+    return Inline(ctx, "GetWindField", *request,
+                  [&] { return s_->service->GetWindField(*request, response); });
+  }
+  grpc::ServerUnaryReactor* GetStudy(grpc::CallbackServerContext* ctx,
+                                     const v1::GetStudyRequest* request,
+                                     v1::Study* response) override {
+    return Inline(ctx, "GetStudy", *request, [&]() -> absl::Status {
+      auto st = s_->studies->Get(request->id(), request->view());
+      if (!st.ok()) return st.status();
+      *response = std::move(*st);
+      return absl::OkStatus();
+    });
+  }
+  grpc::ServerUnaryReactor* ListStudies(grpc::CallbackServerContext* ctx,
+                                        const v1::ListStudiesRequest* request,
+                                        v1::ListStudiesResponse* response) override {
+    return Inline(ctx, "ListStudies", *request, [&] { return s_->studies->List(response); });
+  }
+  grpc::ServerUnaryReactor* ListStudyResults(grpc::CallbackServerContext* ctx,
+                                             const v1::ListStudyResultsRequest* request,
+                                             v1::ListStudyResultsResponse* response) override {
+    return Inline(ctx, "ListStudyResults", *request,
+                  [&] { return s_->studies->ListResults(*request, response); });
+  }
+  grpc::ServerUnaryReactor* CancelStudy(grpc::CallbackServerContext* ctx,
+                                        const v1::CancelStudyRequest* request,
+                                        v1::Study* response) override {
+    return Inline(ctx, "CancelStudy", *request, [&]() -> absl::Status {
+      auto st = s_->studies->Cancel(request->id());
+      if (!st.ok()) return st.status();
+      *response = std::move(*st);
+      return absl::OkStatus();
+    });
+  }
 
   grpc::ServerUnaryReactor* SolveRoute(grpc::CallbackServerContext* ctx,
                                        const v1::SolveRouteRequest* request,
@@ -357,6 +516,22 @@ class GrpcRouting final : public v1::Routing::CallbackService {
 }  // namespace
 
 void WxrouteServer::Impl::StartHttp() {
+  // The web front end (client/web, built into dist/) at /.
+  const std::string web_dir = config.web_dir.empty() ? WXROUTE_BUILT_IN_WEB_DIR : config.web_dir;
+  std::error_code ec;
+  if (std::filesystem::is_regular_file(std::filesystem::path(web_dir) / "index.html", ec)) {
+    http.set_mount_point("/", web_dir);
+    spdlog::info("serving the web front end from {}", web_dir);
+  } else {
+    spdlog::warn("no web front end at {} (run `make web`); / answers 404", web_dir);
+    http.Get("/", [web_dir](const httplib::Request&, httplib::Response& res) {
+      res.status = 404;
+      res.set_content(
+          ErrorJson(absl::NotFoundError(
+              "the web front end is not built: run `make web` (looked in " + web_dir + ")")),
+          "application/json");
+    });
+  }
   http.set_payload_max_length(size_t(config.max_request_bytes));
   http.set_socket_options([this](socket_t sock) {
     httplib::default_socket_options(sock);
@@ -475,6 +650,140 @@ void WxrouteServer::Impl::StartHttp() {
                return GetRun(in, &out);
              });
            });
+  http.Get("/v1/land", [quick, this](const httplib::Request& req, httplib::Response& res) {
+    std::string body;
+    quick("GetLand", req, res, [&](const google::protobuf::Message**) -> absl::Status {
+      BoundingBox box;
+      std::vector<double> v;
+      for (absl::string_view part : absl::StrSplit(req.get_param_value("bbox"), ',')) {
+        double x = 0;
+        if (!absl::SimpleAtod(std::string(part), &x)) break;
+        v.push_back(x);
+      }
+      if (v.size() != 4) {
+        return absl::InvalidArgumentError(
+            "bbox is required as WEST,SOUTH,EAST,NORTH in degrees, e.g. bbox=-152,-19,-148,-16");
+      }
+      box = {v[1], v[3], v[0], v[2]};
+      auto json = service->LandGeoJson(box, req.get_param_value("resolution"));
+      if (!json.ok()) return json.status();
+      body = std::move(*json);
+      return absl::OkStatus();
+    });
+    if (res.status == -1 || res.status == 200) res.set_content(body, "application/geo+json");
+  });
+  http.Get(R"(/v1/datasets/([^/]+)/wind)", [quick, this](const httplib::Request& req,
+                                                         httplib::Response& res) {
+    v1::WindField out;
+    quick("GetWindField", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
+      *m = &out;
+      v1::GetWindFieldRequest in;
+      in.set_dataset_id(req.matches[1]);
+      google::protobuf::Timestamp t;
+      if (!TimeUtil::FromString(req.get_param_value("time"), &t)) {
+        return absl::InvalidArgumentError(
+            "time is required: an RFC 3339 UTC time such as "
+            "2000-07-01T00:00:00Z");
+      }
+      *in.mutable_time() = t;
+      std::vector<double> v;
+      for (absl::string_view part : absl::StrSplit(req.get_param_value("bbox"), ',')) {
+        double x = 0;
+        if (!absl::SimpleAtod(std::string(part), &x)) break;
+        v.push_back(x);
+      }
+      if (v.size() != 4) {
+        return absl::InvalidArgumentError("bbox is required as WEST,SOUTH,EAST,NORTH in degrees");
+      }
+      in.set_lon_min(v[0]);
+      in.set_lat_min(v[1]);
+      in.set_lon_max(v[2]);
+      in.set_lat_max(v[3]);
+      if (req.has_param("step")) {
+        double step = 0;
+        if (!absl::SimpleAtod(req.get_param_value("step"), &step)) {
+          return absl::InvalidArgumentError("step must be a number of degrees");
+        }
+        in.set_step_deg(step);
+      }
+      return service->GetWindField(in, &out);
+    });
+  });
+  http.Post("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {
+    v1::Study out;
+    quick("StartStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
+      *m = &out;
+      v1::StudySpec spec;
+      if (Status s = JsonToProto(req.body, &spec); !s.ok()) return s;
+      auto st = studies->Start(spec);
+      if (!st.ok()) return st.status();
+      out = std::move(*st);
+      return absl::OkStatus();
+    });
+    if (res.status == -1 || res.status == 200) res.status = 202;
+  });
+  http.Get("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {
+    v1::ListStudiesResponse out;
+    quick("ListStudies", req, res, [&](const google::protobuf::Message** m) {
+      *m = &out;
+      return studies->List(&out);
+    });
+  });
+  http.Get(R"(/v1/studies/([^/:]+))",
+           [quick, this](const httplib::Request& req, httplib::Response& res) {
+             v1::Study out;
+             quick("GetStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
+               *m = &out;
+               auto st = studies->Get(req.matches[1], req.get_param_value("view"));
+               if (!st.ok()) return st.status();
+               out = std::move(*st);
+               return absl::OkStatus();
+             });
+           });
+  http.Post(R"(/v1/studies/([^/:]+):cancel)", [quick, this](const httplib::Request& req,
+                                                            httplib::Response& res) {
+    v1::Study out;
+    quick("CancelStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
+      *m = &out;
+      auto st = studies->Cancel(req.matches[1]);
+      if (!st.ok()) return st.status();
+      out = std::move(*st);
+      return absl::OkStatus();
+    });
+  });
+  http.Get(R"(/v1/studies/([^/:]+)/results)", [quick, this](const httplib::Request& req,
+                                                            httplib::Response& res) {
+    v1::ListStudyResultsResponse out;
+    quick("ListStudyResults", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
+      *m = &out;
+      v1::ListStudyResultsRequest in;
+      in.set_id(req.matches[1]);
+      in.set_page_token(req.get_param_value("pageToken"));
+      if (req.has_param("pageSize")) {
+        int size = 0;
+        if (!absl::SimpleAtoi(req.get_param_value("pageSize"), &size)) {
+          return absl::InvalidArgumentError("pageSize must be a whole number from 1 to 500");
+        }
+        in.set_page_size(size);
+      }
+      return studies->ListResults(in, &out);
+    });
+  });
+  http.Get(R"(/v1/studies/([^/:]+)/figures/([A-Za-z0-9_]+)\.([a-z]+))",
+           [quick, this](const httplib::Request& req, httplib::Response& res) {
+             std::string body;
+             const std::string ext = req.matches[3];
+             quick("GetStudyFigure", req, res,
+                   [&](const google::protobuf::Message**) -> absl::Status {
+                     auto f = studies->Figure(req.matches[1], req.matches[2], ext);
+                     if (!f.ok()) return f.status();
+                     body = std::move(*f);
+                     return absl::OkStatus();
+                   });
+             if (res.status == -1 || res.status == 200) {
+               res.set_content(body, ext == "svg" ? "image/svg+xml" : "text/csv");
+             }
+           });
   http.Get("/healthz", [this](const httplib::Request&, httplib::Response& res) {
     const bool serving = !stopping.load();
     res.status = serving ? 200 : 503;
@@ -541,6 +850,17 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   limits.max_arcs_per_grid = config.max_arcs_per_grid;
   limits.max_request_bytes = size_t(config.max_request_bytes);
   impl->service = std::make_unique<RoutingService>(impl->cache.get(), limits);
+  const std::string study_db =
+      config.study_db_path.empty()
+          ? (std::filesystem::absolute(config.db_path).parent_path() / "studies.db").string()
+          : config.study_db_path;
+  auto store = StudyStore::Open(study_db);
+  if (!store.ok()) return store.status();
+  impl->studies_store = std::move(*store);
+  StudyLimits study_limits;
+  study_limits.max_solves = config.max_study_solves;
+  impl->studies = std::make_unique<StudyService>(impl->service.get(), impl->studies_store.get(),
+                                                 impl->pool.get(), config.workers, study_limits);
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -575,6 +895,7 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   if (impl->http_listen_fd >= 0 && ::listen(impl->http_listen_fd, SOMAXCONN) != 0) {
     spdlog::warn("cannot raise the HTTP listen backlog: {}", std::strerror(errno));
   }
+  impl->studies->ResumeAll();
   Impl* raw = impl.get();
   impl->http_thread = std::thread([raw] { raw->http.listen_after_bind(); });
   spdlog::info("serving gRPC on port {} and REST on port {} with {} workers", impl->grpc_port,
@@ -598,6 +919,8 @@ void WxrouteServer::Shutdown() {
     // Running and queued solves finish (or are answered UNAVAILABLE) before the transports go.
     // At the drain bound the pool drops what is queued and the solves still running are
     // cancelled, so shutdown takes the bound plus one rank, not the rest of the longest solve.
+    // Studies stop at once: what they solved is stored and they resume at the next start.
+    s.studies->Shutdown();
     std::thread canceller([&s] { s.CancelAtDrainBound(); });
     s.pool->Shutdown(std::chrono::milliseconds(s.config.drain_ms));
     {

@@ -1,0 +1,240 @@
+#include "server/study_convert.h"
+
+#include <cmath>
+
+#include "absl/strings/str_format.h"
+#include "google/protobuf/util/json_util.h"
+#include "google/protobuf/util/time_util.h"
+
+namespace wxroute::server {
+namespace {
+
+using google::protobuf::util::TimeUtil;
+
+double Hours(const google::protobuf::Timestamp& t) {
+  return double(TimeUtil::TimestampToMilliseconds(t)) / 3.6e6;
+}
+google::protobuf::Timestamp Stamp(double hours) {
+  return TimeUtil::MillisecondsToTimestamp(std::llround(hours * 3.6e6));
+}
+
+template <typename Setter>
+void IfFinite(double v, Setter set) {
+  if (std::isfinite(v)) set(v);
+}
+
+Status PointFrom(const char* field, bool present, const v1::LatLon& p, LatLon* out) {
+  if (!present) {
+    return InvalidArgument("%s is required: {\"lat\": -90..90, \"lon\": -180..360}", field);
+  }
+  if (!std::isfinite(p.lat()) || p.lat() < -90 || p.lat() > 90) {
+    return InvalidArgument("%s.lat = %g is out of range; allowed: -90 to 90 degrees", field,
+                           p.lat());
+  }
+  if (!std::isfinite(p.lon()) || p.lon() < -180 || p.lon() > 360) {
+    return InvalidArgument("%s.lon = %g is out of range; allowed: -180 to 360 degrees", field,
+                           p.lon());
+  }
+  *out = {p.lat(), p.lon()};
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+StatusOr<StudySpec> StudySpecFromProto(const v1::StudySpec& in, const StudyLimits& limits) {
+  StudySpec s;
+  if (Status st = PointFrom("start", in.has_start(), in.start(), &s.start); !st.ok()) return st;
+  if (Status st = PointFrom("finish", in.has_finish(), in.finish(), &s.finish); !st.ok()) {
+    return st;
+  }
+  if (!in.has_depart_from() || !in.has_depart_to()) {
+    return absl::InvalidArgumentError(
+        "depart_from and depart_to are required: RFC 3339 UTC times such as "
+        "\"1985-01-01T00:00:00Z\"");
+  }
+  s.schedule.from_hours = Hours(in.depart_from());
+  s.schedule.to_hours = Hours(in.depart_to());
+  s.schedule.every_hours = in.every_hours() == 0 ? 6.0 : in.every_hours();
+  s.factors.assign(in.factors().begin(), in.factors().end());
+  s.ladder_nm.assign(in.ladder_nm().begin(), in.ladder_nm().end());
+  if (in.dataset_id().empty()) {
+    return absl::InvalidArgumentError(
+        "dataset_id is required: a dataset id (see ListDatasets) or a generated spec");
+  }
+  s.weather = in.dataset_id();
+  s.polar = in.polar_id().empty() ? "boeck-v2" : in.polar_id();
+  const v1::RouteOptions& o = in.options();
+  if (!std::isfinite(o.half_width_nm()) || o.half_width_nm() < 0) {
+    return InvalidArgument("options.half_width_nm = %g is not allowed; use > 0, or 0 for default",
+                           o.half_width_nm());
+  }
+  if (o.half_width_nm() > 0) s.half_width_nm = o.half_width_nm();
+  s.time_interpolation = o.time_interpolation() == v1::TIME_INTERPOLATION_NEAREST
+                             ? TimeInterpolation::kNearest
+                             : TimeInterpolation::kLinear;
+  s.use_waves = !o.no_waves();
+  s.use_currents = !o.no_currents();
+  if (o.land_resolution() == "off") {
+    s.land.reset();
+  } else if (!o.land_resolution().empty()) {
+    auto r = ParseCoastResolution(o.land_resolution());
+    if (!r.ok()) {
+      return absl::InvalidArgumentError("options.land_resolution: " +
+                                        std::string(r.status().message()));
+    }
+    s.land = *r;
+  }
+  if (o.max_snap_nm() != 0) s.max_snap_nm = o.max_snap_nm();
+  const v1::AdaptiveRefinement& a = in.adaptive();
+  s.adaptive.enabled = a.enabled();
+  if (a.target_gci() != 0) s.adaptive.target_gci = a.target_gci();
+  if (a.max_arcs() != 0) s.adaptive.max_arcs = a.max_arcs();
+  if (a.max_refinements() != 0) s.adaptive.max_refinements = a.max_refinements();
+  s = NormalizedStudySpec(s);
+  if (Status st = ValidateStudySpec(s, limits); !st.ok()) return st;
+  return s;
+}
+
+void StudySpecToProto(const StudySpec& s, v1::StudySpec* out) {
+  out->mutable_start()->set_lat(s.start.lat_deg);
+  out->mutable_start()->set_lon(s.start.lon_deg);
+  out->mutable_finish()->set_lat(s.finish.lat_deg);
+  out->mutable_finish()->set_lon(s.finish.lon_deg);
+  *out->mutable_depart_from() = Stamp(s.schedule.from_hours);
+  *out->mutable_depart_to() = Stamp(s.schedule.to_hours);
+  out->set_every_hours(s.schedule.every_hours);
+  for (double f : s.factors) out->add_factors(f);
+  for (double d : s.ladder_nm) out->add_ladder_nm(d);
+  out->set_dataset_id(s.weather);
+  out->set_polar_id(s.polar);
+  v1::RouteOptions* o = out->mutable_options();
+  if (s.half_width_nm) o->set_half_width_nm(*s.half_width_nm);
+  if (s.time_interpolation == TimeInterpolation::kNearest) {
+    o->set_time_interpolation(v1::TIME_INTERPOLATION_NEAREST);
+  }
+  o->set_no_waves(!s.use_waves);
+  o->set_no_currents(!s.use_currents);
+  o->set_land_resolution(s.land ? CoastResolutionLetter(*s.land) : "off");
+  o->set_max_snap_nm(s.max_snap_nm);
+  if (s.adaptive.enabled) {
+    v1::AdaptiveRefinement* a = out->mutable_adaptive();
+    a->set_enabled(true);
+    a->set_target_gci(s.adaptive.target_gci);
+    a->set_max_arcs(s.adaptive.max_arcs);
+    a->set_max_refinements(s.adaptive.max_refinements);
+  }
+}
+
+void StudySampleToProto(const StudySpec& spec, const StudySample& s, v1::StudySample* out) {
+  out->set_departure(s.departure);
+  *out->mutable_departure_time() = Stamp(DepartureHours(spec.schedule, s.departure));
+  out->set_factor_index(s.factor);
+  if (s.factor >= 0 && size_t(s.factor) < spec.factors.size()) {
+    out->set_factor(spec.factors[size_t(s.factor)]);
+  }
+  for (const StudyGridResult& g : s.grids) {
+    v1::StudyGrid* p = out->add_grids();
+    p->set_dn_nm(g.dn_nm);
+    p->set_reachable(g.reachable);
+    if (g.reachable) p->set_voyage_hours(g.voyage_hours);
+    p->set_arcs(g.arcs);
+    p->set_solve_ms(g.solve_ms);
+  }
+  out->set_stop(RefineStopName(s.stop));
+  out->set_error(s.error);
+  if (auto gci = SampleGci(s); gci.ok()) {
+    out->set_convergence(std::string(ConvergenceCaseName(gci->convergence)));
+    IfFinite(gci->gci_fine, [&](double v) { out->set_gci_fine(v); });
+  }
+}
+
+StudySample StudySampleFromProto(const v1::StudySample& in) {
+  StudySample s;
+  s.departure = in.departure();
+  s.factor = in.factor_index();
+  for (const v1::StudyGrid& g : in.grids()) {
+    StudyGridResult r;
+    r.dn_nm = g.dn_nm();
+    r.reachable = g.reachable() && g.has_voyage_hours();
+    r.voyage_hours = r.reachable ? g.voyage_hours() : std::numeric_limits<double>::infinity();
+    r.arcs = g.arcs();
+    r.solve_ms = g.solve_ms();
+    s.grids.push_back(r);
+  }
+  for (RefineStop stop : {RefineStop::kNone, RefineStop::kTargetMet, RefineStop::kArcBudget,
+                          RefineStop::kMaxRefinements, RefineStop::kNoRoute, RefineStop::kError}) {
+    if (in.stop() == RefineStopName(stop)) s.stop = stop;
+  }
+  s.error = in.error();
+  return s;
+}
+
+void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStatistics* out) {
+  IfFinite(st.reference_factor, [&](double v) { out->set_reference_factor(v); });
+  for (const FactorStatistics& f : st.factors) {
+    v1::FactorStatistics* p = out->add_factors();
+    p->set_factor(f.factor);
+    p->set_n(int32_t(f.n));
+    p->set_unreachable(int32_t(f.unreachable));
+    p->set_failed(int32_t(f.failed));
+    IfFinite(f.mean_hours, [&](double v) { p->set_mean_hours(v); });
+    IfFinite(f.sd_hours, [&](double v) { p->set_sd_hours(v); });
+    IfFinite(f.min_hours, [&](double v) { p->set_min_hours(v); });
+    IfFinite(f.max_hours, [&](double v) { p->set_max_hours(v); });
+    IfFinite(f.nondim_mean, [&](double v) { p->set_nondim_mean(v); });
+    IfFinite(f.nondim_sd, [&](double v) { p->set_nondim_sd(v); });
+    p->set_nondim_n(int32_t(f.nondim_n));
+    IfFinite(f.mean_gci_fine, [&](double v) { p->set_mean_gci_fine(v); });
+    IfFinite(f.mean_error_hours, [&](double v) { p->set_mean_numerical_error_hours(v); });
+  }
+  if (full) {
+    for (const DepartureStatistics& d : st.departures) {
+      v1::DepartureStatistics* p = out->add_departures();
+      p->set_departure(int32_t(d.index));
+      *p->mutable_time() = Stamp(d.departure_hours);
+      IfFinite(d.reference_hours, [&](double v) { p->set_reference_hours(v); });
+      if (d.has_gci_analysis) {
+        p->set_convergence(std::string(ConvergenceCaseName(d.convergence)));
+      }
+      IfFinite(d.order, [&](double v) { p->set_order(v); });
+      IfFinite(d.gci_fine, [&](double v) { p->set_gci_fine(v); });
+      IfFinite(d.extrapolated_hours, [&](double v) { p->set_extrapolated_hours(v); });
+      IfFinite(d.error_hours, [&](double v) { p->set_numerical_error_hours(v); });
+    }
+  }
+  const StudySummary& s = st.summary;
+  v1::GciSummary* g = out->mutable_gci();
+  g->set_departures(int32_t(s.departures_with_gci));
+  IfFinite(s.monotone_order_above_one_share,
+           [&](double v) { g->set_share_monotone_order_above_1(v); });
+  for (int c = 0; c < kConvergenceCaseCount; ++c) {
+    (*g->mutable_cases())[std::string(ConvergenceCaseName(static_cast<ConvergenceCase>(c)))] =
+        int32_t(s.convergence_counts[size_t(c)]);
+  }
+  IfFinite(s.mean_gci_fine, [&](double v) { g->set_mean_gci_fine(v); });
+  IfFinite(s.median_gci_fine, [&](double v) { g->set_median_gci_fine(v); });
+  IfFinite(s.mean_error_hours, [&](double v) { g->set_mean_numerical_error_hours(v); });
+  IfFinite(s.mean_hours, [&](double v) { g->set_mean_hours(v); });
+  out->set_samples_expected(s.samples_expected);
+  out->set_samples_present(s.samples_present);
+  out->set_samples_failed(s.samples_failed);
+}
+
+std::string ProtoToJson(const google::protobuf::Message& m) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions o;
+  (void)google::protobuf::util::MessageToJsonString(m, &out, o);
+  return out;
+}
+
+Status JsonToProto(const std::string& json, google::protobuf::Message* m) {
+  google::protobuf::util::JsonParseOptions o;
+  auto st = google::protobuf::util::JsonStringToMessage(json, m, o);
+  if (!st.ok()) {
+    return absl::InvalidArgumentError(absl::StrFormat("the body is not a valid %s in JSON: %s",
+                                                      m->GetTypeName(), std::string(st.message())));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace wxroute::server

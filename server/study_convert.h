@@ -1,0 +1,28 @@
+// wxroute.v1 study messages <-> the core's study types, shared by the server and the CLI.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/common/status.h"
+#include "core/study/study.h"
+#include "core/study/study_stats.h"
+#include "wxroute/v1/routing.pb.h"
+
+namespace wxroute::server {
+
+// The core spec of a request's spec, normalised; InvalidArgument naming the field (then
+// ValidateStudySpec's checks with `limits`).
+StatusOr<StudySpec> StudySpecFromProto(const v1::StudySpec& in, const StudyLimits& limits);
+void StudySpecToProto(const StudySpec& spec, v1::StudySpec* out);
+
+void StudySampleToProto(const StudySpec& spec, const StudySample& sample, v1::StudySample* out);
+StudySample StudySampleFromProto(const v1::StudySample& in);
+
+// `full`: also the per-departure table.
+void StudyStatisticsToProto(const StudyStatistics& stats, bool full, v1::StudyStatistics* out);
+
+std::string ProtoToJson(const google::protobuf::Message& m);
+Status JsonToProto(const std::string& json, google::protobuf::Message* m);
+
+}  // namespace wxroute::server

@@ -1,0 +1,595 @@
+#include "server/study_service.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <deque>
+#include <map>
+#include <set>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "core/study/study_figures.h"
+#include "core/study/study_stats.h"
+#include "google/protobuf/util/time_util.h"
+#include "server/study_convert.h"
+
+namespace wxroute::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using google::protobuf::util::TimeUtil;
+
+int64_t Solves(const std::vector<StudySample>& samples) {
+  int64_t n = 0;
+  for (const StudySample& s : samples) n += int64_t(s.grids.size());
+  return n;
+}
+
+bool Terminal(const std::string& state) {
+  return state == "done" || state == "failed" || state == "cancelled";
+}
+
+}  // namespace
+
+// A study running in the background, and who follows it.
+struct StudyService::Background {
+  CancelToken token;
+  std::mutex mu;
+  std::condition_variable cv;
+  std::map<int, Sink> followers;  // guarded by mu
+  int next_follower = 0;
+  v1::StudyProgress progress;  // the latest, guarded by mu
+  bool finished = false;       // guarded by mu
+};
+
+StudyService::StudyService(RoutingService* routing, StudyStore* store, WorkerPool* pool,
+                           int workers, StudyLimits limits)
+    : routing_(routing),
+      store_(store),
+      pool_(pool),
+      workers_(std::max(1, workers)),
+      limits_(limits) {}
+
+StudyService::~StudyService() { Shutdown(); }
+
+StatusOr<StudySpec> StudyService::ParseSpec(const v1::StudySpec& spec) const {
+  return StudySpecFromProto(spec, limits_);
+}
+
+void StudyService::Spawn(std::function<void()> fn) {
+  std::lock_guard lock(mu_);
+  threads_.emplace_back(std::move(fn));
+}
+
+void StudyService::Shutdown() {
+  std::vector<std::thread> threads;
+  {
+    std::lock_guard lock(mu_);
+    stopping_ = true;
+    for (CancelToken* t : active_) t->Cancel();
+    for (auto& [id, bg] : background_) bg->token.Cancel();
+    threads.swap(threads_);
+  }
+  cv_.notify_all();
+  for (std::thread& t : threads) {
+    if (t.joinable()) t.join();
+  }
+}
+
+absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
+                                   std::vector<int32_t> departures, bool progress_only,
+                                   const CancelToken* cancel, const Sink& sink) {
+  const int64_t nd = DepartureCount(spec.schedule);
+  const int nf = int(spec.factors.size());
+  if (departures.empty()) {
+    for (int64_t d = 0; d < nd; ++d) departures.push_back(int32_t(d));
+  }
+  std::sort(departures.begin(), departures.end());
+  departures.erase(std::unique(departures.begin(), departures.end()), departures.end());
+  if (departures.front() < 0 || departures.back() >= nd) {
+    return InvalidArgument("departure index %d is outside the schedule; allowed: 0 to %d",
+                           departures.front() < 0 ? departures.front() : departures.back(), nd - 1);
+  }
+  CancelToken local;
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_) return absl::UnavailableError("the server is shutting down");
+    active_.push_back(&local);
+  }
+  struct Unregister {
+    StudyService* s;
+    CancelToken* t;
+    ~Unregister() {
+      std::lock_guard lock(s->mu_);
+      s->active_.erase(std::remove(s->active_.begin(), s->active_.end(), t), s->active_.end());
+    }
+  } unregister{this, &local};
+
+  // What every solve shares.
+  auto polar = routing_->cache()->GetPolar(spec.polar);
+  if (!polar.ok()) {
+    return absl::Status(polar.status().code(),
+                        "polar_id: " + std::string(polar.status().message()));
+  }
+  auto region = routing_->router().Region(StudyRouteRequest(spec, 0, 0));
+  if (!region.ok()) return region.status();
+  auto weather = routing_->Weather(spec.weather, *region, spec.schedule.from_hours);
+  if (!weather.ok()) return weather.status();
+  std::shared_ptr<const Polar> polar_ptr = polar->polar;
+  std::shared_ptr<const WeatherSource> weather_ptr = *weather;
+
+  v1::StudyEvent progress_event;
+  progress_event.set_study_id(id);
+  v1::StudyProgress& progress = *progress_event.mutable_progress();
+  progress.set_total(int64_t(departures.size()) * nf * int64_t(spec.ladder_nm.size()));
+  progress.set_departures_total(int64_t(departures.size()));
+  progress.set_state("running");
+  bool receiver = true;
+  auto send = [&](const v1::StudyEvent& e) {
+    if (receiver && !sink(e)) {
+      receiver = false;
+      local.Cancel();
+    }
+  };
+
+  // Departures already stored go out first, from the store.
+  auto complete = store_->CompleteDepartures(id, nf);
+  if (!complete.ok()) return complete.status();
+  std::deque<int32_t> pending;
+  std::vector<int32_t> stored;
+  for (int32_t d : departures) {
+    if (complete->count(d)) {
+      stored.push_back(d);
+    } else {
+      pending.push_back(d);
+    }
+  }
+  if (!stored.empty()) {
+    auto samples = store_->Load(id, stored.front(), stored.back() + 1);
+    if (!samples.ok()) return samples.status();
+    std::map<int32_t, std::vector<StudySample>> by_departure;
+    for (StudySample& s : *samples) {
+      if (complete->count(s.departure)) by_departure[s.departure].push_back(std::move(s));
+    }
+    for (int32_t d : stored) {
+      const auto& list = by_departure[d];
+      progress.set_done(progress.done() + Solves(list));
+      progress.set_total(progress.total() +
+                         std::max<int64_t>(0, Solves(list) - nf * int64_t(spec.ladder_nm.size())));
+      progress.set_departures_done(progress.departures_done() + 1);
+      if (!progress_only) {
+        v1::StudyEvent e;
+        e.set_study_id(id);
+        v1::StudyDepartureResult* r = e.mutable_result();
+        r->set_departure(d);
+        r->set_stored(true);
+        for (const StudySample& s : list) StudySampleToProto(spec, s, r->add_samples());
+        send(e);
+      }
+    }
+  }
+  send(progress_event);
+
+  // The rest on the pool, at most `workers_` departures at a time.
+  struct Pipe {
+    std::mutex mu;
+    std::condition_variable cv;
+    std::deque<std::pair<int32_t, StatusOr<std::vector<StudySample>>>> completed;
+  };
+  auto pipe = std::make_shared<Pipe>();
+  const auto started = Clock::now();
+  int64_t solved_now = 0;
+  int in_flight = 0;
+  absl::Status failure = absl::OkStatus();
+  while (true) {
+    if (cancel && cancel->IsCancelled()) local.Cancel();
+    while (!local.IsCancelled() && failure.ok() && in_flight < workers_ && !pending.empty()) {
+      const int32_t d = pending.front();
+      WorkerPool::Job job;
+      StudyContext ctx{polar_ptr.get(), weather_ptr.get(), &routing_->router(), 1};
+      job.run = [pipe, spec, d, ctx, polar_ptr, weather_ptr, token = &local] {
+        auto result = SolveStudyDeparture(spec, d, ctx, token);
+        std::lock_guard lock(pipe->mu);
+        pipe->completed.emplace_back(d, std::move(result));
+        pipe->cv.notify_all();
+      };
+      job.on_drop = [pipe, d] {
+        std::lock_guard lock(pipe->mu);
+        pipe->completed.emplace_back(d, absl::UnavailableError("the server is shutting down"));
+        pipe->cv.notify_all();
+      };
+      if (!pool_->TrySubmit(std::move(job))) {
+        bool stop;
+        {
+          std::lock_guard lock(mu_);
+          stop = stopping_;
+        }
+        if (stop) {
+          failure = absl::UnavailableError("the server is shutting down");
+          break;
+        }
+        break;  // the queue is full (route requests): try again after a short wait
+      }
+      pending.pop_front();
+      ++in_flight;
+    }
+    if (in_flight == 0 && (pending.empty() || local.IsCancelled() || !failure.ok())) break;
+    std::deque<std::pair<int32_t, StatusOr<std::vector<StudySample>>>> done;
+    {
+      std::unique_lock lock(pipe->mu);
+      pipe->cv.wait_for(lock, std::chrono::milliseconds(50),
+                        [&] { return !pipe->completed.empty(); });
+      done.swap(pipe->completed);
+    }
+    for (auto& [d, result] : done) {
+      --in_flight;
+      if (!result.ok()) {
+        if (!absl::IsCancelled(result.status()) && failure.ok()) failure = result.status();
+        continue;  // not stored: solved again next time
+      }
+      auto put = store_->Put(id, *result);
+      if (!put.ok()) {
+        if (failure.ok()) failure = put.status();
+        local.Cancel();
+        continue;
+      }
+      const int64_t n = Solves(*result);
+      solved_now += n;
+      progress.set_done(progress.done() + n);
+      progress.set_total(progress.total() +
+                         std::max<int64_t>(0, n - nf * int64_t(spec.ladder_nm.size())));
+      progress.set_departures_done(progress.departures_done() + 1);
+      const double seconds = std::chrono::duration<double>(Clock::now() - started).count();
+      if (seconds > 0) {
+        progress.set_rate_per_second(double(solved_now) / seconds);
+        progress.set_eta_seconds(double(progress.total() - progress.done()) /
+                                 std::max(1e-9, progress.rate_per_second()));
+      }
+      if (!progress_only) {
+        v1::StudyEvent e;
+        e.set_study_id(id);
+        v1::StudyDepartureResult* r = e.mutable_result();
+        r->set_departure(d);
+        for (const StudySample& s : *result) StudySampleToProto(spec, s, r->add_samples());
+        send(e);
+      }
+      send(progress_event);
+    }
+  }
+  if (!failure.ok()) {
+    progress.set_state("failed");
+    send(progress_event);
+    return failure;
+  }
+  if (local.IsCancelled() || !pending.empty()) {
+    bool stop;
+    {
+      std::lock_guard lock(mu_);
+      stop = stopping_;
+    }
+    progress.set_state("cancelled");
+    send(progress_event);
+    if (stop) return absl::UnavailableError("the server shut down before the study finished");
+    if (cancel && cancel->DeadlinePassed()) {
+      return absl::DeadlineExceededError("the deadline passed before the study finished");
+    }
+    return absl::CancelledError("the study run was cancelled; what was solved is stored");
+  }
+  progress.set_state("done");
+  progress.set_eta_seconds(0);
+  send(progress_event);
+  return absl::OkStatus();
+}
+
+absl::Status StudyService::RunShard(const v1::RunStudyRequest& request, const CancelToken* cancel,
+                                    const Sink& sink) {
+  auto spec = ParseSpec(request.spec());
+  if (!spec.ok()) return spec.status();
+  const std::string id = StudyId(*spec);
+  v1::StudySpec normalised;
+  StudySpecToProto(*spec, &normalised);
+  StudyRow row;
+  row.id = id;
+  row.spec_json = ProtoToJson(normalised);
+  row.origin = "shard";
+  row.state = "running";
+  auto created = store_->CreateIfAbsent(row);
+  if (!created.ok()) return created.status();
+  std::vector<int32_t> departures(request.departures().begin(), request.departures().end());
+  return Execute(*spec, id, departures, request.progress_only(), cancel, sink);
+}
+
+StatusOr<StudyService::Loaded> StudyService::Load(const std::string& id) const {
+  if (id.size() != 32 || id.find_first_not_of("0123456789abcdef") != std::string::npos) {
+    return InvalidArgument("study id '%s' is not allowed; it is 32 lower-case hex digits", id);
+  }
+  auto row = store_->Get(id);
+  if (!row.ok()) return row.status();
+  v1::StudySpec proto;
+  if (Status s = JsonToProto(row->spec_json, &proto); !s.ok()) return s;
+  StudyLimits unlimited;
+  unlimited.max_solves = std::numeric_limits<int64_t>::max();
+  auto spec = StudySpecFromProto(proto, unlimited);
+  if (!spec.ok()) return spec.status();
+  return Loaded{*spec, *row};
+}
+
+void StudyService::FillStudy(const StudySpec& spec, const StudyRow& row, v1::Study* out) {
+  out->set_id(row.id);
+  StudySpecToProto(spec, out->mutable_spec());
+  *out->mutable_created() = TimeUtil::MillisecondsToTimestamp(row.created_unix_ms);
+  *out->mutable_updated() = TimeUtil::MillisecondsToTimestamp(row.updated_unix_ms);
+  out->set_error(row.error);
+  std::shared_ptr<Background> bg;
+  {
+    std::lock_guard lock(mu_);
+    auto it = background_.find(row.id);
+    if (it != background_.end()) bg = it->second;
+  }
+  bool live = false;
+  if (bg) {
+    std::lock_guard lock(bg->mu);
+    if (!bg->finished && bg->progress.total() > 0) {
+      *out->mutable_progress() = bg->progress;
+      live = true;
+    }
+  }
+  if (!live) {
+    v1::StudyProgress* p = out->mutable_progress();
+    const int64_t departures = DepartureCount(spec.schedule);
+    p->set_total(departures * int64_t(spec.factors.size()) * int64_t(spec.ladder_nm.size()));
+    p->set_departures_total(departures);
+    if (auto n = store_->CountSolves(row.id); n.ok()) {
+      p->set_done(*n);
+      p->set_total(std::max(p->total(), *n));
+    }
+    if (auto c = store_->CompleteDepartures(row.id, int(spec.factors.size())); c.ok()) {
+      p->set_departures_done(int64_t(c->size()));
+    }
+    p->set_state(row.origin == "shard" ? (p->departures_done() == departures ? "done" : "partial")
+                                       : row.state);
+  }
+  for (const char* name :
+       {"vt_vs_factor", "nondim_vs_factor", "nondim_sd_vs_factor", "gci_vs_vt", "vt_vs_dn"}) {
+    out->add_figures(name);
+  }
+}
+
+StatusOr<v1::Study> StudyService::Start(const v1::StudySpec& request) {
+  auto spec = ParseSpec(request);
+  if (!spec.ok()) return spec.status();
+  const std::string id = StudyId(*spec);
+  v1::StudySpec normalised;
+  StudySpecToProto(*spec, &normalised);
+  StudyRow row;
+  row.id = id;
+  row.spec_json = ProtoToJson(normalised);
+  row.origin = "server";
+  row.state = "queued";
+  auto created = store_->CreateIfAbsent(row);
+  if (!created.ok()) return created.status();
+  auto loaded = store_->Get(id);
+  if (!loaded.ok()) return loaded.status();
+  if (loaded->origin != "server") {
+    // The same spec was stored as shards for a client: it becomes a server study now.
+    loaded->origin = "server";
+  }
+  if (loaded->state != "done") {
+    if (Status s = store_->SetState(id, "running"); !s.ok()) return s;
+    StartBackground(*spec, id);
+  }
+  return Get(id, "");
+}
+
+void StudyService::StartBackground(const StudySpec& spec, const std::string& id) {
+  std::shared_ptr<Background> bg;
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_) return;
+    auto it = background_.find(id);
+    if (it != background_.end()) {
+      std::lock_guard bl(it->second->mu);
+      if (!it->second->finished) return;  // already running
+    }
+    bg = std::make_shared<Background>();
+    background_[id] = bg;
+  }
+  Spawn([this, spec, id, bg] {
+    auto fanout = [bg](const v1::StudyEvent& e) {
+      std::lock_guard lock(bg->mu);
+      if (e.has_progress()) bg->progress = e.progress();
+      for (auto it = bg->followers.begin(); it != bg->followers.end();) {
+        it = it->second(e) ? std::next(it) : bg->followers.erase(it);
+      }
+      return true;  // a background run goes on without followers
+    };
+    const absl::Status s = Execute(spec, id, {}, false, &bg->token, fanout);
+    bool stop;
+    {
+      std::lock_guard lock(mu_);
+      stop = stopping_;
+    }
+    if (s.ok()) {
+      (void)store_->SetState(id, "done");
+    } else if (absl::IsCancelled(s)) {
+      (void)store_->SetState(id, "cancelled");
+    } else if (!stop) {
+      spdlog::error("study {}: {}", id, std::string(s.message()));
+      (void)store_->SetState(id, "failed", std::string(s.message()));
+    }  // stopping: stays "running" and resumes at the next start
+    std::lock_guard lock(bg->mu);
+    bg->finished = true;
+    bg->followers.clear();
+    bg->cv.notify_all();
+  });
+}
+
+absl::Status StudyService::Follow(const v1::RunStudyRequest& request, const CancelToken* cancel,
+                                  const Sink& sink) {
+  auto study = Start(request.spec());
+  if (!study.ok()) return study.status();
+  const std::string id = study->id();
+  std::shared_ptr<Background> bg;
+  {
+    std::lock_guard lock(mu_);
+    auto it = background_.find(id);
+    if (it != background_.end()) bg = it->second;
+  }
+  if (!bg) {  // done before: stream what is stored
+    return RunShard(request, cancel, sink);
+  }
+  auto alive = std::make_shared<std::atomic<bool>>(true);
+  int me;
+  {
+    std::lock_guard lock(bg->mu);
+    if (bg->finished) return RunShard(request, cancel, sink);
+    me = bg->next_follower++;
+    const bool progress_only = request.progress_only();
+    bg->followers[me] = [sink, alive, progress_only](const v1::StudyEvent& e) {
+      if (progress_only && e.has_result()) return true;
+      if (!sink(e)) {
+        alive->store(false);
+        return false;
+      }
+      return true;
+    };
+  }
+  std::unique_lock lock(bg->mu);
+  while (!bg->finished && alive->load() && !(cancel && cancel->IsCancelled())) {
+    bg->cv.wait_for(lock, std::chrono::milliseconds(100));
+  }
+  bg->followers.erase(me);
+  const bool finished = bg->finished;
+  lock.unlock();
+  if (!finished) return absl::CancelledError("stopped following; the study goes on");
+  auto row = store_->Get(id);
+  if (row.ok() && row->state == "failed") return absl::InternalError(row->error);
+  if (row.ok() && row->state == "cancelled") return absl::CancelledError("the study was cancelled");
+  if (row.ok() && row->state == "running") {
+    return absl::UnavailableError("the server shut down; the study resumes at its next start");
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<v1::Study> StudyService::Cancel(const std::string& id) {
+  auto loaded = Load(id);
+  if (!loaded.ok()) return loaded.status();
+  std::shared_ptr<Background> bg;
+  {
+    std::lock_guard lock(mu_);
+    auto it = background_.find(id);
+    if (it != background_.end()) bg = it->second;
+  }
+  if (bg) bg->token.Cancel();
+  if (!Terminal(loaded->row.state)) (void)store_->SetState(id, "cancelled");
+  if (bg) {
+    std::unique_lock lock(bg->mu);
+    bg->cv.wait_for(lock, std::chrono::seconds(10), [&] { return bg->finished; });
+  }
+  return Get(id, "");
+}
+
+StatusOr<v1::Study> StudyService::Get(const std::string& id, const std::string& view) {
+  if (!view.empty() && view != "full" && view != "summary") {
+    return InvalidArgument("view '%s' is not allowed; use \"summary\" (default) or \"full\"", view);
+  }
+  auto loaded = Load(id);
+  if (!loaded.ok()) return loaded.status();
+  v1::Study out;
+  FillStudy(loaded->spec, loaded->row, &out);
+  auto samples = store_->Load(id);
+  if (!samples.ok()) return samples.status();
+  const StudyStatistics stats = ComputeStudyStatistics(loaded->spec, *samples);
+  StudyStatisticsToProto(stats, view == "full", out.mutable_statistics());
+  return out;
+}
+
+absl::Status StudyService::List(v1::ListStudiesResponse* out) {
+  auto rows = store_->List();
+  if (!rows.ok()) return rows.status();
+  for (const StudyRow& row : *rows) {
+    v1::StudySpec proto;
+    if (!JsonToProto(row.spec_json, &proto).ok()) continue;
+    StudyLimits unlimited;
+    unlimited.max_solves = std::numeric_limits<int64_t>::max();
+    auto spec = StudySpecFromProto(proto, unlimited);
+    if (!spec.ok()) continue;
+    FillStudy(*spec, row, out->add_studies());
+  }
+  return absl::OkStatus();
+}
+
+absl::Status StudyService::ListResults(const v1::ListStudyResultsRequest& in,
+                                       v1::ListStudyResultsResponse* out) {
+  auto loaded = Load(in.id());
+  if (!loaded.ok()) return loaded.status();
+  const int page = in.page_size() == 0 ? 50 : in.page_size();
+  if (page < 1 || page > 500) {
+    return InvalidArgument("page_size %d is not allowed; use 1 to 500 (default 50)", page);
+  }
+  int32_t begin = 0;
+  if (!in.page_token().empty() && !absl::SimpleAtoi(in.page_token(), &begin)) {
+    return InvalidArgument("page_token '%s' is not one this server gave", in.page_token());
+  }
+  const int32_t nd = int32_t(DepartureCount(loaded->spec.schedule));
+  const int32_t end = std::min<int64_t>(nd, int64_t(begin) + page);
+  auto samples = store_->Load(in.id(), begin, end);
+  if (!samples.ok()) return samples.status();
+  for (const StudySample& s : *samples) {
+    if (out->results_size() == 0 || out->results().rbegin()->departure() != s.departure) {
+      v1::StudyDepartureResult* r = out->add_results();
+      r->set_departure(s.departure);
+      r->set_stored(true);
+    }
+    StudySampleToProto(loaded->spec, s, out->mutable_results()->rbegin()->add_samples());
+  }
+  if (end < nd) out->set_next_page_token(std::to_string(end));
+  return absl::OkStatus();
+}
+
+StatusOr<std::string> StudyService::Figure(const std::string& id, const std::string& name,
+                                           const std::string& ext) {
+  if (ext != "svg" && ext != "csv") {
+    return InvalidArgument("figure format '%s' is not allowed; use .svg or .csv", ext);
+  }
+  auto loaded = Load(id);
+  if (!loaded.ok()) return loaded.status();
+  auto samples = store_->Load(id);
+  if (!samples.ok()) return samples.status();
+  const StudyStatistics stats = ComputeStudyStatistics(loaded->spec, *samples);
+  if (ext == "csv") {
+    if (name == "results") return StudyResultsCsv(loaded->spec, *samples);
+    if (name == "departures") return StudyDeparturesCsv(stats);
+    if (name == "factors") return StudyFactorsCsv(stats);
+    if (name == "summary") return StudySummaryCsv(stats);
+  }
+  for (StudyFigure& f : MakeStudyFigures(loaded->spec, stats, *samples)) {
+    if (f.name == name) return ext == "svg" ? std::move(f.svg) : std::move(f.csv);
+  }
+  return absl::NotFoundError(absl::StrFormat(
+      "there is no figure '%s'; figures: vt_vs_factor, nondim_vs_factor, nondim_sd_vs_factor, "
+      "gci_vs_vt, vt_vs_dn (.svg or .csv), tables: results, departures, factors, summary (.csv)",
+      name));
+}
+
+void StudyService::ResumeAll() {
+  auto rows = store_->List();
+  if (!rows.ok()) {
+    spdlog::error("studies: {}", std::string(rows.status().message()));
+    return;
+  }
+  for (const StudyRow& row : *rows) {
+    if (row.origin != "server" || Terminal(row.state)) continue;
+    auto loaded = Load(row.id);
+    if (!loaded.ok()) {
+      (void)store_->SetState(row.id, "failed", std::string(loaded.status().message()));
+      continue;
+    }
+    spdlog::info("study {}: resuming", row.id);
+    StartBackground(loaded->spec, row.id);
+  }
+}
+
+}  // namespace wxroute::server

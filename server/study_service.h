@@ -1,0 +1,101 @@
+// Studies on the server: runs a study's departures on the worker pool (stored results are
+// streamed from the store, never solved again), keeps background runs (REST POST /v1/studies,
+// RunStudy without departures) that resume after a restart, and answers the study queries,
+// statistics and figures. Both transports call it.
+#pragma once
+
+#include <condition_variable>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "core/solver/cancel.h"
+#include "core/study/study.h"
+#include "server/routing_service.h"
+#include "server/study_store.h"
+#include "server/worker_pool.h"
+#include "wxroute/v1/routing.pb.h"
+
+namespace wxroute::server {
+
+class StudyService {
+ public:
+  // Called with each event; returns false when the receiver is gone (the run then stops, unless
+  // it is a background run, which goes on without it).
+  using Sink = std::function<bool(const v1::StudyEvent&)>;
+
+  StudyService(RoutingService* routing, StudyStore* store, WorkerPool* pool, int workers,
+               StudyLimits limits);
+  ~StudyService();
+
+  // Validates a spec (InvalidArgument naming the field) into its normalised core form and id.
+  StatusOr<StudySpec> ParseSpec(const v1::StudySpec& spec) const;
+
+  // Solves `departures` of the study (empty: all of them), at most `workers` at a time, storing
+  // each departure's samples before sending them; stored departures are sent first, from the
+  // store. Ends with a progress event in state done (or cancelled). Errors: InvalidArgument for
+  // a bad spec or departure index, NotFound for an unknown dataset or polar, Cancelled,
+  // Unavailable when the server stops.
+  absl::Status RunShard(const v1::RunStudyRequest& request, const CancelToken* cancel,
+                        const Sink& sink);
+
+  // Creates the study (or finds it: the id is the spec's hash) and runs it in the background
+  // unless it is already running or done. Returns it with its progress.
+  StatusOr<v1::Study> Start(const v1::StudySpec& spec);
+  // Start, then follows the background run until it ends or `cancel` (the run goes on).
+  absl::Status Follow(const v1::RunStudyRequest& request, const CancelToken* cancel,
+                      const Sink& sink);
+  StatusOr<v1::Study> Cancel(const std::string& id);
+
+  // `view` "" or "full" (per-departure statistics too).
+  StatusOr<v1::Study> Get(const std::string& id, const std::string& view);
+  absl::Status List(v1::ListStudiesResponse* out);
+  absl::Status ListResults(const v1::ListStudyResultsRequest& request,
+                           v1::ListStudyResultsResponse* out);
+  // A figure as SVG ("svg") or the numbers behind it ("csv"); also "results", "departures",
+  // "factors" and "summary" as CSV. NotFound for an unknown name.
+  StatusOr<std::string> Figure(const std::string& id, const std::string& name,
+                               const std::string& ext);
+
+  // Restarts the background studies that were queued or running when the server stopped.
+  void ResumeAll();
+  // Stops every run (stored results stay; background studies keep state "running" and resume
+  // at the next start) and joins the threads. Idempotent.
+  void Shutdown();
+
+  // Runs `fn` on a thread the service joins at Shutdown.
+  void Spawn(std::function<void()> fn);
+
+ private:
+  struct Background;
+  struct Loaded {
+    StudySpec spec;
+    StudyRow row;
+  };
+  StatusOr<Loaded> Load(const std::string& id) const;
+  absl::Status Execute(const StudySpec& spec, const std::string& id,
+                       std::vector<int32_t> departures, bool progress_only,
+                       const CancelToken* cancel, const Sink& sink);
+  void StartBackground(const StudySpec& spec, const std::string& id);
+  void FillStudy(const StudySpec& spec, const StudyRow& row, v1::Study* out);
+
+  RoutingService* routing_;
+  StudyStore* store_;
+  WorkerPool* pool_;
+  int workers_;
+  StudyLimits limits_;
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  bool stopping_ = false;
+  std::map<std::string, std::shared_ptr<Background>> background_;  // by study id
+  std::vector<CancelToken*> active_;                               // every running Execute
+  std::vector<std::thread> threads_;
+};
+
+}  // namespace wxroute::server

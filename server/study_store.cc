@@ -1,0 +1,380 @@
+#include "server/study_store.h"
+
+#include <sqlite3.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+
+#include "absl/strings/str_format.h"
+
+namespace wxroute::server {
+namespace {
+
+constexpr const char* kSchema = R"sql(
+CREATE TABLE studies (
+  id              TEXT PRIMARY KEY NOT NULL,
+  spec_json       TEXT NOT NULL,
+  origin          TEXT NOT NULL,
+  state           TEXT NOT NULL,
+  error           TEXT NOT NULL DEFAULT '',
+  servers         TEXT NOT NULL DEFAULT '',
+  out_dir         TEXT NOT NULL DEFAULT '',
+  created_unix_ms INTEGER NOT NULL,
+  updated_unix_ms INTEGER NOT NULL
+);
+CREATE TABLE study_results (
+  study_id     TEXT NOT NULL,
+  departure    INTEGER NOT NULL,
+  factor       INTEGER NOT NULL,
+  grid         INTEGER NOT NULL,  -- -1: a failed sample without grids
+  dn_nm        REAL NOT NULL,
+  reachable    INTEGER NOT NULL,
+  voyage_hours REAL,              -- NULL when not reachable
+  arcs         INTEGER NOT NULL,
+  solve_ms     REAL NOT NULL,
+  stop         TEXT NOT NULL,
+  error        TEXT NOT NULL,
+  PRIMARY KEY (study_id, departure, factor, grid)
+) WITHOUT ROWID;
+PRAGMA user_version = 1;
+)sql";
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+Status SqlError(sqlite3* db, const std::string& what) {
+  return absl::InternalError(absl::StrFormat("study store: %s: %s", what, sqlite3_errmsg(db)));
+}
+
+// A prepared statement, finalized at scope exit.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const char* sql) : db_(db) {
+    if (sqlite3_prepare_v2(db, sql, -1, &s_, nullptr) != SQLITE_OK) s_ = nullptr;
+  }
+  ~Stmt() { sqlite3_finalize(s_); }
+  bool ok() const { return s_ != nullptr; }
+  sqlite3_stmt* get() { return s_; }
+  void Text(int i, const std::string& v) {
+    sqlite3_bind_text(s_, i, v.data(), int(v.size()), SQLITE_TRANSIENT);
+  }
+  void Int(int i, int64_t v) { sqlite3_bind_int64(s_, i, v); }
+  void Real(int i, double v) {
+    if (std::isfinite(v)) {
+      sqlite3_bind_double(s_, i, v);
+    } else {
+      sqlite3_bind_null(s_, i);
+    }
+  }
+  int Step() { return sqlite3_step(s_); }
+  std::string ColText(int i) {
+    const unsigned char* t = sqlite3_column_text(s_, i);
+    return t ? reinterpret_cast<const char*>(t) : "";
+  }
+  int64_t ColInt(int i) { return sqlite3_column_int64(s_, i); }
+  double ColReal(int i) {
+    return sqlite3_column_type(s_, i) == SQLITE_NULL ? std::numeric_limits<double>::infinity()
+                                                     : sqlite3_column_double(s_, i);
+  }
+  void Reset() {
+    sqlite3_reset(s_);
+    sqlite3_clear_bindings(s_);
+  }
+
+ private:
+  sqlite3* db_;
+  sqlite3_stmt* s_ = nullptr;
+};
+
+StudyRow RowFrom(Stmt& q) {
+  StudyRow r;
+  r.id = q.ColText(0);
+  r.spec_json = q.ColText(1);
+  r.origin = q.ColText(2);
+  r.state = q.ColText(3);
+  r.error = q.ColText(4);
+  r.servers = q.ColText(5);
+  r.out_dir = q.ColText(6);
+  r.created_unix_ms = q.ColInt(7);
+  r.updated_unix_ms = q.ColInt(8);
+  return r;
+}
+
+constexpr const char* kStudyColumns =
+    "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms";
+
+RefineStop StopFromName(const std::string& name) {
+  for (RefineStop s : {RefineStop::kNone, RefineStop::kTargetMet, RefineStop::kArcBudget,
+                       RefineStop::kMaxRefinements, RefineStop::kNoRoute, RefineStop::kError}) {
+    if (name == RefineStopName(s)) return s;
+  }
+  return RefineStop::kNone;
+}
+
+}  // namespace
+
+StatusOr<std::unique_ptr<StudyStore>> StudyStore::Open(const std::string& path) {
+  if (path.empty()) return absl::InvalidArgumentError("study store: the path is empty");
+  const std::filesystem::path p(path);
+  std::error_code ec;
+  if (std::filesystem::is_directory(p, ec)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("study store: %s is a directory; give a file path", path));
+  }
+  const auto parent = p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
+  if (!std::filesystem::is_directory(parent, ec)) {
+    return absl::NotFoundError(
+        absl::StrFormat("study store: the folder %s does not exist", parent.string()));
+  }
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
+      SQLITE_OK) {
+    Status s = SqlError(db, "open " + path);
+    sqlite3_close(db);
+    return s;
+  }
+  std::unique_ptr<StudyStore> store(new StudyStore(db));
+  sqlite3_busy_timeout(db, 5000);
+  if (sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;", nullptr, nullptr,
+                   nullptr) != SQLITE_OK) {
+    return absl::FailedPreconditionError(
+        absl::StrFormat("study store: %s is not a SQLite database (%s)", path, sqlite3_errmsg(db)));
+  }
+  Stmt v(db, "PRAGMA user_version");
+  if (!v.ok() || v.Step() != SQLITE_ROW) return SqlError(db, "read the schema version");
+  const int64_t version = v.ColInt(0);
+  if (version > kSchemaVersion) {
+    return absl::FailedPreconditionError(
+        absl::StrFormat("study store: %s has schema version %d, newer than this program's %d", path,
+                        version, kSchemaVersion));
+  }
+  if (version == 0) {
+    Stmt tables(db, "SELECT count(*) FROM sqlite_master WHERE type = 'table'");
+    if (!tables.ok() || tables.Step() != SQLITE_ROW) return SqlError(db, "inspect " + path);
+    if (tables.ColInt(0) != 0) {
+      return absl::FailedPreconditionError(absl::StrFormat(
+          "study store: %s holds other tables and is not a study store; give another file", path));
+    }
+    char* err = nullptr;
+    if (sqlite3_exec(db, (std::string("BEGIN IMMEDIATE;") + kSchema + "COMMIT;").c_str(), nullptr,
+                     nullptr, &err) != SQLITE_OK) {
+      const std::string msg = err ? err : "";
+      sqlite3_free(err);
+      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      return absl::InternalError("study store: create the schema: " + msg);
+    }
+  } else {
+    Stmt check(db, "SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results')");
+    if (!check.ok() || check.Step() != SQLITE_ROW || check.ColInt(0) != 2) {
+      return absl::FailedPreconditionError(
+          absl::StrFormat("study store: %s is not a study store", path));
+    }
+  }
+  return store;
+}
+
+StudyStore::~StudyStore() { sqlite3_close(db_); }
+
+StatusOr<bool> StudyStore::CreateIfAbsent(const StudyRow& row) {
+  std::lock_guard lock(mu_);
+  Stmt q(db_, absl::StrFormat("INSERT OR IGNORE INTO studies (%s) VALUES (?,?,?,?,?,?,?,?,?)",
+                              kStudyColumns)
+                  .c_str());
+  if (!q.ok()) return SqlError(db_, "prepare insert");
+  const int64_t now = NowMs();
+  q.Text(1, row.id);
+  q.Text(2, row.spec_json);
+  q.Text(3, row.origin);
+  q.Text(4, row.state.empty() ? "queued" : row.state);
+  q.Text(5, row.error);
+  q.Text(6, row.servers);
+  q.Text(7, row.out_dir);
+  q.Int(8, row.created_unix_ms ? row.created_unix_ms : now);
+  q.Int(9, now);
+  if (q.Step() != SQLITE_DONE) return SqlError(db_, "insert study " + row.id);
+  return sqlite3_changes(db_) > 0;
+}
+
+StatusOr<StudyRow> StudyStore::Get(const std::string& id) const {
+  std::lock_guard lock(mu_);
+  Stmt q(db_, absl::StrFormat("SELECT %s FROM studies WHERE id = ?", kStudyColumns).c_str());
+  if (!q.ok()) return SqlError(db_, "prepare get");
+  q.Text(1, id);
+  const int rc = q.Step();
+  if (rc == SQLITE_ROW) return RowFrom(q);
+  if (rc == SQLITE_DONE) {
+    return absl::NotFoundError(absl::StrFormat("there is no study with id %s", id));
+  }
+  return SqlError(db_, "get study " + id);
+}
+
+StatusOr<std::vector<StudyRow>> StudyStore::List() const {
+  std::lock_guard lock(mu_);
+  Stmt q(db_,
+         absl::StrFormat("SELECT %s FROM studies ORDER BY created_unix_ms DESC, id", kStudyColumns)
+             .c_str());
+  if (!q.ok()) return SqlError(db_, "prepare list");
+  std::vector<StudyRow> rows;
+  int rc;
+  while ((rc = q.Step()) == SQLITE_ROW) rows.push_back(RowFrom(q));
+  if (rc != SQLITE_DONE) return SqlError(db_, "list studies");
+  return rows;
+}
+
+Status StudyStore::SetState(const std::string& id, const std::string& state,
+                            const std::string& error) {
+  std::lock_guard lock(mu_);
+  Stmt q(db_, "UPDATE studies SET state = ?, error = ?, updated_unix_ms = ? WHERE id = ?");
+  if (!q.ok()) return SqlError(db_, "prepare update");
+  q.Text(1, state);
+  q.Text(2, error);
+  q.Int(3, NowMs());
+  q.Text(4, id);
+  if (q.Step() != SQLITE_DONE) return SqlError(db_, "update study " + id);
+  if (sqlite3_changes(db_) == 0) {
+    return absl::NotFoundError(absl::StrFormat("there is no study with id %s", id));
+  }
+  return absl::OkStatus();
+}
+
+Status StudyStore::SetClient(const std::string& id, const std::string& servers,
+                             const std::string& out_dir) {
+  std::lock_guard lock(mu_);
+  Stmt q(db_, "UPDATE studies SET servers = ?, out_dir = ?, updated_unix_ms = ? WHERE id = ?");
+  if (!q.ok()) return SqlError(db_, "prepare update");
+  q.Text(1, servers);
+  q.Text(2, out_dir);
+  q.Int(3, NowMs());
+  q.Text(4, id);
+  if (q.Step() != SQLITE_DONE) return SqlError(db_, "update study " + id);
+  return absl::OkStatus();
+}
+
+StatusOr<int64_t> StudyStore::Put(const std::string& id, const std::vector<StudySample>& samples) {
+  std::lock_guard lock(mu_);
+  if (sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
+    return SqlError(db_, "begin");
+  }
+  Stmt q(db_,
+         "INSERT OR IGNORE INTO study_results (study_id, departure, factor, grid, dn_nm, "
+         "reachable, voyage_hours, arcs, solve_ms, stop, error) VALUES (?,?,?,?,?,?,?,?,?,?,?)");
+  if (!q.ok()) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    return SqlError(db_, "prepare insert");
+  }
+  int64_t added = 0;
+  for (const StudySample& s : samples) {
+    const size_t rows = std::max<size_t>(1, s.grids.size());
+    for (size_t g = 0; g < rows; ++g) {
+      const bool has = g < s.grids.size();
+      const StudyGridResult grid = has ? s.grids[g] : StudyGridResult{};
+      q.Reset();
+      q.Text(1, id);
+      q.Int(2, s.departure);
+      q.Int(3, s.factor);
+      q.Int(4, has ? int64_t(g) : -1);
+      q.Real(5, grid.dn_nm);
+      q.Int(6, grid.reachable ? 1 : 0);
+      q.Real(7, grid.reachable ? grid.voyage_hours : std::numeric_limits<double>::infinity());
+      q.Int(8, grid.arcs);
+      q.Real(9, grid.solve_ms);
+      q.Text(10, RefineStopName(s.stop));
+      q.Text(11, s.error);
+      if (q.Step() != SQLITE_DONE) {
+        Status st = SqlError(db_, "insert results of study " + id);
+        sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+        return st;
+      }
+      added += sqlite3_changes(db_);
+    }
+  }
+  Stmt u(db_, "UPDATE studies SET updated_unix_ms = ? WHERE id = ?");
+  if (u.ok()) {
+    u.Int(1, NowMs());
+    u.Text(2, id);
+    u.Step();
+  }
+  if (sqlite3_exec(db_, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
+    Status st = SqlError(db_, "commit");
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    return st;
+  }
+  return added;
+}
+
+StatusOr<std::vector<StudySample>> StudyStore::Load(const std::string& id) const {
+  return LoadWhere(id, std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max());
+}
+
+StatusOr<std::vector<StudySample>> StudyStore::Load(const std::string& id, int32_t begin,
+                                                    int32_t end) const {
+  return LoadWhere(id, begin, end);
+}
+
+StatusOr<std::vector<StudySample>> StudyStore::LoadWhere(const std::string& id, int32_t begin,
+                                                         int32_t end) const {
+  std::lock_guard lock(mu_);
+  Stmt q(db_,
+         "SELECT departure, factor, grid, dn_nm, reachable, voyage_hours, arcs, solve_ms, stop, "
+         "error FROM study_results WHERE study_id = ? AND departure >= ? AND departure < ? "
+         "ORDER BY departure, factor, grid");
+  if (!q.ok()) return SqlError(db_, "prepare load");
+  q.Text(1, id);
+  q.Int(2, begin);
+  q.Int(3, end);
+  std::vector<StudySample> out;
+  int rc;
+  while ((rc = q.Step()) == SQLITE_ROW) {
+    const int32_t d = int32_t(q.ColInt(0)), f = int32_t(q.ColInt(1));
+    if (out.empty() || out.back().departure != d || out.back().factor != f) {
+      StudySample s;
+      s.departure = d;
+      s.factor = f;
+      s.stop = StopFromName(q.ColText(8));
+      s.error = q.ColText(9);
+      out.push_back(std::move(s));
+    }
+    if (q.ColInt(2) < 0) continue;
+    StudyGridResult g;
+    g.dn_nm = q.ColReal(3);
+    g.reachable = q.ColInt(4) != 0;
+    g.voyage_hours = g.reachable ? q.ColReal(5) : std::numeric_limits<double>::infinity();
+    g.arcs = q.ColInt(6);
+    g.solve_ms = q.ColReal(7);
+    out.back().grids.push_back(g);
+  }
+  if (rc != SQLITE_DONE) return SqlError(db_, "load results of study " + id);
+  return out;
+}
+
+StatusOr<std::set<int32_t>> StudyStore::CompleteDepartures(const std::string& id,
+                                                           int factors) const {
+  std::lock_guard lock(mu_);
+  Stmt q(db_,
+         "SELECT departure FROM (SELECT departure, count(DISTINCT factor) AS n FROM study_results "
+         "WHERE study_id = ? GROUP BY departure) WHERE n >= ?");
+  if (!q.ok()) return SqlError(db_, "prepare complete");
+  q.Text(1, id);
+  q.Int(2, factors);
+  std::set<int32_t> out;
+  int rc;
+  while ((rc = q.Step()) == SQLITE_ROW) out.insert(int32_t(q.ColInt(0)));
+  if (rc != SQLITE_DONE) return SqlError(db_, "complete departures of study " + id);
+  return out;
+}
+
+StatusOr<int64_t> StudyStore::CountSolves(const std::string& id) const {
+  std::lock_guard lock(mu_);
+  Stmt q(db_, "SELECT count(*) FROM study_results WHERE study_id = ? AND grid >= 0");
+  if (!q.ok()) return SqlError(db_, "prepare count");
+  q.Text(1, id);
+  if (q.Step() != SQLITE_ROW) return SqlError(db_, "count results of study " + id);
+  return q.ColInt(0);
+}
+
+}  // namespace wxroute::server
