@@ -7,9 +7,11 @@ add_library(wxroute_cli STATIC
   weather_command.cc
   route_output.cc
   runs_command.cc
+  study_command.cc
   server_client.cc)
 target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto gRPC::grpc++
+# The study store (SQLite) and the study message conversions are shared with the server.
+target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto wxroute_server_lib gRPC::grpc++
                                           nlohmann_json::nlohmann_json CLI11::CLI11)
 
 add_executable(wxroute wxroute_main.cc)

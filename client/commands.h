@@ -14,6 +14,7 @@ struct GciArgs;
 struct PolarArgs;
 struct WeatherArgs;
 struct RunsArgs;
+struct StudyArgs;
 
 // Registers `route`; the returned state is filled in by CLI11 and read by RunRoute.
 std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app);
@@ -36,5 +37,10 @@ int RunWeather(const WeatherArgs& args);
 std::shared_ptr<RunsArgs> AddRunsCommands(CLI::App& app);
 bool RunsCommandParsed(const RunsArgs& args);
 int RunRuns(const RunsArgs& args);
+
+// `study`, `study resume ID`, `study show ID`.
+std::shared_ptr<StudyArgs> AddStudyCommands(CLI::App& app);
+bool StudyCommandParsed(const StudyArgs& args);
+int RunStudy(const StudyArgs& args);
 
 }  // namespace wxroute::cli

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   auto polar = AddPolarCommands(app);
   auto weather = AddWeatherCommands(app);
   auto runs = AddRunsCommands(app);
+  auto study = AddStudyCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
     if (PolarCommandParsed(*polar)) return RunPolar(*polar);
     if (WeatherCommandParsed(*weather)) return RunWeather(*weather);
     if (RunsCommandParsed(*runs)) return RunRuns(*runs);
+    if (StudyCommandParsed(*study)) return RunStudy(*study);
   } catch (const std::exception& e) {
     std::cerr << "wxroute: internal error: " << e.what() << "\n";
     return kExitInternal;

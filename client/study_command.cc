@@ -1,0 +1,705 @@
+// `wxroute study`: runs an uncertainty study in process (--local) or spread over one or more
+// servers (gRPC round_robin over the addresses, or over the addresses a DNS name resolves to),
+// merges the results into a local SQLite study store (nothing stored twice), shows progress,
+// and writes the statistics, CSV tables and SVG figures. `study resume ID` runs what is missing;
+// `study show ID` prints the statistics and rewrites the files.
+#include <grpcpp/grpcpp.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdlib>
+#include <deque>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "client/cli_common.h"
+#include "client/commands.h"
+#include "core/common/data_dir.h"
+#include "core/common/time_utc.h"
+#include "core/polar/polar_catalog.h"
+#include "core/study/study.h"
+#include "core/study/study_figures.h"
+#include "core/study/study_stats.h"
+#include "core/weather/dataset.h"
+#include "core/weather/weather_spec.h"
+#include "server/study_convert.h"
+#include "server/study_store.h"
+#include "wxroute/v1/routing.grpc.pb.h"
+
+namespace wxroute::cli {
+
+struct StudyArgs {
+  CLI::App* run = nullptr;
+  CLI::App* resume = nullptr;
+  CLI::App* show = nullptr;
+  std::string from, to, depart_from, depart_to, every = "6h";
+  std::string factors, ladder = "10,15,20";
+  std::string weather, polar = "boeck-v2";
+  std::string land = "i";
+  std::string interp = "linear";
+  double adaptive_gci = 0;
+  int64_t adaptive_max_arcs = 0;
+  std::vector<std::string> servers;
+  bool local = false;
+  std::string out;
+  std::string store;
+  std::string token;
+  std::string shard;
+  int parallel = 0;
+  int chunk = 1;
+  int max_retries = 5;
+  std::string data_dir;
+  std::string id;
+  bool quiet = false;
+};
+
+namespace {
+
+using server::StudyRow;
+using server::StudyStore;
+using Clock = std::chrono::steady_clock;
+
+std::string DefaultStorePath() {
+  if (const char* p = std::getenv("WXROUTE_STUDY_STORE"); p && *p) return p;
+  std::filesystem::path base;
+  if (const char* x = std::getenv("XDG_DATA_HOME"); x && *x) {
+    base = x;
+  } else if (const char* h = std::getenv("HOME"); h && *h) {
+    base = std::filesystem::path(h) / ".local" / "share";
+  } else {
+    base = std::filesystem::temp_directory_path();
+  }
+  return (base / "wxroute" / "studies.db").string();
+}
+
+StatusOr<std::unique_ptr<StudyStore>> OpenStore(const std::string& path_in) {
+  const std::string path = path_in.empty() ? DefaultStorePath() : path_in;
+  std::error_code ec;
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  return StudyStore::Open(path);
+}
+
+// "6h", "30m", "1d" or a number of hours.
+StatusOr<double> ParseHours(const std::string& text) {
+  if (text.empty()) return InvalidArgument("--every is empty; give e.g. 6h, 90m or 1d");
+  double scale = 1;
+  std::string number = text;
+  const char unit = text.back();
+  if (unit == 'h' || unit == 'm' || unit == 'd') {
+    scale = unit == 'm' ? 1.0 / 60 : unit == 'd' ? 24 : 1;
+    number = text.substr(0, text.size() - 1);
+  }
+  double v = 0;
+  if (!absl::SimpleAtod(number, &v) || !std::isfinite(v)) {
+    return InvalidArgument("--every '%s' is not a duration; give e.g. 6h, 90m or 1d", text);
+  }
+  return v * scale;
+}
+
+// "0.5:1.5:0.05" (inclusive range) or "0.9,1,1.1".
+StatusOr<std::vector<double>> ParseFactors(const std::string& text) {
+  if (text.empty()) return DefaultStudyFactors();
+  std::vector<std::string> parts = absl::StrSplit(text, ':');
+  if (parts.size() == 3) {
+    double a = 0, b = 0, step = 0;
+    if (!absl::SimpleAtod(parts[0], &a) || !absl::SimpleAtod(parts[1], &b) ||
+        !absl::SimpleAtod(parts[2], &step) || !(step > 0) || b < a) {
+      return InvalidArgument("--factors '%s' is not FROM:TO:STEP with STEP > 0 and TO >= FROM",
+                             text);
+    }
+    std::vector<double> out;
+    for (int i = 0; a + i * step <= b + step * 1e-6 && i < 10000; ++i) {
+      out.push_back(std::round((a + i * step) * 1e9) / 1e9);
+    }
+    return out;
+  }
+  return ParseNumberList(text, "--factors");
+}
+
+void ProgressLine(bool tty, int64_t done, int64_t total, double rate, bool final) {
+  const double frac = total > 0 ? double(done) / double(total) : 1.0;
+  const int width = 30;
+  const int filled = int(std::lround(frac * width));
+  std::string eta = "--:--";
+  if (rate > 0 && total >= done) {
+    const int64_t s = int64_t(double(total - done) / rate);
+    eta = absl::StrFormat("%d:%02d:%02d", s / 3600, (s / 60) % 60, s % 60);
+  }
+  const std::string line = absl::StrFormat(
+      "[%s%s] %d/%d solves %5.1f%%  %.1f solves/s  ETA %s", std::string(size_t(filled), '#'),
+      std::string(size_t(width - filled), ' '), done, total, 100 * frac, rate, eta);
+  if (tty) {
+    std::cerr << "\r" << line << (final ? "\n" : "") << std::flush;
+  } else {
+    std::cerr << line << "\n";
+  }
+}
+
+// Tracks solves done and prints the bar: on a terminal every 0.2 s, otherwise every 10 %.
+class Progress {
+ public:
+  Progress(int64_t total, int64_t already, bool quiet)
+      : total_(total),
+        done_(already),
+        start_done_(already),
+        quiet_(quiet),
+        tty_(isatty(STDERR_FILENO) != 0),
+        started_(Clock::now()) {}
+  void Add(int64_t solves, int64_t extra_total) {
+    std::lock_guard lock(mu_);
+    done_ += solves;
+    total_ += extra_total;
+    Print(false);
+  }
+  void Finish() {
+    std::lock_guard lock(mu_);
+    Print(true);
+  }
+  double Rate() const {
+    const double s = std::chrono::duration<double>(Clock::now() - started_).count();
+    return s > 0 ? double(done_ - start_done_) / s : 0;
+  }
+  int64_t done() const { return done_; }
+
+ private:
+  void Print(bool final) {
+    if (quiet_) return;
+    const auto now = Clock::now();
+    const int decile = total_ > 0 ? int(10 * done_ / std::max<int64_t>(1, total_)) : 10;
+    const bool due = tty_ ? now - last_ > std::chrono::milliseconds(200) : decile > last_decile_;
+    if (!final && !due) return;
+    last_ = now;
+    last_decile_ = decile;
+    ProgressLine(tty_, done_, total_, Rate(), final);
+  }
+  std::mutex mu_;
+  int64_t total_, done_, start_done_;
+  bool quiet_, tty_;
+  Clock::time_point started_, last_{};
+  int last_decile_ = -1;
+};
+
+int64_t Solves(const std::vector<StudySample>& samples) {
+  int64_t n = 0;
+  for (const auto& s : samples) n += int64_t(s.grids.size());
+  return n;
+}
+
+// Writes the figures (SVG + CSV) and tables into `dir` and prints the statistics.
+Status WriteOutputs(const StudySpec& spec, const std::string& id,
+                    const std::vector<StudySample>& samples, const std::string& dir, bool quiet) {
+  const StudyStatistics stats = ComputeStudyStatistics(spec, samples);
+  if (!quiet) {
+    std::cout << absl::StrFormat("study %s: %d of %d samples (%d failed)\n", id,
+                                 stats.summary.samples_present, stats.summary.samples_expected,
+                                 stats.summary.samples_failed);
+    std::cout << "  factor    n   mean V_t h    sd h     min h     max h   V_t/V_t(ref)  sd %\n";
+    for (const FactorStatistics& f : stats.factors) {
+      std::cout << absl::StrFormat("  %6.3f %5d %11.2f %8.2f %9.2f %9.2f %12.4f %6.2f\n", f.factor,
+                                   f.n, f.mean_hours, f.sd_hours, f.min_hours, f.max_hours,
+                                   f.nondim_mean, 100 * f.nondim_sd);
+    }
+    const StudySummary& s = stats.summary;
+    std::cout << absl::StrFormat(
+        "  GCI at P = %.2f over %d departures: %.1f %% monotone with order > 1, mean GCI %.3f "
+        "%%, median %.3f %%, mean numerical error %.2f h, mean V_t %.2f h\n",
+        stats.reference_factor, s.departures_with_gci, 100 * s.monotone_order_above_one_share,
+        100 * s.mean_gci_fine, 100 * s.median_gci_fine, s.mean_error_hours, s.mean_hours);
+  }
+  if (dir.empty()) return absl::OkStatus();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return InvalidArgument("cannot create --out %s: %s", dir, ec.message());
+  auto write = [&](const std::string& name, const std::string& text) -> Status {
+    const auto path = std::filesystem::path(dir) / name;
+    const auto tmp = path.string() + ".tmp";
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) return absl::InternalError("cannot write " + tmp);
+    std::filesystem::rename(tmp, path, ec);
+    if (ec) return absl::InternalError("cannot write " + path.string() + ": " + ec.message());
+    return absl::OkStatus();
+  };
+  int files = 0;
+  for (const StudyFigure& fig : MakeStudyFigures(spec, stats, samples)) {
+    if (Status s = write(fig.name + ".svg", fig.svg); !s.ok()) return s;
+    if (Status s = write(fig.name + ".csv", fig.csv); !s.ok()) return s;
+    files += 2;
+  }
+  for (const auto& [name, text] : std::vector<std::pair<std::string, std::string>>{
+           {"results.csv", StudyResultsCsv(spec, samples)},
+           {"departures.csv", StudyDeparturesCsv(stats)},
+           {"factors.csv", StudyFactorsCsv(stats)},
+           {"summary.csv", StudySummaryCsv(stats)}}) {
+    if (Status s = write(name, text); !s.ok()) return s;
+    ++files;
+  }
+  if (!quiet) std::cout << absl::StrFormat("  wrote %d files to %s\n", files, dir);
+  return absl::OkStatus();
+}
+
+// The gRPC target for the --server list: one address as given (dns:///name:port and other
+// schemes included), several as an ipv4:/ipv6: list (names resolved here).
+StatusOr<std::string> ChannelTarget(const std::vector<std::string>& servers) {
+  if (servers.empty()) return std::string("localhost:50051");
+  if (servers.size() == 1) return servers[0];
+  std::vector<std::string> v4, v6;
+  for (const std::string& s : servers) {
+    const size_t colon = s.rfind(':');
+    if (colon == std::string::npos || s.find("://") != std::string::npos) {
+      return InvalidArgument(
+          "--server %s: with several servers each must be HOST:PORT (for DNS give one "
+          "dns:///NAME:PORT)",
+          s);
+    }
+    std::string host = s.substr(0, colon);
+    const std::string port = s.substr(colon + 1);
+    if (host == "localhost") host = "127.0.0.1";
+    if (host.size() > 2 && host.front() == '[') {
+      v6.push_back(host + ":" + port);
+    } else {
+      v4.push_back(host + ":" + port);
+    }
+  }
+  if (!v4.empty() && !v6.empty()) {
+    return InvalidArgument("--server: give either IPv4 or IPv6 addresses, not both");
+  }
+  return (v4.empty() ? "ipv6:" + absl::StrJoin(v6, ",") : "ipv4:" + absl::StrJoin(v4, ","));
+}
+
+struct Plan {
+  StudySpec spec;
+  std::string id;
+  std::vector<int32_t> todo;  // departures not yet complete in the store
+  int64_t stored_solves = 0;
+};
+
+StatusOr<Plan> PlanStudy(const StudySpec& spec, StudyStore& store, const std::string& shard) {
+  Plan plan;
+  plan.spec = spec;
+  plan.id = StudyId(spec);
+  int shard_index = 0, shard_count = 1;
+  if (!shard.empty()) {
+    std::vector<std::string> p = absl::StrSplit(shard, '/');
+    if (p.size() != 2 || !absl::SimpleAtoi(p[0], &shard_index) ||
+        !absl::SimpleAtoi(p[1], &shard_count) || shard_count < 1 || shard_index < 0 ||
+        shard_index >= shard_count) {
+      return InvalidArgument("--shard '%s' is not INDEX/COUNT with 0 <= INDEX < COUNT", shard);
+    }
+  }
+  auto complete = store.CompleteDepartures(plan.id, int(spec.factors.size()));
+  if (!complete.ok()) return complete.status();
+  const int64_t n = DepartureCount(spec.schedule);
+  for (int64_t d = 0; d < n; ++d) {
+    if (d % shard_count != shard_index) continue;
+    if (!complete->count(int32_t(d))) plan.todo.push_back(int32_t(d));
+  }
+  auto solves = store.CountSolves(plan.id);
+  if (!solves.ok()) return solves.status();
+  plan.stored_solves = *solves;
+  return plan;
+}
+
+// Solves the plan in process on `threads` threads.
+Status RunLocal(const Plan& plan, StudyStore& store, const std::string& data_dir, int threads,
+                Progress& progress) {
+  const StudySpec& spec = plan.spec;
+  auto polar = LoadPolar(spec.polar, data_dir);
+  if (!polar.ok()) return polar.status();
+  Router router;
+  auto region = router.Region(StudyRouteRequest(spec, 0, 0));
+  if (!region.ok()) return region.status();
+  std::shared_ptr<const WeatherSource> weather;
+  if (IsGeneratedWeatherSpec(spec.weather)) {
+    auto w = MakeWeatherFromSpec(spec.weather, *region, spec.schedule.from_hours);
+    if (!w.ok()) return w.status();
+    weather = *w;
+  } else {
+    auto d = LoadDataset(spec.weather, data_dir);
+    if (!d.ok()) return d.status();
+    weather = (*d)->weather();
+  }
+  const StudyContext context{&*polar, weather.get(), &router, 1};
+  std::atomic<size_t> next{0};
+  std::mutex mu;
+  Status failure = absl::OkStatus();
+  const int64_t planned_per_departure = int64_t(spec.factors.size() * spec.ladder_nm.size());
+  auto work = [&] {
+    while (true) {
+      {
+        std::lock_guard lock(mu);
+        if (!failure.ok()) return;
+      }
+      const size_t i = next.fetch_add(1);
+      if (i >= plan.todo.size()) return;
+      auto samples = SolveStudyDeparture(spec, plan.todo[i], context);
+      Status s = samples.status();
+      if (samples.ok()) s = store.Put(plan.id, *samples).status();
+      if (!s.ok()) {
+        std::lock_guard lock(mu);
+        if (failure.ok()) failure = s;
+        return;
+      }
+      const int64_t n = Solves(*samples);
+      progress.Add(n, std::max<int64_t>(0, n - planned_per_departure));
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < std::max(1, threads); ++t) pool.emplace_back(work);
+  for (auto& t : pool) t.join();
+  return failure;
+}
+
+// Spreads the plan over the servers: `parallel` streams at once, each a RunStudy shard of
+// `chunk` departures; a failed stream's unfinished departures go back in the queue (up to
+// `max_retries` times each) and round_robin sends them to another server.
+Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progress& progress) {
+  auto target = ChannelTarget(a.servers);
+  if (!target.ok()) return target.status();
+  grpc::ChannelArguments args;
+  args.SetLoadBalancingPolicyName("round_robin");
+  args.SetMaxReceiveMessageSize(64 << 20);
+  auto channel = grpc::CreateCustomChannel(*target, grpc::InsecureChannelCredentials(), args);
+  auto stub = v1::Routing::NewStub(channel);
+  v1::StudySpec spec_proto;
+  server::StudySpecToProto(plan.spec, &spec_proto);
+
+  std::mutex mu;
+  std::deque<int32_t> queue(plan.todo.begin(), plan.todo.end());
+  std::map<int32_t, int> attempts;
+  std::map<std::string, int64_t> by_peer;  // departures solved per server
+  Status failure = absl::OkStatus();
+  int active = 0;
+  const int64_t planned_per_departure =
+      int64_t(plan.spec.factors.size() * plan.spec.ladder_nm.size());
+  std::condition_variable cv;
+
+  auto worker = [&] {
+    while (true) {
+      std::vector<int32_t> chunk;
+      {
+        std::unique_lock lock(mu);
+        cv.wait(lock, [&] { return !queue.empty() || active == 0 || !failure.ok(); });
+        if (!failure.ok() || queue.empty()) return;
+        while (!queue.empty() && int(chunk.size()) < std::max(1, a.chunk)) {
+          chunk.push_back(queue.front());
+          queue.pop_front();
+        }
+        ++active;
+      }
+      v1::RunStudyRequest request;
+      *request.mutable_spec() = spec_proto;
+      for (int32_t d : chunk) request.add_departures(d);
+      grpc::ClientContext ctx;
+      if (!a.token.empty()) ctx.AddMetadata("authorization", "Bearer " + a.token);
+      auto reader = stub->RunStudy(&ctx, request);
+      std::set<int32_t> got;
+      v1::StudyEvent event;
+      Status local = absl::OkStatus();
+      while (reader->Read(&event)) {
+        if (!event.has_result()) continue;
+        const v1::StudyDepartureResult& r = event.result();
+        std::vector<StudySample> samples;
+        for (const v1::StudySample& s : r.samples()) {
+          samples.push_back(server::StudySampleFromProto(s));
+        }
+        auto put = store.Put(plan.id, samples);
+        if (!put.ok()) {
+          local = put.status();
+          ctx.TryCancel();
+          break;
+        }
+        if (got.insert(r.departure()).second && *put > 0) {
+          const int64_t n = Solves(samples);
+          progress.Add(n, std::max<int64_t>(0, n - planned_per_departure));
+        }
+      }
+      const grpc::Status status = reader->Finish();
+      const std::string peer = ctx.peer();
+      std::lock_guard lock(mu);
+      --active;
+      by_peer[peer] += int64_t(got.size());
+      if (!local.ok()) {
+        if (failure.ok()) failure = local;
+      } else if (!status.ok()) {
+        const auto code = status.error_code();
+        const bool retry = code == grpc::StatusCode::UNAVAILABLE ||
+                           code == grpc::StatusCode::CANCELLED ||
+                           code == grpc::StatusCode::DEADLINE_EXCEEDED ||
+                           code == grpc::StatusCode::RESOURCE_EXHAUSTED ||
+                           code == grpc::StatusCode::INTERNAL || code == grpc::StatusCode::UNKNOWN;
+        for (int32_t d : chunk) {
+          if (got.count(d)) continue;
+          if (!retry || ++attempts[d] > a.max_retries) {
+            if (failure.ok()) {
+              failure = absl::Status(
+                  static_cast<absl::StatusCode>(code),
+                  absl::StrFormat("departure %d on %s: %s", d, peer.empty() ? *target : peer,
+                                  status.error_message()));
+            }
+            break;
+          }
+          queue.push_back(d);
+        }
+        if (retry && failure.ok()) {
+          // Give round_robin a moment to notice a server that went away.
+          mu.unlock();
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          mu.lock();
+        }
+      }
+      cv.notify_all();
+    }
+  };
+  const int parallel = a.parallel > 0 ? a.parallel : int(std::max<size_t>(2, 2 * a.servers.size()));
+  std::vector<std::thread> threads;
+  for (int i = 0; i < parallel; ++i) threads.emplace_back(worker);
+  for (auto& t : threads) t.join();
+  if (!a.quiet && !by_peer.empty()) {
+    std::vector<std::string> parts;
+    for (const auto& [peer, n] : by_peer) {
+      if (n > 0) parts.push_back(absl::StrFormat("%s: %d", peer, n));
+    }
+    std::cerr << "departures solved per server: " << absl::StrJoin(parts, ", ") << "\n";
+  }
+  if (!failure.ok() && failure.code() == absl::StatusCode::kUnavailable) {
+    return absl::UnavailableError(
+        absl::StrFormat("no server at %s answers (%s); start one, give --server, or use --local",
+                        *target, std::string(failure.message())));
+  }
+  return failure;
+}
+
+StatusOr<StudySpec> SpecFromArgs(const StudyArgs& a) {
+  StudySpec spec;
+  auto from = ParseLatLon(a.from, "--from");
+  if (!from.ok()) return from.status();
+  auto to = ParseLatLon(a.to, "--to");
+  if (!to.ok()) return to.status();
+  spec.start = *from;
+  spec.finish = *to;
+  auto d0 = ParseUtcHours(a.depart_from);
+  if (!d0.ok()) return InvalidArgument("--depart-from: %s", std::string(d0.status().message()));
+  auto d1 = ParseUtcHours(a.depart_to);
+  if (!d1.ok()) return InvalidArgument("--depart-to: %s", std::string(d1.status().message()));
+  auto every = ParseHours(a.every);
+  if (!every.ok()) return every.status();
+  spec.schedule = {*d0, *d1, *every};
+  auto factors = ParseFactors(a.factors);
+  if (!factors.ok()) return factors.status();
+  spec.factors = *factors;
+  auto ladder = ParseNumberList(a.ladder, "--ladder");
+  if (!ladder.ok()) return ladder.status();
+  spec.ladder_nm = *ladder;
+  spec.weather = a.weather;
+  spec.polar = a.polar;
+  if (a.land == "off") {
+    spec.land.reset();
+  } else {
+    auto r = ParseCoastResolution(a.land);
+    if (!r.ok()) return r.status();
+    spec.land = *r;
+  }
+  if (a.interp != "linear" && a.interp != "nearest") {
+    return InvalidArgument("--time-interp '%s' is not allowed; use linear or nearest", a.interp);
+  }
+  spec.time_interpolation =
+      a.interp == "nearest" ? TimeInterpolation::kNearest : TimeInterpolation::kLinear;
+  if (a.adaptive_gci != 0 || a.adaptive_max_arcs != 0) {
+    spec.adaptive.enabled = true;
+    if (a.adaptive_gci != 0) spec.adaptive.target_gci = a.adaptive_gci;
+    if (a.adaptive_max_arcs != 0) spec.adaptive.max_arcs = a.adaptive_max_arcs;
+  }
+  spec = NormalizedStudySpec(spec);
+  if (Status s = ValidateStudySpec(spec); !s.ok()) return s;
+  return spec;
+}
+
+void AddExecutionOptions(CLI::App* c, StudyArgs* a) {
+  c->add_option("--server", a->servers,
+                "wxroute-server HOST:PORT, repeatable (work spread round-robin), or one "
+                "dns:///NAME:PORT (default localhost:50051)");
+  c->add_flag("--local", a->local, "Solve in this process instead of on servers");
+  c->add_option("--parallel", a->parallel,
+                "Departures in flight (default: 2 per server; --local: the CPU count)");
+  c->add_option("--chunk", a->chunk, "Departures per server request (default 1)");
+  c->add_option("--retries", a->max_retries, "Attempts per departure after a server fails");
+  c->add_option("--store", a->store,
+                "Local study store (default $WXROUTE_STUDY_STORE or "
+                "~/.local/share/wxroute/studies.db)");
+  c->add_option("--token", a->token, "Bearer token for the servers");
+  c->add_option("--data-dir", a->data_dir, "Data directory for --local (default built-in)");
+  c->add_flag("--quiet", a->quiet, "No progress bar or statistics");
+}
+
+int Execute(const std::string& cmd, const StudySpec& spec, StudyStore& store, StudyArgs a,
+            const std::string& out_dir) {
+  auto plan = PlanStudy(spec, store, a.shard);
+  if (!plan.ok()) return ReportError(cmd, plan.status());
+  v1::StudySpec proto;
+  server::StudySpecToProto(spec, &proto);
+  StudyRow row;
+  row.id = plan->id;
+  row.spec_json = server::ProtoToJson(proto);
+  row.origin = "client";
+  row.state = "running";
+  auto created = store.CreateIfAbsent(row);
+  if (!created.ok()) return ReportError(cmd, created.status());
+  const std::string servers = a.local ? "local" : absl::StrJoin(a.servers, ",");
+  if (Status s = store.SetClient(plan->id, servers, out_dir); !s.ok()) return ReportError(cmd, s);
+  if (!a.quiet) {
+    std::cerr << absl::StrFormat(
+        "study %s: %d departures x %d factors x %d grids; %d departures to solve%s\n", plan->id,
+        DepartureCount(spec.schedule), spec.factors.size(), spec.ladder_nm.size(),
+        plan->todo.size(),
+        a.local ? " in process" : " on " + (servers.empty() ? "localhost:50051" : servers));
+  }
+  const int64_t total = plan->stored_solves +
+                        int64_t(plan->todo.size() * spec.factors.size() * spec.ladder_nm.size());
+  Progress progress(total, plan->stored_solves, a.quiet);
+  const auto t0 = Clock::now();
+  Status s = absl::OkStatus();
+  if (!plan->todo.empty()) {
+    if (a.local) {
+      const std::string data_dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
+      const int threads =
+          a.parallel > 0 ? a.parallel : int(std::max(1u, std::thread::hardware_concurrency()));
+      s = RunLocal(*plan, store, data_dir, threads, progress);
+    } else {
+      s = RunRemote(*plan, store, a, progress);
+    }
+  }
+  progress.Finish();
+  const double seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  if (!a.quiet) {
+    std::cerr << absl::StrFormat(
+        "solved %d new solves in %.1f s (%.1f solves/s)\n", progress.done() - plan->stored_solves,
+        seconds, seconds > 0 ? double(progress.done() - plan->stored_solves) / seconds : 0.0);
+  }
+  (void)store.SetState(plan->id, s.ok() ? "done" : "partial",
+                       s.ok() ? "" : std::string(s.message()));
+  auto samples = store.Load(plan->id);
+  if (!samples.ok()) return ReportError(cmd, samples.status());
+  if (Status w = WriteOutputs(spec, plan->id, *samples, out_dir, a.quiet); !w.ok()) {
+    return ReportError(cmd, w);
+  }
+  if (!s.ok()) {
+    std::cerr << "wxroute study: stopped: " << s.message() << "\n"
+              << "  what was solved is stored; continue with: wxroute study resume " << plan->id
+              << "\n";
+    return ReportError(cmd, s);
+  }
+  return kExitOk;
+}
+
+StatusOr<std::pair<StudySpec, StudyRow>> LoadStored(StudyStore& store, const std::string& id) {
+  auto row = store.Get(id);
+  if (!row.ok()) return row.status();
+  v1::StudySpec proto;
+  if (Status s = server::JsonToProto(row->spec_json, &proto); !s.ok()) return s;
+  StudyLimits unlimited;
+  unlimited.max_solves = std::numeric_limits<int64_t>::max();
+  auto spec = server::StudySpecFromProto(proto, unlimited);
+  if (!spec.ok()) return spec.status();
+  return std::make_pair(*spec, *row);
+}
+
+}  // namespace
+
+std::shared_ptr<StudyArgs> AddStudyCommands(CLI::App& app) {
+  auto a = std::make_shared<StudyArgs>();
+  CLI::App* c = app.add_subcommand(
+      "study",
+      "An uncertainty study: departures x performance factors x grids, with statistics "
+      "and figures");
+  a->run = c;
+  c->add_option("--from", a->from, "Start LAT,LON");
+  c->add_option("--to", a->to, "Finish LAT,LON");
+  c->add_option("--depart-from", a->depart_from, "First departure, UTC (2000-07-01T00:00Z)");
+  c->add_option("--depart-to", a->depart_to, "Last departure at or before this, UTC");
+  c->add_option("--every", a->every, "Interval between departures: 6h, 90m, 1d")
+      ->capture_default_str();
+  c->add_option("--factors", a->factors,
+                "Performance factors: FROM:TO:STEP or a list (default 0.5:1.5:0.05)");
+  c->add_option("--ladder", a->ladder, "Grid spacings d_n in nm, finest first")
+      ->capture_default_str();
+  c->add_option("--weather", a->weather, "Dataset id (or manifest/generated spec with --local)");
+  c->add_option("--polar", a->polar, "Polar id")->capture_default_str();
+  c->add_option("--land", a->land, "Coastline resolution c|l|i|h|f or off")->capture_default_str();
+  c->add_option("--time-interp", a->interp, "linear or nearest")->capture_default_str();
+  c->add_option("--adaptive-gci", a->adaptive_gci,
+                "Refine (d_n <- 0.75 d_n) until GCI_fine is below this fraction (e.g. 0.005)");
+  c->add_option("--adaptive-max-arcs", a->adaptive_max_arcs, "Arc budget per grid when refining");
+  c->add_option("--shard", a->shard, "Only departures with index % COUNT == INDEX (INDEX/COUNT)");
+  c->add_option("--out", a->out, "Write the CSV tables and SVG figures here");
+  AddExecutionOptions(c, a.get());
+  a->resume = c->add_subcommand("resume", "Solve what a stored study is missing");
+  a->resume->add_option("id", a->id, "Study id")->required();
+  a->resume->add_option("--out", a->out, "Output folder (default: the study's)");
+  a->resume->add_option("--shard", a->shard, "INDEX/COUNT");
+  AddExecutionOptions(a->resume, a.get());
+  a->show = c->add_subcommand("show", "Print a stored study's statistics and write its files");
+  a->show->add_option("id", a->id, "Study id")->required();
+  a->show->add_option("--out", a->out, "Output folder (default: the study's)");
+  a->show->add_option("--store", a->store, "Local study store");
+  a->show->add_flag("--quiet", a->quiet, "Only write the files");
+  return a;
+}
+
+bool StudyCommandParsed(const StudyArgs& a) { return a.run && a.run->parsed(); }
+
+int RunStudy(const StudyArgs& a) {
+  const bool resume = a.resume->parsed(), show = a.show->parsed();
+  const std::string cmd = resume ? "study resume" : show ? "study show" : "study";
+  auto store = OpenStore(a.store);
+  if (!store.ok()) return ReportError(cmd, store.status());
+  if (resume || show) {
+    auto stored = LoadStored(**store, a.id);
+    if (!stored.ok()) return ReportError(cmd, stored.status());
+    const auto& [spec, row] = *stored;
+    const std::string out = a.out.empty() ? row.out_dir : a.out;
+    if (show) {
+      auto samples = (*store)->Load(a.id);
+      if (!samples.ok()) return ReportError(cmd, samples.status());
+      Status s = WriteOutputs(spec, a.id, *samples, out, a.quiet);
+      return s.ok() ? kExitOk : ReportError(cmd, s);
+    }
+    StudyArgs args = a;
+    if (args.servers.empty() && !args.local) {
+      if (row.servers == "local") {
+        args.local = true;
+      } else if (!row.servers.empty()) {
+        args.servers = absl::StrSplit(row.servers, ',');
+      }
+    }
+    return Execute(cmd, spec, **store, args, out);
+  }
+  for (const auto& [value, name] : {std::pair{a.from, "--from"},
+                                    {a.to, "--to"},
+                                    {a.depart_from, "--depart-from"},
+                                    {a.depart_to, "--depart-to"},
+                                    {a.weather, "--weather"}}) {
+    if (value.empty()) {
+      return ReportError(cmd, InvalidArgument("%s is required (see wxroute study --help)", name));
+    }
+  }
+  auto spec = SpecFromArgs(a);
+  if (!spec.ok()) return ReportError(cmd, spec.status());
+  return Execute(cmd, *spec, **store, a, a.out);
+}
+
+}  // namespace wxroute::cli
