@@ -7,7 +7,7 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 FUZZ_SECONDS ?= 30
 
-.PHONY: all setup configure build test demo bench fuzz format clean
+.PHONY: all setup configure build test demo bench fuzz format clean web
 
 all: build
 
@@ -17,8 +17,21 @@ setup:
 configure: setup
 	@cmake --preset $(PRESET) >/dev/null
 
-build: configure
+build: configure web
 	@cmake --build $(BUILD_DIR) -j $(JOBS)
+
+# The web front end (client/web): node modules from the lockfile (npm ci, again only when the
+# lockfile changes), then the Vite build into client/web/dist/, which wxroute-server serves at /.
+WEB_DIR := client/web
+WEB_SOURCES := $(wildcard $(WEB_DIR)/src/*) $(WEB_DIR)/index.html $(WEB_DIR)/vite.config.ts $(WEB_DIR)/tsconfig.json
+web: setup $(WEB_DIR)/dist/index.html
+
+$(WEB_DIR)/node_modules/.package-lock.json: $(WEB_DIR)/package-lock.json $(WEB_DIR)/package.json
+	@cd $(WEB_DIR) && npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+
+$(WEB_DIR)/dist/index.html: $(WEB_DIR)/node_modules/.package-lock.json $(WEB_SOURCES)
+	@cd $(WEB_DIR) && npm run --silent build -- --logLevel warn
 
 test: build
 	@ctest --preset $(PRESET) -j $(JOBS)

@@ -1,0 +1,176 @@
+// REST client for wxroute-server. Every URL is relative to the page (v1/...), so the page works
+// when wxroute-server serves it at / and behind a proxy. Errors keep the server's
+// {"code","message"} so the page can show them as they are.
+
+export class ApiError extends Error {
+  constructor(
+    readonly status: number,
+    readonly code: string,
+    message: string,
+    readonly path: string,
+  ) {
+    super(message);
+  }
+  /** The endpoint does not exist on this server (an older build, or a proxy without it). */
+  get missingEndpoint(): boolean {
+    return this.status === 404 && /no such endpoint/i.test(this.message);
+  }
+  describe(): string {
+    const where = this.status ? `HTTP ${this.status}` : 'network';
+    return `${this.code} (${where}): ${this.message}`;
+  }
+}
+
+const TOKEN_KEY = 'wxroute.token';
+export function getToken(): string {
+  try {
+    return localStorage.getItem(TOKEN_KEY) ?? '';
+  } catch {
+    return '';
+  }
+}
+export function setToken(t: string): void {
+  try {
+    if (t) localStorage.setItem(TOKEN_KEY, t);
+    else localStorage.removeItem(TOKEN_KEY);
+  } catch {
+    /* storage unavailable: the token lasts for this page only */
+  }
+}
+
+export async function api<T>(path: string, init: RequestInit & { json?: unknown } = {}): Promise<T> {
+  const headers = new Headers(init.headers);
+  let body = init.body;
+  if (init.json !== undefined) {
+    headers.set('content-type', 'application/json');
+    body = JSON.stringify(init.json);
+  }
+  headers.set('accept', 'application/json');
+  const token = getToken();
+  if (token) headers.set('authorization', `Bearer ${token}`);
+  let res: Response;
+  try {
+    res = await fetch(path, { ...init, headers, body });
+  } catch (e) {
+    throw new ApiError(0, 'UNAVAILABLE', `the server could not be reached (${(e as Error).message})`, path);
+  }
+  const text = await res.text();
+  let parsed: unknown = undefined;
+  if (text) {
+    try {
+      parsed = JSON.parse(text);
+    } catch {
+      parsed = undefined;
+    }
+  }
+  if (!res.ok) {
+    const p = parsed as { code?: string; message?: string } | undefined;
+    if (p && typeof p.message === 'string') {
+      throw new ApiError(res.status, p.code ?? `HTTP_${res.status}`, p.message, path);
+    }
+    const snippet = text.replace(/<[^>]*>/g, ' ').replace(/\s+/g, ' ').trim().slice(0, 200);
+    const msg = res.status === 404 ? `no such endpoint: ${path}` : snippet || res.statusText || 'error';
+    throw new ApiError(res.status, `HTTP_${res.status}`, msg, path);
+  }
+  if (parsed === undefined) {
+    throw new ApiError(res.status, 'INTERNAL', `the server's answer to ${path} is not JSON`, path);
+  }
+  return parsed as T;
+}
+
+// ---- Types: protobuf's JSON mapping of proto/wxroute/v1/routing.proto (fields at their
+// default value are absent; int64 comes as a string).
+
+export interface LatLon { lat?: number; lon?: number }
+
+export interface FieldInfo {
+  kind: string; nlat?: number; nlon?: number; latMin?: number; latMax?: number;
+  lonMin?: number; lonMax?: number; steps?: number; begin?: string; end?: string; stepHours?: number;
+}
+export interface DatasetInfo {
+  id: string; description?: string; licence?: string; attribution?: string;
+  fields?: FieldInfo[]; sha256?: string[];
+}
+export interface PolarInfo {
+  id: string; twaCount?: number; twsCount?: number; maxSpeedKn?: number; sha256?: string; user?: boolean;
+}
+
+export interface Waypoint {
+  time: string; lat: number; lon: number; headingDeg?: number; cogDeg?: number; sogKn?: number;
+  stwKn?: number; twaDeg?: number; twsKn?: number; twdDeg?: number; hsM?: number;
+  currentKn?: number; currentTowardsDeg?: number; legNm?: number;
+}
+export interface SolveStats {
+  ranks?: number; nodesPerRank?: number; arcsInGrid?: string; arcsEvaluated?: string;
+  infeasibleArcs?: { noSpeed?: string; noData?: string; land?: string }; solveMs?: number;
+}
+export interface GridResult { dnNm?: number; voyageHours?: number; stats?: SolveStats }
+export interface ErrorBar {
+  grids?: GridResult[]; convergence?: string; verdict?: string; order?: number;
+  orderPlausible?: boolean; extrapolatedHours?: number; eA?: number; eExt?: number;
+  gciFine?: number; gciCoarse?: number; asymptoticRatio?: number; halfWidthHours?: number;
+}
+export interface MovedPoint { from?: LatLon; to?: LatLon; distanceNm?: number }
+export interface LandReport {
+  resolution?: string; startMoved?: MovedPoint; finishMoved?: MovedPoint;
+  landNodes?: string; blockedArcs?: string;
+}
+export interface Provenance {
+  datasetId?: string; datasetSha256?: string[]; polarId?: string; polarSha256?: string; serverVersion?: string;
+}
+export interface Isochrone { hours?: number; time?: string; points?: LatLon[] }
+export interface SolveRouteResponse {
+  reachable?: boolean; departure?: string; eta?: string; voyageHours?: number; distanceNm?: number;
+  dnNm?: number; performanceScale?: number; waypoints?: Waypoint[]; errorBar?: ErrorBar;
+  stats?: SolveStats; land?: LandReport; provenance?: Provenance; runId?: string; totalMs?: number;
+  isochrones?: Isochrone[];
+}
+export interface SolveRouteRequest {
+  start: { lat: number; lon: number };
+  finish: { lat: number; lon: number };
+  departure: string;
+  dnNm: number;
+  performanceScale: number;
+  datasetId: string;
+  polarId: string;
+  isochrones?: { everyHours: number };
+  options?: { landResolution?: string };
+}
+
+export interface WindVector { lat: number; lon: number; speedKn?: number; fromDeg?: number }
+export interface WindField { time?: string; vectors?: WindVector[] }
+
+export interface Run {
+  id: string; method?: string; transport?: string; received?: string; started?: string;
+  finished?: string; peer?: string; requestJson?: string; statusCode?: string; statusMessage?: string;
+  routeKey?: string; voyageHours?: number; gciFine?: number; convergence?: string; grids?: number;
+  arcs?: string; solveMs?: number; datasetId?: string; datasetSha256?: string; polarId?: string;
+  polarSha256?: string; serverVersion?: string;
+}
+export interface ListRunsResponse { runs?: Run[]; nextPageToken?: string }
+
+export interface StudySpec {
+  start?: LatLon; finish?: LatLon; departFrom?: string; departTo?: string; everyHours?: number;
+  factors?: number[]; ladderNm?: number[]; datasetId?: string; polarId?: string;
+}
+export interface StudyProgress {
+  done?: string | number; total?: string | number; departuresDone?: string | number;
+  departuresTotal?: string | number; ratePerSecond?: number; etaSeconds?: number; state?: string;
+}
+export interface FactorStatistics {
+  factor?: number; n?: number; unreachable?: number; failed?: number; meanHours?: number;
+  sdHours?: number; minHours?: number; maxHours?: number; nondimMean?: number; nondimSd?: number;
+  nondimN?: number; meanGciFine?: number; meanNumericalErrorHours?: number;
+}
+export interface GciSummary {
+  departures?: number; shareMonotoneOrderAbove1?: number; cases?: Record<string, number>;
+  meanGciFine?: number; medianGciFine?: number; meanNumericalErrorHours?: number; meanHours?: number;
+}
+export interface StudyStatistics {
+  referenceFactor?: number; factors?: FactorStatistics[]; gci?: GciSummary;
+  samplesExpected?: string | number; samplesPresent?: string | number; samplesFailed?: string | number;
+}
+export interface Study {
+  id: string; spec?: StudySpec; progress?: StudyProgress; created?: string; updated?: string;
+  error?: string; statistics?: StudyStatistics; figures?: string[];
+}

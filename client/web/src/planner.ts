@@ -1,0 +1,578 @@
+// The route planner: the form (checked here before sending; the server's checks stay the
+// authority), the chart, and the answer: ETA and voyage time with the error bar, the verdict in
+// words, the convergence plot, the waypoint table, the wind at a chosen time and the isochrones.
+import {
+  api, ApiError,
+  type DatasetInfo, type MovedPoint, type PolarInfo, type SolveRouteRequest, type SolveRouteResponse, type WindField,
+} from './api';
+import { WxMap, type SpeedKey } from './map';
+import { PLACES, placeAt, placeById } from './places';
+import { alongRoutePlot, clearPlot, convergencePlot } from './plots';
+import { el, fmtLatLon, int, isoToLocalInput, localInputToIso, num, pct, utc } from './util';
+
+const $ = <T extends HTMLElement = HTMLElement>(root: ParentNode, sel: string) => root.querySelector(sel) as T;
+
+const TEMPLATE = `
+<div class="planner">
+  <aside class="sidebar">
+    <form id="route-form" novalidate autocomplete="off">
+      <h2>Plan a passage</h2>
+      <fieldset class="point" data-point="start">
+        <legend><span class="dot start"></span>Start</legend>
+        <select id="start-place" aria-label="Start place"></select>
+        <div class="row2">
+          <label>Lat °<input id="start-lat" type="number" step="any" inputmode="decimal" placeholder="-17.53"></label>
+          <label>Lon °<input id="start-lon" type="number" step="any" inputmode="decimal" placeholder="-149.83"></label>
+        </div>
+        <div class="field-error" id="start-err" role="alert"></div>
+      </fieldset>
+      <fieldset class="point" data-point="finish">
+        <legend><span class="dot finish"></span>Finish</legend>
+        <select id="finish-place" aria-label="Finish place"></select>
+        <div class="row2">
+          <label>Lat °<input id="finish-lat" type="number" step="any" inputmode="decimal" placeholder="-9.80"></label>
+          <label>Lon °<input id="finish-lon" type="number" step="any" inputmode="decimal" placeholder="-139.03"></label>
+        </div>
+        <div class="field-error" id="finish-err" role="alert"></div>
+      </fieldset>
+      <div class="click-mode">
+        Map click sets
+        <label><input type="radio" name="click" value="start" checked> start</label>
+        <label><input type="radio" name="click" value="finish"> finish</label>
+        <button type="button" id="swap" class="link" title="Swap start and finish">⇄ swap</button>
+      </div>
+      <label class="block">Departure <b>(UTC)</b>
+        <input id="departure" type="datetime-local" step="60">
+      </label>
+      <div class="hint" id="departure-hint"></div>
+      <div class="field-error" id="departure-err" role="alert"></div>
+      <label class="block">Weather dataset <select id="dataset"></select></label>
+      <div class="hint" id="dataset-hint"></div>
+      <div class="field-error" id="dataset-err" role="alert"></div>
+      <label class="block">Polar <select id="polar"></select></label>
+      <div class="field-error" id="polar-err" role="alert"></div>
+      <div class="row2">
+        <label>d<sub>n</sub>, nm<input id="dn" type="number" step="any" min="0" value="10"></label>
+        <label>Performance scale<input id="scale" type="number" step="any" min="0" value="1"></label>
+      </div>
+      <div class="field-error" id="dn-err" role="alert"></div>
+      <div class="field-error" id="scale-err" role="alert"></div>
+      <div class="iso-row">
+        <label class="check"><input id="iso-on" type="checkbox" checked> Isochrones every</label>
+        <input id="iso-every" type="number" step="any" min="0" value="12" aria-label="Isochrone interval, hours"> h
+      </div>
+      <div class="field-error" id="iso-err" role="alert"></div>
+      <details>
+        <summary>More options</summary>
+        <label class="block">Land avoidance (GSHHG)
+          <select id="land-res">
+            <option value="">default (i)</option><option value="c">c: crude</option><option value="l">l: low</option>
+            <option value="i">i: intermediate</option><option value="h">h: high</option><option value="f">f: full</option>
+            <option value="off">off</option>
+          </select>
+        </label>
+      </details>
+      <button id="solve" type="submit" class="primary">Solve route</button>
+      <div id="solve-status" class="status" aria-live="polite"></div>
+      <div id="solve-error" class="error-box hidden" role="alert"></div>
+    </form>
+  </aside>
+  <section class="main">
+    <div id="result-summary" class="summary hidden">
+      <div class="card"><div class="k">ETA</div><div class="v" id="eta"></div><div class="s" id="departed"></div></div>
+      <div class="card wide"><div class="k">Voyage time (fine grid, error bar = GCI<sub>fine</sub>·V<sub>t</sub>)</div>
+        <div class="v" id="voyage"></div><div class="s" id="gci-line"></div></div>
+      <div class="card"><div class="k">Distance sailed</div><div class="v" id="distance"></div><div class="s" id="avg-speed"></div></div>
+      <div class="card verdict-card"><div class="k">Convergence</div><div class="v small" id="convergence"></div>
+        <div class="s" id="verdict"></div></div>
+    </div>
+    <div class="map-wrap">
+      <div id="map"></div>
+      <div class="map-bar">
+        <label>Wind at <b>(UTC)</b> <input id="wind-time" type="datetime-local" step="60"></label>
+        <input id="wind-hours" type="range" min="0" max="0" step="6" value="0" title="hours after departure" disabled>
+        <span id="wind-hours-label" class="muted"></span>
+        <button type="button" id="wind-show">Show wind</button>
+        <button type="button" id="wind-hide" class="link">hide</button>
+        <label>Colour by <select id="speed-key"><option value="sogKn">SOG</option><option value="stwKn">STW</option></select></label>
+        <span id="wind-status" class="status"></span>
+      </div>
+    </div>
+    <div id="results" class="results hidden">
+      <div class="panels">
+        <div class="panel"><h3>Convergence: V<sub>t</sub> against d<sub>n</sub></h3><div id="conv-plot" class="plot"></div>
+          <table class="grid-table" id="grid-table"></table></div>
+        <div class="panel"><h3>Along the route</h3><div id="along-plot" class="plot"></div>
+          <dl class="facts" id="facts"></dl></div>
+      </div>
+      <div class="panel"><h3>Waypoints <span class="muted" id="wp-count"></span></h3>
+        <div class="table-scroll"><table id="waypoints" class="data"></table></div></div>
+    </div>
+  </section>
+</div>`;
+
+interface Point { lat: number; lon: number }
+
+export class Planner {
+  readonly root: HTMLElement;
+  private map!: WxMap;
+  private datasets: DatasetInfo[] = [];
+  private polars: PolarInfo[] = [];
+  private last: SolveRouteResponse | null = null;
+  private solving: AbortController | null = null;
+  private ready: Promise<void> = Promise.resolve();
+
+  constructor(root: HTMLElement) {
+    this.root = root;
+    root.innerHTML = TEMPLATE;
+  }
+
+  /** Called once the element is visible (Leaflet needs a size). */
+  init(): void {
+    this.map = new WxMap($(this.root, '#map'));
+    this.map.onClick = (lat, lon) => this.setFromClick(lat, lon);
+    for (const which of ['start', 'finish'] as const) {
+      const sel = $<HTMLSelectElement>(this.root, `#${which}-place`);
+      sel.append(el('option', { value: '', text: 'Custom position…' }));
+      for (const p of PLACES) sel.append(el('option', { value: p.id, text: p.name }));
+      sel.addEventListener('change', () => {
+        const p = placeById(sel.value);
+        if (p) this.setPoint(which, p.lat, p.lon);
+      });
+      for (const k of ['lat', 'lon']) {
+        $<HTMLInputElement>(this.root, `#${which}-${k}`).addEventListener('input', () => {
+          const pt = this.readPoint(which);
+          sel.value = pt ? placeAt(pt.lat, pt.lon)?.id ?? '' : '';
+          this.updateEnds();
+        });
+      }
+    }
+    this.setPoint('start', -17.53, -149.83);
+    this.setPoint('finish', -9.8, -139.03);
+    $(this.root, '#swap').addEventListener('click', () => {
+      const a = this.readPoint('start');
+      const b = this.readPoint('finish');
+      if (a && b) {
+        this.setPoint('start', b.lat, b.lon);
+        this.setPoint('finish', a.lat, a.lon);
+      }
+    });
+    $<HTMLFormElement>(this.root, '#route-form').addEventListener('submit', (e) => {
+      e.preventDefault();
+      void this.solve();
+    });
+    $(this.root, '#dataset').addEventListener('change', () => this.datasetChanged(true));
+    $(this.root, '#departure').addEventListener('input', () => this.datasetChanged(false));
+    $(this.root, '#speed-key').addEventListener('change', () => {
+      this.map.recolour(this.speedKey(), this.last?.land);
+    });
+    $(this.root, '#wind-show').addEventListener('click', () => void this.showWind());
+    $(this.root, '#wind-hide').addEventListener('click', () => {
+      this.map.clearWind();
+      this.status('#wind-status', '');
+    });
+    const hours = $<HTMLInputElement>(this.root, '#wind-hours');
+    hours.addEventListener('input', () => {
+      const dep = this.last?.departure;
+      if (!dep) return;
+      const t = new Date(new Date(dep).getTime() + Number(hours.value) * 3.6e6).toISOString();
+      $<HTMLInputElement>(this.root, '#wind-time').value = isoToLocalInput(t);
+      $(this.root, '#wind-hours-label').textContent = `+${hours.value} h`;
+    });
+    hours.addEventListener('change', () => void this.showWind());
+    this.ready = this.loadLists();
+  }
+
+  onShow(): void {
+    this.map?.invalidate();
+  }
+
+  private speedKey(): SpeedKey {
+    return $<HTMLSelectElement>(this.root, '#speed-key').value as SpeedKey;
+  }
+
+  private status(sel: string, text: string, kind: '' | 'busy' | 'ok' | 'error' = ''): void {
+    const s = $(this.root, sel);
+    s.textContent = text;
+    s.className = `status ${kind}`;
+  }
+
+  private async loadLists(): Promise<void> {
+    const dsSel = $<HTMLSelectElement>(this.root, '#dataset');
+    const poSel = $<HTMLSelectElement>(this.root, '#polar');
+    const [ds, po] = await Promise.allSettled([
+      api<{ datasets?: DatasetInfo[] }>('v1/datasets'),
+      api<{ polars?: PolarInfo[] }>('v1/polars'),
+    ]);
+    if (ds.status === 'fulfilled') {
+      this.datasets = ds.value.datasets ?? [];
+      dsSel.replaceChildren(...this.datasets.map((d) => el('option', { value: d.id, text: d.id })));
+      if (this.datasets.some((d) => d.id === 'tahiti-2000-07')) dsSel.value = 'tahiti-2000-07';
+      this.datasetChanged(true);
+    } else {
+      dsSel.replaceChildren(el('option', { value: '', text: '(unavailable)' }));
+      this.fieldError('dataset', `Could not list datasets: ${describe(ds.reason)}`);
+    }
+    if (po.status === 'fulfilled') {
+      this.polars = po.value.polars ?? [];
+      poSel.replaceChildren(
+        ...this.polars.map((p) =>
+          el('option', { value: p.id, text: `${p.id}${p.user ? ' (user)' : ''} · max ${num(p.maxSpeedKn)} kn` }),
+        ),
+      );
+      if (this.polars.some((p) => p.id === 'boeck-v2')) poSel.value = 'boeck-v2';
+    } else {
+      poSel.replaceChildren(el('option', { value: '', text: '(unavailable)' }));
+      this.fieldError('polar', `Could not list polars: ${describe(po.reason)}`);
+    }
+    this.root.dataset.listsLoaded = 'true';
+  }
+
+  private dataset(): DatasetInfo | undefined {
+    const id = $<HTMLSelectElement>(this.root, '#dataset').value;
+    return this.datasets.find((d) => d.id === id);
+  }
+
+  private datasetChanged(fillDeparture: boolean): void {
+    const d = this.dataset();
+    const hint = $(this.root, '#dataset-hint');
+    const dhint = $(this.root, '#departure-hint');
+    if (!d) {
+      hint.textContent = '';
+      dhint.textContent = '';
+      return;
+    }
+    const wind = d.fields?.find((f) => f.kind === 'wind');
+    hint.replaceChildren(
+      el('span', { text: d.description ?? '' }),
+      el('br'),
+      el('span', { class: 'attribution', text: d.attribution ?? '' }),
+    );
+    const dep = $<HTMLInputElement>(this.root, '#departure');
+    if (wind?.begin && fillDeparture && !dep.value) dep.value = isoToLocalInput(wind.begin);
+    const sent = dep.value ? localInputToIso(dep.value) : null;
+    dhint.textContent = (sent ? `Sent as ${sent}. ` : '') +
+      (wind?.begin ? `Wind data ${utc(wind.begin)} to ${utc(wind.end)}${wind.stepHours ? `, every ${wind.stepHours} h` : ''}.` : '');
+  }
+
+  private setPoint(which: 'start' | 'finish', lat: number, lon: number): void {
+    $<HTMLInputElement>(this.root, `#${which}-lat`).value = String(lat);
+    $<HTMLInputElement>(this.root, `#${which}-lon`).value = String(lon);
+    $<HTMLSelectElement>(this.root, `#${which}-place`).value = placeAt(lat, lon)?.id ?? '';
+    this.fieldError(which, '');
+    this.updateEnds();
+  }
+
+  private setFromClick(lat: number, lon: number): void {
+    const radios = this.root.querySelectorAll<HTMLInputElement>('input[name=click]');
+    const which = [...radios].find((r) => r.checked)?.value === 'finish' ? 'finish' : 'start';
+    this.setPoint(which, lat, lon);
+    for (const r of radios) r.checked = r.value === (which === 'start' ? 'finish' : 'start');
+  }
+
+  private readPoint(which: 'start' | 'finish'): Point | null {
+    const lat = $<HTMLInputElement>(this.root, `#${which}-lat`).value.trim();
+    const lon = $<HTMLInputElement>(this.root, `#${which}-lon`).value.trim();
+    if (lat === '' || lon === '') return null;
+    const p = { lat: Number(lat), lon: Number(lon) };
+    return Number.isFinite(p.lat) && Number.isFinite(p.lon) ? p : null;
+  }
+
+  private updateEnds(): void {
+    const ok = (p: Point | null) => (p && Math.abs(p.lat) <= 90 && p.lon >= -180 && p.lon <= 360 ? p : null);
+    this.map?.setEnds(ok(this.readPoint('start')), ok(this.readPoint('finish')));
+  }
+
+  private fieldError(field: string, message: string): void {
+    const e = $(this.root, `#${field}-err`);
+    if (!e) return;
+    e.textContent = message;
+    e.classList.toggle('shown', !!message);
+    const inputs = this.root.querySelectorAll<HTMLElement>(
+      field === 'start' || field === 'finish' ? `#${field}-lat, #${field}-lon` : `#${field}`,
+    );
+    inputs.forEach((i) => i.classList.toggle('invalid', !!message));
+  }
+
+  /** Checks what can be checked here; returns the request, or null with messages by the fields. */
+  private buildRequest(): SolveRouteRequest | null {
+    const errors: Record<string, string> = {};
+    const point = (which: 'start' | 'finish'): Point | null => {
+      const latS = $<HTMLInputElement>(this.root, `#${which}-lat`).value.trim();
+      const lonS = $<HTMLInputElement>(this.root, `#${which}-lon`).value.trim();
+      const name = which === 'start' ? 'Start' : 'Finish';
+      if (latS === '' || lonS === '') {
+        errors[which] = `${name}: enter a latitude and a longitude, pick a place, or click the chart.`;
+        return null;
+      }
+      const lat = Number(latS);
+      const lon = Number(lonS);
+      if (!Number.isFinite(lat) || lat < -90 || lat > 90) {
+        errors[which] = `${name} latitude must be from -90 to 90 degrees (got ${latS}).`;
+        return null;
+      }
+      if (!Number.isFinite(lon) || lon < -180 || lon > 360) {
+        errors[which] = `${name} longitude must be from -180 to 360 degrees (got ${lonS}).`;
+        return null;
+      }
+      return { lat, lon };
+    };
+    const start = point('start');
+    const finish = point('finish');
+    if (start && finish) {
+      const same = Math.abs(start.lat - finish.lat) < 1e-9 &&
+        (Math.abs(start.lon - finish.lon) < 1e-9 || Math.abs(Math.abs(start.lon - finish.lon) - 360) < 1e-9);
+      if (same) errors.finish = 'Finish must not be the start.';
+    }
+    const depS = $<HTMLInputElement>(this.root, '#departure').value;
+    const departure = depS ? localInputToIso(depS) : null;
+    if (!depS) errors.departure = 'Enter a departure time (UTC).';
+    else if (!departure) errors.departure = `Departure "${depS}" is not a date and time.`;
+    const positive = (id: string, label: string): number | null => {
+      const s = $<HTMLInputElement>(this.root, `#${id}`).value.trim();
+      const v = Number(s);
+      if (s === '' || !Number.isFinite(v) || v <= 0) {
+        errors[id] = `${label} must be a number greater than 0${s === '' ? '' : ` (got ${s})`}.`;
+        return null;
+      }
+      return v;
+    };
+    const dn = positive('dn', 'd_n (nm)');
+    const scale = positive('scale', 'Performance scale');
+    const isoOn = $<HTMLInputElement>(this.root, '#iso-on').checked;
+    const every = isoOn ? positive('iso-every', 'Isochrone interval (h)') : null;
+    if (isoOn && errors['iso-every']) {
+      errors.iso = errors['iso-every'];
+      delete errors['iso-every'];
+    }
+    const datasetId = $<HTMLSelectElement>(this.root, '#dataset').value;
+    const polarId = $<HTMLSelectElement>(this.root, '#polar').value;
+    if (!datasetId) errors.dataset = 'Choose a weather dataset (the list could not be loaded).';
+    if (!polarId) errors.polar = 'Choose a polar (the list could not be loaded).';
+    for (const f of ['start', 'finish', 'departure', 'dataset', 'polar', 'dn', 'scale', 'iso']) {
+      this.fieldError(f, errors[f] ?? '');
+    }
+    if (Object.keys(errors).length) return null;
+    const req: SolveRouteRequest = {
+      start: start!, finish: finish!, departure: departure!, dnNm: dn!, performanceScale: scale!,
+      datasetId, polarId,
+    };
+    if (isoOn && every) req.isochrones = { everyHours: every };
+    const land = $<HTMLSelectElement>(this.root, '#land-res').value;
+    if (land) req.options = { landResolution: land };
+    return req;
+  }
+
+  /** Fills the form from a logged request (the runs page's "open in planner"). */
+  async loadRequest(r: Partial<SolveRouteRequest> & Record<string, unknown>): Promise<void> {
+    await this.ready;
+    if (r.start?.lat !== undefined) this.setPoint('start', r.start.lat, r.start.lon ?? 0);
+    if (r.finish?.lat !== undefined) this.setPoint('finish', r.finish.lat, r.finish.lon ?? 0);
+    if (typeof r.departure === 'string') $<HTMLInputElement>(this.root, '#departure').value = isoToLocalInput(r.departure);
+    if (r.dnNm) $<HTMLInputElement>(this.root, '#dn').value = String(r.dnNm);
+    if (r.performanceScale) $<HTMLInputElement>(this.root, '#scale').value = String(r.performanceScale);
+    if (r.datasetId && this.datasets.some((d) => d.id === r.datasetId)) $<HTMLSelectElement>(this.root, '#dataset').value = r.datasetId;
+    if (r.polarId && this.polars.some((p) => p.id === r.polarId)) $<HTMLSelectElement>(this.root, '#polar').value = r.polarId;
+    this.datasetChanged(false);
+  }
+
+  async solve(): Promise<void> {
+    const errBox = $(this.root, '#solve-error');
+    errBox.classList.add('hidden');
+    errBox.replaceChildren();
+    const req = this.buildRequest();
+    if (!req) {
+      this.status('#solve-status', 'Not sent: correct the fields marked in red.', 'error');
+      this.root.dataset.solveState = 'refused';
+      return;
+    }
+    this.solving?.abort();
+    const ctl = new AbortController();
+    this.solving = ctl;
+    const button = $<HTMLButtonElement>(this.root, '#solve');
+    button.disabled = true;
+    this.root.dataset.solveState = 'solving';
+    this.status('#solve-status', 'Solving on three grids…', 'busy');
+    const t0 = performance.now();
+    try {
+      const res = await api<SolveRouteResponse>('v1/routes:solve', { method: 'POST', json: req, signal: ctl.signal });
+      if (ctl.signal.aborted) return;
+      this.last = res;
+      this.show(res);
+      const secs = ((performance.now() - t0) / 1000).toFixed(1);
+      this.status('#solve-status', res.reachable ? `Solved in ${secs} s (run ${res.runId?.slice(0, 8) ?? '?'}).` : 'No route exists.',
+        res.reachable ? 'ok' : 'error');
+      this.root.dataset.solveState = res.reachable ? 'solved' : 'unreachable';
+    } catch (e) {
+      if (ctl.signal.aborted) return;
+      this.root.dataset.solveState = 'error';
+      this.status('#solve-status', 'The server refused the request.', 'error');
+      const err = e instanceof ApiError ? e : new ApiError(0, 'UNKNOWN', String(e), 'v1/routes:solve');
+      errBox.replaceChildren(
+        el('div', { class: 'error-code', text: `${err.code}${err.status ? ` · HTTP ${err.status}` : ''}` }),
+        el('div', { class: 'error-message', id: 'solve-error-message', text: err.message }),
+      );
+      errBox.classList.remove('hidden');
+    } finally {
+      if (this.solving === ctl) this.solving = null;
+      button.disabled = false;
+    }
+  }
+
+  private show(r: SolveRouteResponse): void {
+    const wps = r.waypoints ?? [];
+    const eb = r.errorBar;
+    $(this.root, '#result-summary').classList.remove('hidden');
+    $(this.root, '#results').classList.remove('hidden');
+    const eta = $(this.root, '#eta');
+    if (r.reachable && r.eta) eta.replaceChildren(utc(r.eta).replace(' UTC', ' '), el('span', { class: 'unit', text: 'UTC' }));
+    else eta.textContent = 'no route';
+    $(this.root, '#departed').textContent = `departing ${utc(r.departure)}`;
+    const v = r.voyageHours;
+    const voyage = $(this.root, '#voyage');
+    if (v === undefined) voyage.textContent = 'no route';
+    else if (eb?.halfWidthHours !== undefined) voyage.textContent = `${v.toFixed(1)} h ± ${eb.halfWidthHours.toFixed(1)} h`;
+    else voyage.textContent = `${v.toFixed(1)} h (no error bar)`;
+    $(this.root, '#gci-line').textContent = eb
+      ? eb.gciFine !== undefined
+        ? `GCI_fine ${pct(eb.gciFine)} · V_ext ${num(eb.extrapolatedHours, 1)} h · ${(v! / 24).toFixed(2)} days`
+        : `error bar: ${eb.convergence ?? 'none'}`
+      : 'error bars were not asked for';
+    $(this.root, '#distance').textContent = r.distanceNm !== undefined ? `${r.distanceNm.toFixed(0)} nm` : '–';
+    $(this.root, '#avg-speed').textContent =
+      r.distanceNm !== undefined && v ? `average ${(r.distanceNm / v).toFixed(2)} kn SOG · d_n ${num(r.dnNm, 1)} nm` : '';
+    const conv = eb?.convergence ?? '–';
+    $(this.root, '#convergence').textContent =
+      conv + (eb?.order !== undefined ? `, observed order p = ${eb.order.toFixed(2)}${eb.orderPlausible ? '' : ' (implausible)'}` : '');
+    $(this.root, '#verdict').textContent = eb?.verdict ?? 'no convergence analysis (error bars disabled)';
+    $(this.root, '.verdict-card').className = `card verdict-card ${conv}`;
+
+    this.map.clearResult();
+    this.map.showRoute(wps, this.speedKey(), r.land);
+    this.map.showIsochrones(r.isochrones ?? [], r.dnNm, r.voyageHours);
+    this.map.fitRoute();
+
+    const convTarget = $(this.root, '#conv-plot');
+    if (eb) convergencePlot(convTarget, eb);
+    else clearPlot(convTarget, 'Error bars were disabled: one grid only.');
+    alongRoutePlot($(this.root, '#along-plot'), wps);
+    this.gridTable(r);
+    this.facts(r);
+    this.waypointTable(r);
+
+    const hours = $<HTMLInputElement>(this.root, '#wind-hours');
+    const wind = this.dataset()?.fields?.find((f) => f.kind === 'wind');
+    hours.step = String(wind?.stepHours || 6);
+    hours.max = String(Math.ceil((v ?? 0) / Number(hours.step)) * Number(hours.step));
+    hours.value = '0';
+    hours.disabled = !v;
+    $(this.root, '#wind-hours-label').textContent = v ? '+0 h' : '';
+    $<HTMLInputElement>(this.root, '#wind-time').value = isoToLocalInput(r.departure);
+  }
+
+  private gridTable(r: SolveRouteResponse): void {
+    const t = $<HTMLTableElement>(this.root, '#grid-table');
+    const grids = r.errorBar?.grids ?? [];
+    t.replaceChildren(
+      el('tr', {}, el('th', { text: 'd_n, nm' }), el('th', { text: 'V_t, h' }), el('th', { text: 'ranks × nodes' }),
+        el('th', { text: 'arcs evaluated' }), el('th', { text: 'solve, ms' })),
+      ...grids.map((g) =>
+        el('tr', {},
+          el('td', { text: num(g.dnNm, 1) }),
+          el('td', { text: g.voyageHours !== undefined ? g.voyageHours.toFixed(2) : 'no route' }),
+          el('td', { text: `${g.stats?.ranks ?? '–'} × ${g.stats?.nodesPerRank ?? '–'}` }),
+          el('td', { text: int(g.stats?.arcsEvaluated).toLocaleString('en') }),
+          el('td', { text: num(g.stats?.solveMs, 1) }))),
+    );
+  }
+
+  private facts(r: SolveRouteResponse): void {
+    const eb = r.errorBar;
+    const dl = $(this.root, '#facts');
+    const rows: [string, string][] = [];
+    if (eb) {
+      rows.push(['Observed order p', eb.order !== undefined ? eb.order.toFixed(3) : '–']);
+      rows.push(['Extrapolated V_ext', eb.extrapolatedHours !== undefined ? `${eb.extrapolatedHours.toFixed(2)} h` : '–']);
+      rows.push(['e_a / e_ext', `${pct(eb.eA, 3)} / ${pct(eb.eExt, 3)}`]);
+      rows.push(['GCI fine / coarse', `${pct(eb.gciFine)} / ${pct(eb.gciCoarse)}`]);
+      rows.push(['Asymptotic ratio', num(eb.asymptoticRatio, 3)]);
+    }
+    const moved = (m: MovedPoint | undefined) =>
+      m ? `moved ${num(m.distanceNm, 2)} nm off land to ${fmtLatLon(m.to?.lat ?? 0, m.to?.lon ?? 0)}` : 'at sea';
+    if (r.land) {
+      rows.push(['Land (GSHHG ' + (r.land.resolution ?? '?') + ')', `start ${moved(r.land.startMoved)}; finish ${moved(r.land.finishMoved)}`]);
+      rows.push(['Land nodes / blocked arcs', `${int(r.land.landNodes)} / ${int(r.land.blockedArcs).toLocaleString('en')}`]);
+    } else rows.push(['Land avoidance', 'off']);
+    const inf = r.stats?.infeasibleArcs;
+    if (inf) rows.push(['Infeasible arcs (fine)', `no speed ${int(inf.noSpeed)}, no data ${int(inf.noData)}, land ${int(inf.land)}`]);
+    rows.push(['Isochrones', r.isochrones?.length ? `${r.isochrones.length} lines` : 'none']);
+    const p = r.provenance;
+    if (p) rows.push(['Data', `${p.datasetId ?? '?'} · polar ${p.polarId ?? '?'} · server ${p.serverVersion ?? '?'}`]);
+    rows.push(['Run', r.runId ? `<a href="#/runs/${r.runId}">${r.runId}</a> · ${num(r.totalMs, 0)} ms in the core` : '–']);
+    const ds = this.datasets.find((d) => d.id === p?.datasetId);
+    if (ds?.attribution) rows.push(['Attribution', ds.attribution]);
+    dl.replaceChildren();
+    for (const [k, v] of rows) {
+      dl.append(el('dt', { text: k }));
+      const dd = el('dd');
+      if (k === 'Run') dd.innerHTML = v;
+      else dd.textContent = v;
+      dl.append(dd);
+    }
+  }
+
+  private waypointTable(r: SolveRouteResponse): void {
+    const wps = r.waypoints ?? [];
+    $(this.root, '#wp-count').textContent = `(${wps.length})`;
+    const head = ['time (UTC)', 'lat', 'lon', 'heading °', 'COG °', 'SOG kn', 'STW kn', 'TWA °', 'TWS kn', 'TWD ° (from)',
+      'Hs m', 'current kn', 'towards °', 'leg nm'];
+    const t = $<HTMLTableElement>(this.root, '#waypoints');
+    const thead = el('thead', {}, el('tr', {}, ...head.map((h) => el('th', { text: h }))));
+    const tbody = el('tbody');
+    for (const w of wps) {
+      tbody.append(
+        el('tr', {},
+          el('td', { text: utc(w.time).replace(' UTC', '') }),
+          el('td', { text: w.lat.toFixed(3) }), el('td', { text: w.lon.toFixed(3) }),
+          el('td', { text: num(w.headingDeg, 0) }), el('td', { text: num(w.cogDeg, 0) }),
+          el('td', { text: num(w.sogKn, 2) }), el('td', { text: num(w.stwKn, 2) }),
+          el('td', { text: num(w.twaDeg, 0) }), el('td', { text: num(w.twsKn, 1) }),
+          el('td', { text: num(w.twdDeg, 0) }), el('td', { text: num(w.hsM, 2) }),
+          el('td', { text: num(w.currentKn, 2) }), el('td', { text: num(w.currentTowardsDeg, 0) }),
+          el('td', { text: num(w.legNm, 1) })),
+      );
+    }
+    t.replaceChildren(thead, tbody);
+  }
+
+  private async showWind(): Promise<void> {
+    const datasetId = $<HTMLSelectElement>(this.root, '#dataset').value;
+    const tS = $<HTMLInputElement>(this.root, '#wind-time').value || $<HTMLInputElement>(this.root, '#departure').value;
+    const time = tS ? localInputToIso(tS) : null;
+    if (!datasetId || !time) {
+      this.status('#wind-status', 'Choose a dataset and a time (UTC) for the wind.', 'error');
+      return;
+    }
+    $<HTMLInputElement>(this.root, '#wind-time').value = isoToLocalInput(time);
+    const [w, s, e, n] = this.map.bbox(0);
+    const area = (e - w) * (n - s);
+    const step = Math.max(0.5, Math.ceil(Math.sqrt(area / 500) * 2) / 2 || 1);
+    const bbox = [w, s, e, n].map((x) => x.toFixed(2)).join(',');
+    this.status('#wind-status', 'loading wind…', 'busy');
+    try {
+      const f = await api<WindField>(
+        `v1/datasets/${encodeURIComponent(datasetId)}/wind?time=${encodeURIComponent(time)}&bbox=${bbox}&step=${step}`,
+      );
+      const count = this.map.showWind(f);
+      this.status('#wind-status', count ? `${count} arrows, ${step}° apart` : 'no wind data in this view at this time', count ? 'ok' : 'error');
+    } catch (err) {
+      this.map.clearWind();
+      this.status('#wind-status', `Wind: ${describe(err)}`, 'error');
+    }
+  }
+}
+
+export function describe(e: unknown): string {
+  if (e instanceof ApiError) return e.missingEndpoint || e.status === 404 ? `${e.message} (HTTP 404)` : e.describe();
+  return String(e);
+}
