@@ -17,7 +17,16 @@ PACKAGES=(
   libspdlog-dev libsqlite3-dev
   # tests, benchmarks, and `make fuzz` (clang's libFuzzer)
   libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
+  # deployment tests (tests/deploy): Debian's nginx in front of a test server, curl, python3
+  nginx curl python3
+  # the web front end's browser test (tests/web): headless Chromium driven by playwright-core
+  chromium
 )
+# node and npm (the deploy/k8s manifest validation; the web build): Debian's, unless a node that
+# brings its own npm is installed already (Debian's npm package conflicts with such a node).
+if ! command -v npm >/dev/null 2>&1; then
+  PACKAGES+=(nodejs npm)
+fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

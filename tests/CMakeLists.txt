@@ -18,3 +18,25 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
   endif()
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endforeach()
+
+# Deployment tests (deploy/)
+# No container engine runs here: the nginx front end runs for real in front of the real server,
+# the Kubernetes manifests validate offline, the Dockerfile is checked against the Makefile.
+add_test(NAME deploy_nginx
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/nginx_test.sh $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>)
+add_test(NAME deploy_k8s_manifests
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/k8s_validate_test.sh ${CMAKE_CURRENT_BINARY_DIR}/deploy-npm
+          $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>)
+add_test(NAME deploy_dockerfile
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/dockerfile_test.py $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>)
+set_tests_properties(deploy_nginx PROPERTIES TIMEOUT 180)
+set_tests_properties(deploy_k8s_manifests PROPERTIES TIMEOUT 420)
+set_tests_properties(deploy_dockerfile PROPERTIES TIMEOUT 120)
+
+# Browser tests (client/web)
+# Headless Debian Chromium driven by playwright-core loads the page from wxroute-server
+# --web-dir client/web/dist (or from WXROUTE_BASE_URL), solves Moorea -> Hiva Oa and checks what
+# the page shows; `make test` builds the web first (`make web`).
+add_test(NAME web_browser
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/run_browser_test.sh $<TARGET_FILE:wxroute-server>)
+set_tests_properties(web_browser PROPERTIES TIMEOUT 300)

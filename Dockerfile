@@ -1,0 +1,68 @@
+# wxroute: multi-stage image on Debian 12.
+#
+#   docker build -t wxroute .                  # the server (and the CLI): the last stage, `runtime`
+#   docker build --target web -t wxroute-web . # nginx front end: the web page, /v1/ and gRPC
+#
+# The build stage installs the build dependencies with scripts/setup.sh and runs the commands
+# `make build` runs (cmake --preset release; cmake --build build/release) and `make web`;
+# tests/deploy/dockerfile_test.sh checks that they stay the same as the Makefile's.
+# See deploy/README.md for compose and Kubernetes.
+
+# ---- build: toolchain and -dev packages, the C++ build, the web build
+FROM debian:bookworm AS build
+ENV DEBIAN_FRONTEND=noninteractive
+WORKDIR /src
+COPY scripts/setup.sh scripts/setup.sh
+RUN bash scripts/setup.sh && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN cmake --preset release && cmake --build build/release -j "$(nproc)" --target wxroute-server wxroute
+RUN make web
+
+# ---- web: Debian's nginx (1.22, the one tests/deploy/nginx_test.sh runs) with the built page and
+# deploy/nginx/wxroute.conf.template, rendered from the environment at start; runs as www-data.
+FROM debian:bookworm-slim AS web
+RUN apt-get update -qq \
+ && apt-get install -y -qq --no-install-recommends nginx curl \
+ && rm -rf /var/lib/apt/lists/* /etc/nginx/sites-enabled/default
+COPY deploy/nginx/ /etc/wxroute-nginx/
+COPY --from=build /src/client/web/dist /usr/share/wxroute/web
+ENV WXROUTE_REST_UPSTREAM=wxroute-server:8080 \
+    WXROUTE_GRPC_UPSTREAM=wxroute-server:50051 \
+    NGINX_HTTP_LISTEN=8080 \
+    NGINX_GRPC_LISTEN=50051 \
+    WXROUTE_WEB_ROOT=/usr/share/wxroute/web
+USER www-data
+EXPOSE 8080 50051
+HEALTHCHECK --interval=10s --timeout=5s --start-period=5s --retries=3 \
+  CMD ["sh", "-c", "curl -fsS --max-time 3 -o /dev/null http://127.0.0.1:${NGINX_HTTP_LISTEN##*:}/"]
+ENTRYPOINT ["/etc/wxroute-nginx/container-entrypoint.sh"]
+
+# ---- runtime: the server, the CLI, runtime libraries only, the embedded data, GSHHG (c, l, i)
+FROM debian:bookworm-slim AS runtime
+RUN apt-get update -qq \
+ && apt-get install -y -qq --no-install-recommends \
+      libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 libspdlog1.10 libfmt9 \
+      libsqlite3-0 libeccodes0 libnetcdf19 libhdf5-103-1 libssl3 libcpp-httplib0.11 \
+      gmt-gshhg-low curl ca-certificates \
+ && rm -rf /var/lib/apt/lists/* \
+ && groupadd --system --gid 10001 wxroute \
+ && useradd --system --uid 10001 --gid wxroute --home-dir /var/lib/wxroute \
+      --shell /usr/sbin/nologin wxroute \
+ && install -d -o wxroute -g wxroute /var/lib/wxroute /var/lib/wxroute/runs \
+      /var/lib/wxroute/data /var/lib/wxroute/studies
+COPY --from=build /src/build/release/server/wxroute-server /src/build/release/client/wxroute \
+     /usr/local/bin/
+COPY --from=build /src/data /opt/wxroute/data
+COPY --from=build /src/client/web/dist /opt/wxroute/web
+# The binaries' built-in data directory is the build stage's /src/data; point them here instead.
+ENV WXROUTE_DATA_DIR=/opt/wxroute/data
+USER wxroute:wxroute
+WORKDIR /var/lib/wxroute
+EXPOSE 50051 8080
+HEALTHCHECK --interval=10s --timeout=5s --start-period=10s --retries=3 \
+  CMD ["curl", "-fsS", "--max-time", "3", "http://127.0.0.1:8080/healthz"]
+# All interfaces inside the container only; publish the ports (or put the `web` front in front).
+ENTRYPOINT ["wxroute-server"]
+CMD ["--grpc-listen", "0.0.0.0:50051", "--http-listen", "0.0.0.0:8080", \
+     "--db", "/var/lib/wxroute/runs/runs.db", "--data-dir", "/opt/wxroute/data", \
+     "--web-dir", "/opt/wxroute/web"]

@@ -1,0 +1,140 @@
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: wxroute-server
+  namespace: wxroute
+  labels:
+    app.kubernetes.io/name: wxroute
+    app.kubernetes.io/component: server
+spec:
+  replicas: 2
+  revisionHistoryLimit: 5
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: wxroute
+      app.kubernetes.io/component: server
+  strategy:
+    type: RollingUpdate
+    rollingUpdate:
+      maxUnavailable: 0
+      maxSurge: 1
+  template:
+    metadata:
+      labels:
+        app.kubernetes.io/name: wxroute
+        app.kubernetes.io/component: server
+      annotations:
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "8080"
+        prometheus.io/path: /metrics
+    spec:
+      # SIGTERM: health NOT_SERVING (the readiness probe takes the pod out of the Services),
+      # running solves finish within drain_ms (10 s), exit 0; well inside this grace period.
+      terminationGracePeriodSeconds: 30
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001
+        seccompProfile:
+          type: RuntimeDefault
+      initContainers:
+        # The shipped datasets and polars into the shared data directory, next to user datasets
+        # (shipped files are overwritten with the image's, user files are left alone).
+        - name: seed-data
+          image: wxroute:latest
+          imagePullPolicy: IfNotPresent
+          command: ["cp", "-R", "-f", "/opt/wxroute/data/.", "/var/lib/wxroute/data/"]
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities:
+              drop: [ALL]
+          resources:
+            requests:
+              cpu: 50m
+              memory: 32Mi
+            limits:
+              cpu: 500m
+              memory: 128Mi
+          volumeMounts:
+            - name: state
+              mountPath: /var/lib/wxroute/data
+              subPath: data
+      containers:
+        - name: wxroute-server
+          image: wxroute:latest
+          imagePullPolicy: IfNotPresent
+          # The image's entrypoint is wxroute-server. The file sets everything; the run log is
+          # one SQLite file per pod (SQLite has one writer), on the shared volume.
+          args:
+            - --config
+            - /etc/wxroute/server.json
+            - --db
+            - /var/lib/wxroute/runs/$(POD_NAME).db
+          env:
+            - name: POD_NAME
+              valueFrom:
+                fieldRef:
+                  fieldPath: metadata.name
+          ports:
+            - name: grpc
+              containerPort: 50051
+              protocol: TCP
+            - name: http
+              containerPort: 8080
+              protocol: TCP
+          # Kubernetes' own gRPC probe asks grpc.health.v1.Health/Check (service ""), which the
+          # server answers SERVING once it listens and NOT_SERVING from SIGTERM on.
+          startupProbe:
+            grpc:
+              port: 50051
+            periodSeconds: 2
+            failureThreshold: 30
+          readinessProbe:
+            grpc:
+              port: 50051
+            periodSeconds: 5
+            timeoutSeconds: 2
+            failureThreshold: 2
+          livenessProbe:
+            grpc:
+              port: 50051
+            periodSeconds: 10
+            timeoutSeconds: 5
+            failureThreshold: 3
+          resources:
+            # workers: 2 solver threads; cache_bytes 768 MiB of datasets and polars in memory.
+            requests:
+              cpu: "1"
+              memory: 1Gi
+            limits:
+              cpu: "2"
+              memory: 2Gi
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities:
+              drop: [ALL]
+          volumeMounts:
+            - name: config
+              mountPath: /etc/wxroute
+              readOnly: true
+            - name: state
+              mountPath: /var/lib/wxroute/data
+              subPath: data
+            - name: state
+              mountPath: /var/lib/wxroute/runs
+              subPath: runs
+            - name: tmp
+              mountPath: /tmp
+      volumes:
+        - name: config
+          configMap:
+            name: wxroute-server-config
+        - name: state
+          persistentVolumeClaim:
+            claimName: wxroute-state
+        - name: tmp
+          emptyDir:
+            sizeLimit: 256Mi

@@ -1,0 +1,94 @@
+#!/usr/bin/env bash
+# deploy/k8s validated offline: no cluster, no network once the npm packages are in place.
+#   usage: k8s_validate_test.sh WORKDIR [WXROUTE_SERVER [WXROUTE_CLI]]
+# WORKDIR (in the build tree) gets package.json, package-lock.json and validate_k8s.mjs copied
+# from here, and `npm ci` from the lockfile (kubernetes-models: the Kubernetes OpenAPI schemas;
+# yaml) when the lockfile changed; the npm cache makes later installs offline.
+# Then: validate_k8s.mjs --self-test (schema, strict fields, deployment rules, and broken copies
+# that must be rejected); `kubectl kustomize` renders the kustomization when kubectl is present;
+# with WXROUTE_SERVER, the real server starts with the ConfigMap's server.json and the
+# Deployment's arguments; with WXROUTE_CLI, the Job's `wxroute study` flags exist (once the
+# study command does).
+set -euo pipefail
+[ $# -ge 1 ] || { echo "usage: $0 WORKDIR [WXROUTE_SERVER [WXROUTE_CLI]]" >&2; exit 2; }
+workdir=$1
+server_bin=${2:-}
+cli_bin=${3:-}
+here=$(cd "$(dirname "$0")" && pwd)
+repo=$(cd "$here/../.." && pwd)
+k8s="$repo/deploy/k8s"
+command -v node >/dev/null && command -v npm >/dev/null || { echo "FAIL: node and npm are needed" >&2; exit 1; }
+
+mkdir -p "$workdir"
+cp "$here/package.json" "$here/package-lock.json" "$here/validate_k8s.mjs" "$workdir/"
+if ! cmp -s "$here/package-lock.json" "$workdir/node_modules/.wxroute-lock" 2>/dev/null; then
+  echo "npm ci in $workdir"
+  (cd "$workdir" && timeout 300 npm ci --prefer-offline --no-audit --no-fund --loglevel=error)
+  cp "$here/package-lock.json" "$workdir/node_modules/.wxroute-lock"
+fi
+
+timeout 120 node "$workdir/validate_k8s.mjs" --self-test "$k8s"
+
+if command -v kubectl >/dev/null; then
+  timeout 60 kubectl kustomize "$k8s" >"$workdir/kustomized.yaml" ||
+    { echo "FAIL: kubectl kustomize $k8s" >&2; exit 1; }
+  echo "ok   kubectl kustomize renders $(grep -c '^kind:' "$workdir/kustomized.yaml") objects offline"
+else
+  echo "NOTE kubectl is not installed: kustomization.yaml checked by validate_k8s.mjs only"
+fi
+
+# Values from the manifests, through the same YAML parser.
+extract() {  # extract JS-EXPRESSION-ON-docs
+  (cd "$workdir" && node --input-type=module -e "
+import fs from 'node:fs'; import { parseAllDocuments } from 'yaml';
+const docs = fs.readdirSync('$k8s').filter(f => f.endsWith('.yaml')).flatMap(f =>
+  parseAllDocuments(fs.readFileSync('$k8s/' + f, 'utf8')).map(d => d.toJS()));
+const out = ($1);
+process.stdout.write(Array.isArray(out) ? out.join('\n') : String(out));")
+}
+
+if [ -n "$server_bin" ]; then
+  tmp=$(mktemp -d "${TMPDIR:-/tmp}/wxroute-k8s.XXXXXX")
+  pid=""
+  trap '[ -n "$pid" ] && kill -KILL "$pid" 2>/dev/null; rm -rf "$tmp"' EXIT
+  extract "docs.find(d => d?.kind === 'ConfigMap').data['server.json']" |
+    sed "s|/opt/wxroute/web|$repo/client/web/dist|" >"$tmp/server.json"
+  mapfile -t args < <(extract "docs.find(d => d?.kind === 'Deployment').spec.template.spec.containers[0].args")
+  mkdir -p "$tmp/runs"
+  # The pod's paths and POD_NAME here; the listen addresses on loopback (flags override the file).
+  local_args=()
+  for a in "${args[@]}"; do
+    a=${a//\/etc\/wxroute\/server.json/$tmp/server.json}
+    a=${a//\$(POD_NAME)/wxroute-server-test}
+    local_args+=("${a//\/var\/lib\/wxroute/$tmp}")
+  done
+  "$server_bin" "${local_args[@]}" --grpc-listen 127.0.0.1:0 --http-listen 127.0.0.1:0 \
+    --data-dir "$repo/data" --port-file "$tmp/ports" >"$tmp/server.log" 2>&1 &
+  pid=$!
+  for _ in $(seq 1 200); do
+    [ -s "$tmp/ports" ] && break
+    kill -0 "$pid" 2>/dev/null || break
+    sleep 0.1
+  done
+  [ -s "$tmp/ports" ] || { cat "$tmp/server.log" >&2; echo "FAIL: wxroute-server rejects the ConfigMap/Deployment arguments" >&2; exit 1; }
+  [ -f "$tmp/runs/wxroute-server-test.db" ] || { echo "FAIL: the run log is not at the Deployment's --db" >&2; exit 1; }
+  kill -TERM "$pid"
+  for _ in $(seq 1 200); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+  wait "$pid" || { echo "FAIL: wxroute-server did not exit 0 on SIGTERM" >&2; exit 1; }
+  pid=""
+  echo "ok   wxroute-server starts with the ConfigMap's server.json and the Deployment's args (${args[*]})"
+fi
+
+if [ -n "$cli_bin" ]; then
+  help=$(timeout 10 "$cli_bin" study --help 2>&1 || true)
+  if grep -q 'Usage: wxroute study' <<<"$help"; then
+    mapfile -t flags < <(extract "docs.find(d => d?.kind === 'Job').spec.template.spec.containers[0].args.filter(a => String(a).startsWith('--'))")
+    for f in "${flags[@]}"; do
+      grep -q -- "$f\b" <<<"$help" || { echo "FAIL: wxroute study has no $f (the Job passes it)" >&2; exit 1; }
+    done
+    echo "ok   wxroute study accepts the Job's flags: ${flags[*]}"
+  else
+    echo "NOTE wxroute has no study command yet: the Job's flags are not checked against it"
+  fi
+fi
+echo "k8s_validate_test: passed"

@@ -1,0 +1,307 @@
+// Offline validation of the Kubernetes manifests in deploy/k8s (no cluster, no network).
+//
+//   node validate_k8s.mjs DIR        validate every *.yaml in DIR (kustomization.yaml included)
+//   node validate_k8s.mjs --self-test DIR
+//                                    also check that deliberately broken copies are rejected
+//
+// Three layers, each reported per object:
+//  1. schema: the Kubernetes OpenAPI schema of the object's apiVersion/kind, through the
+//     kubernetes-models package (types, formats, required fields);
+//  2. strict fields: every field must exist in the API (what `kubectl --validate=strict` refuses:
+//     a misspelt `readinessProbes` is otherwise silently dropped), from the same package's typed
+//     definitions;
+//  3. the deployment's own rules: non-root, read-only root file system, no privilege escalation,
+//     requests and limits on every container, gRPC readiness and liveness probes, a headless
+//     Service, an Indexed Job whose --shard COUNT is its completions, and references (Services'
+//     selectors and target ports, ConfigMaps, PersistentVolumeClaims) that resolve.
+import fs from "node:fs";
+import path from "node:path";
+import { createRequire } from "node:module";
+import { parseAllDocuments } from "yaml";
+
+const require = createRequire(import.meta.url);
+const modelsRoot = path.dirname(require.resolve("kubernetes-models/package.json"));
+const nodeModules = path.dirname(modelsRoot);
+
+// ---- 1. schema
+async function schemaErrors(obj) {
+  const { apiVersion, kind } = obj;
+  if (typeof apiVersion !== "string" || typeof kind !== "string") {
+    return ["apiVersion and kind must be strings"];
+  }
+  let mod;
+  try {
+    mod = await import(`kubernetes-models/${apiVersion}/${kind}`);
+  } catch {
+    return [`unknown apiVersion/kind ${apiVersion} ${kind}`];
+  }
+  const Model = mod[kind];
+  try {
+    new Model(obj).validate();
+    return [];
+  } catch (e) {
+    const details = (e.errors || []).map((x) => `${x.instancePath || "/"} ${x.message}`);
+    return details.length ? details : [String(e.message || e)];
+  }
+}
+
+// ---- 2. strict fields, from the .d.ts interfaces (one per file: `export interface IName {`)
+const interfaceCache = new Map();
+function dtsPath(fromFile, spec) {
+  if (spec.startsWith(".")) return path.resolve(path.dirname(fromFile), spec + ".d.ts");
+  return path.join(nodeModules, spec + ".d.ts");
+}
+function loadInterface(file) {
+  if (interfaceCache.has(file)) return interfaceCache.get(file);
+  let result = null;
+  if (fs.existsSync(file)) {
+    const text = fs.readFileSync(file, "utf8").replace(/\/\*\*[\s\S]*?\*\//g, "").replace(/^[ \t]*\n/gm, "");
+    const imports = new Map();
+    for (const m of text.matchAll(/^import \{ (\w+) \} from "([^"]+)";$/gm)) {
+      imports.set(m[1], dtsPath(file, m[2]));
+    }
+    const body = text.match(/^export interface \w+(?: extends \w+)? \{\n([\s\S]*?)\n\}/m);
+    if (body) {
+      const fields = new Map();
+      // One field per chunk: a line `    "name"?: TYPE` and its continuation lines (map types).
+      for (const chunk of body[1].split(/\n(?= {4}")/)) {
+        const m = chunk.match(/^ {4}"([^"]+)"\??: ([\s\S]*);\s*$/);
+        if (m) fields.set(m[1], m[2].replace(/\s+/g, " ").trim());
+      }
+      result = { fields, imports, file };
+    }
+  }
+  interfaceCache.set(file, result);
+  return result;
+}
+function checkType(type, value, iface, where, errors) {
+  if (value === null || value === undefined) return;
+  let m;
+  if ((m = type.match(/^Array<(.+)>$/))) {
+    if (Array.isArray(value)) value.forEach((v, i) => checkType(m[1], v, iface, `${where}[${i}]`, errors));
+    return;
+  }
+  if ((m = type.match(/^\{ \[key: string\]: (.+); \}$/))) {
+    if (value && typeof value === "object") {
+      for (const [k, v] of Object.entries(value)) checkType(m[1], v, iface, `${where}.${k}`, errors);
+    }
+    return;
+  }
+  if (iface.imports.has(type)) checkObject(loadInterface(iface.imports.get(type)), value, where, errors);
+}
+function checkObject(iface, value, where, errors) {
+  if (!iface || !value || typeof value !== "object" || Array.isArray(value)) return;
+  for (const [key, v] of Object.entries(value)) {
+    if (!iface.fields.has(key)) {
+      errors.push(`${where}.${key}: unknown field (known: ${[...iface.fields.keys()].join(", ")})`);
+      continue;
+    }
+    checkType(iface.fields.get(key), v, iface, `${where}.${key}`, errors);
+  }
+}
+function strictErrors(obj) {
+  const file = path.join(modelsRoot, obj.apiVersion, `${obj.kind}.d.ts`);
+  const iface = loadInterface(file);
+  if (!iface) return [`no type definitions for ${obj.apiVersion} ${obj.kind}`];
+  const errors = [];
+  checkObject(iface, obj, obj.kind, errors);
+  return errors;
+}
+
+// ---- 3. this deployment's rules
+function podSpecOf(obj) {
+  if (obj.kind === "Deployment" || obj.kind === "Job") return obj.spec?.template?.spec;
+  return undefined;
+}
+function ruleErrors(obj, all) {
+  const errors = [];
+  const pod = podSpecOf(obj);
+  if (pod) {
+    const psc = pod.securityContext || {};
+    if (psc.runAsNonRoot !== true) errors.push("pod securityContext.runAsNonRoot must be true");
+    if (!(psc.runAsUser > 0)) errors.push("pod securityContext.runAsUser must be a non-zero uid");
+    for (const c of [...(pod.initContainers || []), ...(pod.containers || [])]) {
+      const sc = c.securityContext || {};
+      if (sc.readOnlyRootFilesystem !== true) errors.push(`${c.name}: readOnlyRootFilesystem must be true`);
+      if (sc.allowPrivilegeEscalation !== false) errors.push(`${c.name}: allowPrivilegeEscalation must be false`);
+      if (!(sc.capabilities?.drop || []).includes("ALL")) errors.push(`${c.name}: capabilities must drop ALL`);
+      for (const k of ["requests", "limits"]) {
+        const r = c.resources?.[k] || {};
+        if (!r.cpu || !r.memory) errors.push(`${c.name}: resources.${k} needs cpu and memory`);
+      }
+      for (const vm of c.volumeMounts || []) {
+        if (!(pod.volumes || []).some((v) => v.name === vm.name)) errors.push(`${c.name}: volumeMount ${vm.name} has no volume`);
+      }
+    }
+    for (const v of pod.volumes || []) {
+      if (v.configMap && !all.some((o) => o.kind === "ConfigMap" && o.metadata?.name === v.configMap.name)) {
+        errors.push(`volume ${v.name}: no ConfigMap ${v.configMap.name}`);
+      }
+      const claim = v.persistentVolumeClaim?.claimName;
+      if (claim && !all.some((o) => o.kind === "PersistentVolumeClaim" && o.metadata?.name === claim)) {
+        errors.push(`volume ${v.name}: no PersistentVolumeClaim ${claim}`);
+      }
+    }
+  }
+  if (obj.kind === "Deployment") {
+    const server = (pod?.containers || [])[0] || {};
+    for (const p of ["readinessProbe", "livenessProbe"]) {
+      const port = server[p]?.grpc?.port;
+      if (!port) errors.push(`${server.name}: ${p} must be a gRPC probe`);
+      else if (!(server.ports || []).some((x) => x.containerPort === port)) errors.push(`${p}: port ${port} is not a container port`);
+    }
+  }
+  if (obj.kind === "Service") {
+    const deployments = all.filter((o) => o.kind === "Deployment");
+    const sel = obj.spec?.selector || {};
+    const target = deployments.find((d) =>
+      Object.entries(sel).every(([k, v]) => d.spec?.template?.metadata?.labels?.[k] === v));
+    if (!Object.keys(sel).length || !target) errors.push("selector matches no Deployment's pods");
+    else {
+      const ports = (target.spec.template.spec.containers || []).flatMap((c) => c.ports || []);
+      for (const p of obj.spec.ports || []) {
+        const t = p.targetPort ?? p.port;
+        if (!ports.some((x) => x.name === t || x.containerPort === t)) errors.push(`port ${p.name}: targetPort ${t} is no container port`);
+      }
+    }
+  }
+  if (obj.kind === "Job") {
+    const spec = obj.spec || {};
+    if (spec.completionMode !== "Indexed") errors.push("the study Job must be completionMode: Indexed");
+    const args = (pod?.containers || [])[0]?.args || [];
+    const i = args.indexOf("--shard");
+    const m = i >= 0 ? String(args[i + 1]).match(/^\$\((\w+)\)\/(\d+)$/) : null;
+    if (!m) errors.push("the study container needs --shard $(VAR)/COUNT");
+    else {
+      if (Number(m[2]) !== spec.completions) errors.push(`--shard COUNT ${m[2]} != completions ${spec.completions}`);
+      const env = ((pod.containers[0].env) || []).find((e) => e.name === m[1]);
+      const ref = env?.valueFrom?.fieldRef?.fieldPath;
+      if (m[1] !== "JOB_COMPLETION_INDEX" && ref !== "metadata.annotations['batch.kubernetes.io/job-completion-index']") {
+        errors.push(`--shard uses $(${m[1]}), which is not the completion index`);
+      }
+    }
+  }
+  return errors;
+}
+
+function headlessErrors(all) {
+  const headless = all.filter((o) => o.kind === "Service" && o.spec?.clusterIP === "None");
+  if (!headless.length) return ["no headless Service (clusterIP: None) for client-side load balancing"];
+  if (!headless.some((s) => (s.spec.ports || []).some((p) => p.port === 50051))) return ["the headless Service has no port 50051"];
+  return [];
+}
+
+// ---- reading the files
+function readManifests(dir) {
+  const objects = [];
+  const problems = [];
+  const files = fs.readdirSync(dir).filter((f) => /\.ya?ml$/.test(f)).sort();
+  let kustomization = null;
+  for (const f of files) {
+    const text = fs.readFileSync(path.join(dir, f), "utf8");
+    for (const doc of parseAllDocuments(text, { uniqueKeys: true, prettyErrors: true })) {
+      if (doc.errors.length) {
+        problems.push(`${f}: YAML: ${doc.errors.map((e) => e.message).join("; ")}`);
+        continue;
+      }
+      const obj = doc.toJS();
+      if (obj === null) continue;
+      if (f === "kustomization.yaml") kustomization = obj;
+      else objects.push({ file: f, obj });
+    }
+  }
+  if (kustomization) {
+    for (const r of kustomization.resources || []) {
+      if (!files.includes(r)) problems.push(`kustomization.yaml: resource ${r} does not exist`);
+    }
+  }
+  return { objects, problems, files };
+}
+
+async function validateAll(entries) {
+  const all = entries.map((e) => e.obj);
+  const failures = [];
+  for (const { file, obj } of entries) {
+    const name = `${file}: ${obj?.kind} ${obj?.metadata?.name}`;
+    if (!obj || typeof obj !== "object") {
+      failures.push(`${file}: not an object`);
+      continue;
+    }
+    const errs = [
+      ...(await schemaErrors(obj)).map((e) => `schema: ${e}`),
+      ...(obj.apiVersion && obj.kind ? strictErrors(obj) : []).map((e) => `strict: ${e}`),
+      ...ruleErrors(obj, all).map((e) => `rule: ${e}`),
+    ];
+    failures.push(...errs.map((e) => `${name}: ${e}`));
+  }
+  failures.push(...headlessErrors(all).map((e) => `rule: ${e}`));
+  return failures;
+}
+
+// ---- the broken copies that must be rejected (each by the layer named)
+function brokenCopies(entries) {
+  const clone = (x) => JSON.parse(JSON.stringify(x));
+  const find = (kind) => entries.findIndex((e) => e.obj.kind === kind);
+  const cases = [];
+  const mutate = (label, kind, expect, fn) => {
+    const i = find(kind);
+    if (i < 0) throw new Error(`no ${kind} to break`);
+    const copy = clone(entries);
+    fn(copy[i].obj);
+    cases.push({ label, expect, entries: copy });
+  };
+  mutate("Deployment with replicas: \"2\" (a string)", "Deployment", "schema:", (d) => { d.spec.replicas = "2"; });
+  mutate("Deployment with a misspelt readinessProbes", "Deployment", "strict:", (d) => {
+    const c = d.spec.template.spec.containers[0];
+    c.readinessProbes = c.readinessProbe;
+    delete c.readinessProbe;
+  });
+  mutate("container without a name", "Deployment", "schema:", (d) => { delete d.spec.template.spec.containers[0].name; });
+  mutate("gRPC probe with a string port", "Deployment", "schema:", (d) => {
+    d.spec.template.spec.containers[0].livenessProbe.grpc.port = "grpc";
+  });
+  mutate("Deployment whose pods may run as root", "Deployment", "rule:", (d) => {
+    d.spec.template.spec.securityContext.runAsNonRoot = false;
+  });
+  mutate("container without limits", "Deployment", "rule:", (d) => { delete d.spec.template.spec.containers[0].resources.limits; });
+  mutate("Job whose --shard COUNT differs from completions", "Job", "rule:", (j) => { j.spec.completions = 5; });
+  mutate("Service selecting no pods", "Service", "rule:", (s) => { s.spec.selector = { app: "nothing" }; });
+  mutate("unknown kind", "ConfigMap", "schema:", (c) => { c.kind = "ConfigMapp"; });
+  return cases;
+}
+
+async function main() {
+  const args = process.argv.slice(2);
+  const selfTest = args[0] === "--self-test";
+  const dir = selfTest ? args[1] : args[0];
+  if (!dir) {
+    console.error("usage: node validate_k8s.mjs [--self-test] DIR");
+    process.exit(2);
+  }
+  const { objects, problems } = readManifests(dir);
+  const failures = [...problems, ...(await validateAll(objects))];
+  for (const { file, obj } of objects) console.log(`checked ${file}: ${obj.apiVersion} ${obj.kind} ${obj.metadata?.name}`);
+  if (failures.length) {
+    for (const f of failures) console.error(`FAIL ${f}`);
+    process.exit(1);
+  }
+  console.log(`ok   ${objects.length} objects valid (schema, strict fields, deployment rules)`);
+  if (selfTest) {
+    let bad = 0;
+    for (const c of brokenCopies(objects)) {
+      const f = await validateAll(c.entries);
+      const hit = f.filter((x) => x.includes(c.expect));
+      if (hit.length) console.log(`ok   rejected: ${c.label}: ${hit[0]}`);
+      else {
+        bad++;
+        console.error(`FAIL accepted a broken manifest: ${c.label}${f.length ? ` (only: ${f[0]})` : ""}`);
+      }
+    }
+    if (bad) process.exit(1);
+  }
+}
+
+main().catch((e) => {
+  console.error(e);
+  process.exit(1);
+});
