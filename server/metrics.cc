@@ -334,6 +334,13 @@ ServerMetrics::ServerMetrics(MetricsRegistry& registry)
                                           "cap, by kind.",
                                           {"kind"})),
       cache_bytes(registry.AddGauge("wxroute_cache_bytes", "Bytes held by the data cache, by kind.",
-                                    {"kind"})) {}
+                                    {"kind"})),
+      study_departures(registry.AddCounter(
+          "wxroute_study_departures_total",
+          "Study departures sent, by source: solved now, or read from the study store.",
+          {"source"})),
+      study_solves(
+          registry.AddCounter("wxroute_study_solves_total",
+                              "Grid solves done for studies (one grid, departure, factor).")) {}
 
 }  // namespace wxroute::server

@@ -181,14 +181,16 @@ std::vector<double> SolveSecondsBuckets();
 struct ServerMetrics {
   explicit ServerMetrics(MetricsRegistry& registry);
 
-  Family<Counter>& requests;         // wxroute_requests_total{method,code,transport}
-  Family<Gauge>& queue_depth;        // wxroute_queue_depth
-  Family<Gauge>& busy_workers;       // wxroute_busy_workers
-  Family<Histogram>& solve_seconds;  // wxroute_solve_seconds (SolveSecondsBuckets)
-  Family<Counter>& cache_hits;       // wxroute_cache_hits_total{kind="dataset"|"polar"}
-  Family<Counter>& cache_misses;     // wxroute_cache_misses_total{kind}
-  Family<Counter>& cache_evictions;  // wxroute_cache_evictions_total{kind}
-  Family<Gauge>& cache_bytes;        // wxroute_cache_bytes{kind}
+  Family<Counter>& requests;          // wxroute_requests_total{method,code,transport}
+  Family<Gauge>& queue_depth;         // wxroute_queue_depth
+  Family<Gauge>& busy_workers;        // wxroute_busy_workers
+  Family<Histogram>& solve_seconds;   // wxroute_solve_seconds (SolveSecondsBuckets)
+  Family<Counter>& cache_hits;        // wxroute_cache_hits_total{kind="dataset"|"polar"}
+  Family<Counter>& cache_misses;      // wxroute_cache_misses_total{kind}
+  Family<Counter>& cache_evictions;   // wxroute_cache_evictions_total{kind}
+  Family<Gauge>& cache_bytes;         // wxroute_cache_bytes{kind}
+  Family<Counter>& study_departures;  // wxroute_study_departures_total{source="solved"|"stored"}
+  Family<Counter>& study_solves;      // wxroute_study_solves_total
 };
 
 // Helpers of the format, exposed for the tests: a number as Prometheus reads it (whole numbers

@@ -159,6 +159,7 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
       progress.set_total(progress.total() +
                          std::max<int64_t>(0, Solves(list) - nf * int64_t(spec.ladder_nm.size())));
       progress.set_departures_done(progress.departures_done() + 1);
+      departures_from_store_.fetch_add(1);
       if (!progress_only) {
         v1::StudyEvent e;
         e.set_study_id(id);
@@ -237,6 +238,8 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
       }
       const int64_t n = Solves(*result);
       solved_now += n;
+      departures_solved_.fetch_add(1);
+      solves_.fetch_add(n);
       progress.set_done(progress.done() + n);
       progress.set_total(progress.total() +
                          std::max<int64_t>(0, n - nf * int64_t(spec.ladder_nm.size())));
@@ -288,6 +291,13 @@ absl::Status StudyService::RunShard(const v1::RunStudyRequest& request, const Ca
   auto spec = ParseSpec(request.spec());
   if (!spec.ok()) return spec.status();
   const std::string id = StudyId(*spec);
+  const int64_t nd = DepartureCount(spec->schedule);
+  for (int32_t d : request.departures()) {
+    if (d < 0 || d >= nd) {
+      return InvalidArgument("departure index %d is outside the schedule; allowed: 0 to %d", d,
+                             nd - 1);
+    }
+  }
   v1::StudySpec normalised;
   StudySpecToProto(*spec, &normalised);
   StudyRow row;

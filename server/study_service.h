@@ -4,6 +4,7 @@
 // statistics and figures. Both transports call it.
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <functional>
 #include <map>
@@ -68,6 +69,11 @@ class StudyService {
   // at the next start) and joins the threads. Idempotent.
   void Shutdown();
 
+  // Departures solved and departures sent from the store, and grid solves, since start.
+  int64_t departures_solved() const { return departures_solved_.load(); }
+  int64_t departures_from_store() const { return departures_from_store_.load(); }
+  int64_t solves() const { return solves_.load(); }
+
   // Runs `fn` on a thread the service joins at Shutdown.
   void Spawn(std::function<void()> fn);
 
@@ -96,6 +102,7 @@ class StudyService {
   std::map<std::string, std::shared_ptr<Background>> background_;  // by study id
   std::vector<CancelToken*> active_;                               // every running Execute
   std::vector<std::thread> threads_;
+  std::atomic<int64_t> departures_solved_{0}, departures_from_store_{0}, solves_{0};
 };
 
 }  // namespace wxroute::server

@@ -895,6 +895,14 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   if (impl->http_listen_fd >= 0 && ::listen(impl->http_listen_fd, SOMAXCONN) != 0) {
     spdlog::warn("cannot raise the HTTP listen backlog: {}", std::strerror(errno));
   }
+  {
+    StudyService* st = impl->studies.get();
+    impl->metrics->study_departures.Bind({"solved"},
+                                         [st] { return double(st->departures_solved()); });
+    impl->metrics->study_departures.Bind({"stored"},
+                                         [st] { return double(st->departures_from_store()); });
+    impl->metrics->study_solves.Bind({}, [st] { return double(st->solves()); });
+  }
   impl->studies->ResumeAll();
   Impl* raw = impl.get();
   impl->http_thread = std::thread([raw] { raw->http.listen_after_bind(); });

@@ -10,11 +10,11 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     WXROUTE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     WXROUTE_CLI_PATH="${PROJECT_BINARY_DIR}/client/wxroute")
-  if(test_name MATCHES "^server_")
-    target_link_libraries(${test_name} PRIVATE wxroute_server_lib)
+  if(test_name MATCHES "^(server_|cli_study)")
+    target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_study reads stores
   endif()
-  if(test_name STREQUAL "cli_test")
-    add_dependencies(${test_name} wxroute wxroute-server)  # it runs both binaries
+  if(test_name MATCHES "^cli_")
+    add_dependencies(${test_name} wxroute wxroute-server)  # they run both binaries
   endif()
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endforeach()

@@ -1,0 +1,469 @@
+// Studies, the wind field, land and isochrones on a real wxroute-server in this process (loopback,
+// port 0): the RunStudy stream against the core, the REST studies API with statistics and
+// figures, bad input refused before any work, and a study that resumes after a restart with
+// nothing solved twice.
+#include <grpcpp/grpcpp.h>
+#include <httplib.h>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <map>
+#include <numbers>
+#include <string>
+#include <thread>
+
+#include "core/common/time_utc.h"
+#include "core/land/coastline.h"
+#include "core/polar/polar_catalog.h"
+#include "core/study/study.h"
+#include "core/weather/dataset.h"
+#include "gmock/gmock.h"
+#include "google/protobuf/util/json_util.h"
+#include "google/protobuf/util/time_util.h"
+#include "gtest/gtest.h"
+#include "nlohmann/json.hpp"
+#include "server/study_convert.h"
+#include "server/study_store.h"
+#include "server/wxroute_server.h"
+#include "tests/server_test_support.h"
+#include "wxroute/v1/routing.grpc.pb.h"
+
+namespace wxroute::server {
+namespace {
+
+namespace fs = std::filesystem;
+using ::google::protobuf::util::TimeUtil;
+using ::testing::HasSubstr;
+using Clock = std::chrono::steady_clock;
+
+// Moorea to Hiva Oa over ERA-Interim July 2000: a departure at 3 factors on 10/15/20 nm grids
+// takes a few tenths of a second.
+v1::StudySpec TahitiStudy(int departures, std::vector<double> factors = {0.9, 1.0, 1.1}) {
+  v1::StudySpec s;
+  s.mutable_start()->set_lat(-17.53);
+  s.mutable_start()->set_lon(-149.83);
+  s.mutable_finish()->set_lat(-9.80);
+  s.mutable_finish()->set_lon(-139.03);
+  TimeUtil::FromString("2000-07-01T00:00:00Z", s.mutable_depart_from());
+  *s.mutable_depart_to() = TimeUtil::MillisecondsToTimestamp(
+      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(departures - 1) * 6 * 3600000);
+  s.set_every_hours(6);
+  for (double f : factors) s.add_factors(f);
+  s.set_dataset_id("tahiti-2000-07");
+  return s;
+}
+
+class ServerStudyTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    spdlog::set_level(spdlog::level::warn);
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::path(::testing::TempDir()) /
+           ("wxroute_study_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    Stop();
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  ServerConfig Config() const {
+    ServerConfig c;
+    c.grpc_listen = "127.0.0.1:0";
+    c.http_listen = "127.0.0.1:0";
+    c.db_path = (dir_ / "runs.db").string();
+    c.data_dir = WXROUTE_DATA_DIR;
+    c.workers = 2;
+    c.drain_ms = 2000;
+    return c;
+  }
+  void Start(const ServerConfig& c) {
+    auto s = WxrouteServer::Start(c);
+    ASSERT_TRUE(s.ok()) << s.status();
+    server_ = std::move(*s);
+    stub_ = v1::Routing::NewStub(grpc::CreateChannel(
+        "127.0.0.1:" + std::to_string(server_->grpc_port()), grpc::InsecureChannelCredentials()));
+    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
+    http_->set_read_timeout(60);
+  }
+  void Stop() {
+    if (server_) server_->Shutdown();
+    server_.reset();
+    stub_.reset();
+    http_.reset();
+  }
+  // Reads a RunStudy stream to its end.
+  grpc::Status Stream(const v1::RunStudyRequest& request, std::vector<v1::StudyEvent>* events) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+    auto reader = stub_->RunStudy(&ctx, request);
+    v1::StudyEvent e;
+    while (reader->Read(&e)) events->push_back(e);
+    return reader->Finish();
+  }
+  nlohmann::json GetJson(const std::string& path, int* status = nullptr) {
+    auto r = http_->Get(path);
+    EXPECT_TRUE(r) << path;
+    if (!r) return {};
+    if (status) *status = r->status;
+    return nlohmann::json::parse(r->body, nullptr, false);
+  }
+  // Polls GET /v1/studies/{id} until the state is final (at most `seconds`).
+  nlohmann::json WaitDone(const std::string& id, int seconds = 120) {
+    nlohmann::json j;
+    const auto until = Clock::now() + std::chrono::seconds(seconds);
+    while (Clock::now() < until) {
+      j = GetJson("/v1/studies/" + id);
+      const std::string state = j["progress"].value("state", "");
+      if (state == "done" || state == "failed" || state == "cancelled") return j;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ADD_FAILURE() << "study " << id << " did not finish: " << j.dump();
+    return j;
+  }
+  double Metric(const std::string& line_prefix) {
+    auto r = http_->Get("/metrics");
+    if (!r) return -1;
+    std::istringstream in(r->body);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind(line_prefix + " ", 0) == 0) return std::stod(line.substr(line_prefix.size()));
+    }
+    return -1;
+  }
+
+  fs::path dir_;
+  std::unique_ptr<WxrouteServer> server_;
+  std::unique_ptr<v1::Routing::Stub> stub_;
+  std::unique_ptr<httplib::Client> http_;
+};
+
+TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
+  Start(Config());
+  v1::RunStudyRequest request;
+  *request.mutable_spec() = TahitiStudy(4);
+  request.add_departures(0);
+  request.add_departures(2);
+  std::vector<v1::StudyEvent> events;
+  ASSERT_TRUE(Stream(request, &events).ok());
+  std::map<int, v1::StudyDepartureResult> results;
+  for (const auto& e : events) {
+    if (e.has_result()) results[e.result().departure()] = e.result();
+  }
+  ASSERT_EQ(results.size(), 2u);
+  ASSERT_TRUE(events.back().has_progress());
+  EXPECT_EQ(events.back().progress().state(), "done");
+  EXPECT_EQ(events.back().progress().done(), 2 * 3 * 3);
+  EXPECT_EQ(events.back().progress().total(), 2 * 3 * 3);
+
+  // The same departures solved by the core here agree to the bit.
+  StudyLimits limits;
+  auto spec = StudySpecFromProto(request.spec(), limits);
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  auto polar = LoadPolar("boeck-v2", WXROUTE_DATA_DIR);
+  auto dataset = LoadDataset("tahiti-2000-07", WXROUTE_DATA_DIR);
+  ASSERT_TRUE(polar.ok() && dataset.ok());
+  Router router;
+  const StudyContext ctx{&*polar, (*dataset)->weather().get(), &router, 1};
+  for (int d : {0, 2}) {
+    auto local = SolveStudyDeparture(*spec, d, ctx);
+    ASSERT_TRUE(local.ok()) << local.status();
+    const auto& served = results[d];
+    EXPECT_FALSE(served.stored());
+    ASSERT_EQ(served.samples_size(), 3);
+    for (int f = 0; f < 3; ++f) {
+      const StudySample s = StudySampleFromProto(served.samples(f));
+      ASSERT_EQ(s.grids.size(), 3u);
+      for (size_t g = 0; g < 3; ++g) {
+        EXPECT_EQ(s.grids[g].voyage_hours, (*local)[size_t(f)].grids[g].voyage_hours);
+        EXPECT_EQ(s.grids[g].dn_nm, (*local)[size_t(f)].grids[g].dn_nm);
+      }
+    }
+  }
+  // Asked again (as after a client retry): everything comes from the store.
+  const double solved_before = Metric("wxroute_study_departures_total{source=\"solved\"}");
+  EXPECT_EQ(solved_before, 2);
+  events.clear();
+  ASSERT_TRUE(Stream(request, &events).ok());
+  int stored = 0;
+  for (const auto& e : events) stored += e.has_result() && e.result().stored();
+  EXPECT_EQ(stored, 2);
+  EXPECT_EQ(Metric("wxroute_study_departures_total{source=\"solved\"}"), 2);
+  EXPECT_EQ(Metric("wxroute_study_departures_total{source=\"stored\"}"), 2);
+  // One run-log row per RunStudy call.
+  const auto runs = GetJson("/v1/runs?pageSize=10");
+  int run_study = 0;
+  for (const auto& r : runs["runs"]) run_study += r["method"] == "RunStudy";
+  EXPECT_EQ(run_study, 2);
+}
+
+TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
+  Start(Config());
+  const std::string body = ToJson(TahitiStudy(3));
+  auto r = http_->Post("/v1/studies", body, "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 202) << r->body;
+  const auto created = nlohmann::json::parse(r->body);
+  const std::string id = created["id"];
+  EXPECT_EQ(id.size(), 32u);
+  const auto done = WaitDone(id);
+  EXPECT_EQ(done["progress"]["done"], "27");  // int64 as a JSON string
+  EXPECT_EQ(done["progress"]["departuresDone"], "3");
+  ASSERT_EQ(done["statistics"]["factors"].size(), 3u);
+  for (const auto& f : done["statistics"]["factors"]) {
+    EXPECT_EQ(f["n"], 3);
+    EXPECT_GT(f["meanHours"].get<double>(), 150);
+  }
+  EXPECT_GT(done["statistics"]["factors"][0]["meanHours"].get<double>(),
+            done["statistics"]["factors"][2]["meanHours"].get<double>());  // slower boat, longer
+  EXPECT_DOUBLE_EQ(done["statistics"]["factors"][1]["nondimMean"].get<double>(), 1.0);
+  EXPECT_EQ(done["statistics"]["gci"]["cases"].size(), 5u);
+  // The same spec again is the same study (already done: nothing to run).
+  auto again = http_->Post("/v1/studies", body, "application/json");
+  ASSERT_TRUE(again);
+  EXPECT_EQ(nlohmann::json::parse(again->body)["id"], id);
+  EXPECT_EQ(nlohmann::json::parse(again->body)["progress"]["state"], "done");
+  // Full view and results pages.
+  const auto full = GetJson("/v1/studies/" + id + "?view=full");
+  EXPECT_EQ(full["statistics"]["departures"].size(), 3u);
+  const auto page = GetJson("/v1/studies/" + id + "/results?pageSize=2");
+  ASSERT_EQ(page["results"].size(), 2u);
+  EXPECT_EQ(page["results"][0]["samples"].size(), 3u);
+  EXPECT_EQ(page["nextPageToken"], "2");
+  const auto rest = GetJson("/v1/studies/" + id + "/results?pageSize=2&pageToken=2");
+  EXPECT_EQ(rest["results"].size(), 1u);
+  EXPECT_FALSE(rest.contains("nextPageToken"));
+  // Figures and tables.
+  for (const char* name :
+       {"vt_vs_factor", "nondim_vs_factor", "nondim_sd_vs_factor", "gci_vs_vt", "vt_vs_dn"}) {
+    auto svg = http_->Get("/v1/studies/" + id + "/figures/" + name + ".svg");
+    ASSERT_TRUE(svg);
+    EXPECT_EQ(svg->status, 200) << name;
+    EXPECT_EQ(svg->get_header_value("Content-Type"), "image/svg+xml");
+    EXPECT_THAT(svg->body, HasSubstr("<svg"));
+    auto csv = http_->Get("/v1/studies/" + id + "/figures/" + name + ".csv");
+    ASSERT_TRUE(csv);
+    EXPECT_EQ(csv->status, 200);
+  }
+  auto results = http_->Get("/v1/studies/" + id + "/figures/results.csv");
+  ASSERT_TRUE(results);
+  EXPECT_EQ(std::count(results->body.begin(), results->body.end(), '\n'), 1 + 3 * 3 * 3);
+  int status = 0;
+  GetJson("/v1/studies/" + id + "/figures/nope.svg", &status);
+  EXPECT_EQ(status, 404);
+  GetJson("/v1/studies/0123456789abcdef0123456789abcdef", &status);
+  EXPECT_EQ(status, 404);
+  GetJson("/v1/studies/not-an-id", &status);
+  EXPECT_EQ(status, 400);
+  const auto list = GetJson("/v1/studies");
+  ASSERT_EQ(list["studies"].size(), 1u);
+  EXPECT_EQ(list["studies"][0]["id"], id);
+}
+
+TEST_F(ServerStudyTest, BadStudiesAreRefusedBeforeAnyWork) {
+  ServerConfig c = Config();
+  c.max_study_solves = 100;
+  Start(c);
+  struct Case {
+    std::function<void(v1::StudySpec*)> edit;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {[](v1::StudySpec* s) { *s->mutable_depart_to() = TimeUtil::MillisecondsToTimestamp(0); },
+       "no departures"},
+      {[](v1::StudySpec* s) { s->set_factors(0, 0.0); }, "performance factor 0 is not allowed"},
+      {[](v1::StudySpec* s) { s->set_factors(0, -1.0); }, "performance factor -1"},
+      {[](v1::StudySpec* s) {
+         s->clear_ladder_nm();
+         for (double d : {10.0, 8.0, 20.0}) s->add_ladder_nm(d);
+       },
+       "strictly increasing"},
+      {[](v1::StudySpec* s) {
+         s->clear_ladder_nm();
+         for (double d : {10.0, 10.5, 20.0}) s->add_ladder_nm(d);
+       },
+       "below the allowed minimum of 1.1"},
+      {[](v1::StudySpec* s) { s->clear_start(); }, "start is required"},
+      {[](v1::StudySpec* s) { s->set_every_hours(-6); }, "every"},
+      // 20 departures x 3 factors x 3 grids = 180 > 100.
+      {[](v1::StudySpec* s) { *s = TahitiStudy(20); }, "limit of 100"},
+  };
+  for (const Case& c : cases) {
+    v1::StudySpec spec = TahitiStudy(2);
+    c.edit(&spec);
+    auto r = http_->Post("/v1/studies", ToJson(spec), "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << c.message;
+    EXPECT_THAT(r->body, HasSubstr(c.message));
+    v1::RunStudyRequest request;
+    *request.mutable_spec() = spec;
+    std::vector<v1::StudyEvent> events;
+    const grpc::Status s = Stream(request, &events);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.message;
+    EXPECT_THAT(s.error_message(), HasSubstr(c.message));
+    EXPECT_TRUE(events.empty());
+  }
+  // A shard outside the schedule.
+  v1::RunStudyRequest request;
+  *request.mutable_spec() = TahitiStudy(2);
+  request.add_departures(5);
+  std::vector<v1::StudyEvent> events;
+  EXPECT_EQ(Stream(request, &events).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  auto garbage = http_->Post("/v1/studies", "{not json", "application/json");
+  ASSERT_TRUE(garbage);
+  EXPECT_EQ(garbage->status, 400);
+  EXPECT_EQ(GetJson("/v1/studies")["studies"].size(), 0u);  // nothing was created
+}
+
+TEST_F(ServerStudyTest, ResumesAfterARestartWithNothingSolvedTwice) {
+  ServerConfig c = Config();
+  c.workers = 1;
+  Start(c);
+  const int kDepartures = 40;
+  auto r = http_->Post("/v1/studies", ToJson(TahitiStudy(kDepartures)), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 202) << r->body;
+  const std::string id = nlohmann::json::parse(r->body)["id"];
+  // Let a few departures finish, then stop the server mid-study.
+  const auto until = Clock::now() + std::chrono::seconds(60);
+  while (Clock::now() < until && Metric("wxroute_study_departures_total{source=\"solved\"}") < 2) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  Stop();
+  int64_t before = 0;
+  {
+    auto store = StudyStore::Open((dir_ / "studies.db").string());
+    ASSERT_TRUE(store.ok()) << store.status();
+    auto row = (*store)->Get(id);
+    ASSERT_TRUE(row.ok());
+    EXPECT_EQ(row->state, "running");  // resumes at the next start
+    auto complete = (*store)->CompleteDepartures(id, 3);
+    ASSERT_TRUE(complete.ok());
+    before = int64_t(complete->size());
+  }
+  ASSERT_GE(before, 2);
+  ASSERT_LT(before, kDepartures) << "the study finished before the server stopped";
+  // Restart on the same files: the study carries on by itself.
+  Start(c);
+  const auto done = WaitDone(id);
+  EXPECT_EQ(done["progress"]["state"], "done");
+  EXPECT_EQ(done["progress"]["departuresDone"], std::to_string(kDepartures));
+  EXPECT_EQ(Metric("wxroute_study_departures_total{source=\"solved\"}"), kDepartures - before);
+  Stop();
+  auto store = StudyStore::Open((dir_ / "studies.db").string());
+  ASSERT_TRUE(store.ok());
+  auto samples = (*store)->Load(id);
+  ASSERT_TRUE(samples.ok());
+  EXPECT_EQ(samples->size(), size_t(kDepartures * 3));
+  EXPECT_EQ(*(*store)->CountSolves(id), kDepartures * 3 * 3);
+}
+
+TEST_F(ServerStudyTest, FollowingAStudyStreamsItsProgressAndCancelStopsIt) {
+  ServerConfig c = Config();
+  c.workers = 1;
+  Start(c);
+  v1::RunStudyRequest request;
+  *request.mutable_spec() = TahitiStudy(3);
+  std::vector<v1::StudyEvent> events;
+  ASSERT_TRUE(Stream(request, &events).ok());
+  int results = 0;
+  for (const auto& e : events) results += e.has_result();
+  EXPECT_EQ(results, 3);
+  EXPECT_EQ(events.back().progress().state(), "done");
+  // A longer one, cancelled through REST: it stops and says so.
+  auto r = http_->Post("/v1/studies", ToJson(TahitiStudy(400)), "application/json");
+  ASSERT_TRUE(r);
+  const std::string id = nlohmann::json::parse(r->body)["id"];
+  auto cancelled = http_->Post("/v1/studies/" + id + ":cancel", "", "application/json");
+  ASSERT_TRUE(cancelled);
+  EXPECT_EQ(cancelled->status, 200) << cancelled->body;
+  EXPECT_EQ(nlohmann::json::parse(cancelled->body)["progress"]["state"], "cancelled");
+}
+
+TEST_F(ServerStudyTest, LandWindAndIsochrones) {
+  Start(Config());
+  // Tahiti at l: a closed polygon around Papeete's island that the coastline calls land.
+  const auto land = GetJson("/v1/land?bbox=-150,-18,-149,-17.4&resolution=l");
+  ASSERT_EQ(land["type"], "FeatureCollection");
+  auto coast = Coastline::Load(CoastResolution::kLow, {-18.5, -17, -150.5, -148.5});
+  ASSERT_TRUE(coast.ok()) << coast.status();
+  const LatLon inland{-17.65, -149.45};
+  ASSERT_TRUE((*coast)->IsLand(inland));
+  bool inside = false;
+  for (const auto& f : land["features"]) {
+    if (f["geometry"]["type"] != "Polygon") continue;
+    const auto& ring = f["geometry"]["coordinates"][0];
+    bool in = false;  // even-odd ray cast
+    for (size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++) {
+      const double xi = ring[i][0], yi = ring[i][1], xj = ring[j][0], yj = ring[j][1];
+      if ((yi > inland.lat_deg) != (yj > inland.lat_deg) &&
+          inland.lon_deg < (xj - xi) * (inland.lat_deg - yi) / (yj - yi) + xi) {
+        in = !in;
+      }
+    }
+    inside = inside || in;
+  }
+  EXPECT_TRUE(inside);
+  int status = 0;
+  GetJson("/v1/land?bbox=-150,-18,-149", &status);
+  EXPECT_EQ(status, 400);
+  GetJson("/v1/land?bbox=-180,-80,180,80&resolution=i", &status);
+  EXPECT_EQ(status, 400);
+
+  // Wind: the dataset's own value at a grid point, as speed and the direction it comes from.
+  const auto wind = GetJson(
+      "/v1/datasets/tahiti-2000-07/wind?time=2000-07-02T00:00:00Z&bbox=-150,-18,-140,-10"
+      "&step=2");
+  ASSERT_EQ(wind["vectors"].size(), 6u * 5u);
+  auto dataset = LoadDataset("tahiti-2000-07", WXROUTE_DATA_DIR);
+  ASSERT_TRUE(dataset.ok());
+  WeatherSample w;
+  const double t = ParseUtcHours("2000-07-02T00:00Z").value();
+  ASSERT_TRUE(
+      (*dataset)->weather()->Sample(-14, -146, t, TimeInterpolation::kLinear, {false, false}, &w));
+  bool found = false;
+  for (const auto& v : wind["vectors"]) {
+    if (v["lat"] != -14 || v["lon"] != -146) continue;
+    found = true;
+    EXPECT_NEAR(v["speedKn"].get<double>(), std::hypot(w.wind_u_mps, w.wind_v_mps) * 1.943844,
+                1e-4);
+    // From = towards + 180: a wind blowing towards the west (u < 0) comes from the east.
+    const double towards = std::atan2(w.wind_u_mps, w.wind_v_mps) * 180 / std::numbers::pi;
+    EXPECT_NEAR(std::fmod(v["fromDeg"].get<double>() - towards + 720, 360), 180, 1e-6);
+  }
+  EXPECT_TRUE(found);
+  GetJson("/v1/datasets/tahiti-2000-07/wind?time=1990-01-01T00:00:00Z&bbox=-150,-18,-140,-10",
+          &status);
+  EXPECT_EQ(status, 400);  // outside the data: OUT_OF_RANGE
+  GetJson("/v1/datasets/nope/wind?time=2000-07-02T00:00:00Z&bbox=-150,-18,-140,-10", &status);
+  EXPECT_EQ(status, 404);
+
+  // Isochrones: every 24 h, each point no further from the start than the fastest boat
+  // (10.9 kn in the Boeck polar) could sail in that time.
+  v1::SolveRouteRequest route = Route(-17.53, -149.83, -9.80, -139.03, 20, "tahiti-2000-07");
+  route.mutable_isochrones()->set_every_hours(24);
+  v1::SolveRouteResponse response;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub_->SolveRoute(&ctx, route, &response).ok());
+  ASSERT_GE(response.isochrones_size(), 5);
+  for (int i = 0; i < response.isochrones_size(); ++i) {
+    const v1::Isochrone& iso = response.isochrones(i);
+    EXPECT_DOUBLE_EQ(iso.hours(), 24.0 * (i + 1));
+    EXPECT_GT(iso.points_size(), 0);
+    for (const v1::LatLon& p : iso.points()) {
+      const double nm = HaversineNm({-17.53, -149.83}, {p.lat(), p.lon()});
+      EXPECT_LE(nm, iso.hours() * 10.9 + 1e-6);
+    }
+  }
+  route.mutable_isochrones()->set_every_hours(-1);
+  grpc::ClientContext bad;
+  EXPECT_EQ(stub_->SolveRoute(&bad, route, &response).error_code(),
+            grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+}  // namespace
+}  // namespace wxroute::server
