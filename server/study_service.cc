@@ -286,6 +286,18 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
   return absl::OkStatus();
 }
 
+Status StudyService::Create(const StudySpec& spec, const std::string& id, const std::string& origin,
+                            const std::string& state) {
+  v1::StudySpec normalised;
+  StudySpecToProto(spec, &normalised);
+  StudyRow row;
+  row.id = id;
+  row.spec_json = ProtoToJson(normalised);
+  row.origin = origin;
+  row.state = state;
+  return store_->CreateIfAbsent(row).status();
+}
+
 absl::Status StudyService::RunShard(const v1::RunStudyRequest& request, const CancelToken* cancel,
                                     const Sink& sink) {
   auto spec = ParseSpec(request.spec());
@@ -298,15 +310,7 @@ absl::Status StudyService::RunShard(const v1::RunStudyRequest& request, const Ca
                              nd - 1);
     }
   }
-  v1::StudySpec normalised;
-  StudySpecToProto(*spec, &normalised);
-  StudyRow row;
-  row.id = id;
-  row.spec_json = ProtoToJson(normalised);
-  row.origin = "shard";
-  row.state = "running";
-  auto created = store_->CreateIfAbsent(row);
-  if (!created.ok()) return created.status();
+  if (Status s = Create(*spec, id, "shard", "running"); !s.ok()) return s;
   std::vector<int32_t> departures(request.departures().begin(), request.departures().end());
   return Execute(*spec, id, departures, request.progress_only(), cancel, sink);
 }
@@ -371,15 +375,7 @@ StatusOr<v1::Study> StudyService::Start(const v1::StudySpec& request) {
   auto spec = ParseSpec(request);
   if (!spec.ok()) return spec.status();
   const std::string id = StudyId(*spec);
-  v1::StudySpec normalised;
-  StudySpecToProto(*spec, &normalised);
-  StudyRow row;
-  row.id = id;
-  row.spec_json = ProtoToJson(normalised);
-  row.origin = "server";
-  row.state = "queued";
-  auto created = store_->CreateIfAbsent(row);
-  if (!created.ok()) return created.status();
+  if (Status s = Create(*spec, id, "server", "queued"); !s.ok()) return s;
   auto loaded = store_->Get(id);
   if (!loaded.ok()) return loaded.status();
   if (loaded->origin != "server") {

@@ -84,6 +84,9 @@ class StudyService {
     StudyRow row;
   };
   StatusOr<Loaded> Load(const std::string& id) const;
+  // Stores the study's row unless it exists.
+  Status Create(const StudySpec& spec, const std::string& id, const std::string& origin,
+                const std::string& state);
   absl::Status Execute(const StudySpec& spec, const std::string& id,
                        std::vector<int32_t> departures, bool progress_only,
                        const CancelToken* cancel, const Sink& sink);

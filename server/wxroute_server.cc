@@ -67,6 +67,29 @@ std::string ErrorJson(const absl::Status& s) {
 }
 
 // Splits "HOST:PORT" (an IPv6 host may be in brackets).
+// The bbox=WEST,SOUTH,EAST,NORTH query parameter, in degrees.
+StatusOr<std::vector<double>> ParseBbox(const httplib::Request& req) {
+  std::vector<double> v;
+  for (absl::string_view part : absl::StrSplit(req.get_param_value("bbox"), ',')) {
+    double x = 0;
+    if (!absl::SimpleAtod(std::string(part), &x)) break;
+    v.push_back(x);
+  }
+  if (v.size() != 4) {
+    return absl::InvalidArgumentError(
+        "bbox is required as WEST,SOUTH,EAST,NORTH in degrees, e.g. bbox=-152,-19,-148,-16");
+  }
+  return v;
+}
+
+// Moves a value out of `result` into `out`, or returns its error.
+template <typename T>
+absl::Status Assign(StatusOr<T> result, T* out) {
+  if (!result.ok()) return result.status();
+  *out = std::move(*result);
+  return absl::OkStatus();
+}
+
 bool SplitListen(const std::string& listen, std::string* host, int* port) {
   const size_t colon = listen.rfind(':');
   if (colon == std::string::npos) return false;
@@ -392,10 +415,7 @@ class GrpcRouting final : public v1::Routing::CallbackService {
                                      const v1::GetStudyRequest* request,
                                      v1::Study* response) override {
     return Inline(ctx, "GetStudy", *request, [&]() -> absl::Status {
-      auto st = s_->studies->Get(request->id(), request->view());
-      if (!st.ok()) return st.status();
-      *response = std::move(*st);
-      return absl::OkStatus();
+      return Assign(s_->studies->Get(request->id(), request->view()), response);
     });
   }
   grpc::ServerUnaryReactor* ListStudies(grpc::CallbackServerContext* ctx,
@@ -413,10 +433,7 @@ class GrpcRouting final : public v1::Routing::CallbackService {
                                         const v1::CancelStudyRequest* request,
                                         v1::Study* response) override {
     return Inline(ctx, "CancelStudy", *request, [&]() -> absl::Status {
-      auto st = s_->studies->Cancel(request->id());
-      if (!st.ok()) return st.status();
-      *response = std::move(*st);
-      return absl::OkStatus();
+      return Assign(s_->studies->Cancel(request->id()), response);
     });
   }
 
@@ -653,18 +670,10 @@ void WxrouteServer::Impl::StartHttp() {
   http.Get("/v1/land", [quick, this](const httplib::Request& req, httplib::Response& res) {
     std::string body;
     quick("GetLand", req, res, [&](const google::protobuf::Message**) -> absl::Status {
-      BoundingBox box;
-      std::vector<double> v;
-      for (absl::string_view part : absl::StrSplit(req.get_param_value("bbox"), ',')) {
-        double x = 0;
-        if (!absl::SimpleAtod(std::string(part), &x)) break;
-        v.push_back(x);
-      }
-      if (v.size() != 4) {
-        return absl::InvalidArgumentError(
-            "bbox is required as WEST,SOUTH,EAST,NORTH in degrees, e.g. bbox=-152,-19,-148,-16");
-      }
-      box = {v[1], v[3], v[0], v[2]};
+      auto bbox = ParseBbox(req);
+      if (!bbox.ok()) return bbox.status();
+      const std::vector<double>& v = *bbox;
+      const BoundingBox box{v[1], v[3], v[0], v[2]};
       auto json = service->LandGeoJson(box, req.get_param_value("resolution"));
       if (!json.ok()) return json.status();
       body = std::move(*json);
@@ -686,15 +695,9 @@ void WxrouteServer::Impl::StartHttp() {
             "2000-07-01T00:00:00Z");
       }
       *in.mutable_time() = t;
-      std::vector<double> v;
-      for (absl::string_view part : absl::StrSplit(req.get_param_value("bbox"), ',')) {
-        double x = 0;
-        if (!absl::SimpleAtod(std::string(part), &x)) break;
-        v.push_back(x);
-      }
-      if (v.size() != 4) {
-        return absl::InvalidArgumentError("bbox is required as WEST,SOUTH,EAST,NORTH in degrees");
-      }
+      auto bbox = ParseBbox(req);
+      if (!bbox.ok()) return bbox.status();
+      const std::vector<double>& v = *bbox;
       in.set_lon_min(v[0]);
       in.set_lat_min(v[1]);
       in.set_lon_max(v[2]);
@@ -715,10 +718,7 @@ void WxrouteServer::Impl::StartHttp() {
       *m = &out;
       v1::StudySpec spec;
       if (Status s = JsonToProto(req.body, &spec); !s.ok()) return s;
-      auto st = studies->Start(spec);
-      if (!st.ok()) return st.status();
-      out = std::move(*st);
-      return absl::OkStatus();
+      return Assign(studies->Start(spec), &out);
     });
     if (res.status == -1 || res.status == 200) res.status = 202;
   });
@@ -734,10 +734,7 @@ void WxrouteServer::Impl::StartHttp() {
              v1::Study out;
              quick("GetStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
                *m = &out;
-               auto st = studies->Get(req.matches[1], req.get_param_value("view"));
-               if (!st.ok()) return st.status();
-               out = std::move(*st);
-               return absl::OkStatus();
+               return Assign(studies->Get(req.matches[1], req.get_param_value("view")), &out);
              });
            });
   http.Post(R"(/v1/studies/([^/:]+):cancel)", [quick, this](const httplib::Request& req,
@@ -745,10 +742,7 @@ void WxrouteServer::Impl::StartHttp() {
     v1::Study out;
     quick("CancelStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
       *m = &out;
-      auto st = studies->Cancel(req.matches[1]);
-      if (!st.ok()) return st.status();
-      out = std::move(*st);
-      return absl::OkStatus();
+      return Assign(studies->Cancel(req.matches[1]), &out);
     });
   });
   http.Get(R"(/v1/studies/([^/:]+)/results)", [quick, this](const httplib::Request& req,

@@ -23,13 +23,15 @@ endforeach()
 # No container engine runs here: the nginx front end runs for real in front of the real server,
 # the Kubernetes manifests validate offline, the Dockerfile is checked against the Makefile.
 add_test(NAME deploy_nginx
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/nginx_test.sh $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>)
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/nginx_test.sh $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>
+          # the browser test again, through nginx (WXROUTE_BASE_URL is the front end)
+          ${CMAKE_CURRENT_SOURCE_DIR}/web/run_browser_test.sh $<TARGET_FILE:wxroute-server>)
 add_test(NAME deploy_k8s_manifests
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/k8s_validate_test.sh ${CMAKE_CURRENT_BINARY_DIR}/deploy-npm
           $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>)
 add_test(NAME deploy_dockerfile
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/deploy/dockerfile_test.py $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>)
-set_tests_properties(deploy_nginx PROPERTIES TIMEOUT 180)
+set_tests_properties(deploy_nginx PROPERTIES TIMEOUT 420)
 set_tests_properties(deploy_k8s_manifests PROPERTIES TIMEOUT 420)
 set_tests_properties(deploy_dockerfile PROPERTIES TIMEOUT 120)
 
