@@ -181,8 +181,10 @@ class Progress {
     const int decile = total_ > 0 ? int(10 * done_ / std::max<int64_t>(1, total_)) : 10;
     const bool due = tty_ ? now - last_ > std::chrono::milliseconds(200) : decile > last_decile_;
     if (!final && !due) return;
+    if (final && !tty_ && done_ == last_printed_) return;  // the last line says it already
     last_ = now;
     last_decile_ = decile;
+    last_printed_ = done_;
     ProgressLine(tty_, done_, total_, Rate(), final);
   }
   std::mutex mu_;
@@ -190,6 +192,7 @@ class Progress {
   bool quiet_, tty_;
   Clock::time_point started_, last_{};
   int last_decile_ = -1;
+  int64_t last_printed_ = -1;
 };
 
 int64_t Solves(const std::vector<StudySample>& samples) {
@@ -474,7 +477,9 @@ Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progre
     for (const auto& [peer, n] : by_peer) {
       if (n > 0) parts.push_back(absl::StrFormat("%s: %d", peer, n));
     }
-    std::cerr << "departures solved per server: " << absl::StrJoin(parts, ", ") << "\n";
+    if (!parts.empty()) {
+      std::cerr << "departures solved per server: " << absl::StrJoin(parts, ", ") << "\n";
+    }
   }
   if (!failure.ok() && failure.code() == absl::StatusCode::kUnavailable) {
     return absl::UnavailableError(
@@ -594,14 +599,17 @@ int Execute(const std::string& cmd, const StudySpec& spec, StudyStore& store, St
                        s.ok() ? "" : std::string(s.message()));
   auto samples = store.Load(plan->id);
   if (!samples.ok()) return ReportError(cmd, samples.status());
-  if (Status w = WriteOutputs(spec, plan->id, *samples, out_dir, a.quiet); !w.ok()) {
-    return ReportError(cmd, w);
+  // A failed run with nothing stored has no statistics or figures to show.
+  if (s.ok() || !samples->empty()) {
+    if (Status w = WriteOutputs(spec, plan->id, *samples, out_dir, a.quiet); !w.ok()) {
+      return ReportError(cmd, w);
+    }
   }
   if (!s.ok()) {
-    std::cerr << "wxroute study: stopped: " << s.message() << "\n"
-              << "  what was solved is stored; continue with: wxroute study resume " << plan->id
-              << "\n";
-    return ReportError(cmd, s);
+    const int code = ReportError(cmd, s);
+    std::cerr << "  what was solved is stored; continue with: wxroute study resume " << plan->id
+              << (a.store.empty() ? "" : " --store " + a.store) << "\n";
+    return code;
   }
   return kExitOk;
 }

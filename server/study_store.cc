@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <thread>
 
 #include "absl/strings/str_format.h"
 
@@ -140,40 +141,78 @@ StatusOr<std::unique_ptr<StudyStore>> StudyStore::Open(const std::string& path) 
   }
   std::unique_ptr<StudyStore> store(new StudyStore(db));
   sqlite3_busy_timeout(db, 5000);
-  if (sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;", nullptr, nullptr,
-                   nullptr) != SQLITE_OK) {
+  // Switching a new file to WAL takes an exclusive lock, refused at once (no busy wait) while
+  // another connection opens the same file: try again for up to 5 s.
+  int rc = SQLITE_BUSY;
+  for (int attempt = 0; attempt < 250; ++attempt) {
+    rc = sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;", nullptr, nullptr,
+                      nullptr);
+    if (rc != SQLITE_BUSY && rc != SQLITE_LOCKED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  if (rc == SQLITE_BUSY || rc == SQLITE_LOCKED) return SqlError(db, "set WAL mode on " + path);
+  if (rc != SQLITE_OK) {
     return absl::FailedPreconditionError(
         absl::StrFormat("study store: %s is not a SQLite database (%s)", path, sqlite3_errmsg(db)));
   }
-  Stmt v(db, "PRAGMA user_version");
-  if (!v.ok() || v.Step() != SQLITE_ROW) return SqlError(db, "read the schema version");
-  const int64_t version = v.ColInt(0);
-  if (version > kSchemaVersion) {
+  // One number from a query; the statement is finalized before the next one (a statement left
+  // open keeps a read transaction, and a write lock is then refused without waiting).
+  auto read_int = [db](const char* sql, int64_t* out) {
+    Stmt q(db, sql);
+    if (!q.ok() || q.Step() != SQLITE_ROW) return false;
+    *out = q.ColInt(0);
+    return true;
+  };
+  auto newer = [&](int64_t version) {
     return absl::FailedPreconditionError(
         absl::StrFormat("study store: %s has schema version %d, newer than this program's %d", path,
                         version, kSchemaVersion));
-  }
+  };
+  int64_t version = 0;
+  if (!read_int("PRAGMA user_version", &version)) return SqlError(db, "read the schema version");
+  if (version > kSchemaVersion) return newer(version);
   if (version == 0) {
-    Stmt tables(db, "SELECT count(*) FROM sqlite_master WHERE type = 'table'");
-    if (!tables.ok() || tables.Step() != SQLITE_ROW) return SqlError(db, "inspect " + path);
-    if (tables.ColInt(0) != 0) {
-      return absl::FailedPreconditionError(absl::StrFormat(
-          "study store: %s holds other tables and is not a study store; give another file", path));
+    // Create the schema under the write lock, looking again once it is held: another process
+    // (a second CLI, a reader) may have created it since.
+    if (sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
+      return SqlError(db, "lock " + path + " to create the schema");
     }
-    char* err = nullptr;
-    if (sqlite3_exec(db, (std::string("BEGIN IMMEDIATE;") + kSchema + "COMMIT;").c_str(), nullptr,
-                     nullptr, &err) != SQLITE_OK) {
-      const std::string msg = err ? err : "";
-      sqlite3_free(err);
-      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
-      return absl::InternalError("study store: create the schema: " + msg);
+    auto rollback = [db] { sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr); };
+    int64_t tables = 0;
+    if (!read_int("PRAGMA user_version", &version) ||
+        !read_int("SELECT count(*) FROM sqlite_master WHERE type = 'table'", &tables)) {
+      Status s = SqlError(db, "inspect " + path);
+      rollback();
+      return s;
     }
-  } else {
-    Stmt check(db, "SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results')");
-    if (!check.ok() || check.Step() != SQLITE_ROW || check.ColInt(0) != 2) {
-      return absl::FailedPreconditionError(
-          absl::StrFormat("study store: %s is not a study store", path));
+    if (version == 0) {
+      if (tables != 0) {
+        rollback();
+        return absl::FailedPreconditionError(absl::StrFormat(
+            "study store: %s holds other tables and is not a study store; give another file",
+            path));
+      }
+      char* err = nullptr;
+      if (sqlite3_exec(db, kSchema, nullptr, nullptr, &err) != SQLITE_OK) {
+        const std::string msg = err ? err : "";
+        sqlite3_free(err);
+        rollback();
+        return absl::InternalError("study store: create the schema: " + msg);
+      }
     }
+    if (sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
+      Status s = SqlError(db, "create the schema");
+      rollback();
+      return s;
+    }
+    if (version > kSchemaVersion) return newer(version);
+  }
+  int64_t known = 0;
+  if (!read_int("SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results')",
+                &known) ||
+      known != 2) {
+    return absl::FailedPreconditionError(
+        absl::StrFormat("study store: %s is not a study store", path));
   }
   return store;
 }

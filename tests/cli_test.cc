@@ -12,34 +12,13 @@
 #include <string>
 
 #include "nlohmann/json.hpp"
+#include "tests/process_support.h"
 
 namespace {
 
-struct CliRun {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
-
-CliRun Wxroute(const std::string& args) {
-  // One file per call and process: CTest runs the test cases in parallel.
-  static int calls = 0;
-  const std::string err_path = testing::TempDir() + "/wxroute_stderr_" + std::to_string(getpid()) +
-                               "_" + std::to_string(++calls) + ".txt";
-  const std::string cmd = std::string(WXROUTE_CLI_PATH) + " " + args + " 2>" + err_path;
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf;
-  size_t n = 0;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream err(err_path);
-  r.err.assign(std::istreambuf_iterator<char>(err), {});
-  std::remove(err_path.c_str());
-  return r;
-}
+using wxroute::testing_support::CliRun;
+using wxroute::testing_support::ServerProcess;
+using wxroute::testing_support::Wxroute;
 
 const std::string kPolar = std::string(WXROUTE_DATA_DIR) + "/polars/boeck-v2.csv";
 const std::string kRoute =
@@ -229,49 +208,6 @@ TEST(Cli, WeatherSynthWritesAFileTheReaderLoads) {
                 .exit_code,
             2);
 }
-
-// The real wxroute-server on loopback port 0, started for one test and stopped with SIGTERM.
-class ServerProcess {
- public:
-  ServerProcess() {
-    const std::string dir = testing::TempDir() + "/cli_server_" + std::to_string(getpid());
-    std::filesystem::create_directories(dir);
-    port_file_ = dir + "/ports";
-    std::remove(port_file_.c_str());
-    std::string binary = WXROUTE_CLI_PATH;
-    binary.replace(binary.rfind("client/wxroute"), std::string("client/wxroute").size(),
-                   "server/wxroute-server");
-    pid_ = fork();
-    if (pid_ == 0) {
-      const std::string db = dir + "/runs.db";
-      execl(binary.c_str(), binary.c_str(), "--grpc-listen", "127.0.0.1:0", "--http-listen",
-            "127.0.0.1:0", "--db", db.c_str(), "--port-file", port_file_.c_str(), nullptr);
-      _exit(127);
-    }
-    for (int i = 0; i < 200 && grpc_port_ == 0; ++i) {
-      std::ifstream in(port_file_);
-      int http = 0;
-      if (in >> grpc_port_ >> http) break;
-      grpc_port_ = 0;
-      usleep(50'000);
-    }
-  }
-  ~ServerProcess() {
-    if (pid_ > 0) {
-      kill(pid_, SIGTERM);
-      int status = 0;
-      waitpid(pid_, &status, 0);
-      exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    }
-  }
-  int grpc_port() const { return grpc_port_; }
-
- private:
-  std::string port_file_;
-  pid_t pid_ = -1;
-  int grpc_port_ = 0;
-  int exit_code_ = -1;
-};
 
 TEST(Cli, RouteThroughTheServerIsTheLocalRoute) {
   ServerProcess server;

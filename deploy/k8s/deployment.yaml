@@ -72,6 +72,10 @@ spec:
             - /etc/wxroute/server.json
             - --db
             - /var/lib/wxroute/runs/$(POD_NAME).db
+            # Its own study store too (the default, <db dir>/studies.db, would be one SQLite file
+            # written by every replica over the shared volume).
+            - --study-db
+            - /var/lib/wxroute/runs/$(POD_NAME).studies.db
           env:
             - name: POD_NAME
               valueFrom:

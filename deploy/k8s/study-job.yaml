@@ -1,7 +1,10 @@
 # A study in shards: one pod per shard, each solving every 4th departure from its index
 # (--shard INDEX/COUNT with COUNT = completions), through the headless Service so that each
 # shard's solves are spread over all server replicas (round_robin). Results go to the shared
-# volume, one folder per study, each shard writing its own files.
+# volume, one folder per study, each shard writing its own files: its study store (--store,
+# SQLite: one writer per file, so one file per shard; a retried pod resumes from it, solving only
+# what is missing) and its statistics, CSV tables and SVG figures (--out). The root file system
+# is read-only, so both must be on the volume.
 # Run another study: copy this file, change metadata.name, the arguments and --out.
 apiVersion: batch/v1
 kind: Job
@@ -58,8 +61,10 @@ spec:
             # taken from the annotation here so that $(...) expansion needs no shell.
             - --shard
             - $(SHARD_INDEX)/4
+            - --store
+            - /var/lib/wxroute/studies/moorea-hivaoa-2000-07/shard-$(SHARD_INDEX).db
             - --out
-            - /var/lib/wxroute/studies/moorea-hivaoa-2000-07
+            - /var/lib/wxroute/studies/moorea-hivaoa-2000-07/shard-$(SHARD_INDEX)
           env:
             - name: SHARD_INDEX
               valueFrom:

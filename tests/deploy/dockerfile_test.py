@@ -73,11 +73,14 @@ def parse_dockerfile(path):
 
 
 def make_commands(target):
-    """The commands `make TARGET` runs outside CI, in order (None when there is no such target)."""
+    """The commands `make TARGET` runs outside CI, in order (None when there is no such target).
+
+    With -B (as in a fresh checkout, every file target out of date), so that the list does not
+    depend on the time stamps in this tree (client/web/dist, node_modules)."""
     env = dict(os.environ)
     env.pop("CI", None)
-    r = subprocess.run(["make", "-n", "-s", "-C", REPO, target], capture_output=True, text=True,
-                       env=env, timeout=60)
+    r = subprocess.run(["make", "-n", "-s", "-B", "-C", REPO, target], capture_output=True,
+                       text=True, env=env, timeout=60)
     if r.returncode != 0:
         return None
     return [l.strip() for l in r.stdout.splitlines() if l.strip()]
@@ -191,6 +194,11 @@ def main():
     cmds = run_commands(build)
     make_build = make_commands("build") or fail("`make -n build` failed")
     print(f"     make build runs: {' ; '.join(make_build)}")
+    make_web = make_commands("web")
+    if make_web is not None and "make web" in cmds:
+        # make build's prerequisite `web` runs as `make web` in the image: checked below.
+        web_only = {normalise(c) for c in make_web} - {normalise("bash scripts/setup.sh")}
+        make_build = [c for c in make_build if normalise(c) not in web_only]
     copied_setup = any(i == "COPY" and "scripts/setup.sh" in a for i, a in build["ins"])
     if not copied_setup:
         fail("the build stage does not COPY scripts/setup.sh")
@@ -207,7 +215,6 @@ def main():
     build_dir = next(re.search(r"cmake --build (\S+)", c).group(1) for c in make_build
                      if c.startswith("cmake --build"))
 
-    make_web = make_commands("web")
     if make_web is None:
         note("the Makefile has no `web` target yet: the Dockerfile's `make web` will fail until it"
              " has (not counted as a failure here)")

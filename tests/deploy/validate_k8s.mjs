@@ -12,8 +12,9 @@
 //     definitions;
 //  3. the deployment's own rules: non-root, read-only root file system, no privilege escalation,
 //     requests and limits on every container, gRPC readiness and liveness probes, a headless
-//     Service, an Indexed Job whose --shard COUNT is its completions, and references (Services'
-//     selectors and target ports, ConfigMaps, PersistentVolumeClaims) that resolve.
+//     Service, an Indexed Job whose --shard COUNT is its completions and whose --store and --out
+//     are on a writable volume, and references (Services' selectors and target ports,
+//     ConfigMaps, PersistentVolumeClaims) that resolve.
 import fs from "node:fs";
 import path from "node:path";
 import { createRequire } from "node:module";
@@ -180,6 +181,17 @@ function ruleErrors(obj, all) {
         errors.push(`--shard uses $(${m[1]}), which is not the completion index`);
       }
     }
+    // The root file system is read-only: the study store and the output folder must be on a
+    // writable volume (else wxroute study falls back to ~/.local/share/wxroute/studies.db).
+    const mounts = ((pod?.containers || [])[0]?.volumeMounts || []).filter((vm) => !vm.readOnly);
+    for (const flag of ["--store", "--out"]) {
+      const j = args.indexOf(flag);
+      const value = j >= 0 ? String(args[j + 1]) : "";
+      if (!value) errors.push(`the study container needs ${flag} (on a writable volume)`);
+      else if (!mounts.some((vm) => value.startsWith(vm.mountPath.replace(/\/?$/, "/")))) {
+        errors.push(`${flag} ${value} is not on a writable volumeMount (the root file system is read-only)`);
+      }
+    }
   }
   return errors;
 }
@@ -265,6 +277,14 @@ function brokenCopies(entries) {
   });
   mutate("container without limits", "Deployment", "rule:", (d) => { delete d.spec.template.spec.containers[0].resources.limits; });
   mutate("Job whose --shard COUNT differs from completions", "Job", "rule:", (j) => { j.spec.completions = 5; });
+  mutate("Job whose --store is on the read-only root", "Job", "rule:", (j) => {
+    const a = j.spec.template.spec.containers[0].args;
+    a[a.indexOf("--store") + 1] = "/home/wxroute/studies.db";
+  });
+  mutate("Job without --store", "Job", "rule:", (j) => {
+    const a = j.spec.template.spec.containers[0].args;
+    a.splice(a.indexOf("--store"), 2);
+  });
   mutate("Service selecting no pods", "Service", "rule:", (s) => { s.spec.selector = { app: "nothing" }; });
   mutate("unknown kind", "ConfigMap", "schema:", (c) => { c.kind = "ConfigMapp"; });
   return cases;
