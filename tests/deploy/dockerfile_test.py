@@ -216,10 +216,7 @@ def main():
                      if c.startswith("cmake --build"))
 
     if make_web is None:
-        note("the Makefile has no `web` target yet: the Dockerfile's `make web` will fail until it"
-             " has (not counted as a failure here)")
-        if "make web" not in cmds:
-            fail("the build stage does not run `make web`")
+        fail("the Makefile has no `web` target: the Dockerfile's `make web` would fail")
     else:
         web_cmds = [normalise(c) for c in make_web]
         if "make web" not in cmds and not all(any(w in c for c in cmds) for w in web_cmds

@@ -88,7 +88,8 @@ if [ -n "$cli_bin" ]; then
     done
     echo "ok   wxroute study accepts the Job's flags: ${flags[*]}"
   else
-    echo "NOTE wxroute has no study command yet: the Job's flags are not checked against it"
+    echo "FAIL: \`wxroute study --help\` did not print its usage; the Job's flags cannot be checked" >&2
+    exit 1
   fi
 fi
 echo "k8s_validate_test: passed"
