@@ -221,6 +221,23 @@ Status WriteOutputs(const StudySpec& spec, const std::string& id,
         "%%, median %.3f %%, mean numerical error %.2f h, mean V_t %.2f h\n",
         stats.reference_factor, s.departures_with_gci, 100 * s.monotone_order_above_one_share,
         100 * s.mean_gci_fine, 100 * s.median_gci_fine, s.mean_error_hours, s.mean_hours);
+    if (spec.adaptive.enabled) {
+      // Where and why refinement stopped.
+      std::map<std::string, int64_t> stops;
+      double finest_min = std::numeric_limits<double>::infinity(), finest_max = 0;
+      for (const StudySample& sample : samples) {
+        ++stops[RefineStopName(sample.stop)];
+        if (const StudyGridResult* g = FinestGrid(sample)) {
+          finest_min = std::min(finest_min, g->dn_nm);
+          finest_max = std::max(finest_max, g->dn_nm);
+        }
+      }
+      std::vector<std::string> parts;
+      for (const auto& [name, n] : stops) parts.push_back(absl::StrFormat("%d %s", n, name));
+      std::cout << absl::StrFormat(
+          "  adaptive refinement to GCI_fine < %.3g %%: %s; finest d_n %.3g to %.3g nm\n",
+          100 * spec.adaptive.target_gci, absl::StrJoin(parts, ", "), finest_min, finest_max);
+    }
   }
   if (dir.empty()) return absl::OkStatus();
   std::error_code ec;

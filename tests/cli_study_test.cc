@@ -438,4 +438,23 @@ TEST(CliStudy, TwoOpeningANewStoreAtOnceBothSucceed) {
   }
 }
 
+// Adaptive refinement from the CLI: each sample is refined below the ladder until the target or
+// the arc budget, and the summary says where and why it stopped.
+TEST(CliStudy, AdaptiveRefinementReportsWhereAndWhyItStopped) {
+  const std::string dir = TestDir();
+  // A target no grid meets and a budget that stops the refinement after a few steps.
+  const CliRun r = WxrouteWithin(kStudy +
+                                     " --depart-to 2000-07-01T00:00Z --factors 1 --local "
+                                     "--adaptive-gci 0.00001 --adaptive-max-arcs 3000000 --out " +
+                                     dir + "/out --store " + dir + "/s.db",
+                                 std::chrono::seconds(240));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("adaptive refinement to GCI_fine < 0.001 %: 1 arc_budget"));
+  const std::string csv = ReadFile(dir + "/out/results.csv");
+  EXPECT_THAT(csv, HasSubstr(",arc_budget,"));
+  // The ladder (3 grids) and at least one refinement at 0.75 d_n = 7.5 nm.
+  EXPECT_GE(CsvRows(dir + "/out/results.csv"), 4u);
+  EXPECT_THAT(csv, HasSubstr(",7.500,"));
+}
+
 }  // namespace

@@ -292,19 +292,19 @@ TEST_F(ServerStudyTest, BadStudiesAreRefusedBeforeAnyWork) {
       // 20 departures x 3 factors x 3 grids = 180 > 100.
       {[](v1::StudySpec* s) { *s = TahitiStudy(20); }, "limit of 100"},
   };
-  for (const Case& c : cases) {
+  for (const Case& bad : cases) {
     v1::StudySpec spec = TahitiStudy(2);
-    c.edit(&spec);
+    bad.edit(&spec);
     auto r = http_->Post("/v1/studies", ToJson(spec), "application/json");
     ASSERT_TRUE(r);
-    EXPECT_EQ(r->status, 400) << c.message;
-    EXPECT_THAT(r->body, HasSubstr(c.message));
+    EXPECT_EQ(r->status, 400) << bad.message;
+    EXPECT_THAT(r->body, HasSubstr(bad.message));
     v1::RunStudyRequest request;
     *request.mutable_spec() = spec;
     std::vector<v1::StudyEvent> events;
     const grpc::Status s = Stream(request, &events);
-    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << c.message;
-    EXPECT_THAT(s.error_message(), HasSubstr(c.message));
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad.message;
+    EXPECT_THAT(s.error_message(), HasSubstr(bad.message));
     EXPECT_TRUE(events.empty());
   }
   // A shard outside the schedule.
