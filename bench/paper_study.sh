@@ -48,7 +48,7 @@ else
 EOF
   "$server_bin" --grpc-listen 127.0.0.1:0 --http-listen 127.0.0.1:0 --db "$work/runs.db" \
     --study-db "$work/server-studies.db" --data-dir "$data" --workers 2 \
-    --port-file "$work/ports" >"$work/server.log" 2>&1 &
+    --port-file "$work/ports" >"$work/wxroute-server.log" 2>&1 &
   pid=$!
   trap 'kill $pid 2>/dev/null || true; wait $pid 2>/dev/null || true' EXIT
   for _ in $(seq 100); do [[ -s "$work/ports" ]] && break; sleep 0.1; done
