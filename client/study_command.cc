@@ -221,6 +221,12 @@ Status WriteOutputs(const StudySpec& spec, const std::string& id,
         "%%, median %.3f %%, mean numerical error %.2f h, mean V_t %.2f h\n",
         stats.reference_factor, s.departures_with_gci, 100 * s.monotone_order_above_one_share,
         100 * s.mean_gci_fine, 100 * s.median_gci_fine, s.mean_error_hours, s.mean_hours);
+    std::cout << absl::StrFormat(
+        "  over the %d departures converging monotonically with 0.5 <= p <= 4: mean GCI %.3f %%, "
+        "median %.3f %%, "
+        "mean numerical error %.2f h\n",
+        s.departures_trusted, 100 * s.trusted_mean_gci_fine, 100 * s.trusted_median_gci_fine,
+        s.trusted_mean_error_hours);
     if (spec.adaptive.enabled) {
       // Where and why refinement stopped.
       std::map<std::string, int64_t> stops;

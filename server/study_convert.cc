@@ -215,6 +215,11 @@ void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStati
   IfFinite(s.median_gci_fine, [&](double v) { g->set_median_gci_fine(v); });
   IfFinite(s.mean_error_hours, [&](double v) { g->set_mean_numerical_error_hours(v); });
   IfFinite(s.mean_hours, [&](double v) { g->set_mean_hours(v); });
+  g->set_departures_trusted(int32_t(s.departures_trusted));
+  IfFinite(s.trusted_mean_gci_fine, [&](double v) { g->set_trusted_mean_gci_fine(v); });
+  IfFinite(s.trusted_median_gci_fine, [&](double v) { g->set_trusted_median_gci_fine(v); });
+  IfFinite(s.trusted_mean_error_hours,
+           [&](double v) { g->set_trusted_mean_numerical_error_hours(v); });
   out->set_samples_expected(s.samples_expected);
   out->set_samples_present(s.samples_present);
   out->set_samples_failed(s.samples_failed);

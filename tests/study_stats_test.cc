@@ -260,6 +260,12 @@ TEST(StudyStatsTest, SummaryCountsCasesAndTakesMedian) {
   EXPECT_NEAR(s.mean_gci_fine, 0.008677, 2e-7);
   EXPECT_NEAR(s.median_gci_fine, 0.0125, 1e-12);
   EXPECT_NEAR(s.mean_error_hours, 1.25033353, 1e-6);
+  // Monotone with a plausible order (p = 1.79): the NASA departure alone (GCI 0.001031, error
+  // 0.001031 x 0.9705 h).
+  EXPECT_EQ(s.departures_trusted, 1);
+  EXPECT_NEAR(s.trusted_mean_gci_fine, 0.001031, 5e-7);
+  EXPECT_NEAR(s.trusted_median_gci_fine, 0.001031, 5e-7);
+  EXPECT_NEAR(s.trusted_mean_error_hours, 0.00100059, 1e-6);
   EXPECT_EQ(s.reference_reachable, 5);
   EXPECT_NEAR(s.mean_hours, 86.1941, 1e-9);
   EXPECT_EQ(s.samples_expected, 6);

@@ -722,6 +722,10 @@ std::string StudySummaryCsv(const StudyStatistics& stats) {
   add("mean_gci_fine", Fraction(s.mean_gci_fine));
   add("median_gci_fine", Fraction(s.median_gci_fine));
   add("mean_error_hours", Hours(s.mean_error_hours));
+  add("departures_trusted", Count(s.departures_trusted));
+  add("trusted_mean_gci_fine", Fraction(s.trusted_mean_gci_fine));
+  add("trusted_median_gci_fine", Fraction(s.trusted_median_gci_fine));
+  add("trusted_mean_error_hours", Hours(s.trusted_mean_error_hours));
   add("reference_reachable", Count(s.reference_reachable));
   add("mean_hours", Hours(s.mean_hours));
   add("samples_expected", Count(s.samples_expected));

@@ -122,7 +122,7 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
   stats.factors.resize(factor_count);
   for (size_t f = 0; f < factor_count; ++f) stats.factors[f].factor = spec.factors[f];
 
-  std::vector<double> summary_gci, summary_error, summary_hours;
+  std::vector<double> summary_gci, summary_error, summary_hours, trusted_gci, trusted_error;
   int64_t monotone_above_one = 0;
   const size_t ref = static_cast<size_t>(std::max(0, stats.reference_factor_index));
 
@@ -187,6 +187,10 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
           summary_gci.push_back(d.gci_fine);
           summary_error.push_back(d.error_hours);
           if (d.convergence == ConvergenceCase::kMonotone && d.order > 1.0) ++monotone_above_one;
+          if (d.convergence == ConvergenceCase::kMonotone && analysis->order_plausible) {
+            trusted_gci.push_back(d.gci_fine);
+            trusted_error.push_back(d.error_hours);
+          }
         }
       }
     }
@@ -218,6 +222,10 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
   summary.mean_gci_fine = Mean(summary_gci);
   summary.median_gci_fine = Median(summary_gci);
   summary.mean_error_hours = Mean(summary_error);
+  summary.departures_trusted = static_cast<int64_t>(trusted_gci.size());
+  summary.trusted_mean_gci_fine = Mean(trusted_gci);
+  summary.trusted_median_gci_fine = Median(trusted_gci);
+  summary.trusted_mean_error_hours = Mean(trusted_error);
   summary.reference_reachable = static_cast<int64_t>(summary_hours.size());
   summary.mean_hours = Mean(summary_hours);
   return stats;

@@ -76,6 +76,13 @@ struct StudySummary {
   double mean_gci_fine = kGciUndefined;    // over departures_with_gci
   double median_gci_fine = kGciUndefined;  // over departures_with_gci
   double mean_error_hours = kGciUndefined;
+  // The same over the departures whose GCI is a trustworthy bound: monotone convergence with a
+  // plausible observed order, 0.5 <= p <= 4 (METHOD.md §4). Elsewhere the GCI rests on an order
+  // the three grids do not support and can be arbitrarily large (p near 0).
+  int64_t departures_trusted = 0;
+  double trusted_mean_gci_fine = kGciUndefined;
+  double trusted_median_gci_fine = kGciUndefined;
+  double trusted_mean_error_hours = kGciUndefined;
   // Mean V_t at the reference factor over departures where it is reachable (count alongside).
   int64_t reference_reachable = 0;
   double mean_hours = kGciUndefined;
