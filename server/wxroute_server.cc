@@ -301,10 +301,16 @@ class GrpcRouting final : public v1::Routing::CallbackService {
   // producer waits while 256 are queued), Finish after the last write.
   class StudyStream final : public grpc::ServerWriteReactor<v1::StudyEvent> {
    public:
-    explicit StudyStream(std::shared_ptr<CancelToken> token) : token_(std::move(token)) {}
+    StudyStream(std::shared_ptr<CancelToken> token, const std::atomic<bool>* stopping)
+        : token_(std::move(token)), stopping_(stopping) {}
+    // False when the stream is broken, or when the server stops while the client reads too
+    // slowly for the queue to drain (the producer then ends instead of waiting forever).
     bool Push(const v1::StudyEvent& e) {
       std::unique_lock lock(mu_);
-      cv_.wait(lock, [&] { return broken_ || queue_.size() < 256; });
+      while (!broken_ && queue_.size() >= 256) {
+        if (stopping_->load()) return false;
+        cv_.wait_for(lock, std::chrono::milliseconds(100));
+      }
       if (broken_) return false;
       if (writing_) {
         queue_.push_back(e);
@@ -359,6 +365,7 @@ class GrpcRouting final : public v1::Routing::CallbackService {
 
    private:
     std::shared_ptr<CancelToken> token_;
+    const std::atomic<bool>* stopping_;
     std::mutex mu_;
     std::condition_variable cv_;
     std::deque<v1::StudyEvent> queue_;
@@ -376,7 +383,7 @@ class GrpcRouting final : public v1::Routing::CallbackService {
                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                              deadline - std::chrono::system_clock::now()));
     }
-    auto* stream = new StudyStream(token);
+    auto* stream = new StudyStream(token, &s_->stopping);
     WxrouteServer::Impl::Call call{"RunStudy", "grpc", ctx->peer(), ToJson(*request), NowUnixMs()};
     absl::Status auth = s_->Authorize(Authorization(ctx));
     if (auth.ok() && s_->stopping.load())
