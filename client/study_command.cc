@@ -195,12 +195,6 @@ class Progress {
   int64_t last_printed_ = -1;
 };
 
-int64_t Solves(const std::vector<StudySample>& samples) {
-  int64_t n = 0;
-  for (const auto& s : samples) n += int64_t(s.grids.size());
-  return n;
-}
-
 // Writes the figures (SVG + CSV) and tables into `dir` and prints the statistics.
 Status WriteOutputs(const StudySpec& spec, const std::string& id,
                     const std::vector<StudySample>& samples, const std::string& dir, bool quiet) {
@@ -334,7 +328,7 @@ StatusOr<Plan> PlanStudy(const StudySpec& spec, StudyStore& store, const std::st
     if (d % shard_count != shard_index) continue;
     if (!complete->count(int32_t(d))) plan.todo.push_back(int32_t(d));
   }
-  auto solves = store.CountSolves(plan.id);
+  auto solves = store.CountSolves(plan.id, int64_t(spec.ladder_nm.size()));
   if (!solves.ok()) return solves.status();
   plan.stored_solves = *solves;
   return plan;
@@ -380,7 +374,7 @@ Status RunLocal(const Plan& plan, StudyStore& store, const std::string& data_dir
         if (failure.ok()) failure = s;
         return;
       }
-      const int64_t n = Solves(*samples);
+      const int64_t n = AttemptedSolves(*samples, plan.spec.ladder_nm.size());
       progress.Add(n, std::max<int64_t>(0, n - planned_per_departure));
     }
   };
@@ -450,7 +444,7 @@ Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progre
           break;
         }
         if (got.insert(r.departure()).second && *put > 0) {
-          const int64_t n = Solves(samples);
+          const int64_t n = AttemptedSolves(samples, plan.spec.ladder_nm.size());
           progress.Add(n, std::max<int64_t>(0, n - planned_per_departure));
         }
       }

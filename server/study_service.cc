@@ -21,12 +21,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using google::protobuf::util::TimeUtil;
 
-int64_t Solves(const std::vector<StudySample>& samples) {
-  int64_t n = 0;
-  for (const StudySample& s : samples) n += int64_t(s.grids.size());
-  return n;
-}
-
 bool Terminal(const std::string& state) {
   return state == "done" || state == "failed" || state == "cancelled";
 }
@@ -155,9 +149,10 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
     }
     for (int32_t d : stored) {
       const auto& list = by_departure[d];
-      progress.set_done(progress.done() + Solves(list));
+      progress.set_done(progress.done() + AttemptedSolves(list, spec.ladder_nm.size()));
       progress.set_total(progress.total() +
-                         std::max<int64_t>(0, Solves(list) - nf * int64_t(spec.ladder_nm.size())));
+                         std::max<int64_t>(0, AttemptedSolves(list, spec.ladder_nm.size()) -
+                                                  nf * int64_t(spec.ladder_nm.size())));
       progress.set_departures_done(progress.departures_done() + 1);
       departures_from_store_.fetch_add(1);
       if (!progress_only) {
@@ -236,7 +231,7 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
         local.Cancel();
         continue;
       }
-      const int64_t n = Solves(*result);
+      const int64_t n = AttemptedSolves(*result, spec.ladder_nm.size());
       solved_now += n;
       departures_solved_.fetch_add(1);
       solves_.fetch_add(n);
@@ -355,7 +350,7 @@ void StudyService::FillStudy(const StudySpec& spec, const StudyRow& row, v1::Stu
     const int64_t departures = DepartureCount(spec.schedule);
     p->set_total(departures * int64_t(spec.factors.size()) * int64_t(spec.ladder_nm.size()));
     p->set_departures_total(departures);
-    if (auto n = store_->CountSolves(row.id); n.ok()) {
+    if (auto n = store_->CountSolves(row.id, int64_t(spec.ladder_nm.size())); n.ok()) {
       p->set_done(*n);
       p->set_total(std::max(p->total(), *n));
     }

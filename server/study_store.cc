@@ -407,11 +407,14 @@ StatusOr<std::set<int32_t>> StudyStore::CompleteDepartures(const std::string& id
   return out;
 }
 
-StatusOr<int64_t> StudyStore::CountSolves(const std::string& id) const {
+StatusOr<int64_t> StudyStore::CountSolves(const std::string& id, int64_t per_failed_sample) const {
   std::lock_guard lock(mu_);
-  Stmt q(db_, "SELECT count(*) FROM study_results WHERE study_id = ? AND grid >= 0");
+  Stmt q(db_,
+         "SELECT coalesce(sum(CASE WHEN grid >= 0 THEN 1 ELSE ? END), 0) FROM study_results "
+         "WHERE study_id = ?");
   if (!q.ok()) return SqlError(db_, "prepare count");
-  q.Text(1, id);
+  q.Int(1, per_failed_sample);
+  q.Text(2, id);
   if (q.Step() != SQLITE_ROW) return SqlError(db_, "count results of study " + id);
   return q.ColInt(0);
 }

@@ -56,8 +56,9 @@ class StudyStore {
   StatusOr<std::vector<StudySample>> Load(const std::string& id, int32_t begin, int32_t end) const;
   // Departures with a stored sample for each of `factors` factors.
   StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id, int factors) const;
-  // Stored grid rows (solves) of the study.
-  StatusOr<int64_t> CountSolves(const std::string& id) const;
+  // Stored grid rows (solves) of the study, plus `per_failed_sample` for each sample stored as
+  // failed without any grid (progress counts those as attempted: the ladder's size).
+  StatusOr<int64_t> CountSolves(const std::string& id, int64_t per_failed_sample = 0) const;
 
  private:
   explicit StudyStore(sqlite3* db) : db_(db) {}

@@ -264,6 +264,30 @@ TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
   EXPECT_EQ(list["studies"][0]["id"], id);
 }
 
+// Departures at the end of the data and after it: the first find no route (the weather ends on
+// the way), the later fail (no weather at departure). Each failure is a stored result, counted
+// as attempted, and the study ends done with done == total.
+TEST_F(ServerStudyTest, DeparturesOutsideTheDataAreCountedAndReported) {
+  Start(Config());
+  v1::StudySpec spec = TahitiStudy(5);
+  TimeUtil::FromString("2000-07-14T12:00:00Z", spec.mutable_depart_from());
+  TimeUtil::FromString("2000-07-15T12:00:00Z", spec.mutable_depart_to());
+  auto r = http_->Post("/v1/studies", ToJson(spec), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 202) << r->body;
+  const auto done = WaitDone(nlohmann::json::parse(r->body)["id"]);
+  EXPECT_EQ(done["progress"]["state"], "done");
+  EXPECT_EQ(done["progress"]["done"], "45");
+  EXPECT_EQ(done["progress"]["total"], "45");
+  const auto& factor = done["statistics"]["factors"][1];
+  EXPECT_EQ(factor["failed"], 3) << factor.dump();
+  EXPECT_EQ(factor.value("n", 0) + factor.value("unreachable", 0) + factor["failed"].get<int>(), 5);
+  const auto page = GetJson("/v1/studies/" + done["id"].get<std::string>() + "/results");
+  ASSERT_EQ(page["results"].size(), 5u);
+  EXPECT_THAT(page["results"][4]["samples"][0]["error"].get<std::string>(),
+              HasSubstr("outside the weather's time coverage"));
+}
+
 TEST_F(ServerStudyTest, BadStudiesAreRefusedBeforeAnyWork) {
   ServerConfig c = Config();
   c.max_study_solves = 100;

@@ -212,6 +212,14 @@ const char* RefineStopName(RefineStop stop) {
   return "none";
 }
 
+int64_t AttemptedSolves(const std::vector<StudySample>& samples, size_t ladder_size) {
+  int64_t n = 0;
+  for (const StudySample& s : samples) {
+    n += int64_t(s.grids.empty() ? ladder_size : s.grids.size());
+  }
+  return n;
+}
+
 const StudyGridResult* FinestGrid(const StudySample& sample) {
   const StudyGridResult* best = nullptr;
   for (const auto& g : sample.grids) {

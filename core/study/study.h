@@ -107,6 +107,10 @@ struct StudySample {
   std::string error;  // non-empty when the solve failed (the grids then may be empty)
 };
 
+// Solves a set of samples accounts for in progress: its grids, or `ladder_size` for a sample
+// that failed before solving any grid (it was attempted; the reason is in its `error`).
+int64_t AttemptedSolves(const std::vector<StudySample>& samples, size_t ladder_size);
+
 // The finest grid's result, and the GCI of the three finest grids (kNoRoute when any of them
 // found no route; InvalidArgument with fewer than three grids).
 const StudyGridResult* FinestGrid(const StudySample& sample);

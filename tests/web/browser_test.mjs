@@ -9,8 +9,13 @@
 // page shows against the server's own answer: the path drawn as a Leaflet polyline, the ETA, the
 // voyage time with its error bar, the verdict, the convergence plot, the isochrones, the wind
 // arrows, the coastlines; that impossible input is refused before sending; that a request the
-// server refuses shows the server's message; and the runs and studies pages. Saves a screenshot
-// to WXROUTE_SCREENSHOT (default: a temp file). Prints one line per check and
+// server refuses shows the server's message; and the runs and studies pages. On the studies page
+// it starts a small study through the form (36 solves) and waits until it is done, checks the five
+// figures loaded, their CSV links, the per-factor table and the GCI summary against the server's
+// numbers; checks that impossible study input is refused next to the field with nothing sent, that
+// a study over the server's solve limit shows the server's message, and starts a long study, sees
+// its progress polled and cancels it with the button. Saves a screenshot to WXROUTE_SCREENSHOT and
+// one of the studies page to WXROUTE_STUDY_SCREENSHOT (default: temp files). Prints one line per check and
 // "N passed, N failed" at the end; exits non-zero on any failure.
 //
 // WXROUTE_CHROMIUM overrides /usr/bin/chromium. WXROUTE_WEB_TEST_SKIP=land,wind,isochrones,studies
@@ -94,6 +99,11 @@ let solveRequests = 0;
 page.on('request', (r) => {
   if (r.url().includes('/v1/routes:solve')) solveRequests++;
 });
+let studyPosts = 0; // POST v1/studies (start), not :cancel
+const isStudyPost = (r) => r.method() === 'POST' && new URL(r.url()).pathname.endsWith('/v1/studies');
+page.on('request', (r) => {
+  if (isStudyPost(r)) studyPosts++;
+});
 
 const text = async (sel) => ((await page.locator(sel).first().textContent()) ?? '').trim();
 
@@ -158,6 +168,185 @@ async function checkSolved(label, r) {
       `server sent ${sent} isochrones; page drew ${got}, labels [${labels.join(', ')}]`);
   }
   return b;
+}
+
+/** Fills the study form (Moorea -> Hiva Oa, ERA-Interim July 2000, Boeck canoe). */
+async function fillStudy({ from, to, every, factors = '0.9, 1, 1.1', ladder = '10, 15, 20', dataset = 'tahiti-2000-07' }) {
+  await page.selectOption('#st-start', 'moorea');
+  await page.selectOption('#st-finish', 'hiva-oa');
+  await page.fill('#st-from', from);
+  await page.fill('#st-to', to);
+  await page.fill('#st-every', String(every));
+  await page.fill('#st-factors', factors);
+  await page.fill('#st-ladder', ladder);
+  await page.selectOption('#st-dataset', { value: dataset });
+  await page.selectOption('#st-polar', 'boeck-v2');
+}
+
+/** Clicks "Start study"; returns the server's status and JSON answer. */
+async function submitStudy() {
+  const [response] = await Promise.all([
+    page.waitForResponse((r) => isStudyPost(r.request()), { timeout: 30_000 }),
+    page.click('#st-submit'),
+  ]);
+  return { status: response.status(), body: await response.json().catch(() => ({})) };
+}
+
+/** GET v1/studies/{id} from the test itself (the server's view, to compare with the page). */
+async function serverStudy(id) {
+  const r = await page.request.get(`${base}/v1/studies/${id}`, { timeout: 15_000 });
+  return r.ok() ? r.json() : {};
+}
+
+const FIGURES = ['vt_vs_factor', 'nondim_vs_factor', 'nondim_sd_vs_factor', 'gci_vs_vt', 'vt_vs_dn'];
+
+async function studies() {
+  await page.waitForFunction(() => document.getElementById('page-studies')?.dataset.listsLoaded === 'true', null, { timeout: 15_000 });
+
+  // ---- A small study through the form: 4 departures x 3 factors x 3 grids = 36 solves.
+  await fillStudy({ from: '2000-07-01T00:00', to: '2000-07-01T18:00', every: 6 });
+  const plan = await text('#st-plan');
+  check('the form shows the planned work before sending', /^4 departures × 3 factors × 3 grids = 36 solves$/.test(plan), plan);
+  const small = await submitStudy();
+  if (!check('a small study starts through the form (POST v1/studies)', small.status === 202 && /^[0-9a-f]{32}$/.test(small.body.id ?? ''),
+    `HTTP ${small.status}, study ${small.body.id}, ${small.body.progress?.total} solves planned`,
+    `HTTP ${small.status} ${JSON.stringify(small.body).slice(0, 300)}`)) return;
+  const id = small.body.id;
+  const t0 = Date.now();
+  const done = await page.waitForFunction((sid) => {
+    const d = document.getElementById('study-detail');
+    return d?.dataset.id === sid && ['done', 'failed', 'cancelled'].includes(d.dataset.state ?? '') ? d.dataset.state : false;
+  }, id, { timeout: 60_000, polling: 250 }).then((h) => h.jsonValue()).catch(() => 'timeout (60 s)');
+  check('the page opens the study and shows it done (polling, at most 60 s)', done === 'done',
+    `"${await text('#study-state')}" after ${((Date.now() - t0) / 1000).toFixed(1)} s; ${await text('#study-progress')}`,
+    `state ${done}: ${await text('#study-detail').catch(() => '')}`);
+  check('the study is selected in the list with state "done"',
+    (await page.getAttribute(`#studies-table tr[data-id="${id}"]`, 'data-state').catch(() => null)) === 'done'
+    && (await text(`#studies-table tr[data-id="${id}"] .badge`)) === 'done');
+  const sv = await serverStudy(id);
+  const prog = await text('#study-progress');
+  check('the progress line shows done/total solves and departures', prog.includes(`${sv.progress?.done} of ${sv.progress?.total} solves`)
+    && prog.includes(`${sv.progress?.departuresDone} of ${sv.progress?.departuresTotal} departures`), prog);
+  const barNow = await page.getAttribute('#study-progress-bar', 'aria-valuenow').catch(() => null);
+  check('the progress bar is full', barNow === '100', `${barNow} %: "${await text('#study-progress-bar')}"`);
+
+  // Figures: five images that loaded, each with its CSV next to it.
+  const figs = await page.waitForFunction((n) => {
+    const imgs = [...document.querySelectorAll('#study-figures figure img')];
+    return imgs.length === n && imgs.every((i) => i.complete && i.naturalWidth > 0)
+      ? [...document.querySelectorAll('#study-figures figure')].map((f) => ({
+        name: f.dataset.name, w: f.querySelector('img')?.naturalWidth ?? 0,
+        csv: f.querySelector('a.fig-csv')?.getAttribute('href') ?? '', svg: f.querySelector('a.fig-svg')?.getAttribute('href') ?? '' }))
+      : false;
+  }, FIGURES.length, { timeout: 20_000, polling: 250 }).then((h) => h.jsonValue()).catch(() => null);
+  const shownNames = (figs ?? []).map((f) => f.name);
+  check('the five figures are shown as images that loaded (naturalWidth > 0)',
+    !!figs && FIGURES.every((n) => shownNames.includes(n)) && figs.every((f) => f.w > 0),
+    (figs ?? []).map((f) => `${f.name} ${f.w}px`).join(', '),
+    `figures [${shownNames.join(', ')}]; errors: ${(await page.locator('#study-figures .error-box').allTextContents()).join(' | ')}`);
+  if (figs) {
+    const csvOk = figs.every((f) => f.csv.endsWith(`/figures/${f.name}.csv`) && f.svg.endsWith(`/figures/${f.name}.svg`));
+    const r = await page.request.get(new URL(figs[0].csv, `${base}/`).href, { timeout: 15_000 });
+    const body = r.ok() ? await r.text() : '';
+    check('each figure links its CSV (and SVG), and the CSV link answers', csvOk && r.ok() && body.split('\n')[0].includes(','),
+      `${figs[0].csv} -> HTTP ${r.status()}, "${body.split('\n')[0]}"`, `links ${JSON.stringify(figs.map((f) => f.csv))}, HTTP ${r.status()}`);
+  }
+
+  // Statistics: the per-factor table and the GCI summary, against the server's numbers.
+  const rows = await page.locator('#study-factors tbody tr').count();
+  const factorsShown = await page.locator('#study-factors tbody tr td:first-child').allTextContents();
+  check('the per-factor table has 3 rows', rows === 3, `factors ${factorsShown.join(', ')}`);
+  const g = sv.statistics?.gci ?? {};
+  const dd = async (k) => text(`#study-gci dd[data-key="${k}"]`).catch(() => '');
+  const summary = {
+    departures: await dd('departures'), share: await dd('shareMonotoneOrderAbove1'), mean: await dd('meanGciFine'),
+    median: await dd('medianGciFine'), err: await dd('meanNumericalErrorHours'), hours: await dd('meanHours'),
+  };
+  const pctS = (v) => (v === undefined ? '–' : `${(v * 100).toFixed(2)} %`);
+  check('the GCI summary shows (departures, share monotone p > 1, mean/median GCI, numerical error, mean V_t)',
+    (await page.isVisible('#study-gci')) && summary.departures === String(g.departures) && summary.mean === pctS(g.meanGciFine)
+    && summary.median === pctS(g.medianGciFine) && summary.err === `${g.meanNumericalErrorHours?.toFixed(2)} h`
+    && summary.hours === `${g.meanHours?.toFixed(1)} h` && summary.share === `${((g.shareMonotoneOrderAbove1 ?? 0) * 100).toFixed(1)} %`,
+    `${summary.departures} departures, monotone ${summary.share}, GCI ${summary.mean} / ${summary.median}, error ${summary.err}, V_t ${summary.hours}`,
+    `page ${JSON.stringify(summary)}, server ${JSON.stringify(g)}`);
+
+  const studyShot = process.env.WXROUTE_STUDY_SCREENSHOT || path.join(tmpdir(), `wxroute-web-study-${process.pid}.png`);
+  await page.setViewportSize({ width: 1440, height: 1500 });
+  await page.evaluate(() => document.querySelector('#page-studies .page')?.scrollTo(0, 0));
+  await page.waitForTimeout(300);
+  await page.screenshot({ path: studyShot, fullPage: false });
+  await page.setViewportSize({ width: 1440, height: 1000 });
+  ok('studies screenshot saved', studyShot);
+
+  // ---- Impossible input is refused on the page, next to the field, with nothing sent.
+  const posts = studyPosts;
+  const refused = async (label, fill, errSel, inputSel, re) => {
+    await fillStudy({ from: '2000-07-01T00:00', to: '2000-07-01T18:00', every: 6, ...fill });
+    await page.click('#st-submit');
+    const msg = await text(errSel);
+    const marked = await page.locator(inputSel).evaluate((e) => e.classList.contains('invalid'));
+    check(label, (await page.isVisible(errSel)) && re.test(msg) && marked
+      && (await page.getAttribute('#study-form', 'data-state')) === 'refused', `"${msg}"`, `"${msg}", field marked: ${marked}`);
+  };
+  await refused('a ladder 10, 10.5, 20 (ratio 1.05 < 1.1) is refused next to the field', { ladder: '10, 10.5, 20' },
+    '#st-ladder-err', '#st-ladder', /below 1\.1/);
+  await refused('a ladder that is not strictly increasing (10, 20, 15) is refused', { ladder: '10, 20, 15' },
+    '#st-ladder-err', '#st-ladder', /strictly increasing/);
+  await refused('no departures ("depart to" before "depart from") is refused', { from: '2000-07-02T00:00', to: '2000-07-01T00:00' },
+    '#st-depart-err', '#st-to', /No departures/);
+  await refused('a factor <= 0 is refused', { factors: '0.9, 0, 1.1' }, '#st-factors-err', '#st-factors', /greater than 0/);
+  await refused('a missing dataset is refused', { dataset: '' }, '#st-dataset-err', '#st-dataset', /Choose a dataset/);
+  check('nothing was sent for the refused study input', studyPosts === posts, `${studyPosts - posts} POST v1/studies`);
+
+  // ---- A study the server refuses: more solves than its limit (72001 departures x 9).
+  await fillStudy({ from: '2000-07-01T00:00', to: '2000-07-31T00:00', every: 0.01 });
+  const big = await submitStudy();
+  await page.waitForSelector('#st-err:not(.hidden)', { timeout: 10_000 }).catch(() => {});
+  const serverMsg = await text('#st-err-message').catch(() => '');
+  check('the server refuses a study with more solves than its limit', big.status === 400 && /limit/.test(big.body.message ?? ''),
+    `HTTP ${big.status} ${big.body.code}`, `HTTP ${big.status} ${JSON.stringify(big.body).slice(0, 200)}`);
+  check("the server's message is shown under the form", serverMsg === big.body.message, `"${serverMsg}"`,
+    `page "${serverMsg}", server "${big.body.message}"`);
+
+  // ---- A long study (every 3 min over 10 days: about 4800 departures x 9 = 43200 solves), cancelled with
+  // the button. The minute of departure varies per run so a rerun against a kept server is a new study.
+  const minute = String(new Date().getMinutes()).padStart(2, '0');
+  await fillStudy({ from: `2000-07-01T00:${minute}`, to: '2000-07-11T00:00', every: 0.05 });
+  const long = await submitStudy();
+  if (!check('a long study starts', long.status === 202 && !!long.body.id, `study ${long.body.id}, ${long.body.progress?.total} solves planned`,
+    `HTTP ${long.status} ${JSON.stringify(long.body).slice(0, 300)}`)) return;
+  const lid = long.body.id;
+  const running = await page.waitForFunction((sid) => {
+    const d = document.getElementById('study-detail');
+    return d?.dataset.id === sid && d.dataset.state && d.dataset.state !== 'error' ? d.dataset.state : false;
+  }, lid, { timeout: 15_000, polling: 100 }).then((h) => h.jsonValue()).catch(() => 'timeout');
+  const p1 = await text('#study-progress');
+  check('while it runs the page shows the progress bar, done/total, rate and ETA, and a Cancel button',
+    ['running', 'queued'].includes(running)
+    && (p1.match(/of ([\d,]+) solves/)?.[1] ?? '').replace(/,/g, '') === String(long.body.progress?.total) && (await page.isVisible('#study-progress-bar'))
+    && (await page.isVisible('#study-cancel')), `${running}: "${p1}"`, `state ${running}: "${p1}"`);
+  // Polling: the numbers move without a click (the page polls every 2 s).
+  const moved = await page.waitForFunction((before) => {
+    const t = document.getElementById('study-progress')?.textContent ?? '';
+    return t !== before && /solves\/s/.test(t) && /left/.test(t) ? t : false;
+  }, p1, { timeout: 12_000, polling: 200 }).then((h) => h.jsonValue()).catch(() => null);
+  check('the progress is polled while the study runs (rate and ETA shown)', !!moved, `"${moved}"`, `still "${p1}" after 12 s`);
+  const cancelled = await Promise.all([
+    page.waitForResponse((r) => r.url().includes(`/v1/studies/${lid}:cancel`), { timeout: 20_000 }),
+    page.click('#study-cancel', { timeout: 10_000 }),
+  ]).then(([r]) => r.status()).catch((e) => `no answer: ${e.message.split('\n')[0]}`);
+  const after = await page.waitForFunction((sid) => {
+    const d = document.getElementById('study-detail');
+    return d?.dataset.id === sid && !['running', 'queued', 'error'].includes(d.dataset.state ?? 'running') ? d.dataset.state : false;
+  }, lid, { timeout: 20_000, polling: 200 }).then((h) => h.jsonValue()).catch(() => 'timeout');
+  const badge = await text('#study-state');
+  const ls = await serverStudy(lid);
+  check('the Cancel button cancels it (POST :cancel) and the page shows "cancelled"',
+    cancelled === 200 && after === 'cancelled' && badge === 'cancelled' && ls.progress?.state === 'cancelled'
+    && !(await page.isVisible('#study-cancel')),
+    `HTTP ${cancelled}; page "${badge}" at ${await text('#study-progress')}; server "${ls.progress?.state}"`,
+    `HTTP ${cancelled}; page state ${after}, badge "${badge}"; server "${ls.progress?.state}"; ${await text('#study-cancel-error').catch(() => '')}`);
+  check('the list shows it cancelled too', (await text(`#studies-table tr[data-id="${lid}"] .badge`).catch(() => '')) === 'cancelled');
 }
 
 try {
@@ -283,6 +472,7 @@ try {
     }, null, { timeout: 15_000 });
     const err = (await page.isVisible('#studies-error')) ? await text('#studies-error') : '';
     check('the studies page lists studies from v1/studies', !err, `${await page.locator('#studies-table tbody tr[data-id]').count()} studies`, err);
+    if (!err) await studies();
   }
 
   check('no uncaught error on the page', pageErrors.length === 0, '', pageErrors.join(' | '));

@@ -7,7 +7,8 @@
 # only. Otherwise starts SERVER_BINARY on loopback port 0 with a temp run log and
 # --web-dir client/web/dist, waits for /healthz, runs the test and stops the server on exit.
 # Needs the built web (`make web`: npm ci + vite build in client/web) and /usr/bin/chromium
-# (scripts/setup.sh). WXROUTE_SCREENSHOT: where to save the screenshot (default a temp file).
+# (scripts/setup.sh). WXROUTE_SCREENSHOT: where to save the screenshot (default a temp file);
+# WXROUTE_STUDY_SCREENSHOT: the studies page with a finished study (default a temp file).
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
