@@ -374,8 +374,9 @@ StatusOr<v1::Study> StudyService::Start(const v1::StudySpec& request) {
   auto loaded = store_->Get(id);
   if (!loaded.ok()) return loaded.status();
   if (loaded->origin != "server") {
-    // The same spec was stored as shards for a client: it becomes a server study now.
-    loaded->origin = "server";
+    // The same spec was stored as shards for a client: it becomes a server study now (and so
+    // resumes after a restart like the others).
+    if (Status s = store_->SetOrigin(id, "server"); !s.ok()) return s;
   }
   if (loaded->state != "done") {
     if (Status s = store_->SetState(id, "running"); !s.ok()) return s;

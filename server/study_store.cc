@@ -294,6 +294,17 @@ Status StudyStore::SetClient(const std::string& id, const std::string& servers,
   return absl::OkStatus();
 }
 
+Status StudyStore::SetOrigin(const std::string& id, const std::string& origin) {
+  std::lock_guard lock(mu_);
+  Stmt q(db_, "UPDATE studies SET origin = ?, updated_unix_ms = ? WHERE id = ?");
+  if (!q.ok()) return SqlError(db_, "prepare update");
+  q.Text(1, origin);
+  q.Int(2, NowMs());
+  q.Text(3, id);
+  if (q.Step() != SQLITE_DONE) return SqlError(db_, "update study " + id);
+  return absl::OkStatus();
+}
+
 StatusOr<int64_t> StudyStore::Put(const std::string& id, const std::vector<StudySample>& samples) {
   std::lock_guard lock(mu_);
   if (sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {

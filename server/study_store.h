@@ -47,6 +47,7 @@ class StudyStore {
   StatusOr<std::vector<StudyRow>> List() const;         // newest first
   Status SetState(const std::string& id, const std::string& state, const std::string& error = "");
   Status SetClient(const std::string& id, const std::string& servers, const std::string& out_dir);
+  Status SetOrigin(const std::string& id, const std::string& origin);
 
   // Stores samples in one transaction; rows already stored are kept as they are (never twice).
   // Returns the number of grid rows that were new.

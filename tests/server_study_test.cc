@@ -194,6 +194,19 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
   EXPECT_EQ(stored, 2);
   EXPECT_EQ(Metric("wxroute_study_departures_total{source=\"solved\"}"), 2);
   EXPECT_EQ(Metric("wxroute_study_departures_total{source=\"stored\"}"), 2);
+  // The same spec posted as a server study: it takes over the stored shards and solves the rest
+  // (departures 1 and 3), and is now the server's (it would resume after a restart).
+  auto posted = http_->Post("/v1/studies", ToJson(request.spec()), "application/json");
+  ASSERT_TRUE(posted);
+  ASSERT_EQ(posted->status, 202) << posted->body;
+  const auto study = WaitDone(nlohmann::json::parse(posted->body)["id"]);
+  EXPECT_EQ(study["progress"]["departuresDone"], "4");
+  EXPECT_EQ(Metric("wxroute_study_departures_total{source=\"solved\"}"), 4);
+  {
+    auto store = StudyStore::Open((dir_ / "studies.db").string());
+    ASSERT_TRUE(store.ok());
+    EXPECT_EQ((*store)->Get(study["id"])->origin, "server");
+  }
   // One run-log row per RunStudy call.
   const auto runs = GetJson("/v1/runs?pageSize=10");
   int run_study = 0;
