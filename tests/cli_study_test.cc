@@ -245,18 +245,22 @@ TEST(CliStudy, AServerKilledInTheMiddleLosesNothing) {
   }
   if (id.empty()) id = StudyIdFrom(cli.Stderr());
   ASSERT_EQ(id.size(), 32u) << cli.Stderr();
-  // Wait for some departures, then kill one server.
+  // Wait for some departures, among them at least one solved by the server to be killed (its
+  // first request may still be building grids when the others have answered), then kill it.
   size_t stored = 0;
   {
     auto store = OpenStore(client_db);
     ASSERT_TRUE(store);
+    auto victim = OpenStore(b.study_db_path());
+    ASSERT_TRUE(victim);
     for (auto deadline = std::chrono::steady_clock::now() + 60s;
          cli.Running() && std::chrono::steady_clock::now() < deadline;
          std::this_thread::sleep_for(20ms)) {
       auto done = store->CompleteDepartures(id, 3);
       ASSERT_TRUE(done.ok()) << done.status();
       stored = done->size();
-      if (stored >= 6) break;
+      auto own = victim->CountSolves(id);
+      if (stored >= 6 && own.ok() && *own > 0) break;
     }
   }
   ASSERT_TRUE(cli.Running()) << "the study ended before a server could be killed (" << stored
