@@ -12,7 +12,6 @@
 #include "core/polar/polar_catalog.h"
 #include "core/polar/polar_io.h"
 #include "core/router/router.h"
-#include "core/weather/dataset.h"
 #include "core/weather/weather_spec.h"
 
 namespace wxroute::cli {
@@ -133,16 +132,9 @@ int RunRoute(const RouteArgs& a) {
     Router router;
     auto region = router.Region(request);
     if (!region.ok()) return ReportError(cmd, region.status());
-    std::shared_ptr<const WeatherSource> weather;
-    if (IsGeneratedWeatherSpec(a.weather)) {
-      auto generated = MakeWeatherFromSpec(a.weather, *region, request.departure_hours);
-      if (!generated.ok()) return ReportError(cmd, generated.status());
-      weather = *generated;
-    } else {
-      auto dataset = LoadDataset(a.weather, data_dir);
-      if (!dataset.ok()) return ReportError(cmd, dataset.status());
-      weather = (*dataset)->weather();
-    }
+    auto opened = OpenWeather(a.weather, data_dir, *region, request.departure_hours);
+    if (!opened.ok()) return ReportError(cmd, opened.status());
+    const std::shared_ptr<const WeatherSource> weather = *opened;
     result = router.Solve(request, *polar, *weather);
     context = {polar->name(), weather->Describe(), a.perf};
   } else {

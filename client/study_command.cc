@@ -32,7 +32,6 @@
 #include "core/study/study.h"
 #include "core/study/study_figures.h"
 #include "core/study/study_stats.h"
-#include "core/weather/dataset.h"
 #include "core/weather/weather_spec.h"
 #include "server/study_convert.h"
 #include "server/study_store.h"
@@ -343,17 +342,9 @@ Status RunLocal(const Plan& plan, StudyStore& store, const std::string& data_dir
   Router router;
   auto region = router.Region(StudyRouteRequest(spec, 0, 0));
   if (!region.ok()) return region.status();
-  std::shared_ptr<const WeatherSource> weather;
-  if (IsGeneratedWeatherSpec(spec.weather)) {
-    auto w = MakeWeatherFromSpec(spec.weather, *region, spec.schedule.from_hours);
-    if (!w.ok()) return w.status();
-    weather = *w;
-  } else {
-    auto d = LoadDataset(spec.weather, data_dir);
-    if (!d.ok()) return d.status();
-    weather = (*d)->weather();
-  }
-  const StudyContext context{&*polar, weather.get(), &router, 1};
+  auto weather = OpenWeather(spec.weather, data_dir, *region, spec.schedule.from_hours);
+  if (!weather.ok()) return weather.status();
+  const StudyContext context{&*polar, weather->get(), &router, 1};
   std::atomic<size_t> next{0};
   std::mutex mu;
   Status failure = absl::OkStatus();
@@ -634,11 +625,7 @@ int Execute(const std::string& cmd, const StudySpec& spec, StudyStore& store, St
 StatusOr<std::pair<StudySpec, StudyRow>> LoadStored(StudyStore& store, const std::string& id) {
   auto row = store.Get(id);
   if (!row.ok()) return row.status();
-  v1::StudySpec proto;
-  if (Status s = server::JsonToProto(row->spec_json, &proto); !s.ok()) return s;
-  StudyLimits unlimited;
-  unlimited.max_solves = std::numeric_limits<int64_t>::max();
-  auto spec = server::StudySpecFromProto(proto, unlimited);
+  auto spec = server::StudySpecFromStoredJson(row->spec_json);
   if (!spec.ok()) return spec.status();
   return std::make_pair(*spec, *row);
 }

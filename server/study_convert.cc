@@ -1,6 +1,7 @@
 #include "server/study_convert.h"
 
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_format.h"
 #include "google/protobuf/util/json_util.h"
@@ -93,6 +94,14 @@ StatusOr<StudySpec> StudySpecFromProto(const v1::StudySpec& in, const StudyLimit
   s = NormalizedStudySpec(s);
   if (Status st = ValidateStudySpec(s, limits); !st.ok()) return st;
   return s;
+}
+
+StatusOr<StudySpec> StudySpecFromStoredJson(const std::string& json) {
+  v1::StudySpec proto;
+  if (Status s = JsonToProto(json, &proto); !s.ok()) return s;
+  StudyLimits unlimited;
+  unlimited.max_solves = std::numeric_limits<int64_t>::max();
+  return StudySpecFromProto(proto, unlimited);
 }
 
 void StudySpecToProto(const StudySpec& s, v1::StudySpec* out) {

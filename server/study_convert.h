@@ -15,6 +15,9 @@ namespace wxroute::server {
 // ValidateStudySpec's checks with `limits`).
 StatusOr<StudySpec> StudySpecFromProto(const v1::StudySpec& in, const StudyLimits& limits);
 void StudySpecToProto(const StudySpec& spec, v1::StudySpec* out);
+// A spec as the study stores keep it (StudyRow::spec_json), without the solve limit (it was
+// checked when the study was created).
+StatusOr<StudySpec> StudySpecFromStoredJson(const std::string& json);
 
 void StudySampleToProto(const StudySpec& spec, const StudySample& sample, v1::StudySample* out);
 StudySample StudySampleFromProto(const v1::StudySample& in);
