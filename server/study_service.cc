@@ -120,6 +120,15 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
   progress.set_total(int64_t(departures.size()) * nf * int64_t(spec.ladder_nm.size()));
   progress.set_departures_total(int64_t(departures.size()));
   progress.set_state("running");
+  // One departure done: its solves (refinements beyond the ladder add to the total).
+  const int64_t planned_per_departure = nf * int64_t(spec.ladder_nm.size());
+  auto count_departure = [&](const std::vector<StudySample>& samples) {
+    const int64_t n = AttemptedSolves(samples, spec.ladder_nm.size());
+    progress.set_done(progress.done() + n);
+    progress.set_total(progress.total() + std::max<int64_t>(0, n - planned_per_departure));
+    progress.set_departures_done(progress.departures_done() + 1);
+    return n;
+  };
   bool receiver = true;
   auto send = [&](const v1::StudyEvent& e) {
     if (receiver && !sink(e)) {
@@ -149,11 +158,7 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
     }
     for (int32_t d : stored) {
       const auto& list = by_departure[d];
-      progress.set_done(progress.done() + AttemptedSolves(list, spec.ladder_nm.size()));
-      progress.set_total(progress.total() +
-                         std::max<int64_t>(0, AttemptedSolves(list, spec.ladder_nm.size()) -
-                                                  nf * int64_t(spec.ladder_nm.size())));
-      progress.set_departures_done(progress.departures_done() + 1);
+      count_departure(list);
       departures_from_store_.fetch_add(1);
       if (!progress_only) {
         v1::StudyEvent e;
@@ -231,14 +236,10 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
         local.Cancel();
         continue;
       }
-      const int64_t n = AttemptedSolves(*result, spec.ladder_nm.size());
+      const int64_t n = count_departure(*result);
       solved_now += n;
       departures_solved_.fetch_add(1);
       solves_.fetch_add(n);
-      progress.set_done(progress.done() + n);
-      progress.set_total(progress.total() +
-                         std::max<int64_t>(0, n - nf * int64_t(spec.ladder_nm.size())));
-      progress.set_departures_done(progress.departures_done() + 1);
       const double seconds = std::chrono::duration<double>(Clock::now() - started).count();
       if (seconds > 0) {
         progress.set_rate_per_second(double(solved_now) / seconds);
@@ -316,11 +317,7 @@ StatusOr<StudyService::Loaded> StudyService::Load(const std::string& id) const {
   }
   auto row = store_->Get(id);
   if (!row.ok()) return row.status();
-  v1::StudySpec proto;
-  if (Status s = JsonToProto(row->spec_json, &proto); !s.ok()) return s;
-  StudyLimits unlimited;
-  unlimited.max_solves = std::numeric_limits<int64_t>::max();
-  auto spec = StudySpecFromProto(proto, unlimited);
+  auto spec = StudySpecFromStoredJson(row->spec_json);
   if (!spec.ok()) return spec.status();
   return Loaded{*spec, *row};
 }
@@ -493,6 +490,26 @@ StatusOr<v1::Study> StudyService::Cancel(const std::string& id) {
   return Get(id, "");
 }
 
+StatusOr<std::shared_ptr<const StudyService::Computed>> StudyService::Results(
+    const std::string& id, const Loaded& loaded) {
+  {
+    std::lock_guard lock(mu_);
+    auto it = computed_.find(id);
+    if (it != computed_.end() && it->second->updated_unix_ms == loaded.row.updated_unix_ms) {
+      return it->second;
+    }
+  }
+  auto samples = store_->Load(id);
+  if (!samples.ok()) return samples.status();
+  auto computed = std::make_shared<Computed>();
+  computed->updated_unix_ms = loaded.row.updated_unix_ms;
+  computed->stats = ComputeStudyStatistics(loaded.spec, *samples);
+  computed->samples = std::move(*samples);
+  std::lock_guard lock(mu_);
+  computed_[id] = computed;
+  return std::shared_ptr<const Computed>(computed);
+}
+
 StatusOr<v1::Study> StudyService::Get(const std::string& id, const std::string& view) {
   if (!view.empty() && view != "full" && view != "summary") {
     return InvalidArgument("view '%s' is not allowed; use \"summary\" (default) or \"full\"", view);
@@ -501,10 +518,9 @@ StatusOr<v1::Study> StudyService::Get(const std::string& id, const std::string& 
   if (!loaded.ok()) return loaded.status();
   v1::Study out;
   FillStudy(loaded->spec, loaded->row, &out);
-  auto samples = store_->Load(id);
-  if (!samples.ok()) return samples.status();
-  const StudyStatistics stats = ComputeStudyStatistics(loaded->spec, *samples);
-  StudyStatisticsToProto(stats, view == "full", out.mutable_statistics());
+  auto results = Results(id, *loaded);
+  if (!results.ok()) return results.status();
+  StudyStatisticsToProto((*results)->stats, view == "full", out.mutable_statistics());
   return out;
 }
 
@@ -512,11 +528,7 @@ absl::Status StudyService::List(v1::ListStudiesResponse* out) {
   auto rows = store_->List();
   if (!rows.ok()) return rows.status();
   for (const StudyRow& row : *rows) {
-    v1::StudySpec proto;
-    if (!JsonToProto(row.spec_json, &proto).ok()) continue;
-    StudyLimits unlimited;
-    unlimited.max_solves = std::numeric_limits<int64_t>::max();
-    auto spec = StudySpecFromProto(proto, unlimited);
+    auto spec = StudySpecFromStoredJson(row.spec_json);
     if (!spec.ok()) continue;
     FillStudy(*spec, row, out->add_studies());
   }
@@ -558,16 +570,17 @@ StatusOr<std::string> StudyService::Figure(const std::string& id, const std::str
   }
   auto loaded = Load(id);
   if (!loaded.ok()) return loaded.status();
-  auto samples = store_->Load(id);
-  if (!samples.ok()) return samples.status();
-  const StudyStatistics stats = ComputeStudyStatistics(loaded->spec, *samples);
+  auto results = Results(id, *loaded);
+  if (!results.ok()) return results.status();
+  const std::vector<StudySample>& samples = (*results)->samples;
+  const StudyStatistics& stats = (*results)->stats;
   if (ext == "csv") {
-    if (name == "results") return StudyResultsCsv(loaded->spec, *samples);
+    if (name == "results") return StudyResultsCsv(loaded->spec, samples);
     if (name == "departures") return StudyDeparturesCsv(stats);
     if (name == "factors") return StudyFactorsCsv(stats);
     if (name == "summary") return StudySummaryCsv(stats);
   }
-  for (StudyFigure& f : MakeStudyFigures(loaded->spec, stats, *samples)) {
+  for (StudyFigure& f : MakeStudyFigures(loaded->spec, stats, samples)) {
     if (f.name == name) return ext == "svg" ? std::move(f.svg) : std::move(f.csv);
   }
   return absl::NotFoundError(absl::StrFormat(

@@ -17,6 +17,7 @@
 #include "absl/status/status.h"
 #include "core/solver/cancel.h"
 #include "core/study/study.h"
+#include "core/study/study_stats.h"
 #include "server/routing_service.h"
 #include "server/study_store.h"
 #include "server/worker_pool.h"
@@ -84,6 +85,15 @@ class StudyService {
     StudyRow row;
   };
   StatusOr<Loaded> Load(const std::string& id) const;
+  // A study's stored samples and their statistics, computed once per change of the store
+  // (StudyRow::updated_unix_ms moves with every stored departure): the study page's GetStudy
+  // and its figure requests share one computation.
+  struct Computed {
+    int64_t updated_unix_ms = 0;
+    std::vector<StudySample> samples;
+    StudyStatistics stats;
+  };
+  StatusOr<std::shared_ptr<const Computed>> Results(const std::string& id, const Loaded& loaded);
   // Stores the study's row unless it exists.
   Status Create(const StudySpec& spec, const std::string& id, const std::string& origin,
                 const std::string& state);
@@ -102,8 +112,9 @@ class StudyService {
   mutable std::mutex mu_;
   std::condition_variable cv_;
   bool stopping_ = false;
-  std::map<std::string, std::shared_ptr<Background>> background_;  // by study id
-  std::vector<CancelToken*> active_;                               // every running Execute
+  std::map<std::string, std::shared_ptr<Background>> background_;    // by study id
+  std::map<std::string, std::shared_ptr<const Computed>> computed_;  // by study id, the latest
+  std::vector<CancelToken*> active_;                                 // every running Execute
   std::vector<std::thread> threads_;
   std::atomic<int64_t> departures_solved_{0}, departures_from_store_{0}, solves_{0};
 };

@@ -343,7 +343,8 @@ StatusOr<int64_t> StudyStore::Put(const std::string& id, const std::vector<Study
       added += sqlite3_changes(db_);
     }
   }
-  Stmt u(db_, "UPDATE studies SET updated_unix_ms = ? WHERE id = ?");
+  // Strictly increasing, so that every change of the results has its own stamp.
+  Stmt u(db_, "UPDATE studies SET updated_unix_ms = max(?, updated_unix_ms + 1) WHERE id = ?");
   if (u.ok()) {
     u.Int(1, NowMs());
     u.Text(2, id);

@@ -27,7 +27,7 @@ struct StudyRow {
   std::string servers;  // the client's: the addresses it spread the work over
   std::string out_dir;  // the client's: where it writes the CSV and SVG files
   int64_t created_unix_ms = 0;
-  int64_t updated_unix_ms = 0;
+  int64_t updated_unix_ms = 0;  // moves forward with every change, results included
 };
 
 class StudyStore {
