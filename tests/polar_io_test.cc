@@ -242,7 +242,12 @@ TEST(Expedition, ResamplesOntoTheUnionOfAngles) {
   const Polar p = ParseOk(text);
   EXPECT_THAT(p.tws_kn(), ElementsAre(6, 12));
   EXPECT_THAT(p.twa_deg(), ElementsAre(30, 40, 90, 150));
-  EXPECT_EQ(p.At(0, 0), 0.0);  // TWA 30 is below the TWS 6 line's first angle: no-go
+  // TWA 30 is below the TWS 6 line's first angle 40, its beat angle: the line's first speed
+  // holds there in the table, and the beat angle makes it no-go.
+  EXPECT_EQ(p.At(0, 0), 4.0);
+  EXPECT_THAT(p.angles().beat_deg, ElementsAre(40, 30));
+  EXPECT_EQ(p.SpeedKn(35, 6), 0.0);
+  EXPECT_EQ(p.SpeedKn(40, 6), 4.0);
   EXPECT_EQ(p.At(0, 1), 5.0);
   EXPECT_EQ(p.At(1, 0), 4.0);
   EXPECT_NEAR(p.At(1, 1), 5.0 + 2.0 / 6.0, 1e-12);  // 40 is 1/6 of 30..90 on 5.0..7.0
@@ -279,12 +284,15 @@ TEST(Expedition, HeaderCaseTrailingTextDelimitersCrlfBomComments) {
 }
 
 TEST(Expedition, ManyAnglesGoOntoAFiveDegreeGrid) {
-  // One line with 71 angles 30, 31, ..., 100 and speed = TWA / 10 (linear, so resampling is
-  // exact); a second line with the same angles shifted by 0.5 deg so that the union has 142.
+  // One line with 351 angles 30, 30.2, ..., 100 and speed = TWA / 10 (linear, so resampling is
+  // exact); a second line with 71 angles 30.1, 31.1, ..., 100.1 so that the union has 422, more
+  // than the 361 a table may hold.
   std::string text = "!Expedition polar\n8";
-  for (int t = 30; t <= 100; ++t) absl::StrAppend(&text, " ", t, " ", t / 10.0);
+  for (int k = 0; k <= 350; ++k) {
+    absl::StrAppend(&text, absl::StrFormat(" %.1f %.2f", 30 + 0.2 * k, (30 + 0.2 * k) / 10));
+  }
   absl::StrAppend(&text, "\n16");
-  for (int t = 30; t <= 100; ++t) absl::StrAppend(&text, " ", t + 0.5, " ", 2.0);
+  for (int t = 30; t <= 100; ++t) absl::StrAppend(&text, " ", t + 0.1, " ", 2.0);
   absl::StrAppend(&text, "\n");
   const Polar p = ParseOk(text);
   // 30, 35, ..., 180: 31 angles (180 lies on the 5 degree step).
@@ -295,14 +303,17 @@ TEST(Expedition, ManyAnglesGoOntoAFiveDegreeGrid) {
   EXPECT_NEAR(p.At(1, 0), 3.5, 1e-12);    // TWA 35 at TWS 8
   EXPECT_NEAR(p.At(14, 0), 10.0, 1e-12);  // TWA 100, the line's last angle
   EXPECT_NEAR(p.At(30, 0), 10.0, 1e-12);  // TWA 180 holds the last speed
-  EXPECT_EQ(p.At(0, 1), 0.0);             // TWA 30 is below 30.5: no-go on the TWS 16 line
+  EXPECT_EQ(p.At(0, 1), 2.0);             // TWA 30 is below 30.1, the TWS 16 line's beat angle
+  EXPECT_EQ(p.SpeedKn(30, 16), 0.0);
   EXPECT_EQ(p.At(1, 1), 2.0);
 }
 
 TEST(Expedition, FiveDegreeGridEndsAt180) {
-  // 65 angles from 32 to 96: the grid is 32, 37, ..., 177 and then 180.
+  // 321 + 65 angles from 32 to 96.1: the grid is 32, 37, ..., 177 and then 180.
   std::string text = "!Expedition polar\n10";
-  for (int t = 32; t <= 96; ++t) absl::StrAppend(&text, " ", t, " 5");
+  for (int k = 0; k <= 320; ++k) absl::StrAppend(&text, absl::StrFormat(" %.1f 5", 32 + 0.2 * k));
+  absl::StrAppend(&text, "\n12");
+  for (int t = 32; t <= 96; ++t) absl::StrAppend(&text, " ", t + 0.1, " 6");
   const Polar p = ParseOk(text);
   ASSERT_EQ(p.twa_deg().size(), 31u);
   EXPECT_EQ(p.twa_deg()[29], 177);
@@ -369,9 +380,10 @@ INSTANTIATE_TEST_SUITE_P(
         LintCase{"too_few_spaces", "TWA 6 8 10\n40   1  2\n", 2, 10, "row has 3 cells"},
         LintCase{"non_numeric_speed", "TWA;6;8\n40;1;fast\n", 2, 6,
                  "boat speed \"fast\" is not a number; speeds must be finite numbers >= 0 kn"},
-        LintCase{"decimal_comma", "TWA;6;8\n40;1;2,5\n", 2, 6,
-                 "boat speed \"2,5\" is not a number; speeds must be finite numbers >= 0 kn "
-                 "(use '.' as the decimal point)"},
+        LintCase{"speed_in_metres_per_second", "TWA;6;8\n40;1;2.5 m/s\n", 2, 6,
+                 "boat speed \"2.5 m/s\" has the unit \"m/s\"; boat speeds must be in knots"},
+        LintCase{"twa_in_knots", "TWA;6;8\n40kn;1;2\n", 2, 1,
+                 "TWA \"40kn\" has the unit \"kn\"; TWA must be in degrees"},
         LintCase{"empty_speed", "TWA;6;8\n40;;2\n", 2, 4, "empty boat speed cell"},
         LintCase{"non_numeric_twa", "TWA;6\nforty;1\n", 2, 1, "TWA \"forty\" is not a number"},
         LintCase{"non_numeric_tws", "TWA;6;ten\n40;1;2\n", 1, 7, "TWS \"ten\" is not a number"},
@@ -394,12 +406,9 @@ INSTANTIATE_TEST_SUITE_P(
         LintCase{"no_header_empty", "", 1, 1, "no header found: the file is empty"},
         LintCase{"no_header_comments_only", "# a\n! b\n\n", 1, 1, "holds only comments"},
         LintCase{"no_header_after_description", "My boat\n40;1;2\n", 2, 1,
-                 "no header found: found \"40\" after the description line (line 1)"},
+                 "no header found: found \"40\" after the title line(s) starting on line 1"},
         LintCase{"description_only", "My boat\n", 1, 1,
-                 "no header found after the description line"},
-        LintCase{"two_description_lines", "My boat\nSecond line\nTWA;6\n40;1\n", 2, 1,
-                 "found \"Second\" after the description line"},
-        LintCase{"transposed", "TWS\\TWA;0;25\n4;0;1\n", 1, 1, "has TWS rows"},
+                 "no header found after the title line(s) starting on line 1"},
         LintCase{"label_with_letters_is_not_a_header", "TWAX;6\n40;1\n", 2, 1,
                  "no header found: found \"40\""},
         LintCase{"header_without_tws", "TWA\n40\n", 1, 4, "header has no TWS columns"},
@@ -433,13 +442,14 @@ INSTANTIATE_TEST_SUITE_P(
 
 TEST(Lint, TooManyTwaRows) {
   std::string text = "TWA;10\n";
-  for (int i = 0; i < 70; ++i) absl::StrAppend(&text, i, ";1\n");
+  for (int i = 0; i < 370; ++i) absl::StrAppend(&text, i * 0.25, ";1\n");
   const PolarLintReport r = LintPolarText(text, "big.csv");
   ASSERT_EQ(r.defects.size(), 1u);
-  EXPECT_EQ(r.defects[0].line, 66);  // the 65th row; line 1 is the header
+  EXPECT_EQ(r.defects[0].line, 363);  // the 362nd row; line 1 is the header
   EXPECT_EQ(r.defects[0].column, 1);
   EXPECT_EQ(r.defects[0].message,
-            "the table has 70 TWA rows; at most 64 are allowed (this is row 65)");
+            "the table has 370 TWA rows; at most 361 are allowed (this is row 362) (0.5 degree "
+            "steps over 0-180 need 361)");
 }
 
 TEST(Lint, SeveralDefectsInOneFileAreAllReported) {
@@ -458,8 +468,8 @@ TEST(Lint, SeveralDefectsInOneFileAreAllReported) {
                    ":5:1: TWA \"30\" is not greater than the previous TWA \"40\" (line "
                    "4); the TWA axis must be strictly increasing"),
       absl::StrCat(path,
-                   ":5:8: boat speed \"2,5\" is not a number; speeds must be finite "
-                   "numbers >= 0 kn (use '.' as the decimal point)"),
+                   ":5:8: boat speed \"2ms\" has the unit \"ms\"; boat speeds must be in knots: "
+                   "a bare number, or with kn, kt, kts or knots"),
       absl::StrCat(path,
                    ":5:12: boat speed \"abc\" is not a number; speeds must be finite "
                    "numbers >= 0 kn"),
@@ -484,7 +494,7 @@ TEST(Lint, SeveralDefectsInOneFileAreAllReported) {
 TWA\TWS;6;8;8;-2
 # comment line
 40;1.0;2.0;3.0;4.0
-30;1.0;2,5;abc;-1.2
+30;1.0;2ms;abc;-1.2
 200;1;2;3
 90;1;2;3;4;5
 100;nan;inf;1;2
@@ -538,12 +548,12 @@ TEST(Lint, HeaderlessMatrixFile) {
 }
 
 TEST(Lint, RowWithAnotherDelimiter) {
-  // The header sets ';'; a row written with ',' is one cell, and too short.
-  const PolarLintReport r = LintPolarText("TWA;6\n40,1\n", "mixed.csv");
-  EXPECT_THAT(Positions(r), ElementsAre("2:1", "2:5"));
-  ASSERT_EQ(r.defects.size(), 2u);
-  EXPECT_THAT(r.defects[0].message, HasSubstr("TWA \"40,1\" is not a number"));
-  EXPECT_THAT(r.defects[1].message, HasSubstr("row has 1 cells; expected 2"));
+  // Each line is split on its own delimiters: a ',' row under a ';' header reads.
+  const Polar p = ParseOk("TWA;6;8\n40,1,2\n60;2;3\n");
+  EXPECT_THAT(p.speed_kn(), ElementsAre(1, 2, 2, 3));
+  // A ';' line with decimal commas; a tab line whose commas are decimal (the count decides).
+  const Polar q = ParseOk("TWA;6;8\n40;1,5;2\n60\t2,5\t3,25\n");
+  EXPECT_THAT(q.speed_kn(), ElementsAre(1.5, 2, 2.5, 3.25));
 }
 
 TEST(Lint, CleanFileHasNoDefects) {

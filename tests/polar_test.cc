@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/polar/polar_hull.h"
 #include "core/polar/polar_io.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -172,13 +173,118 @@ TEST(Polar, CreateValidates) {
     EXPECT_THAT(std::string(p.status().message()), HasSubstr(c.message_part));
   }
   std::vector<double> twa;
-  for (int i = 0; i < 65; ++i) twa.push_back(i);
-  std::vector<double> speed(65, 1.0);
+  for (int i = 0; i < 362; ++i) twa.push_back(i * 0.5);
+  std::vector<double> speed(362, 1.0);
   EXPECT_THAT(std::string(Polar::Create("big", twa, {10}, speed).status().message()),
-              HasSubstr("65 TWA rows; at most 64"));
+              HasSubstr("362 TWA rows; at most 361"));
   twa.pop_back();
   speed.pop_back();
-  EXPECT_TRUE(Polar::Create("64", twa, {10}, speed).ok());
+  EXPECT_TRUE(Polar::Create("361", twa, {10}, speed).ok());
+  std::vector<double> tws;
+  for (int i = 0; i < 129; ++i) tws.push_back(i);
+  EXPECT_THAT(
+      std::string(
+          Polar::Create("wide", {90}, tws, std::vector<double>(129, 1.0)).status().message()),
+      HasSubstr("129 TWS columns; at most 128"));
+  tws.pop_back();
+  EXPECT_TRUE(Polar::Create("wide", {90}, tws, std::vector<double>(128, 1.0)).ok());
+  // Stated angles: one per TWS, within 0-180, beat below run.
+  EXPECT_THAT(
+      std::string(
+          Polar::Create("a", {0, 90}, {6, 10}, {0, 0, 5, 6}, {{40}, {}}).status().message()),
+      HasSubstr("1 beat angles for 2 TWS columns"));
+  EXPECT_THAT(
+      std::string(
+          Polar::Create("a", {0, 90}, {6, 10}, {0, 0, 5, 6}, {{40, 190}, {}}).status().message()),
+      HasSubstr("beat angle 190 is outside 0-180"));
+  EXPECT_THAT(std::string(Polar::Create("a", {0, 90}, {6, 10}, {0, 0, 5, 6}, {{40, 40}, {150, 40}})
+                              .status()
+                              .message()),
+              HasSubstr("at TWS 10 the beat angle 40 is not below the run angle 40"));
+}
+
+// A polar whose first row is TWA 0 at 0 kn, then 60: the beat angles (45 at TWS 6, 39 at TWS
+// 10) make everything closer to the wind no-go, in SpeedKn, in the kernels' curve and so in the
+// hull.
+Polar BeatPolar() {
+  return *Polar::Create("beat", {0, 60, 90, 150}, {6, 10}, {0, 0, 4, 6, 5, 7, 4.5, 6.5},
+                        {{45, 39}, {150, 160}});
+}
+
+TEST(Polar, BeatAngleIsNoGo) {
+  const Polar p = BeatPolar();
+  EXPECT_EQ(p.SpeedKn(44.9, 6), 0.0);
+  EXPECT_NEAR(p.SpeedKn(45, 6), 4.0 * 45 / 60, 1e-12);  // the table's value at the beat angle
+  EXPECT_EQ(p.SpeedKn(-44.9, 6), 0.0);                  // both tacks
+  EXPECT_EQ(p.SpeedKn(41.9, 8), 0.0);                   // beat 42 at TWS 8 (linear in TWS)
+  EXPECT_GT(p.SpeedKn(42.1, 8), 0.0);
+  EXPECT_EQ(p.SpeedKn(38.9, 30), 0.0);  // held beyond the last TWS
+  EXPECT_EQ(p.SpeedKn(44.9, 2), 0.0);   // and below the first
+  EXPECT_NEAR(p.BeatDegAt(8), 42, 1e-12);
+  // The run angle is reported only: deeper angles sail at the table's speed.
+  EXPECT_EQ(p.SpeedKn(170, 6), 4.5);
+  const Polar::TwaRange r6 = p.SailedRange(0);
+  EXPECT_EQ(r6.from_deg, 45);
+  EXPECT_EQ(r6.to_deg, 180);
+  // Without the stated angles the same table "sails" from its zero row at 0 deg.
+  const Polar open = *Polar::Create("open", {0, 60, 90, 150}, {6, 10}, p.speed_kn());
+  EXPECT_EQ(open.SailedRange(0).from_deg, 0);
+  EXPECT_GT(open.SpeedKn(30, 6), 0.0);  // the invented speed the lint warns about
+}
+
+TEST(Polar, SailedRangeByHand) {
+  // Rows 0 and 30 zero, then positive; the last row zero: from 30 to 170.
+  const Polar p = *Polar::Create("r", {0, 30, 60, 150, 170}, {10}, {0, 0, 5, 6, 0});
+  EXPECT_EQ(p.SailedRange(0).from_deg, 30);
+  EXPECT_EQ(p.SailedRange(0).to_deg, 170);
+  const Polar none = *Polar::Create("z", {0, 90}, {10}, {0, 0});
+  EXPECT_EQ(none.SailedRange(0).from_deg, -1);
+}
+
+TEST(Polar, CurveAtTwsFollowsTheBeatAngle) {
+  const Polar p = BeatPolar();
+  for (double tws : {0.0, 3.0, 6.0, 7.5, 8.0, 10.0, 25.0}) {
+    for (double scale : {1.0, 0.7}) {
+      PolarCurve curve;
+      p.CurveAtTws(tws, scale, &curve);
+      EXPECT_NEAR(curve.first_twa_deg, p.BeatDegAt(tws), 1e-12);
+      for (int k = 0; k <= 720; ++k) {
+        const double twa = 0.25 * k;
+        ASSERT_NEAR(curve.SpeedKn(twa), scale * p.SpeedKn(twa, tws), 1e-12)
+            << "TWS " << tws << " TWA " << twa;
+      }
+    }
+  }
+  // A beat angle above the last row: the curve holds the last row from there.
+  const Polar deep = *Polar::Create("d", {0, 60}, {10}, {0, 5}, {{100}, {}});
+  PolarCurve curve;
+  deep.CurveAtTws(10, 1.0, &curve);
+  EXPECT_EQ(curve.first_twa_deg, 100);
+  EXPECT_EQ(curve.SpeedKn(99), 0.0);
+  EXPECT_EQ(curve.SpeedKn(120), 5.0);
+}
+
+TEST(Polar, HullRespectsTheBeatAngle) {
+  const Polar p = BeatPolar();
+  const PolarHull& hull = p.hull();
+  for (double tws : {6.0, 8.0, 10.0}) {
+    const double beat = p.BeatDegAt(tws);
+    for (double beta = 0; beta <= 180; beta += 0.5) {
+      // Every heading of a mix is at least the beat angle off the wind.
+      const PolarHull::Mix m = hull.MixAt(beta, tws);
+      EXPECT_GE(std::fabs(m.twa1_deg), beat - 0.5) << tws << " " << beta;
+      if (!m.single) {
+        EXPECT_GE(std::fabs(m.twa2_deg), beat - 0.5) << tws << " " << beta;
+      }
+    }
+    // Straight upwind the hull makes good the best VMG of the headings at or above the beat
+    // angle, nothing closer.
+    double vmg = 0;
+    for (double t = beat; t <= 90; t += 0.01) {
+      vmg = std::max(vmg, p.SpeedKn(t, tws) * std::cos(t * M_PI / 180));
+    }
+    EXPECT_NEAR(hull.SpeedKn(0, tws), vmg, 1e-3 * vmg) << tws;
+  }
 }
 
 TEST(Polar, SingleRowAndColumn) {

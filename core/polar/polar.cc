@@ -27,13 +27,18 @@ double PolarCurve::SpeedKn(double twa_deg) const {
 }
 
 StatusOr<Polar> Polar::Create(std::string name, std::vector<double> twa_deg,
-                              std::vector<double> tws_kn, std::vector<double> speed_kn) {
+                              std::vector<double> tws_kn, std::vector<double> speed_kn,
+                              PolarAngles angles) {
   if (twa_deg.empty() || tws_kn.empty()) {
     return InvalidArgument("polar '%s': needs at least one TWA row and one TWS column", name);
   }
   if (twa_deg.size() > static_cast<size_t>(PolarCurve::kMaxKnots)) {
     return InvalidArgument("polar '%s': %d TWA rows; at most %d are allowed", name, twa_deg.size(),
                            PolarCurve::kMaxKnots);
+  }
+  if (tws_kn.size() > static_cast<size_t>(kMaxTwsColumns)) {
+    return InvalidArgument("polar '%s': %d TWS columns; at most %d are allowed", name,
+                           tws_kn.size(), kMaxTwsColumns);
   }
   if (speed_kn.size() != twa_deg.size() * tws_kn.size()) {
     return InvalidArgument("polar '%s': %d speeds for %d TWA x %d TWS", name, speed_kn.size(),
@@ -64,7 +69,30 @@ StatusOr<Polar> Polar::Create(std::string name, std::vector<double> twa_deg,
     }
     max_speed = std::max(max_speed, v);
   }
+  for (const auto* list : {&angles.beat_deg, &angles.run_deg}) {
+    if (list->empty()) continue;
+    const char* what = list == &angles.beat_deg ? "beat" : "run";
+    if (list->size() != tws_kn.size()) {
+      return InvalidArgument("polar '%s': %d %s angles for %d TWS columns; give one per column",
+                             name, list->size(), what, tws_kn.size());
+    }
+    for (double a : *list) {
+      if (!std::isfinite(a) || a < 0 || a > 180) {
+        return InvalidArgument("polar '%s': %s angle %g is outside 0-180 degrees", name, what, a);
+      }
+    }
+  }
+  if (!angles.beat_deg.empty() && !angles.run_deg.empty()) {
+    for (size_t j = 0; j < tws_kn.size(); ++j) {
+      if (!(angles.beat_deg[j] < angles.run_deg[j])) {
+        return InvalidArgument(
+            "polar '%s': at TWS %g the beat angle %g is not below the run angle %g", name,
+            tws_kn[j], angles.beat_deg[j], angles.run_deg[j]);
+      }
+    }
+  }
   Polar p;
+  p.angles_ = std::move(angles);
   p.name_ = std::move(name);
   p.twa_deg_ = std::move(twa_deg);
   p.tws_kn_ = std::move(tws_kn);
@@ -96,10 +124,57 @@ void Polar::RowAtTws(double tws_kn, double* row) const {
   for (size_t a = 0; a < nt; ++a) row[a] = (1 - w) * At(a, hi - 1) + w * At(a, hi);
 }
 
+double Polar::BeatDegAt(double tws_kn) const {
+  const std::vector<double>& beat = angles_.beat_deg;
+  if (beat.empty()) return 0.0;
+  if (!(tws_kn > tws_kn_.front())) return beat.front();  // also NaN
+  if (tws_kn >= tws_kn_.back()) return beat.back();
+  const size_t hi = static_cast<size_t>(std::upper_bound(tws_kn_.begin(), tws_kn_.end(), tws_kn) -
+                                        tws_kn_.begin());
+  const double w = (tws_kn - tws_kn_[hi - 1]) / (tws_kn_[hi] - tws_kn_[hi - 1]);
+  return (1 - w) * beat[hi - 1] + w * beat[hi];
+}
+
+Polar::TwaRange Polar::SailedRange(size_t tws_index) const {
+  TwaRange range;
+  const size_t nt = twa_deg_.size();
+  const double start =
+      has_beat() ? std::max(twa_deg_.front(), angles_.beat_deg[tws_index]) : twa_deg_.front();
+  // The first row above the start, and the speed at the start itself.
+  size_t a = static_cast<size_t>(std::upper_bound(twa_deg_.begin(), twa_deg_.end(), start) -
+                                 twa_deg_.begin());
+  double at_start;
+  if (a >= nt) {
+    at_start = At(nt - 1, tws_index);
+  } else if (a == 0 || twa_deg_[a - 1] == start) {
+    at_start = At(a == 0 ? 0 : a - 1, tws_index);
+  } else {
+    const double w = (start - twa_deg_[a - 1]) / (twa_deg_[a] - twa_deg_[a - 1]);
+    at_start = (1 - w) * At(a - 1, tws_index) + w * At(a, tws_index);
+  }
+  if (at_start > 0) {
+    range.from_deg = start;
+  } else {
+    double previous = start;
+    for (; a < nt && !(At(a, tws_index) > 0); ++a) previous = twa_deg_[a];
+    if (a == nt) return range;  // nothing positive
+    range.from_deg = previous;
+  }
+  if (At(nt - 1, tws_index) > 0) {
+    range.to_deg = 180;
+  } else {
+    size_t last = nt - 1;
+    while (last > 0 && !(At(last - 1, tws_index) > 0)) --last;
+    range.to_deg = twa_deg_[last];  // the zero row the speed falls to
+  }
+  return range;
+}
+
 double Polar::SpeedKn(double twa_deg, double tws_kn) const {
   if (!std::isfinite(twa_deg)) return 0.0;
   const double t = FoldTwaDeg(twa_deg);
   if (t < twa_deg_.front()) return 0.0;
+  if (has_beat() && t < BeatDegAt(tws_kn)) return 0.0;
   double row[PolarCurve::kMaxKnots];
   RowAtTws(tws_kn, row);
   if (t >= twa_deg_.back()) return row[twa_deg_.size() - 1];
@@ -113,21 +188,48 @@ void Polar::CurveAtTws(double tws_kn, double scale, PolarCurve* out) const {
   double row[PolarCurve::kMaxKnots];
   RowAtTws(tws_kn, row);
   const size_t nt = twa_deg_.size();
-  out->first_twa_deg = twa_deg_.front();
-  out->base_kn = scale * row[0];
+  // The curve's points: the tabulated angles, or, when a stated beat angle lies above the first
+  // of them, the beat angle (its speed interpolated) and the tabulated angles above it.
+  const double* angle = twa_deg_.data();
+  const double* speed = row;
+  size_t np = nt;
+  double beat_angle[PolarCurve::kMaxKnots];
+  double beat_speed[PolarCurve::kMaxKnots];
+  const double beat = has_beat() ? BeatDegAt(tws_kn) : 0.0;
+  if (beat > twa_deg_.front()) {
+    const size_t hi = static_cast<size_t>(std::upper_bound(twa_deg_.begin(), twa_deg_.end(), beat) -
+                                          twa_deg_.begin());
+    np = 0;
+    if (hi >= nt) {
+      beat_angle[np] = beat;
+      beat_speed[np++] = row[nt - 1];
+    } else {
+      const double w = (beat - twa_deg_[hi - 1]) / (twa_deg_[hi] - twa_deg_[hi - 1]);
+      beat_angle[np] = beat;
+      beat_speed[np++] = (1 - w) * row[hi - 1] + w * row[hi];
+      for (size_t a = hi; a < nt; ++a) {
+        beat_angle[np] = twa_deg_[a];
+        beat_speed[np++] = row[a];
+      }
+    }
+    angle = beat_angle;
+    speed = beat_speed;
+  }
+  out->first_twa_deg = angle[0];
+  out->base_kn = scale * speed[0];
   out->knot_count = 0;
   double previous_slope = 0;
   // Ramps at every interior angle; the last angle gets a ramp that cancels the slope so that
   // the speed holds beyond it.
-  for (size_t a = 0; a + 1 < nt; ++a) {
-    const double slope = scale * (row[a + 1] - row[a]) / (twa_deg_[a + 1] - twa_deg_[a]);
-    out->knot_deg[out->knot_count] = twa_deg_[a];
+  for (size_t a = 0; a + 1 < np; ++a) {
+    const double slope = scale * (speed[a + 1] - speed[a]) / (angle[a + 1] - angle[a]);
+    out->knot_deg[out->knot_count] = angle[a];
     out->slope_change[out->knot_count] = slope - previous_slope;
     ++out->knot_count;
     previous_slope = slope;
   }
-  if (nt >= 2) {
-    out->knot_deg[out->knot_count] = twa_deg_[nt - 1];
+  if (np >= 2) {
+    out->knot_deg[out->knot_count] = angle[np - 1];
     out->slope_change[out->knot_count] = -previous_slope;
     ++out->knot_count;
   }

@@ -5,6 +5,9 @@
 //  - bilinear in (TWA, TWS) over the table;
 //  - symmetric port/starboard: any angle is folded to 0-180 first;
 //  - TWA below the smallest tabulated angle is the no-go zone: speed 0;
+//  - when the polar states its beat angles (one per TWS column, linear in TWS between the
+//    columns and held beyond them), TWA below the beat angle at that TWS is no-go too: the
+//    polar sails nothing closer to the wind than its beat angle (docs/polars.md);
 //  - TWA above the largest tabulated angle holds the last row's value;
 //  - TWS above the largest tabulated speed is clamped to it;
 //  - TWS below the smallest tabulated speed falls linearly to 0 kn at TWS 0 (a table that
@@ -29,7 +32,8 @@ class PolarHull;
 //            = base_kn + sum_s slope_change[s] * max(0, t - knot_deg[s])   otherwise
 // for t = TWA in [0, 180]. Exactly piecewise linear between the table's angles.
 struct PolarCurve {
-  static constexpr int kMaxKnots = 64;
+  // One knot per TWA row: a table may hold up to 361 TWA rows (0.5 degree steps over 0-180).
+  static constexpr int kMaxKnots = 361;
   double first_twa_deg = 0;
   double base_kn = 0;
   int knot_count = 0;
@@ -40,13 +44,28 @@ struct PolarCurve {
   double SpeedKn(double twa_deg) const;
 };
 
+// The angles a polar states it sails between, one per TWS column (an empty vector: not stated).
+//  beat_deg: the closest angle to the wind the boat sails (its best upwind VMG angle); below it
+//            the polar is no-go. Bounds SpeedKn, CurveAtTws and so the hull.
+//  run_deg:  the best downwind VMG angle. Reported only: deeper angles are sailed at the
+//            table's speeds (the hull model gybes where that makes better VMG).
+struct PolarAngles {
+  std::vector<double> beat_deg;
+  std::vector<double> run_deg;
+};
+
 class Polar {
  public:
+  static constexpr int kMaxTwaRows = PolarCurve::kMaxKnots;  // 361
+  static constexpr int kMaxTwsColumns = 128;
+
   // Validates and builds a polar. twa_deg and tws_kn must be strictly increasing, TWA within
   // [0, 180], TWS >= 0, speed_kn row-major [twa][tws] of size twa*tws with finite values >= 0.
-  // At most PolarCurve::kMaxKnots TWA rows.
+  // At most kMaxTwaRows TWA rows and kMaxTwsColumns TWS columns. `angles`, when given, holds
+  // one angle per TWS column within [0, 180], each beat angle below the run angle of its column.
   static StatusOr<Polar> Create(std::string name, std::vector<double> twa_deg,
-                                std::vector<double> tws_kn, std::vector<double> speed_kn);
+                                std::vector<double> tws_kn, std::vector<double> speed_kn,
+                                PolarAngles angles = {});
 
   // Boat speed in knots; see the interpolation rules above. twa_deg may be any angle.
   double SpeedKn(double twa_deg, double tws_kn) const;
@@ -63,6 +82,23 @@ class Polar {
     return speed_kn_[twa_index * tws_kn_.size() + tws_index];
   }
   double max_speed_kn() const { return max_speed_kn_; }
+  const PolarAngles& angles() const { return angles_; }
+  bool has_beat() const { return !angles_.beat_deg.empty(); }
+
+  // The stated beat angle at a TWS (linear between the columns, held beyond them); 0 when the
+  // polar states none.
+  double BeatDegAt(double tws_kn) const;
+
+  // The TWA range the polar sails at TWS column `tws_index`: from the first angle with a
+  // positive speed (the beat angle or the first tabulated angle, or the last zero row before
+  // the first positive one, from which interpolation ramps the speed up) to the last angle with
+  // a positive speed (180 when the last row's speed is positive: it holds beyond). Both -1 when
+  // the column has no positive speed.
+  struct TwaRange {
+    double from_deg = -1;
+    double to_deg = -1;
+  };
+  TwaRange SailedRange(size_t tws_index) const;
 
   // The polar's convex hull (core/polar/polar_hull.h), built on first use (thread-safe) and
   // shared by every copy of this Polar.
@@ -83,6 +119,7 @@ class Polar {
   std::vector<double> tws_kn_;
   std::vector<double> speed_kn_;
   double max_speed_kn_ = 0;
+  PolarAngles angles_;
   std::shared_ptr<HullState> hull_state_ = std::make_shared<HullState>();
 };
 

@@ -46,10 +46,19 @@ std::vector<Point> ConvexHull(std::vector<Point> pts) {
   return h;
 }
 
-// One side's sample angles, from the first tabulated TWA to 180.
-std::vector<double> SideAngles(const std::vector<double>& twa) {
+// One side's sample angles, from the first tabulated TWA (or the polar's beat angle `start`
+// when that is above it, so that the kink at the beat angle is a sample) to 180.
+std::vector<double> SideAngles(const std::vector<double>& twa, double start) {
   std::vector<double> a;
-  std::vector<double> knots = twa;
+  std::vector<double> knots;
+  if (start > twa.front()) {
+    knots.push_back(start);
+    for (double t : twa) {
+      if (t > start) knots.push_back(t);
+    }
+  } else {
+    knots = twa;
+  }
   if (knots.back() < 180) knots.push_back(180);
   for (size_t i = 0; i + 1 < knots.size(); ++i) {
     const int steps = std::max(1, int(std::ceil((knots[i + 1] - knots[i]) / kSampleDeg)));
@@ -81,15 +90,24 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
 
   // The curve's points in cyclic order of their angle: +a0 .. +180, then -a(J-2) .. -a0 (the
   // duplicate of a0 = 0 left out). Neighbours along this order are joined by the curve itself,
-  // except -a0 and +a0 across the no-go zone.
-  const std::vector<double> side = SideAngles(polar.twa_deg());
-  std::vector<double> theta(side.begin(), side.end());
-  for (size_t j = side.size() - 1; j-- > 0;) {
-    if (j == 0 && side[0] == 0) break;
-    theta.push_back(-side[j]);
-  }
-  const int n = int(theta.size());
-  const bool gap = side[0] > 0;
+  // except -a0 and +a0 across the no-go zone. a0 is the first tabulated angle, or the polar's
+  // beat angle at the table's TWS when it states one above that (so the angles depend on TWS).
+  std::vector<double> theta;
+  int n = 0;
+  bool gap = false;
+  double theta_start = -1;
+  auto set_angles = [&](double start) {
+    if (start == theta_start) return;
+    theta_start = start;
+    const std::vector<double> side = SideAngles(polar.twa_deg(), start);
+    theta.assign(side.begin(), side.end());
+    for (size_t j = side.size() - 1; j-- > 0;) {
+      if (j == 0 && side[0] == 0) break;
+      theta.push_back(-side[j]);
+    }
+    n = int(theta.size());
+    gap = side[0] > 0;
+  };
   auto joined = [&](int c1, int c2) {
     if (c1 < 0 || c2 < 0) return false;
     const int d = ((c2 - c1) % n + n) % n;
@@ -98,9 +116,11 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
     return true;
   };
 
-  std::vector<Point> pts(size_t(n) + 1);
+  std::vector<Point> pts;
   for (size_t k = 0; k < h.tws_.size(); ++k) {
     const double tws = h.tws_[k];
+    set_angles(std::max(polar.twa_deg().front(), polar.BeatDegAt(tws)));
+    pts.resize(size_t(n) + 1);
     double* r = &h.speed_[k * kTableSize];
     float* t1 = &h.twa1_[k * kTableSize];
     float* t2 = &h.twa2_[k * kTableSize];

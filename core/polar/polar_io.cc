@@ -1,6 +1,7 @@
 #include "core/polar/polar_io.h"
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -15,6 +16,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 
 namespace wxroute {
 namespace {
@@ -25,9 +27,11 @@ constexpr size_t kMaxFileBytes = size_t{16} << 20;
 constexpr double kExpeditionGridStepDeg = 5.0;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-constexpr std::string_view kHeaderHelp =
-    "expected a header line whose first cell is TWA\\TWS (or TWA/TWS, TWA, twa_deg\\tws_kn) "
-    "followed by the TWS values in kn, e.g. \"TWA\\TWS;6;8;10\"";
+constexpr int kMaxLines = 100000;
+constexpr size_t kMaxCellsPerLine = 1024;
+// A zero-speed row followed by a positive one further than this is reported: interpolation
+// between them invents speed the table does not state.
+constexpr double kZeroRowGapDeg = 10.0;
 
 struct Line {
   int number = 0;         // 1-based
@@ -35,9 +39,16 @@ struct Line {
 };
 
 struct Cell {
-  std::string_view text;  // without surrounding blanks
+  std::string_view text;  // without surrounding blanks; may end with a unit ("6kn", "52°")
   int column = 0;         // 1-based, in characters
   int end_column = 0;     // column just after the cell
+  size_t offset = 0;      // byte offset in the line
+};
+
+// Where a value came from, for the messages.
+struct Origin {
+  int line = 0;
+  int column = 0;
 };
 
 // Debian's abseil has its own absl::string_view (ABSL_OPTION_USE_STD_STRING_VIEW is 0), which
@@ -52,18 +63,24 @@ std::string Cat(const Args&... args) {
   return absl::StrCat(Sv(args)...);
 }
 
-bool StartsWithIgnoreCase(std::string_view text, std::string_view prefix) {
-  if (text.size() < prefix.size()) return false;
-  for (size_t i = 0; i < prefix.size(); ++i) {
-    if (absl::ascii_tolower(static_cast<unsigned char>(text[i])) !=
-        absl::ascii_tolower(static_cast<unsigned char>(prefix[i]))) {
+bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (absl::ascii_tolower(static_cast<unsigned char>(a[i])) !=
+        absl::ascii_tolower(static_cast<unsigned char>(b[i]))) {
       return false;
     }
   }
   return true;
 }
 
+bool StartsWithIgnoreCase(std::string_view text, std::string_view prefix) {
+  return text.size() >= prefix.size() && EqualsIgnoreCase(text.substr(0, prefix.size()), prefix);
+}
+
 bool IsBlank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
+bool IsDigit(char c) { return c >= '0' && c <= '9'; }
+bool IsAlpha(char c) { return absl::ascii_isalpha(static_cast<unsigned char>(c)); }
 
 std::string_view TrimLeft(std::string_view s) {
   while (!s.empty() && IsBlank(s.front())) s.remove_prefix(1);
@@ -94,12 +111,18 @@ class ColumnCounter {
   int column_ = 1;
 };
 
-// Splits on LF, CRLF or CR; drops trailing blanks of each line.
-std::vector<Line> SplitLines(std::string_view text) {
+// Splits on LF, CRLF or CR; drops trailing blanks of each line. Stops after kMaxLines lines
+// (`*too_many` is set then).
+std::vector<Line> SplitLines(std::string_view text, bool* too_many) {
   std::vector<Line> lines;
   size_t start = 0;
   int number = 0;
+  *too_many = false;
   while (start < text.size()) {
+    if (number == kMaxLines) {
+      *too_many = true;
+      break;
+    }
     size_t end = start;
     while (end < text.size() && text[end] != '\n' && text[end] != '\r') ++end;
     lines.push_back({++number, TrimRight(text.substr(start, end - start))});
@@ -116,68 +139,107 @@ bool IsComment(const Line& line) {
 
 bool IsContent(const Line& line) { return !TrimLeft(line.text).empty() && !IsComment(line); }
 
-size_t NextContent(const std::vector<Line>& lines, size_t from) {
-  while (from < lines.size() && !IsContent(lines[from])) ++from;
-  return from;
-}
-
-enum class Delimiter { kSemicolon, kTab, kComma, kSpaces };
-
-const char* DelimiterName(Delimiter d) {
-  switch (d) {
-    case Delimiter::kSemicolon:
-      return "';'";
-    case Delimiter::kTab:
-      return "tab";
-    case Delimiter::kComma:
-      return "','";
-    case Delimiter::kSpaces:
-      return "spaces";
+// A comment "# wxroute KEY VALUES..." (or "!wxroute", "# wxroute:"): the byte offset of KEY in
+// the line, or npos.
+size_t DirectiveOffset(const Line& line) {
+  const std::string_view t = TrimLeft(line.text);
+  if (t.empty() || (t.front() != '#' && t.front() != '!')) return std::string_view::npos;
+  std::string_view rest = TrimLeft(t.substr(1));
+  if (!StartsWithIgnoreCase(rest, "wxroute")) return std::string_view::npos;
+  rest.remove_prefix(7);
+  if (!rest.empty() && !IsBlank(rest.front()) && rest.front() != ':') {
+    return std::string_view::npos;
   }
-  return "?";
+  if (!rest.empty() && rest.front() == ':') rest.remove_prefix(1);
+  rest = TrimLeft(rest);
+  return static_cast<size_t>(rest.data() - line.text.data());
 }
 
-std::vector<Cell> SplitCells(std::string_view line, Delimiter delimiter) {
+enum class CommaMode { kSeparator, kDecimal };
+
+// On a line that has a ';', a ',' between two digits is a decimal comma (the spreadsheet export
+// of locales that write 5,31); elsewhere a ',' separates cells.
+CommaMode DefaultCommaMode(std::string_view line) {
+  return line.find(';') != std::string_view::npos ? CommaMode::kDecimal : CommaMode::kSeparator;
+}
+CommaMode OtherCommaMode(CommaMode m) {
+  return m == CommaMode::kDecimal ? CommaMode::kSeparator : CommaMode::kDecimal;
+}
+
+enum class Units { kDegrees, kKnots, kAny };
+enum class NumberKind { kOk, kEmpty, kNotANumber, kOutOfRange, kWrongUnit };
+
+template <typename List>
+bool UnitIn(std::string_view unit, const List& list) {
+  for (std::string_view u : list) {
+    if (EqualsIgnoreCase(unit, u)) return true;
+  }
+  return false;
+}
+constexpr std::array<std::string_view, 6> kDegreeUnits = {"\xC2\xB0", "\xC2\xBA", "deg",
+                                                          "degs",     "degree",   "degrees"};
+constexpr std::array<std::string_view, 6> kKnotUnits = {"kn", "kt", "kts", "knot", "knots", "kn."};
+constexpr std::array<std::string_view, 10> kOtherUnits = {"m/s", "mps", "ms",  "km/h", "kmh",
+                                                          "kph", "mph", "bft", "%",    "rad"};
+
+// A unit written as a cell of its own after a number ("10 kts", "52 °", "3 m/s").
+bool IsUnitWord(std::string_view w) {
+  return UnitIn(w, kDegreeUnits) || UnitIn(w, kKnotUnits) || UnitIn(w, kOtherUnits);
+}
+
+// Splits a line into cells. ';' and ',' (see CommaMode) separate cells; so do runs of blanks
+// (spaces and tabs), which may also surround a ';' or ','. Two separators with nothing but
+// blanks between them hold an empty cell, and so does a ';' or ',' at the start of the line;
+// empty cells at the end of the line are dropped. A unit standing alone after a number joins
+// it. At most kMaxCellsPerLine + 1 cells are returned (`*too_many` is set when there are more).
+std::vector<Cell> Tokenize(std::string_view line, CommaMode mode, bool* too_many = nullptr) {
   std::vector<Cell> cells;
   ColumnCounter columns(line);
   const size_t n = line.size();
-  if (delimiter == Delimiter::kSpaces) {
-    size_t i = 0;
-    while (i < n) {
-      while (i < n && IsBlank(line[i])) ++i;
-      if (i == n) break;
+  auto is_hard = [&](size_t k) {
+    const char c = line[k];
+    if (c == ';') return true;
+    if (c != ',') return false;
+    return !(mode == CommaMode::kDecimal && k > 0 && k + 1 < n && IsDigit(line[k - 1]) &&
+             IsDigit(line[k + 1]));
+  };
+  bool hard_pending = false;
+  bool first = true;
+  if (too_many != nullptr) *too_many = false;
+  size_t i = 0;
+  while (i < n) {
+    while (i < n && IsBlank(line[i])) ++i;
+    if (i == n) break;
+    if (is_hard(i)) {
+      if (first || hard_pending) {
+        const int column = columns.At(i);
+        cells.push_back({line.substr(i, 0), column, column, i});
+      }
+      hard_pending = true;
+      first = false;
+      ++i;
+    } else {
       const size_t begin = i;
-      while (i < n && !IsBlank(line[i])) ++i;
-      const int column = columns.At(begin);
-      cells.push_back({line.substr(begin, i - begin), column, columns.At(i)});
+      while (i < n && !IsBlank(line[i]) && !is_hard(i)) ++i;
+      const std::string_view text = line.substr(begin, i - begin);
+      if (!hard_pending && !cells.empty() && !cells.back().text.empty() && IsUnitWord(text)) {
+        Cell& previous = cells.back();
+        previous.text = line.substr(previous.offset, i - previous.offset);
+        previous.end_column = columns.At(i);
+      } else {
+        const int column = columns.At(begin);
+        cells.push_back({text, column, columns.At(i), begin});
+      }
+      hard_pending = false;
+      first = false;
     }
-    return cells;
+    if (cells.size() > kMaxCellsPerLine) {
+      if (too_many != nullptr) *too_many = true;
+      break;
+    }
   }
-  const char c = delimiter == Delimiter::kSemicolon ? ';'
-                 : delimiter == Delimiter::kTab     ? '\t'
-                                                    : ',';
-  size_t start = 0;
-  while (true) {
-    size_t end = line.find(c, start);
-    if (end == std::string_view::npos) end = n;
-    size_t b = start;
-    while (b < end && IsBlank(line[b])) ++b;
-    size_t e = end;
-    while (e > b && IsBlank(line[e - 1])) --e;
-    const int column = columns.At(b);
-    cells.push_back({line.substr(b, e - b), column, columns.At(e)});
-    if (end == n) break;
-    start = end + 1;
-  }
-  // Trailing delimiters are tolerated: "52;5.3;" has two cells.
   while (!cells.empty() && cells.back().text.empty()) cells.pop_back();
   return cells;
-}
-
-// The first word of a line, cut at any of the delimiters (used before the delimiter is known).
-std::string_view FirstWord(std::string_view line) {
-  line = TrimLeft(line);
-  return line.substr(0, std::min(line.find_first_of(";\t, "), line.size()));
 }
 
 // "twa", optionally a unit suffix not starting with a letter or digit, optionally '\' or '/'
@@ -198,25 +260,52 @@ bool IsLabel(std::string_view cell, std::string_view first, std::string_view sec
 bool IsTwaLabel(std::string_view cell) { return IsLabel(cell, "twa", "tws"); }
 bool IsTwsLabel(std::string_view cell) { return IsLabel(cell, "tws", "twa"); }
 
-enum class NumberKind { kOk, kEmpty, kNotANumber, kOutOfRange };
+// The rest of a header label written over several cells: "TWA - TWS", "TWA / TWS [kn]".
+bool IsLabelPart(std::string_view cell) {
+  if (cell.empty()) return false;
+  if (IsTwaLabel(cell) || IsTwsLabel(cell) || IsUnitWord(cell)) return true;
+  if (cell.find_first_not_of("-\\/|x") == std::string_view::npos) return true;
+  return (cell.front() == '(' || cell.front() == '[') && (cell.back() == ')' || cell.back() == ']');
+}
 
-NumberKind ParseNumber(std::string_view s, double* value) {
+// Parses a number with an optional unit suffix (blanks allowed before it). A ',' left in the
+// cell by the tokenizer is a decimal comma. `*unit` receives the suffix.
+NumberKind ParseNumber(std::string_view s, Units units, double* value, std::string* unit) {
+  unit->clear();
   if (s.empty()) return NumberKind::kEmpty;
-  if (s.front() == '+') {
-    s.remove_prefix(1);
-    if (s.empty() || s.front() == '+' || s.front() == '-') return NumberKind::kNotANumber;
+  std::string text(s);
+  std::replace(text.begin(), text.end(), ',', '.');
+  std::string_view t = text;
+  if (t.front() == '+') {
+    t.remove_prefix(1);
+    if (t.empty() || t.front() == '+' || t.front() == '-') return NumberKind::kNotANumber;
   }
-  const char* end = s.data() + s.size();
-  const auto [ptr, ec] = std::from_chars(s.data(), end, *value);
-  if (ptr != end) return NumberKind::kNotANumber;
+  const char* end = t.data() + t.size();
+  const auto [ptr, ec] = std::from_chars(t.data(), end, *value);
+  if (ptr == t.data() || (ec != std::errc() && ec != std::errc::result_out_of_range)) {
+    return NumberKind::kNotANumber;
+  }
+  const std::string_view rest = TrimLeft(std::string_view(ptr, static_cast<size_t>(end - ptr)));
+  if (!rest.empty()) {
+    const bool degrees = UnitIn(rest, kDegreeUnits), knots = UnitIn(rest, kKnotUnits);
+    const bool ok = units == Units::kAny       ? degrees || knots
+                    : units == Units::kDegrees ? degrees
+                                               : knots;
+    if (!ok) {
+      if (!degrees && !knots && !UnitIn(rest, kOtherUnits)) return NumberKind::kNotANumber;
+      *unit = std::string(rest);
+      return NumberKind::kWrongUnit;
+    }
+    *unit = std::string(rest);
+  }
   if (ec == std::errc::result_out_of_range) return NumberKind::kOutOfRange;
-  if (ec != std::errc()) return NumberKind::kNotANumber;
   return NumberKind::kOk;
 }
 
 bool IsNumber(std::string_view s) {
   double v;
-  const NumberKind kind = ParseNumber(s, &v);
+  std::string unit;
+  const NumberKind kind = ParseNumber(s, Units::kAny, &v, &unit);
   return kind == NumberKind::kOk || kind == NumberKind::kOutOfRange;
 }
 
@@ -224,10 +313,19 @@ bool IsNumber(std::string_view s) {
 struct Quantity {
   const char* name;     // "TWA"
   const char* allowed;  // "TWA must be a number of degrees within 0-180"
+  Units units;
+  const char* unit_rule;
 };
-constexpr Quantity kTwa = {"TWA", "TWA must be a number of degrees within 0-180"};
-constexpr Quantity kTws = {"TWS", "TWS must be a number of knots >= 0"};
-constexpr Quantity kSpeed = {"boat speed", "speeds must be finite numbers >= 0 kn"};
+constexpr Quantity kTwa = {"TWA", "TWA must be a number of degrees within 0-180", Units::kDegrees,
+                           "TWA must be in degrees: a bare number, or with \xC2\xB0 or deg"};
+constexpr Quantity kTws = {"TWS", "TWS must be a number of knots >= 0", Units::kKnots,
+                           "TWS must be in knots: a bare number, or with kn, kt, kts or knots"};
+constexpr Quantity kSpeed = {
+    "boat speed", "speeds must be finite numbers >= 0 kn", Units::kKnots,
+    "boat speeds must be in knots: a bare number, or with kn, kt, kts or knots"};
+constexpr Quantity kAngle = {"angle", "beat and run angles must be degrees within 0-180",
+                             Units::kDegrees,
+                             "angles must be in degrees: a bare number, or with \xC2\xB0 or deg"};
 
 std::string Quote(std::string_view s) { return Cat("\"", s, "\""); }
 
@@ -241,35 +339,33 @@ struct AxisValue {
 
 class Checker {
  public:
-  explicit Checker(std::string_view file, std::vector<PolarDefect>* defects)
-      : file_(file), defects_(defects) {}
+  Checker(std::string_view file, std::vector<PolarDefect>* defects,
+          std::vector<PolarDefect>* warnings)
+      : file_(file), defects_(defects), warnings_(warnings) {}
 
   void Add(int line, int column, std::string message) {
     defects_->push_back({file_, line, column, std::move(message)});
+  }
+  void Warn(int line, int column, std::string message) {
+    warnings_->push_back({file_, line, column, Cat("warning: ", message)});
   }
   size_t count() const { return defects_->size(); }
   PolarDefect& at(size_t i) { return (*defects_)[i]; }
 
   // Parses a finite number, reporting empty / non-numeric / out-of-range / non-finite cells.
   bool Number(int line, const Cell& cell, const Quantity& q, double* value) {
-    switch (ParseNumber(cell.text, value)) {
+    std::string unit;
+    switch (ParseNumber(cell.text, q.units, value, &unit)) {
       case NumberKind::kEmpty:
         Add(line, cell.column, Cat("empty ", q.name, " cell; ", q.allowed));
         return false;
-      case NumberKind::kNotANumber: {
-        std::string hint;
-        if (cell.text.find(',') != std::string_view::npos) {
-          std::string dotted(cell.text);
-          std::replace(dotted.begin(), dotted.end(), ',', '.');
-          double ignored;
-          if (ParseNumber(dotted, &ignored) == NumberKind::kOk) {
-            hint = " (use '.' as the decimal point)";
-          }
-        }
-        Add(line, cell.column,
-            Cat(q.name, " ", Quote(cell.text), " is not a number; ", q.allowed, hint));
+      case NumberKind::kNotANumber:
+        Add(line, cell.column, Cat(q.name, " ", Quote(cell.text), " is not a number; ", q.allowed));
         return false;
-      }
+      case NumberKind::kWrongUnit:
+        Add(line, cell.column,
+            Cat(q.name, " ", Quote(cell.text), " has the unit ", Quote(unit), "; ", q.unit_rule));
+        return false;
       case NumberKind::kOutOfRange:
         Add(line, cell.column, Cat(q.name, " ", Quote(cell.text), " is out of range; ", q.allowed));
         return false;
@@ -284,15 +380,17 @@ class Checker {
     return true;
   }
 
-  bool Twa(int line, const Cell& cell, double* value) {
-    if (!Number(line, cell, kTwa, value)) return false;
+  bool Angle(int line, const Cell& cell, const Quantity& q, double* value) {
+    if (!Number(line, cell, q, value)) return false;
     if (*value < 0 || *value > 180) {
       Add(line, cell.column,
-          Cat("TWA ", Quote(cell.text), " is outside 0-180; TWA must be within 0-180 deg"));
+          Cat(q.name, " ", Quote(cell.text), " is outside 0-180; ", q.name,
+              " must be within 0-180 deg"));
       return false;
     }
     return true;
   }
+  bool Twa(int line, const Cell& cell, double* value) { return Angle(line, cell, kTwa, value); }
 
   bool Tws(int line, const Cell& cell, double* value) {
     if (!Number(line, cell, kTws, value)) return false;
@@ -328,134 +426,330 @@ class Checker {
  private:
   std::string file_;
   std::vector<PolarDefect>* defects_;
+  std::vector<PolarDefect>* warnings_;
+};
+
+// Beat or run angles stated by a table row or a "# wxroute" line: one value, or one per TWS.
+struct StatedAngles {
+  int line = 0;        // 0: not stated
+  std::string source;  // "the beat angle row", "the \"# wxroute beat\" line"
+  std::vector<Cell> cells;
 };
 
 struct Table {
   std::vector<double> twa_deg;
   std::vector<double> tws_kn;
-  std::vector<double> speed_kn;  // row-major [twa][tws]
+  std::vector<double> speed_kn;    // row-major [twa][tws]
+  std::vector<Origin> twa_origin;  // where each TWA was read
+  StatedAngles beat, run;
 };
+
+enum class RowLabel { kNone, kBeat, kRun, kIgnored, kUnknown };
+
+// A row whose first cells are words: "Beat angle", "Gybe angles:", "Run VMG (kn)".
+RowLabel ClassifyRowLabel(const std::vector<Cell>& cells, size_t* value_start, std::string* label) {
+  *value_start = 0;
+  if (cells.empty() || cells[0].text.empty() || !IsAlpha(cells[0].text.front())) {
+    return RowLabel::kNone;
+  }
+  if (IsNumber(cells[0].text)) return RowLabel::kNone;  // "nan", "inf": checked as numbers
+  std::string words;
+  size_t k = 0;
+  for (; k < cells.size() && !cells[k].text.empty() && !IsNumber(cells[k].text); ++k) {
+    if (!words.empty()) words += ' ';
+    words += std::string(cells[k].text);
+  }
+  *value_start = k;
+  *label = words;
+  // Lower case, letters and single spaces only; a unit word at the end is dropped.
+  std::string norm;
+  for (char c : words) {
+    if (IsAlpha(c)) {
+      norm += absl::ascii_tolower(static_cast<unsigned char>(c));
+    } else if (!norm.empty() && norm.back() != ' ') {
+      norm += ' ';
+    }
+  }
+  while (!norm.empty() && norm.back() == ' ') norm.pop_back();
+  for (std::string_view unit : {" deg", " degrees", " kn", " kts", " kt", " knots"}) {
+    if (std::string_view(norm).ends_with(unit)) norm.resize(norm.size() - unit.size());
+  }
+  auto in = [&](std::initializer_list<std::string_view> list) {
+    for (std::string_view w : list) {
+      if (norm == w) return true;
+    }
+    return false;
+  };
+  if (in({"beat", "beat angle", "beat angles", "beat twa", "upwind", "upwind angle",
+          "upwind angles", "upwind twa"})) {
+    return RowLabel::kBeat;
+  }
+  if (in({"run", "run angle", "run angles", "run twa", "gybe", "gybe angle", "gybe angles",
+          "gybe twa", "jibe angle", "jibe angles", "downwind", "downwind angle", "downwind angles",
+          "downwind twa"})) {
+    return RowLabel::kRun;
+  }
+  if (in({"beat vmg", "run vmg", "gybe vmg", "upwind vmg", "downwind vmg", "beat speed",
+          "run speed", "gybe speed", "beat bsp", "run bsp", "upwind speed", "downwind speed"})) {
+    return RowLabel::kIgnored;
+  }
+  return RowLabel::kUnknown;
+}
+
+constexpr std::string_view kHeaderHelp =
+    "expected a header line whose first cell is TWA\\TWS (or TWA/TWS, TWA, twa_deg\\tws_kn; "
+    "TWS\\TWA for a table with TWS rows) followed by the TWS values in kn, e.g. "
+    "\"TWA\\TWS;6;8;10\"";
+
+std::string DialectName(std::string_view header, bool transposed) {
+  const char* d = header.find(';') != std::string_view::npos    ? "';'"
+                  : header.find('\t') != std::string_view::npos ? "tab"
+                  : header.find(',') != std::string_view::npos  ? "','"
+                                                                : "spaces";
+  return Cat("grid ", d, transposed ? " (TWS rows)" : "");
+}
+
+// Cells of a data row: the split whose cell count is `expected`, trying the line's default
+// comma mode first.
+std::vector<Cell> RowCells(std::string_view text, size_t expected, bool* too_many) {
+  const CommaMode mode = DefaultCommaMode(text);
+  std::vector<Cell> cells = Tokenize(text, mode, too_many);
+  if (cells.size() != expected && text.find(',') != std::string_view::npos) {
+    bool other_too_many = false;
+    std::vector<Cell> other = Tokenize(text, OtherCommaMode(mode), &other_too_many);
+    if (other.size() == expected) {
+      *too_many = other_too_many;
+      return other;
+    }
+  }
+  return cells;
+}
+
+bool AllNumbers(const std::vector<Cell>& cells) {
+  for (const Cell& c : cells) {
+    if (!IsNumber(c.text)) return false;
+  }
+  return !cells.empty();
+}
 
 void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* report,
               Table* table) {
   report->dialect = "unknown";
-  size_t h = NextContent(lines, 0);
-  if (h == lines.size()) {
-    check->Add(1, 1,
-               Cat("no header found: the file is empty or holds only comments; ", kHeaderHelp));
-    return;
-  }
-  std::string_view word = FirstWord(lines[h].text);
-  const int word_column =
-      ColumnCounter(lines[h].text).At(static_cast<size_t>(word.data() - lines[h].text.data()));
-  if (!IsTwaLabel(word)) {
-    if (IsNumber(word)) {
-      check->Add(lines[h].number, word_column,
-                 Cat("no header found: the line starts with the number ", Quote(word), "; ",
-                     kHeaderHelp, " (a bare matrix of speeds needs its TWA and TWS axes added)"));
-      return;
-    }
-    if (IsTwsLabel(word)) {
-      check->Add(lines[h].number, word_column,
-                 Cat("header ", Quote(word),
-                     " has TWS rows; this reader needs TWA rows and TWS columns: ", kHeaderHelp));
-      return;
-    }
-    // A free-text description line; the header must follow it.
-    const int description_line = lines[h].number;
-    h = NextContent(lines, h + 1);
+  // Find the header: title lines (their first cell neither a number nor a label) may come
+  // before it.
+  size_t h = 0;
+  int first_title_line = 0;
+  bool transposed = false;
+  size_t label_cells = 0;  // cells of the header before its first value
+  std::vector<Cell> header_cells;
+  for (;; ++h) {
+    while (h < lines.size() && !IsContent(lines[h])) ++h;
     if (h == lines.size()) {
-      check->Add(description_line, 1,
-                 Cat("no header found after the description line; ", kHeaderHelp));
+      if (first_title_line == 0) {
+        check->Add(1, 1,
+                   Cat("no header found: the file is empty or holds only comments; ", kHeaderHelp));
+      } else {
+        check->Add(first_title_line, 1,
+                   Cat("no header found after the title line(s) starting on line ",
+                       first_title_line, "; ", kHeaderHelp));
+      }
       return;
     }
-    word = FirstWord(lines[h].text);
-    if (!IsTwaLabel(word)) {
-      const int column =
-          ColumnCounter(lines[h].text).At(static_cast<size_t>(word.data() - lines[h].text.data()));
-      check->Add(lines[h].number, column,
-                 Cat("no header found: found ", Quote(word), " after the description line (line ",
-                     description_line, "); ", kHeaderHelp));
+    header_cells = Tokenize(lines[h].text, DefaultCommaMode(lines[h].text));
+    if (header_cells.empty()) continue;  // a line of bare delimiters
+    const Cell& first = header_cells[0];
+    if (first.text.empty()) {
+      label_cells = 1;  // ";6;8;10": an empty corner cell
+      break;
+    }
+    if (IsTwaLabel(first.text) || IsTwsLabel(first.text)) {
+      transposed = IsTwsLabel(first.text);
+      label_cells = 1;
+      while (label_cells < header_cells.size() && IsLabelPart(header_cells[label_cells].text)) {
+        ++label_cells;
+      }
+      break;
+    }
+    if (IsNumber(first.text)) {
+      // A header without a corner cell ("    6   8   10" over "52 5.3 6.1 6.9") if every cell
+      // is a number and the next row has one cell more.
+      size_t next = h + 1;
+      while (next < lines.size() && !IsContent(lines[next])) ++next;
+      if (AllNumbers(header_cells) && next < lines.size()) {
+        const std::vector<Cell> row =
+            Tokenize(lines[next].text, DefaultCommaMode(lines[next].text));
+        if (row.size() == header_cells.size() + 1 && AllNumbers(row)) {
+          label_cells = 0;
+          break;
+        }
+      }
+      if (first_title_line == 0) {
+        check->Add(lines[h].number, first.column,
+                   Cat("no header found: the line starts with the number ", Quote(first.text), "; ",
+                       kHeaderHelp, " (a bare matrix of speeds needs its TWA and TWS axes added)"));
+      } else {
+        check->Add(
+            lines[h].number, first.column,
+            Cat("no header found: found ", Quote(first.text),
+                " after the title line(s) starting on line ", first_title_line, "; ", kHeaderHelp));
+      }
       return;
     }
+    if (first_title_line == 0) first_title_line = lines[h].number;  // a title line
   }
 
   const Line& header = lines[h];
-  const std::string_view t = header.text;
-  const Delimiter delimiter = t.find(';') != std::string_view::npos    ? Delimiter::kSemicolon
-                              : t.find('\t') != std::string_view::npos ? Delimiter::kTab
-                              : t.find(',') != std::string_view::npos  ? Delimiter::kComma
-                                                                       : Delimiter::kSpaces;
-  report->dialect = Cat("grid ", DelimiterName(delimiter));
-  const std::vector<Cell> header_cells = SplitCells(t, delimiter);
-  const size_t tws_count = header_cells.size() - 1;
-  if (tws_count == 0) {
-    check->Add(header.number, header_cells[0].end_column,
-               Cat("header has no TWS columns; ", kHeaderHelp));
+  report->dialect = DialectName(header.text, transposed);
+  // The header's axis: TWS values (TWA rows), or TWA values (TWS rows).
+  const Quantity& column_q = transposed ? kTwa : kTws;
+  const Quantity& row_q = transposed ? kTws : kTwa;
+  const size_t column_max = transposed ? Polar::kMaxTwaRows : Polar::kMaxTwsColumns;
+  const size_t row_max = transposed ? Polar::kMaxTwsColumns : Polar::kMaxTwaRows;
+  const size_t value_count = header_cells.size() - label_cells;
+  if (value_count == 0) {
+    check->Add(header.number, header_cells.back().end_column,
+               Cat("header has no ", column_q.name, " columns; ", kHeaderHelp));
     return;
   }
+  if (value_count > column_max) {
+    check->Add(header.number, header_cells[label_cells + column_max].column,
+               absl::StrFormat("the header has %s%d %s values; at most %d are allowed",
+                               value_count > kMaxCellsPerLine ? "more than " : "",
+                               std::min(value_count, kMaxCellsPerLine), column_q.name, column_max));
+    return;
+  }
+  std::vector<double> columns;
   std::optional<AxisValue> previous;
-  for (size_t j = 1; j < header_cells.size(); ++j) {
+  for (size_t j = label_cells; j < header_cells.size(); ++j) {
     const Cell& cell = header_cells[j];
     double v;
-    if (check->Tws(header.number, cell, &v)) {
+    const bool ok =
+        transposed ? check->Twa(header.number, cell, &v) : check->Tws(header.number, cell, &v);
+    if (ok) {
       const std::string where = previous ? Cat("column ", previous->column) : "";
-      check->Increasing(header.number, cell, v, "TWS", &previous, where,
-                        "the TWS axis must be strictly increasing");
-      table->tws_kn.push_back(v);
+      check->Increasing(header.number, cell, v, column_q.name, &previous, where,
+                        transposed ? "the TWA axis must be strictly increasing"
+                                   : "the TWS axis must be strictly increasing");
+      columns.push_back(v);
     } else {
-      table->tws_kn.push_back(kNaN);
+      columns.push_back(kNaN);
     }
+    if (transposed) table->twa_origin.push_back({header.number, cell.column});
   }
 
-  const size_t expected = tws_count + 1;
+  const size_t expected = value_count + 1;
   const std::string count_rule = absl::StrFormat(
-      "expected %d: the TWA then one speed for each of the %d TWS values of the header (line %d)",
-      expected, tws_count, header.number);
-  int rows = 0;
+      "expected %d: the %s then one speed for each of the %d %s values of the header (line %d)",
+      expected, row_q.name, value_count, column_q.name, header.number);
+  std::vector<double> rows;
+  std::vector<double> speeds;  // [row][column]
   size_t too_many_rows_defect = 0;
   previous.reset();
   for (size_t i = h + 1; i < lines.size(); ++i) {
     const Line& line = lines[i];
     if (!IsContent(line)) continue;
-    const std::vector<Cell> cells = SplitCells(line.text, delimiter);
+    bool too_many_cells = false;
+    const std::vector<Cell> cells = RowCells(line.text, expected, &too_many_cells);
     if (cells.empty()) continue;  // a line of bare delimiters, as spreadsheets write
-    ++rows;
-    if (rows == PolarCurve::kMaxKnots + 1) {
+    size_t value_start = 0;
+    std::string label;
+    const RowLabel kind = ClassifyRowLabel(cells, &value_start, &label);
+    if (kind == RowLabel::kIgnored) continue;
+    if (kind == RowLabel::kBeat || kind == RowLabel::kRun) {
+      StatedAngles& stated = kind == RowLabel::kBeat ? table->beat : table->run;
+      const char* what = kind == RowLabel::kBeat ? "beat" : "run";
+      if (transposed) {
+        check->Add(line.number, cells[0].column,
+                   Cat("a ", Quote(label),
+                       " row is read in tables with TWA rows only; in a table with TWS rows state "
+                       "the angles with a line \"# wxroute ",
+                       what, " ANGLE...\""));
+        continue;
+      }
+      if (stated.line != 0) {
+        check->Add(
+            line.number, cells[0].column,
+            Cat("a second ", what, " angle row; the first is on line ", stated.line, "; keep one"));
+        continue;
+      }
+      stated.line = line.number;
+      stated.source = Cat("the ", Quote(label), " row");
+      stated.cells.assign(cells.begin() + static_cast<std::ptrdiff_t>(value_start), cells.end());
+      if (stated.cells.size() != value_count) {
+        const int column = stated.cells.size() < value_count ? cells.back().end_column
+                                                             : stated.cells[value_count].column;
+        check->Add(line.number, column,
+                   absl::StrFormat("%s row has %d angles; expected one for each of the %d TWS "
+                                   "values of the header (line %d)",
+                                   Quote(label), stated.cells.size(), value_count, header.number));
+        stated.cells.clear();
+      }
+      continue;
+    }
+    if (kind == RowLabel::kUnknown && value_start > 1) {
+      check->Add(
+          line.number, cells[0].column,
+          Cat("row label ", Quote(label), " is not known; a row starts with its ", row_q.name,
+              ", or is a \"beat angle\" or \"run angle\" row (\"beat VMG\" and \"run "
+              "VMG\" rows are skipped)"));
+      continue;
+    }
+    rows.push_back(kNaN);
+    if (rows.size() == row_max + 1) {
       too_many_rows_defect = check->count();
       check->Add(line.number, 1, "");  // message set below, once the row count is known
     }
-    double twa;
-    if (check->Twa(line.number, cells[0], &twa)) {
+    if (rows.size() > row_max) continue;  // counted only: memory stays bounded
+    double v;
+    const bool ok =
+        transposed ? check->Tws(line.number, cells[0], &v) : check->Twa(line.number, cells[0], &v);
+    if (ok) {
       const std::string where = previous ? Cat("line ", previous->line) : "";
-      check->Increasing(line.number, cells[0], twa, "TWA", &previous, where,
-                        "the TWA axis must be strictly increasing");
-    } else {
-      twa = kNaN;
+      check->Increasing(line.number, cells[0], v, row_q.name, &previous, where,
+                        transposed ? "the TWS axis must be strictly increasing"
+                                   : "the TWA axis must be strictly increasing");
+      rows.back() = v;
     }
-    table->twa_deg.push_back(twa);
+    if (!transposed) table->twa_origin.push_back({line.number, cells[0].column});
     if (cells.size() < expected) {
       check->Add(line.number, cells.back().end_column,
                  absl::StrFormat("row has %d cells; %s", cells.size(), count_rule));
     } else if (cells.size() > expected) {
       check->Add(line.number, cells[expected].column,
-                 absl::StrFormat("row has %d cells; %s", cells.size(), count_rule));
+                 absl::StrFormat("row has %s%d cells; %s", too_many_cells ? "more than " : "",
+                                 std::min(cells.size(), kMaxCellsPerLine), count_rule));
     }
     for (size_t j = 1; j < expected; ++j) {
-      double v = kNaN;
-      if (j < cells.size() && !check->Speed(line.number, cells[j], &v)) v = kNaN;
-      table->speed_kn.push_back(v);
+      double speed = kNaN;
+      if (j < cells.size() && !check->Speed(line.number, cells[j], &speed)) speed = kNaN;
+      speeds.push_back(speed);
     }
   }
-  if (rows == 0) {
+  if (rows.empty()) {
     check->Add(header.number, 1,
-               "no data rows after the header; expected one row per TWA: the TWA (deg) then one "
-               "speed (kn) per TWS value of the header");
+               Cat("no data rows after the header; expected one row per ", row_q.name, ": the ",
+                   row_q.name, " then one speed per ", column_q.name, " value of the header"));
+    return;
   }
-  if (rows > PolarCurve::kMaxKnots) {
+  if (rows.size() > row_max) {
     check->at(too_many_rows_defect).message =
-        absl::StrFormat("the table has %d TWA rows; at most %d are allowed (this is row %d)", rows,
-                        PolarCurve::kMaxKnots, PolarCurve::kMaxKnots + 1);
+        absl::StrFormat("the table has %d %s rows; at most %d are allowed (this is row %d)%s",
+                        rows.size(), row_q.name, row_max, row_max + 1,
+                        transposed ? "" : " (0.5 degree steps over 0-180 need 361)");
+    return;
+  }
+  if (!transposed) {
+    table->twa_deg = std::move(rows);
+    table->tws_kn = std::move(columns);
+    table->speed_kn = std::move(speeds);
+  } else {
+    table->twa_deg = std::move(columns);
+    table->tws_kn = std::move(rows);
+    const size_t nt = table->twa_deg.size(), ns = table->tws_kn.size();
+    table->speed_kn.assign(nt * ns, kNaN);
+    for (size_t s = 0; s < ns; ++s) {
+      for (size_t a = 0; a < nt; ++a) table->speed_kn[a * ns + s] = speeds[s * nt + a];
+    }
   }
 }
 
@@ -463,10 +757,10 @@ bool IsExpeditionHeader(const Line& line) {
   return StartsWithIgnoreCase(TrimLeft(line.text), "!expedition polar");
 }
 
-// Speed of one Expedition line at `twa`: linear between its pairs, 0 below its first TWA, its
-// last speed above its last TWA.
+// Speed of one Expedition line at `twa`: linear between its pairs, its first speed below its
+// first TWA (the line's beat angle: the polar is no-go below it), its last speed above its last.
 double LineSpeedAt(const std::vector<double>& twa, const std::vector<double>& speed, double t) {
-  if (t < twa.front()) return 0.0;
+  if (t <= twa.front()) return speed.front();
   if (t >= twa.back()) return speed.back();
   const size_t hi = static_cast<size_t>(std::upper_bound(twa.begin(), twa.end(), t) - twa.begin());
   const double w = (t - twa[hi - 1]) / (twa[hi] - twa[hi - 1]);
@@ -474,28 +768,35 @@ double LineSpeedAt(const std::vector<double>& twa, const std::vector<double>& sp
 }
 
 void ReadExpedition(const std::vector<Line>& lines, size_t header_index, Checker* check,
-                    PolarLintReport* report, Table* table) {
+                    PolarLintReport* report, Table* table, std::vector<double>* line_beats) {
   report->dialect = "expedition";
   struct ExpLine {
     double tws = 0;
     std::vector<double> twa;
     std::vector<double> speed;
+    std::vector<Origin> origin;
   };
   std::vector<ExpLine> exp_lines;
-  bool sniffed = false;
-  Delimiter delimiter = Delimiter::kSpaces;
   std::optional<AxisValue> previous_tws;
   for (size_t i = header_index + 1; i < lines.size(); ++i) {
     const Line& line = lines[i];
     if (!IsContent(line)) continue;
-    if (!sniffed) {
-      sniffed = true;
-      delimiter = line.text.find(';') != std::string_view::npos   ? Delimiter::kSemicolon
-                  : line.text.find(',') != std::string_view::npos ? Delimiter::kComma
-                                                                  : Delimiter::kSpaces;
-    }
-    const std::vector<Cell> cells = SplitCells(line.text, delimiter);
+    bool too_many = false;
+    const std::vector<Cell> cells = Tokenize(line.text, DefaultCommaMode(line.text), &too_many);
     if (cells.empty()) continue;
+    if (too_many) {
+      check->Add(line.number, cells.back().column,
+                 absl::StrFormat("the line has more than %d values; an Expedition line holds a "
+                                 "TWS and at most %d TWA/speed pairs",
+                                 kMaxCellsPerLine, Polar::kMaxTwaRows));
+      continue;
+    }
+    if (exp_lines.size() == static_cast<size_t>(Polar::kMaxTwsColumns)) {
+      check->Add(line.number, 1,
+                 absl::StrFormat("more than %d TWS lines; at most %d are allowed",
+                                 Polar::kMaxTwsColumns, Polar::kMaxTwsColumns));
+      break;
+    }
     ExpLine parsed;
     if (check->Tws(line.number, cells[0], &parsed.tws)) {
       const std::string where = previous_tws ? Cat("line ", previous_tws->line) : std::string();
@@ -528,6 +829,7 @@ void ReadExpedition(const std::vector<Line>& lines, size_t header_index, Checker
       if (ok) {
         parsed.twa.push_back(twa);
         parsed.speed.push_back(speed);
+        parsed.origin.push_back({line.number, cells[k].column});
       }
     }
     exp_lines.push_back(std::move(parsed));
@@ -540,27 +842,158 @@ void ReadExpedition(const std::vector<Line>& lines, size_t header_index, Checker
   }
   if (check->count() > 0) return;  // nothing sound to resample
 
+  std::vector<std::pair<double, Origin>> all;
+  for (const ExpLine& l : exp_lines) {
+    for (size_t k = 0; k < l.twa.size(); ++k) all.push_back({l.twa[k], l.origin[k]});
+  }
+  std::stable_sort(all.begin(), all.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<double> all_twa;
-  for (const ExpLine& l : exp_lines) all_twa.insert(all_twa.end(), l.twa.begin(), l.twa.end());
-  std::sort(all_twa.begin(), all_twa.end());
-  all_twa.erase(std::unique(all_twa.begin(), all_twa.end()), all_twa.end());
-  if (all_twa.size() > static_cast<size_t>(PolarCurve::kMaxKnots)) {
+  for (const auto& [twa, origin] : all) {
+    if (all_twa.empty() || twa != all_twa.back()) {
+      all_twa.push_back(twa);
+      table->twa_origin.push_back(origin);
+    }
+  }
+  if (all_twa.size() > static_cast<size_t>(Polar::kMaxTwaRows)) {
     const double first = all_twa.front();
     all_twa.clear();
+    table->twa_origin.clear();
     for (int k = 0;; ++k) {
       const double t = first + kExpeditionGridStepDeg * k;
       if (t > 180) break;
       all_twa.push_back(t);
     }
     if (all_twa.back() < 180) all_twa.push_back(180);
+    table->twa_origin.assign(all_twa.size(), {lines[header_index].number, 1});
   }
   table->twa_deg = all_twa;
-  for (const ExpLine& l : exp_lines) table->tws_kn.push_back(l.tws);
+  for (const ExpLine& l : exp_lines) {
+    table->tws_kn.push_back(l.tws);
+    line_beats->push_back(l.twa.front());
+  }
   table->speed_kn.resize(all_twa.size() * exp_lines.size());
   for (size_t a = 0; a < all_twa.size(); ++a) {
     for (size_t s = 0; s < exp_lines.size(); ++s) {
       table->speed_kn[a * exp_lines.size() + s] =
           LineSpeedAt(exp_lines[s].twa, exp_lines[s].speed, all_twa[a]);
+    }
+  }
+}
+
+// "# wxroute beat 42" and "# wxroute run 150 155 170" lines.
+void ReadDirectives(const std::vector<Line>& lines, Checker* check, Table* table) {
+  for (const Line& line : lines) {
+    const size_t offset = DirectiveOffset(line);
+    if (offset == std::string_view::npos) continue;
+    // Tokenize the whole line so that columns count from its start; skip up to the key.
+    std::vector<Cell> cells = Tokenize(line.text, DefaultCommaMode(line.text));
+    size_t k = 0;
+    while (k < cells.size() && cells[k].offset < offset) ++k;
+    if (k == cells.size()) {
+      check->Add(line.number, ColumnCounter(line.text).At(offset),
+                 "a \"# wxroute\" line needs a key: \"# wxroute beat ANGLE...\" or \"# wxroute "
+                 "run ANGLE...\"");
+      continue;
+    }
+    const Cell key = cells[k];
+    const bool beat = EqualsIgnoreCase(key.text, "beat");
+    if (!beat && !EqualsIgnoreCase(key.text, "run")) {
+      check->Add(line.number, key.column,
+                 Cat("unknown \"# wxroute\" key ", Quote(key.text),
+                     "; the keys are beat and run, each followed by one angle or one per TWS"));
+      continue;
+    }
+    StatedAngles& stated = beat ? table->beat : table->run;
+    const char* what = beat ? "beat" : "run";
+    if (stated.line != 0) {
+      check->Add(line.number, key.column,
+                 Cat(what, " angles are stated twice: by ", stated.source, " on line ", stated.line,
+                     " and here; keep one"));
+      continue;
+    }
+    stated.line = line.number;
+    stated.source = Cat("the \"# wxroute ", what, "\" line");
+    stated.cells.assign(cells.begin() + static_cast<std::ptrdiff_t>(k + 1), cells.end());
+    if (stated.cells.empty()) {
+      check->Add(line.number, key.end_column,
+                 Cat("\"# wxroute ", what, "\" needs one angle, or one per TWS of the table"));
+    }
+  }
+}
+
+// Turns the stated angles into one per TWS column, checking them.
+std::vector<double> ResolveAngles(const StatedAngles& stated, const char* what, size_t tws_count,
+                                  Checker* check, std::vector<Origin>* origins) {
+  std::vector<double> out;
+  if (stated.line == 0 || stated.cells.empty()) return out;
+  if (stated.cells.size() != 1 && stated.cells.size() != tws_count) {
+    check->Add(stated.line, stated.cells.front().column,
+               absl::StrFormat("%s gives %d %s angles; give one for all TWS or one for each of "
+                               "the %d TWS of the table",
+                               stated.source, stated.cells.size(), what, tws_count));
+    return {};
+  }
+  std::vector<double> values;
+  for (const Cell& cell : stated.cells) {
+    double v;
+    if (!check->Angle(stated.line, cell, kAngle, &v)) return {};
+    values.push_back(v);
+  }
+  for (size_t j = 0; j < tws_count; ++j) {
+    const Cell& cell = stated.cells[values.size() == 1 ? 0 : j];
+    out.push_back(values[values.size() == 1 ? 0 : j]);
+    origins->push_back({stated.line, cell.column});
+  }
+  return out;
+}
+
+// The lint's warnings about a sound table: interpolation from a zero row that invents speed,
+// and beat angles below the first tabulated angle.
+void Warn(const Polar& polar, const Table& table, const std::vector<Origin>& beat_origin,
+          Checker* check) {
+  const std::vector<double>& twa = polar.twa_deg();
+  const std::vector<double>& tws = polar.tws_kn();
+  const std::vector<double>& beat = polar.angles().beat_deg;
+  for (size_t a = 0; a + 1 < twa.size(); ++a) {
+    const double gap = twa[a + 1] - twa[a];
+    if (!(gap > kZeroRowGapDeg)) continue;
+    std::vector<double> columns;
+    for (size_t j = 0; j < tws.size(); ++j) {
+      const bool rises = polar.At(a, j) == 0 && polar.At(a + 1, j) > 0;
+      const bool stated = !beat.empty() && beat[j] > twa[a];
+      if (rises && !stated) columns.push_back(tws[j]);
+    }
+    if (columns.empty()) continue;
+    const Origin& o = table.twa_origin[a];
+    const Origin& next = table.twa_origin[a + 1];
+    const double probe = twa[a] + 0.75 * gap;
+    check->Warn(
+        o.line, o.column,
+        absl::StrFormat(
+            "the speeds rise from 0 kn at TWA %g to the TWA %g row (line %d) at %s; linear "
+            "interpolation invents speed between them (at %g deg it gives 75%% of the %g deg "
+            "speed) that the table does not state. State the beat angle (a \"beat angle\" row, "
+            "or a line \"# wxroute beat ANGLE\") or drop the zero row, and the polar sails "
+            "nothing closer to the wind than that angle",
+            twa[a], twa[a + 1], next.line,
+            columns.size() == tws.size()
+                ? std::string("every TWS")
+                : Cat("TWS ", absl::StrJoin(columns, ", ",
+                                            [](std::string* out, double v) {
+                                              absl::StrAppend(out, absl::StrFormat("%g", v));
+                                            })),
+            probe, twa[a + 1]));
+  }
+  for (size_t j = 0; j < beat.size(); ++j) {
+    if (beat[j] < twa.front()) {
+      const Origin& o = beat_origin[j];
+      check->Warn(o.line, o.column,
+                  absl::StrFormat("the beat angle %g at TWS %g kn is below the first TWA row "
+                                  "(%g deg): the table holds no speed there, so the polar sails "
+                                  "from %g deg",
+                                  beat[j], tws[j], twa.front(), twa.front()));
+      break;  // once: the other columns are alike
     }
   }
 }
@@ -578,25 +1011,61 @@ std::string PolarName(std::string_view source_name) {
 PolarLintReport Analyze(std::string_view text, std::string_view source_name,
                         std::unique_ptr<Polar>* polar) {
   PolarLintReport report;
-  Checker check(source_name, &report.defects);
+  Checker check(source_name, &report.defects, &report.warnings);
   if (text.starts_with(kByteOrderMark)) text.remove_prefix(kByteOrderMark.size());
-  const std::vector<Line> lines = SplitLines(text);
+  bool too_many_lines = false;
+  const std::vector<Line> lines = SplitLines(text, &too_many_lines);
+  if (too_many_lines) {
+    report.dialect = "unknown";
+    check.Add(kMaxLines + 1, 1,
+              absl::StrFormat("the file has more than %d lines; a polar holds at most %d TWA "
+                              "rows and %d TWS columns",
+                              kMaxLines, Polar::kMaxTwaRows, Polar::kMaxTwsColumns));
+    return report;
+  }
   Table table;
+  std::vector<double> line_beats;
   size_t first = 0;
   while (first < lines.size() && TrimLeft(lines[first].text).empty()) ++first;
-  if (first < lines.size() && IsExpeditionHeader(lines[first])) {
-    ReadExpedition(lines, first, &check, &report, &table);
+  const bool expedition = first < lines.size() && IsExpeditionHeader(lines[first]);
+  if (expedition) {
+    ReadExpedition(lines, first, &check, &report, &table, &line_beats);
   } else {
     ReadGrid(lines, &check, &report, &table);
   }
+  ReadDirectives(lines, &check, &table);
   if (!report.defects.empty()) return report;
-  StatusOr<Polar> made = Polar::Create(PolarName(source_name), std::move(table.twa_deg),
-                                       std::move(table.tws_kn), std::move(table.speed_kn));
+
+  const size_t ns = table.tws_kn.size();
+  PolarAngles angles;
+  std::vector<Origin> beat_origin, run_origin;
+  angles.beat_deg = ResolveAngles(table.beat, "beat", ns, &check, &beat_origin);
+  angles.run_deg = ResolveAngles(table.run, "run", ns, &check, &run_origin);
+  if (table.beat.line == 0 &&
+      std::any_of(line_beats.begin(), line_beats.end(), [](double b) { return b > 0; })) {
+    // Expedition: each line's first TWA is its beat angle.
+    angles.beat_deg = line_beats;
+  }
+  if (!angles.beat_deg.empty() && !angles.run_deg.empty()) {
+    for (size_t j = 0; j < ns; ++j) {
+      if (!(angles.beat_deg[j] < angles.run_deg[j])) {
+        check.Add(run_origin[j].line, run_origin[j].column,
+                  absl::StrFormat("at TWS %g kn the run angle %g is not above the beat angle %g",
+                                  table.tws_kn[j], angles.run_deg[j], angles.beat_deg[j]));
+        break;
+      }
+    }
+  }
+  if (!report.defects.empty()) return report;
+  StatusOr<Polar> made =
+      Polar::Create(PolarName(source_name), std::move(table.twa_deg), std::move(table.tws_kn),
+                    std::move(table.speed_kn), std::move(angles));
   if (!made.ok()) {
     // The checks above cover Polar::Create's rules; this keeps the linter honest if they drift.
     check.Add(1, 1, std::string(made.status().message()));
     return report;
   }
+  Warn(*made, table, beat_origin, &check);
   if (polar != nullptr) *polar = std::make_unique<Polar>(*std::move(made));
   return report;
 }

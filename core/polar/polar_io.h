@@ -59,6 +59,10 @@ struct PolarDefect {
 
 struct PolarLintReport {
   std::vector<PolarDefect> defects;  // in file order, every defect found
+  // Doubts about a table that reads (the message starts with "warning: "): interpolation from
+  // a zero row that invents speed, a beat angle below the first tabulated angle. They do not
+  // stop ParsePolarText.
+  std::vector<PolarDefect> warnings;
   // The sniffed dialect: "grid ';'", "grid ','", "grid tab", "grid spaces", "expedition", or
   // "unknown" when no header was found.
   std::string dialect;
