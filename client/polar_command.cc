@@ -1,8 +1,11 @@
 // `wxroute polar lint FILE`, `wxroute polar show FILE|ID [--svg OUT]`, `wxroute polars`.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iostream>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/str_format.h"
 #include "client/cli_common.h"
@@ -49,6 +52,40 @@ std::shared_ptr<PolarArgs> AddPolarCommands(CLI::App& app) {
 
 namespace {
 
+// "sails TWA 45-180 deg at TWS 6 kn, 39-180 at 16 kn (beat angles stated)": the TWA range at
+// the first and last TWS with any speed, and how the lower end is set.
+std::string SailedRangeText(const Polar& p) {
+  std::vector<std::string> parts;
+  size_t first = p.tws_kn().size(), last = 0;
+  for (size_t j = 0; j < p.tws_kn().size(); ++j) {
+    if (p.SailedRange(j).from_deg < 0) continue;
+    first = std::min(first, j);
+    last = j;
+  }
+  if (first == p.tws_kn().size()) return "sails nowhere: every speed is 0";
+  auto one = [&](size_t j) {
+    const Polar::TwaRange r = p.SailedRange(j);
+    return absl::StrFormat("%g-%g deg at TWS %g kn", r.from_deg, r.to_deg, p.tws_kn()[j]);
+  };
+  std::string text = "sails TWA " + one(first);
+  if (last != first) text += ", " + one(last);
+  const Polar::TwaRange r = p.SailedRange(first);
+  if (p.SpeedKn(r.from_deg, p.tws_kn()[first]) == 0) {
+    text += " (the speed ramps up from the zero row: see the warning)";
+  } else if (p.has_beat() && r.from_deg == p.angles().beat_deg[first]) {
+    text += " (from the stated beat angles)";
+  } else {
+    text += " (from the first TWA row)";
+  }
+  if (!p.angles().run_deg.empty()) {
+    text +=
+        absl::StrFormat("; run angles %g-%g deg (reported only)",
+                        *std::min_element(p.angles().run_deg.begin(), p.angles().run_deg.end()),
+                        *std::max_element(p.angles().run_deg.begin(), p.angles().run_deg.end()));
+  }
+  return text;
+}
+
 int Lint(const PolarArgs& a) {
   std::ifstream in(a.file, std::ios::binary);
   if (!in) {
@@ -64,9 +101,15 @@ int Lint(const PolarArgs& a) {
                                  report.defects.size() == 1 ? "" : "s", a.file);
     return kExitBadInput;
   }
+  for (const PolarDefect& w : report.warnings) std::cout << FormatPolarDefect(w) << "\n";
   auto polar = ParsePolarText(text.str(), a.file);
-  std::cout << absl::StrFormat("%s: ok (%s, %d TWA x %d TWS)\n", a.file, report.dialect,
-                               polar->twa_deg().size(), polar->tws_kn().size());
+  std::cout << absl::StrFormat("%s: ok (%s, %d TWA x %d TWS%s); %s\n", a.file, report.dialect,
+                               polar->twa_deg().size(), polar->tws_kn().size(),
+                               report.warnings.empty()
+                                   ? ""
+                                   : absl::StrFormat(", %d warning%s", report.warnings.size(),
+                                                     report.warnings.size() == 1 ? "" : "s"),
+                               SailedRangeText(*polar));
   return kExitOk;
 }
 
@@ -127,6 +170,14 @@ int Show(const PolarArgs& a) {
       table += absl::StrFormat(" %6.2f", polar->At(r, c));
     table += "\n";
   }
+  for (const auto& [name, list] :
+       {std::pair{"beat", &polar->angles().beat_deg}, std::pair{"run", &polar->angles().run_deg}}) {
+    if (list->empty()) continue;
+    table += absl::StrFormat("%7s", name);
+    for (double v : *list) table += absl::StrFormat(" %6g", v);
+    table += "\n";
+  }
+  table += SailedRangeText(*polar) + "\n";
   std::cout << table;
   const std::string out = a.svg.empty() ? polar->name() + "-polar.svg" : a.svg;
   std::ofstream f(out);

@@ -150,8 +150,30 @@ TEST(Cli, PolarLintShowAndList) {
   const std::string good = std::string(WXROUTE_DATA_DIR) + "/polars/first40-orgi.csv";
   const CliRun ok = Wxroute("polar lint " + good);
   EXPECT_EQ(ok.exit_code, 0) << ok.err;
-  EXPECT_THAT(ok.out, testing::HasSubstr("ok (grid ';', 8 TWA x 7 TWS)"));
+  EXPECT_THAT(ok.out, testing::HasSubstr("ok (grid ';', 8 TWA x 7 TWS); sails TWA 52-180 deg at "
+                                         "TWS 6 kn, 52-180 deg at TWS 20 kn (from the first TWA "
+                                         "row)"));
+  // The shipped Tongiaki polar ramps from a zero row at TWA 0 to TWA 60: a warning, with its
+  // line:col, and the range it then sails.
+  const std::string tongiaki = std::string(WXROUTE_DATA_DIR) + "/polars/tongiaki.csv";
+  const CliRun warned = Wxroute("polar lint " + tongiaki);
+  EXPECT_EQ(warned.exit_code, 0) << warned.err;
+  EXPECT_THAT(warned.out,
+              testing::HasSubstr(tongiaki + ":2:1: warning: the speeds rise from 0 kn at TWA 0 "
+                                            "to the TWA 60 row (line 3) at TWS 4, 5, 6"));
+  EXPECT_THAT(warned.out, testing::HasSubstr("1 warning); sails TWA 0-180 deg at TWS 4 kn"));
   const ScopedTempDir tmp;
+  const std::string beat = tmp.File("beat_polar.pol");
+  std::ofstream(beat) << "# wxroute beat 44 40\nTWA\\TWS\t6\t12\n0\t0\t0\n60\t5\t7\n180\t4\t6\n";
+  const CliRun stated = Wxroute("polar lint " + beat);
+  EXPECT_EQ(stated.exit_code, 0) << stated.err;
+  EXPECT_THAT(stated.out, testing::HasSubstr("ok (grid tab, 3 TWA x 2 TWS); sails TWA 44-180 deg "
+                                             "at TWS 6 kn, 40-180 deg at TWS 12 kn (from the "
+                                             "stated beat angles)"));
+  const CliRun shown = Wxroute("polar show " + beat + " --svg " + tmp.File("beat.svg"));
+  EXPECT_EQ(shown.exit_code, 0) << shown.err;
+  EXPECT_THAT(shown.out, testing::HasSubstr("   beat     44     40\n"));
+  EXPECT_THAT(shown.out, testing::HasSubstr("sails TWA 44-180 deg at TWS 6 kn"));
   const std::string bad = tmp.File("bad_polar.csv");
   std::ofstream(bad) << "TWA\\TWS;6;8\n40;1;2\n30;x;3;4\n";
   const CliRun lint = Wxroute("polar lint " + bad);

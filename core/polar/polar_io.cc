@@ -542,6 +542,7 @@ void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* r
   bool transposed = false;
   size_t label_cells = 0;  // cells of the header before its first value
   std::vector<Cell> header_cells;
+  bool header_too_long = false;
   for (;; ++h) {
     while (h < lines.size() && !IsContent(lines[h])) ++h;
     if (h == lines.size()) {
@@ -555,7 +556,7 @@ void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* r
       }
       return;
     }
-    header_cells = Tokenize(lines[h].text, DefaultCommaMode(lines[h].text));
+    header_cells = Tokenize(lines[h].text, DefaultCommaMode(lines[h].text), &header_too_long);
     if (header_cells.empty()) continue;  // a line of bare delimiters
     const Cell& first = header_cells[0];
     if (first.text.empty()) {
@@ -614,7 +615,7 @@ void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* r
   if (value_count > column_max) {
     check->Add(header.number, header_cells[label_cells + column_max].column,
                absl::StrFormat("the header has %s%d %s values; at most %d are allowed",
-                               value_count > kMaxCellsPerLine ? "more than " : "",
+                               header_too_long ? "more than " : "",
                                std::min(value_count, kMaxCellsPerLine), column_q.name, column_max));
     return;
   }
