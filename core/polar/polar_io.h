@@ -1,37 +1,23 @@
 // Reading polar tables from text files, and a linter that reports every defect of such a file.
+// The accepted dialects, the bounds and the beat/run angles are documented in docs/polars.md;
+// in short, the format is sniffed from the content, never from the file name:
 //
-// The format is sniffed from the content, never from the file name:
+//  1. Grid, TWA rows: [title lines] a header (TWA\TWS, TWA/TWS, TWA, twa_deg\tws_kn, TWA - TWS,
+//     an empty corner, or no corner at all) with the TWS values, then one row per TWA.
+//  2. Grid, TWS rows: the header label starts with "TWS" (TWS\TWA); the table is transposed.
+//  3. Expedition: a first line "!Expedition polar", then "TWS twa1 spd1 twa2 spd2 ..." lines,
+//     resampled onto the union of their TWAs (a 5 degree grid beyond Polar::kMaxTwaRows); each
+//     line's first TWA is its beat angle.
 //
-//  1. Grid ("TWA rows, TWS columns"), the common CSV form:
-//       [description line]
-//       TWA\TWS;6;8;10          <- header: a TWA label, then the TWS values (kn)
-//       52;5.31;6.39;7.23       <- one row per TWA (deg): the TWA then one speed (kn) per TWS
-//     The header's first cell is a TWA label: "TWA\TWS", "TWA/TWS", "TWA", "twa_deg\tws_kn", any
-//     case; that is, it starts with "twa", optionally followed by a unit suffix that does not
-//     start with a letter or digit ("_deg", "(deg)"), optionally followed by '\' or '/' and text
-//     starting with "tws". The delimiter is sniffed from the header line: ';' if the line has
-//     one, else tab, else ',', else runs of spaces/tabs. Every row must use the same delimiter.
-//     An optional free-text description line may come before the header (its first word is
-//     neither a TWA label nor a number); it is ignored.
-//  2. Expedition: the first non-blank line starts with "!Expedition polar" (any case, any text
-//     after it); every other line is "TWS twa1 spd1 twa2 spd2 ..." separated by runs of spaces or
-//     tabs (or by ';' / ',' if the first data line has one). The lines are resampled onto one
-//     grid: the TWS axis is the lines' TWS values (strictly increasing); the TWA axis is the
-//     sorted union of all the lines' TWAs if that is at most PolarCurve::kMaxKnots values, else
-//     a uniform 5 degree grid from the smallest TWA up to 180 (180 itself is appended when the
-//     step does not land on it). On each line the speed is linear between its pairs, 0 below its
-//     first TWA (no-go) and holds its last speed above its last TWA. No TWA 0 row is added.
-//
-// Both: lines starting with '#' or '!' (after optional blanks) are comments, except that a first
-// line "!Expedition polar" selects the Expedition format; blank lines and lines holding nothing
-// but delimiters are ignored; LF, CRLF and CR line ends, a UTF-8 byte order mark at the start,
-// trailing delimiters and trailing blanks are accepted. Numbers are parsed with std::from_chars
-// (independent of the locale; '.' is the decimal point; a leading '+' is accepted).
+// Cells are separated by ';', ',' and runs of blanks, mixed as a line likes; a ',' between
+// digits on a ';' line (or where the cell count needs it) is a decimal comma; cells may carry
+// units (52°, 6.5kn, 10 kts). Lines starting with '#' or '!' are comments, except the first
+// "!Expedition polar" and the "# wxroute beat|run ANGLE..." lines that state beat and run
+// angles (as "Beat angle" / "Run angle" rows of a grid do). At most Polar::kMaxTwaRows TWA rows,
+// Polar::kMaxTwsColumns TWS columns, 100000 lines and 1024 cells a line.
 //
 // The Polar's name is the stem of `source_name` (the file name without directories and without
 // its last extension: "data/polars/boeck-v2.csv" gives "boeck-v2"), or "polar" if that is empty.
-// A description line is not used as the name: names must be stable identifiers, and a
-// description is free text.
 //
 // Defects carry the 1-based line and the 1-based column of the offending cell, counted in
 // characters (UTF-8 code points; a tab counts as one) after the byte order mark is removed. A row
@@ -63,7 +49,8 @@ struct PolarLintReport {
   // a zero row that invents speed, a beat angle below the first tabulated angle. They do not
   // stop ParsePolarText.
   std::vector<PolarDefect> warnings;
-  // The sniffed dialect: "grid ';'", "grid ','", "grid tab", "grid spaces", "expedition", or
+  // The sniffed dialect: "grid ';'", "grid ','", "grid tab", "grid spaces" (named by the
+  // header line's delimiter; " (TWS rows)" appended for a transposed table), "expedition", or
   // "unknown" when no header was found.
   std::string dialect;
 
