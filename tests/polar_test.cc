@@ -3,6 +3,7 @@
 #include "core/polar/polar.h"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <string>
 #include <vector>
@@ -252,6 +253,30 @@ TEST(Polar, CurveWithSixtyFourRows) {
   EXPECT_NEAR(curve.SpeedKn(170), 0.0, 1e-12);    // holds 157.5 (i = 63: 0)
   for (int k = 0; k <= 360; ++k) {
     ASSERT_NEAR(curve.SpeedKn(0.5 * k), p->SpeedKn(0.5 * k, 10), 1e-12) << k;
+  }
+}
+
+// SpeedsAtTws (the hull's batch of angles at one TWS) is SpeedKn for each angle, bit for bit:
+// every reference polar, TWS below, between, on and above the table's, and angles in the no-go
+// zone, on the tabulated rows, past 180, negative, and not finite.
+TEST(PolarBatch, SpeedsAtTwsEqualSpeedKnBitForBit) {
+  std::vector<double> twa;
+  for (int i = -800; i <= 800; ++i) twa.push_back(i * 0.4537);
+  for (double a : {0.0, 52.0, 60.0, 180.0, 360.0, -52.0, 1e-300}) twa.push_back(a);
+  twa.push_back(std::numeric_limits<double>::quiet_NaN());
+  twa.push_back(std::numeric_limits<double>::infinity());
+  for (const char* file : kReferencePolars) {
+    const Polar p = Load(file);
+    for (double tws : {-1.0, 0.0, 0.7, 5.0, 6.0, 9.3, 13.999, 20.0, 35.0,
+                       std::numeric_limits<double>::quiet_NaN()}) {
+      std::vector<double> out(twa.size(), -1.0);
+      p.SpeedsAtTws(tws, twa.data(), twa.size(), out.data());
+      for (size_t i = 0; i < twa.size(); ++i) {
+        const double one = p.SpeedKn(twa[i], tws);
+        ASSERT_EQ(std::memcmp(&out[i], &one, sizeof(double)), 0)
+            << file << " tws " << tws << " twa " << twa[i] << ": " << out[i] << " vs " << one;
+      }
+    }
   }
 }
 

@@ -96,17 +96,28 @@ void Polar::RowAtTws(double tws_kn, double* row) const {
   for (size_t a = 0; a < nt; ++a) row[a] = (1 - w) * At(a, hi - 1) + w * At(a, hi);
 }
 
-double Polar::SpeedKn(double twa_deg, double tws_kn) const {
+double Polar::SpeedFromRow(double twa_deg, const double* row) const {
   if (!std::isfinite(twa_deg)) return 0.0;
   const double t = FoldTwaDeg(twa_deg);
   if (t < twa_deg_.front()) return 0.0;
-  double row[PolarCurve::kMaxKnots];
-  RowAtTws(tws_kn, row);
   if (t >= twa_deg_.back()) return row[twa_deg_.size() - 1];
   const size_t hi =
       static_cast<size_t>(std::upper_bound(twa_deg_.begin(), twa_deg_.end(), t) - twa_deg_.begin());
   const double w = (t - twa_deg_[hi - 1]) / (twa_deg_[hi] - twa_deg_[hi - 1]);
   return (1 - w) * row[hi - 1] + w * row[hi];
+}
+
+double Polar::SpeedKn(double twa_deg, double tws_kn) const {
+  if (!std::isfinite(twa_deg) || FoldTwaDeg(twa_deg) < twa_deg_.front()) return 0.0;
+  double row[PolarCurve::kMaxKnots];
+  RowAtTws(tws_kn, row);
+  return SpeedFromRow(twa_deg, row);
+}
+
+void Polar::SpeedsAtTws(double tws_kn, const double* twa_deg, size_t count, double* out) const {
+  double row[PolarCurve::kMaxKnots];
+  RowAtTws(tws_kn, row);
+  for (size_t i = 0; i < count; ++i) out[i] = SpeedFromRow(twa_deg[i], row);
 }
 
 void Polar::CurveAtTws(double tws_kn, double scale, PolarCurve* out) const {

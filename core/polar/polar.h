@@ -50,6 +50,9 @@ class Polar {
 
   // Boat speed in knots; see the interpolation rules above. twa_deg may be any angle.
   double SpeedKn(double twa_deg, double tws_kn) const;
+  // SpeedKn(twa_deg[i], tws_kn) for i < count into out[i], bit for bit, with the TWS
+  // interpolation done once (for tables over many angles at one TWS, such as the hull's).
+  void SpeedsAtTws(double tws_kn, const double* twa_deg, size_t count, double* out) const;
 
   // The curve at one TWS times `scale` (performance factor x wave factor), for the kernels.
   void CurveAtTws(double tws_kn, double scale, PolarCurve* out) const;
@@ -77,6 +80,8 @@ class Polar {
   Polar() = default;
   // Speeds at every tabulated TWA for one TWS (interpolated in TWS), into `row`.
   void RowAtTws(double tws_kn, double* row) const;
+  // SpeedKn's interpolation in TWA on a row of RowAtTws.
+  double SpeedFromRow(double twa_deg, const double* row) const;
 
   std::string name_;
   std::vector<double> twa_deg_;

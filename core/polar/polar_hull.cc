@@ -27,12 +27,18 @@ double Cross(const Point& o, const Point& a, const Point& b) {
   return Cross(a.x - o.x, a.y - o.y, b.x - o.x, b.y - o.y);
 }
 
-// Andrew's monotone chain; counter-clockwise, collinear points dropped.
-std::vector<Point> ConvexHull(std::vector<Point> pts) {
+// Andrew's monotone chain; counter-clockwise, collinear points dropped. Sorts pts in place and
+// writes the hull to *h (both buffers reused from table to table: at ~3600 points each they
+// are large enough that allocating them afresh cost more than the hull).
+void ConvexHull(std::vector<Point>& pts, std::vector<Point>* hull) {
   std::sort(pts.begin(), pts.end(),
             [](const Point& a, const Point& b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });
-  if (pts.size() < 3) return pts;
-  std::vector<Point> h(2 * pts.size());
+  std::vector<Point>& h = *hull;
+  if (pts.size() < 3) {
+    h = pts;
+    return;
+  }
+  h.resize(2 * pts.size());
   size_t k = 0;
   for (size_t i = 0; i < pts.size(); ++i) {
     while (k >= 2 && Cross(h[k - 2], h[k - 1], pts[i]) <= 0) --k;
@@ -43,7 +49,6 @@ std::vector<Point> ConvexHull(std::vector<Point> pts) {
     h[k++] = pts[i - 1];
   }
   h.resize(k - 1);
-  return h;
 }
 
 // One side's sample angles, from the first tabulated TWA to 180.
@@ -98,37 +103,57 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
     return true;
   };
 
-  std::vector<Point> pts(size_t(n) + 1);
+  // What does not depend on the TWS, computed once: the samples' directions, and the table's
+  // angles (where the curve is on the hull, its speed is read there).
+  std::vector<double> cos_theta(n), sin_theta(n);
+  for (int c = 0; c < n; ++c) {
+    const double rad = DegToRad(theta[c]);
+    cos_theta[c] = std::cos(rad);
+    sin_theta[c] = std::sin(rad);
+  }
+  std::vector<double> grid_deg(kSteps + 1);
+  std::vector<double> grid_cos(kSteps + 1), grid_sin(kSteps + 1);
+  for (int g = 0; g <= kSteps; ++g) {
+    grid_deg[g] = g * kStepDeg;
+    const double rad = DegToRad(g * kStepDeg);
+    grid_cos[g] = std::cos(rad);
+    grid_sin[g] = std::sin(rad);
+  }
+  std::vector<double> speed(n), grid_speed(kSteps + 1), phi;
+
+  std::vector<Point> pts(size_t(n) + 1), v;
   for (size_t k = 0; k < h.tws_.size(); ++k) {
     const double tws = h.tws_[k];
     double* r = &h.speed_[k * kTableSize];
     float* t1 = &h.twa1_[k * kTableSize];
     float* t2 = &h.twa2_[k * kTableSize];
+    polar.SpeedsAtTws(tws, theta.data(), theta.size(), speed.data());
+    polar.SpeedsAtTws(tws, grid_deg.data(), grid_deg.size(), grid_speed.data());
     for (int c = 0; c < n; ++c) {
-      const double p = polar.SpeedKn(theta[c], tws);
-      const double rad = DegToRad(theta[c]);
-      pts[c] = {p * std::cos(rad), p * std::sin(rad), theta[c], c};
+      const double p = speed[c];
+      pts[c] = {p * cos_theta[c], p * sin_theta[c], theta[c], c};
     }
     pts[n] = {0.0, 0.0, 0.0, -1};
-    const std::vector<Point> v = ConvexHull(pts);
+    ConvexHull(pts, &v);
     const int hn = int(v.size());
+    phi.resize(hn);
+    for (int e = 0; e < hn; ++e) phi[e] = RadToDeg(std::atan2(v[e].y, v[e].x));
     for (int e = 0; hn >= 3 && e < hn; ++e) {
       const Point& a = v[e];
       const Point& b = v[(e + 1) % hn];
       const double cab = Cross(a.x, a.y, b.x, b.y);
       if (!(cab > 0)) continue;  // an edge through the origin: nothing beyond it
       // Directions from a's angle counter-clockwise to b's (less than 180 degrees).
-      const double phi_a = RadToDeg(std::atan2(a.y, a.x));
-      const double span = Wrap360(RadToDeg(std::atan2(b.y, b.x)) - phi_a);
+      const double phi_a = phi[e];
+      const double span = Wrap360(phi[(e + 1) % hn] - phi_a);
       const bool curve = joined(a.c, b.c);
       for (int s = int(std::ceil(phi_a / kStepDeg)); s * kStepDeg <= phi_a + span; ++s) {
         const double beta = Wrap360(s * kStepDeg);
         if (beta > 180 + 1e-9) continue;
         const int g = std::clamp(int(std::lround(beta / kStepDeg)), 0, kSteps);
-        const double rad = DegToRad(g * kStepDeg);
-        const double ux = std::cos(rad), uy = std::sin(rad);
+        const double ux = grid_cos[g], uy = grid_sin[g];
         if (curve) {
-          r[g] = polar.SpeedKn(g * kStepDeg, tws);
+          r[g] = grid_speed[g];
           t1[g] = t2[g] = kNaNf;
         } else {
           const double denom = Cross(ux, uy, b.x - a.x, b.y - a.y);
