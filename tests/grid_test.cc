@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "core/common/units.h"
 #include "core/grid/route_grid.h"
@@ -342,6 +344,87 @@ TEST(Grid, OverBudgetNamesTheLargestDnThatFits) {
   EXPECT_LE(fits, 10.0);
   s.dn_nm = fits;
   EXPECT_TRUE(RouteGrid::Build(s).ok());
+}
+
+// BoundingBoxFor (what the router's land raster is sized by before any grid is built) is the
+// built grid's box bit for bit: both lattices, several d_n and half-widths, routes across the
+// antimeridian, over and near the poles, along the equator and the meridians, and random ones.
+TEST(Grid, BoundingBoxForEqualsTheBuiltGridsBoxBitForBit) {
+  std::vector<std::pair<LatLon, LatLon>> routes = {{kUpolu, kMoorea},
+                                                   {{-17.53, -149.83}, {-9.80, -139.03}},
+                                                   {{-18.0, 178.0}, {-21.0, -175.0}},
+                                                   {{80.0, 0.0}, {80.0, 180.0}},
+                                                   {{89.0, 10.0}, {70.0, 100.0}},
+                                                   {{0.0, -140.0}, {0.0, -130.0}},
+                                                   {{-60.0, 20.0}, {-10.0, 20.0}},
+                                                   {{10.0, 359.0}, {12.0, 2.0}},
+                                                   {{-85.0, -170.0}, {-80.0, 170.0}},
+                                                   {{45.0, -179.9}, {45.0, 179.9}}};
+  uint64_t state = 12345;
+  auto uniform = [&](double lo, double hi) {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return lo + (hi - lo) * double(state >> 11) / double(1ULL << 53);
+  };
+  for (int i = 0; i < 40; ++i) {
+    const LatLon a{uniform(-85, 85), uniform(-180, 360)};
+    const LatLon b = DestinationPoint(a, uniform(0, 360), uniform(30, 1500));
+    routes.push_back({a, b});
+  }
+  int compared = 0;
+  for (const auto& [a, b] : routes) {
+    for (Lattice lattice : {Lattice::kConverging, Lattice::kPaper}) {
+      for (double dn : {10.0, 12.5, 17.5, 40.0}) {
+        for (std::optional<double> half : {std::optional<double>(), std::optional<double>(80.0)}) {
+          GridSpec s;
+          s.start = a;
+          s.finish = b;
+          s.dn_nm = dn;
+          s.half_width_nm = half;
+          s.lattice = lattice;
+          auto grid = RouteGrid::Build(s);
+          auto box = RouteGrid::BoundingBoxFor(s);
+          ASSERT_EQ(grid.ok(), box.ok()) << grid.status() << " / " << box.status();
+          if (!grid.ok()) {
+            EXPECT_EQ(grid.status(), box.status());
+            continue;
+          }
+          const BoundingBox g = (*grid)->bounding_box();
+          const double want[4] = {g.lat_min_deg, g.lat_max_deg, g.lon_min_deg, g.lon_max_deg};
+          const double got[4] = {box->lat_min_deg, box->lat_max_deg, box->lon_min_deg,
+                                 box->lon_max_deg};
+          for (int q = 0; q < 4; ++q) {
+            ASSERT_EQ(std::memcmp(&want[q], &got[q], sizeof(double)), 0)
+                << "(" << a.lat_deg << ", " << a.lon_deg << ") -> (" << b.lat_deg << ", "
+                << b.lon_deg << ") " << LatticeName(lattice) << " d_n " << dn << " field " << q
+                << ": " << got[q] << " vs " << want[q];
+          }
+          ++compared;
+        }
+      }
+    }
+  }
+  EXPECT_GT(compared, 600);
+}
+
+// Every node's north offset is the initial bearing from the node to the route frame's pole, bit
+// for bit (Build computes it with the pole's terms hoisted).
+TEST(Grid, NorthOffsetsAreTheBearingToTheFramePoleBitForBit) {
+  for (Lattice lattice : {Lattice::kConverging, Lattice::kPaper}) {
+    const auto g = Build(kUpolu, kMoorea, 20, std::nullopt, lattice);
+    ASSERT_NE(g, nullptr);
+    const Vec3 s = VecFromLatLon(kUpolu), f = VecFromLatLon(kMoorea);
+    Vec3 p = {s[1] * f[2] - s[2] * f[1], s[2] * f[0] - s[0] * f[2], s[0] * f[1] - s[1] * f[0]};
+    const double len = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+    p = {p[0] / len, p[1] / len, p[2] / len};
+    const LatLon pole = LatLonFromVec(p);
+    for (int k = 0; k < g->ranks(); ++k) {
+      for (int j = 0; j < g->nodes_per_rank(); ++j) {
+        const double want = InitialBearingDeg(g->node(k, j), pole);
+        const double got = g->north_offset_deg(k, j);
+        ASSERT_EQ(std::memcmp(&want, &got, sizeof(double)), 0) << k << " " << j;
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -18,6 +18,8 @@ Vec3 Normalized(const Vec3& a) {
   return {a[0] / len, a[1] / len, a[2] / len};
 }
 
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+
 // At most 4097 x 4097 entries in the arc tables (512 MiB).
 constexpr int64_t kMaxTableEntries = int64_t{4097} * 4097;
 
@@ -210,6 +212,59 @@ StatusOr<GridPlan> RouteGrid::Plan(const GridSpec& spec) {
   return plan;
 }
 
+namespace {
+
+// The route frame (e1 = S, pole = S x F normalised, e2 = pole x e1 pointing from S towards F),
+// the rank and node spacings as angles, and cos / sin of every node's cross-track angle.
+struct Frame {
+  Vec3 e1, e2, pole;
+  double da = 0, dc = 0;
+  std::vector<double> cos_c, sin_c;
+};
+
+Frame MakeFrame(const GridSpec& spec, double route_angle, int n, int m, double delta_nm) {
+  Frame f;
+  f.e1 = VecFromLatLon(spec.start);
+  f.pole = Normalized(Cross(f.e1, VecFromLatLon(spec.finish)));
+  f.e2 = Cross(f.pole, f.e1);
+  f.da = route_angle / (n + 1);
+  f.dc = delta_nm / kEarthRadiusNm;
+  const int centre = (m - 1) / 2;
+  f.cos_c.resize(m);
+  f.sin_c.resize(m);
+  for (int j = 0; j < m; ++j) {
+    const double c = (j - centre) * f.dc;
+    f.cos_c[j] = std::cos(c);
+    f.sin_c[j] = std::sin(c);
+  }
+  return f;
+}
+
+// Node j of the rank at frame longitude a (ca = cos a, sa = sin a), as a unit vector.
+Vec3 NodeVec(const Frame& f, double ca, double sa, int j) {
+  const double cc = f.cos_c[j], sc = f.sin_c[j];
+  return {cc * (ca * f.e1[0] + sa * f.e2[0]) + sc * f.pole[0],
+          cc * (ca * f.e1[1] + sa * f.e2[1]) + sc * f.pole[1],
+          cc * (ca * f.e1[2] + sa * f.e2[2]) + sc * f.pole[2]};
+}
+
+// The bounding box of S and F; Extend adds a node (longitudes unwrapped around S).
+BoundingBox StartBox(const GridSpec& spec);
+void Extend(const GridSpec& spec, const LatLon& p, BoundingBox* box) {
+  box->lat_min_deg = std::min(box->lat_min_deg, p.lat_deg);
+  box->lat_max_deg = std::max(box->lat_max_deg, p.lat_deg);
+  const double lon = spec.start.lon_deg + Wrap180(p.lon_deg - spec.start.lon_deg);
+  box->lon_min_deg = std::min(box->lon_min_deg, lon);
+  box->lon_max_deg = std::max(box->lon_max_deg, lon);
+}
+BoundingBox StartBox(const GridSpec& spec) {
+  BoundingBox box{spec.start.lat_deg, spec.start.lat_deg, spec.start.lon_deg, spec.start.lon_deg};
+  Extend(spec, spec.finish, &box);
+  return box;
+}
+
+}  // namespace
+
 StatusOr<std::shared_ptr<const RouteGrid>> RouteGrid::Build(const GridSpec& spec) {
   auto plan = Plan(spec);
   if (!plan.ok()) return plan.status();
@@ -228,39 +283,31 @@ StatusOr<std::shared_ptr<const RouteGrid>> RouteGrid::Build(const GridSpec& spec
   grid->route_nm_ = route_nm;
   grid->rank_spacing_nm_ = route_nm / (n + 1);
 
-  // Route frame: e1 = S, pole p = S x F (normalised), e2 = p x e1 points from S towards F.
-  const Vec3 e1 = VecFromLatLon(spec.start);
-  const Vec3 pole = Normalized(Cross(e1, VecFromLatLon(spec.finish)));
-  const Vec3 e2 = Cross(pole, e1);
-  const LatLon pole_ll = LatLonFromVec(pole);
-  const double da = route_angle / (n + 1);
-  const double dc = delta_nm / kEarthRadiusNm;
+  const Frame f = MakeFrame(spec, route_angle, n, m, delta_nm);
+  const LatLon pole_ll = LatLonFromVec(f.pole);
+  const double da = f.da;
+  const double dc = f.dc;
   const int centre = (m - 1) / 2;
+  // North offsets: InitialBearingDeg(p, pole_ll) with the pole's terms computed once.
+  const double pole_lat = DegToRad(pole_ll.lat_deg);
+  const double cos_pole = std::cos(pole_lat), sin_pole = std::sin(pole_lat);
 
   grid->nodes_.resize(size_t(n) * m);
   grid->north_offset_deg_.resize(size_t(n) * m);
-  BoundingBox box{spec.start.lat_deg, spec.start.lat_deg, spec.start.lon_deg, spec.start.lon_deg};
-  auto extend = [&](const LatLon& p) {
-    box.lat_min_deg = std::min(box.lat_min_deg, p.lat_deg);
-    box.lat_max_deg = std::max(box.lat_max_deg, p.lat_deg);
-    const double lon = spec.start.lon_deg + Wrap180(p.lon_deg - spec.start.lon_deg);
-    box.lon_min_deg = std::min(box.lon_min_deg, lon);
-    box.lon_max_deg = std::max(box.lon_max_deg, lon);
-  };
-  extend(spec.finish);
+  BoundingBox box = StartBox(spec);
   for (int k = 0; k < n; ++k) {
     const double a = (k + 1) * da;
     const double ca = std::cos(a), sa = std::sin(a);
     for (int j = 0; j < m; ++j) {
-      const double c = (j - centre) * dc;
-      const double cc = std::cos(c), sc = std::sin(c);
-      const Vec3 v = {cc * (ca * e1[0] + sa * e2[0]) + sc * pole[0],
-                      cc * (ca * e1[1] + sa * e2[1]) + sc * pole[1],
-                      cc * (ca * e1[2] + sa * e2[2]) + sc * pole[2]};
+      const Vec3 v = NodeVec(f, ca, sa, j);
       const LatLon p = LatLonFromVec(v);
       grid->nodes_[grid->Index(k, j)] = p;
-      grid->north_offset_deg_[grid->Index(k, j)] = InitialBearingDeg(p, pole_ll);
-      extend(p);
+      const double lat1 = DegToRad(p.lat_deg);
+      const double dlon = DegToRad(Wrap180(pole_ll.lon_deg - p.lon_deg));
+      const double y = std::sin(dlon) * cos_pole;
+      const double x = std::cos(lat1) * sin_pole - std::sin(lat1) * cos_pole * std::cos(dlon);
+      grid->north_offset_deg_[grid->Index(k, j)] = Wrap360(RadToDeg(std::atan2(y, x)));
+      Extend(spec, p, &box);
     }
   }
   grid->bbox_ = box;
@@ -307,6 +354,60 @@ StatusOr<std::shared_ptr<const RouteGrid>> RouteGrid::Build(const GridSpec& spec
     grid->finish_[3][j] = std::cos(DegToRad(bf));
   }
   return std::shared_ptr<const RouteGrid>(std::move(grid));
+}
+
+StatusOr<BoundingBox> RouteGrid::BoundingBoxFor(const GridSpec& spec) {
+  auto plan = Plan(spec);
+  if (!plan.ok()) return plan.status();
+  const int n = plan->ranks, m = plan->nodes_per_rank;
+  const Frame f = MakeFrame(spec, plan->route_nm / kEarthRadiusNm, n, m, plan->node_spacing_nm);
+  BoundingBox box = StartBox(spec);
+  // Build extends the box by LatLonFromVec of every node. Latitude grows with the node vector's
+  // z and the longitude unwrapped around S with the angle of (x, y) from S's meridian, which
+  // the pseudo-angle below orders without trigonometry. Nodes further than kTie from the
+  // extremes of these cannot be extreme after rounding (the conversions err by ~1e-15), so only
+  // the rest are converted. Near the poles or S's antimeridian the pseudo-angle cannot order
+  // the longitudes (they wrap), and every node is converted.
+  constexpr double kTie = 1e-9;
+  const double s_rad = DegToRad(spec.start.lon_deg);
+  const double cs = std::cos(s_rad), ss = std::sin(s_rad);
+  auto pseudo_angle = [&](const Vec3& v, bool* ambiguous) {
+    const double x = v[0] * cs + v[1] * ss, y = v[1] * cs - v[0] * ss;
+    const double r = std::fabs(x) + std::fabs(y);
+    if (r < 1e-3) {
+      *ambiguous = true;
+      return 0.0;
+    }
+    double p = y / r;  // in [-1, 1] for x >= 0; (1, 2] and [-2, -1) behind
+    if (x < 0) p = y >= 0 ? 2 - p : -2 - p;
+    if (std::fabs(p) > 2 - 1e-6) *ambiguous = true;
+    return p;
+  };
+  double z_lo = kInfinity, z_hi = -kInfinity, p_lo = kInfinity, p_hi = -kInfinity;
+  bool ambiguous = false;
+  auto each_node = [&](auto&& fn) {
+    for (int k = 0; k < n; ++k) {
+      const double a = (k + 1) * f.da;
+      const double ca = std::cos(a), sa = std::sin(a);
+      for (int j = 0; j < m; ++j) fn(NodeVec(f, ca, sa, j));
+    }
+  };
+  each_node([&](const Vec3& v) {
+    z_lo = std::min(z_lo, v[2]);
+    z_hi = std::max(z_hi, v[2]);
+    const double p = pseudo_angle(v, &ambiguous);
+    p_lo = std::min(p_lo, p);
+    p_hi = std::max(p_hi, p);
+  });
+  each_node([&](const Vec3& v) {
+    bool unused = false;
+    const double p = ambiguous ? 0.0 : pseudo_angle(v, &unused);
+    if (ambiguous || v[2] <= z_lo + kTie || v[2] >= z_hi - kTie || p <= p_lo + kTie ||
+        p >= p_hi - kTie) {
+      Extend(spec, LatLonFromVec(v), &box);
+    }
+  });
+  return box;
 }
 
 size_t RouteGrid::MemoryBytes() const {

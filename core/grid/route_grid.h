@@ -102,6 +102,10 @@ class RouteGrid {
   // degrees of the track, and the budget: arcs and nodes at most max_arcs, table entries at most
   // min(max_arcs, 4097^2)) before allocating anything, then builds the lattice.
   static StatusOr<std::shared_ptr<const RouteGrid>> Build(const GridSpec& spec);
+  // Build(spec)->bounding_box(), bit for bit, without building: only the nodes that can be
+  // extreme in latitude or longitude are converted to latitude and longitude (a request's
+  // land raster covers its grids before they are built; docs/lattice.md). Errors as Plan.
+  static StatusOr<BoundingBox> BoundingBoxFor(const GridSpec& spec);
 
   // Ranks, nodes per rank, cone and node spacing a spec's lattice gives over a route of
   // route_nm, without building (for budgets and reports). Counts saturate at 1e9.

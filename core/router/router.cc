@@ -73,7 +73,8 @@ void Router::Cache<T>::Put(const std::string& key, std::shared_ptr<const T> valu
 Router::Router(size_t grid_cache_capacity)
     : grids_(std::max<size_t>(1, grid_cache_capacity)),
       masks_(8),
-      grid_lands_(std::max<size_t>(1, grid_cache_capacity)) {}
+      grid_lands_(std::max<size_t>(1, grid_cache_capacity)),
+      boxes_(std::max<size_t>(1, grid_cache_capacity)) {}
 
 size_t Router::cached_grids() const {
   std::lock_guard lock(mu_);
@@ -92,6 +93,23 @@ StatusOr<std::shared_ptr<const RouteGrid>> Router::Grid(const GridSpec& spec) {
   std::lock_guard lock(mu_);
   grids_.Put(key, *grid);
   return *grid;
+}
+
+StatusOr<BoundingBox> Router::GridBox(const GridSpec& spec) {
+  const std::string key = GridKey(spec);
+  {
+    std::lock_guard lock(mu_);
+    if (auto g = grids_.Get(key)) return g->bounding_box();
+    if (auto b = boxes_.Get(key)) return *b;
+  }
+  // The box alone (RouteGrid::BoundingBoxFor) costs a few per cent of building the grid: a
+  // start or finish on land is moved before the grids are built, and these grids are never
+  // needed then.
+  auto box = RouteGrid::BoundingBoxFor(spec);
+  if (!box.ok()) return box.status();
+  std::lock_guard lock(mu_);
+  boxes_.Put(key, std::make_shared<const BoundingBox>(*box));
+  return *box;
 }
 
 StatusOr<std::shared_ptr<const LandMask>> Router::Mask(CoastResolution resolution,
@@ -271,9 +289,9 @@ StatusOr<BoundingBox> Router::Region(const RouteRequest& request) {
   BoundingBox box;
   bool first = true;
   for (double dn : *ladder) {
-    auto grid = Grid(SpecFor(request, dn));
-    if (!grid.ok()) return grid.status();
-    const BoundingBox b = (*grid)->bounding_box();
+    auto b_or = GridBox(SpecFor(request, dn));
+    if (!b_or.ok()) return b_or.status();
+    const BoundingBox b = *b_or;
     if (first) {
       box = b;
       first = false;

@@ -171,6 +171,9 @@ class Router {
     std::map<std::string, typename decltype(lru_)::iterator> index_;
   };
 
+  // The bounding box of a spec's grid: the cached grid's, or RouteGrid::BoundingBoxFor (cached
+  // too) without building it.
+  StatusOr<BoundingBox> GridBox(const GridSpec& spec);
   StatusOr<std::shared_ptr<const LandMask>> Mask(CoastResolution resolution,
                                                  const BoundingBox& region, double* build_ms);
   StatusOr<std::shared_ptr<const GridLand>> LandFor(const std::string& grid_key,
@@ -181,6 +184,7 @@ class Router {
   Cache<RouteGrid> grids_;
   Cache<LandMask> masks_;
   Cache<GridLand> grid_lands_;
+  Cache<BoundingBox> boxes_;
 };
 
 }  // namespace wxroute
