@@ -64,6 +64,17 @@ double TimeSolve(Router& router, const RouteRequest& r, const Polar& polar, cons
   return Median(times);
 }
 
+// Where the first solve's time went (Router's SolveTimings).
+void PrintFirstSolve(const RouteResult& r, double wall_ms) {
+  const SolveTimings& t = r.timings;
+  const double geometry = t.region_ms + t.land_mask_ms + t.grids_ms + t.grid_land_ms + t.hull_ms;
+  std::printf(
+      "    geometry %.2f ms: grid boxes %.2f, land raster %.2f, grid tables %.2f, land flags "
+      "%.2f, hull %.2f; solve %.2f; other %.2f\n",
+      geometry, t.region_ms, t.land_mask_ms, t.grids_ms, t.grid_land_ms, t.hull_ms, t.solve_ms,
+      wall_ms - geometry - t.solve_ms);
+}
+
 double PeakRssMb() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -106,6 +117,19 @@ int All(const char* self, Lattice lattice) {
     std::printf("  first solve, geometry built too : %8.2f ms\n", Ms(t0, t1));
     std::printf("  solve, geometry cached (median) : %8.2f ms   (%.2f ns per arc end to end)\n",
                 warm, warm * 1e6 / double(arcs));
+    PrintFirstSolve(*first, Ms(t0, t1));
+    // The same with two threads (the geometry built two pieces at a time), a fresh router and
+    // a fresh polar again.
+    {
+      const Polar polar2 = LoadBoeck();
+      Router fresh2;
+      const auto t2 = Clock::now();
+      auto first2 = fresh2.Solve(Request(10, true, 2), polar2, *weather);
+      const auto t3 = Clock::now();
+      if (!first2.ok()) return 1;
+      std::printf("  first solve, 2 threads           : %8.2f ms\n", Ms(t2, t3));
+      PrintFirstSolve(*first2, Ms(t2, t3));
+    }
     std::printf("  V_t %.2f h +- %.2f h (%s), GCI %.3f %%\n", result.route.voyage_hours,
                 result.error_bar->half_width_hours,
                 std::string(ConvergenceCaseName(result.error_bar->gci.convergence)).c_str(),

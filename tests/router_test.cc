@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "core/polar/polar_io.h"
 #include "core/weather/gridded_weather.h"
@@ -188,6 +189,77 @@ TEST(Router, LandIsAvoidedAndEndsOnLandAreMovedToTheSea) {
   auto refused = router.Solve(r, Boeck(), *weather);
   EXPECT_FALSE(refused.ok());
   EXPECT_THAT(refused.status().message(), testing::HasSubstr("is on land"));
+}
+
+// The geometry of a first request built on two threads (the hull alongside the land raster, the
+// grids and their land flags two at a time) gives the same grids, flags and answers, bit for
+// bit, as built on one; the grids cached are those of the moved ends only (the boxes of the
+// unmoved ones size the raster without building them); a second request builds nothing.
+TEST(Router, GeometryBuiltOnTwoThreadsEqualsOneThreadBitForBit) {
+  auto weather = Synthetic(false);
+  RouteRequest r = UpoluMoorea(20);
+  r.land = CoastResolution::kIntermediate;
+  Router one, two;
+  const Polar polar1 = Boeck(), polar2 = Boeck();  // each builds its own hull
+  r.solve.threads = 1;
+  auto a = one.Solve(r, polar1, *weather);
+  r.solve.threads = 2;
+  auto b = two.Solve(r, polar2, *weather);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  ASSERT_TRUE(a->land && a->land->start_moved && a->land->finish_moved);
+  EXPECT_EQ(one.cached_grids(), 5u);
+  EXPECT_EQ(two.cached_grids(), 5u);
+  for (const RouteResult* x : {&*a, &*b}) {
+    EXPECT_GT(x->timings.grids_ms, 0);
+    EXPECT_GT(x->timings.grid_land_ms, 0);
+    EXPECT_GT(x->timings.land_mask_ms, 0);
+    EXPECT_GT(x->timings.solve_ms, 0);
+  }
+  ASSERT_EQ(a->error_bar->grids.size(), b->error_bar->grids.size());
+  for (size_t g = 0; g < a->error_bar->grids.size(); ++g) {
+    EXPECT_EQ(a->error_bar->grids[g].voyage_hours, b->error_bar->grids[g].voyage_hours) << g;
+    EXPECT_EQ(a->error_bar->grids[g].stats.infeasible.land,
+              b->error_bar->grids[g].stats.infeasible.land)
+        << g;
+  }
+  EXPECT_EQ(a->land->land_nodes, b->land->land_nodes);
+  EXPECT_EQ(a->land->blocked_arcs, b->land->blocked_arcs);
+  ASSERT_EQ(a->route.waypoints.size(), b->route.waypoints.size());
+  for (size_t i = 0; i < a->route.waypoints.size(); ++i) {
+    EXPECT_EQ(a->route.waypoints[i].position.lat_deg, b->route.waypoints[i].position.lat_deg);
+    EXPECT_EQ(a->route.waypoints[i].time_hours, b->route.waypoints[i].time_hours);
+  }
+  // The grids themselves, node for node and entry for entry.
+  for (double dn : {20.0, 25.0, 30.0, 35.0, 40.0}) {
+    GridSpec spec{a->land->start_moved->to, a->land->finish_moved->to, dn, std::nullopt,
+                  kDefaultMaxArcs};
+    auto ga = one.Grid(spec), gb = two.Grid(spec);
+    ASSERT_TRUE(ga.ok() && gb.ok());
+    EXPECT_EQ(one.cached_grids(), 5u) << "grid " << dn << " was not cached";
+    const RouteGrid &x = **ga, &y = **gb;
+    ASSERT_EQ(x.nodes_per_rank(), y.nodes_per_rank());
+    for (int k = 0; k < x.ranks(); ++k) {
+      for (int j = 0; j < x.nodes_per_rank(); ++j) {
+        ASSERT_EQ(x.node(k, j).lat_deg, y.node(k, j).lat_deg);
+        ASSERT_EQ(x.node(k, j).lon_deg, y.node(k, j).lon_deg);
+        ASSERT_EQ(x.north_offset_deg(k, j), y.north_offset_deg(k, j));
+      }
+    }
+    for (int i = 0; i < x.nodes_per_rank(); ++i) {
+      for (int q = 0; q < x.arc_width(i); ++q) {
+        ASSERT_EQ(x.arc_distance_nm(i)[q], y.arc_distance_nm(i)[q]);
+        ASSERT_EQ(x.arc_frame_bearing_deg(i)[q], y.arc_frame_bearing_deg(i)[q]);
+      }
+    }
+  }
+  // A second request finds every piece of geometry in the caches.
+  auto again = two.Solve(r, polar2, *weather);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->timings.grids_ms, 0);
+  EXPECT_EQ(again->timings.grid_land_ms, 0);
+  EXPECT_EQ(again->timings.land_mask_ms, 0);
+  EXPECT_EQ(again->route.voyage_hours, b->route.voyage_hours);
 }
 
 TEST(Convergence, DifferencesShrinkAsTheGridIsHalved) {

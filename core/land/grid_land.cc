@@ -77,13 +77,23 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
   g.m_ = m;
   g.w_ = grid.cone_half_nodes();
 
-  // Nodes.
-  std::vector<Vec3> vec(size_t(n) * m);
+  // Nodes. Their unit vectors are needed only by the exact arc tests (a few per cent of the
+  // nodes), so they are computed when first asked for.
+  // Left uninitialised (most of it is never written, and zeroing it cost page faults).
+  std::unique_ptr<Vec3[]> vec(new Vec3[size_t(n) * m]);
+  std::vector<uint8_t> vec_done(size_t(n) * m, 0);
+  auto node_vec = [&](int k, int j) -> const Vec3& {
+    const size_t q = size_t(k) * m + j;
+    if (!vec_done[q]) {
+      vec[q] = VecFromLatLon(grid.node(k, j));
+      vec_done[q] = 1;
+    }
+    return vec[q];
+  };
   g.node_land_.resize(size_t(n) * m);
   for (int k = 0; k < n; ++k) {
     for (int j = 0; j < m; ++j) {
       const LatLon p = grid.node(k, j);
-      vec[size_t(k) * m + j] = VecFromLatLon(p);
       const bool on = mask.IsLand(p);
       g.node_land_[size_t(k) * m + j] = on;
       g.land_nodes_ += on;
@@ -210,7 +220,7 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
     const bool from_start = r == 0, to_finish = r == n;
     const int sources = from_start ? 1 : m;
     // Destination j's unit vector, frame tangent and land flag.
-    auto dest_vec = [&](int j) -> const Vec3& { return to_finish ? vf : vec[size_t(r) * m + j]; };
+    auto dest_vec = [&](int j) -> const Vec3& { return to_finish ? vf : node_vec(r, j); };
     auto dest_land = [&](int j) -> bool {
       return to_finish ? g.finish_land_ : g.node_land_[size_t(r) * m + j] != 0;
     };
@@ -257,7 +267,7 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
         }
         continue;
       }
-      const Vec3& A = from_start ? vs : vec[size_t(r - 1) * m + i];
+      const Vec3* source_vec = nullptr;  // A, once an arc is tested
       const double ti = from_start ? 0.0 : tan_c[i];
       std::fill(row.begin(), row.begin() + dests, 0);
       bool any = false;
@@ -317,6 +327,8 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
           }
           for (int j = j0; j <= j1; ++j) {
             if (row[j - j_lo]) continue;
+            if (source_vec == nullptr) source_vec = from_start ? &vs : &node_vec(r - 1, i);
+            const Vec3& A = *source_vec;
             const Vec3& B = dest_vec(j);
             const Vec3 nrm = Cross(A, B);
             ++g.arcs_tested_;

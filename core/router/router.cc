@@ -1,8 +1,10 @@
 #include "core/router/router.h"
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -47,6 +49,27 @@ StatusOr<std::optional<MovedPoint>> SnapToSea(const LandMask& mask, const LatLon
                         std::string(sea.status().message())));
   }
   return std::optional<MovedPoint>(MovedPoint{p, *sea, HaversineNm(p, *sea)});
+}
+
+// Runs fn(i) for i in 0..count-1 on up to `threads` threads (the caller's among them), each
+// task on one thread; returns the first failure in task order (so the error does not depend on
+// the threads). Used for the geometry of a request: every task builds a value of its own with
+// the same code as the serial path, so the values do not depend on the threads either.
+template <typename Fn>
+Status ParallelFor(int threads, int count, Fn&& fn) {
+  std::vector<Status> status(size_t(std::max(0, count)));
+  std::atomic<int> next{0};
+  auto work = [&] {
+    for (int i = next.fetch_add(1); i < count; i = next.fetch_add(1)) status[i] = fn(i);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < std::min(threads, count); ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  for (Status& s : status) {
+    if (!s.ok()) return s;
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -352,12 +375,33 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   if (!plan.ok()) return plan.status();
   const std::vector<double>* ladder = &plan->grids_nm;
 
+  // The polar's hull (built once per polar): alongside the land raster when the request has a
+  // second thread, else first.
+  const bool hull = request.solve.arc_model == ArcModel::kHull;
+  std::thread hull_thread;
+  Clock::time_point phase = Clock::now();
+  if (hull && request.solve.threads > 1) {
+    hull_thread = std::thread([&polar] { polar.hull(); });
+  } else if (hull) {
+    polar.hull();
+    result.timings.hull_ms = MsSince(phase);
+  }
+  struct JoinHull {
+    std::thread* t;
+    ~JoinHull() {
+      if (t->joinable()) t->join();
+    }
+  } join_hull{&hull_thread};
+
   // Land: one raster over the region of every grid (with a margin that also covers grids whose
   // ends moved off the land), then the start and finish moved to the sea if they are on land.
   std::shared_ptr<const LandMask> mask;
   if (request.land) {
+    phase = Clock::now();
     auto region = Region(request);
     if (!region.ok()) return region.status();
+    result.timings.region_ms = MsSince(phase);
+    phase = Clock::now();
     LandReport report;
     report.resolution = *request.land;
     auto m = Mask(*request.land, *region, &report.mask_ms);
@@ -372,28 +416,56 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     if (*s) request.start = (*s)->to;
     if (*f) request.finish = (*f)->to;
     result.land = report;
+    result.timings.land_mask_ms = report.mask_ms > 0 ? MsSince(phase) : 0;
+  }
+  if (hull_thread.joinable()) {
+    phase = Clock::now();
+    hull_thread.join();
+    result.timings.hull_ms = MsSince(phase);
   }
 
-  // Build (or fetch) every grid first so that a budget error comes before any solving.
-  std::vector<std::shared_ptr<const RouteGrid>> grids;
-  std::vector<std::shared_ptr<const GridLand>> lands;
-  for (double dn : *ladder) {
-    const GridSpec spec = SpecFor(request, dn);
+  // Build (or fetch) every grid first so that a budget error comes before any solving; then
+  // their land flags. Each grid and each set of flags is built by one thread, several at a time
+  // when the request has threads to spare.
+  const int n_grids = static_cast<int>(ladder->size());
+  const int threads = request.solve.threads;
+  std::vector<std::shared_ptr<const RouteGrid>> grids(n_grids);
+  std::vector<std::shared_ptr<const GridLand>> lands(n_grids);
+  std::vector<double> land_ms(n_grids, 0.0);
+  phase = Clock::now();
+  std::atomic<bool> built{false};
+  Status status = ParallelFor(threads, n_grids, [&](int g) -> Status {
+    const GridSpec spec = SpecFor(request, (*ladder)[g]);
+    {
+      std::lock_guard lock(mu_);
+      if (auto cached = grids_.Get(GridKey(spec))) {
+        grids[g] = cached;
+        return absl::OkStatus();
+      }
+    }
     auto grid = Grid(spec);
     if (!grid.ok()) return grid.status();
-    grids.push_back(*grid);
-    if (mask) {
-      auto land = LandFor(GridKey(spec), **grid, *mask, &result.land->grid_land_ms);
+    grids[g] = *grid;
+    built = true;
+    return absl::OkStatus();
+  });
+  if (!status.ok()) return status;
+  if (built) result.timings.grids_ms = MsSince(phase);
+  if (mask) {
+    phase = Clock::now();
+    status = ParallelFor(threads, n_grids, [&](int g) -> Status {
+      auto land = LandFor(GridKey(SpecFor(request, (*ladder)[g])), *grids[g], *mask, &land_ms[g]);
       if (!land.ok()) return land.status();
-      lands.push_back(*land);
-    } else {
-      lands.push_back(nullptr);
-    }
-  }
-  if (result.land) {
+      lands[g] = *land;
+      return absl::OkStatus();
+    });
+    if (!status.ok()) return status;
+    for (double ms : land_ms) result.land->grid_land_ms += ms;
+    if (result.land->grid_land_ms > 0) result.timings.grid_land_ms = MsSince(phase);
     result.land->land_nodes = lands[0]->land_node_count();
     result.land->blocked_arcs = lands[0]->blocked_arc_count();
   }
+  phase = Clock::now();
   SolverScratch scratch;
   std::vector<GridRun> runs;
   for (size_t g = 0; g < grids.size(); ++g) {
@@ -414,6 +486,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     if (!bar.ok()) return bar.status();
     result.error_bar = std::move(*bar);
   }
+  result.timings.solve_ms = MsSince(phase);
   result.total_ms = MsSince(started);
   return result;
 }

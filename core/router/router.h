@@ -111,12 +111,26 @@ struct LandReport {
   double grid_land_ms = 0;   // flagging the grids' nodes and arcs (0 when cached)
 };
 
+// Where a solve's wall time went, in ms. The geometry's parts are 0 when they came from the
+// router's caches (or, for the hull, from an earlier solve with the same polar). With threads > 1
+// the geometry is built on the request's threads: the hull alongside the land raster, the grids
+// and their land flags several at a time, so the parts are wall times of those phases.
+struct SolveTimings {
+  double region_ms = 0;     // the grids' bounding boxes (RouteGrid::BoundingBoxFor)
+  double land_mask_ms = 0;  // coastline and land raster, start and finish moved off land
+  double grids_ms = 0;      // the ladder's RouteGrids (tables, nodes, north offsets)
+  double grid_land_ms = 0;  // their land flags (GridLand)
+  double hull_ms = 0;       // the polar's convex hull (the part not overlapped with the raster)
+  double solve_ms = 0;      // the solves on every grid of the ladder, and the error bar
+};
+
 struct RouteResult {
   RouteSolution route;  // on the fine grid
   std::optional<ErrorBar> error_bar;
   std::optional<LandReport> land;     // when land avoidance was on
   std::vector<Isochrone> isochrones;  // when asked for
   double total_ms = 0;
+  SolveTimings timings;
 };
 
 // What a request would solve, found without building or solving anything.
