@@ -319,16 +319,69 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
   const int rows = coast->row_south_ - coast->row_north_ + 1;
   coast->bin_slot_.assign(size_t(rows) * coast->frame_cols_, -1);
 
+  // Each netCDF read costs tens of microseconds whatever its size, so the segments of every
+  // loaded bin are read in one span and the points of each bin row in one span, rather than
+  // four reads per bin; the checks below are the same, in the same order.
+  auto bin_index = [&](int row, int q) {
+    int gcol = static_cast<int>(std::lround((coast->frame_west_ + q * bs) / bs)) % nx;
+    if (gcol < 0) gcol += nx;
+    return row * nx + gcol;
+  };
+  auto bin_segments_ok = [&](int index) {
+    const int ns = nseg[index], fs = first[index];
+    return ns > 0 && fs >= 0 && int64_t{fs} + ns <= n_seg;
+  };
+  int64_t seg_lo = std::numeric_limits<int64_t>::max(), seg_hi = 0;
+  for (int row = coast->row_north_; row <= coast->row_south_; ++row) {
+    for (int q = 0; q < coast->frame_cols_; ++q) {
+      const int index = bin_index(row, q);
+      if (!bin_segments_ok(index)) continue;
+      seg_lo = std::min<int64_t>(seg_lo, first[index]);
+      seg_hi = std::max<int64_t>(seg_hi, int64_t{first[index]} + nseg[index]);
+    }
+  }
+  std::vector<int> info_span, start_span;
+  if (seg_hi > seg_lo) {
+    if (Status s = ReadRange(path, nc, v_info, "segment info", seg_lo, seg_hi - seg_lo, &info_span);
+        !s.ok())
+      return s;
+    if (Status s =
+            ReadRange(path, nc, v_start, "segment points", seg_lo, seg_hi - seg_lo, &start_span);
+        !s.ok())
+      return s;
+  }
+
   std::vector<int> info, start;
   std::vector<short> dx, dy;
   for (int row = coast->row_north_; row <= coast->row_south_; ++row) {
+    // The points of this row's bins (those whose segments are valid), in one span.
+    int64_t row_p0 = std::numeric_limits<int64_t>::max(), row_p1 = 0;
+    for (int q = 0; q < coast->frame_cols_; ++q) {
+      const int index = bin_index(row, q);
+      if (!bin_segments_ok(index)) continue;
+      for (int s = 0; s < nseg[index]; ++s) {
+        const int64_t st = start_span[size_t(first[index] - seg_lo + s)];
+        const int64_t n = static_cast<unsigned>(info_span[size_t(first[index] - seg_lo + s)]) >> 9;
+        if (st < 0 || st + n > n_pt) continue;
+        row_p0 = std::min(row_p0, st);
+        row_p1 = std::max(row_p1, st + n);
+      }
+    }
+    std::vector<short> row_dx, row_dy;
+    if (row_p1 > row_p0) {
+      if (Status s =
+              ReadRange(path, nc, v_dx, "point longitudes", row_p0, row_p1 - row_p0, &row_dx);
+          !s.ok())
+        return s;
+      if (Status s = ReadRange(path, nc, v_dy, "point latitudes", row_p0, row_p1 - row_p0, &row_dy);
+          !s.ok())
+        return s;
+    }
     for (int q = 0; q < coast->frame_cols_; ++q) {
       Bin bin;
       bin.lon_w = coast->frame_west_ + q * bs;
       bin.lat_s = 90.0 - (row + 1) * bs;
-      int gcol = static_cast<int>(std::lround(bin.lon_w / bs)) % nx;
-      if (gcol < 0) gcol += nx;
-      bin.index = row * nx + gcol;
+      bin.index = bin_index(row, q);
       const unsigned bits = static_cast<unsigned short>(levels[bin.index]);
       bin.corner[0] = (bits >> 9) & 7;
       bin.corner[1] = (bits >> 6) & 7;
@@ -341,10 +394,8 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
                                path, bin.index, fs, fs + ns, n_seg);
       }
       if (ns > 0) {
-        if (Status s = ReadRange(path, nc, v_info, "segment info", fs, ns, &info); !s.ok())
-          return s;
-        if (Status s = ReadRange(path, nc, v_start, "segment points", fs, ns, &start); !s.ok())
-          return s;
+        info.assign(info_span.begin() + (fs - seg_lo), info_span.begin() + (fs - seg_lo + ns));
+        start.assign(start_span.begin() + (fs - seg_lo), start_span.begin() + (fs - seg_lo + ns));
         int64_t p0 = std::numeric_limits<int64_t>::max(), p1 = 0;
         for (int s = 0; s < ns; ++s) {
           const int64_t n = static_cast<unsigned>(info[s]) >> 9;
@@ -357,10 +408,8 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
           p1 = std::max<int64_t>(p1, start[s] + n);
         }
         if (p1 > p0) {
-          if (Status s = ReadRange(path, nc, v_dx, "point longitudes", p0, p1 - p0, &dx); !s.ok())
-            return s;
-          if (Status s = ReadRange(path, nc, v_dy, "point latitudes", p0, p1 - p0, &dy); !s.ok())
-            return s;
+          dx.assign(row_dx.begin() + (p0 - row_p0), row_dx.begin() + (p1 - row_p0));
+          dy.assign(row_dy.begin() + (p0 - row_p0), row_dy.begin() + (p1 - row_p0));
         }
         for (int s = 0; s < ns; ++s) {
           const unsigned u = static_cast<unsigned>(info[s]);
