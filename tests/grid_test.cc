@@ -406,22 +406,43 @@ TEST(Grid, BoundingBoxForEqualsTheBuiltGridsBoxBitForBit) {
   EXPECT_GT(compared, 600);
 }
 
-// Every node's north offset is the initial bearing from the node to the route frame's pole, bit
-// for bit (Build computes it with the pole's terms hoisted).
+// Every node is the frame's point converted by LatLonFromVec, and its north offset the initial
+// bearing from it to the route frame's pole, bit for bit (Build computes both with the pole's
+// terms and the cross-track trigonometry hoisted, and skips fmod where angles are in range).
 TEST(Grid, NorthOffsetsAreTheBearingToTheFramePoleBitForBit) {
-  for (Lattice lattice : {Lattice::kConverging, Lattice::kPaper}) {
-    const auto g = Build(kUpolu, kMoorea, 20, std::nullopt, lattice);
-    ASSERT_NE(g, nullptr);
-    const Vec3 s = VecFromLatLon(kUpolu), f = VecFromLatLon(kMoorea);
-    Vec3 p = {s[1] * f[2] - s[2] * f[1], s[2] * f[0] - s[0] * f[2], s[0] * f[1] - s[1] * f[0]};
-    const double len = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
-    p = {p[0] / len, p[1] / len, p[2] / len};
-    const LatLon pole = LatLonFromVec(p);
-    for (int k = 0; k < g->ranks(); ++k) {
-      for (int j = 0; j < g->nodes_per_rank(); ++j) {
-        const double want = InitialBearingDeg(g->node(k, j), pole);
-        const double got = g->north_offset_deg(k, j);
-        ASSERT_EQ(std::memcmp(&want, &got, sizeof(double)), 0) << k << " " << j;
+  const std::pair<LatLon, LatLon> routes[] = {
+      {kUpolu, kMoorea}, {{-18.0, 178.0}, {-21.0, -175.0}}, {{80.0, 0.0}, {80.0, 180.0}}};
+  for (const auto& [from, to] : routes) {
+    for (Lattice lattice : {Lattice::kConverging, Lattice::kPaper}) {
+      const auto g = Build(from, to, 20, 300.0, lattice);
+      ASSERT_NE(g, nullptr);
+      const Vec3 s = VecFromLatLon(from), f = VecFromLatLon(to);
+      Vec3 p = {s[1] * f[2] - s[2] * f[1], s[2] * f[0] - s[0] * f[2], s[0] * f[1] - s[1] * f[0]};
+      const double len = std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
+      p = {p[0] / len, p[1] / len, p[2] / len};
+      const LatLon pole = LatLonFromVec(p);
+      const Vec3 e2 = {p[1] * s[2] - p[2] * s[1], p[2] * s[0] - p[0] * s[2],
+                       p[0] * s[1] - p[1] * s[0]};
+      const double da = g->route_nm() / kEarthRadiusNm / (g->ranks() + 1);
+      const double dc = g->node_spacing_nm() / kEarthRadiusNm;
+      for (int k = 0; k < g->ranks(); ++k) {
+        const double ca = std::cos((k + 1) * da), sa = std::sin((k + 1) * da);
+        for (int j = 0; j < g->nodes_per_rank(); ++j) {
+          // The node: cos c (cos a e1 + sin a e2) + sin c pole, converted by LatLonFromVec.
+          const double c = (j - g->centre()) * dc;
+          const double cc = std::cos(c), sc = std::sin(c);
+          const LatLon node = LatLonFromVec({cc * (ca * s[0] + sa * e2[0]) + sc * p[0],
+                                             cc * (ca * s[1] + sa * e2[1]) + sc * p[1],
+                                             cc * (ca * s[2] + sa * e2[2]) + sc * p[2]});
+          const LatLon got_node = g->node(k, j);
+          ASSERT_EQ(std::memcmp(&node.lat_deg, &got_node.lat_deg, sizeof(double)), 0)
+              << k << " " << j;
+          ASSERT_EQ(std::memcmp(&node.lon_deg, &got_node.lon_deg, sizeof(double)), 0)
+              << k << " " << j;
+          const double want = InitialBearingDeg(g->node(k, j), pole);
+          const double got = g->north_offset_deg(k, j);
+          ASSERT_EQ(std::memcmp(&want, &got, sizeof(double)), 0) << k << " " << j;
+        }
       }
     }
   }

@@ -214,6 +214,16 @@ StatusOr<GridPlan> RouteGrid::Plan(const GridSpec& spec) {
 
 namespace {
 
+// Wrap360 and Wrap180 (core/common/units.h) bit for bit, skipping fmod where the angle is
+// already in range (fmod(x, 360) is x exactly for 0 <= x < 360); and LatLonFromVec with them.
+// Three per node, they cost as much as a third of the trigonometry.
+double QuickWrap360(double deg) { return deg >= 0 && deg < 360.0 ? deg : Wrap360(deg); }
+double QuickWrap180(double deg) { return QuickWrap360(deg + 180.0) - 180.0; }
+LatLon QuickLatLonFromVec(const Vec3& v) {
+  const double horizontal = std::hypot(v[0], v[1]);
+  return {RadToDeg(std::atan2(v[2], horizontal)), QuickWrap180(RadToDeg(std::atan2(v[1], v[0])))};
+}
+
 // The route frame (e1 = S, pole = S x F normalised, e2 = pole x e1 pointing from S towards F),
 // the rank and node spacings as angles, and cos / sin of every node's cross-track angle.
 struct Frame {
@@ -253,7 +263,7 @@ BoundingBox StartBox(const GridSpec& spec);
 void Extend(const GridSpec& spec, const LatLon& p, BoundingBox* box) {
   box->lat_min_deg = std::min(box->lat_min_deg, p.lat_deg);
   box->lat_max_deg = std::max(box->lat_max_deg, p.lat_deg);
-  const double lon = spec.start.lon_deg + Wrap180(p.lon_deg - spec.start.lon_deg);
+  const double lon = spec.start.lon_deg + QuickWrap180(p.lon_deg - spec.start.lon_deg);
   box->lon_min_deg = std::min(box->lon_min_deg, lon);
   box->lon_max_deg = std::max(box->lon_max_deg, lon);
 }
@@ -300,13 +310,13 @@ StatusOr<std::shared_ptr<const RouteGrid>> RouteGrid::Build(const GridSpec& spec
     const double ca = std::cos(a), sa = std::sin(a);
     for (int j = 0; j < m; ++j) {
       const Vec3 v = NodeVec(f, ca, sa, j);
-      const LatLon p = LatLonFromVec(v);
+      const LatLon p = QuickLatLonFromVec(v);
       grid->nodes_[grid->Index(k, j)] = p;
       const double lat1 = DegToRad(p.lat_deg);
-      const double dlon = DegToRad(Wrap180(pole_ll.lon_deg - p.lon_deg));
+      const double dlon = DegToRad(QuickWrap180(pole_ll.lon_deg - p.lon_deg));
       const double y = std::sin(dlon) * cos_pole;
       const double x = std::cos(lat1) * sin_pole - std::sin(lat1) * cos_pole * std::cos(dlon);
-      grid->north_offset_deg_[grid->Index(k, j)] = Wrap360(RadToDeg(std::atan2(y, x)));
+      grid->north_offset_deg_[grid->Index(k, j)] = QuickWrap360(RadToDeg(std::atan2(y, x)));
       Extend(spec, p, &box);
     }
   }
@@ -404,7 +414,7 @@ StatusOr<BoundingBox> RouteGrid::BoundingBoxFor(const GridSpec& spec) {
     const double p = ambiguous ? 0.0 : pseudo_angle(v, &unused);
     if (ambiguous || v[2] <= z_lo + kTie || v[2] >= z_hi - kTie || p <= p_lo + kTie ||
         p >= p_hi - kTie) {
-      Extend(spec, LatLonFromVec(v), &box);
+      Extend(spec, QuickLatLonFromVec(v), &box);
     }
   });
   return box;
