@@ -44,11 +44,13 @@ struct StudyArgs {
   CLI::App* resume = nullptr;
   CLI::App* show = nullptr;
   std::string from, to, depart_from, depart_to, every = "6h";
-  std::string factors, ladder = "10,15,20";
+  std::string factors, ladder;  // empty: the lattice's default ladder
   std::string weather, polar = "boeck-v2";
   std::string land = "i";
   std::string interp = "linear";
   std::string lattice = "converging";
+  std::string arcs;       // empty: the lattice's (hull, or paper with --lattice paper)
+  std::string estimator;  // empty: least squares with 4 or more grids, gci3 with 3
   double adaptive_gci = 0;
   int64_t adaptive_max_arcs = 0;
   std::vector<std::string> servers;
@@ -195,6 +197,68 @@ class Progress {
   int64_t last_printed_ = -1;
 };
 
+namespace {
+
+// The estimator in a few words.
+std::string StudyBarTitle(ErrorEstimator e) {
+  return e == ErrorEstimator::kLeastSquares ? "least squares (Eca & Hoekstra)"
+                                            : "Celik's three-grid GCI";
+}
+
+// The study's own error bars at the reference factor: U, the classes, the fits, the trusted
+// subset and the samples without a bar, each with its reason.
+std::string StudyBarSummaryText(const StudyStatistics& stats) {
+  const StudySummary& s = stats.summary;
+  std::vector<std::string> classes, fits, no_bar;
+  for (int c = 0; c < kBarClassCount; ++c) {
+    if (s.bar_class_counts[size_t(c)] > 0) {
+      classes.push_back(absl::StrFormat("%d %s", s.bar_class_counts[size_t(c)],
+                                        BarClassName(static_cast<BarClass>(c))));
+    }
+  }
+  for (size_t f = 1; f < s.fit_counts.size(); ++f) {
+    if (s.fit_counts[f] > 0) {
+      fits.push_back(
+          absl::StrFormat("%d %s", s.fit_counts[f], ErrorFitName(static_cast<ErrorFit>(f))));
+    }
+  }
+  int64_t without = 0;
+  for (int r = 1; r < kNoBarReasonCount; ++r) {
+    if (s.samples_no_bar[size_t(r)] > 0) {
+      without += s.samples_no_bar[size_t(r)];
+      no_bar.push_back(absl::StrFormat("%d %s", s.samples_no_bar[size_t(r)],
+                                       NoBarReasonName(static_cast<NoBarReason>(r))));
+    }
+  }
+  std::string out = absl::StrFormat(
+      "  error bar U at P = %.2f over %d departures (%d with a bound): mean U %.3f h, median "
+      "%.3f h, mean %.3f %% of V_t, median %.3f %%\n",
+      stats.reference_factor, s.departures_with_bar_analysis, s.departures_with_bar,
+      s.mean_half_width_hours, s.median_half_width_hours, 100 * s.mean_half_width_fraction,
+      100 * s.median_half_width_fraction);
+  absl::StrAppend(&out, "  classes: ", classes.empty() ? "none" : absl::StrJoin(classes, ", "));
+  if (s.estimator == ErrorEstimator::kLeastSquares) {
+    absl::StrAppend(&out, "; fits: ", fits.empty() ? "none" : absl::StrJoin(fits, ", "),
+                    absl::StrFormat(" (%d weighted)", s.fit_weighted));
+  }
+  absl::StrAppend(&out, "\n");
+  absl::StrAppend(
+      &out, absl::StrFormat(
+                "  trusted (%s) over %d departures: mean U %.3f %% of V_t, median %.3f %%, "
+                "mean %.3f h\n",
+                s.estimator == ErrorEstimator::kLeastSquares ? "class good: safety factor 1.25"
+                                                             : "monotone with 0.5 <= p <= 4",
+                s.departures_bar_trusted, 100 * s.trusted_mean_half_width_fraction,
+                100 * s.trusted_median_half_width_fraction, s.trusted_mean_half_width_hours));
+  absl::StrAppend(
+      &out,
+      absl::StrFormat("  samples without an error bar: %d of %d%s\n", without, s.samples_present,
+                      no_bar.empty() ? "" : " (" + absl::StrJoin(no_bar, ", ") + ")"));
+  return out;
+}
+
+}  // namespace
+
 // Writes the figures (SVG + CSV) and tables into `dir` and prints the statistics.
 Status WriteOutputs(const StudySpec& spec, const std::string& id,
                     const std::vector<StudySample>& samples, const std::string& dir, bool quiet) {
@@ -203,13 +267,20 @@ Status WriteOutputs(const StudySpec& spec, const std::string& id,
     std::cout << absl::StrFormat("study %s: %d of %d samples (%d failed)\n", id,
                                  stats.summary.samples_present, stats.summary.samples_expected,
                                  stats.summary.samples_failed);
-    std::cout << "  factor    n   mean V_t h    sd h     min h     max h   V_t/V_t(ref)  sd %\n";
+    std::cout << absl::StrFormat("  %s lattice, %s arcs, %d grids (%s nm), error bars: %s\n",
+                                 LatticeName(spec.lattice), ArcModelName(StudyArcModel(spec)),
+                                 spec.ladder_nm.size(), absl::StrJoin(spec.ladder_nm, ","),
+                                 StudyBarTitle(stats.summary.estimator));
+    std::cout << "  factor    n   mean V_t h    sd h     min h     max h   V_t/V_t(ref)  sd %"
+                 "   mean U h   U %\n";
     for (const FactorStatistics& f : stats.factors) {
-      std::cout << absl::StrFormat("  %6.3f %5d %11.2f %8.2f %9.2f %9.2f %12.4f %6.2f\n", f.factor,
-                                   f.n, f.mean_hours, f.sd_hours, f.min_hours, f.max_hours,
-                                   f.nondim_mean, 100 * f.nondim_sd);
+      std::cout << absl::StrFormat(
+          "  %6.3f %5d %11.2f %8.2f %9.2f %9.2f %12.4f %6.2f %10.3f %5.2f\n", f.factor, f.n,
+          f.mean_hours, f.sd_hours, f.min_hours, f.max_hours, f.nondim_mean, 100 * f.nondim_sd,
+          f.mean_half_width_hours, 100 * f.mean_half_width_fraction);
     }
     const StudySummary& s = stats.summary;
+    std::cout << StudyBarSummaryText(stats);
     std::cout << absl::StrFormat(
         "  GCI at P = %.2f over %d departures: %.1f %% monotone with order > 1, mean GCI %.3f "
         "%%, median %.3f %%, mean numerical error %.2f h, mean V_t %.2f h\n",
@@ -516,12 +587,25 @@ StatusOr<StudySpec> SpecFromArgs(const StudyArgs& a) {
   auto factors = ParseFactors(a.factors);
   if (!factors.ok()) return factors.status();
   spec.factors = *factors;
-  auto ladder = ParseNumberList(a.ladder, "--ladder");
-  if (!ladder.ok()) return ladder.status();
-  spec.ladder_nm = *ladder;
+  if (!a.ladder.empty()) {
+    auto ladder = ParseNumberList(a.ladder, "--ladder");
+    if (!ladder.ok()) return ladder.status();
+    spec.ladder_nm = *ladder;
+  }
   auto lattice = ParseLattice(a.lattice);
   if (!lattice.ok()) return lattice.status();
   spec.lattice = *lattice;
+  if (!a.arcs.empty()) {
+    if (a.arcs != "hull" && a.arcs != "paper") {
+      return InvalidArgument("--arcs %s is not allowed; use hull or paper", a.arcs);
+    }
+    spec.arc_model = a.arcs == "paper" ? ArcModel::kPaper : ArcModel::kHull;
+  }
+  if (!a.estimator.empty()) {
+    auto estimator = ParseErrorEstimator(a.estimator);
+    if (!estimator.ok()) return estimator.status();
+    spec.estimator = *estimator;
+  }
   spec.weather = a.weather;
   spec.polar = a.polar;
   if (a.land == "off") {
@@ -652,11 +736,18 @@ std::shared_ptr<StudyArgs> AddStudyCommands(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--factors", a->factors,
                 "Performance factors: FROM:TO:STEP or a list (default 0.5:1.5:0.05)");
-  c->add_option("--ladder", a->ladder, "Grid spacings d_n in nm, finest first")
-      ->capture_default_str();
+  c->add_option("--ladder", a->ladder,
+                "Grid spacings d_n in nm, finest first (default 10,12.5,15,17.5,20; 10,15,20 "
+                "with --lattice paper)");
   c->add_option("--lattice", a->lattice,
                 "converging (docs/lattice.md) or paper (the paper's lattice and arcs)")
       ->capture_default_str();
+  c->add_option("--arcs", a->arcs,
+                "hull (tack or gybe within an arc) or paper (one heading); default: the "
+                "lattice's");
+  c->add_option("--estimator", a->estimator,
+                "least_squares (4 or more grids) or gci3 (Celik's GCI of the 3 finest); default: "
+                "least_squares with 4 or more grids, gci3 with 3");
   c->add_option("--weather", a->weather, "Dataset id (or manifest/generated spec with --local)");
   c->add_option("--polar", a->polar, "Polar id")->capture_default_str();
   c->add_option("--land", a->land, "Coastline resolution c|l|i|h|f or off")->capture_default_str();

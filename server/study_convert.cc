@@ -98,6 +98,28 @@ StatusOr<StudySpec> ConvertStudySpec(const v1::StudySpec& in) {
     }
     s.lattice = *lattice;
   }
+  switch (o.arc_model()) {
+    case v1::ARC_MODEL_UNSPECIFIED:
+      break;  // the lattice's
+    case v1::ARC_MODEL_HULL:
+      s.arc_model = ArcModel::kHull;
+      break;
+    case v1::ARC_MODEL_PAPER:
+      s.arc_model = ArcModel::kPaper;
+      break;
+    default:
+      return InvalidArgument(
+          "options.arc_model = %d is not allowed; use ARC_MODEL_HULL (1), ARC_MODEL_PAPER (2) or "
+          "leave it out (the lattice's)",
+          int(o.arc_model()));
+  }
+  if (!in.estimator().empty()) {
+    auto estimator = ParseErrorEstimator(in.estimator());
+    if (!estimator.ok()) {
+      return absl::InvalidArgumentError("estimator: " + std::string(estimator.status().message()));
+    }
+    s.estimator = *estimator;
+  }
   const v1::AdaptiveRefinement& a = in.adaptive();
   s.adaptive.enabled = a.enabled();
   if (a.target_gci() != 0) s.adaptive.target_gci = a.target_gci();
@@ -157,6 +179,12 @@ void StudySpecToProto(const StudySpec& s, v1::StudySpec* out) {
   o->set_land_resolution(s.land ? CoastResolutionLetter(*s.land) : "off");
   o->set_max_snap_nm(s.max_snap_nm);
   o->set_lattice(LatticeName(s.lattice));
+  // Only a non-default arc model or estimator is written (NormalizedStudySpec clears defaults),
+  // so the stored form of a default study is what it was before these fields existed.
+  if (s.arc_model) {
+    o->set_arc_model(*s.arc_model == ArcModel::kPaper ? v1::ARC_MODEL_PAPER : v1::ARC_MODEL_HULL);
+  }
+  if (s.estimator) out->set_estimator(std::string(ErrorEstimatorName(*s.estimator)));
   if (s.adaptive.enabled) {
     v1::AdaptiveRefinement* a = out->mutable_adaptive();
     a->set_enabled(true);
@@ -167,6 +195,12 @@ void StudySpecToProto(const StudySpec& s, v1::StudySpec* out) {
 }
 
 void StudySampleToProto(const StudySpec& spec, const StudySample& s, v1::StudySample* out) {
+  const SampleBar bar = ComputeSampleBar(s, StudyEstimator(spec));
+  out->set_estimator(std::string(ErrorEstimatorName(bar.estimator)));
+  IfFinite(bar.half_width_hours, [&](double v) { out->set_half_width_hours(v); });
+  out->set_bar_class(BarClassName(bar.bar_class));
+  out->set_no_bar(NoBarReasonName(bar.no_bar));
+  if (bar.fit != ErrorFit::kNone) out->set_fit(std::string(ErrorFitName(bar.fit)));
   out->set_departure(s.departure);
   *out->mutable_departure_time() = Stamp(DepartureHours(spec.schedule, s.departure));
   out->set_factor_index(s.factor);
@@ -227,6 +261,9 @@ void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStati
     p->set_nondim_n(int32_t(f.nondim_n));
     IfFinite(f.mean_gci_fine, [&](double v) { p->set_mean_gci_fine(v); });
     IfFinite(f.mean_error_hours, [&](double v) { p->set_mean_numerical_error_hours(v); });
+    p->set_bar_n(int32_t(f.bar_n));
+    IfFinite(f.mean_half_width_hours, [&](double v) { p->set_mean_half_width_hours(v); });
+    IfFinite(f.mean_half_width_fraction, [&](double v) { p->set_mean_half_width_fraction(v); });
   }
   if (full) {
     for (const DepartureStatistics& d : st.departures) {
@@ -241,6 +278,15 @@ void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStati
       IfFinite(d.gci_fine, [&](double v) { p->set_gci_fine(v); });
       IfFinite(d.extrapolated_hours, [&](double v) { p->set_extrapolated_hours(v); });
       IfFinite(d.error_hours, [&](double v) { p->set_numerical_error_hours(v); });
+      if (d.has_bar) {
+        p->set_estimator(std::string(ErrorEstimatorName(d.bar.estimator)));
+        IfFinite(d.bar.half_width_hours, [&](double v) { p->set_half_width_hours(v); });
+        IfFinite(d.bar.extrapolated_hours, [&](double v) { p->set_bar_extrapolated_hours(v); });
+        p->set_bar_class(BarClassName(d.bar.bar_class));
+        p->set_no_bar(NoBarReasonName(d.bar.no_bar));
+        if (d.bar.fit != ErrorFit::kNone) p->set_fit(std::string(ErrorFitName(d.bar.fit)));
+        IfFinite(d.bar.order, [&](double v) { p->set_fit_order(v); });
+      }
     }
   }
   const StudySummary& s = st.summary;
@@ -261,6 +307,37 @@ void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStati
   IfFinite(s.trusted_median_gci_fine, [&](double v) { g->set_trusted_median_gci_fine(v); });
   IfFinite(s.trusted_mean_error_hours,
            [&](double v) { g->set_trusted_mean_numerical_error_hours(v); });
+  v1::ErrorBarSummary* e = out->mutable_error_bars();
+  e->set_estimator(std::string(ErrorEstimatorName(s.estimator)));
+  e->set_departures(int32_t(s.departures_with_bar_analysis));
+  e->set_departures_with_bar(int32_t(s.departures_with_bar));
+  for (int c = 0; c < kBarClassCount; ++c) {
+    if (s.bar_class_counts[size_t(c)] == 0) continue;
+    (*e->mutable_classes())[BarClassName(static_cast<BarClass>(c))] =
+        int32_t(s.bar_class_counts[size_t(c)]);
+  }
+  for (size_t f = 1; f < s.fit_counts.size(); ++f) {
+    if (s.fit_counts[f] == 0) continue;
+    (*e->mutable_fits())[std::string(ErrorFitName(static_cast<ErrorFit>(f)))] =
+        int32_t(s.fit_counts[f]);
+  }
+  e->set_fits_weighted(int32_t(s.fit_weighted));
+  IfFinite(s.mean_half_width_hours, [&](double v) { e->set_mean_half_width_hours(v); });
+  IfFinite(s.median_half_width_hours, [&](double v) { e->set_median_half_width_hours(v); });
+  IfFinite(s.mean_half_width_fraction, [&](double v) { e->set_mean_half_width_fraction(v); });
+  IfFinite(s.median_half_width_fraction, [&](double v) { e->set_median_half_width_fraction(v); });
+  e->set_departures_trusted(int32_t(s.departures_bar_trusted));
+  IfFinite(s.trusted_mean_half_width_fraction,
+           [&](double v) { e->set_trusted_mean_half_width_fraction(v); });
+  IfFinite(s.trusted_median_half_width_fraction,
+           [&](double v) { e->set_trusted_median_half_width_fraction(v); });
+  IfFinite(s.trusted_mean_half_width_hours,
+           [&](double v) { e->set_trusted_mean_half_width_hours(v); });
+  for (int r = 0; r < kNoBarReasonCount; ++r) {
+    if (s.samples_no_bar[size_t(r)] == 0) continue;
+    (*e->mutable_samples_no_bar())[NoBarReasonName(static_cast<NoBarReason>(r))] =
+        int32_t(s.samples_no_bar[size_t(r)]);
+  }
   out->set_samples_expected(s.samples_expected);
   out->set_samples_present(s.samples_present);
   out->set_samples_failed(s.samples_failed);

@@ -100,7 +100,8 @@ std::string Servers(const std::vector<const ServerProcess*>& servers) {
   return out;
 }
 
-// 4 departures (00Z to 18Z) x 3 factors x 3 grids = 36 solves.
+// 4 departures (00Z to 18Z) x 3 factors x 5 grids (the default ladder 10, 12.5, 15, 17.5, 20 nm)
+// = 60 solves.
 const std::string kSmall = kStudy + " --depart-to 2000-07-01T18:00Z --every 6h --factors 0.9,1,1.1";
 
 TEST(CliStudy, LocalStudyShowsProgressStatisticsAndWritesTheFiles) {
@@ -111,10 +112,18 @@ TEST(CliStudy, LocalStudyShowsProgressStatisticsAndWritesTheFiles) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string id = StudyIdFrom(r.err);
   ASSERT_EQ(id.size(), 32u) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("4 departures x 3 factors x 3 grids; 4 departures to solve"));
+  EXPECT_THAT(r.err, HasSubstr("4 departures x 3 factors x 5 grids; 4 departures to solve"));
   // The progress bar (not a terminal here: a line per 10 %).
-  EXPECT_TRUE(std::regex_search(r.err, std::regex(R"(\[#+ *\] \d+/36 solves .*ETA)"))) << r.err;
-  EXPECT_THAT(r.err, HasSubstr("36/36 solves 100.0%"));
+  EXPECT_TRUE(std::regex_search(r.err, std::regex(R"(\[#+ *\] \d+/60 solves .*ETA)"))) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("60/60 solves 100.0%"));
+  // The discretisation and the study's own error bars (least squares over the five grids), next
+  // to the Celik columns.
+  EXPECT_THAT(r.out, HasSubstr("converging lattice, hull arcs, 5 grids (10,12.5,15,17.5,20 nm), "
+                               "error bars: least squares"));
+  EXPECT_THAT(r.out, HasSubstr("mean U h   U %"));
+  EXPECT_THAT(r.out, HasSubstr("error bar U at P = 1.00 over 4 departures"));
+  EXPECT_THAT(r.out, HasSubstr("samples without an error bar: "));
+  EXPECT_TRUE(std::regex_search(r.out, std::regex(R"(classes: \d+ [a-z_0-9]+)"))) << r.out;
   // The statistics table.
   EXPECT_THAT(r.out, HasSubstr("study " + id + ": 12 of 12 samples (0 failed)"));
   EXPECT_THAT(r.out, HasSubstr("mean V_t h"));
@@ -130,12 +139,16 @@ TEST(CliStudy, LocalStudyShowsProgressStatisticsAndWritesTheFiles) {
     EXPECT_THAT(svg, HasSubstr("<svg")) << fig;
     EXPECT_GT(CsvRows(dir + "/out/" + fig + ".csv"), 0u) << fig;
   }
-  EXPECT_EQ(CsvRows(dir + "/out/results.csv"), 4u * 3 * 3);
+  EXPECT_EQ(CsvRows(dir + "/out/results.csv"), 4u * 3 * 5);
   EXPECT_THAT(ReadFile(dir + "/out/results.csv"),
               testing::StartsWith("departure,departure_utc,factor,grid,dn_nm,reachable,"));
   EXPECT_EQ(CsvRows(dir + "/out/departures.csv"), 4u);
   EXPECT_EQ(CsvRows(dir + "/out/factors.csv"), 3u);
   EXPECT_THAT(ReadFile(dir + "/out/summary.csv"), HasSubstr("samples_present,12"));
+  EXPECT_THAT(ReadFile(dir + "/out/summary.csv"), HasSubstr("estimator,least_squares"));
+  EXPECT_THAT(ReadFile(dir + "/out/summary.csv"), HasSubstr("departures_with_bar_analysis,4"));
+  EXPECT_THAT(ReadFile(dir + "/out/departures.csv"),
+              HasSubstr(",estimator,half_width_hours,bar_fraction,"));
   // The store holds the study.
   auto store = OpenStore(dir + "/s.db");
   ASSERT_TRUE(store);
@@ -144,7 +157,7 @@ TEST(CliStudy, LocalStudyShowsProgressStatisticsAndWritesTheFiles) {
   EXPECT_EQ(row->state, "done");
   EXPECT_EQ(row->origin, "client");
   EXPECT_EQ(row->servers, "local");
-  EXPECT_EQ(*store->CountSolves(id), 36);
+  EXPECT_EQ(*store->CountSolves(id), 60);
 }
 
 TEST(CliStudy, ThroughOneServerEqualsLocal) {
@@ -161,14 +174,14 @@ TEST(CliStudy, ThroughOneServerEqualsLocal) {
   const std::string id = StudyIdFrom(local.err);
   ASSERT_EQ(id.size(), 32u) << local.err;
   const auto a = LoadSamples(dir + "/served.db", id), b = LoadSamples(dir + "/local.db", id);
-  ExpectComplete(a, 4, 3, 3);
-  ExpectComplete(b, 4, 3, 3);
+  ExpectComplete(a, 4, 3, 5);
+  ExpectComplete(b, 4, 3, 5);
   EXPECT_EQ(VoyageHours(a), VoyageHours(b));
   // The server stored what it solved under the same id.
   server.Stop();
   auto own = OpenStore(server.study_db_path());
   ASSERT_TRUE(own);
-  EXPECT_EQ(*own->CountSolves(id), 36);
+  EXPECT_EQ(*own->CountSolves(id), 60);
 }
 
 TEST(CliStudy, FanOutOverThreeServers) {
@@ -178,9 +191,9 @@ TEST(CliStudy, FanOutOverThreeServers) {
   for (const ServerProcess* s : {&a, &b, &c, &single}) {
     ASSERT_GT(s->grpc_port(), 0) << "wxroute-server did not start\n" << s->log();
   }
-  // 25 departures (every 2 h) x 3 factors.
+  // 25 departures (every 2 h) x 3 factors on the paper's three grids.
   const std::string study =
-      kStudy + " --depart-to 2000-07-03T00:00Z --every 2h --factors 0.9,1,1.1";
+      kStudy + " --depart-to 2000-07-03T00:00Z --every 2h --factors 0.9,1,1.1 --ladder 10,15,20";
   const CliRun fan = WxrouteWithin(study + Servers({&a, &b, &c}) + " --parallel 3 --store " + dir +
                                    "/fan.db --out " + dir + "/fan");
   ASSERT_EQ(fan.exit_code, 0) << fan.err;
@@ -296,7 +309,7 @@ TEST(CliStudy, ShardThenResumeThenShow) {
   const std::string db = dir + "/s.db";
   // 6 departures (every 6 h); shard 0 of 2: departures 0, 2, 4.
   const std::string study =
-      kStudy + " --depart-to 2000-07-02T06:00Z --every 6h --factors 0.9,1,1.1";
+      kStudy + " --depart-to 2000-07-02T06:00Z --every 6h --factors 0.9,1,1.1 --ladder 10,15,20";
   const CliRun shard =
       WxrouteWithin(study + " --local --shard 0/2 --store " + db + " --out " + dir + "/shard");
   ASSERT_EQ(shard.exit_code, 0) << shard.err;
@@ -367,6 +380,8 @@ TEST(CliStudy, BadInputExitsWithTwoBeforeAnyWork) {
       {base + " --depart-to 2000-07-01T18:00Z --factors 1 --every 0h", "must be at least 1 minute"},
       {base + " --depart-to 2000-07-01T18:00Z --every 6h --factors 1 --shard 2/2", "--shard '2/2'"},
       {kStudy + " --local --factors 1", "--depart-to is required"},
+      {base + " --depart-to 2000-07-01T18:00Z --factors 1 --estimator gci4", "gci3"},
+      {base + " --depart-to 2000-07-01T18:00Z --factors 1 --arcs curvy", "use hull or paper"},
   };
   int i = 0;
   for (const Case& c : cases) {
@@ -435,6 +450,35 @@ TEST(CliStudy, TwoOpeningANewStoreAtOnceBothSucceed) {
     for (auto& t : threads) t.join();
     for (const std::string& e : errors) EXPECT_EQ(e, "") << "round " << round;
   }
+}
+
+// The paper's method: its lattice, arcs and three grids by default, Celik's GCI for the bars, and
+// the id a paper study had before these options existed (the same as naming them all).
+TEST(CliStudy, PaperModeAndEstimatorOption) {
+  const ScopedTempDir tmp;
+  const std::string dir = tmp.path();
+  const std::string one = kStudy + " --depart-to 2000-07-01T00:00Z --factors 1 --local";
+  const CliRun paper = WxrouteWithin(one + " --lattice paper --store " + dir + "/p.db");
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  EXPECT_THAT(paper.err, HasSubstr("1 departures x 1 factors x 3 grids"));
+  EXPECT_THAT(paper.out, HasSubstr("paper lattice, paper arcs, 3 grids (10,15,20 nm), error bars: "
+                                   "Celik's three-grid GCI"));
+  EXPECT_THAT(paper.out, HasSubstr("trusted (monotone with 0.5 <= p <= 4)"));
+  const CliRun named = WxrouteWithin(one +
+                                     " --lattice paper --arcs paper --estimator gci3 --ladder "
+                                     "10,15,20 --store " +
+                                     dir + "/p.db");
+  ASSERT_EQ(named.exit_code, 0) << named.err;
+  EXPECT_EQ(StudyIdFrom(named.err), StudyIdFrom(paper.err));
+  EXPECT_THAT(named.err, HasSubstr("0 departures to solve"));  // the same study, stored
+  // Celik's GCI asked for on the default five grids: another study, bars from the GCI.
+  const CliRun gci = WxrouteWithin(one + " --estimator gci3 --store " + dir + "/g.db");
+  ASSERT_EQ(gci.exit_code, 0) << gci.err;
+  EXPECT_THAT(gci.out, HasSubstr("5 grids (10,12.5,15,17.5,20 nm), error bars: Celik's"));
+  const CliRun lsq = WxrouteWithin(one + " --store " + dir + "/l.db");
+  ASSERT_EQ(lsq.exit_code, 0) << lsq.err;
+  EXPECT_NE(StudyIdFrom(gci.err), StudyIdFrom(lsq.err));
+  EXPECT_THAT(lsq.out, HasSubstr("error bars: least squares"));
 }
 
 // Adaptive refinement from the CLI: each sample is refined below the ladder until the target or

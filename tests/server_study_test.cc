@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <map>
 #include <numbers>
@@ -39,8 +40,8 @@ using ::google::protobuf::util::TimeUtil;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
 
-// Moorea to Hiva Oa over ERA-Interim July 2000: a departure at 3 factors on 10/15/20 nm grids
-// takes a few tenths of a second.
+// Moorea to Hiva Oa over ERA-Interim July 2000 on the default ladder (10, 12.5, 15, 17.5, 20 nm,
+// least-squares error bars): a departure at 3 factors takes a few tenths of a second.
 v1::StudySpec TahitiStudy(int departures, std::vector<double> factors = {0.9, 1.0, 1.1}) {
   v1::StudySpec s;
   s.mutable_start()->set_lat(-17.53);
@@ -134,6 +135,66 @@ class ServerStudyTest : public ::testing::Test {
   std::unique_ptr<httplib::Client> http_;
 };
 
+// Specs stored before the arc model and estimator existed (as the server wrote them then) read
+// back with their meaning and id: no arc model or estimator named means the lattice's arcs and
+// the ladder's estimator; a row without a lattice is the paper's (three grids: Celik's GCI).
+TEST(StoredStudySpec, OldRowsKeepTheirMeaningAndId) {
+  const std::string common =
+      R"("start":{"lat":-17.53,"lon":-149.83},"finish":{"lat":-9.8,"lon":-139.03},)"
+      R"("departFrom":"2000-07-01T00:00:00Z","departTo":"2000-07-01T18:00:00Z","everyHours":6,)"
+      R"("factors":[0.9,1,1.1],"datasetId":"tahiti-2000-07","polarId":"boeck-v2",)";
+  const std::string converging =
+      "{" + common +
+      R"("ladderNm":[10,12.5,15,17.5,20],"options":{"landResolution":"i","maxSnapNm":10,)"
+      R"("lattice":"converging"}})";
+  auto spec = StudySpecFromStoredJson(converging);
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_FALSE(spec->arc_model.has_value());
+  EXPECT_FALSE(spec->estimator.has_value());
+  EXPECT_EQ(StudyArcModel(*spec), ArcModel::kHull);
+  EXPECT_EQ(StudyEstimator(*spec), ErrorEstimator::kLeastSquares);
+  EXPECT_THAT(StudySpecCanonical(*spec),
+              ::testing::StartsWith("wxroute-study-v2|lattice=converging|start="));
+  EXPECT_THAT(StudySpecCanonical(*spec), ::testing::EndsWith("|adaptive=0,-,0,0"));
+  // Written again, it is the same text: defaults are not written.
+  v1::StudySpec again;
+  StudySpecToProto(*spec, &again);
+  EXPECT_TRUE(again.estimator().empty());
+  EXPECT_EQ(again.options().arc_model(), v1::ARC_MODEL_UNSPECIFIED);
+  auto reread = StudySpecFromStoredJson(ProtoToJson(again));
+  ASSERT_TRUE(reread.ok());
+  EXPECT_EQ(StudyId(*reread), StudyId(*spec));
+
+  const std::string before_lattice = "{" + common +
+                                     R"("ladderNm":[10,15,20],"options":{"landResolution":"i",)"
+                                     R"("maxSnapNm":10}})";
+  auto paper = StudySpecFromStoredJson(before_lattice);
+  ASSERT_TRUE(paper.ok()) << paper.status();
+  EXPECT_EQ(paper->lattice, Lattice::kPaper);
+  EXPECT_EQ(StudyArcModel(*paper), ArcModel::kPaper);
+  EXPECT_EQ(StudyEstimator(*paper), ErrorEstimator::kCelikGci);
+  EXPECT_THAT(StudySpecCanonical(*paper), ::testing::StartsWith("wxroute-study-v1|start="));
+
+  // A new spec naming non-defaults stores and reads them back.
+  v1::StudySpec named = again;
+  named.set_estimator("gci3");
+  named.mutable_options()->set_arc_model(v1::ARC_MODEL_PAPER);
+  auto with = StudySpecFromStoredJson(ProtoToJson(named));
+  ASSERT_TRUE(with.ok()) << with.status();
+  EXPECT_EQ(with->estimator, ErrorEstimator::kCelikGci);
+  EXPECT_EQ(with->arc_model, ArcModel::kPaper);
+  EXPECT_NE(StudyId(*with), StudyId(*spec));
+  // And bad values are refused with the allowed ones named.
+  named.set_estimator("gci9");
+  auto bad = StudySpecFromProto(named, StudyLimits{});
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(bad.status().message(), HasSubstr("least_squares"));
+  named.set_estimator("");
+  named.mutable_options()->set_arc_model(static_cast<v1::ArcModel>(7));
+  bad = StudySpecFromProto(named, StudyLimits{});
+  EXPECT_THAT(bad.status().message(), HasSubstr("ARC_MODEL_HULL"));
+}
+
 TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
   Start(Config());
   v1::RunStudyRequest request;
@@ -149,8 +210,8 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
   ASSERT_EQ(results.size(), 2u);
   ASSERT_TRUE(events.back().has_progress());
   EXPECT_EQ(events.back().progress().state(), "done");
-  EXPECT_EQ(events.back().progress().done(), 2 * 3 * 3);
-  EXPECT_EQ(events.back().progress().total(), 2 * 3 * 3);
+  EXPECT_EQ(events.back().progress().done(), 2 * 3 * 5);
+  EXPECT_EQ(events.back().progress().total(), 2 * 3 * 5);
 
   // The same departures solved by the core here agree to the bit.
   StudyLimits limits;
@@ -169,10 +230,19 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
     ASSERT_EQ(served.samples_size(), 3);
     for (int f = 0; f < 3; ++f) {
       const StudySample s = StudySampleFromProto(served.samples(f));
-      ASSERT_EQ(s.grids.size(), 3u);
-      for (size_t g = 0; g < 3; ++g) {
+      ASSERT_EQ(s.grids.size(), 5u);
+      for (size_t g = 0; g < 5; ++g) {
         EXPECT_EQ(s.grids[g].voyage_hours, (*local)[size_t(f)].grids[g].voyage_hours);
         EXPECT_EQ(s.grids[g].dn_nm, (*local)[size_t(f)].grids[g].dn_nm);
+      }
+      // The sample's bar as streamed is the core's on the same grids.
+      const SampleBar bar = ComputeSampleBar((*local)[size_t(f)], StudyEstimator(*spec));
+      EXPECT_EQ(served.samples(f).estimator(), "least_squares");
+      EXPECT_EQ(served.samples(f).bar_class(), BarClassName(bar.bar_class));
+      if (std::isfinite(bar.half_width_hours)) {
+        EXPECT_EQ(served.samples(f).half_width_hours(), bar.half_width_hours);
+      } else {
+        EXPECT_FALSE(served.samples(f).has_half_width_hours());
       }
     }
   }
@@ -216,7 +286,7 @@ TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
   const std::string id = created["id"];
   EXPECT_EQ(id.size(), 32u);
   const auto done = WaitDone(id);
-  EXPECT_EQ(done["progress"]["done"], "27");  // int64 as a JSON string
+  EXPECT_EQ(done["progress"]["done"], "45");  // int64 as a JSON string
   EXPECT_EQ(done["progress"]["departuresDone"], "3");
   ASSERT_EQ(done["statistics"]["factors"].size(), 3u);
   for (const auto& f : done["statistics"]["factors"]) {
@@ -227,6 +297,22 @@ TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
             done["statistics"]["factors"][2]["meanHours"].get<double>());  // slower boat, longer
   EXPECT_DOUBLE_EQ(done["statistics"]["factors"][1]["nondimMean"].get<double>(), 1.0);
   EXPECT_EQ(done["statistics"]["gci"]["cases"].size(), 5u);
+  // The study's own error bars: the least squares over the five grids, at P = 1.0.
+  const auto& bars = done["statistics"]["errorBars"];
+  EXPECT_EQ(bars["estimator"], "least_squares") << bars.dump();
+  EXPECT_EQ(bars.value("departures", 0), 3) << bars.dump();
+  int classes = 0;
+  for (const auto& [name, n] : bars["classes"].items()) classes += n.get<int>();
+  EXPECT_EQ(classes, 3) << bars.dump();
+  EXPECT_EQ(bars["samplesNoBar"].value("none", 0) + bars["samplesNoBar"].value("no_route", 0), 9)
+      << bars.dump();
+  if (bars.value("departuresWithBar", 0) > 0) {
+    EXPECT_GT(bars["medianHalfWidthFraction"].get<double>(), 0) << bars.dump();
+    EXPECT_LT(bars["medianHalfWidthFraction"].get<double>(), 1) << bars.dump();
+  }
+  // At the reference factor the samples with a bar are the departures with one.
+  EXPECT_EQ(done["statistics"]["factors"][1].value("barN", 0), bars.value("departuresWithBar", 0))
+      << done["statistics"]["factors"][1].dump();
   // The same spec again is the same study (already done: nothing to run).
   auto again = http_->Post("/v1/studies", body, "application/json");
   ASSERT_TRUE(again);
@@ -235,9 +321,19 @@ TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
   // Full view and results pages.
   const auto full = GetJson("/v1/studies/" + id + "?view=full");
   EXPECT_EQ(full["statistics"]["departures"].size(), 3u);
+  EXPECT_EQ(full["statistics"]["departures"][0]["estimator"], "least_squares");
+  EXPECT_TRUE(full["statistics"]["departures"][0].contains("barClass"));
   const auto page = GetJson("/v1/studies/" + id + "/results?pageSize=2");
   ASSERT_EQ(page["results"].size(), 2u);
   EXPECT_EQ(page["results"][0]["samples"].size(), 3u);
+  for (const auto& sample : page["results"][0]["samples"]) {
+    EXPECT_EQ(sample["grids"].size(), 5u);
+    EXPECT_EQ(sample["estimator"], "least_squares");
+    EXPECT_EQ(sample.contains("halfWidthHours"), sample["noBar"] == "none") << sample.dump();
+  }
+  // The stored spec names neither an arc model nor an estimator (the defaults).
+  EXPECT_FALSE(done["spec"].contains("estimator")) << done["spec"].dump();
+  EXPECT_FALSE(done["spec"]["options"].contains("arcModel")) << done["spec"].dump();
   EXPECT_EQ(page["nextPageToken"], "2");
   const auto rest = GetJson("/v1/studies/" + id + "/results?pageSize=2&pageToken=2");
   EXPECT_EQ(rest["results"].size(), 1u);
@@ -256,7 +352,7 @@ TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
   }
   auto results = http_->Get("/v1/studies/" + id + "/figures/results.csv");
   ASSERT_TRUE(results);
-  EXPECT_EQ(std::count(results->body.begin(), results->body.end(), '\n'), 1 + 3 * 3 * 3);
+  EXPECT_EQ(std::count(results->body.begin(), results->body.end(), '\n'), 1 + 3 * 3 * 5);
   int status = 0;
   GetJson("/v1/studies/" + id + "/figures/nope.svg", &status);
   EXPECT_EQ(status, 404);
@@ -282,8 +378,8 @@ TEST_F(ServerStudyTest, DeparturesOutsideTheDataAreCountedAndReported) {
   ASSERT_EQ(r->status, 202) << r->body;
   const auto done = WaitDone(nlohmann::json::parse(r->body)["id"]);
   EXPECT_EQ(done["progress"]["state"], "done");
-  EXPECT_EQ(done["progress"]["done"], "45");
-  EXPECT_EQ(done["progress"]["total"], "45");
+  EXPECT_EQ(done["progress"]["done"], "75");
+  EXPECT_EQ(done["progress"]["total"], "75");
   const auto& factor = done["statistics"]["factors"][1];
   EXPECT_EQ(factor["failed"], 3) << factor.dump();
   EXPECT_EQ(factor.value("n", 0) + factor.value("unreachable", 0) + factor["failed"].get<int>(), 5);
@@ -388,7 +484,7 @@ TEST_F(ServerStudyTest, ResumesAfterARestartWithNothingSolvedTwice) {
   auto samples = (*store)->Load(id);
   ASSERT_TRUE(samples.ok());
   EXPECT_EQ(samples->size(), size_t(kDepartures * 3));
-  EXPECT_EQ(*(*store)->CountSolves(id), kDepartures * 3 * 3);
+  EXPECT_EQ(*(*store)->CountSolves(id), kDepartures * 3 * 5);
 }
 
 TEST_F(ServerStudyTest, FollowingAStudyStreamsItsProgressAndCancelStopsIt) {

@@ -386,6 +386,64 @@ TEST(StudyFiguresTest, VtVsDnDepartureOption) {
   EXPECT_EQ(ParseCsv(none.csv).size(), 1u);  // the header
 }
 
+// A least-squares study (five grids): vt_vs_dn draws every grid and the estimator's own bar, and
+// the tables carry the estimator's columns. V = 100 + 0.5 h on h = 10 .. 20: U = 6.25 h, phi_0 =
+// 100 (study_stats_test.cc works these out).
+TEST(StudyFiguresTest, LeastSquaresStudyDrawsItsOwnBar) {
+  StudySpec spec = MakeSpec(1);
+  spec.factors = {1.0};
+  spec.ladder_nm = {10, 12.5, 15, 17.5, 20};
+  StudySample sample;
+  for (double h : spec.ladder_nm) {
+    StudyGridResult g;
+    g.dn_nm = h;
+    g.reachable = true;
+    g.voyage_hours = 100 + 0.5 * h;
+    sample.grids.push_back(g);
+  }
+  const std::vector<StudySample> samples = {sample};
+  const StudyStatistics stats = ComputeStudyStatistics(spec, samples);
+  const StudyFigure fig = Named(MakeStudyFigures(spec, stats, samples), "vt_vs_dn");
+  ExpectValidSvg(fig);
+  EXPECT_THAT(fig.svg, ::testing::HasSubstr("least squares over 5 grids"));
+  EXPECT_THAT(fig.svg, ::testing::HasSubstr("power fit"));
+  EXPECT_THAT(fig.svg, ::testing::HasSubstr("± U = 6.25 h"));
+  EXPECT_THAT(fig.svg, ::testing::Not(::testing::HasSubstr("GCI_fine V_1")));
+  const CsvTable v = ParseCsv(fig.csv);
+  auto c = Columns(v);
+  ASSERT_EQ(v.size(), 7u);  // five grids and phi_0
+  EXPECT_NEAR(ToDouble(v[1][c["half_width_hours"]]), 6.25, 5e-4);
+  EXPECT_EQ(v[6][c["kind"]], "extrapolated");
+  EXPECT_NEAR(ToDouble(v[6][c["voyage_hours"]]), 100, 5e-4);
+  EXPECT_EQ(CountOf(fig.svg, "<circle"), 5);
+
+  const CsvTable d = ParseCsv(StudyDeparturesCsv(stats));
+  c = Columns(d);
+  ASSERT_EQ(d.size(), 2u);
+  EXPECT_EQ(d[1][c["estimator"]], "least_squares");
+  EXPECT_EQ(d[1][c["bar_class"]], "good");
+  EXPECT_EQ(d[1][c["fit"]], "power");
+  EXPECT_EQ(d[1][c["no_bar"]], "none");
+  EXPECT_NEAR(ToDouble(d[1][c["half_width_hours"]]), 6.25, 5e-4);
+  EXPECT_NEAR(ToDouble(d[1][c["bar_fraction"]]), 6.25 / 105, 5e-6);
+  EXPECT_EQ(c.count("nondim_1"), 1u);
+  const CsvTable f = ParseCsv(StudyFactorsCsv(stats));
+  c = Columns(f);
+  EXPECT_EQ(f[1][c["bar_n"]], "1");
+  EXPECT_NEAR(ToDouble(f[1][c["mean_half_width_hours"]]), 6.25, 5e-4);
+  const CsvTable s = ParseCsv(StudySummaryCsv(stats));
+  std::map<std::string, std::string> kv;
+  for (size_t r = 1; r < s.size(); ++r) kv[s[r][0]] = s[r][1];
+  EXPECT_EQ(kv["estimator"], "least_squares");
+  EXPECT_EQ(kv["bar_class_good"], "1");
+  EXPECT_EQ(kv["fit_power"], "1");
+  EXPECT_EQ(kv["departures_bar_trusted"], "1");
+  EXPECT_EQ(kv["samples_no_bar_none"], "1");
+  EXPECT_NEAR(ToDouble(kv["median_half_width_fraction"]), 6.25 / 105, 5e-6);
+  // The Celik columns stay.
+  EXPECT_EQ(kv["departures_with_gci_analysis"], "1");
+}
+
 TEST(StudyFiguresTest, NoDataYet) {
   const StudySpec spec = MakeSpec(100);
   const std::vector<StudySample> none;

@@ -11,6 +11,8 @@
 #include <limits>
 #include <vector>
 
+#include "core/gci/least_squares.h"
+
 namespace wxroute {
 namespace {
 
@@ -216,6 +218,106 @@ TEST(StudyStatsTest, DepartureGciMatchesNasaExample) {
   EXPECT_EQ(s.convergence_counts[static_cast<size_t>(ConvergenceCase::kMonotone)], 1);
   EXPECT_NEAR(s.mean_gci_fine, 0.001031, 5e-7);
   EXPECT_NEAR(s.median_gci_fine, 0.001031, 5e-7);
+}
+
+// A least-squares study (five grids): each sample's bar from the estimator a route uses.
+//   0: V = 100 + 0.5 h on h = 10 .. 20: the power fit finds p = 1 and phi_0 = 100 with no
+//      scatter, so Fs = 1.25 and U = 1.25 x |105 - 100| = 6.25 h (class good), 5.952 % of V_1;
+//   1: 200 h on every grid: U = 0 with a warning (grids_agree), not trusted;
+//   2: no route on the coarsest grid: no bar (no_route);
+//   3: failed: no bar (failed), not a departure with a bar analysis;
+//   4: scattered 100, 103, 99, 104, 98 h: whatever EstimateLeastSquaresUncertainty says.
+TEST(StudyStatsTest, LeastSquaresStudyReportsTheEstimatorsNumbers) {
+  StudySpec spec = MakeSpec({1.0, 1.2}, 5);
+  const std::vector<double> h = {10, 12.5, 15, 17.5, 20};
+  spec.ladder_nm = h;
+  ASSERT_EQ(StudyEstimator(spec), ErrorEstimator::kLeastSquares);
+  const std::vector<double> noisy = {100, 103, 99, 104, 98};
+  std::vector<StudySample> samples = {
+      MakeSample(0, 0, h, {105, 106.25, 107.5, 108.75, 110}),
+      MakeSample(1, 0, h, {200, 200, 200, 200, 200}),
+      MakeSample(2, 0, h, {105, 106, 107, 108, kInf}),
+      Failed(3, 0),
+      MakeSample(4, 0, h, noisy),
+      MakeSample(0, 1, h, {87.5, 88.5, 89.6, 90.5, 91.7}),
+  };
+  const StudyStatistics st = ComputeStudyStatistics(spec, samples);
+  ASSERT_EQ(st.departures.size(), 5u);
+  const DepartureStatistics& d0 = st.departures[0];
+  ASSERT_TRUE(d0.has_bar);
+  EXPECT_EQ(d0.bar.estimator, ErrorEstimator::kLeastSquares);
+  EXPECT_EQ(d0.bar.bar_class, BarClass::kGood);
+  EXPECT_EQ(d0.bar.fit, ErrorFit::kPower);
+  EXPECT_NEAR(d0.bar.order, 1.0, 1e-6);
+  EXPECT_NEAR(d0.bar.half_width_hours, 6.25, 1e-6);
+  EXPECT_NEAR(d0.bar.extrapolated_hours, 100, 1e-6);
+  EXPECT_DOUBLE_EQ(d0.bar.safety_factor, 1.25);
+  // The Celik columns are still there, from the three finest grids.
+  EXPECT_TRUE(d0.has_gci_analysis);
+  EXPECT_EQ(d0.convergence, ConvergenceCase::kMonotone);
+
+  EXPECT_EQ(st.departures[1].bar.bar_class, BarClass::kGridsAgree);
+  EXPECT_DOUBLE_EQ(st.departures[1].bar.half_width_hours, 0.0);
+  EXPECT_EQ(st.departures[2].bar.bar_class, BarClass::kNoBar);
+  EXPECT_EQ(st.departures[2].bar.no_bar, NoBarReason::kNoRoute);
+  EXPECT_TRUE(std::isnan(st.departures[2].bar.half_width_hours));
+  EXPECT_FALSE(st.departures[3].has_bar);
+
+  auto direct = EstimateLeastSquaresUncertainty(h, noisy, "h");
+  ASSERT_TRUE(direct.ok()) << direct.status();
+  ASSERT_TRUE(direct->bound_available);
+  const SampleBar& b4 = st.departures[4].bar;
+  EXPECT_DOUBLE_EQ(b4.half_width_hours, direct->uncertainty);
+  EXPECT_EQ(b4.fit, direct->fit);
+  EXPECT_EQ(b4.bar_class, direct->scatter_dominated      ? BarClass::kScatterDominated
+                          : direct->safety_factor > 1.25 ? BarClass::kSafetyFactor3
+                                                         : BarClass::kGood);
+
+  const StudySummary& s = st.summary;
+  EXPECT_EQ(s.estimator, ErrorEstimator::kLeastSquares);
+  EXPECT_EQ(s.departures_with_bar_analysis, 4);  // 0, 1, 2, 4
+  EXPECT_EQ(s.departures_with_bar, 3);           // 0, 1, 4
+  EXPECT_EQ(s.bar_class_counts[size_t(BarClass::kNoBar)], 1);
+  EXPECT_EQ(s.bar_class_counts[size_t(BarClass::kGridsAgree)], 1);
+  EXPECT_EQ(s.bar_class_counts[size_t(b4.bar_class)], b4.bar_class == BarClass::kGood ? 2 : 1);
+  int64_t fits = 0;
+  for (int64_t n : s.fit_counts) fits += n;
+  EXPECT_EQ(fits, 3);
+  EXPECT_EQ(s.fit_counts[size_t(ErrorFit::kNone)], 1);  // grids_agree: no fit
+  const std::vector<double> fractions = {6.25 / 105, 0.0, direct->uncertainty / 100};
+  ExpectRel(s.mean_half_width_fraction, (fractions[0] + fractions[1] + fractions[2]) / 3);
+  ExpectRel(s.mean_half_width_hours, (6.25 + 0 + direct->uncertainty) / 3);
+  ExpectRel(s.median_half_width_hours, std::min(6.25, direct->uncertainty));
+  const bool four_trusted = b4.bar_class == BarClass::kGood;
+  EXPECT_EQ(s.departures_bar_trusted, four_trusted ? 2 : 1);
+  if (!four_trusted) ExpectRel(s.trusted_mean_half_width_fraction, 6.25 / 105);
+  // Every sample present, by reason for no bar: 4 with one, 1 no route, 1 failed.
+  EXPECT_EQ(s.samples_no_bar[size_t(NoBarReason::kNone)], 4);
+  EXPECT_EQ(s.samples_no_bar[size_t(NoBarReason::kNoRoute)], 1);
+  EXPECT_EQ(s.samples_no_bar[size_t(NoBarReason::kFailed)], 1);
+  // Per factor: the reachable samples with a bar.
+  EXPECT_EQ(st.factors[0].bar_n, 3);
+  ExpectRel(st.factors[0].mean_half_width_hours, (6.25 + 0 + direct->uncertainty) / 3);
+  EXPECT_EQ(st.factors[1].bar_n, 1);
+  EXPECT_GT(st.factors[1].mean_half_width_fraction, 0);
+}
+
+// A three-grid study uses Celik's GCI for its bars: U = GCI_fine V_1, trusted when monotone with
+// a plausible order.
+TEST(StudyStatsTest, ThreeGridStudyBarsAreTheGci) {
+  const StudySpec spec = MakeSpec({1.0}, 2);
+  ASSERT_EQ(StudyEstimator(spec), ErrorEstimator::kCelikGci);
+  const StudyStatistics st =
+      ComputeStudyStatistics(spec, {MakeSample(0, 0, {4, 1, 2}, {0.96178, 0.97050, 0.96854}),
+                                    MakeSample(1, 0, {10, 15, 20}, {100, 100, 101})});
+  const SampleBar& b = st.departures[0].bar;
+  EXPECT_EQ(b.estimator, ErrorEstimator::kCelikGci);
+  EXPECT_EQ(b.bar_class, BarClass::kGciTrusted);
+  EXPECT_NEAR(b.half_width_hours, 0.001031 * 0.97050, 5e-7 * 0.97050);
+  EXPECT_EQ(st.departures[1].bar.bar_class, BarClass::kGciUntrusted);  // degenerate
+  EXPECT_EQ(st.summary.departures_bar_trusted, st.summary.departures_trusted);
+  EXPECT_EQ(st.summary.departures_bar_trusted, 1);
+  EXPECT_NEAR(st.summary.trusted_mean_half_width_fraction, st.summary.trusted_mean_gci_fine, 1e-12);
 }
 
 // Departures of every GCI case, at the reference factor (the only factor):

@@ -44,7 +44,14 @@ TEST(StudySpec, DefaultsAreThePapers) {
   EXPECT_DOUBLE_EQ(f.front(), 0.5);
   EXPECT_DOUBLE_EQ(f[10], 1.0);
   EXPECT_DOUBLE_EQ(f.back(), 1.5);
-  EXPECT_EQ(DefaultStudyLadder(), (std::vector<double>{10, 15, 20}));
+  // The paper's ladder on the paper's lattice; the route's default five-grid ladder (d_n x 1,
+  // 1.25, 1.5, 1.75, 2 at d_n 10) on the converging lattice.
+  EXPECT_EQ(DefaultStudyLadder(Lattice::kPaper), (std::vector<double>{10, 15, 20}));
+  EXPECT_EQ(DefaultStudyLadder(), (std::vector<double>{10, 12.5, 15, 17.5, 20}));
+  StudySpec empty;
+  EXPECT_EQ(NormalizedStudySpec(empty).ladder_nm.size(), 5u);
+  empty.lattice = Lattice::kPaper;
+  EXPECT_EQ(NormalizedStudySpec(empty).ladder_nm, (std::vector<double>{10, 15, 20}));
   // 1985 every 6 h: 365 days x 4 + the last instant = 1457 departures, as in the paper.
   DepartureSchedule year{ParseUtcHours("1985-01-01T00:00Z").value(),
                          ParseUtcHours("1986-01-01T00:00Z").value(), 6};
@@ -109,6 +116,112 @@ TEST(StudySpec, TheIdIsAHashOfTheNormalisedSpec) {
   b.schedule.every_hours = 12;
   EXPECT_NE(StudyId(a), StudyId(b));
   EXPECT_THAT(StudySpecCanonical(a), HasSubstr("factors=0.80000000000000004,1,1.25"));
+}
+
+// Specs stored before the arc model and estimator existed keep their canonical text and id. The
+// expected ids are the SHA-256 of the canonical text as the code before this change wrote it
+// (computed independently of this code, with Python's hashlib).
+TEST(StudySpec, StoredSpecsKeepTheirIds) {
+  StudySpec s = OpenSeaSpec("uniform:tws=12,twd=90");
+  const std::string body =
+      "|start=-20,-150|finish=-19.199999999999999,-149.30000000000001|from=267336|to=267348|"
+      "every=6|factors=0.80000000000000004,1,1.25|ladder=2,3,4|weather=uniform:tws=12,twd=90|"
+      "polar=boeck-v2|interp=linear|waves=1|currents=1|land=off|snap=10|half=-|adaptive=0,-,0,0";
+  EXPECT_EQ(StudySpecCanonical(s), "wxroute-study-v2|lattice=converging" + body);
+  EXPECT_EQ(StudyId(s), "1e36886fa64370b67d9de0b45cb96292");
+  s.lattice = Lattice::kPaper;
+  EXPECT_EQ(StudySpecCanonical(s), "wxroute-study-v1" + body);
+  EXPECT_EQ(StudyId(s), "af799b5c18652fd69064b7ff93729a62");
+  // Naming the defaults explicitly is the same study.
+  s.arc_model = ArcModel::kPaper;
+  s.estimator = ErrorEstimator::kCelikGci;
+  EXPECT_EQ(StudyId(s), "af799b5c18652fd69064b7ff93729a62");
+  s.estimator = ErrorEstimator::kLeastSquares;  // 3 grids: the least squares would be the GCI
+  EXPECT_EQ(StudyId(s), "af799b5c18652fd69064b7ff93729a62");
+  s = OpenSeaSpec("uniform:tws=12,twd=90");
+  s.arc_model = ArcModel::kHull;
+  EXPECT_EQ(StudyId(s), "1e36886fa64370b67d9de0b45cb96292");
+}
+
+TEST(StudySpec, ArcModelAndEstimatorAreOptions) {
+  StudySpec s = OpenSeaSpec("uniform:tws=12,twd=90");
+  EXPECT_EQ(StudyArcModel(s), ArcModel::kHull);
+  EXPECT_EQ(StudyEstimator(s), ErrorEstimator::kCelikGci);  // 3 grids
+  s.ladder_nm = {2, 2.5, 3, 3.5, 4};
+  EXPECT_EQ(StudyEstimator(s), ErrorEstimator::kLeastSquares);
+  const std::string five_grids = StudyId(s);
+  // Non-default values change the study and are appended to the canonical text.
+  s.estimator = ErrorEstimator::kCelikGci;
+  EXPECT_EQ(StudyEstimator(s), ErrorEstimator::kCelikGci);
+  EXPECT_THAT(StudySpecCanonical(s), testing::EndsWith("|estimator=gci3"));
+  EXPECT_NE(StudyId(s), five_grids);
+  EXPECT_EQ(StudyRouteRequest(s, 0, 1).estimator, ErrorEstimator::kCelikGci);
+  s.estimator.reset();
+  s.arc_model = ArcModel::kPaper;
+  EXPECT_THAT(StudySpecCanonical(s), testing::EndsWith("|arcs=paper"));
+  EXPECT_NE(StudyId(s), five_grids);
+  const RouteRequest r = StudyRouteRequest(s, 0, 1);
+  EXPECT_EQ(r.solve.arc_model, ArcModel::kPaper);
+  EXPECT_EQ(r.lattice, Lattice::kConverging);
+  EXPECT_EQ(r.estimator, ErrorEstimator::kLeastSquares);
+  EXPECT_EQ(r.grids_nm, s.ladder_nm);
+  // The paper's lattice with hull arcs.
+  s = OpenSeaSpec("uniform:tws=12,twd=90");
+  s.lattice = Lattice::kPaper;
+  EXPECT_EQ(StudyRouteRequest(s, 0, 1).solve.arc_model, ArcModel::kPaper);
+  s.arc_model = ArcModel::kHull;
+  EXPECT_EQ(NormalizedStudySpec(s).arc_model, ArcModel::kHull);
+  EXPECT_EQ(StudyRouteRequest(s, 0, 1).solve.arc_model, ArcModel::kHull);
+}
+
+// A sample's error bar is the route's: the bar recomputed from the sample's grids (as the
+// statistics do for stored samples) equals the one Router::Solve gives for the same request.
+TEST(StudySolve, SampleErrorBarIsTheRoutesErrorBar) {
+  StudySpec spec = OpenSeaSpec("synthetic:seed=7");
+  spec.ladder_nm = {2, 2.5, 3, 3.5, 4};
+  spec.factors = {1.0};
+  spec.schedule.to_hours = spec.schedule.from_hours;
+  auto polar = LoadPolar("boeck-v2", WXROUTE_DATA_DIR);
+  ASSERT_TRUE(polar.ok()) << polar.status();
+  auto weather =
+      MakeWeatherFromSpec(spec.weather, {-25, -15, -155, -145}, spec.schedule.from_hours);
+  ASSERT_TRUE(weather.ok()) << weather.status();
+  Router router;
+  const StudyContext ctx{&*polar, weather->get(), &router, 1};
+  auto samples = SolveStudyDeparture(spec, 0, ctx);
+  ASSERT_TRUE(samples.ok()) << samples.status();
+  ASSERT_EQ(samples->size(), 1u);
+  const StudySample& sample = (*samples)[0];
+  ASSERT_EQ(sample.grids.size(), 5u);
+  auto route = router.Solve(StudyRouteRequest(spec, 0, 0), *polar, **weather);
+  ASSERT_TRUE(route.ok()) << route.status();
+  ASSERT_TRUE(route->error_bar.has_value());
+  EXPECT_EQ(route->error_bar->estimator, ErrorEstimator::kLeastSquares);
+  auto bar = SampleErrorBar(sample, StudyEstimator(spec));
+  ASSERT_TRUE(bar.ok()) << bar.status();
+  EXPECT_EQ(bar->estimator, ErrorEstimator::kLeastSquares);
+  EXPECT_EQ(bar->verdict, route->error_bar->verdict);
+  if (std::isnan(route->error_bar->half_width_hours)) {
+    EXPECT_TRUE(std::isnan(bar->half_width_hours));
+  } else {
+    EXPECT_EQ(bar->half_width_hours, route->error_bar->half_width_hours);
+    EXPECT_EQ(bar->extrapolated_hours, route->error_bar->extrapolated_hours);
+  }
+  const SampleBar summary = ComputeSampleBar(sample, StudyEstimator(spec));
+  EXPECT_EQ(summary.estimator, ErrorEstimator::kLeastSquares);
+  EXPECT_EQ(std::isfinite(summary.half_width_hours),
+            std::isfinite(route->error_bar->half_width_hours));
+  // The same grids in another order give the same bar (stored rows come back in any order).
+  StudySample shuffled = sample;
+  std::swap(shuffled.grids[0], shuffled.grids[3]);
+  auto again = SampleErrorBar(shuffled, ErrorEstimator::kLeastSquares);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->verdict, bar->verdict);
+  // Asked for Celik's GCI: the three finest grids.
+  auto gci = SampleErrorBar(sample, ErrorEstimator::kCelikGci);
+  ASSERT_TRUE(gci.ok());
+  EXPECT_EQ(gci->estimator, ErrorEstimator::kCelikGci);
+  EXPECT_EQ(gci->gci.gci_fine, SampleGci(sample)->gci_fine);
 }
 
 // In a steady, uniform wind the best path does not depend on time, so scaling every boat speed

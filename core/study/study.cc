@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "core/common/time_utc.h"
@@ -36,11 +37,40 @@ std::vector<double> DefaultStudyFactors() {
   return f;
 }
 
-std::vector<double> DefaultStudyLadder() { return {10, 15, 20}; }
+std::vector<double> DefaultStudyLadder(Lattice lattice) {
+  if (lattice == Lattice::kPaper) return {10, 15, 20};
+  std::vector<double> ladder = {10};
+  for (double r : DefaultLadderRatios(ErrorEstimator::kLeastSquares)) ladder.push_back(10 * r);
+  return ladder;
+}
+
+ArcModel StudyArcModel(const StudySpec& spec) {
+  if (spec.arc_model) return *spec.arc_model;
+  return spec.lattice == Lattice::kPaper ? ArcModel::kPaper : ArcModel::kHull;
+}
+
+ErrorEstimator StudyEstimator(const StudySpec& spec) {
+  const size_t grids =
+      spec.ladder_nm.empty() ? DefaultStudyLadder(spec.lattice).size() : spec.ladder_nm.size();
+  const ErrorEstimator asked = spec.estimator.value_or(ErrorEstimator::kLeastSquares);
+  return asked == ErrorEstimator::kLeastSquares && grids >= size_t(kLeastSquaresMinGrids)
+             ? ErrorEstimator::kLeastSquares
+             : ErrorEstimator::kCelikGci;
+}
 
 StudySpec NormalizedStudySpec(StudySpec spec) {
   if (spec.factors.empty()) spec.factors = DefaultStudyFactors();
-  if (spec.ladder_nm.empty()) spec.ladder_nm = DefaultStudyLadder();
+  if (spec.ladder_nm.empty()) spec.ladder_nm = DefaultStudyLadder(spec.lattice);
+  if (spec.arc_model) {
+    StudySpec plain = spec;
+    plain.arc_model.reset();
+    if (StudyArcModel(plain) == *spec.arc_model) spec.arc_model.reset();
+  }
+  if (spec.estimator) {
+    StudySpec plain = spec;
+    plain.estimator.reset();
+    if (StudyEstimator(plain) == StudyEstimator(spec)) spec.estimator.reset();
+  }
   spec.start.lon_deg = NormalizeLonDeg(spec.start.lon_deg);
   spec.finish.lon_deg = NormalizeLonDeg(spec.finish.lon_deg);
   return spec;
@@ -215,20 +245,23 @@ std::string StudySpecCanonical(const StudySpec& raw) {
   // (its results were computed on the paper's lattice); a converging one is a v2 spec.
   const std::string prefix =
       s.lattice == Lattice::kPaper ? "wxroute-study-v1" : "wxroute-study-v2|lattice=converging";
-  return prefix + absl::StrFormat(
-                      "|start=%s,%s|finish=%s,%s|from=%s|to=%s|every=%s|factors=%s|ladder=%s|"
-                      "weather=%s|polar=%s|interp=%s|waves=%d|currents=%d|land=%s|snap=%s|half=%s|"
-                      "adaptive=%d,%s,%d,%d",
-                      Num(s.start.lat_deg), Num(s.start.lon_deg), Num(s.finish.lat_deg),
-                      Num(s.finish.lon_deg), Num(s.schedule.from_hours), Num(s.schedule.to_hours),
-                      Num(s.schedule.every_hours), absl::StrJoin(factors, ","),
-                      absl::StrJoin(ladder, ","), s.weather, s.polar,
-                      InterpName(s.time_interpolation), s.use_waves, s.use_currents,
-                      s.land ? CoastResolutionLetter(*s.land) : "off", Num(s.max_snap_nm),
-                      s.half_width_nm ? Num(*s.half_width_nm) : "-", s.adaptive.enabled,
-                      s.adaptive.enabled ? Num(s.adaptive.target_gci) : "-",
-                      s.adaptive.enabled ? s.adaptive.max_arcs : 0,
-                      s.adaptive.enabled ? s.adaptive.max_refinements : 0);
+  return prefix +
+         absl::StrFormat(
+             "|start=%s,%s|finish=%s,%s|from=%s|to=%s|every=%s|factors=%s|ladder=%s|"
+             "weather=%s|polar=%s|interp=%s|waves=%d|currents=%d|land=%s|snap=%s|half=%s|"
+             "adaptive=%d,%s,%d,%d",
+             Num(s.start.lat_deg), Num(s.start.lon_deg), Num(s.finish.lat_deg),
+             Num(s.finish.lon_deg), Num(s.schedule.from_hours), Num(s.schedule.to_hours),
+             Num(s.schedule.every_hours), absl::StrJoin(factors, ","), absl::StrJoin(ladder, ","),
+             s.weather, s.polar, InterpName(s.time_interpolation), s.use_waves, s.use_currents,
+             s.land ? CoastResolutionLetter(*s.land) : "off", Num(s.max_snap_nm),
+             s.half_width_nm ? Num(*s.half_width_nm) : "-", s.adaptive.enabled,
+             s.adaptive.enabled ? Num(s.adaptive.target_gci) : "-",
+             s.adaptive.enabled ? s.adaptive.max_arcs : 0,
+             s.adaptive.enabled ? s.adaptive.max_refinements : 0) +
+         (s.arc_model ? absl::StrCat("|arcs=", ArcModelName(*s.arc_model)) : "") +
+         (s.estimator ? absl::StrCat("|estimator=", std::string(ErrorEstimatorName(*s.estimator)))
+                      : "");
 }
 
 std::string StudyId(const StudySpec& spec) {
@@ -291,6 +324,27 @@ StatusOr<GciAnalysis> SampleGci(const StudySample& sample) {
   return AnalyzeGci(h, v);
 }
 
+StatusOr<ErrorBar> SampleErrorBar(const StudySample& sample, ErrorEstimator estimator) {
+  if (!sample.error.empty()) {
+    return InvalidArgument("the sample failed, so it has no error bar: %s", sample.error);
+  }
+  if (sample.grids.size() < 3) {
+    return InvalidArgument("an error bar needs 3 grids, the sample has %d", sample.grids.size());
+  }
+  std::vector<GridRun> runs;
+  for (const StudyGridResult& g : sample.grids) {
+    GridRun run;
+    run.dn_nm = g.dn_nm;
+    run.reachable = g.reachable && std::isfinite(g.voyage_hours);
+    run.voyage_hours = run.reachable ? g.voyage_hours : std::numeric_limits<double>::infinity();
+    runs.push_back(run);
+  }
+  std::sort(runs.begin(), runs.end(),
+            [](const GridRun& a, const GridRun& b) { return a.dn_nm < b.dn_nm; });
+  if (runs.size() > size_t(kLeastSquaresMaxGrids)) runs.resize(size_t(kLeastSquaresMaxGrids));
+  return EstimateErrorBar(runs, estimator);
+}
+
 RouteRequest StudyRouteRequest(const StudySpec& raw, int32_t departure, int32_t factor) {
   const StudySpec spec = NormalizedStudySpec(raw);
   RouteRequest r;
@@ -301,16 +355,15 @@ RouteRequest StudyRouteRequest(const StudySpec& raw, int32_t departure, int32_t 
   r.grids_nm = spec.ladder_nm;
   r.half_width_nm = spec.half_width_nm;
   r.lattice = spec.lattice;
-  r.solve.arc_model = spec.lattice == Lattice::kPaper ? ArcModel::kPaper : ArcModel::kHull;
+  r.solve.arc_model = StudyArcModel(spec);
   r.solve.performance_scale = spec.factors[static_cast<size_t>(factor)];
   r.solve.time_interpolation = spec.time_interpolation;
   r.solve.use_waves = spec.use_waves;
   r.solve.use_currents = spec.use_currents;
   r.error_bars = true;
-  // The study's statistics are Celik's GCI per departure (SampleGci) on the ladder's three
-  // finest grids; the least squares need 4 or more.
-  r.estimator =
-      spec.ladder_nm.size() >= 4 ? ErrorEstimator::kLeastSquares : ErrorEstimator::kCelikGci;
+  // The same estimator as the study's statistics (SampleErrorBar); they recompute it from the
+  // stored grids, so a stored sample and a new one agree.
+  r.estimator = StudyEstimator(spec);
   r.land = spec.land;
   r.max_snap_nm = spec.max_snap_nm;
   if (spec.adaptive.enabled) r.max_arcs = spec.adaptive.max_arcs;

@@ -40,9 +40,10 @@ struct StudySpec {
   LatLon start;
   LatLon finish;
   DepartureSchedule schedule;
-  std::vector<double> factors;    // performance factors P; empty means DefaultStudyFactors()
-  std::vector<double> ladder_nm;  // grid spacings, finest first; empty means {10, 15, 20}
-  std::string weather;            // dataset id, manifest, or generated spec ("synthetic:...")
+  std::vector<double> factors;  // performance factors P; empty means DefaultStudyFactors()
+  // Grid spacings, finest first; empty means DefaultStudyLadder(lattice).
+  std::vector<double> ladder_nm;
+  std::string weather;  // dataset id, manifest, or generated spec ("synthetic:...")
   std::string polar = "boeck-v2";
   TimeInterpolation time_interpolation = TimeInterpolation::kLinear;
   bool use_waves = true;
@@ -51,17 +52,36 @@ struct StudySpec {
   double max_snap_nm = 10.0;
   std::optional<double> half_width_nm;
   // The discretisation (docs/lattice.md); the paper's lattice also means the paper's
-  // single-heading arcs.
+  // single-heading arcs unless `arc_model` says otherwise.
   Lattice lattice = Lattice::kConverging;
+  // The arc cost; nullopt: the lattice's (StudyArcModel). NormalizedStudySpec clears a value
+  // equal to the lattice's, so an explicit default and an absent field are the same study.
+  std::optional<ArcModel> arc_model;
+  // The error bar of each sample (docs/error-bars.md); nullopt: the ladder's, as a route's
+  // (StudyEstimator: least squares with 4 or more grids, Celik's GCI with 3). Cleared by
+  // NormalizedStudySpec when it equals that default. Stored specs name neither field: they mean
+  // the defaults, which give the solves they were stored with.
+  std::optional<ErrorEstimator> estimator;
   AdaptiveOptions adaptive;
 };
 
+// The arc cost a study solves with: spec.arc_model, or hull on the converging lattice and the
+// paper's single heading on the paper's.
+ArcModel StudyArcModel(const StudySpec& spec);
+// The estimator of a sample's error bar: spec.estimator, or least squares when the ladder has 4
+// or more grids and Celik's three-grid GCI otherwise. Least squares asked for on 3 grids is the
+// GCI (EstimateErrorBar falls back to it).
+ErrorEstimator StudyEstimator(const StudySpec& spec);
+
 // 0.50, 0.55, ..., 1.50 (21 factors), the paper's sweep.
 std::vector<double> DefaultStudyFactors();
-// {10, 15, 20} nm.
-std::vector<double> DefaultStudyLadder();
+// The ladder of a spec that names none: {10, 12.5, 15, 17.5, 20} nm on the converging lattice
+// (the route's default ladder, d_n x 1, 1.25, 1.5, 1.75, 2 at d_n 10), {10, 15, 20} nm on the
+// paper's.
+std::vector<double> DefaultStudyLadder(Lattice lattice = Lattice::kConverging);
 
-// The spec with defaults filled in (factors, ladder) and longitudes normalised to [-180, 180).
+// The spec with defaults filled in (factors, ladder), longitudes normalised to [-180, 180), and
+// arc_model / estimator cleared where they equal the defaults.
 StudySpec NormalizedStudySpec(StudySpec spec);
 
 struct StudyLimits {
@@ -84,7 +104,9 @@ int64_t PlannedSolves(const StudySpec& spec);
 
 // A stable identifier of the normalised spec: 32 hex digits of the SHA-256 of its canonical
 // text (StudySpecCanonical). The same spec gives the same id on every machine, so replicas
-// and restarts agree on which results belong together.
+// and restarts agree on which results belong together. A spec with the default arc model and
+// estimator has the canonical text (and id) it had before those fields existed; a non-default
+// one appends "|arcs=NAME" and "|estimator=NAME".
 std::string StudyId(const StudySpec& spec);
 std::string StudySpecCanonical(const StudySpec& spec);
 
@@ -119,6 +141,10 @@ int64_t AttemptedSolves(const std::vector<StudySample>& samples, size_t ladder_s
 // found no route; InvalidArgument with fewer than three grids).
 const StudyGridResult* FinestGrid(const StudySample& sample);
 StatusOr<GciAnalysis> SampleGci(const StudySample& sample);
+// The sample's error bar from the same EstimateErrorBar as a route's, over its grids finest
+// first (at most the finest kLeastSquaresMaxGrids). InvalidArgument with fewer than 3 grids or a
+// failed sample; a grid without a route gives a bar without a bound (not an error).
+StatusOr<ErrorBar> SampleErrorBar(const StudySample& sample, ErrorEstimator estimator);
 
 // Everything the solves of one study share: the polar and weather it names, a Router whose
 // caches serve every departure and factor. Read-only during the study; thread safe.

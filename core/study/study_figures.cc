@@ -5,6 +5,7 @@
 #include <limits>
 #include <utility>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "core/common/svg.h"
@@ -514,7 +515,26 @@ StudyFigure VtVsDn(const StudySpec& spec, const StudyStatistics& stats,
   const StudyGridResult* finest = FinestGrid(*sample);
   double half_width = kGciUndefined, extrapolated = kGciUndefined, order = kGciUndefined;
   std::string verdict = "no GCI";
-  if (analysis.ok()) {
+  // A least-squares study draws its own bar and the fit that gave it.
+  const StatusOr<ErrorBar> bar = SampleErrorBar(*sample, StudyEstimator(spec));
+  const LeastSquaresFit* lsq_fit = nullptr;
+  if (bar.ok() && bar->estimator == ErrorEstimator::kLeastSquares && bar->least_squares) {
+    const LeastSquaresUncertainty& l = *bar->least_squares;
+    verdict = absl::StrFormat("least squares over %d grids: ", bar->grids.size());
+    if (l.bound_available && finest != nullptr && finest->reachable) {
+      half_width = l.uncertainty;
+      extrapolated = l.phi0;
+      for (const LeastSquaresFit& f : l.fits) {
+        if (f.kind == l.fit && f.weighted == l.weighted) lsq_fit = &f;
+      }
+      verdict += absl::StrFormat("%s fit%s, U %.3f %% of V_1, safety factor %.3g",
+                                 ErrorFitName(l.fit), l.weighted ? " (weighted)" : "",
+                                 100.0 * l.relative_uncertainty, l.safety_factor);
+      if (std::isfinite(l.order)) verdict += absl::StrFormat(", order %.2f", l.order);
+    } else {
+      verdict += "no bound";
+    }
+  } else if (analysis.ok()) {
     verdict = CaseName(analysis->convergence);
     if (finest != nullptr && finest->reachable && std::isfinite(analysis->gci_fine)) {
       half_width = analysis->gci_fine * finest->voyage_hours;
@@ -558,17 +578,19 @@ StudyFigure VtVsDn(const StudySpec& spec, const StudyStatistics& stats,
     plot.y().Include(finest->voyage_hours - half_width);
     plot.y().Include(finest->voyage_hours + half_width);
   }
-  // The Richardson fit V(h) = V_ext + (V_1 - V_ext) (h / h_1)^p, through the two finest grids,
-  // from d_n = 0 to the coarsest grid.
+  // The least-squares fit that gave the bar, or the Richardson fit V(h) = V_ext + (V_1 - V_ext)
+  // (h / h_1)^p through the two finest grids, from d_n = 0 to the coarsest grid.
   std::vector<std::pair<double, double>> fit;
-  if (std::isfinite(extrapolated) && finest != nullptr && finest->dn_nm > 0) {
+  if (std::isfinite(extrapolated) && finest != nullptr && finest->dn_nm > 0 &&
+      (lsq_fit != nullptr || std::isfinite(order))) {
     double h_max = 0;
     for (const auto& [h, v] : points) h_max = std::max(h_max, h);
     constexpr int kSteps = 60;
     for (int i = 0; i <= kSteps; ++i) {
       const double h = h_max * static_cast<double>(i) / kSteps;
-      const double v =
-          extrapolated + (finest->voyage_hours - extrapolated) * std::pow(h / finest->dn_nm, order);
+      const double v = lsq_fit != nullptr ? lsq_fit->At(h)
+                                          : extrapolated + (finest->voyage_hours - extrapolated) *
+                                                               std::pow(h / finest->dn_nm, order);
       if (!std::isfinite(v)) continue;
       fit.emplace_back(h, v);
       plot.y().Include(v);
@@ -580,12 +602,21 @@ StudyFigure VtVsDn(const StudySpec& spec, const StudyStatistics& stats,
     plot.Curve(fit, kOrange, 1.5, "6,4");
     plot.Diamond(0.0, extrapolated, kOrange);
     legend.push_back(
-        {kOrange, absl::StrFormat("Richardson extrapolation %.2f h", extrapolated), false, true});
+        {kOrange,
+         absl::StrFormat("%s %.2f h",
+                         lsq_fit != nullptr
+                             ? absl::StrCat("least-squares fit (",
+                                            std::string(ErrorFitName(lsq_fit->kind)), "), phi_0")
+                             : std::string("Richardson extrapolation"),
+                         extrapolated),
+         false, true});
   }
   if (std::isfinite(half_width)) {
     plot.ErrorBar(finest->dn_nm, finest->voyage_hours - half_width,
                   finest->voyage_hours + half_width, kBlue);
-    legend.push_back({kBlue, absl::StrFormat("± GCI_fine V_1 = %.2f h", half_width)});
+    legend.push_back({kBlue, lsq_fit != nullptr || (bar.ok() && bar->least_squares)
+                                 ? absl::StrFormat("± U = %.2f h", half_width)
+                                 : absl::StrFormat("± GCI_fine V_1 = %.2f h", half_width)});
   }
   for (const auto& [x, y] : points) plot.Marker(x, y, kBlue);
   plot.Legend(legend);
@@ -669,9 +700,23 @@ std::string StudyResultsCsv(const StudySpec& spec, const std::vector<StudySample
 }
 
 std::string StudyDeparturesCsv(const StudyStatistics& stats) {
-  std::vector<std::string> header = {"departure",          "departure_utc", "reference_hours",
-                                     "convergence",        "order",         "gci_fine",
-                                     "extrapolated_hours", "error_hours",   "reachable_grids"};
+  std::vector<std::string> header = {"departure",
+                                     "departure_utc",
+                                     "reference_hours",
+                                     "convergence",
+                                     "order",
+                                     "gci_fine",
+                                     "extrapolated_hours",
+                                     "error_hours",
+                                     "reachable_grids",
+                                     "estimator",
+                                     "half_width_hours",
+                                     "bar_fraction",
+                                     "bar_extrapolated_hours",
+                                     "bar_class",
+                                     "no_bar",
+                                     "fit",
+                                     "fit_order"};
   for (const FactorStatistics& f : stats.factors)
     header.push_back("nondim_" + FactorText(f.factor));
   std::string csv = Row(header);
@@ -685,6 +730,19 @@ std::string StudyDeparturesCsv(const StudyStatistics& stats) {
                                     Hours(d.extrapolated_hours),
                                     Hours(d.error_hours),
                                     Count(d.reachable_grids)};
+    if (d.has_bar) {
+      const SampleBar& b = d.bar;
+      for (std::string v :
+           {std::string(ErrorEstimatorName(b.estimator)), Hours(b.half_width_hours),
+            Fraction(b.half_width_hours / d.reference_hours), Hours(b.extrapolated_hours),
+            std::string(BarClassName(b.bar_class)), std::string(NoBarReasonName(b.no_bar)),
+            b.fit == ErrorFit::kNone ? std::string() : std::string(ErrorFitName(b.fit)),
+            Num(b.order, 6)}) {
+        row.push_back(std::move(v));
+      }
+    } else {
+      row.insert(row.end(), 8, std::string());
+    }
     for (const double v : d.nondim) row.push_back(Fraction(v));
     csv += Row(row);
   }
@@ -692,14 +750,16 @@ std::string StudyDeparturesCsv(const StudyStatistics& stats) {
 }
 
 std::string StudyFactorsCsv(const StudyStatistics& stats) {
-  std::string csv = Row({"factor", "n", "unreachable", "failed", "mean_hours", "sd_hours",
-                         "min_hours", "max_hours", "nondim_n", "nondim_mean", "nondim_sd", "gci_n",
-                         "mean_gci_fine", "mean_error_hours"});
+  std::string csv =
+      Row({"factor", "n", "unreachable", "failed", "mean_hours", "sd_hours", "min_hours",
+           "max_hours", "nondim_n", "nondim_mean", "nondim_sd", "gci_n", "mean_gci_fine",
+           "mean_error_hours", "bar_n", "mean_half_width_hours", "mean_half_width_fraction"});
   for (const FactorStatistics& f : stats.factors) {
     csv += Row({FactorText(f.factor), Count(f.n), Count(f.unreachable), Count(f.failed),
                 Hours(f.mean_hours), Hours(f.sd_hours), Hours(f.min_hours), Hours(f.max_hours),
                 Count(f.nondim_n), Fraction(f.nondim_mean), Fraction(f.nondim_sd), Count(f.gci_n),
-                Fraction(f.mean_gci_fine), Hours(f.mean_error_hours)});
+                Fraction(f.mean_gci_fine), Hours(f.mean_error_hours), Count(f.bar_n),
+                Hours(f.mean_half_width_hours), Fraction(f.mean_half_width_fraction)});
   }
   return csv;
 }
@@ -732,6 +792,30 @@ std::string StudySummaryCsv(const StudyStatistics& stats) {
   add("samples_present", Count(s.samples_present));
   add("samples_failed", Count(s.samples_failed));
   add("samples_ignored", Count(s.samples_ignored));
+  // The study's own error bars (StudyEstimator): the numbers to read for a least-squares study.
+  add("estimator", std::string(ErrorEstimatorName(s.estimator)));
+  add("departures_with_bar_analysis", Count(s.departures_with_bar_analysis));
+  add("departures_with_bar", Count(s.departures_with_bar));
+  for (int c = 0; c < kBarClassCount; ++c) {
+    add(std::string("bar_class_") + BarClassName(static_cast<BarClass>(c)),
+        Count(s.bar_class_counts[static_cast<size_t>(c)]));
+  }
+  for (size_t f = 1; f < s.fit_counts.size(); ++f) {
+    add("fit_" + std::string(ErrorFitName(static_cast<ErrorFit>(f))), Count(s.fit_counts[f]));
+  }
+  add("fit_weighted", Count(s.fit_weighted));
+  add("mean_half_width_hours", Hours(s.mean_half_width_hours));
+  add("median_half_width_hours", Hours(s.median_half_width_hours));
+  add("mean_half_width_fraction", Fraction(s.mean_half_width_fraction));
+  add("median_half_width_fraction", Fraction(s.median_half_width_fraction));
+  add("departures_bar_trusted", Count(s.departures_bar_trusted));
+  add("trusted_mean_half_width_fraction", Fraction(s.trusted_mean_half_width_fraction));
+  add("trusted_median_half_width_fraction", Fraction(s.trusted_median_half_width_fraction));
+  add("trusted_mean_half_width_hours", Hours(s.trusted_mean_half_width_hours));
+  for (int r = 0; r < kNoBarReasonCount; ++r) {
+    add(std::string("samples_no_bar_") + NoBarReasonName(static_cast<NoBarReason>(r)),
+        Count(s.samples_no_bar[static_cast<size_t>(r)]));
+  }
   return csv;
 }
 

@@ -39,8 +39,10 @@ struct StudyFigure {
 //  nondim_vs_factor:    mean V_t(P)/V_t(P_ref) against P, +-1 sd bars;
 //  nondim_sd_vs_factor: sd of V_t(P)/V_t(P_ref) (%) and mean GCI_fine (%) against P;
 //  gci_vs_vt:           GCI_fine (%) against V_t (h), one point per departure at P_ref;
-//  vt_vs_dn:            V_t (h) against d_n (nm) for one departure at P_ref, the Richardson
-//                       extrapolation at d_n = 0 (dashed) and +-GCI_fine V_1 at the finest grid.
+//  vt_vs_dn:            V_t (h) against d_n (nm) for one departure at P_ref, every grid of its
+//                       ladder, with the study's estimator: the least-squares fit that gave the
+//                       bar, phi_0 at d_n = 0 and +-U at the finest grid; or (gci3) the
+//                       Richardson extrapolation (dashed) and +-GCI_fine V_1.
 // `stats` is ComputeStudyStatistics(spec, samples).
 std::vector<StudyFigure> MakeStudyFigures(const StudySpec& spec, const StudyStatistics& stats,
                                           const std::vector<StudySample>& samples,
@@ -53,16 +55,20 @@ std::string StudyResultsCsv(const StudySpec& spec, const std::vector<StudySample
 
 // One row per departure of `stats.departures`:
 // departure,departure_utc,reference_hours,convergence,order,gci_fine,extrapolated_hours,
-// error_hours,reachable_grids, then nondim_<P> for each factor (P as in "%.6g").
+// error_hours,reachable_grids (Celik's GCI of the three finest grids), then the study's estimator
+// on the reference sample: estimator,half_width_hours,bar_fraction,bar_extrapolated_hours,
+// bar_class,no_bar,fit,fit_order, then nondim_<P> for each factor (P as in "%.6g").
 std::string StudyDeparturesCsv(const StudyStatistics& stats);
 
 // One row per factor:
 // factor,n,unreachable,failed,mean_hours,sd_hours,min_hours,max_hours,nondim_n,nondim_mean,
-// nondim_sd,gci_n,mean_gci_fine,mean_error_hours
+// nondim_sd,gci_n,mean_gci_fine,mean_error_hours,bar_n,mean_half_width_hours,
+// mean_half_width_fraction
 std::string StudyFactorsCsv(const StudyStatistics& stats);
 
 // The summary as key,value rows (departures, departures_with_gci, ..., samples_ignored; the
-// convergence counts as convergence_<name>).
+// convergence counts as convergence_<name>), then the study's estimator: estimator,
+// departures_with_bar_analysis, ..., bar_class_<name>, fit_<name>, ..., samples_no_bar_<reason>.
 std::string StudySummaryCsv(const StudyStatistics& stats);
 
 // Tick values for an axis covering [lo, hi]: multiples of 1, 2, 2.5 or 5 x 10^k, about

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <string>
+
+#include "absl/strings/str_format.h"
 
 namespace wxroute {
 namespace {
@@ -69,6 +72,102 @@ double VoyageHours(const StudySample* sample) {
 
 }  // namespace
 
+const char* BarClassName(BarClass c) {
+  switch (c) {
+    case BarClass::kGood:
+      return "good";
+    case BarClass::kSafetyFactor3:
+      return "safety_factor_3";
+    case BarClass::kScatterDominated:
+      return "scatter_dominated";
+    case BarClass::kGridsAgree:
+      return "grids_agree";
+    case BarClass::kGciTrusted:
+      return "gci_trusted";
+    case BarClass::kGciUntrusted:
+      return "gci_untrusted";
+    case BarClass::kNoBar:
+      return "no_bar";
+  }
+  return "no_bar";
+}
+
+bool BarClassTrusted(BarClass c) { return c == BarClass::kGood || c == BarClass::kGciTrusted; }
+
+const char* NoBarReasonName(NoBarReason r) {
+  switch (r) {
+    case NoBarReason::kNone:
+      return "none";
+    case NoBarReason::kFailed:
+      return "failed";
+    case NoBarReason::kTooFewGrids:
+      return "too_few_grids";
+    case NoBarReason::kNoRoute:
+      return "no_route";
+    case NoBarReason::kEstimator:
+      return "estimator";
+  }
+  return "none";
+}
+
+SampleBar ComputeSampleBar(const StudySample& sample, ErrorEstimator estimator) {
+  SampleBar out;
+  out.estimator = estimator;
+  if (!sample.error.empty() || sample.grids.empty()) {
+    out.no_bar = NoBarReason::kFailed;
+    out.reason = sample.error.empty() ? "the sample has no grids" : sample.error;
+    return out;
+  }
+  if (sample.grids.size() < 3) {
+    out.no_bar = NoBarReason::kTooFewGrids;
+    out.reason = absl::StrFormat("%d grids; an error bar needs 3", sample.grids.size());
+    return out;
+  }
+  const StatusOr<ErrorBar> bar = SampleErrorBar(sample, estimator);
+  if (!bar.ok()) {
+    out.no_bar = NoBarReason::kEstimator;
+    out.reason = std::string(bar.status().message());
+    return out;
+  }
+  out.estimator = bar->estimator;
+  for (const GridRun& run : bar->grids) {
+    if (!run.reachable) {
+      out.no_bar = NoBarReason::kNoRoute;
+      out.reason = absl::StrFormat("no route on the %.4g nm grid", run.dn_nm);
+      return out;
+    }
+  }
+  if (!std::isfinite(bar->half_width_hours)) {
+    out.no_bar = NoBarReason::kEstimator;
+    out.reason = bar->least_squares ? bar->least_squares->reason : bar->verdict;
+    return out;
+  }
+  out.half_width_hours = bar->half_width_hours;
+  out.extrapolated_hours = bar->extrapolated_hours;
+  if (bar->least_squares) {
+    const LeastSquaresUncertainty& l = *bar->least_squares;
+    out.fit = l.fit;
+    out.fit_weighted = l.weighted;
+    out.order = l.order;
+    out.safety_factor = l.safety_factor;
+    if (!l.warning.empty() || l.fit == ErrorFit::kNone) {
+      out.bar_class = BarClass::kGridsAgree;
+    } else if (l.scatter_dominated) {
+      out.bar_class = BarClass::kScatterDominated;
+    } else if (l.safety_factor <= kLeastSquaresGoodSafetyFactor) {
+      out.bar_class = BarClass::kGood;
+    } else {
+      out.bar_class = BarClass::kSafetyFactor3;
+    }
+  } else {
+    out.order = bar->gci.order;
+    out.bar_class = bar->gci.convergence == ConvergenceCase::kMonotone && bar->gci.order_plausible
+                        ? BarClass::kGciTrusted
+                        : BarClass::kGciUntrusted;
+  }
+  return out;
+}
+
 int32_t ReferenceFactorIndex(const std::vector<double>& factors) {
   int32_t best = -1;
   double best_distance = 0;
@@ -118,7 +217,11 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
 
   // Per-factor values, gathered over departures.
   std::vector<std::vector<double>> hours(factor_count), nondim(factor_count), gci(factor_count),
-      error_hours(factor_count);
+      error_hours(factor_count), bar_hours(factor_count), bar_fraction(factor_count);
+  const ErrorEstimator estimator = StudyEstimator(spec);
+  summary.estimator = estimator;
+  std::vector<double> summary_bar_hours, summary_bar_fraction, trusted_bar_hours,
+      trusted_bar_fraction;
   stats.factors.resize(factor_count);
   for (size_t f = 0; f < factor_count; ++f) stats.factors[f].factor = spec.factors[f];
 
@@ -140,10 +243,21 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
       const SampleState state = StateOf(sample);
       if (state == SampleState::kMissing) continue;
       ++summary.samples_present;
+      // One estimate per sample (the least squares cost about 0.2 ms each).
+      const SampleBar bar = ComputeSampleBar(*sample, estimator);
+      ++summary.samples_no_bar[static_cast<size_t>(bar.no_bar)];
+      if (f == ref) {
+        d.has_bar = state != SampleState::kFailed;
+        d.bar = bar;
+      }
       if (state == SampleState::kFailed) {
         ++fs.failed;
         ++summary.samples_failed;
         continue;
+      }
+      if (state == SampleState::kReachable && std::isfinite(bar.half_width_hours)) {
+        bar_hours[f].push_back(bar.half_width_hours);
+        bar_fraction[f].push_back(bar.half_width_hours / VoyageHours(sample));
       }
       if (state == SampleState::kUnreachable) {
         ++fs.unreachable;
@@ -194,6 +308,24 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
         }
       }
     }
+    if (d.has_bar) {
+      ++summary.departures_with_bar_analysis;
+      ++summary.bar_class_counts[static_cast<size_t>(d.bar.bar_class)];
+      if (std::isfinite(d.bar.half_width_hours) && std::isfinite(reference_hours)) {
+        ++summary.departures_with_bar;
+        if (d.bar.estimator == ErrorEstimator::kLeastSquares) {
+          ++summary.fit_counts[static_cast<size_t>(d.bar.fit)];
+          if (d.bar.fit_weighted) ++summary.fit_weighted;
+        }
+        const double fraction = d.bar.half_width_hours / reference_hours;
+        summary_bar_hours.push_back(d.bar.half_width_hours);
+        summary_bar_fraction.push_back(fraction);
+        if (BarClassTrusted(d.bar.bar_class)) {
+          trusted_bar_hours.push_back(d.bar.half_width_hours);
+          trusted_bar_fraction.push_back(fraction);
+        }
+      }
+    }
     if (std::isfinite(reference_hours)) summary_hours.push_back(reference_hours);
     stats.departures.push_back(std::move(d));
   }
@@ -213,7 +345,18 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
     fs.gci_n = static_cast<int64_t>(gci[f].size());
     fs.mean_gci_fine = Mean(gci[f]);
     fs.mean_error_hours = Mean(error_hours[f]);
+    fs.bar_n = static_cast<int64_t>(bar_hours[f].size());
+    fs.mean_half_width_hours = Mean(bar_hours[f]);
+    fs.mean_half_width_fraction = Mean(bar_fraction[f]);
   }
+  summary.mean_half_width_hours = Mean(summary_bar_hours);
+  summary.median_half_width_hours = Median(summary_bar_hours);
+  summary.mean_half_width_fraction = Mean(summary_bar_fraction);
+  summary.median_half_width_fraction = Median(summary_bar_fraction);
+  summary.departures_bar_trusted = static_cast<int64_t>(trusted_bar_hours.size());
+  summary.trusted_mean_half_width_hours = Mean(trusted_bar_hours);
+  summary.trusted_mean_half_width_fraction = Mean(trusted_bar_fraction);
+  summary.trusted_median_half_width_fraction = Median(trusted_bar_fraction);
 
   if (summary.departures_with_gci > 0) {
     summary.monotone_order_above_one_share =

@@ -8,6 +8,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/gci/gci.h"
@@ -19,6 +20,54 @@ namespace wxroute {
 inline constexpr int kConvergenceCaseCount = 5;
 static_assert(static_cast<int>(ConvergenceCase::kNoRoute) + 1 == kConvergenceCaseCount,
               "kConvergenceCaseCount must follow ConvergenceCase");
+
+// What a sample's error bar (SampleErrorBar with the study's estimator) says, in classes that
+// can be counted. docs/error-bars.md explains the estimator's terms.
+enum class BarClass {
+  kGood,              // least squares: Fs = 1.25 (0.5 <= p < 2.1 and U_s < data range)
+  kSafetyFactor3,     // least squares: Fs = 3 (an order outside [0.5, 2.1) or U_s >= range)
+  kScatterDominated,  // least squares: U_s >= data range, U from E&H Eq. 21
+  kGridsAgree,        // least squares: every grid gives the same time, U = 0 with a warning
+  kGciTrusted,        // Celik's GCI: monotone with a plausible order (0.5 <= p <= 4)
+  kGciUntrusted,      // Celik's GCI: any other case with a finite GCI
+  kNoBar,             // no bound (see NoBarReason)
+};
+inline constexpr int kBarClassCount = 7;
+static_assert(static_cast<int>(BarClass::kNoBar) + 1 == kBarClassCount,
+              "kBarClassCount must follow BarClass");
+static_assert(static_cast<int>(ErrorFit::kFirstAndSecond) + 1 == 5,
+              "StudySummary::fit_counts must follow ErrorFit");
+const char* BarClassName(BarClass c);  // "good", "safety_factor_3", ..., "no_bar"
+// Whether a bar of this class counts as a trustworthy bound ("trusted" in the statistics):
+// kGood and kGciTrusted. kGridsAgree is not: no ladder sees a bias every grid shares.
+bool BarClassTrusted(BarClass c);
+
+// Why a sample has no error bar.
+enum class NoBarReason {
+  kNone,         // it has one
+  kFailed,       // the solve failed (StudySample::error)
+  kTooFewGrids,  // fewer than 3 grids
+  kNoRoute,      // a grid of the ladder found no route
+  kEstimator,    // the estimator refused the data (its message is in `reason`)
+};
+inline constexpr int kNoBarReasonCount = 5;
+const char* NoBarReasonName(NoBarReason r);  // "none", "failed", "too_few_grids", ...
+
+// The error bar of one sample, reduced to what the statistics need.
+struct SampleBar {
+  ErrorEstimator estimator = ErrorEstimator::kLeastSquares;  // the one used
+  BarClass bar_class = BarClass::kNoBar;
+  NoBarReason no_bar = NoBarReason::kNone;
+  std::string reason;                       // in words when there is no bar
+  double half_width_hours = kGciUndefined;  // U, hours; NaN without a bar
+  double extrapolated_hours = kGciUndefined;
+  double order = kGciUndefined;  // the chosen fit's (least squares) or the observed (GCI)
+  ErrorFit fit = ErrorFit::kNone;
+  bool fit_weighted = false;
+  double safety_factor = kGciUndefined;
+};
+// The bar of a sample with the study's estimator (StudyEstimator(spec)).
+SampleBar ComputeSampleBar(const StudySample& sample, ErrorEstimator estimator);
 
 // One performance factor over all departures. Times in hours; GCI values are fractions.
 // A statistic over no value is NaN; a standard deviation over fewer than two values is NaN.
@@ -40,6 +89,11 @@ struct FactorStatistics {
   int64_t gci_n = 0;
   double mean_gci_fine = kGciUndefined;
   double mean_error_hours = kGciUndefined;
+  // The study's estimator (SampleBar) over this factor's reachable samples with a bar: how
+  // many, the mean half-width U in hours and as a fraction of V_t.
+  int64_t bar_n = 0;
+  double mean_half_width_hours = kGciUndefined;
+  double mean_half_width_fraction = kGciUndefined;
 };
 
 // One departure: its reference-factor result, the non-dimensional series and the GCI.
@@ -60,6 +114,10 @@ struct DepartureStatistics {
   double extrapolated_hours = kGciUndefined;  // Richardson-extrapolated V_t
   double error_hours = kGciUndefined;         // gci_fine * V_t (the half-width of the error bar)
   int reachable_grids = 0;                    // grids of the reference sample that found a route
+  // The study's estimator on the reference-factor sample (present when that sample is present
+  // and did not fail; bar.bar_class is kNoBar when it gives no bound).
+  bool has_bar = false;
+  SampleBar bar;
 };
 
 // Over departures, at the reference factor, plus the totals of the study.
@@ -83,6 +141,29 @@ struct StudySummary {
   double trusted_mean_gci_fine = kGciUndefined;
   double trusted_median_gci_fine = kGciUndefined;
   double trusted_mean_error_hours = kGciUndefined;
+  // The study's estimator (StudyEstimator) at the reference factor, over departures whose
+  // reference sample is present and did not fail (departures_with_bar_analysis), of which
+  // departures_with_bar have a bound. Half-widths U in hours and as fractions of V_t.
+  ErrorEstimator estimator = ErrorEstimator::kLeastSquares;
+  int64_t departures_with_bar_analysis = 0;
+  int64_t departures_with_bar = 0;
+  std::array<int64_t, kBarClassCount> bar_class_counts = {};  // by static_cast<int>(BarClass)
+  // Least squares only: the fit that gave the error, by static_cast<int>(ErrorFit), and how many
+  // of those fits were the weighted ones.
+  std::array<int64_t, 5> fit_counts = {};
+  int64_t fit_weighted = 0;
+  double mean_half_width_hours = kGciUndefined;
+  double median_half_width_hours = kGciUndefined;
+  double mean_half_width_fraction = kGciUndefined;
+  double median_half_width_fraction = kGciUndefined;
+  // The same over the departures whose bar is trusted (BarClassTrusted).
+  int64_t departures_bar_trusted = 0;
+  double trusted_mean_half_width_fraction = kGciUndefined;
+  double trusted_median_half_width_fraction = kGciUndefined;
+  double trusted_mean_half_width_hours = kGciUndefined;
+  // Over every present sample (all factors): how many have no bar, by static_cast<int>
+  // (NoBarReason) (index 0, kNone, counts the samples that have one).
+  std::array<int64_t, kNoBarReasonCount> samples_no_bar = {};
   // Mean V_t at the reference factor over departures where it is reachable (count alongside).
   int64_t reference_reachable = 0;
   double mean_hours = kGciUndefined;
