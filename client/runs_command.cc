@@ -1,6 +1,7 @@
 // `wxroute runs list` and `wxroute runs show ID`: the server's run log.
 #include <iostream>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
@@ -76,14 +77,23 @@ int RunRuns(const RunsArgs& a) {
     std::cout << out;
     return kExitOk;
   }
-  std::cout << absl::StrFormat("%-32s  %-24s %-10s %-5s %-18s %9s %8s  %s\n", "id", "received",
-                               "method", "via", "status", "hours", "GCI %", "route");
+  std::cout << absl::StrFormat("%-32s  %-24s %-10s %-5s %-18s %9s %8s  %-34s %s\n", "id",
+                               "received", "method", "via", "status", "hours", "GCI %",
+                               "lattice/arcs/estimator x grids", "route");
   for (const v1::Run& r : page->runs()) {
+    // "-" where the run solved nothing or was logged before the server recorded it.
+    const std::string discretisation =
+        r.has_lattice()
+            ? absl::StrFormat("%s/%s/%s x %s", r.lattice(), r.has_arc_model() ? r.arc_model() : "-",
+                              r.has_estimator() ? r.estimator() : "none",
+                              r.has_ladder_grids() ? absl::StrCat(r.ladder_grids()) : "-")
+            : "-";
     std::cout << absl::StrFormat(
-        "%-32s  %-24s %-10s %-5s %-18s %9s %8s  %s\n", r.id(),
+        "%-32s  %-24s %-10s %-5s %-18s %9s %8s  %-34s %s\n", r.id(),
         google::protobuf::util::TimeUtil::ToString(r.received()), r.method(), r.transport(),
         r.status_code(), r.has_voyage_hours() ? absl::StrFormat("%.2f", r.voyage_hours()) : "-",
-        r.has_gci_fine() ? absl::StrFormat("%.3f", 100 * r.gci_fine()) : "-", r.route_key());
+        r.has_gci_fine() ? absl::StrFormat("%.3f", 100 * r.gci_fine()) : "-", discretisation,
+        r.route_key());
   }
   if (!page->next_page_token().empty()) {
     std::cout << "more: --page-token " << page->next_page_token() << "\n";

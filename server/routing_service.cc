@@ -189,6 +189,14 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   auto converted = ToRouteRequest(in, limits_);
   if (!converted.ok()) return converted.status();
   RouteRequest& request = *converted;
+  // The discretisation, logged even when the solve fails later (the estimator is replaced by
+  // the one the bar used).
+  record->lattice = LatticeName(request.lattice);
+  record->arc_model = ArcModelName(request.solve.arc_model);
+  if (request.error_bars) record->estimator = std::string(ErrorEstimatorName(request.estimator));
+  if (auto ladder = Router::LadderFor(request); ladder.ok()) {
+    record->ladder_grids = int64_t(ladder->size());
+  }
 
   // Polar: an id (default boeck-v2) or an inline table.
   std::optional<Polar> polar;
@@ -308,6 +316,7 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
     if (e->has_gci_fine()) record->gci_fine = e->gci_fine();
     if (e->has_half_width_hours()) record->half_width_hours = e->half_width_hours();
     record->grids = int(b.grids.size());
+    record->estimator = std::string(ErrorEstimatorName(b.estimator));
   } else {
     record->grids = 1;
   }
@@ -558,6 +567,10 @@ void RunToProto(const RunRecord& r, v1::Run* run) {
   run->set_request_bytes(r.request_json_bytes);
   run->set_request_sha256(r.request_sha256);
   run->set_request_truncated(r.request_json_truncated);
+  if (r.lattice) run->set_lattice(*r.lattice);
+  if (r.arc_model) run->set_arc_model(*r.arc_model);
+  if (r.estimator) run->set_estimator(*r.estimator);
+  if (r.ladder_grids) run->set_ladder_grids(int32_t(*r.ladder_grids));
 }
 
 }  // namespace wxroute::server

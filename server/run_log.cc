@@ -75,16 +75,53 @@ ALTER TABLE runs ADD COLUMN request_sha256 TEXT NOT NULL DEFAULT '';
 PRAGMA user_version = 3;
 )sql";
 
-constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3};
+// 3 -> 4: the discretisation and estimator (the columns of kOptionalColumns). Older rows keep
+// NULL: which lattice, arcs and estimator they used was not recorded.
+constexpr const char* kMigrationTo4 = R"sql(
+ALTER TABLE runs ADD COLUMN lattice TEXT;
+ALTER TABLE runs ADD COLUMN arc_model TEXT;
+ALTER TABLE runs ADD COLUMN estimator TEXT;
+ALTER TABLE runs ADD COLUMN ladder_grids INTEGER;
+PRAGMA user_version = 4;
+)sql";
+
+constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3, kMigrationTo4};
 static_assert(std::size(kMigrations) == static_cast<size_t>(RunLog::kSchemaVersion));
 
-// Column order shared by INSERT (parameters 1..26) and SELECT (result columns 0..25).
-constexpr const char* kColumns =
+// The columns every schema-3 row has, in the order shared by INSERT (parameters 1..26) and
+// SELECT (result columns 0..25).
+constexpr const char* kFixedColumns =
     "id, method, transport, received_unix_ms, started_unix_ms, finished_unix_ms, peer, "
     "request_json, request_json_truncated, request_json_bytes, status_code, status_message, "
     "route_key, voyage_hours, gci_fine, half_width_hours, convergence, grids, arcs, solve_ms, "
     "dataset_id, dataset_sha256, polar_id, polar_sha256, server_version, request_sha256";
-constexpr int kColumnCount = 26;
+constexpr int kFixedColumnCount = 26;
+
+// Nullable columns added from schema 4 on, after the fixed ones, each bound from and read into
+// one std::optional member of RunRecord (NULL <-> nullopt). Adding one is a migration step that
+// ADDs the column, a RunRecord member and a row here.
+struct OptionalColumn {
+  const char* name;
+  std::optional<std::string> RunRecord::*text = nullptr;  // a TEXT column, or
+  std::optional<int64_t> RunRecord::*integer = nullptr;   // an INTEGER column
+};
+const OptionalColumn kOptionalColumns[] = {
+    {"lattice", &RunRecord::lattice},
+    {"arc_model", &RunRecord::arc_model},
+    {"estimator", &RunRecord::estimator},
+    {"ladder_grids", nullptr, &RunRecord::ladder_grids},
+};
+constexpr int kColumnCount = kFixedColumnCount + int(std::size(kOptionalColumns));
+
+// Every column in INSERT / SELECT order.
+const std::string& Columns() {
+  static const std::string* columns = [] {
+    auto* c = new std::string(kFixedColumns);
+    for (const OptionalColumn& o : kOptionalColumns) absl::StrAppend(c, ", ", o.name);
+    return c;
+  }();
+  return *columns;
+}
 
 constexpr size_t kMaxIdBytes = 128;
 constexpr int kBusyTimeoutMs = 5000;
@@ -201,10 +238,16 @@ RunRecord ReadRecord(sqlite3_stmt* stmt) {
   r.polar_sha256 = ColumnText(stmt, c++);
   r.server_version = ColumnText(stmt, c++);
   r.request_sha256 = ColumnText(stmt, c++);
+  for (const OptionalColumn& o : kOptionalColumns) {
+    const int column = c++;
+    if (sqlite3_column_type(stmt, column) == SQLITE_NULL) continue;
+    if (o.text != nullptr) r.*o.text = ColumnText(stmt, column);
+    if (o.integer != nullptr) r.*o.integer = sqlite3_column_int64(stmt, column);
+  }
   return r;
 }
 
-// Binds every column of `r` in kColumns order; returns the first failing SQLite code.
+// Binds every column of `r` in Columns() order; returns the first failing SQLite code.
 int BindRecord(sqlite3_stmt* stmt, const RunRecord& r) {
   int i = 1;
   int rc = SQLITE_OK;
@@ -237,6 +280,16 @@ int BindRecord(sqlite3_stmt* stmt, const RunRecord& r) {
   check(BindText(stmt, i++, r.polar_sha256));
   check(BindText(stmt, i++, r.server_version));
   check(BindText(stmt, i++, r.request_sha256));
+  for (const OptionalColumn& o : kOptionalColumns) {
+    const int index = i++;
+    if (o.text != nullptr && (r.*o.text).has_value()) {
+      check(BindText(stmt, index, *(r.*o.text)));
+    } else if (o.integer != nullptr && (r.*o.integer).has_value()) {
+      check(sqlite3_bind_int64(stmt, index, *(r.*o.integer)));
+    } else {
+      check(sqlite3_bind_null(stmt, index));
+    }
+  }
   return rc;
 }
 
@@ -326,7 +379,7 @@ StatusOr<Cursor> DecodePageToken(const std::string& token, uint64_t fingerprint)
 
 // The List statement for a filter mask: fixed clauses with named parameters, never values.
 std::string ListSql(unsigned mask) {
-  std::string sql = absl::StrCat("SELECT ", kColumns, " FROM runs WHERE 1");
+  std::string sql = absl::StrCat("SELECT ", Columns(), " FROM runs WHERE 1");
   if (mask & kFilterFrom) absl::StrAppend(&sql, " AND received_unix_ms >= :from");
   if (mask & kFilterTo) absl::StrAppend(&sql, " AND received_unix_ms <= :to");
   if (mask & kFilterRoute) absl::StrAppend(&sql, " AND route_key = :route");
@@ -509,11 +562,11 @@ StatusOr<std::unique_ptr<RunLog>> RunLog::Open(const std::string& path) {
   }
   log->schema_version_ = version;
 
+  std::string placeholders = "?";
+  for (int i = 1; i < kColumnCount; ++i) placeholders += ", ?";
   const std::string insert_sql =
-      absl::StrCat("INSERT INTO runs (", kColumns,
-                   ") VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, "
-                   "?, ?, ?)");
-  const std::string get_sql = absl::StrCat("SELECT ", kColumns, " FROM runs WHERE id = ?");
+      absl::StrCat("INSERT INTO runs (", Columns(), ") VALUES (", placeholders, ")");
+  const std::string get_sql = absl::StrCat("SELECT ", Columns(), " FROM runs WHERE id = ?");
   if (Status s = log->Prepare(insert_sql.c_str(), &log->insert_stmt_); !s.ok()) return s;
   if (sqlite3_bind_parameter_count(log->insert_stmt_) != kColumnCount) {
     return absl::InternalError("run log: INSERT parameter count does not match the columns");
@@ -553,6 +606,11 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
         &record.status_message, &record.route_key, &record.convergence, &record.dataset_id,
         &record.dataset_sha256, &record.polar_id, &record.polar_sha256, &record.server_version}) {
     if (!IsValidUtf8(*text)) *text = ToValidUtf8(*text);
+  }
+  for (const OptionalColumn& o : kOptionalColumns) {
+    if (o.text != nullptr && (record.*o.text).has_value() && !IsValidUtf8(*(record.*o.text))) {
+      record.*o.text = ToValidUtf8(*(record.*o.text));
+    }
   }
 
   std::lock_guard<std::mutex> lock(mutex_);

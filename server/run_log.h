@@ -5,7 +5,7 @@
 // survives a process crash, a restart or a power cut.
 // Concurrency: one sqlite3 connection per RunLog, every call serialised by a mutex, so all methods
 // are safe to call from any thread. Several processes may open the same file (busy_timeout 5 s).
-// Schema: PRAGMA user_version holds the schema version (kSchemaVersion = 3); Open creates a fresh
+// Schema: PRAGMA user_version holds the schema version (kSchemaVersion = 4); Open creates a fresh
 // database by applying every migration from 0 and migrates older files forward in one transaction.
 #pragma once
 
@@ -60,6 +60,15 @@ struct RunRecord {
   std::string polar_id;
   std::string polar_sha256;
   std::string server_version;
+  // The discretisation and estimator of a route or study (schema 4): the lattice ("converging",
+  // "paper"), the arc model ("hull", "paper"), the error estimator ("least_squares", "gci3":
+  // the one the bar used) and the number of grids in the ladder. nullopt (NULL) for requests
+  // that solve nothing, and for every row written before schema 4 (not recorded then: the
+  // defaults changed over those versions, so no value is guessed).
+  std::optional<std::string> lattice;
+  std::optional<std::string> arc_model;
+  std::optional<std::string> estimator;
+  std::optional<int64_t> ladder_grids;
 
   friend bool operator==(const RunRecord&, const RunRecord&) = default;
 };
@@ -87,7 +96,7 @@ struct RunPage {
 
 class RunLog {
  public:
-  static constexpr int kSchemaVersion = 3;
+  static constexpr int kSchemaVersion = 4;
   static constexpr int64_t kMaxStoredRequestJsonBytes = int64_t{1} << 20;  // 1 MiB
   static constexpr int kMaxPageSize = 1000;
 

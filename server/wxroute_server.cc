@@ -19,6 +19,7 @@
 #include <deque>
 #include <filesystem>
 #include <future>
+#include <limits>
 #include <set>
 #include <thread>
 
@@ -66,6 +67,19 @@ std::string ToJson(const google::protobuf::Message& m) {
         -1, ' ', false, nlohmann::json::error_handler_t::replace);
   }
   return out;
+}
+
+// A study's discretisation for its run-log row: the lattice, arc model and estimator its
+// samples use and the grids of its ladder (left unset when the spec is refused).
+void RecordStudyDiscretisation(const v1::StudySpec& proto, RunRecord* record) {
+  StudyLimits limits;
+  limits.max_solves = std::numeric_limits<int64_t>::max();  // the study's own checks say more
+  auto spec = StudySpecFromProto(proto, limits);
+  if (!spec.ok()) return;
+  record->lattice = LatticeName(spec->lattice);
+  record->arc_model = ArcModelName(StudyArcModel(*spec));
+  record->estimator = std::string(ErrorEstimatorName(StudyEstimator(*spec)));
+  record->ladder_grids = int64_t(spec->ladder_nm.size());
 }
 
 grpc::Status ToGrpc(const absl::Status& s) {
@@ -575,6 +589,7 @@ class GrpcRouting final : public v1::Routing::CallbackService {
                                       copy->spec().finish().lat(), copy->spec().finish().lon());
       record.dataset_id = copy->spec().dataset_id();
       record.polar_id = copy->spec().polar_id();
+      RecordStudyDiscretisation(copy->spec(), &record);
       auto sink = [stream](const v1::StudyEvent& e) { return stream->Push(e); };
       absl::Status st = copy->departures_size() > 0 ? s->studies->RunShard(*copy, token.get(), sink)
                                                     : s->studies->Follow(*copy, token.get(), sink);

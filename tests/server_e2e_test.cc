@@ -773,6 +773,44 @@ TEST_F(ServerE2eTest, DatasetsAndPolarsOnBothTransports) {
   EXPECT_THAT(s.error_message(), HasSubstr("polar_id"));
 }
 
+// The run log records the discretisation and estimator: the paper's method is logged as such,
+// and a request that solves nothing has none.
+TEST_F(ServerE2eTest, RunsRecordTheDiscretisation) {
+  ASSERT_NO_FATAL_FAILURE(StartServer(Config()));
+  const v1::SolveRouteRequest request = UniformRequest();
+  v1::GetRunRequest get;
+  grpc::Status s;
+  // The paper's method, logged as such: paper lattice and arcs, Celik's GCI on three grids.
+  v1::SolveRouteRequest paper = request;
+  paper.mutable_options()->set_lattice("paper");
+  v1::SolveRouteResponse paper_response;
+  s = Solve(paper, &paper_response);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  get.set_id(paper_response.run_id());
+  v1::Run paper_run;
+  s = Call(&v1::Routing::Stub::GetRun, get, &paper_run);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(paper_run.lattice(), "paper");
+  EXPECT_EQ(paper_run.arc_model(), "paper");
+  EXPECT_EQ(paper_run.estimator(), "gci3");
+  EXPECT_EQ(paper_run.ladder_grids(), 3);
+  // A request that solves nothing has no discretisation.
+  v1::ListRunsRequest polars_only;
+  polars_only.set_page_size(1000);
+  v1::ListRunsResponse all;
+  s = Call(&v1::Routing::Stub::ListRuns, polars_only, &all);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  for (const v1::Run& r : all.runs()) {
+    if (r.method() != "SolveRoute") {
+      EXPECT_FALSE(r.has_lattice()) << r.method();
+    }
+  }
+  auto res = http_->Get("/v1/runs/" + paper_response.run_id());
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body;
+  EXPECT_THAT(res->body, HasSubstr("\"estimator\":\"gci3\""));
+}
+
 // 5b. GetRun and ListRuns (filters and paging) on both transports.
 TEST_F(ServerE2eTest, RunsGetAndPagingOnBothTransports) {
   ASSERT_NO_FATAL_FAILURE(StartServer(Config()));
@@ -807,6 +845,11 @@ TEST_F(ServerE2eTest, RunsGetAndPagingOnBothTransports) {
   ASSERT_TRUE(run.has_voyage_hours());
   EXPECT_DOUBLE_EQ(run.voyage_hours(), first.voyage_hours());
   EXPECT_EQ(run.grids(), 5);
+  // The discretisation and estimator of the default method.
+  EXPECT_EQ(run.lattice(), "converging");
+  EXPECT_EQ(run.arc_model(), "hull");
+  EXPECT_EQ(run.estimator(), "least_squares");
+  EXPECT_EQ(run.ladder_grids(), 5);
   EXPECT_GT(run.arcs(), 0);
   EXPECT_EQ(run.dataset_id(), kUniform);
   EXPECT_EQ(run.polar_id(), "boeck-v2");
@@ -823,6 +866,8 @@ TEST_F(ServerE2eTest, RunsGetAndPagingOnBothTransports) {
   ASSERT_TRUE(res);
   ASSERT_EQ(res->status, 200) << res->body;
   EXPECT_TRUE(MessageDifferencer::Equals(FromJson<v1::Run>(res->body), run));
+  EXPECT_THAT(res->body, HasSubstr("\"lattice\":\"converging\""));
+  EXPECT_THAT(res->body, HasSubstr("\"ladderGrids\":5"));
 
   get.set_id("0123456789abcdef0123456789abcdef");
   s = Call(&v1::Routing::Stub::GetRun, get, &run);

@@ -98,6 +98,10 @@ RunRecord FullRecord(int i) {
   r.polar_id = "first40";
   r.polar_sha256 = std::string(64, 'c');
   r.server_version = "0.1.0";
+  r.lattice = i % 2 == 0 ? "converging" : "paper";
+  r.arc_model = i % 2 == 0 ? "hull" : "paper";
+  r.estimator = i % 3 == 0 ? std::nullopt : std::optional<std::string>("least_squares");
+  r.ladder_grids = i % 5 == 0 ? std::nullopt : std::optional<int64_t>(5);
   return r;
 }
 
@@ -142,7 +146,7 @@ bool IsLowerHex32(const std::string& id) {
 TEST(RunLogTest, RoundTripsEveryField) {
   auto log = OpenOrDie(TempDbPath());
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 3);
+  EXPECT_EQ(log->schema_version(), 4);
 
   RunRecord full = FullRecord(7);
   StatusOr<std::string> id = log->Insert(full);
@@ -448,7 +452,7 @@ TEST(RunLogTest, ReopeningKeepsEveryRow) {
   for (int round = 0; round < 2; ++round) {
     auto log = OpenOrDie(path);
     ASSERT_NE(log, nullptr);
-    EXPECT_EQ(log->schema_version(), 3);
+    EXPECT_EQ(log->schema_version(), 4);
     EXPECT_EQ(*log->Count(), 100);
     for (const RunRecord& r : written) {
       StatusOr<RunRecord> got = log->Get(r.id);
@@ -457,7 +461,7 @@ TEST(RunLogTest, ReopeningKeepsEveryRow) {
     }
   }
   EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "wal");
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "3");
+  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "4");
 }
 
 TEST(RunLogTest, TwoHandlesOnOneFileSeeEachOther) {
@@ -500,7 +504,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
 
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 3);
+  EXPECT_EQ(log->schema_version(), 4);
   StatusOr<RunRecord> got = log->Get("00000000000000000000000000000001");
   ASSERT_TRUE(got.ok()) << got.status();
   RunRecord expected;
@@ -536,7 +540,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
   by_status.status_code = "OK";
   EXPECT_EQ(Ids(log->List(by_status)->runs), std::vector<std::string>{expected.id});
   log.reset();
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "3");
+  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "4");
   for (const char* index :
        {"runs_by_received", "runs_by_route", "runs_by_status", "runs_by_method"}) {
     EXPECT_EQ(QueryRaw(path, std::string("SELECT name FROM sqlite_schema WHERE type = 'index' AND "
@@ -551,6 +555,74 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
       "SELECT group_concat(name || ':' || type || ':' || \"notnull\" || ':' || "
       "coalesce(dflt_value, ''), ',') FROM pragma_table_info('runs')";
   EXPECT_EQ(QueryRaw(path, columns), QueryRaw(fresh_path, columns));
+}
+
+// The version-3 format: version 1 plus the released steps to 2 and 3, before the discretisation
+// columns.
+constexpr const char* kV2AndV3Steps = R"sql(
+ALTER TABLE runs ADD COLUMN transport TEXT NOT NULL DEFAULT '';
+ALTER TABLE runs ADD COLUMN half_width_hours REAL;
+ALTER TABLE runs ADD COLUMN request_json_truncated INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE runs ADD COLUMN request_json_bytes INTEGER NOT NULL DEFAULT 0;
+UPDATE runs SET transport = 'grpc', request_json_bytes = length(CAST(request_json AS BLOB));
+CREATE INDEX runs_by_route ON runs (route_key, received_unix_ms DESC, id DESC);
+CREATE INDEX runs_by_status ON runs (status_code, received_unix_ms DESC, id DESC);
+CREATE INDEX runs_by_method ON runs (method, received_unix_ms DESC, id DESC);
+ALTER TABLE runs ADD COLUMN request_sha256 TEXT NOT NULL DEFAULT '';
+PRAGMA user_version = 3;
+)sql";
+
+// Rows of a version-3 file keep every value and read the new columns as absent (NULL: their
+// discretisation was not recorded); new rows store theirs.
+TEST(RunLogTest, MigratesVersion3ForwardWithTheDiscretisationAbsent) {
+  const std::string path = TempDbPath();
+  ExecRaw(path, kV1Schema);
+  ExecRaw(path, R"sql(
+INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 1700000000000,
+  1700000000005, 1700000000900, 'ipv4:127.0.0.1:1234', '{}', 'OK', '',
+  '50.000,-1.000>43.000,-9.000', 70.5, 0.01, 'monotone', 5, 1000, 12.5, 'gfs', 'aa',
+  'first40', 'cc', '0.1.0');
+)sql");
+  ExecRaw(path, kV2AndV3Steps);
+  ASSERT_EQ(QueryRaw(path, "PRAGMA user_version"), "3");
+  auto log = OpenOrDie(path);
+  ASSERT_NE(log, nullptr);
+  EXPECT_EQ(log->schema_version(), 4);
+  StatusOr<RunRecord> old = log->Get("00000000000000000000000000000003");
+  ASSERT_TRUE(old.ok()) << old.status();
+  EXPECT_EQ(old->grids, 5);
+  EXPECT_DOUBLE_EQ(old->voyage_hours.value_or(0), 70.5);
+  EXPECT_FALSE(old->lattice.has_value());
+  EXPECT_FALSE(old->arc_model.has_value());
+  EXPECT_FALSE(old->estimator.has_value());
+  EXPECT_FALSE(old->ladder_grids.has_value());
+  RunRecord fresh = FullRecord(2);
+  fresh.lattice = "paper";
+  fresh.arc_model = "paper";
+  fresh.estimator = "gci3";
+  fresh.ladder_grids = 3;
+  const std::string id = *log->Insert(fresh);
+  StatusOr<RunRecord> got = log->Get(id);
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(got->lattice, "paper");
+  EXPECT_EQ(got->arc_model, "paper");
+  EXPECT_EQ(got->estimator, "gci3");
+  EXPECT_EQ(got->ladder_grids, 3);
+  // Listed too, NULL and all.
+  const std::vector<RunRecord> all = ListAll(*log, RunQuery{});
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].estimator, "gci3");
+  EXPECT_FALSE(all[1].estimator.has_value());
+  log.reset();
+  EXPECT_EQ(QueryRaw(path, "SELECT count(*) FROM runs WHERE lattice IS NULL"), "1");
+  // Same columns as a fresh file.
+  const std::string fresh_path = TempDbPath("_fresh4");
+  ASSERT_NE(OpenOrDie(fresh_path), nullptr);
+  const char* columns =
+      "SELECT group_concat(name || ':' || type || ':' || \"notnull\" || ':' || "
+      "coalesce(dflt_value, ''), ',') FROM pragma_table_info('runs')";
+  EXPECT_EQ(QueryRaw(path, columns), QueryRaw(fresh_path, columns));
+  EXPECT_THAT(QueryRaw(path, columns), HasSubstr("ladder_grids:INTEGER:0:"));
 }
 
 TEST(RunLogTest, FailedMigrationLeavesVersion1Intact) {
@@ -576,7 +648,7 @@ TEST(RunLogTest, RefusesNewerSchemaVersion) {
   ASSERT_FALSE(log.ok());
   EXPECT_EQ(log.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(log.status().message(), HasSubstr("schema version 99"));
-  EXPECT_THAT(log.status().message(), HasSubstr("version 3"));
+  EXPECT_THAT(log.status().message(), HasSubstr("version 4"));
   // Left untouched: still version 99, still in rollback-journal mode.
   EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "99");
   EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "delete");
