@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
 #include "core/geodesy/great_circle.h"
@@ -162,6 +163,21 @@ nlohmann::json RouteResultToGeoJson(const RouteResult& r, const RouteContext& c)
   return {{"type", "FeatureCollection"}, {"features", features}};
 }
 
+std::string TackText(const Waypoint& w) {
+  if (!std::isfinite(w.share1) || !std::isfinite(w.heading_deg) || !std::isfinite(w.heading2_deg) ||
+      w.share1 >= 1 - kSingleHeadingShare || w.share1 <= 0) {
+    return std::string();
+  }
+  const auto deg = [](double d) {
+    d = std::fmod(d, 360.0);
+    if (d < 0) d += 360;
+    return static_cast<int>(std::lround(d)) % 360;
+  };
+  const int first = static_cast<int>(std::lround(100 * w.share1));
+  return absl::StrFormat("tack: %d%% on %03d deg, %d%% on %03d deg", first, deg(w.heading_deg),
+                         100 - first, deg(w.heading2_deg));
+}
+
 std::string RouteResultToGpx(const RouteResult& r, const RouteContext& c) {
   const auto& wps = r.route.waypoints;
   std::string points_rte, points_trk;
@@ -178,9 +194,20 @@ std::string RouteResultToGpx(const RouteResult& r, const RouteContext& c) {
     add("sog_kn", w.sog_kn);
     add("heading_deg", w.heading_deg);
     add("hs_m", w.hs_m);
+    // The leg's second heading (a tack or gybe within the leg); on a single heading
+    // heading2 = heading and share1 = 1. No leg starts at the finish.
+    const bool leg = i + 1 < wps.size();
+    if (leg) {
+      add("heading2_deg", w.heading2_deg);
+      add("twa2_deg", w.twa2_deg);
+      add("stw2_kn", w.stw2_kn);
+      add("share1", w.share1);
+    }
+    const std::string tack = leg ? TackText(w) : std::string();
     const std::string body =
-        absl::StrFormat("<time>%s</time><name>%d</name><extensions>%s</extensions>",
-                        FormatUtcHours(w.time_hours, true), i, ext);
+        absl::StrFormat("<time>%s</time><name>%d</name>%s<extensions>%s</extensions>",
+                        FormatUtcHours(w.time_hours, true), i,
+                        tack.empty() ? "" : absl::StrCat("<desc>", tack, "</desc>"), ext);
     points_rte += absl::StrFormat("    <rtept lat=\"%.6f\" lon=\"%.6f\">%s</rtept>\n",
                                   w.position.lat_deg, w.position.lon_deg, body);
     points_trk += absl::StrFormat("      <trkpt lat=\"%.6f\" lon=\"%.6f\">%s</trkpt>\n",
@@ -214,7 +241,8 @@ std::string RouteResultToGpx(const RouteResult& r, const RouteContext& c) {
 std::string RouteResultToCsv(const RouteResult& r) {
   const auto& w = r.route.waypoints;
   std::string out =
-      "time_utc,lat,lon,heading_deg,cog_deg,sog_kn,stw_kn,tws_kn,twd_deg,twa_deg,hs_m,current_kn\n";
+      "time_utc,lat,lon,heading_deg,cog_deg,sog_kn,stw_kn,tws_kn,twd_deg,twa_deg,hs_m,current_kn,"
+      "heading2_deg,twa2_deg,stw2_kn,share1\n";
   if (w.empty()) return out;
   auto num = [](double v) { return std::isfinite(v) ? absl::StrFormat("%.3f", v) : std::string(); };
   // Every whole hour from the departure, positions along each leg's great circle (linear in
@@ -231,10 +259,12 @@ std::string RouteResultToCsv(const RouteResult& r) {
     const LatLon p =
         d > 0 ? DestinationPoint(a.position, InitialBearingDeg(a.position, b.position), f * d)
               : a.position;
-    out += absl::StrFormat("%s,%.5f,%.5f,%s,%s,%s,%s,%s,%s,%s,%s,%s\n", FormatUtcHours(t, true),
-                           p.lat_deg, p.lon_deg, num(a.heading_deg), num(a.cog_deg), num(a.sog_kn),
-                           num(a.stw_kn), num(a.tws_kn), num(a.twd_deg), num(a.twa_deg),
-                           num(a.hs_m), num(a.current_kn));
+    out += absl::StrFormat(
+        "%s,%.5f,%.5f,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s\n", FormatUtcHours(t, true), p.lat_deg,
+        p.lon_deg, num(a.heading_deg), num(a.cog_deg), num(a.sog_kn), num(a.stw_kn), num(a.tws_kn),
+        num(a.twd_deg), num(a.twa_deg), num(a.hs_m), num(a.current_kn), num(a.heading2_deg),
+        num(a.twa2_deg), num(a.stw2_kn),
+        std::isfinite(a.share1) ? absl::StrFormat("%.4f", a.share1) : std::string());
   }
   return out;
 }

@@ -5,10 +5,14 @@
 #include <unistd.h>
 
 #include <array>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
 #include <string>
 
 #include "nlohmann/json.hpp"
@@ -261,6 +265,100 @@ TEST(Cli, RouteThroughTheServerIsTheLocalRoute) {
   const CliRun none = Wxroute(route + " --server 127.0.0.1:1");
   EXPECT_NE(none.exit_code, 0);
   EXPECT_THAT(none.err, testing::HasSubstr("not answering"));
+}
+
+// Splits a CSV line (no quoting in the route table).
+std::vector<std::string> CsvFields(const std::string& line) {
+  std::vector<std::string> out;
+  std::string field;
+  std::istringstream in(line);
+  while (std::getline(in, field, ',')) out.push_back(field);
+  if (!line.empty() && line.back() == ',') out.push_back("");
+  return out;
+}
+
+// Beating to windward (10 kn from the east, sailing east): the hull arcs tack within legs, and
+// the CSV and GPX say so; read back from the files and checked against the JSON waypoints.
+TEST(Cli, TackingLegsInCsvAndGpx) {
+  const ScopedTempDir tmp;
+  const std::string csv = tmp.File("tack.csv"), gpx = tmp.File("tack.gpx");
+  const std::string route =
+      "route --local --from 0,-140 --to 0,-138 --depart 2000-07-01T00:00Z --weather "
+      "uniform:tws=10,twd=90 --land off --dn 10 --no-error-bars --polar " +
+      kPolar;
+  const CliRun r = Wxroute(route + " --format json --csv " + csv + " --gpx " + gpx);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  const auto& wps = j["waypoints"];
+  ASSERT_GE(wps.size(), 3u);
+  // The first leg that mixes two headings.
+  size_t k = wps.size();
+  for (size_t i = 0; i + 1 < wps.size(); ++i) {
+    const double s1 = wps[i].value("share1", 1.0);
+    if (s1 > 0.005 && s1 < 0.995) {
+      k = i;
+      break;
+    }
+  }
+  ASSERT_LT(k, wps.size()) << "no leg tacks: " << r.out.substr(0, 2000);
+  const auto& leg = wps[k];
+  const double share1 = leg["share1"].get<double>();
+
+  // CSV: 16 columns; every hourly row carries the values of a leg of the route, and some row
+  // is on a tacking leg with that leg's second heading.
+  std::ifstream c(csv);
+  std::string header, line;
+  ASSERT_TRUE(std::getline(c, header));
+  const std::vector<std::string> names = CsvFields(header);
+  ASSERT_EQ(names.size(), 16u) << header;
+  EXPECT_EQ(names[12], "heading2_deg");
+  EXPECT_EQ(names[15], "share1");
+  int rows = 0, tacking_rows = 0;
+  while (std::getline(c, line)) {
+    const std::vector<std::string> values = CsvFields(line);
+    ASSERT_EQ(values.size(), names.size()) << line;
+    std::map<std::string, std::string> row;
+    for (size_t i = 0; i < names.size(); ++i) row[names[i]] = values[i];
+    ++rows;
+    bool matched = false;
+    for (size_t i = 0; i + 1 < wps.size() && !matched; ++i) {
+      const auto& w = wps[i];
+      matched = std::fabs(std::stod(row["heading_deg"]) - w["headingDeg"].get<double>()) < 1e-3 &&
+                std::fabs(std::stod(row["heading2_deg"]) - w["heading2Deg"].get<double>()) < 1e-3 &&
+                std::fabs(std::stod(row["twa2_deg"]) - w["twa2Deg"].get<double>()) < 1e-3 &&
+                std::fabs(std::stod(row["stw2_kn"]) - w["stw2Kn"].get<double>()) < 1e-3 &&
+                std::fabs(std::stod(row["share1"]) - w["share1"].get<double>()) < 1e-4;
+    }
+    EXPECT_TRUE(matched) << line;
+    if (std::stod(row["share1"]) < 0.995) ++tacking_rows;
+  }
+  EXPECT_GT(rows, 3);
+  EXPECT_GT(tacking_rows, 0);
+
+  // GPX: the k-th route point says how the leg tacks, in its <desc> and its extensions.
+  std::ifstream x(gpx);
+  const std::string text((std::istreambuf_iterator<char>(x)), {});
+  std::vector<std::string> points;
+  for (size_t at = text.find("<rtept"); at != std::string::npos; at = text.find("<rtept", at + 1)) {
+    points.push_back(text.substr(at, text.find("</rtept>", at) - at));
+  }
+  ASSERT_EQ(points.size(), wps.size());
+  const std::regex desc(
+      "<desc>tack: ([0-9]+)% on ([0-9]{3}) deg, ([0-9]+)% on ([0-9]{3}) deg</desc>");
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(points[k], m, desc)) << points[k];
+  EXPECT_EQ(std::stoi(m[1]) + std::stoi(m[3]), 100);
+  EXPECT_EQ(std::stoi(m[1]), int(std::lround(100 * share1)));
+  const auto deg = [](double d) { return int(std::lround(std::fmod(d + 360.0, 360.0))) % 360; };
+  EXPECT_EQ(std::stoi(m[2]), deg(leg["headingDeg"].get<double>()));
+  EXPECT_EQ(std::stoi(m[4]), deg(leg["heading2Deg"].get<double>()));
+  const std::regex ext("<wxroute:share1>([0-9.]+)</wxroute:share1>");
+  ASSERT_TRUE(std::regex_search(points[k], m, ext)) << points[k];
+  EXPECT_NEAR(std::stod(m[1]), share1, 5e-4);
+  EXPECT_THAT(points[k], testing::HasSubstr("<wxroute:heading2_deg>"));
+  // The finish starts no leg: no second heading, no tack.
+  EXPECT_EQ(points.back().find("heading2_deg"), std::string::npos);
+  EXPECT_EQ(points.back().find("<desc>"), std::string::npos);
 }
 
 TEST(Cli, HelpOnEveryCommand) {
