@@ -81,6 +81,23 @@ int Main(int argc, char** argv) {
     if (r == CoastResolution::kIntermediate) mask_i = mask;
   }
   const LandMask& m = *mask_i;
+  {
+    // The water graph (LandMask::WaterComponent, SnapToConnectedSea), built on first use: a
+    // fresh mask per repeat.
+    for (CoastResolution r : {CoastResolution::kIntermediate, CoastResolution::kHigh}) {
+      if (!FindGshhgFile(r).ok()) continue;
+      std::vector<double> water;
+      std::shared_ptr<const LandMask> fresh;
+      for (int k = 0; k < std::max(3, repeats / 2); ++k) {
+        fresh = Check(LandMask::Build(r, box), "mask");
+        (void)fresh->WaterComponent(kMoorea);
+        water.push_back(fresh->water_build_ms());
+      }
+      std::printf("water graph (%s): %.1f ms (mask %.1f ms), %d x %d sub-cells per coast cell\n",
+                  CoastResolutionLetter(r), Median(water), fresh->build_ms(),
+                  fresh->water_subcells(), fresh->water_subcells());
+    }
+  }
 
   // ArcIsClear: (1) short arcs (<= 10 nm) at random points of the region; (2) every arc of the
   // d_n = 10 grid, as GridLand would otherwise have to do one by one.

@@ -220,9 +220,14 @@ int RunRoute(const RouteArgs& a) {
   }
   if (!result->route.reachable) {
     if (a.format != "table") {
-      std::cerr << "wxroute route: no route: the finish cannot be reached ("
-                << result->route.stats.infeasible.no_speed << " arcs without speed, "
-                << result->route.stats.infeasible.no_data << " without weather data)\n";
+      if (result->no_route) {
+        std::cerr << "wxroute route: " << result->no_route->message << "\n";
+      } else {
+        std::cerr << "wxroute route: no route: the finish cannot be reached ("
+                  << result->route.stats.infeasible.land << " arcs across land, "
+                  << result->route.stats.infeasible.no_speed << " without speed, "
+                  << result->route.stats.infeasible.no_data << " without weather data)\n";
+      }
     }
     return kExitNoRoute;
   }

@@ -88,14 +88,25 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
       {"waypoints", waypoints},
       {"stats", StatsToJson(s.stats)},
       {"totalMs", r.total_ms}};
+  if (r.no_route) {
+    const NoRoute& n = *r.no_route;
+    out["noRoute"] = {{"cause", std::string(NoRouteCauseName(n.cause))},
+                      {"message", n.message},
+                      {"lastRank", n.last_rank},
+                      {"ranks", n.ranks},
+                      {"lat", n.position.lat_deg},
+                      {"lon", n.position.lon_deg},
+                      {"time", FormatUtcHours(n.time_hours)},
+                      {"onwardLand", n.onward_land},
+                      {"onwardNoData", n.onward_no_data},
+                      {"onwardNoSpeed", n.onward_no_speed}};
+  }
   if (r.land) {
     auto moved = [](const std::optional<MovedPoint>& m) {
       if (!m) return nlohmann::json();
-      return nlohmann::json{{"fromLat", m->from.lat_deg},
-                            {"fromLon", m->from.lon_deg},
-                            {"toLat", m->to.lat_deg},
-                            {"toLon", m->to.lon_deg},
-                            {"distanceNm", m->distance_nm}};
+      return nlohmann::json{{"fromLat", m->from.lat_deg},   {"fromLon", m->from.lon_deg},
+                            {"toLat", m->to.lat_deg},       {"toLon", m->to.lon_deg},
+                            {"distanceNm", m->distance_nm}, {"reason", SnapReasonName(m->reason)}};
     };
     out["land"] = {{"resolution", CoastResolutionLetter(r.land->resolution)},
                    {"startMoved", moved(r.land->start_moved)},
@@ -266,9 +277,13 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
   out += absl::StrFormat("Departure    %s\n", FormatUtcHours(s.departure_hours));
   if (!s.reachable) {
     out += absl::StrFormat(
-        "No route     the finish cannot be reached on the %.1f nm grid: %d arcs without speed, "
-        "%d without weather data, %d across land\n",
-        s.dn_nm, s.stats.infeasible.no_speed, s.stats.infeasible.no_data, s.stats.infeasible.land);
+        "No route     the finish cannot be reached on the %.1f nm grid: %d arcs across land, %d "
+        "without speed, %d without weather data\n",
+        s.dn_nm, s.stats.infeasible.land, s.stats.infeasible.no_speed, s.stats.infeasible.no_data);
+    if (r.no_route) {
+      out += absl::StrFormat("Why          %s: %s\n", NoRouteCauseName(r.no_route->cause),
+                             r.no_route->message);
+    }
   } else {
     const double half = r.error_bar ? r.error_bar->half_width_hours : std::nan("");
     out += absl::StrFormat("ETA          %s\n", FormatUtcHours(s.departure_hours + s.voyage_hours));
@@ -313,10 +328,11 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
          {std::pair{"start", &r.land->start_moved}, std::pair{"finish", &r.land->finish_moved}}) {
       if (!*m) continue;
       out += absl::StrFormat(
-          "             the %s (%.4f, %.4f) is on land: moved %.2f nm to the "
-          "sea at (%.4f, %.4f)\n",
-          what, (*m)->from.lat_deg, (*m)->from.lon_deg, (*m)->distance_nm, (*m)->to.lat_deg,
-          (*m)->to.lon_deg);
+          "             the %s (%.4f, %.4f) is %s: moved %.2f nm to connected water at "
+          "(%.4f, %.4f)\n",
+          what, (*m)->from.lat_deg, (*m)->from.lon_deg,
+          (*m)->reason == SnapReason::kEnclosedWater ? "in enclosed water" : "on land",
+          (*m)->distance_nm, (*m)->to.lat_deg, (*m)->to.lon_deg);
     }
   } else {
     out += "Land         not checked (--land off)\n";

@@ -38,8 +38,10 @@ SolveStats StatsFrom(const v1::SolveStats& s) {
 
 std::optional<MovedPoint> MovedFrom(bool has, const v1::MovedPoint& m) {
   if (!has) return std::nullopt;
-  return MovedPoint{
-      {m.from().lat(), m.from().lon()}, {m.to().lat(), m.to().lon()}, m.distance_nm()};
+  return MovedPoint{{m.from().lat(), m.from().lon()},
+                    {m.to().lat(), m.to().lon()},
+                    m.distance_nm(),
+                    SnapReasonFromName(m.reason())};
 }
 
 }  // namespace
@@ -233,6 +235,24 @@ RouteResult FromProto(const v1::SolveRouteResponse& in) {
     l.land_nodes = in.land().land_nodes();
     l.blocked_arcs = in.land().blocked_arcs();
     out.land = l;
+  }
+  if (in.has_no_route()) {
+    const v1::NoRoute& p = in.no_route();
+    NoRoute n;
+    for (NoRouteCause c :
+         {NoRouteCause::kLandAtStart, NoRouteCause::kLandAtFinish, NoRouteCause::kLandCorridor,
+          NoRouteCause::kWeatherEnds, NoRouteCause::kNoWeather, NoRouteCause::kNoSpeed}) {
+      if (NoRouteCauseName(c) == p.cause()) n.cause = c;
+    }
+    n.message = p.message();
+    n.last_rank = p.last_rank();
+    n.ranks = p.ranks();
+    n.position = {p.position().lat(), p.position().lon()};
+    n.time_hours = Hours(p.time());
+    n.onward_land = p.onward_land();
+    n.onward_no_data = p.onward_no_data();
+    n.onward_no_speed = p.onward_no_speed();
+    out.no_route = n;
   }
   out.total_ms = in.total_ms();
   return out;

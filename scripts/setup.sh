@@ -9,8 +9,8 @@ PACKAGES=(
   # core and CLI
   libabsl-dev nlohmann-json3-dev libcli11-dev
   # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF),
-  # provenance hashes, coastlines (GSHHG c/l/i)
-  libeccodes-dev libeccodes-tools libnetcdf-dev netcdf-bin libssl-dev gmt-gshhg-low
+  # provenance hashes, coastlines (GSHHG c/l/i; h for the land tests)
+  libeccodes-dev libeccodes-tools libnetcdf-dev netcdf-bin libssl-dev gmt-gshhg-low gmt-gshhg-high
   # the server: gRPC (CMake's find_package(gRPC) also needs protobuf-compiler-grpc), protobuf,
   # REST (cpp-httplib), logging, the SQLite run log
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libcpp-httplib-dev

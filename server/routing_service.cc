@@ -54,6 +54,7 @@ void MovedToProto(const MovedPoint& m, v1::MovedPoint* out) {
   out->mutable_to()->set_lat(m.to.lat_deg);
   out->mutable_to()->set_lon(m.to.lon_deg);
   out->set_distance_nm(m.distance_nm);
+  out->set_reason(SnapReasonName(m.reason));
 }
 
 absl::Status ValidatePositionField(const char* field, bool present, const v1::LatLon& p) {
@@ -310,6 +311,20 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
     record->grids = int(b.grids.size());
   } else {
     record->grids = 1;
+  }
+  if (result->no_route) {
+    const NoRoute& n = *result->no_route;
+    v1::NoRoute* p = out->mutable_no_route();
+    p->set_cause(std::string(NoRouteCauseName(n.cause)));
+    p->set_message(n.message);
+    p->set_last_rank(n.last_rank);
+    p->set_ranks(n.ranks);
+    p->mutable_position()->set_lat(n.position.lat_deg);
+    p->mutable_position()->set_lon(NormalizeLonDeg(n.position.lon_deg));
+    *p->mutable_time() = ToTimestamp(n.time_hours);
+    p->set_onward_land(n.onward_land);
+    p->set_onward_no_data(n.onward_no_data);
+    p->set_onward_no_speed(n.onward_no_speed);
   }
   if (result->land) {
     v1::LandReport* l = out->mutable_land();

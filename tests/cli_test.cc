@@ -78,11 +78,15 @@ TEST(Cli, NoRouteExitsWithThree) {
   const std::string polar = tmp.File("downwind_only.csv");
   std::ofstream(polar) << "TWA\\TWS;0;20\n95;0;6\n180;0;6\n";
   const CliRun r = Wxroute(
-      "route --local --from 0,0 --to 0,10 --depart 2000-07-01T00:00Z --dn 20 "
+      "route --local --from 0,0 --to 0,8 --depart 2000-07-01T00:00Z --dn 20 "
       "--polar " +
       polar + " --weather uniform:tws=15,twd=90");
   EXPECT_EQ(r.exit_code, 3);
   EXPECT_THAT(r.out, testing::HasSubstr("No route"));
+  // Why: the boat cannot sail upwind of 95 degrees in an easterly, out of the start.
+  EXPECT_THAT(r.out, testing::HasSubstr("Why          no_speed: no route: the boat has no speed "
+                                        "over ground at the start"));
+  EXPECT_THAT(r.out, testing::HasSubstr("another polar"));
 }
 
 TEST(Cli, BadInputExitsWithTwoAndSaysWhatIsAllowed) {

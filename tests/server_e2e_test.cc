@@ -279,6 +279,11 @@ TEST_F(ServerE2eTest, GrpcAndRestAgreeAndEveryRequestIsLogged) {
   // The same answer.
   EXPECT_TRUE(via_grpc.reachable());
   EXPECT_TRUE(via_rest.reachable());
+  EXPECT_FALSE(via_grpc.has_no_route());
+  // "Moorea" is inland: moved off the land, and the answer says so.
+  EXPECT_EQ(via_grpc.land().start_moved().reason(), "on_land");
+  EXPECT_EQ(via_rest.land().start_moved().reason(), "on_land");
+  EXPECT_EQ(via_grpc.land().finish_moved().reason(), "on_land");
   ASSERT_TRUE(via_grpc.has_voyage_hours());
   ASSERT_TRUE(via_rest.has_voyage_hours());
   EXPECT_DOUBLE_EQ(via_grpc.voyage_hours(), via_rest.voyage_hours());

@@ -394,7 +394,7 @@ StatusOr<LatLon> LandMask::NearestSea(const LatLon& p, double max_nm) const {
 
 size_t LandMask::MemoryBytes() const {
   return sizeof(*this) + coast_bits_.capacity() * sizeof(uint64_t) +
-         dist_.capacity() * sizeof(uint16_t);
+         dist_.capacity() * sizeof(uint16_t) + WaterMemoryBytes();
 }
 
 }  // namespace wxroute

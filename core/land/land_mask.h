@@ -18,8 +18,11 @@
 // A LandMask is immutable after Build and safe to share between threads.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
+#include <string_view>
 #include <vector>
 
 #include "core/common/status.h"
@@ -28,6 +31,27 @@
 #include "core/land/coastline.h"
 
 namespace wxroute {
+
+// Why a route's end was moved (SnapToConnectedSea).
+enum class SnapReason {
+  kNone,           // not moved: at sea, in water connected to the open sea or the other end
+  kOnLand,         // on land (lakes included)
+  kEnclosedWater,  // at sea, but in water closed off from the open sea at this resolution
+};
+// "at sea", "on land", "in enclosed water".
+const char* SnapReasonText(SnapReason reason);
+// "none", "on_land", "enclosed_water" (the API's names), and back (kOnLand for any other text).
+const char* SnapReasonName(SnapReason reason);
+SnapReason SnapReasonFromName(std::string_view name);
+
+// The answer of SnapToConnectedSea: where the point went and why (to == from, reason kNone and
+// distance 0 when it stayed).
+struct SeaSnap {
+  LatLon from;
+  LatLon to;
+  double distance_nm = 0;
+  SnapReason reason = SnapReason::kNone;
+};
 
 struct LandMaskOptions {
   // Cell size in nm; 0 = from the resolution: c 8, l 3, i 1, h 0.5, f 0.25 nm (enlarged when
@@ -80,6 +104,37 @@ class LandMask {
   // max_nm, naming the point, the distance needed and the limit).
   StatusOr<LatLon> NearestSea(const LatLon& p, double max_nm) const;
 
+  // Water connectivity (docs/land.md, "Connected water"). The raster's sea cells (no shoreline)
+  // are joined side by side; each coast cell is cut into k x k sub-cells (k = cell / (base cell
+  // / 4), so about 0.25 nm at i), a sub-cell is water when its centre is, and two neighbouring
+  // water sub-cells are joined when the straight line between their centres stays off land
+  // (exact Coastline test wherever a shoreline passes through either of them). Water that
+  // reaches the raster's edge is "open" (the open sea beyond the region). Built on first use
+  // (thread-safe), then O(1) per look-up.
+  //
+  // The component of sea point p: >= 0, or -1 when p is land or in a pocket of water smaller
+  // than a sub-cell that the graph cannot place.
+  int32_t WaterComponent(const LatLon& p) const;
+  // Whether p lies in a cell without shoreline whose sea cells reach the raster's edge side by
+  // side: connected to the open sea for certain. Needs only the graph's first stage (a pass
+  // over the raster's rows, a few ms), not the coast cells' sub-cells.
+  bool InOpenSeaCell(const LatLon& p) const;
+  // Whether a component reaches the raster's edge (false for -1).
+  bool ComponentIsOpen(int32_t component) const;
+  // p itself (reason kNone) when it is sea in an open component or in `also_connected` (the
+  // other end's component; -1 for none); otherwise the nearest point within max_nm of water in
+  // such a component (reason kOnLand or kEnclosedWater), at least 0.01 nm off the shoreline and
+  // joined to the water graph by a straight line clear of land. FailedPrecondition when there
+  // is none that close (the message names the point, why it must move and the limit);
+  // InvalidArgument for a non-finite point or limit, a limit outside 0..500 nm, or a point
+  // outside the raster.
+  StatusOr<SeaSnap> SnapToConnectedSea(const LatLon& p, double max_nm,
+                                       int32_t also_connected = -1) const;
+  // Sub-cells per coast-cell side (k above; builds the graph) and the graph's build time so far
+  // in ms (0 until built; the first stage alone until a look-up needs the second).
+  int water_subcells() const;
+  double water_build_ms() const;
+
   int rows() const { return rows_; }
   int cols() const { return cols_; }
   double cell_nm() const { return cell_nm_; }
@@ -100,6 +155,13 @@ class LandMask {
   void DistanceTransform();
   // Raster cell of p or -1 when outside. Sets *row, *col.
   bool Cell(const LatLon& p, int* row, int* col) const;
+  // The water graph, built once by EnsureWater.
+  struct Water;
+  const Water& EnsureRuns() const;   // the first stage: sea cells
+  const Water& EnsureWater() const;  // both stages
+  void BuildRuns(Water* w) const;
+  void BuildWater(Water* w) const;
+  size_t WaterMemoryBytes() const;  // 0 until the water graph is built
 
   std::shared_ptr<const Coastline> coast_;
   double lat0_ = 0, lon0_ = 0, dlat_ = 0, dlon_ = 0, cell_nm_ = 0;
@@ -116,6 +178,10 @@ class LandMask {
   double max_bulge_nm_ = 0;  // largest great-circle bulge of a level-1 edge
   int64_t land_cells_ = 0, coast_cells_ = 0;
   double build_ms_ = 0;
+  mutable std::once_flag water_once_, fine_once_;
+  mutable std::shared_ptr<Water> water_;
+  // For the read-only getters: the first stage / both stages are built.
+  mutable std::atomic<bool> water_runs_built_{false}, water_built_{false};
 };
 
 }  // namespace wxroute

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/common/time_utc.h"
 
 namespace wxroute {
 namespace {
@@ -34,22 +35,185 @@ GridSpec SpecFor(const RouteRequest& r, double dn_nm) {
   return s;
 }
 
-// Moves a point on land to the nearest sea within the limit; nullopt when it is at sea.
-StatusOr<std::optional<MovedPoint>> SnapToSea(const LandMask& mask, const LatLon& p, double max_nm,
-                                              const char* what) {
-  if (!mask.IsLand(p)) return std::optional<MovedPoint>();
-  auto sea = mask.NearestSea(p, max_nm);
-  if (!sea.ok()) {
-    return absl::Status(
-        sea.status().code(),
-        absl::StrFormat("the %s (%.4f, %.4f) is on land at %s resolution: %s", what, p.lat_deg,
-                        p.lon_deg, CoastResolutionName(mask.coastline().resolution()),
-                        std::string(sea.status().message())));
+// Moves the ends that are on land or in enclosed water to the nearest water connected to the
+// open sea or to the other end (LandMask::SnapToConnectedSea); nullopt for an end that stays.
+Status SnapEnds(const LandMask& mask, double max_nm, RouteRequest* request, LandReport* report) {
+  // The other end's component (-1 when it is in open sea for certain: open water is allowed
+  // anyway, and the water graph's coast cells need not be built).
+  auto component = [&](const LatLon& p) {
+    if (mask.InOpenSeaCell(p) || mask.IsLand(p)) return int32_t{-1};
+    return mask.WaterComponent(p);
+  };
+  auto snap = [&](LatLon* p, int32_t other, const char* what,
+                  std::optional<MovedPoint>* moved) -> Status {
+    auto s = mask.SnapToConnectedSea(*p, max_nm, other);
+    if (!s.ok()) {
+      return absl::Status(s.status().code(),
+                          absl::StrCat("the ", what, ": ", s.status().message()));
+    }
+    if (s->reason != SnapReason::kNone) {
+      *moved = MovedPoint{s->from, s->to, s->distance_nm, s->reason};
+      *p = s->to;
+    }
+    return absl::OkStatus();
+  };
+  if (Status s = snap(&request->start, component(request->finish), "start", &report->start_moved);
+      !s.ok()) {
+    return s;
   }
-  return std::optional<MovedPoint>(MovedPoint{p, *sea, HaversineNm(p, *sea)});
+  return snap(&request->finish, component(request->start), "finish", &report->finish_moved);
+}
+
+std::string Pos(const LatLon& p) {
+  return absl::StrFormat("(%.4f, %.4f)", p.lat_deg, NormalizeLonDeg(p.lon_deg));
+}
+
+// Reads why the fine grid found no route from its labels (scratch.earliest after the solve).
+NoRoute DiagnoseNoRoute(const RouteGrid& grid, const GridLand* land,
+                        const std::vector<double>& earliest, const WeatherSource& weather,
+                        const RouteRequest& request, const RouteSolution& solution) {
+  const int n = grid.ranks(), m = grid.nodes_per_rank();
+  NoRoute out;
+  out.ranks = n;
+  const TimeCoverage coverage = weather.wind_time_coverage();
+  out.weather_end_hours = coverage.end_hours;
+  int last = -1;  // 0-based rank
+  for (int k = n - 1; k >= 0 && last < 0; --k) {
+    for (int j = 0; j < m; ++j) {
+      if (earliest[size_t(k) * m + j] < std::numeric_limits<double>::infinity()) {
+        last = k;
+        break;
+      }
+    }
+  }
+  out.last_rank = last + 1;
+  out.position = grid.start();
+  out.time_hours = request.departure_hours;
+  const FieldSelection fields{request.solve.use_waves, request.solve.use_currents};
+  int64_t weather_ended = 0;
+  // The arcs out of one source at time t: destinations' land flags in `blocked(j)`.
+  auto count = [&](const LatLon& at, double t, int arcs, auto&& is_land) {
+    WeatherSample sample;
+    const bool data = weather.Sample(at.lat_deg, NormalizeLonDeg(at.lon_deg), t,
+                                     request.solve.time_interpolation, fields, &sample);
+    for (int a = 0; a < arcs; ++a) {
+      if (is_land(a)) {
+        ++out.onward_land;
+      } else if (!data) {
+        ++out.onward_no_data;
+        weather_ended += t >= coverage.end_hours;
+      } else {
+        ++out.onward_no_speed;
+      }
+    }
+  };
+  if (last < 0) {
+    const uint8_t* row = land ? land->BlockedFromStart() : nullptr;
+    count(grid.start(), request.departure_hours, m,
+          [&](int j) { return land && (land->NodeOnLand(0, j) || (row && row[j])); });
+  } else {
+    double best = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < m; ++i) {
+      const double t = earliest[size_t(last) * m + i];
+      if (!(t < std::numeric_limits<double>::infinity())) continue;
+      if (t < best) {
+        best = t;
+        out.position = grid.node(last, i);
+        out.time_hours = t;
+      }
+      if (last == n - 1) {
+        count(grid.node(last, i), t, 1, [&](int) { return land && land->BlockedToFinish(i); });
+      } else {
+        const uint8_t* row = land ? land->BlockedArcs(last, i) : nullptr;
+        const int lo = grid.arc_lo(i);
+        count(grid.node(last, i), t, grid.arc_width(i), [&](int a) {
+          return land && (land->NodeOnLand(last + 1, lo + a) || (row && row[a]));
+        });
+      }
+    }
+  }
+  const int64_t onward = out.onward_land + out.onward_no_data + out.onward_no_speed;
+  const std::string where =
+      last < 0 ? absl::StrFormat("at the start %s", Pos(grid.start()))
+               : absl::StrFormat("at rank %d of %d, %s at %s", last + 1, n, Pos(out.position),
+                                 FormatUtcHours(out.time_hours));
+  const std::string counts = absl::StrFormat(
+      "%d of the %d arcs onward from there cross land, %d have no weather, %d no boat speed; "
+      "on the whole %.4g nm grid %d arcs were refused for land, %d for weather, %d for speed",
+      out.onward_land, onward, out.onward_no_data, out.onward_no_speed, grid.dn_nm(),
+      solution.stats.infeasible.land, solution.stats.infeasible.no_data,
+      solution.stats.infeasible.no_speed);
+  if (onward > 0 && out.onward_land == onward) {
+    if (last < 0) {
+      out.cause = NoRouteCause::kLandAtStart;
+      out.message = absl::StrFormat(
+          "no route: land lies between the start %s and the open sea: every arc from it to the "
+          "first rank (%.3g nm on) crosses land or ends on it (%s). Give a start nearer open "
+          "water, or a finer grid (a smaller d_n) so that the first arcs fit between the "
+          "land",
+          Pos(grid.start()), grid.rank_spacing_nm(), counts);
+    } else if (last == n - 1) {
+      out.cause = NoRouteCause::kLandAtFinish;
+      out.message = absl::StrFormat(
+          "no route: land lies between the open sea and the finish %s: every arc into it from "
+          "the last rank (reached %s) crosses land (%s). Give a finish nearer open water, or a "
+          "finer grid (a smaller d_n)",
+          Pos(grid.finish()), where, counts);
+    } else {
+      out.cause = NoRouteCause::kLandCorridor;
+      out.message = absl::StrFormat(
+          "no route: the corridor is closed by land %s: every arc onward crosses land or ends "
+          "on it (%s). The lattice follows the great circle within %.4g nm of it; a wider "
+          "corridor (half width) or a finer grid may find a way round",
+          where, counts,
+          grid.spec().half_width_nm.value_or((m - 1) * 0.5 * grid.node_spacing_nm()));
+    }
+  } else if (out.onward_no_data > 0 && weather_ended > 0) {
+    out.cause = NoRouteCause::kWeatherEnds;
+    out.message = absl::StrFormat(
+        "no route: the weather data end at %s, and the route had got only %s (%s). Choose an "
+        "earlier departure, weather that lasts longer, or a faster boat (performance scale)",
+        FormatUtcHours(coverage.end_hours),
+        last < 0 ? "as far as the start"
+                 : absl::StrFormat("to rank %d of %d, %s, by %s", last + 1, n, Pos(out.position),
+                                   FormatUtcHours(out.time_hours)),
+        counts);
+  } else if (out.onward_no_data > 0) {
+    out.cause = NoRouteCause::kNoWeather;
+    out.message = absl::StrFormat(
+        "no route: there is no weather %s (outside the dataset's area or a masked value) "
+        "(%s). Choose weather that covers the whole route",
+        where, counts);
+  } else {
+    out.cause = NoRouteCause::kNoSpeed;
+    out.message = absl::StrFormat(
+        "no route: the boat has no speed over ground %s: the polar gives no speed towards "
+        "the next rank in the wind (and current) there (%s). Choose another departure time, "
+        "another polar, or check the polar's light-wind and upwind rows",
+        where, counts);
+  }
+  return out;
 }
 
 }  // namespace
+
+std::string_view NoRouteCauseName(NoRouteCause cause) {
+  switch (cause) {
+    case NoRouteCause::kLandAtStart:
+      return "land_at_start";
+    case NoRouteCause::kLandAtFinish:
+      return "land_at_finish";
+    case NoRouteCause::kLandCorridor:
+      return "land_corridor";
+    case NoRouteCause::kWeatherEnds:
+      return "weather_ends";
+    case NoRouteCause::kNoWeather:
+      return "no_weather";
+    case NoRouteCause::kNoSpeed:
+      return "no_speed";
+  }
+  return "no_speed";
+}
 
 template <typename T>
 std::shared_ptr<const T> Router::Cache<T>::Get(const std::string& key) {
@@ -345,14 +509,9 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     auto m = Mask(*request.land, *region, &report.mask_ms);
     if (!m.ok()) return m.status();
     mask = *m;
-    auto s = SnapToSea(*mask, request.start, request.max_snap_nm, "start");
-    if (!s.ok()) return s.status();
-    auto f = SnapToSea(*mask, request.finish, request.max_snap_nm, "finish");
-    if (!f.ok()) return f.status();
-    report.start_moved = *s;
-    report.finish_moved = *f;
-    if (*s) request.start = (*s)->to;
-    if (*f) request.finish = (*f)->to;
+    const double water_before = mask->water_build_ms();
+    if (Status s = SnapEnds(*mask, request.max_snap_nm, &request, &report); !s.ok()) return s;
+    report.water_ms = mask->water_build_ms() - water_before;
     result.land = report;
   }
 
@@ -384,6 +543,10 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     if (!solution.ok()) return solution.status();
     runs.push_back({(*ladder)[g], solution->reachable, solution->voyage_hours, solution->stats});
     if (g == 0) {
+      if (!solution->reachable) {
+        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), scratch.earliest, weather,
+                                          request, *solution);
+      }
       result.route = std::move(*solution);
       if (request.isochrone_every_hours > 0) {
         result.isochrones = TraceIsochrones(*grids[0], scratch.earliest, request.departure_hours,

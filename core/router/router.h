@@ -70,17 +70,20 @@ struct RouteRequest {
   Lattice lattice = Lattice::kConverging;
   // Land avoidance with GSHHG coastlines of this resolution; nullopt turns it off.
   std::optional<CoastResolution> land = CoastResolution::kIntermediate;
-  // A start or finish on land is moved to the nearest sea point within this distance.
+  // A start or finish on land, or in water closed off from the open sea (and from the other
+  // end), is moved to the nearest water connected to the open sea (or to the other end) within
+  // this distance (LandMask::SnapToConnectedSea). 0 to 50 nm.
   double max_snap_nm = 10.0;
   // Isochrones of the fine grid every this many hours after departure; 0 for none.
   double isochrone_every_hours = 0;
 };
 
-// A start or finish that was on land and has been moved to the sea.
+// A start or finish that was on land or in enclosed water and has been moved to connected water.
 struct MovedPoint {
   LatLon from;
   LatLon to;
   double distance_nm = 0;
+  SnapReason reason = SnapReason::kOnLand;  // why it moved (never kNone)
 };
 
 struct GridRun {
@@ -108,11 +111,39 @@ struct LandReport {
   int64_t land_nodes = 0;    // on the fine grid
   int64_t blocked_arcs = 0;  // on the fine grid
   double mask_ms = 0;        // building the land raster (0 when it came from the cache)
+  double water_ms = 0;       // building its water graph for the snapping (0 when cached)
   double grid_land_ms = 0;   // flagging the grids' nodes and arcs (0 when cached)
 };
 
+// Why the fine grid found no route (RouteResult::no_route), read from where the recursion
+// stopped: the last rank any node was reached at, and the arcs out of it.
+enum class NoRouteCause {
+  kLandAtStart,   // every arc out of the start crosses land (or ends on it)
+  kLandAtFinish,  // every arc into the finish from the nodes reached crosses land
+  kLandCorridor,  // the corridor is closed by land: every arc onward from rank k crosses land
+  kWeatherEnds,   // the weather data end before the route gets through
+  kNoWeather,     // no weather where the route had got to (outside the dataset's area)
+  kNoSpeed,       // the boat has no speed over ground on any arc onward
+};
+// "land_at_start", "land_at_finish", "land_corridor", "weather_ends", "no_weather", "no_speed".
+std::string_view NoRouteCauseName(NoRouteCause cause);
+
+struct NoRoute {
+  NoRouteCause cause = NoRouteCause::kNoSpeed;
+  // One paragraph naming the cause, where the route had got to and what the user can change.
+  std::string message;
+  int last_rank = 0;      // 1-based rank of the last nodes reached; 0 when not even the first
+  int ranks = 0;          // ranks of the grid
+  LatLon position;        // the earliest node reached at last_rank (the start when 0)
+  double time_hours = 0;  // epoch hours, when the boat got there
+  // Arcs out of those nodes: onto land or across it, without weather, without speed.
+  int64_t onward_land = 0, onward_no_data = 0, onward_no_speed = 0;
+  double weather_end_hours = 0;  // the end of the wind's time coverage
+};
+
 struct RouteResult {
-  RouteSolution route;  // on the fine grid
+  RouteSolution route;              // on the fine grid
+  std::optional<NoRoute> no_route;  // when the fine grid found no route: why
   std::optional<ErrorBar> error_bar;
   std::optional<LandReport> land;     // when land avoidance was on
   std::vector<Isochrone> isochrones;  // when asked for

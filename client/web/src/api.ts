@@ -113,7 +113,8 @@ export interface ErrorBar {
   estimator?: string; fit?: string; fitWeighted?: boolean; fitOrder?: number;
   safetyFactor?: number; fitStdDevHours?: number;
 }
-export interface MovedPoint { from?: LatLon; to?: LatLon; distanceNm?: number }
+// reason: "on_land" or "enclosed_water" (water closed off from the open sea at this resolution).
+export interface MovedPoint { from?: LatLon; to?: LatLon; distanceNm?: number; reason?: string }
 export interface LandReport {
   resolution?: string; startMoved?: MovedPoint; finishMoved?: MovedPoint;
   landNodes?: string; blockedArcs?: string;
@@ -123,6 +124,7 @@ export interface Provenance {
 }
 export interface Isochrone { hours?: number; time?: string; points?: LatLon[] }
 export interface SolveRouteResponse {
+  noRoute?: { cause?: string; message?: string; lastRank?: number; ranks?: number; position?: LatLon; time?: string };
   reachable?: boolean; departure?: string; eta?: string; voyageHours?: number; distanceNm?: number;
   dnNm?: number; performanceScale?: number; waypoints?: Waypoint[]; errorBar?: ErrorBar;
   stats?: SolveStats; land?: LandReport; provenance?: Provenance; runId?: string; totalMs?: number;

@@ -257,7 +257,7 @@ export class WxMap {
       const a: L.LatLngTuple = [m.from.lat ?? 0, near(m.from.lon ?? 0, pts[0][1])];
       const b: L.LatLngTuple = [m.to.lat ?? 0, near(m.to.lon ?? 0, pts[0][1])];
       L.polyline([a, b], { pane: 'route', color: '#444', weight: 1.5, dashArray: '3 3' })
-        .bindTooltip(`${label} moved off land ${num(m.distanceNm, 2)} nm to the nearest sea`)
+        .bindTooltip(`${label} moved ${m.reason === 'enclosed_water' ? 'out of enclosed water' : 'off land'} ${num(m.distanceNm, 2)} nm to the nearest connected water`)
         .addTo(this.route);
     }
     this.legend.classList.remove('hidden');

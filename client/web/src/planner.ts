@@ -400,7 +400,7 @@ export class Planner {
       this.last = res;
       this.show(res);
       const secs = ((performance.now() - t0) / 1000).toFixed(1);
-      this.status('#solve-status', res.reachable ? `Solved in ${secs} s (run ${res.runId?.slice(0, 8) ?? '?'}).` : 'No route exists.',
+      this.status('#solve-status', res.reachable ? `Solved in ${secs} s (run ${res.runId?.slice(0, 8) ?? '?'}).` : (res.noRoute?.message ?? 'No route exists.'),
         res.reachable ? 'ok' : 'error');
       this.root.dataset.solveState = res.reachable ? 'solved' : 'unreachable';
     } catch (e) {
@@ -503,7 +503,7 @@ export class Planner {
       rows.push(['Asymptotic ratio', num(eb.asymptoticRatio, 3)]);
     }
     const moved = (m: MovedPoint | undefined) =>
-      m ? `moved ${num(m.distanceNm, 2)} nm off land to ${fmtLatLon(m.to?.lat ?? 0, m.to?.lon ?? 0)}` : 'at sea';
+      m ? `moved ${num(m.distanceNm, 2)} nm ${m.reason === 'enclosed_water' ? 'out of enclosed water' : 'off land'} to ${fmtLatLon(m.to?.lat ?? 0, m.to?.lon ?? 0)}` : 'at sea';
     if (r.land) {
       rows.push(['Land (GSHHG ' + (r.land.resolution ?? '?') + ')', `start ${moved(r.land.startMoved)}; finish ${moved(r.land.finishMoved)}`]);
       rows.push(['Land nodes / blocked arcs', `${int(r.land.landNodes)} / ${int(r.land.blockedArcs).toLocaleString('en')}`]);
