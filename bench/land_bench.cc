@@ -86,16 +86,21 @@ int Main(int argc, char** argv) {
     // fresh mask per repeat.
     for (CoastResolution r : {CoastResolution::kIntermediate, CoastResolution::kHigh}) {
       if (!FindGshhgFile(r).ok()) continue;
-      std::vector<double> water;
+      std::vector<double> first, water, mask_ms;
       std::shared_ptr<const LandMask> fresh;
       for (int k = 0; k < std::max(3, repeats / 2); ++k) {
         fresh = Check(LandMask::Build(r, box), "mask");
-        (void)fresh->WaterComponent(kMoorea);
+        mask_ms.push_back(fresh->build_ms());
+        (void)fresh->InOpenSeaCell({-16.0, -160.0});  // open sea: the first stage only
+        first.push_back(fresh->water_build_ms());
+        (void)fresh->WaterComponent(kMoorea);  // on land: both stages
         water.push_back(fresh->water_build_ms());
       }
-      std::printf("water graph (%s): %.1f ms (mask %.1f ms), %d x %d sub-cells per coast cell\n",
-                  CoastResolutionLetter(r), Median(water), fresh->build_ms(),
-                  fresh->water_subcells(), fresh->water_subcells());
+      std::printf(
+          "water graph (%s): first stage (sea cells) %.1f ms, both stages %.1f ms (mask %.1f "
+          "ms), %d x %d sub-cells per coast cell\n",
+          CoastResolutionLetter(r), Median(first), Median(water), Median(mask_ms),
+          fresh->water_subcells(), fresh->water_subcells());
     }
   }
 

@@ -215,37 +215,11 @@ void LandMask::Rasterise() {
       max_bulge_nm_ =
           std::max(max_bulge_nm_, len * len * std::tan(DegToRad(lat)) / (8 * kEarthRadiusNm));
     }
-    const double xa = lon0_ + Wrap360(p.lon_deg - lon0_);
-    const double xb = xa + (q.lon_deg - p.lon_deg);
-    const int pieces = 1 + static_cast<int>(std::max(std::fabs(xb - xa) / dlon_,
-                                                     std::fabs(q.lat_deg - p.lat_deg) / dlat_) *
-                                            2.0);
-    for (double shift : {0.0, -360.0}) {
-      const double sa = xa + shift, sb = xb + shift;
-      if (std::max(sa, sb) < lon0_ || std::min(sa, sb) > lon1) continue;
-      for (int k = 0; k < pieces; ++k) {
-        const double t0 = double(k) / pieces, t1 = double(k + 1) / pieces;
-        const double x0 = sa + (sb - sa) * t0, x1 = sa + (sb - sa) * t1;
-        const double y0 = p.lat_deg + (q.lat_deg - p.lat_deg) * t0;
-        const double y1 = p.lat_deg + (q.lat_deg - p.lat_deg) * t1;
-        const double eps = 1e-9;
-        const int cc0 =
-            std::max(0, static_cast<int>(std::floor((std::min(x0, x1) - eps - lon0_) / dlon_)));
-        const int cc1 = std::min(
-            cols_ - 1, static_cast<int>(std::floor((std::max(x0, x1) + eps - lon0_) / dlon_)));
-        const int rr0 =
-            std::max(0, static_cast<int>(std::floor((std::min(y0, y1) - eps - lat0_) / dlat_)));
-        const int rr1 = std::min(
-            rows_ - 1, static_cast<int>(std::floor((std::max(y0, y1) + eps - lat0_) / dlat_)));
-        for (int r = rr0; r <= rr1; ++r) {
-          for (int c = cc0; c <= cc1; ++c) {
-            const size_t bit = size_t(r) * cols_ + c;
-            coast_bits_[bit / 64] |= uint64_t{1} << (bit % 64);
-            dist_[size_t(r + 1) * W + c + 1] = 0;
-          }
-        }
-      }
-    }
+    ForEachEdgeCell(p, q, 1, [&](int r, int c) {
+      const size_t bit = size_t(r) * cols_ + c;
+      coast_bits_[bit / 64] |= uint64_t{1} << (bit % 64);
+      dist_[size_t(r + 1) * W + c + 1] = 0;
+    });
   }
   // The border ring: land unknown beyond the raster.
   for (int c = 0; c < W; ++c) dist_[c] = dist_[size_t(rows_ + 1) * W + c] = 0;

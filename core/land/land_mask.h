@@ -18,7 +18,9 @@
 // A LandMask is immutable after Build and safe to share between threads.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -26,6 +28,7 @@
 #include <vector>
 
 #include "core/common/status.h"
+#include "core/common/units.h"
 #include "core/geodesy/great_circle.h"
 #include "core/grid/route_grid.h"
 #include "core/land/coastline.h"
@@ -153,6 +156,11 @@ class LandMask {
                      LandMask* mask);
   void Rasterise();
   void DistanceTransform();
+  // Calls fn(row, col) for every cell of the raster cut `split` times finer (rows_ * split by
+  // cols_ * split) that the edge p -> q (straight in lon/lat) passes through, by the cell boxes
+  // of pieces no longer than half a cell (may repeat a cell).
+  template <typename Fn>
+  void ForEachEdgeCell(const CoastVertex& p, const CoastVertex& q, int split, Fn&& fn) const;
   // Raster cell of p or -1 when outside. Sets *row, *col.
   bool Cell(const LatLon& p, int* row, int* col) const;
   // The water graph, built once by EnsureWater.
@@ -183,5 +191,40 @@ class LandMask {
   // For the read-only getters: the first stage / both stages are built.
   mutable std::atomic<bool> water_runs_built_{false}, water_built_{false};
 };
+
+template <typename Fn>
+void LandMask::ForEachEdgeCell(const CoastVertex& p, const CoastVertex& q, int split,
+                               Fn&& fn) const {
+  const double dlat = dlat_ / split, dlon = dlon_ / split;
+  const int rows = rows_ * split, cols = cols_ * split;
+  const double lon1 = lon0_ + cols_ * dlon_;
+  const double xa = lon0_ + Wrap360(p.lon_deg - lon0_);
+  const double xb = xa + (q.lon_deg - p.lon_deg);
+  const int pieces =
+      1 + static_cast<int>(
+              std::max(std::fabs(xb - xa) / dlon, std::fabs(q.lat_deg - p.lat_deg) / dlat) * 2.0);
+  for (double shift : {0.0, -360.0}) {
+    const double sa = xa + shift, sb = xb + shift;
+    if (std::max(sa, sb) < lon0_ || std::min(sa, sb) > lon1) continue;
+    for (int k = 0; k < pieces; ++k) {
+      const double t0 = double(k) / pieces, t1 = double(k + 1) / pieces;
+      const double x0 = sa + (sb - sa) * t0, x1 = sa + (sb - sa) * t1;
+      const double y0 = p.lat_deg + (q.lat_deg - p.lat_deg) * t0;
+      const double y1 = p.lat_deg + (q.lat_deg - p.lat_deg) * t1;
+      const double eps = 1e-9;
+      const int c0 =
+          std::max(0, static_cast<int>(std::floor((std::min(x0, x1) - eps - lon0_) / dlon)));
+      const int c1 =
+          std::min(cols - 1, static_cast<int>(std::floor((std::max(x0, x1) + eps - lon0_) / dlon)));
+      const int r0 =
+          std::max(0, static_cast<int>(std::floor((std::min(y0, y1) - eps - lat0_) / dlat)));
+      const int r1 =
+          std::min(rows - 1, static_cast<int>(std::floor((std::max(y0, y1) + eps - lat0_) / dlat)));
+      for (int r = r0; r <= r1; ++r) {
+        for (int c = c0; c <= c1; ++c) fn(r, c);
+      }
+    }
+  }
+}
 
 }  // namespace wxroute

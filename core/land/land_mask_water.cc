@@ -294,42 +294,14 @@ void LandMask::BuildWater(Water* w) const {
   const int Rn = rows_ * k, Cn = cols_ * k;
   {
     const auto& vx = coast.vertices();
-    const double lon1 = lon0_ + cols_ * dlon_;
     for (const CoastEdge& e : coast.edges()) {
       if (e.level != 1) continue;
       const CoastVertex& p = vx[e.a];
       const CoastVertex& q = vx[e.b];
-      const double xa = lon0_ + Wrap360(p.lon_deg - lon0_);
-      const double xb = xa + (q.lon_deg - p.lon_deg);
-      const int pieces =
-          1 + static_cast<int>(std::max(std::fabs(xb - xa) / w->sub_dlon,
-                                        std::fabs(q.lat_deg - p.lat_deg) / w->sub_dlat) *
-                               2.0);
-      for (double shift : {0.0, -360.0}) {
-        const double sa = xa + shift, sb = xb + shift;
-        if (std::max(sa, sb) < lon0_ || std::min(sa, sb) > lon1) continue;
-        for (int s = 0; s < pieces; ++s) {
-          const double f0 = double(s) / pieces, f1 = double(s + 1) / pieces;
-          const double x0 = sa + (sb - sa) * f0, x1 = sa + (sb - sa) * f1;
-          const double y0 = p.lat_deg + (q.lat_deg - p.lat_deg) * f0;
-          const double y1 = p.lat_deg + (q.lat_deg - p.lat_deg) * f1;
-          const double eps = 1e-9;
-          const int c0 = std::max(
-              0, static_cast<int>(std::floor((std::min(x0, x1) - eps - lon0_) / w->sub_dlon)));
-          const int c1 = std::min(
-              Cn - 1, static_cast<int>(std::floor((std::max(x0, x1) + eps - lon0_) / w->sub_dlon)));
-          const int r0 = std::max(
-              0, static_cast<int>(std::floor((std::min(y0, y1) - eps - lat0_) / w->sub_dlat)));
-          const int r1 = std::min(
-              Rn - 1, static_cast<int>(std::floor((std::max(y0, y1) + eps - lat0_) / w->sub_dlat)));
-          for (int R = r0; R <= r1; ++R) {
-            for (int C = c0; C <= c1; ++C) {
-              const int32_t slot = w->Slot(R, C);
-              if (slot >= 0) w->shore[w->SubIndex(slot, R, C)] = 1;
-            }
-          }
-        }
-      }
+      ForEachEdgeCell(p, q, k, [&](int R, int C) {
+        const int32_t slot = w->Slot(R, C);
+        if (slot >= 0) w->shore[w->SubIndex(slot, R, C)] = 1;
+      });
     }
   }
 
@@ -400,7 +372,7 @@ int32_t LandMask::WaterComponent(const LatLon& p) const {
   const Water& w = EnsureWater();
   const int32_t v = w.Cell(r, c);
   if (v >= -1) return v;
-  // In a coast cell: the sub-cell holding p or a neighbour, joined to p by a clear line.
+  // In a coast cell: the sub-cell holding p or one near it, joined to p by a clear line.
   const int k = w.k;
   const double y = (p.lat_deg - lat0_) / w.sub_dlat;
   const double x = (lon0_ + Wrap360(p.lon_deg - lon0_) - lon0_) / w.sub_dlon;
@@ -411,9 +383,11 @@ int32_t LandMask::WaterComponent(const LatLon& p) const {
     double d2;
     int R, C;
   };
+  // The 5 x 5 sub-cells around p: a point 0.01 nm off the tip of a narrow inlet may have no
+  // water centre in the 3 x 3.
   std::vector<Candidate> near;
-  for (int dr = -1; dr <= 1; ++dr) {
-    for (int dc = -1; dc <= 1; ++dc) {
+  for (int dr = -2; dr <= 2; ++dr) {
+    for (int dc = -2; dc <= 2; ++dc) {
       const int R2 = R + dr, C2 = C + dc;
       if (R2 < 0 || R2 >= rows_ * k || C2 < 0 || C2 >= cols_ * k) continue;
       if (w.Comp(R2, C2) < 0) continue;
