@@ -36,7 +36,8 @@ GridSpec SpecFor(const RouteRequest& r, double dn_nm) {
 }
 
 // Moves the ends that are on land or in enclosed water to the nearest water connected to the
-// open sea or to the other end (LandMask::SnapToConnectedSea); nullopt for an end that stays.
+// open sea or to the other end (LandMask::SnapToConnectedSea), and records where from, where to,
+// how far and why in the report (unset for an end that stays).
 Status SnapEnds(const LandMask& mask, double max_nm, RouteRequest* request, LandReport* report) {
   // The other end's component (-1 when it is in open sea for certain: open water is allowed
   // anyway, and the water graph's coast cells need not be built).
