@@ -146,8 +146,9 @@ TEST(SnapToConnectedSea, KiritimatiInlandLagoonIsEnclosedWater) {
 
 // The Lac de Bizerte (Tunisia) is a 40-nm^2 lagoon whose canal is under 0.15 nm wide in the i
 // and h shorelines (0.05-nm samples pass it, 0.15-nm ones do not): closed at the water graph's
-// sub-cell (docs/land.md), like a bay whose mouth the shoreline nearly shuts. Menzel Bourguiba's town point is on its south-west shore,
-// 1.4 nm from the lagoon, and must go to the open sea beyond the canal instead.
+// sub-cell (docs/land.md), like a bay whose mouth the shoreline nearly shuts. Menzel Bourguiba's
+// town point is on its south-west shore, 1.4 nm from the lagoon, and must go to the open sea
+// beyond the canal instead.
 TEST(SnapToConnectedSea, BizerteLagoonBehindAClosedMouth) {
   const LatLon lagoon{37.1383, 9.8583}, menzel{37.153, 9.785};
   for (CoastResolution r : {CoastResolution::kIntermediate, CoastResolution::kHigh}) {
