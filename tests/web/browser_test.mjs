@@ -10,7 +10,7 @@
 // voyage time with its error bar, the verdict, the convergence plot, the isochrones, the wind
 // arrows, the coastlines; that impossible input is refused before sending; that a request the
 // server refuses shows the server's message; and the runs and studies pages. On the studies page
-// it starts a small study through the form (36 solves) and waits until it is done, checks the five
+// it starts a small study through the form (60 solves) and waits until it is done, checks the five
 // figures loaded, their CSV links, the per-factor table and the GCI summary against the server's
 // numbers; checks that impossible study input is refused next to the field with nothing sent, that
 // a study over the server's solve limit shows the server's message, and starts a long study, sees
@@ -158,6 +158,21 @@ async function checkSolved(label, r) {
     `${b.errorBar?.convergence}: "${verdict}"`, `page "${verdict}", server "${b.errorBar?.verdict}"`);
   const plot = await page.locator('#conv-plot canvas').count();
   check(`${label}: the convergence plot is drawn`, plot > 0, `${plot} canvas`);
+  // Every grid of the ladder is plotted (five with the least squares, not three), and the
+  // caption names the estimator and the fit the server used, and lists each grid's V_t.
+  const sentGrids = (b.errorBar?.grids ?? []).length;
+  const plotted = Number(await page.getAttribute('#conv-plot', 'data-grids'));
+  const caption = await text('#conv-caption');
+  const gridTexts = (caption.split('Grids: ')[1] ?? '').split(' · ');
+  const estimatorShown = await page.getAttribute('#conv-caption', 'data-estimator');
+  const fitShown = await page.getAttribute('#conv-caption', 'data-fit');
+  const expectWords = b.errorBar?.estimator === 'gci3' ? "Celik's three-grid GCI" : `least squares (Eça & Hoekstra) over ${sentGrids} grids`;
+  check(`${label}: the convergence plot shows every grid and names the estimator and fit`,
+    sentGrids >= 3 && plotted === sentGrids && gridTexts.length === sentGrids &&
+      estimatorShown === (b.errorBar?.estimator ?? '') && fitShown === (b.errorBar?.fit ?? '') &&
+      caption.includes(expectWords) && (!b.errorBar?.fit || caption.includes(`${b.errorBar.fit} fit`)) &&
+      (b.errorBar?.grids ?? []).every((g) => g.voyageHours === undefined || caption.includes(`${g.voyageHours.toFixed(2)} h`)),
+    `${plotted} of ${sentGrids} grids: "${caption}"`, `plotted ${plotted}, sent ${sentGrids}, caption "${caption}"`);
   const rows = await page.locator('#waypoints tbody tr').count();
   check(`${label}: the waypoint table has every waypoint`, rows === n, `${rows} rows`);
   if (skip.has('isochrones')) skipped_(`${label}: isochrones`);
@@ -206,10 +221,11 @@ const FIGURES = ['vt_vs_factor', 'nondim_vs_factor', 'nondim_sd_vs_factor', 'gci
 async function studies() {
   await page.waitForFunction(() => document.getElementById('page-studies')?.dataset.listsLoaded === 'true', null, { timeout: 15_000 });
 
-  // ---- A small study through the form: 4 departures x 3 factors x 3 grids = 36 solves.
-  await fillStudy({ from: '2000-07-01T00:00', to: '2000-07-01T18:00', every: 6 });
+  // ---- A small study through the form: 4 departures x 3 factors x 5 grids = 60 solves (the
+  // default ladder of the default method, so its error bars are the least squares).
+  await fillStudy({ from: '2000-07-01T00:00', to: '2000-07-01T18:00', every: 6, ladder: '10, 12.5, 15, 17.5, 20' });
   const plan = await text('#st-plan');
-  check('the form shows the planned work before sending', /^4 departures × 3 factors × 3 grids = 36 solves$/.test(plan), plan);
+  check('the form shows the planned work before sending', /^4 departures × 3 factors × 5 grids = 60 solves$/.test(plan), plan);
   const small = await submitStudy();
   if (!check('a small study starts through the form (POST v1/studies)', small.status === 202 && /^[0-9a-f]{32}$/.test(small.body.id ?? ''),
     `HTTP ${small.status}, study ${small.body.id}, ${small.body.progress?.total} solves planned`,
@@ -272,6 +288,17 @@ async function studies() {
     && summary.hours === `${g.meanHours?.toFixed(1)} h` && summary.share === `${((g.shareMonotoneOrderAbove1 ?? 0) * 100).toFixed(1)} %`,
     `${summary.departures} departures, monotone ${summary.share}, GCI ${summary.mean} / ${summary.median}, error ${summary.err}, V_t ${summary.hours}`,
     `page ${JSON.stringify(summary)}, server ${JSON.stringify(g)}`);
+  // The study's own error bars: the estimator its samples use (five grids: the least squares),
+  // how many departures have a bar, the median U, the classes and fits.
+  const e = sv.statistics?.errorBars ?? {};
+  const ed = async (k) => text(`#study-error-bars dd[data-key="${k}"]`).catch(() => '');
+  const bars = { estimator: await ed('estimator'), withBar: await ed('departuresWithBar'), median: await ed('medianHalfWidthFraction'),
+    fits: await ed('fits') };
+  check('the error-bar summary names the estimator and shows U over departures',
+    (await page.isVisible('#study-error-bars')) && e.estimator === 'least_squares' && bars.estimator === 'least squares (Eça & Hoekstra)'
+    && Object.entries(e.fits ?? {}).every(([k, v]) => bars.fits.includes(`${k.replace(/_/g, ' ')} ${v}`))
+    && bars.withBar === `${e.departuresWithBar ?? 0} of ${e.departures ?? 0}` && bars.median.startsWith(pctS(e.medianHalfWidthFraction)),
+    `${bars.estimator}: ${bars.withBar} with a bar, median U ${bars.median}`, `page ${JSON.stringify(bars)}, server ${JSON.stringify(e)}`);
 
   const studyShot = process.env.WXROUTE_STUDY_SCREENSHOT || path.join(shotsDir, 'studies.png');
   await page.setViewportSize({ width: 1440, height: 1500 });

@@ -164,13 +164,24 @@ export interface FactorStatistics {
   factor?: number; n?: number; unreachable?: number; failed?: number; meanHours?: number;
   sdHours?: number; minHours?: number; maxHours?: number; nondimMean?: number; nondimSd?: number;
   nondimN?: number; meanGciFine?: number; meanNumericalErrorHours?: number;
+  barN?: number; meanHalfWidthHours?: number; meanHalfWidthFraction?: number;
+}
+/** The study's own error bars (the route's estimator on every sample), at the reference factor. */
+export interface ErrorBarSummary {
+  estimator?: string; departures?: number; departuresWithBar?: number;
+  classes?: Record<string, number>; fits?: Record<string, number>; fitsWeighted?: number;
+  meanHalfWidthHours?: number; medianHalfWidthHours?: number;
+  meanHalfWidthFraction?: number; medianHalfWidthFraction?: number;
+  departuresTrusted?: number; trustedMeanHalfWidthFraction?: number;
+  trustedMedianHalfWidthFraction?: number; trustedMeanHalfWidthHours?: number;
+  samplesNoBar?: Record<string, number>;
 }
 export interface GciSummary {
   departures?: number; shareMonotoneOrderAbove1?: number; cases?: Record<string, number>;
   meanGciFine?: number; medianGciFine?: number; meanNumericalErrorHours?: number; meanHours?: number;
 }
 export interface StudyStatistics {
-  referenceFactor?: number; factors?: FactorStatistics[]; gci?: GciSummary;
+  referenceFactor?: number; factors?: FactorStatistics[]; gci?: GciSummary; errorBars?: ErrorBarSummary;
   samplesExpected?: string | number; samplesPresent?: string | number; samplesFailed?: string | number;
 }
 export interface Study {

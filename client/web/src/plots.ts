@@ -1,7 +1,8 @@
-// Plots with uPlot: the convergence plot (V_t against d_n, the Richardson-extrapolated value at
-// d_n = 0 and the error bar on the fine grid) and speeds/wind along the route.
+// Plots with uPlot: the convergence plot (V_t on every grid of the ladder against d_n, the
+// estimator's extrapolated value at d_n = 0 and its error bar on the fine grid, with a caption
+// that names the estimator and the fit) and speeds/wind along the route.
 import uPlot from 'uplot';
-import type { ErrorBar, Waypoint } from './api';
+import type { ErrorBar, GridResult, Waypoint } from './api';
 import { hoursBetween } from './util';
 
 const plots = new Map<HTMLElement, uPlot>();
@@ -105,7 +106,39 @@ export function convergencePlot(target: HTMLElement, eb: ErrorBar): boolean {
     },
     [xs, vt, extLine, extPt],
   );
+  target.dataset.grids = String(sorted.length);
+  target.dataset.solvedGrids = String(solved.length);
+  target.append(convergenceCaption(eb, sorted));
   return true;
+}
+
+/** The estimator and its fit in words, and every grid's V_t: what the plot draws. */
+export function convergenceCaption(eb: ErrorBar, sorted: GridResult[]): HTMLElement {
+  const p = document.createElement('p');
+  p.className = 'muted small plot-caption';
+  p.id = 'conv-caption';
+  const parts: string[] = [];
+  if (eb.estimator === 'gci3') {
+    parts.push("Celik's three-grid GCI");
+    if (eb.order !== undefined) parts.push(`observed order ${eb.order.toFixed(2)}`);
+  } else {
+    parts.push(`least squares (Eça & Hoekstra) over ${sorted.length} grids`);
+    if (eb.fit) {
+      const order = eb.fitOrder !== undefined ? `, order ${eb.fitOrder.toFixed(2)}` : '';
+      parts.push(`${eb.fit} fit${eb.fitWeighted ? ' (weighted)' : ''}${order}`);
+    } else {
+      parts.push('no fit');
+    }
+    if (eb.safetyFactor !== undefined) parts.push(`safety factor ${eb.safetyFactor}`);
+  }
+  parts.push(eb.halfWidthHours !== undefined ? `U = ±${eb.halfWidthHours.toFixed(2)} h` : 'no error bar');
+  const grids = sorted
+    .map((g) => `${(g.dnNm ?? 0).toFixed(2)} nm: ${g.voyageHours !== undefined ? g.voyageHours.toFixed(2) + ' h' : 'no route'}`)
+    .join(' · ');
+  p.textContent = `${parts.join(' · ')}. Grids: ${grids}`;
+  p.dataset.estimator = eb.estimator ?? '';
+  p.dataset.fit = eb.fit ?? '';
+  return p;
 }
 
 /** SOG, STW and TWS against hours since departure. */

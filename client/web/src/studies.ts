@@ -70,7 +70,7 @@ export class StudiesPage {
                 <div class="field-error" id="st-depart-err" role="alert"></div>
                 <div class="row2">
                   <label>Every, h<input id="st-every" type="number" step="any" min="0" value="6"></label>
-                  <label>Ladder d_n, nm <span class="unit">(finest first)</span><input id="st-ladder" value="10, 15, 20"></label>
+                  <label>Ladder d_n, nm <span class="unit">(finest first)</span><input id="st-ladder" value="10, 12.5, 15, 17.5, 20"></label>
                 </div>
                 <div class="field-error" id="st-every-err" role="alert"></div>
                 <div class="field-error" id="st-ladder-err" role="alert"></div>
@@ -228,7 +228,7 @@ export class StudiesPage {
     const fact = (k: string, v: string) => facts.append(el('dt', { text: k }), el('dd', { text: v }));
     fact('Departures', schedule(spec));
     fact('Factors', factorList(spec.factors));
-    fact('Ladder', `${(spec.ladderNm ?? []).join(', ') || '10, 15, 20'} nm`);
+    fact('Ladder', `${(spec.ladderNm ?? []).join(', ') || '10, 12.5, 15, 17.5, 20'} nm`);
     fact('Data', `${spec.datasetId ?? '?'} · polar ${spec.polarId ?? 'boeck-v2'}`);
     children.push(facts);
 
@@ -268,6 +268,25 @@ export class StudiesPage {
       add('Samples', `${int(st?.samplesPresent).toLocaleString('en-GB')} of ${int(st?.samplesExpected).toLocaleString('en-GB')}` +
         (int(st?.samplesFailed) ? ` (${int(st?.samplesFailed)} failed)` : ''), 'samples');
       children.push(el('h4', { text: running ? 'Grid convergence over departures (so far)' : 'Grid convergence over departures' }), dl);
+    }
+    const e = st?.errorBars;
+    if (e && (e.departures ?? 0) > 0) {
+      const dl = el('dl', { class: 'facts', id: 'study-error-bars' });
+      const add = (k: string, v: string, key: string) => dl.append(el('dt', { text: k }), el('dd', { 'data-key': key, text: v }));
+      const counts = (m?: Record<string, number>) =>
+        Object.entries(m ?? {}).filter(([, v]) => v > 0).map(([k, v]) => `${k.replace(/_/g, ' ')} ${v}`).join(', ') || '–';
+      const lsq = e.estimator !== 'gci3';
+      add('Estimator', lsq ? 'least squares (Eça & Hoekstra)' : "Celik's three-grid GCI (paper)", 'estimator');
+      add('Departures with a bar', `${e.departuresWithBar ?? 0} of ${e.departures ?? 0}`, 'departuresWithBar');
+      add('U, median', `${pct(e.medianHalfWidthFraction)} of V_t (${num(e.medianHalfWidthHours, 2)} h)`, 'medianHalfWidthFraction');
+      add('U, mean', `${pct(e.meanHalfWidthFraction)} of V_t (${num(e.meanHalfWidthHours, 2)} h)`, 'meanHalfWidthFraction');
+      add('Classes', counts(e.classes), 'classes');
+      if (lsq) add('Fits', counts(e.fits) + (e.fitsWeighted ? ` (${e.fitsWeighted} weighted)` : ''), 'fits');
+      add(lsq ? 'Trusted (safety factor 1.25)' : 'Trusted (monotone, 0.5 ≤ p ≤ 4)',
+        `${e.departuresTrusted ?? 0}: median U ${pct(e.trustedMedianHalfWidthFraction)}`, 'departuresTrusted');
+      const none = Object.entries(e.samplesNoBar ?? {}).filter(([k, v]) => k !== 'none' && v > 0);
+      add('Samples without a bar', none.length ? none.map(([k, v]) => `${k.replace(/_/g, ' ')} ${v}`).join(', ') : 'none', 'samplesNoBar');
+      children.push(el('h4', { text: running ? 'Error bars over departures (so far)' : 'Error bars over departures' }), dl);
     }
     const factors = (st?.factors ?? []).filter((f) => (f.n ?? 0) > 0);
     if (factors.length) {
