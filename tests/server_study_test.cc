@@ -272,7 +272,15 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
   // One run-log row per RunStudy call.
   const auto runs = GetJson("/v1/runs?pageSize=10");
   int run_study = 0;
-  for (const auto& r : runs["runs"]) run_study += r["method"] == "RunStudy";
+  for (const auto& r : runs["runs"]) {
+    if (r["method"] != "RunStudy") continue;
+    ++run_study;
+    // The study's discretisation and estimator, as the run log records them.
+    EXPECT_EQ(r.value("lattice", ""), "converging") << r.dump();
+    EXPECT_EQ(r.value("arcModel", ""), "hull") << r.dump();
+    EXPECT_EQ(r.value("estimator", ""), "least_squares") << r.dump();
+    EXPECT_EQ(r.value("ladderGrids", 0), 5) << r.dump();
+  }
   EXPECT_EQ(run_study, 2);
 }
 
