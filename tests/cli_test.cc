@@ -261,6 +261,9 @@ TEST(Cli, RouteThroughTheServerIsTheLocalRoute) {
   const CliRun runs = Wxroute("runs list --server 127.0.0.1:" + std::to_string(server.grpc_port()));
   ASSERT_EQ(runs.exit_code, 0) << runs.err;
   EXPECT_THAT(runs.out, testing::HasSubstr("SolveRoute grpc  OK"));
+  // Each solve's discretisation and estimator; "-" for requests that solve nothing.
+  EXPECT_THAT(runs.out, testing::HasSubstr("lattice/arcs/estimator x grids"));
+  EXPECT_THAT(runs.out, testing::HasSubstr("converging/hull/least_squares x 5"));
   // No server there: a clear message, not a hang.
   const CliRun none = Wxroute(route + " --server 127.0.0.1:1");
   EXPECT_NE(none.exit_code, 0);
