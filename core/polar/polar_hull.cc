@@ -27,12 +27,49 @@ double Cross(const Point& o, const Point& a, const Point& b) {
   return Cross(a.x - o.x, a.y - o.y, b.x - o.x, b.y - o.y);
 }
 
-// Andrew's monotone chain; counter-clockwise, collinear points dropped. Sorts pts in place and
-// writes the hull to *h (both buffers reused from table to table: at ~3600 points each they
-// are large enough that allocating them afresh cost more than the hull).
-void ConvexHull(std::vector<Point>& pts, std::vector<Point>* hull) {
-  std::sort(pts.begin(), pts.end(),
-            [](const Point& a, const Point& b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });
+bool Before(const Point& a, const Point& b) { return a.x < b.x || (a.x == b.x && a.y < b.y); }
+
+// Sorts the points (in the curve's order, the origin last) by x then y into *sorted, starting
+// from the order the previous table sorted into (`order`, updated): tables a fraction of a knot
+// apart sort nearly alike, so an insertion sort from there takes a few moves per point instead
+// of std::sort's log n comparisons. The result is the one std::sort gives: the sorted order of
+// distinct points is unique, and where two points coincide (only at the origin, where the
+// polar's speed is 0) the hull below never reads which one came first, because an edge
+// through the origin is skipped. Other coincident points, or too many moves, fall back to
+// std::sort of the points as given.
+void SortPoints(const std::vector<Point>& pts, std::vector<int>* order,
+                std::vector<Point>* sorted) {
+  const size_t n = pts.size();
+  std::vector<Point>& s = *sorted;
+  s.resize(n);
+  for (size_t i = 0; i < n; ++i) s[i] = pts[size_t((*order)[i])];
+  size_t moves = 0;
+  const size_t budget = 32 * n;
+  for (size_t i = 1; i < n && moves <= budget; ++i) {
+    const Point p = s[i];
+    size_t j = i;
+    while (j > 0 && Before(p, s[j - 1]) && moves <= budget) {
+      s[j] = s[j - 1];
+      --j;
+      ++moves;
+    }
+    s[j] = p;
+  }
+  bool exact = moves <= budget;
+  for (size_t i = 1; exact && i < n; ++i) {
+    if (!Before(s[i - 1], s[i]) && !(s[i].x == 0 && s[i].y == 0)) exact = false;
+  }
+  if (!exact) {
+    s = pts;
+    std::sort(s.begin(), s.end(), Before);
+  }
+  for (size_t i = 0; i < n; ++i) (*order)[i] = s[i].c < 0 ? int(n) - 1 : s[i].c;
+}
+
+// Andrew's monotone chain over points sorted by SortPoints; counter-clockwise, collinear points
+// dropped. Writes the hull to *h (the buffers are reused from table to table: at ~3600 points
+// they are large enough that allocating them afresh cost more than the hull).
+void ConvexHull(const std::vector<Point>& pts, std::vector<Point>* hull) {
   std::vector<Point>& h = *hull;
   if (pts.size() < 3) {
     h = pts;
@@ -121,7 +158,9 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
   }
   std::vector<double> speed(n), grid_speed(kSteps + 1), phi;
 
-  std::vector<Point> pts(size_t(n) + 1), v;
+  std::vector<Point> pts(size_t(n) + 1), sorted, v;
+  std::vector<int> order(size_t(n) + 1);
+  for (int c = 0; c <= n; ++c) order[size_t(c)] = c;
   for (size_t k = 0; k < h.tws_.size(); ++k) {
     const double tws = h.tws_[k];
     double* r = &h.speed_[k * kTableSize];
@@ -134,7 +173,8 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
       pts[c] = {p * cos_theta[c], p * sin_theta[c], theta[c], c};
     }
     pts[n] = {0.0, 0.0, 0.0, -1};
-    ConvexHull(pts, &v);
+    SortPoints(pts, &order, &sorted);
+    ConvexHull(sorted, &v);
     const int hn = int(v.size());
     phi.resize(hn);
     for (int e = 0; e < hn; ++e) phi[e] = RadToDeg(std::atan2(v[e].y, v[e].x));
