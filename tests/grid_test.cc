@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/common/units.h"
+#include "core/grid/huge_pages.h"
 #include "core/grid/route_grid.h"
 
 namespace wxroute {
@@ -446,6 +447,21 @@ TEST(Grid, NorthOffsetsAreTheBearingToTheFramePoleBitForBit) {
       }
     }
   }
+}
+
+// The geometry's allocator: large blocks aligned to huge pages, small ones as operator new, and
+// either kind a working vector (grown across the threshold, copied, compared).
+TEST(HugePages, LargeBlocksAreAlignedAndVectorsWork) {
+  std::vector<double, HugePageAllocator<double>> big(3 * kHugePageMinBytes / sizeof(double), 1.5);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(big.data()) % kHugePageBytes, 0u);
+  big[big.size() - 1] = 2.5;
+  std::vector<double, HugePageAllocator<double>> small(10, 0.5);
+  for (int i = 0; i < 200'000; ++i) small.push_back(i);  // crosses 1 MiB on the way
+  EXPECT_EQ(small[9], 0.5);
+  EXPECT_EQ(small.back(), 199'999);
+  const auto copy = big;
+  EXPECT_EQ(copy, big);
+  EXPECT_EQ(copy.back(), 2.5);
 }
 
 }  // namespace

@@ -32,6 +32,7 @@
 
 #include "core/common/status.h"
 #include "core/geodesy/great_circle.h"
+#include "core/grid/huge_pages.h"
 
 namespace wxroute {
 
@@ -218,12 +219,15 @@ class RouteGrid {
   double rank_spacing_nm_ = 0;
   double start_north_offset_deg_ = 0;
   BoundingBox bbox_;
-  std::vector<LatLon> nodes_;
-  std::vector<double> north_offset_deg_;
-  std::vector<double> distance_nm_;
-  std::vector<double> frame_bearing_deg_;
-  std::vector<double> frame_bearing_sin_;
-  std::vector<double> frame_bearing_cos_;
+  // Large, and first touched by the first request: in huge pages (core/grid/huge_pages.h).
+  template <typename T>
+  using BigVector = std::vector<T, HugePageAllocator<T>>;
+  BigVector<LatLon> nodes_;
+  BigVector<double> north_offset_deg_;
+  BigVector<double> distance_nm_;
+  BigVector<double> frame_bearing_deg_;
+  BigVector<double> frame_bearing_sin_;
+  BigVector<double> frame_bearing_cos_;
   // Distance, frame bearing, its sine and cosine: S -> node j of rank 1, node i of rank n -> F.
   std::vector<double> start_[4], finish_[4];
 };

@@ -209,7 +209,7 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
   }
 
   constexpr int64_t kNone = -1, kAll = -2;
-  std::vector<int64_t> row_offset(size_t(n) * m, kNone);
+  std::vector<int64_t, HugePageAllocator<int64_t>> row_offset(size_t(n) * m, kNone);
   int64_t start_offset = kNone;
   g.finish_.assign(m, 0);
   g.all_blocked_.assign(std::max(m, grid.row_stride()), 1);

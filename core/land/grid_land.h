@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "core/common/status.h"
+#include "core/grid/huge_pages.h"
 #include "core/grid/route_grid.h"
 #include "core/land/land_mask.h"
 
@@ -74,7 +75,7 @@ class GridLand {
   bool start_land_ = false, finish_land_ = false;
   std::vector<uint8_t> pool_;         // stored rows of m flags
   std::vector<uint8_t> all_blocked_;  // row_stride ones, shared by land source nodes
-  std::vector<const uint8_t*> rows_;  // n x m
+  std::vector<const uint8_t*, HugePageAllocator<const uint8_t*>> rows_;  // n x m
   const uint8_t* start_row_ = nullptr;
   std::vector<uint8_t> finish_;  // m
   int64_t land_nodes_ = 0, blocked_arcs_ = 0, arcs_tested_ = 0;

@@ -24,6 +24,7 @@
 
 #include "core/common/status.h"
 #include "core/geodesy/great_circle.h"
+#include "core/grid/huge_pages.h"
 #include "core/grid/route_grid.h"
 #include "core/land/coastline.h"
 
@@ -107,7 +108,7 @@ class LandMask {
   double inv_dlat_ = 0, inv_dlon_ = 0;
   // Per cell, (rows + 2) x (cols + 2) with a border ring of 0: 0 on land (or shoreline, or
   // beyond the raster), else the chamfer distance to land in units of unit_nm_ (>= 1).
-  std::vector<uint16_t> dist_;
+  std::vector<uint16_t, HugePageAllocator<uint16_t>> dist_;  // core/grid/huge_pages.h
   // One bit per cell (rows x cols): a level-1 shoreline passes through the cell.
   std::vector<uint64_t> coast_bits_;
   double unit_nm_ = 0;
