@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <system_error>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -63,7 +64,13 @@ Status ParallelFor(int threads, int count, Fn&& fn) {
     for (int i = next.fetch_add(1); i < count; i = next.fetch_add(1)) status[i] = fn(i);
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < std::min(threads, count); ++t) pool.emplace_back(work);
+  for (int t = 1; t < std::min(threads, count); ++t) {
+    try {
+      pool.emplace_back(work);
+    } catch (const std::system_error&) {
+      break;  // no more threads to be had: the ones running (and this one) do the rest
+    }
+  }
   work();
   for (std::thread& t : pool) t.join();
   for (Status& s : status) {
@@ -381,7 +388,11 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   std::thread hull_thread;
   Clock::time_point phase = Clock::now();
   if (hull && request.solve.threads > 1) {
-    hull_thread = std::thread([&polar] { polar.hull(); });
+    try {
+      hull_thread = std::thread([&polar] { polar.hull(); });
+    } catch (const std::system_error&) {
+      polar.hull();  // no thread to be had: built here
+    }
   } else if (hull) {
     polar.hull();
     result.timings.hull_ms = MsSince(phase);
