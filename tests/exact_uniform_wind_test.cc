@@ -40,6 +40,7 @@ double RouterHours(Router& router, const Polar& polar, double tws, double twd, L
 struct Errors {
   std::vector<double> e;  // relative errors where the router found a route
   int no_route = 0;
+  double fastest = 0, slowest = 0;  // signed: below and above the plane's L / r
   double Median() {
     std::sort(e.begin(), e.end());
     return e.empty() ? 0 : e[e.size() / 2];
@@ -71,6 +72,8 @@ Errors Sweep(double dn, ArcModel model, const std::vector<double>& lengths) {
             continue;
           }
           out.e.push_back(std::fabs(got - exact_h) / exact_h);
+          out.fastest = std::min(out.fastest, (got - exact_h) / exact_h);
+          out.slowest = std::max(out.slowest, (got - exact_h) / exact_h);
           if (model == ArcModel::kHull && dn <= 10) {
             EXPECT_LE(std::fabs(got - exact_h) / exact_h, 1e-2)
                 << name << " tws " << tws << " twd " << twd << " L " << length << " d_n " << dn;
@@ -85,8 +88,8 @@ Errors Sweep(double dn, ArcModel model, const std::vector<double>& lengths) {
 TEST(ExactUniformWind, HullArcsAtDefaultSpacing) {
   Errors e = Sweep(10, ArcModel::kHull, {300, 600});
   const double median = e.Median(), worst = e.Worst();
-  std::printf("hull  d_n 10: %zu cases, median %.4f %%, worst %.4f %%\n", e.e.size(), 100 * median,
-              100 * worst);
+  std::printf("hull  d_n 10: %zu cases, median %.4f %%, worst %.4f %% (signed %+.4f .. %+.4f %%)\n",
+              e.e.size(), 100 * median, 100 * worst, 100 * e.fastest, 100 * e.slowest);
   EXPECT_LE(median, 0.005);
   EXPECT_LE(worst, 0.01);
 }
@@ -94,8 +97,9 @@ TEST(ExactUniformWind, HullArcsAtDefaultSpacing) {
 TEST(ExactUniformWind, HullArcsAtFineSpacing) {
   Errors e = Sweep(2.5, ArcModel::kHull, {300});
   const double median = e.Median(), worst = e.Worst();
-  std::printf("hull  d_n 2.5: %zu cases, median %.4f %%, worst %.4f %%\n", e.e.size(), 100 * median,
-              100 * worst);
+  std::printf(
+      "hull  d_n 2.5: %zu cases, median %.4f %%, worst %.4f %% (signed %+.4f .. %+.4f %%)\n",
+      e.e.size(), 100 * median, 100 * worst, 100 * e.fastest, 100 * e.slowest);
   EXPECT_LE(worst, 0.001);
 }
 

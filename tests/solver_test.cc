@@ -194,7 +194,9 @@ TEST(Analytical, ChangeOfWindIsFeltAtItsTime) {
       *GriddedWeather::Create("step", UniformWindField({0, 20, 20.01, 1000}, {10, 10, 20, 20}, 270),
                               std::nullopt, std::nullopt);
   auto g = Grid(kEq0, kEq10, 10);
-  const RouteSolution r = Solve(*g, polar, weather);
+  SolveOptions start_node;  // the weather at each arc's start (with the trapezoid see below)
+  start_node.arc_weather = ArcWeather::kStartNode;
+  const RouteSolution r = Solve(*g, polar, weather, start_node);
   ASSERT_TRUE(r.reachable);
   // Every leg is D/(n+1) long; legs starting before 20 h go at 5 kn, later ones at 10 kn.
   const double leg = g->rank_spacing_nm();
@@ -211,6 +213,107 @@ TEST(Analytical, ChangeOfWindIsFeltAtItsTime) {
   for (const Waypoint& w : r.waypoints) {
     if (!std::isfinite(w.stw_kn)) continue;
     EXPECT_NEAR(w.stw_kn, w.time_hours < 20 ? 5.0 : 10.0, 1e-5) << w.time_hours;
+  }
+}
+
+// A wind that freshens linearly in time, 10 kn at 0 h to 20 kn at 100 h, and a boat that sails
+// TWS / 2 at every angle along the equator: the straight course is optimal and
+// 0.5 (10 T + 0.1 T^2 / 2) = D gives T exactly. The lattice holds that course exactly, so the
+// error is the arcs' time discretisation alone: first order with the start node's weather,
+// second order with the trapezoid.
+TEST(Analytical, FresheningWindConvergesAtTheSchemesOrder) {
+  const Polar polar = *Polar::Create("half-tws", {0, 180}, {0, 40}, {0, 20, 0, 20});
+  auto weather =
+      *GriddedWeather::Create("freshening", UniformWindField({0, 100, 1000}, {10, 20, 110}, 270),
+                              std::nullopt, std::nullopt);
+  const double d = HaversineNm(kEq0, kEq10);
+  // 0.025 T^2 + 5 T - D = 0.
+  const double exact = (-5 + std::sqrt(25 + 0.1 * d)) / 0.05;
+  const std::vector<double> dns = {20, 10, 5, 2.5};
+  std::map<ArcWeather, std::vector<double>> errors;
+  for (ArcWeather scheme : {ArcWeather::kStartNode, ArcWeather::kTrapezoid}) {
+    SolveOptions o;
+    o.arc_weather = scheme;
+    for (double dn : dns) {
+      for (Lattice lattice : kBothLattices) {
+        auto g = Grid(kEq0, kEq10, dn, 60.0, lattice);
+        const RouteSolution r = Solve(*g, polar, weather, o);
+        ASSERT_TRUE(r.reachable);
+        const double err = (r.voyage_hours - exact) / exact;
+        if (lattice == Lattice::kConverging) errors[scheme].push_back(err);
+        std::printf("[ freshening ] %-9s %-10s d_n %5.2f: %.6f h (exact %.6f h), error %+.2e\n",
+                    ArcWeatherName(scheme), LatticeName(lattice), dn, r.voyage_hours, exact, err);
+      }
+    }
+  }
+  const auto& start = errors[ArcWeather::kStartNode];
+  const auto& trap = errors[ArcWeather::kTrapezoid];
+  for (size_t i = 1; i < dns.size(); ++i) {
+    const double order_start = std::log(start[i - 1] / start[i]) / std::log(2.0);
+    const double order_trap = std::log(std::fabs(trap[i - 1] / trap[i])) / std::log(2.0);
+    std::printf("[ freshening ] observed order %.4g -> %.4g nm: start %.2f, trapezoid %.2f\n",
+                dns[i - 1], dns[i], order_start, order_trap);
+    // Measured: start 0.99, 0.99, 1.00; trapezoid 1.93, 1.96, 1.98 (errors +7.7e-3 .. +9.8e-4
+    // against -8.2e-5 .. -1.4e-6 at d_n 20 .. 2.5).
+    EXPECT_NEAR(order_start, 1.0, 0.1) << dns[i];
+    EXPECT_NEAR(order_trap, 2.0, 0.2) << dns[i];
+  }
+  for (size_t i = 0; i < dns.size(); ++i) {
+    EXPECT_GT(start[i], 0) << "the start node's wind is the lightest of the arc";
+    EXPECT_LT(std::fabs(trap[i]), 0.02 * start[i]) << dns[i];
+  }
+  EXPECT_LT(std::fabs(trap[2]), 1e-5);  // d_n 5
+}
+
+// The trapezoid's labels, waypoints and leg descriptions agree: each leg's hours (leg / SOG)
+// is the difference of its waypoints' times, on both lattices, with a current and a wind that
+// vary in space and time.
+TEST(Solver, TrapezoidWaypointsMatchTheLabels) {
+  std::vector<double> times;
+  std::vector<double> tws;
+  for (int t = 0; t <= 400; t += 6) {
+    times.push_back(t);
+    tws.push_back(8 + 4 * std::sin(t / 30.0));
+  }
+  const Polar p2 = *Polar::Create("tws", {0, 40, 90, 180}, {0, 20}, {0, 0, 0, 8, 0, 12, 0, 9});
+  auto weather = *GriddedWeather::Create("varying", UniformWindField(times, tws, 200), std::nullopt,
+                                         std::nullopt);
+  for (Lattice lattice : kBothLattices) {
+    auto g = Grid({0, 0}, {3, 5}, 10, std::nullopt, lattice);
+    const RouteSolution r = Solve(*g, p2, weather);
+    ASSERT_TRUE(r.reachable);
+    ASSERT_EQ(r.waypoints.size(), size_t(g->ranks()) + 2);
+    EXPECT_DOUBLE_EQ(r.waypoints.back().time_hours - r.waypoints.front().time_hours,
+                     r.voyage_hours);
+    for (size_t i = 0; i + 1 < r.waypoints.size(); ++i) {
+      const Waypoint& w = r.waypoints[i];
+      const double dt = r.waypoints[i + 1].time_hours - w.time_hours;
+      EXPECT_NEAR(w.leg_nm / w.sog_kn, dt, 1e-9 * dt) << LatticeName(lattice) << " leg " << i;
+    }
+  }
+}
+
+// The arrival bearings the trapezoid takes from the reversed arcs (the lattice's mirror
+// symmetry) are the great circle's.
+TEST(Solver, ArrivalBearingsFromTheMirrorAreTheGreatCircles) {
+  for (Lattice lattice : kBothLattices) {
+    auto g = Grid({-13.917, -171.75}, {-17.53, -149.83}, 20, 200.0, lattice);
+    const int m = g->nodes_per_rank();
+    for (int i = 0; i < m; i += 7) {
+      for (int j = g->arc_lo(i); j <= g->arc_hi(i); j += 3) {
+        const RouteGrid::Arc reverse = g->arc(j, i);
+        double mirrored = 180.0 - reverse.frame_bearing_deg;
+        const double true_arrival =
+            Wrap360(InitialBearingDeg(g->node(1, j), g->node(0, i)) + 180.0);
+        EXPECT_NEAR(Wrap180(mirrored + g->north_offset_deg(1, j) - true_arrival), 0, 1e-7)
+            << i << " -> " << j;
+        EXPECT_NEAR(g->arc(i, j).distance_nm, reverse.distance_nm, 1e-9);
+      }
+      // S -> node i of rank 1 mirrors node i of rank n -> F.
+      const double mirrored = 180.0 - g->finish_arc(i).frame_bearing_deg;
+      const double true_arrival = Wrap360(InitialBearingDeg(g->node(0, i), g->start()) + 180.0);
+      EXPECT_NEAR(Wrap180(mirrored + g->north_offset_deg(0, i) - true_arrival), 0, 1e-7) << i;
+    }
   }
 }
 
@@ -289,24 +392,28 @@ TEST(Solver, ThreadsGiveTheSameAnswerAsOne) {
   auto weather = *GriddedWeather::Create("varying", UniformWindField(times, tws, 200), std::nullopt,
                                          std::nullopt);
   for (Lattice lattice : kBothLattices) {
-    auto g = Grid({0, 0}, {3, 5}, 10, std::nullopt, lattice);
-    SolveOptions one, two;
-    two.threads = 2;
-    SolveOptions three;
-    three.threads = 3;
-    const RouteSolution a = Solve(*g, p2, weather, one);
-    const RouteSolution b = Solve(*g, p2, weather, two);
-    const RouteSolution c = Solve(*g, p2, weather, three);
-    ASSERT_TRUE(a.reachable);
-    EXPECT_EQ(a.voyage_hours, b.voyage_hours);
-    EXPECT_EQ(a.voyage_hours, c.voyage_hours);
-    EXPECT_EQ(a.stats.arcs_evaluated, b.stats.arcs_evaluated);
-    EXPECT_EQ(a.stats.infeasible.no_speed, c.stats.infeasible.no_speed);
-    ASSERT_EQ(a.waypoints.size(), b.waypoints.size());
-    for (size_t i = 0; i < a.waypoints.size(); ++i) {
-      EXPECT_EQ(a.waypoints[i].position.lat_deg, b.waypoints[i].position.lat_deg);
-      EXPECT_EQ(a.waypoints[i].position.lon_deg, c.waypoints[i].position.lon_deg);
-      EXPECT_EQ(a.waypoints[i].time_hours, c.waypoints[i].time_hours);
+    for (ArcWeather scheme : {ArcWeather::kTrapezoid, ArcWeather::kStartNode}) {
+      auto g = Grid({0, 0}, {3, 5}, 10, std::nullopt, lattice);
+      SolveOptions one, two;
+      one.arc_weather = two.arc_weather = scheme;
+      two.threads = 2;
+      SolveOptions three;
+      three.arc_weather = scheme;
+      three.threads = 3;
+      const RouteSolution a = Solve(*g, p2, weather, one);
+      const RouteSolution b = Solve(*g, p2, weather, two);
+      const RouteSolution c = Solve(*g, p2, weather, three);
+      ASSERT_TRUE(a.reachable);
+      EXPECT_EQ(a.voyage_hours, b.voyage_hours);
+      EXPECT_EQ(a.voyage_hours, c.voyage_hours);
+      EXPECT_EQ(a.stats.arcs_evaluated, b.stats.arcs_evaluated);
+      EXPECT_EQ(a.stats.infeasible.no_speed, c.stats.infeasible.no_speed);
+      ASSERT_EQ(a.waypoints.size(), b.waypoints.size());
+      for (size_t i = 0; i < a.waypoints.size(); ++i) {
+        EXPECT_EQ(a.waypoints[i].position.lat_deg, b.waypoints[i].position.lat_deg);
+        EXPECT_EQ(a.waypoints[i].position.lon_deg, c.waypoints[i].position.lon_deg);
+        EXPECT_EQ(a.waypoints[i].time_hours, c.waypoints[i].time_hours);
+      }
     }
   }
   (void)polar;
@@ -477,6 +584,36 @@ TEST(Convergence, ZermeloShearConvergesOnTheConvergingLatticeOnly) {
   }
   EXPECT_LT(conv.back(), 1e-3);
   EXPECT_GT(paper.back(), 0.03);
+}
+
+TEST(Convergence, ZermeloTrapezoidAgainstStartNodeWeather) {
+  const double a = 0.03, v = 6;  // per hour; kn
+  const LatLon s{0, 0}, f{0, 5};
+  const ZermeloExtremal exact = ShootZermelo(v, a, HaversineNm(s, f));
+  const GriddedWeather weather = ShearCurrent(a);
+  const Polar polar = ConstantPolar(v);
+  const std::vector<double> dns = {20, 10, 5, 2.5};
+  std::map<ArcWeather, std::vector<double>> errors;
+  for (ArcWeather scheme : {ArcWeather::kStartNode, ArcWeather::kTrapezoid}) {
+    SolveOptions o;
+    o.arc_weather = scheme;
+    for (double dn : dns) {
+      auto g = Grid(s, f, dn, 80.0, Lattice::kConverging);
+      const RouteSolution r = Solve(*g, polar, weather, o);
+      ASSERT_TRUE(r.reachable);
+      const double err = (r.voyage_hours - exact.hours) / exact.hours;
+      errors[scheme].push_back(err);
+      std::printf("[ zermelo ] %-9s d_n %5.2f: %.6f h, error %+.4f %%\n", ArcWeatherName(scheme),
+                  dn, r.voyage_hours, 100 * err);
+    }
+  }
+  for (ArcWeather scheme : {ArcWeather::kStartNode, ArcWeather::kTrapezoid}) {
+    const auto& e = errors[scheme];
+    for (size_t i = 1; i < e.size(); ++i) {
+      std::printf("[ zermelo ] %-9s observed order %.5g -> %.5g nm: %.2f\n", ArcWeatherName(scheme),
+                  dns[i - 1], dns[i], std::log(std::fabs(e[i - 1] / e[i])) / std::log(2.0));
+    }
+  }
 }
 
 TEST(Convergence, BeatingToWindwardNeedsHeadingsTheConvergingLatticeHas) {

@@ -124,15 +124,19 @@ inline int64_t UpdateLabels(const double* cost, const double* ok, double f_i, in
   return no_speed;
 }
 
-// Hull speeds from a node's table for twa[0..len) in [0, 180] (linear between the steps), and
-// the slope of the table there (knots per degree of TWA).
-WXROUTE_INLINE void TableSpeeds(const double* table, const double* twa, int len, double* speed,
-                                double* slope) {
+// Hull speeds from a node's blend of two hull tables for twa[0..len) in [0, 180] (linear between
+// the steps), and the slope there (knots per degree of TWA). Each step's value is
+// wa x a[i] + wb x b[i], the entry PolarHull::TableAtTws would have stored, bit for bit.
+WXROUTE_INLINE void TableSpeeds(const PolarHull::Blend& blend, const double* twa, int len,
+                                double* speed, double* slope) {
   constexpr double kPerStep = 1.0 / PolarHull::kStepDeg;
+  const double* a = blend.a;
+  const double* b = blend.b;
+  const double wa = blend.weight_a, wb = blend.weight_b;
   for (int t = 0; t < len; ++t) {
     const double x = twa[t] * kPerStep;
     const int i = std::clamp(int(x), 0, PolarHull::kSteps);
-    const double lo = table[i], hi = table[i + 1];
+    const double lo = wa * a[i] + wb * b[i], hi = wa * a[i + 1] + wb * b[i + 1];
     speed[t] = lo + (x - double(i)) * (hi - lo);
     slope[t] = (hi - lo) * kPerStep;
   }
@@ -175,18 +179,20 @@ inline T PolyCos(T x) {
 constexpr int kHullNewtonSteps = 5;  // after the first, arcsine, step
 
 // The hull r and dr/d(angle) (per radian) at a signed angle a (degrees, [-540, 540)) off the wind.
-WXROUTE_INLINE void HullAtAngle(const double* table, float a, float* r, float* dr) {
+WXROUTE_INLINE void HullAtAngle(const PolarHull::Blend& blend, float a, float* r, float* dr) {
   constexpr float kPerStep = float(1.0 / PolarHull::kStepDeg);
   a += a < -180.0f ? 360.0f : 0.0f;
   a -= a >= 180.0f ? 360.0f : 0.0f;
   const float u = std::fabs(a) * kPerStep;
   const int i = std::clamp(int(u), 0, PolarHull::kSteps);
-  const float r0 = float(table[i]), r1 = float(table[i + 1]);
+  const double wa = blend.weight_a, wb = blend.weight_b;
+  const float r0 = float(wa * blend.a[i] + wb * blend.b[i]);
+  const float r1 = float(wa * blend.a[i + 1] + wb * blend.b[i + 1]);
   *r = r0 + (u - float(i)) * (r1 - r0);
   *dr = (a < 0 ? r0 - r1 : r1 - r0) * (kPerStep * float(kDegPerRad));
 }
 
-WXROUTE_INLINE void HullCorrection(const double* table, const double* brg, double psi,
+WXROUTE_INLINE void HullCorrection(const PolarHull::Blend& table, const double* brg, double psi,
                                    const float* c_perp, int len, float* delta) {
   constexpr float kDeg = float(kDegPerRad);
   constexpr float kHalfPi = float(kPi / 2);
@@ -222,31 +228,12 @@ WXROUTE_INLINE void HullCorrection(const double* table, const double* brg, doubl
   }
 }
 
-WXROUTE_KERNEL
-int64_t RelaxArcsHullNoCurrent(const NodeCost& node, double f_i, int64_t i,
-                               const double* distance_nm, const double* frame_bearing_deg, int m,
-                               double* f_next, int64_t* pred_next) {
-  alignas(64) double twa[kBlock], speed[kBlock], slope[kBlock], cost[kBlock];
-  const double psi = node.wind_from_frame_deg;
-  int64_t no_speed = 0;
-  for (int j0 = 0; j0 < m; j0 += kBlock) {
-    const int len = std::min(kBlock, m - j0);
-    const double* brg = frame_bearing_deg + j0;
-    const double* d = distance_nm + j0;
-    for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] - psi);
-    TableSpeeds(node.hull, twa, len, speed, slope);
-    for (int t = 0; t < len; ++t) cost[t] = speed[t] > 0 ? d[t] / speed[t] : kInf;
-    no_speed += UpdateLabels(cost, speed, f_i, i, len, f_next + j0, pred_next + j0);
-  }
-  return no_speed;
-}
-
 // The speed over ground along the arc from the angle delta of the direction made good through
 // the water, in double precision: the hull speed r in that direction and
 // SOG = r cos(delta) + c_par, accepted only where the velocity across the arc,
 // r sin(delta) + c_perp, is zero to 1e-4 r (the steps converged). Elsewhere (no direction within
 // 90 degrees of the course holds it) the arc is infeasible: never a speed that cannot be sailed.
-WXROUTE_INLINE void HullOverGround(const double* table, const double* brg, double psi,
+WXROUTE_INLINE void HullOverGround(const PolarHull::Blend& table, const double* brg, double psi,
                                    const float* delta_in, const double* c_par, const double* c_perp,
                                    const double* d, int len, double* twa, double* speed,
                                    double* slope, double* sog, double* cost) {
@@ -263,92 +250,160 @@ WXROUTE_INLINE void HullOverGround(const double* table, const double* brg, doubl
   }
 }
 
-WXROUTE_KERNEL
-int64_t RelaxArcsHullWithCurrent(const NodeCost& node, double f_i, int64_t i,
-                                 const double* distance_nm, const double* frame_bearing_deg,
-                                 const double* sin_b, const double* cos_b, int m, double* f_next,
-                                 int64_t* pred_next) {
-  alignas(64) double twa[kBlock], speed[kBlock], slope[kBlock], c_par[kBlock], c_perp[kBlock],
-      cost[kBlock], sog[kBlock];
+// The hours (cost) of one block of len <= kBlock arcs and what counts as a speed for them
+// (ok > 0: feasible), for each arc model with and without a current.
+WXROUTE_INLINE void HullNoCurrentBlock(const NodeCost& node, const double* brg, const double* d,
+                                       int len, double* cost, double* ok) {
+  alignas(64) double twa[kBlock], slope[kBlock];
+  const double psi = node.wind_from_frame_deg;
+  for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] - psi);
+  TableSpeeds(node.hull, twa, len, ok, slope);
+  for (int t = 0; t < len; ++t) cost[t] = ok[t] > 0 ? d[t] / ok[t] : kInf;
+}
+
+WXROUTE_INLINE void HullWithCurrentBlock(const NodeCost& node, const double* brg, const double* d,
+                                         const double* sb, const double* cb, int len, double* cost,
+                                         double* ok) {
+  alignas(64) double twa[kBlock], speed[kBlock], slope[kBlock], c_par[kBlock], c_perp[kBlock];
   alignas(64) float x[kBlock], c_perp_f[kBlock];
   const double psi = node.wind_from_frame_deg;
   const double cx = node.current_x_kn, cy = node.current_y_kn;
-  int64_t no_speed = 0;
-  for (int j0 = 0; j0 < m; j0 += kBlock) {
-    const int len = std::min(kBlock, m - j0);
-    const double* brg = frame_bearing_deg + j0;
-    const double* sb = sin_b + j0;
-    const double* cb = cos_b + j0;
-    for (int t = 0; t < len; ++t) {
-      c_par[t] = cx * sb[t] + cy * cb[t];   // current along the arc
-      c_perp[t] = cx * cb[t] - cy * sb[t];  // current to the right of the arc
-      c_perp_f[t] = float(c_perp[t]);
-    }
-    HullCorrection(node.hull, brg, psi, c_perp_f, len, x);
-    HullOverGround(node.hull, brg, psi, x, c_par, c_perp, distance_nm + j0, len, twa, speed, slope,
-                   sog, cost);
-    no_speed += UpdateLabels(cost, sog, f_i, i, len, f_next + j0, pred_next + j0);
+  for (int t = 0; t < len; ++t) {
+    c_par[t] = cx * sb[t] + cy * cb[t];   // current along the arc
+    c_perp[t] = cx * cb[t] - cy * sb[t];  // current to the right of the arc
+    c_perp_f[t] = float(c_perp[t]);
   }
-  return no_speed;
+  HullCorrection(node.hull, brg, psi, c_perp_f, len, x);
+  HullOverGround(node.hull, brg, psi, x, c_par, c_perp, d, len, twa, speed, slope, ok, cost);
 }
 
-WXROUTE_KERNEL
-int64_t RelaxArcsNoCurrent(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
-                           const double* frame_bearing_deg, int m, double* f_next,
-                           int64_t* pred_next) {
-  alignas(64) double twa[kBlock], speed[kBlock], cost[kBlock];
-  const Curve<double> curve(node.curve);
+WXROUTE_INLINE void PaperNoCurrentBlock(const NodeCost& node, const Curve<double>& curve,
+                                        const double* brg, const double* d, int len, double* cost,
+                                        double* ok) {
+  alignas(64) double twa[kBlock];
   const double psi = node.wind_from_frame_deg;
-  int64_t no_speed = 0;
-  for (int j0 = 0; j0 < m; j0 += kBlock) {
-    const int len = std::min(kBlock, m - j0);
-    const double* brg = frame_bearing_deg + j0;
-    const double* d = distance_nm + j0;
-    for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] - psi);
-    CurveSpeeds(curve, twa, len, speed);
-    for (int t = 0; t < len; ++t) cost[t] = d[t] / speed[t];  // +inf where the speed is 0
-    no_speed += UpdateLabels(cost, speed, f_i, i, len, f_next + j0, pred_next + j0);
-  }
-  return no_speed;
+  for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] - psi);
+  CurveSpeeds(curve, twa, len, ok);
+  for (int t = 0; t < len; ++t) cost[t] = d[t] / ok[t];  // +inf where the speed is 0
 }
 
-WXROUTE_KERNEL
-int64_t RelaxArcsWithCurrent(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
-                             const double* frame_bearing_deg, const double* sin_b,
-                             const double* cos_b, int m, double* f_next, int64_t* pred_next) {
-  alignas(64) double twa[kBlock], speed[kBlock], c_par[kBlock], c_perp[kBlock], cost[kBlock],
-      sog[kBlock];
+WXROUTE_INLINE void PaperWithCurrentBlock(const NodeCost& node, const Curve<double>& curve,
+                                          const Curve<float>& curve_f, const double* brg,
+                                          const double* d, const double* sb, const double* cb,
+                                          int len, double* cost, double* ok) {
+  alignas(64) double twa[kBlock], speed[kBlock], c_par[kBlock], c_perp[kBlock];
   alignas(64) float twa_f[kBlock], speed_f[kBlock], delta_f[kBlock], c_perp_f[kBlock];
-  const Curve<double> curve(node.curve);
-  const Curve<float> curve_f(node.curve);
   const double psi = node.wind_from_frame_deg;
   const double cx = node.current_x_kn, cy = node.current_y_kn;
+  for (int t = 0; t < len; ++t) {
+    c_par[t] = cx * sb[t] + cy * cb[t];   // current along the arc
+    c_perp[t] = cx * cb[t] - cy * sb[t];  // current to the right of the arc
+    c_perp_f[t] = float(c_perp[t]);
+  }
+  HeadingCorrection(curve_f, brg, psi, c_perp_f, len, twa_f, speed_f, delta_f);
+  for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] + double(delta_f[t]) - psi);
+  CurveSpeeds(curve, twa, len, speed);
+  for (int t = 0; t < len; ++t) {
+    const double p = speed[t];
+    const double x = -c_perp[t] / (p > 0 ? p : 1.0);
+    const double along = p * std::sqrt(std::max(0.0, 1.0 - x * x)) + c_par[t];
+    const bool good = p > 0 && std::fabs(x) < 1.0 && along > 0;
+    ok[t] = good ? along : 0.0;
+    cost[t] = good ? d[t] / (good ? along : 1.0) : kInf;
+  }
+}
+
+inline int64_t CountNoSpeed(const double* ok, int len) {
+  int64_t no_speed = 0;
+  for (int t = 0; t < len; ++t) no_speed += ok[t] > 0 ? 0 : 1;
+  return no_speed;
+}
+
+// Every block of m arcs through `block(j0, len, cost, ok)`: into the labels (f_next, pred_next)
+// when `hours` is null, else the costs into hours[0..m).
+template <typename Block>
+WXROUTE_INLINE int64_t ForEachBlock(int m, double f_i, int64_t i, double* f_next,
+                                    int64_t* pred_next, double* hours, Block block) {
+  alignas(64) double cost[kBlock], ok[kBlock];
   int64_t no_speed = 0;
   for (int j0 = 0; j0 < m; j0 += kBlock) {
     const int len = std::min(kBlock, m - j0);
-    const double* brg = frame_bearing_deg + j0;
-    const double* d = distance_nm + j0;
-    const double* sb = sin_b + j0;
-    const double* cb = cos_b + j0;
-    for (int t = 0; t < len; ++t) {
-      c_par[t] = cx * sb[t] + cy * cb[t];   // current along the arc
-      c_perp[t] = cx * cb[t] - cy * sb[t];  // current to the right of the arc
-      c_perp_f[t] = float(c_perp[t]);
+    if (hours) {
+      block(j0, len, hours + j0, ok);
+      no_speed += CountNoSpeed(ok, len);
+    } else {
+      block(j0, len, cost, ok);
+      no_speed += UpdateLabels(cost, ok, f_i, i, len, f_next + j0, pred_next + j0);
     }
-    HeadingCorrection(curve_f, brg, psi, c_perp_f, len, twa_f, speed_f, delta_f);
-    for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] + double(delta_f[t]) - psi);
-    CurveSpeeds(curve, twa, len, speed);
-    for (int t = 0; t < len; ++t) {
-      const double p = speed[t];
-      const double x = -c_perp[t] / (p > 0 ? p : 1.0);
-      const double along = p * std::sqrt(std::max(0.0, 1.0 - x * x)) + c_par[t];
-      const bool ok = p > 0 && std::fabs(x) < 1.0 && along > 0;
-      sog[t] = ok ? along : 0.0;
-      cost[t] = ok ? d[t] / (ok ? along : 1.0) : kInf;
-    }
-    no_speed += UpdateLabels(cost, sog, f_i, i, len, f_next + j0, pred_next + j0);
   }
   return no_speed;
+}
+
+WXROUTE_KERNEL
+int64_t HullNoCurrentArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                          const double* frame_bearing_deg, int m, double* f_next,
+                          int64_t* pred_next, double* hours) {
+  return ForEachBlock(
+      m, f_i, i, f_next, pred_next, hours, [&](int j0, int len, double* cost, double* ok) {
+        HullNoCurrentBlock(node, frame_bearing_deg + j0, distance_nm + j0, len, cost, ok);
+      });
+}
+
+WXROUTE_KERNEL
+int64_t HullWithCurrentArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                            const double* frame_bearing_deg, const double* sin_b,
+                            const double* cos_b, int m, double* f_next, int64_t* pred_next,
+                            double* hours) {
+  return ForEachBlock(m, f_i, i, f_next, pred_next, hours,
+                      [&](int j0, int len, double* cost, double* ok) {
+                        HullWithCurrentBlock(node, frame_bearing_deg + j0, distance_nm + j0,
+                                             sin_b + j0, cos_b + j0, len, cost, ok);
+                      });
+}
+
+WXROUTE_KERNEL
+int64_t PaperNoCurrentArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                           const double* frame_bearing_deg, int m, double* f_next,
+                           int64_t* pred_next, double* hours) {
+  const Curve<double> curve(node.curve);
+  return ForEachBlock(
+      m, f_i, i, f_next, pred_next, hours, [&](int j0, int len, double* cost, double* ok) {
+        PaperNoCurrentBlock(node, curve, frame_bearing_deg + j0, distance_nm + j0, len, cost, ok);
+      });
+}
+
+WXROUTE_KERNEL
+int64_t PaperWithCurrentArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                             const double* frame_bearing_deg, const double* sin_b,
+                             const double* cos_b, int m, double* f_next, int64_t* pred_next,
+                             double* hours) {
+  const Curve<double> curve(node.curve);
+  const Curve<float> curve_f(node.curve);
+  return ForEachBlock(
+      m, f_i, i, f_next, pred_next, hours, [&](int j0, int len, double* cost, double* ok) {
+        PaperWithCurrentBlock(node, curve, curve_f, frame_bearing_deg + j0, distance_nm + j0,
+                              sin_b + j0, cos_b + j0, len, cost, ok);
+      });
+}
+
+int64_t DispatchArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
+                     const double* frame_bearing_deg, const double* frame_bearing_sin,
+                     const double* frame_bearing_cos, int m, double* f_next, int64_t* pred_next,
+                     double* hours) {
+  if (node.model == ArcModel::kHull) {
+    if (node.has_current) {
+      return HullWithCurrentArcs(node, f_i, i, distance_nm, frame_bearing_deg, frame_bearing_sin,
+                                 frame_bearing_cos, m, f_next, pred_next, hours);
+    }
+    return HullNoCurrentArcs(node, f_i, i, distance_nm, frame_bearing_deg, m, f_next, pred_next,
+                             hours);
+  }
+  if (node.has_current) {
+    return PaperWithCurrentArcs(node, f_i, i, distance_nm, frame_bearing_deg, frame_bearing_sin,
+                                frame_bearing_cos, m, f_next, pred_next, hours);
+  }
+  return PaperNoCurrentArcs(node, f_i, i, distance_nm, frame_bearing_deg, m, f_next, pred_next,
+                            hours);
 }
 
 }  // namespace
@@ -374,13 +429,17 @@ NodeConditions ConditionsFromSample(const WeatherSample& sample) {
 
 const char* ArcModelName(ArcModel model) { return model == ArcModel::kHull ? "hull" : "paper"; }
 
+const char* ArcWeatherName(ArcWeather weather) {
+  return weather == ArcWeather::kTrapezoid ? "trapezoid" : "start";
+}
+
 void MakeNodeCost(const NodeConditions& conditions, const Polar& polar, double performance_scale,
                   double north_offset_deg, ArcModel model, NodeCost* out) {
   out->model = model;
   out->scale = performance_scale * conditions.wave_factor;
   out->tws_kn = conditions.tws_kn;
   if (model == ArcModel::kHull) {
-    polar.hull().TableAtTws(conditions.tws_kn, out->scale, out->hull);
+    out->hull = polar.hull().BlendAtTws(conditions.tws_kn, out->scale);
     out->polar = &polar;
   } else {
     polar.CurveAtTws(conditions.tws_kn, out->scale, &out->curve);
@@ -513,19 +572,15 @@ ArcSailing SailArc(const NodeCost& node, double distance_nm, double frame_bearin
 int64_t RelaxArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
                   const double* frame_bearing_deg, const double* frame_bearing_sin,
                   const double* frame_bearing_cos, int m, double* f_next, int64_t* pred_next) {
-  if (node.model == ArcModel::kHull) {
-    if (node.has_current) {
-      return RelaxArcsHullWithCurrent(node, f_i, i, distance_nm, frame_bearing_deg,
-                                      frame_bearing_sin, frame_bearing_cos, m, f_next, pred_next);
-    }
-    return RelaxArcsHullNoCurrent(node, f_i, i, distance_nm, frame_bearing_deg, m, f_next,
-                                  pred_next);
-  }
-  if (node.has_current) {
-    return RelaxArcsWithCurrent(node, f_i, i, distance_nm, frame_bearing_deg, frame_bearing_sin,
-                                frame_bearing_cos, m, f_next, pred_next);
-  }
-  return RelaxArcsNoCurrent(node, f_i, i, distance_nm, frame_bearing_deg, m, f_next, pred_next);
+  return DispatchArcs(node, f_i, i, distance_nm, frame_bearing_deg, frame_bearing_sin,
+                      frame_bearing_cos, m, f_next, pred_next, nullptr);
+}
+
+int64_t ArcHours(const NodeCost& node, const double* distance_nm, const double* frame_bearing_deg,
+                 const double* frame_bearing_sin, const double* frame_bearing_cos, int m,
+                 double* hours) {
+  return DispatchArcs(node, 0.0, 0, distance_nm, frame_bearing_deg, frame_bearing_sin,
+                      frame_bearing_cos, m, nullptr, nullptr, hours);
 }
 
 }  // namespace wxroute

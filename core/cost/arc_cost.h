@@ -36,14 +36,25 @@ enum class ArcModel { kHull, kPaper };
 
 const char* ArcModelName(ArcModel model);  // "hull", "paper"
 
+// Where the weather of an arc is taken (docs/method.md, "Arc costs: the weather along an arc").
+//  kTrapezoid: at both ends, the pace (hours per nm) averaged over the arc's two ends: a
+//              predictor (start-node costs) gives each node's time, the weather is sampled
+//              there once, and a corrector relaxes the ranks again with
+//              d / 2 (1 / SOG_start + 1 / SOG_end). Second order in space and time.
+//  kStartNode: at the arc's start node and start time only (the paper's; first order).
+enum class ArcWeather { kTrapezoid, kStartNode };
+
+const char* ArcWeatherName(ArcWeather weather);  // "trapezoid", "start"
+
 // Everything the arc loop needs about one departure node.
 struct NodeCost {
   ArcModel model = ArcModel::kPaper;
   PolarCurve curve;  // kPaper: polar at the node's TWS, times P x wave factor
-  // kHull: the hull speed at the node's TWS times P x wave factor, every PolarHull::kStepDeg
-  // of TWA (linear in between), and what SailArc needs to name the headings of a mix. The polar
-  // must outlive the NodeCost for SailArc.
-  alignas(64) double hull[PolarHull::kTableSize];
+  // kHull: the hull speed at the node's TWS times P x wave factor, as the blend of the polar's
+  // two hull tables around that TWS (read per arc, every PolarHull::kStepDeg of TWA, linear in
+  // between), and what SailArc needs to name the headings of a mix. The polar must outlive the
+  // NodeCost.
+  PolarHull::Blend hull{};
   const Polar* polar = nullptr;
   double tws_kn = 0;
   double scale = 1;
@@ -84,5 +95,12 @@ ArcSailing SailArc(const NodeCost& node, double distance_nm, double frame_bearin
 int64_t RelaxArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
                   const double* frame_bearing_deg, const double* frame_bearing_sin,
                   const double* frame_bearing_cos, int m, double* f_next, int64_t* pred_next);
+
+// The hours along m arcs from the node's conditions (d / SOG, +inf where there is no positive
+// speed over ground), into hours[0..m): the same arithmetic as RelaxArcs and SailArc. Returns
+// the number of infinite entries. sin/cos may be null when the node has no current.
+int64_t ArcHours(const NodeCost& node, const double* distance_nm, const double* frame_bearing_deg,
+                 const double* frame_bearing_sin, const double* frame_bearing_cos, int m,
+                 double* hours);
 
 }  // namespace wxroute

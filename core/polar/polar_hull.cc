@@ -157,14 +157,18 @@ void PolarHull::Bracket(double tws_kn, size_t* k, double* w) const {
   *w = (tws_kn - tws_[hi - 1]) / (tws_[hi] - tws_[hi - 1]);
 }
 
-void PolarHull::TableAtTws(double tws_kn, double scale, double* out) const {
+PolarHull::Blend PolarHull::BlendAtTws(double tws_kn, double scale) const {
   size_t k;
   double w;
   Bracket(tws_kn, &k, &w);
-  const double* a = table(k);
-  const double* b = table(k + 1);
-  const double wa = scale * (1 - w), wb = scale * w;
-  for (int i = 0; i < kTableSize; ++i) out[i] = wa * a[i] + wb * b[i];
+  return {table(k), table(k + 1), scale * (1 - w), scale * w};
+}
+
+void PolarHull::TableAtTws(double tws_kn, double scale, double* out) const {
+  const Blend blend = BlendAtTws(tws_kn, scale);
+  for (int i = 0; i < kTableSize; ++i) {
+    out[i] = blend.weight_a * blend.a[i] + blend.weight_b * blend.b[i];
+  }
 }
 
 double PolarHull::SpeedKn(double beta_deg, double tws_kn) const {

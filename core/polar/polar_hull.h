@@ -50,6 +50,15 @@ class PolarHull {
   // Fills out[0..kTableSize) with scale x the blended hull table at tws_kn.
   void TableAtTws(double tws_kn, double scale, double* out) const;
 
+  // The blend at tws_kn without filling a table: entry i of TableAtTws(tws_kn, scale) is
+  // weight_a * a[i] + weight_b * b[i], bit for bit (what the arc kernels read per arc).
+  struct Blend {
+    const double* a;
+    const double* b;
+    double weight_a, weight_b;
+  };
+  Blend BlendAtTws(double tws_kn, double scale) const;
+
   // The two headings of the mix in direction beta_deg, from the table nearest to (beta, tws):
   // signed TWAs in the frame where beta (folded to 0-180) is positive, so a negative one is on
   // the other tack or gybe; the first is the one nearer to beta. When the polar itself is on

@@ -166,6 +166,304 @@ void DescribeFinish(const NodeCostMaker& maker, Waypoint* w) {
   w->leg_nm = 0;
 }
 
+// The arc i -> j as seen at its end j, from the arc j -> i of the same two nodes (`reverse`):
+// the lattice is symmetric under the reflection of the route frame that swaps S and F (rank k
+// with rank n + 1 - k, node index kept), which maps the arc i -> j onto the reverse of j -> i,
+// so the arrival frame bearing at j is 180 - (frame bearing of j -> i) and the distance is the
+// same (checked against the great circle by tests/solver_test.cc).
+RouteGrid::Arc ArrivalFrom(const RouteGrid::Arc& reverse) {
+  double b = 180.0 - reverse.frame_bearing_deg;
+  b += b < 0 ? 360.0 : 0.0;
+  return {reverse.distance_nm, b, reverse.frame_bearing_sin, -reverse.frame_bearing_cos};
+}
+
+// The arc from node i of the last rank to F as seen at F, in true bearings (F's conditions are
+// taken with north offset 0).
+RouteGrid::Arc ArrivalAtFinish(const RouteGrid& grid, int i) {
+  const double b = Wrap360(InitialBearingDeg(grid.finish(), grid.node(grid.ranks() - 1, i)) + 180);
+  const double r = DegToRad(b);
+  return {grid.finish_arc(i).distance_nm, b, std::sin(r), std::cos(r)};
+}
+
+// ArcWeather::kTrapezoid, per rank: a predictor (the start-node hours of every arc into a node)
+// gives each node's time, the node's weather is sampled there once, and a corrector takes the
+// arc's hours as the mean of its start-node and end-node hours,
+// d / 2 (1 / SOG_start + 1 / SOG_end). The work is split by destination node, so each label is
+// computed by exactly one thread in the same order whatever the thread count.
+class Trapezoid {
+ public:
+  Trapezoid(const RouteGrid& grid, const GridLand* land, const NodeCostMaker& maker,
+            SolverScratch& buf)
+      : grid_(grid),
+        land_(land),
+        maker_(maker),
+        buf_(buf),
+        n_(grid.ranks()),
+        m_(grid.nodes_per_rank()),
+        stride_(grid.row_stride()) {}
+
+  // Buffers, the arcs into every node, and the start-node hours of S's arcs; false when S has
+  // no weather at departure.
+  bool Start(double departure_hours, int threads, Counters* c) {
+    const size_t rows = size_t(m_) * stride_;
+    buf_.predicted.assign(size_t(n_) * m_, kInf);
+    for (auto& h : buf_.rank_hours) h.resize(rows);
+    for (auto& t : buf_.into) t.resize(rows);
+    for (auto& t : buf_.start_into) t.resize(m_);
+    buf_.start_hours.assign(m_, kInf);
+    buf_.finish_hours.assign(m_, kInf);
+    buf_.end_hours.resize(size_t(threads) * stride_);
+    for (int j = 0; j < m_; ++j) {
+      const int lo = grid_.arc_lo(j), len = grid_.arc_width(j);
+      for (int s = 0; s < len; ++s) {
+        const RouteGrid::Arc a = ArrivalFrom(grid_.arc(j, lo + s));
+        const size_t e = size_t(j) * stride_ + s;
+        buf_.into[0][e] = a.distance_nm;
+        buf_.into[1][e] = a.frame_bearing_deg;
+        buf_.into[2][e] = a.frame_bearing_sin;
+        buf_.into[3][e] = a.frame_bearing_cos;
+      }
+      // S -> node j of rank 1 mirrors node j of rank n -> F.
+      const RouteGrid::Arc a = ArrivalFrom(grid_.finish_arc(j));
+      buf_.start_into[0][j] = grid_.start_arc(j).distance_nm;
+      buf_.start_into[1][j] = a.frame_bearing_deg;
+      buf_.start_into[2][j] = a.frame_bearing_sin;
+      buf_.start_into[3][j] = a.frame_bearing_cos;
+    }
+    departure_ = departure_hours;
+    NodeCost node;
+    c->arcs += m_;
+    if (!maker_.Make(grid_.start(), departure_hours, grid_.start_north_offset_deg(), &node)) {
+      c->no_data += m_;
+      return false;
+    }
+    const RouteGrid::ArcRow row = grid_.start_row();
+    c->no_speed += ArcHours(node, row.distance_nm, row.frame_bearing_deg, row.frame_bearing_sin,
+                            row.frame_bearing_cos, m_, buf_.start_hours.data());
+    if (land_) Block(land_->BlockedFromStart(), m_, buf_.start_hours.data(), c);
+    return true;
+  }
+
+  // Nodes [j_begin, j_end) of rank k from the labels of rank k - 1 (S for k = 0).
+  void Rank(int k, int j_begin, int j_end, double* end_hours, Counters* counters) const {
+    Counters c;
+    for (int j = j_begin; j < j_end; ++j) Node(k, j, end_hours, &c);
+    counters->arcs += c.arcs;
+    counters->no_speed += c.no_speed;
+    counters->no_data += c.no_data;
+    counters->land += c.land;
+  }
+
+  // Rank n -> F; returns the best last-rank node (-1: none) and its arrival time.
+  int Finish(Counters* c, double* best_finish) {
+    const double* last = &buf_.earliest[size_t(n_ - 1) * m_];
+    double predicted = kInf;
+    for (int i = 0; i < m_; ++i) predicted = std::min(predicted, last[i] + buf_.finish_hours[i]);
+    *best_finish = kInf;
+    finish_predicted_ = predicted;
+    if (!(predicted < kInf)) return -1;
+    NodeCost node;
+    if (!maker_.Make(grid_.finish(), predicted, 0.0, &node)) {
+      for (int i = 0; i < m_; ++i) c->no_data += last[i] + buf_.finish_hours[i] < kInf ? 1 : 0;
+      return -1;
+    }
+    int best_i = -1;
+    for (int i = 0; i < m_; ++i) {
+      const double start_hours = buf_.finish_hours[i];
+      if (!(last[i] + start_hours < kInf)) continue;
+      const RouteGrid::Arc a = ArrivalAtFinish(grid_, i);
+      double end_hours = kInf;
+      ArcHours(node, &a.distance_nm, &a.frame_bearing_deg, &a.frame_bearing_sin,
+               &a.frame_bearing_cos, 1, &end_hours);
+      if (!(end_hours < kInf)) {
+        ++c->no_speed;
+        continue;
+      }
+      const double t = last[i] + 0.5 * (start_hours + end_hours);
+      if (t < *best_finish) {
+        *best_finish = t;
+        best_i = i;
+      }
+    }
+    return best_i;
+  }
+
+  double finish_predicted() const { return finish_predicted_; }
+
+ private:
+  // Arcs that cross land get no hours (counted as land, not as without speed).
+  static void Block(const uint8_t* blocked, int len, double* hours, Counters* c) {
+    if (!blocked) return;
+    for (int t = 0; t < len; ++t) {
+      if (!blocked[t]) continue;
+      ++c->land;
+      c->no_speed -= hours[t] < kInf ? 0 : 1;
+      hours[t] = kInf;
+    }
+  }
+
+  void Node(int k, int j, double* end_hours, Counters* c) const {
+    double* f = &buf_.earliest[size_t(k) * m_];
+    int64_t* pred = &buf_.pred[size_t(k) * m_];
+    double* out = k + 1 < n_ ? &buf_.rank_hours[k & 1][size_t(j) * stride_] : nullptr;
+    const int out_len = grid_.arc_width(j);
+    auto unreached = [&] {
+      f[j] = kInf;
+      if (out) std::fill(out, out + out_len, kInf);
+      if (!out) buf_.finish_hours[j] = kInf;
+    };
+    // The sources (S for rank 0) and their start-node hours into j.
+    int lo, len;
+    if (k == 0) {
+      lo = 0;
+      len = 1;
+    } else {
+      lo = grid_.arc_lo(j);
+      len = grid_.arc_width(j);
+    }
+    auto start_hours = [&](int s) {
+      if (k == 0) return buf_.start_hours[j];
+      const int i = lo + s;
+      return buf_.rank_hours[(k - 1) & 1][size_t(i) * stride_ + size_t(j - grid_.arc_lo(i))];
+    };
+    auto source_label = [&](int s) {
+      return k == 0 ? departure_ : buf_.earliest[size_t(k - 1) * m_ + lo + s];
+    };
+    // Predictor.
+    double predicted = kInf;
+    for (int s = 0; s < len; ++s) predicted = std::min(predicted, source_label(s) + start_hours(s));
+    if (!(predicted < kInf) || (land_ && land_->NodeOnLand(k, j))) {
+      unreached();
+      return;
+    }
+    NodeCost node;
+    if (!maker_.Make(grid_.node(k, j), predicted, grid_.north_offset_deg(k, j), &node)) {
+      for (int s = 0; s < len; ++s) c->no_data += source_label(s) + start_hours(s) < kInf ? 1 : 0;
+      unreached();
+      return;
+    }
+    // Corrector: the end-node hours of every arc into j.
+    if (k == 0) {
+      ArcHours(node, &buf_.start_into[0][j], &buf_.start_into[1][j], &buf_.start_into[2][j],
+               &buf_.start_into[3][j], 1, end_hours);
+    } else {
+      const size_t e = size_t(j) * stride_;
+      ArcHours(node, &buf_.into[0][e], &buf_.into[1][e], &buf_.into[2][e], &buf_.into[3][e], len,
+               end_hours);
+    }
+    double best = kInf;
+    int64_t best_pred = kFromStart;
+    for (int s = 0; s < len; ++s) {
+      const double a = start_hours(s), b = end_hours[s];
+      c->no_speed += a < kInf && !(b < kInf) ? 1 : 0;
+      const double t = source_label(s) + 0.5 * (a + b);
+      if (t < best) {
+        best = t;
+        best_pred = k == 0 ? kFromStart : lo + s;
+      }
+    }
+    if (!(best < kInf)) {
+      unreached();
+      return;
+    }
+    f[j] = best;
+    pred[j] = best_pred;
+    buf_.predicted[size_t(k) * m_ + j] = predicted;
+    // The start-node hours of the arcs out of j, for the next rank (or F).
+    if (out) {
+      const RouteGrid::ArcRow row = grid_.row(j);
+      c->arcs += row.len;
+      c->no_speed += ArcHours(node, row.distance_nm, row.frame_bearing_deg, row.frame_bearing_sin,
+                              row.frame_bearing_cos, row.len, out);
+      if (land_) Block(land_->BlockedArcs(k, j), row.len, out, c);
+    } else {
+      ++c->arcs;
+      double h = kInf;
+      if (land_ && land_->BlockedToFinish(j)) {
+        ++c->land;
+      } else {
+        const RouteGrid::Arc a = grid_.finish_arc(j);
+        c->no_speed += ArcHours(node, &a.distance_nm, &a.frame_bearing_deg, &a.frame_bearing_sin,
+                                &a.frame_bearing_cos, 1, &h);
+      }
+      buf_.finish_hours[j] = h;
+    }
+  }
+
+  const RouteGrid& grid_;
+  const GridLand* land_;
+  const NodeCostMaker& maker_;
+  SolverScratch& buf_;
+  const int n_, m_, stride_;
+  double departure_ = 0;
+  double finish_predicted_ = kInf;
+};
+
+// A leg sailed with ArcWeather::kTrapezoid: the sailing at its start node (conditions at the
+// node's predicted time, where the solver sampled them) and hours as the solver counted them,
+// the mean of the start-node and end-node hours. Returns the leg's hours (inf when infeasible
+// or no data).
+double DescribeTrapezoidLeg(const RouteGrid::Arc& arc, const NodeCostMaker& maker,
+                            double north_offset_deg, double sampled_hours,
+                            const RouteGrid::Arc& arrival, const LatLon& end,
+                            double end_north_offset_deg, double end_sampled_hours, Waypoint* w) {
+  const double label = w->time_hours;
+  w->time_hours = sampled_hours;
+  const double start = DescribeLeg(arc, maker, north_offset_deg, w);
+  w->time_hours = label;
+  NodeCost node;
+  if (!maker.Make(end, end_sampled_hours, end_north_offset_deg, &node)) return kInf;
+  double end_hours = kInf;
+  ArcHours(node, &arrival.distance_nm, &arrival.frame_bearing_deg, &arrival.frame_bearing_sin,
+           &arrival.frame_bearing_cos, 1, &end_hours);
+  const double hours = 0.5 * (start + end_hours);
+  w->sog_kn = hours < kInf ? arc.distance_nm / hours : 0.0;
+  return hours;
+}
+
+// Every rank of the trapezoid scheme, on `threads` threads split by destination node with a
+// barrier between ranks; false when cancelled.
+bool SolveTrapezoidRanks(const Trapezoid& trap, int n, int m, int stride, int threads,
+                         const CancelToken* cancel, SolverScratch& buf, Counters* total) {
+  if (threads == 1) {
+    for (int k = 0; k < n; ++k) {
+      if (cancel && cancel->IsCancelled()) return false;
+      trap.Rank(k, 0, m, buf.end_hours.data(), total);
+    }
+    return true;
+  }
+  std::vector<Counters> counters(threads);
+  int k = 0;  // the rank being solved; advanced by the barrier's completion step
+  bool stop = cancel && cancel->IsCancelled();
+  bool cancelled = stop;
+  auto next = [&]() noexcept {
+    ++k;
+    stop = k >= n || (cancel && cancel->IsCancelled());
+    if (k < n && stop) cancelled = true;
+  };
+  SpinBarrier sync(threads, next);
+  auto work = [&](int t) {
+    const int begin = int(int64_t{t} * m / threads), end = int(int64_t{t + 1} * m / threads);
+    while (!stop) {
+      trap.Rank(k, begin, end, &buf.end_hours[size_t(t) * stride], &counters[t]);
+      sync.ArriveAndWait();
+    }
+  };
+  if (!stop) {
+    std::vector<std::jthread> team;
+    team.reserve(threads - 1);
+    for (int t = 1; t < threads; ++t) team.emplace_back(work, t);
+    work(0);
+  }
+  for (const Counters& c : counters) {
+    total->arcs += c.arcs;
+    total->no_speed += c.no_speed;
+    total->no_data += c.no_data;
+    total->land += c.land;
+  }
+  return !cancelled;
+}
+
 }  // namespace
 
 Status ValidateSolveOptions(const SolveOptions& options) {
@@ -181,6 +479,11 @@ Status ValidateSolveOptions(const SolveOptions& options) {
   if (options.arc_model != ArcModel::kHull && options.arc_model != ArcModel::kPaper) {
     return InvalidArgument("arc model %d is not allowed; use hull or paper",
                            static_cast<int>(options.arc_model));
+  }
+  if (options.arc_weather != ArcWeather::kTrapezoid &&
+      options.arc_weather != ArcWeather::kStartNode) {
+    return InvalidArgument("arc weather %d is not allowed; use trapezoid or start",
+                           static_cast<int>(options.arc_weather));
   }
   return absl::OkStatus();
 }
@@ -230,8 +533,20 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   result.stats.arcs_in_grid = grid.arc_count();
   Counters total;
 
+  const bool trapezoid = options.arc_weather == ArcWeather::kTrapezoid;
+  Trapezoid trap(grid, land, maker, buf);
+  bool cancelled = false;
+  double best_finish = kInf;
+  int best_i = -1;
+  if (trapezoid) {
+    if (trap.Start(departure_hours, threads, &total)) {
+      cancelled = !SolveTrapezoidRanks(trap, n, m, grid.row_stride(), threads, cancel, buf, &total);
+      if (!cancelled) best_i = trap.Finish(&total, &best_finish);
+    }
+  }
+
   // S -> rank 1: S is the centre node of a virtual rank 0, joined to every node of rank 1.
-  {
+  if (!trapezoid) {
     NodeCost node;
     total.arcs += m;
     if (!maker.Make(grid.start(), departure_hours, grid.start_north_offset_deg(), &node)) {
@@ -245,8 +560,9 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   }
 
   // Rank k -> rank k+1.
-  bool cancelled = false;
-  if (threads == 1) {
+  if (trapezoid) {
+    // Done above.
+  } else if (threads == 1) {
     for (int k = 0; k + 1 < n; ++k) {
       if (cancel && cancel->IsCancelled()) {
         cancelled = true;
@@ -311,9 +627,7 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   if (cancelled) return absl::CancelledError("the solve was cancelled");
 
   // Rank n -> F: F is the centre node of a virtual rank n+1, reached from every node of rank n.
-  double best_finish = kInf;
-  int best_i = -1;
-  {
+  if (!trapezoid) {
     NodeCost node;
     const double* last = &buf.earliest[size_t(n - 1) * m];
     for (int i = 0; i < m; ++i) {
@@ -356,14 +670,37 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
     Waypoint& s = result.waypoints.front();
     s.time_hours = departure_hours;
     s.position = grid.start();
-    DescribeLeg(grid.start_arc(path[0]), maker, grid.start_north_offset_deg(), &s);
+    if (trapezoid) {
+      DescribeTrapezoidLeg(grid.start_arc(path[0]), maker, grid.start_north_offset_deg(),
+                           departure_hours, ArrivalFrom(grid.finish_arc(path[0])),
+                           grid.node(0, path[0]), grid.north_offset_deg(0, path[0]),
+                           buf.predicted[size_t(path[0])], &s);
+    } else {
+      DescribeLeg(grid.start_arc(path[0]), maker, grid.start_north_offset_deg(), &s);
+    }
     double distance = s.leg_nm;
     for (int k = 0; k < n; ++k) {
       Waypoint& w = result.waypoints[size_t(k) + 1];
       w.time_hours = buf.earliest[size_t(k) * m + path[k]];
       w.position = grid.node(k, path[k]);
-      DescribeLeg(k + 1 < n ? grid.arc(path[k], path[k + 1]) : grid.finish_arc(path[k]), maker,
-                  grid.north_offset_deg(k, path[k]), &w);
+      const RouteGrid::Arc arc =
+          k + 1 < n ? grid.arc(path[k], path[k + 1]) : grid.finish_arc(path[k]);
+      if (trapezoid) {
+        const double sampled = buf.predicted[size_t(k) * m + path[k]];
+        if (k + 1 < n) {
+          DescribeTrapezoidLeg(arc, maker, grid.north_offset_deg(k, path[k]), sampled,
+                               ArrivalFrom(grid.arc(path[k + 1], path[k])),
+                               grid.node(k + 1, path[k + 1]),
+                               grid.north_offset_deg(k + 1, path[k + 1]),
+                               buf.predicted[size_t(k + 1) * m + path[k + 1]], &w);
+        } else {
+          DescribeTrapezoidLeg(arc, maker, grid.north_offset_deg(k, path[k]), sampled,
+                               ArrivalAtFinish(grid, path[k]), grid.finish(), 0.0,
+                               trap.finish_predicted(), &w);
+        }
+      } else {
+        DescribeLeg(arc, maker, grid.north_offset_deg(k, path[k]), &w);
+      }
       distance += w.leg_nm;
     }
     Waypoint& f = result.waypoints.back();

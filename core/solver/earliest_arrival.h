@@ -25,6 +25,10 @@ struct SolveOptions {
   // The time along an arc: the polar's convex hull (tacking or gybing within the arc where that
   // is faster) or the paper's single heading (docs/method.md, "Arc costs").
   ArcModel arc_model = ArcModel::kHull;
+  // Where an arc's weather is taken: at both ends with a predictor-corrector (second order) or
+  // at its start node and time only (the paper's) (docs/method.md, "Arc costs: the weather along
+  // an arc").
+  ArcWeather arc_weather = ArcWeather::kTrapezoid;
 };
 
 struct InfeasibleCounts {
@@ -84,6 +88,15 @@ struct SolverScratch {
   std::vector<int64_t> thread_pred;
   std::vector<double> masked_f;  // per thread m labels for arcs near land
   std::vector<int64_t> masked_pred;
+  // ArcWeather::kTrapezoid: each node's predicted time (where its weather was sampled), the
+  // start-node hours of the arcs out of two ranks (row layout), the arcs into each node (row j
+  // holds the arcs from sources arc_lo(j)..arc_hi(j) as seen at j: distance, frame bearing, its
+  // sine and cosine), S's and F's arcs, and per thread one row of end-node hours.
+  std::vector<double> predicted;
+  std::vector<double> rank_hours[2];
+  std::vector<double> into[4];
+  std::vector<double> start_hours, start_into[4], finish_hours;
+  std::vector<double> end_hours;
 };
 
 // Solves one departure on one grid. With `land` (built for this grid), nodes on land are
@@ -93,7 +106,8 @@ struct SolverScratch {
 // with reachable == false and the reasons counted in stats.infeasible.
 // Thread safety: the grid, land, polar and weather are shared read-only; scratch must not be
 // shared.
-// P finite and > 0, threads 1..64, a known arc model; InvalidArgument naming the field.
+// P finite and > 0, threads 1..64, a known arc model and arc weather; InvalidArgument naming
+// the field.
 Status ValidateSolveOptions(const SolveOptions& options);
 
 StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
