@@ -43,6 +43,7 @@ RouteRequest Request(LatLon s, LatLon f, double departure, Lattice lattice) {
   r.lattice = lattice;
   if (lattice == Lattice::kPaper) {
     r.solve.arc_model = ArcModel::kPaper;
+    r.solve.arc_weather = ArcWeather::kStartNode;
     r.estimator = ErrorEstimator::kCelikGci;
   }
   return r;

@@ -37,6 +37,10 @@ Lattice g_lattice = Lattice::kConverging;
 RouteRequest Request(double dn, bool error_bars, int threads = 1) {
   RouteRequest r;
   r.lattice = g_lattice;
+  if (g_lattice == Lattice::kPaper) {  // the paper's method: its arcs and start-node weather
+    r.solve.arc_model = ArcModel::kPaper;
+    r.solve.arc_weather = ArcWeather::kStartNode;
+  }
   r.start = kUpolu;
   r.finish = kMoorea;
   r.departure_hours = kDeparture1985;

@@ -31,7 +31,8 @@ struct RouteArgs {
   std::string estimator;  // empty: least_squares, or gci3 with --lattice paper
   std::string lattice = "converging";
   std::string time_interp = "linear";
-  std::string arcs;  // empty: hull, or paper with --lattice paper
+  std::string arcs;         // empty: hull, or paper with --lattice paper
+  std::string arc_weather;  // empty: trapezoid, or start with --lattice paper
   bool no_waves = false, no_currents = false;
   int threads = 1;
   int64_t max_arcs = kDefaultMaxArcs;
@@ -93,6 +94,10 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
                 "(one heading per arc, the paper's method)")
       ->capture_default_str()
       ->check(CLI::IsMember({"hull", "paper"}));
+  c->add_option("--arc-weather", a->arc_weather,
+                "Weather along an arc: trapezoid (at both ends, second order; the default) or "
+                "start (at its start node only, the paper's; the default with --lattice paper)")
+      ->check(CLI::IsMember({"trapezoid", "start"}));
   c->add_flag("--no-waves", a->no_waves, "Ignore wave height");
   c->add_flag("--no-currents", a->no_currents, "Ignore currents");
   c->add_option("--threads", a->threads, "Threads within one solve (1-64)")->capture_default_str();
@@ -129,6 +134,10 @@ int RunRoute(const RouteArgs& a) {
   }
   const std::string arcs = a.arcs.empty() ? (a.lattice == "paper" ? "paper" : "hull") : a.arcs;
   request.solve.arc_model = arcs == "paper" ? ArcModel::kPaper : ArcModel::kHull;
+  auto arc_weather = ParseArcWeather(
+      a.arc_weather.empty() ? (a.lattice == "paper" ? "start" : "trapezoid") : a.arc_weather);
+  if (!arc_weather.ok()) return ReportError(cmd, arc_weather.status());
+  request.solve.arc_weather = *arc_weather;
   request.solve.use_currents = !a.no_currents;
   request.solve.threads = a.threads;
   request.error_bars = !a.no_error_bars;

@@ -82,6 +82,8 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
       {"voyageHours", Num(s.voyage_hours)},
       {"distanceNm", s.reachable ? nlohmann::json(s.distance_nm) : nlohmann::json()},
       {"dnNm", s.dn_nm},
+      {"arcModel", ArcModelName(s.arc_model)},
+      {"arcWeather", ArcWeatherName(s.arc_weather)},
       {"performanceScale", c.performance_scale},
       {"polar", c.polar_name},
       {"weather", c.weather},
@@ -331,6 +333,11 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
   out +=
       absl::StrFormat("Solve        %d ranks x %d nodes at %.1f nm, %.2f M arcs in all, %.0f ms\n",
                       s.stats.ranks, s.stats.nodes_per_rank, s.dn_nm, arcs / 1e6, r.total_ms);
+  out += absl::StrFormat(
+      "Arcs         %s, weather %s\n",
+      s.arc_model == ArcModel::kHull ? "hull (tacking within arcs)" : "paper (one heading)",
+      s.arc_weather == ArcWeather::kTrapezoid ? "at both ends (trapezoid)"
+                                              : "at the start node (the paper's)");
   if (s.reachable && first) {
     out += "\n";
     out += absl::StrFormat("%4s  %-17s %8s %9s %5s %5s %5s %5s %5s %5s %5s %5s %5s  %s\n", "#",

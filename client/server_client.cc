@@ -137,6 +137,7 @@ v1::SolveRouteRequest ToProto(const RouteRequest& r, const std::string& dataset_
   o->set_max_snap_nm(r.max_snap_nm);
   o->set_arc_model(r.solve.arc_model == ArcModel::kPaper ? v1::ARC_MODEL_PAPER
                                                          : v1::ARC_MODEL_HULL);
+  o->set_arc_weather(ArcWeatherName(r.solve.arc_weather));
   return out;
 }
 
@@ -145,6 +146,8 @@ RouteResult FromProto(const v1::SolveRouteResponse& in) {
   RouteSolution& s = out.route;
   s.reachable = in.reachable();
   s.dn_nm = in.dn_nm();
+  s.arc_model = in.arc_model() == "paper" ? ArcModel::kPaper : ArcModel::kHull;
+  s.arc_weather = in.arc_weather() == "start" ? ArcWeather::kStartNode : ArcWeather::kTrapezoid;
   s.departure_hours = Hours(in.departure());
   s.voyage_hours =
       in.has_voyage_hours() ? in.voyage_hours() : std::numeric_limits<double>::infinity();

@@ -157,6 +157,14 @@ StatusOr<RouteRequest> RoutingService::ToRouteRequest(const v1::SolveRouteReques
           "options.arc_model = %d is not allowed; use ARC_MODEL_HULL (1) or ARC_MODEL_PAPER (2)",
           int(o.arc_model())));
   }
+  // The lattice's own by default: the paper's start-node weather with the paper's lattice.
+  request.solve.arc_weather =
+      request.lattice == Lattice::kPaper ? ArcWeather::kStartNode : ArcWeather::kTrapezoid;
+  if (!o.arc_weather().empty()) {
+    auto weather = ParseArcWeather(o.arc_weather());
+    if (!weather.ok()) return FieldError("options.arc_weather", weather.status());
+    request.solve.arc_weather = *weather;
+  }
   if (o.land_resolution() == "off") {
     request.land.reset();
   } else if (!o.land_resolution().empty()) {
@@ -246,6 +254,8 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   }
   out->set_dn_nm(s.dn_nm);
   out->set_performance_scale(request.solve.performance_scale);
+  out->set_arc_weather(ArcWeatherName(s.arc_weather));
+  out->set_arc_model(ArcModelName(s.arc_model));
   for (const Waypoint& w : s.waypoints) {
     v1::Waypoint* p = out->add_waypoints();
     *p->mutable_time() = ToTimestamp(w.time_hours);

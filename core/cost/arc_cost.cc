@@ -22,8 +22,10 @@
 // every clone; forced inline, each clone gets its own vectorised code.
 #if defined(__GNUC__)
 #define WXROUTE_INLINE inline __attribute__((always_inline))
+#define WXROUTE_LAMBDA_INLINE __attribute__((always_inline))
 #else
 #define WXROUTE_INLINE inline
+#define WXROUTE_LAMBDA_INLINE
 #endif
 
 namespace wxroute {
@@ -343,10 +345,11 @@ WXROUTE_KERNEL
 int64_t HullNoCurrentArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
                           const double* frame_bearing_deg, int m, double* f_next,
                           int64_t* pred_next, double* hours) {
-  return ForEachBlock(
-      m, f_i, i, f_next, pred_next, hours, [&](int j0, int len, double* cost, double* ok) {
-        HullNoCurrentBlock(node, frame_bearing_deg + j0, distance_nm + j0, len, cost, ok);
-      });
+  return ForEachBlock(m, f_i, i, f_next, pred_next, hours,
+                      [&](int j0, int len, double* cost, double* ok) WXROUTE_LAMBDA_INLINE {
+                        HullNoCurrentBlock(node, frame_bearing_deg + j0, distance_nm + j0, len,
+                                           cost, ok);
+                      });
 }
 
 WXROUTE_KERNEL
@@ -355,7 +358,7 @@ int64_t HullWithCurrentArcs(const NodeCost& node, double f_i, int64_t i, const d
                             const double* cos_b, int m, double* f_next, int64_t* pred_next,
                             double* hours) {
   return ForEachBlock(m, f_i, i, f_next, pred_next, hours,
-                      [&](int j0, int len, double* cost, double* ok) {
+                      [&](int j0, int len, double* cost, double* ok) WXROUTE_LAMBDA_INLINE {
                         HullWithCurrentBlock(node, frame_bearing_deg + j0, distance_nm + j0,
                                              sin_b + j0, cos_b + j0, len, cost, ok);
                       });
@@ -366,10 +369,11 @@ int64_t PaperNoCurrentArcs(const NodeCost& node, double f_i, int64_t i, const do
                            const double* frame_bearing_deg, int m, double* f_next,
                            int64_t* pred_next, double* hours) {
   const Curve<double> curve(node.curve);
-  return ForEachBlock(
-      m, f_i, i, f_next, pred_next, hours, [&](int j0, int len, double* cost, double* ok) {
-        PaperNoCurrentBlock(node, curve, frame_bearing_deg + j0, distance_nm + j0, len, cost, ok);
-      });
+  return ForEachBlock(m, f_i, i, f_next, pred_next, hours,
+                      [&](int j0, int len, double* cost, double* ok) WXROUTE_LAMBDA_INLINE {
+                        PaperNoCurrentBlock(node, curve, frame_bearing_deg + j0, distance_nm + j0,
+                                            len, cost, ok);
+                      });
 }
 
 WXROUTE_KERNEL
@@ -379,11 +383,12 @@ int64_t PaperWithCurrentArcs(const NodeCost& node, double f_i, int64_t i, const 
                              double* hours) {
   const Curve<double> curve(node.curve);
   const Curve<float> curve_f(node.curve);
-  return ForEachBlock(
-      m, f_i, i, f_next, pred_next, hours, [&](int j0, int len, double* cost, double* ok) {
-        PaperWithCurrentBlock(node, curve, curve_f, frame_bearing_deg + j0, distance_nm + j0,
-                              sin_b + j0, cos_b + j0, len, cost, ok);
-      });
+  return ForEachBlock(m, f_i, i, f_next, pred_next, hours,
+                      [&](int j0, int len, double* cost, double* ok) WXROUTE_LAMBDA_INLINE {
+                        PaperWithCurrentBlock(node, curve, curve_f, frame_bearing_deg + j0,
+                                              distance_nm + j0, sin_b + j0, cos_b + j0, len, cost,
+                                              ok);
+                      });
 }
 
 int64_t DispatchArcs(const NodeCost& node, double f_i, int64_t i, const double* distance_nm,
@@ -431,6 +436,15 @@ const char* ArcModelName(ArcModel model) { return model == ArcModel::kHull ? "hu
 
 const char* ArcWeatherName(ArcWeather weather) {
   return weather == ArcWeather::kTrapezoid ? "trapezoid" : "start";
+}
+
+StatusOr<ArcWeather> ParseArcWeather(std::string_view name) {
+  if (name == "trapezoid") return ArcWeather::kTrapezoid;
+  if (name == "start") return ArcWeather::kStartNode;
+  return InvalidArgument(
+      "arc weather '%s' is not known; use trapezoid (the default: the weather at both ends of "
+      "each arc) or start (at its start node only, the paper's)",
+      name.substr(0, 64));
 }
 
 void MakeNodeCost(const NodeConditions& conditions, const Polar& polar, double performance_scale,

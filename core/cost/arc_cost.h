@@ -7,7 +7,9 @@
 #pragma once
 
 #include <cstdint>
+#include <string_view>
 
+#include "core/common/status.h"
 #include "core/polar/polar.h"
 #include "core/polar/polar_hull.h"
 #include "core/weather/weather.h"
@@ -45,6 +47,8 @@ const char* ArcModelName(ArcModel model);  // "hull", "paper"
 enum class ArcWeather { kTrapezoid, kStartNode };
 
 const char* ArcWeatherName(ArcWeather weather);  // "trapezoid", "start"
+// "trapezoid" or "start" (ArcWeatherName's names); InvalidArgument naming the choices otherwise.
+StatusOr<ArcWeather> ParseArcWeather(std::string_view name);
 
 // Everything the arc loop needs about one departure node.
 struct NodeCost {

@@ -528,6 +528,8 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   RouteSolution result;
   result.dn_nm = grid.dn_nm();
   result.departure_hours = departure_hours;
+  result.arc_model = options.arc_model;
+  result.arc_weather = options.arc_weather;
   result.stats.ranks = n;
   result.stats.nodes_per_rank = m;
   result.stats.arcs_in_grid = grid.arc_count();

@@ -78,6 +78,8 @@ struct RouteSolution {
   double distance_nm = 0;           // sailed along the path
   std::vector<Waypoint> waypoints;  // start, one per rank, finish (empty when not reachable)
   SolveStats stats;
+  ArcModel arc_model = ArcModel::kHull;  // what the solve used (SolveOptions)
+  ArcWeather arc_weather = ArcWeather::kTrapezoid;
 };
 
 // Per-solve buffers, reusable across solves of one thread (allocation-free after warm-up).

@@ -302,6 +302,8 @@ RouteRequest StudyRouteRequest(const StudySpec& raw, int32_t departure, int32_t 
   r.half_width_nm = spec.half_width_nm;
   r.lattice = spec.lattice;
   r.solve.arc_model = spec.lattice == Lattice::kPaper ? ArcModel::kPaper : ArcModel::kHull;
+  r.solve.arc_weather =
+      spec.lattice == Lattice::kPaper ? ArcWeather::kStartNode : ArcWeather::kTrapezoid;
   r.solve.performance_scale = spec.factors[static_cast<size_t>(factor)];
   r.solve.time_interpolation = spec.time_interpolation;
   r.solve.use_waves = spec.use_waves;
