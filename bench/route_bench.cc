@@ -3,6 +3,9 @@
 //
 //   route_bench                 all figures, both lattices
 //   route_bench --lattice L     the figures of one lattice (paper or converging)
+//   route_bench --quick [trapezoid|start]  d_n 10, wind and waves, converging lattice: the solve
+//                               with error bars and the single grid, median and minimum of 41
+//                               (the minimum is steadier on a shared machine)
 //   route_bench --peak-memory DN L  (internal) one solve at d_n = DN on lattice L, prints peak
 //                                   RSS in MB
 #include <sys/resource.h>
@@ -33,10 +36,12 @@ double Median(std::vector<double> v) {
 }
 
 Lattice g_lattice = Lattice::kConverging;
+ArcWeather g_arc_weather = ArcWeather::kTrapezoid;
 
 RouteRequest Request(double dn, bool error_bars, int threads = 1) {
   RouteRequest r;
   r.lattice = g_lattice;
+  r.solve.arc_weather = g_arc_weather;
   if (g_lattice == Lattice::kPaper) {  // the paper's method: its arcs and start-node weather
     r.solve.arc_model = ArcModel::kPaper;
     r.solve.arc_weather = ArcWeather::kStartNode;
@@ -82,6 +87,24 @@ int PeakMemory(double dn) {
   auto r = router.Solve(Request(dn, false), polar, *weather);
   if (!r.ok()) return 1;
   std::printf("%.1f %.1f\n", PeakRssMb(), before);
+  return 0;
+}
+
+int Quick() {
+  const Polar polar = LoadBoeck();
+  Router router;
+  auto weather = SyntheticFor(router, 10, false);
+  for (bool bars : {true, false}) {
+    std::vector<double> times;
+    RouteResult last;
+    for (int i = 0; i < 41; ++i) {
+      times.push_back(TimeSolve(router, Request(10, bars), polar, *weather, 1, &last));
+    }
+    std::printf("%s, d_n 10, %s: median %.2f ms, min %.2f ms, V_t %.4f h\n",
+                ArcWeatherName(g_arc_weather), bars ? "with error bars" : "single grid",
+                Median(times), *std::min_element(times.begin(), times.end()),
+                last.route.voyage_hours);
+  }
   return 0;
 }
 
@@ -183,6 +206,12 @@ int main(int argc, char** argv) {
     }
     return true;
   };
+  if (argc >= 2 && std::strcmp(argv[1], "--quick") == 0) {
+    if (argc == 3 && std::strcmp(argv[2], "start") == 0) {
+      wxroute::bench::g_arc_weather = wxroute::ArcWeather::kStartNode;
+    }
+    return wxroute::bench::Quick();
+  }
   if (argc == 4 && std::strcmp(argv[1], "--peak-memory") == 0) {
     if (!parse(argv[3], &wxroute::bench::g_lattice)) return 2;
     return wxroute::bench::PeakMemory(std::atof(argv[2]));

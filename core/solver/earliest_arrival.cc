@@ -212,7 +212,7 @@ class Trapezoid {
     for (auto& t : buf_.start_into) t.resize(m_);
     buf_.start_hours.assign(m_, kInf);
     buf_.finish_hours.assign(m_, kInf);
-    buf_.end_hours.resize(size_t(threads) * stride_);
+    buf_.end_hours.resize(size_t(threads) * 2 * stride_);
     for (int j = 0; j < m_; ++j) {
       const int lo = grid_.arc_lo(j), len = grid_.arc_width(j);
       for (int s = 0; s < len; ++s) {
@@ -245,9 +245,10 @@ class Trapezoid {
   }
 
   // Nodes [j_begin, j_end) of rank k from the labels of rank k - 1 (S for k = 0).
-  void Rank(int k, int j_begin, int j_end, double* end_hours, Counters* counters) const {
+  void Rank(int k, int j_begin, int j_end, double* work, Counters* counters) const {
     Counters c;
-    for (int j = j_begin; j < j_end; ++j) Node(k, j, end_hours, &c);
+    NodeCost node;  // one for the whole range: its construction clears ~500 bytes
+    for (int j = j_begin; j < j_end; ++j) Node(k, j, work, &node, &c);
     counters->arcs += c.arcs;
     counters->no_speed += c.no_speed;
     counters->no_data += c.no_data;
@@ -302,7 +303,9 @@ class Trapezoid {
     }
   }
 
-  void Node(int k, int j, double* end_hours, Counters* c) const {
+  // Node j of rank k: `work` holds 2 x row_stride() doubles (the start-node and end-node hours
+  // of the arcs into j).
+  void Node(int k, int j, double* work, NodeCost* node_cost, Counters* c) const {
     double* f = &buf_.earliest[size_t(k) * m_];
     int64_t* pred = &buf_.pred[size_t(k) * m_];
     double* out = k + 1 < n_ ? &buf_.rank_hours[k & 1][size_t(j) * stride_] : nullptr;
@@ -312,54 +315,56 @@ class Trapezoid {
       if (out) std::fill(out, out + out_len, kInf);
       if (!out) buf_.finish_hours[j] = kInf;
     };
-    // The sources (S for rank 0) and their start-node hours into j.
+    // The sources (S for rank 0), their labels and their start-node hours into j.
+    double* a = work;
+    double* b = work + stride_;
+    const double* f_src;
     int lo, len;
     if (k == 0) {
       lo = 0;
       len = 1;
+      f_src = &departure_;
+      a[0] = buf_.start_hours[j];
     } else {
       lo = grid_.arc_lo(j);
       len = grid_.arc_width(j);
+      f_src = &buf_.earliest[size_t(k - 1) * m_ + lo];
+      const double* hours = buf_.rank_hours[(k - 1) & 1].data();
+      for (int s = 0; s < len; ++s) {
+        const int i = lo + s;
+        a[s] = hours[size_t(i) * stride_ + size_t(j - grid_.arc_lo(i))];
+      }
     }
-    auto start_hours = [&](int s) {
-      if (k == 0) return buf_.start_hours[j];
-      const int i = lo + s;
-      return buf_.rank_hours[(k - 1) & 1][size_t(i) * stride_ + size_t(j - grid_.arc_lo(i))];
-    };
-    auto source_label = [&](int s) {
-      return k == 0 ? departure_ : buf_.earliest[size_t(k - 1) * m_ + lo + s];
-    };
     // Predictor.
     double predicted = kInf;
-    for (int s = 0; s < len; ++s) predicted = std::min(predicted, source_label(s) + start_hours(s));
+    for (int s = 0; s < len; ++s) predicted = std::min(predicted, f_src[s] + a[s]);
     if (!(predicted < kInf) || (land_ && land_->NodeOnLand(k, j))) {
       unreached();
       return;
     }
-    NodeCost node;
+    NodeCost& node = *node_cost;
     if (!maker_.Make(grid_.node(k, j), predicted, grid_.north_offset_deg(k, j), &node)) {
-      for (int s = 0; s < len; ++s) c->no_data += source_label(s) + start_hours(s) < kInf ? 1 : 0;
+      for (int s = 0; s < len; ++s) c->no_data += f_src[s] + a[s] < kInf ? 1 : 0;
       unreached();
       return;
     }
     // Corrector: the end-node hours of every arc into j.
     if (k == 0) {
       ArcHours(node, &buf_.start_into[0][j], &buf_.start_into[1][j], &buf_.start_into[2][j],
-               &buf_.start_into[3][j], 1, end_hours);
+               &buf_.start_into[3][j], 1, b);
     } else {
       const size_t e = size_t(j) * stride_;
       ArcHours(node, &buf_.into[0][e], &buf_.into[1][e], &buf_.into[2][e], &buf_.into[3][e], len,
-               end_hours);
+               b);
     }
     double best = kInf;
-    int64_t best_pred = kFromStart;
+    int best_s = -1;
     for (int s = 0; s < len; ++s) {
-      const double a = start_hours(s), b = end_hours[s];
-      c->no_speed += a < kInf && !(b < kInf) ? 1 : 0;
-      const double t = source_label(s) + 0.5 * (a + b);
+      c->no_speed += a[s] < kInf && !(b[s] < kInf) ? 1 : 0;
+      const double t = f_src[s] + 0.5 * (a[s] + b[s]);
       if (t < best) {
         best = t;
-        best_pred = k == 0 ? kFromStart : lo + s;
+        best_s = s;
       }
     }
     if (!(best < kInf)) {
@@ -367,7 +372,7 @@ class Trapezoid {
       return;
     }
     f[j] = best;
-    pred[j] = best_pred;
+    pred[j] = k == 0 ? kFromStart : lo + best_s;
     buf_.predicted[size_t(k) * m_ + j] = predicted;
     // The start-node hours of the arcs out of j, for the next rank (or F).
     if (out) {
@@ -382,9 +387,9 @@ class Trapezoid {
       if (land_ && land_->BlockedToFinish(j)) {
         ++c->land;
       } else {
-        const RouteGrid::Arc a = grid_.finish_arc(j);
-        c->no_speed += ArcHours(node, &a.distance_nm, &a.frame_bearing_deg, &a.frame_bearing_sin,
-                                &a.frame_bearing_cos, 1, &h);
+        const RouteGrid::Arc arc = grid_.finish_arc(j);
+        c->no_speed += ArcHours(node, &arc.distance_nm, &arc.frame_bearing_deg,
+                                &arc.frame_bearing_sin, &arc.frame_bearing_cos, 1, &h);
       }
       buf_.finish_hours[j] = h;
     }
@@ -445,7 +450,7 @@ bool SolveTrapezoidRanks(const Trapezoid& trap, int n, int m, int stride, int th
   auto work = [&](int t) {
     const int begin = int(int64_t{t} * m / threads), end = int(int64_t{t + 1} * m / threads);
     while (!stop) {
-      trap.Rank(k, begin, end, &buf.end_hours[size_t(t) * stride], &counters[t]);
+      trap.Rank(k, begin, end, &buf.end_hours[size_t(t) * 2 * stride], &counters[t]);
       sync.ArriveAndWait();
     }
   };
