@@ -114,6 +114,7 @@ TEST(Cli, BadInputExitsWithTwoAndSaysWhatIsAllowed) {
       {kRoute + " --estimator gci3 --ladder 1.5", "exactly 2"},
       {kRoute + " --estimator richardson", "least_squares"},
       {kRoute + " --lattice square", "converging"},
+      {kRoute + " --arc-weather midpoint", "trapezoid"},
       {kRoute + " --threads 0", "threads"},
       {kRoute + " --format xml", ""},
       {"route --local", ""},

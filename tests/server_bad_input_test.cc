@@ -178,6 +178,47 @@ TEST_F(ServerBadInputTest, TinyGridSpacingsAreRefusedAndEveryRequestIsAnswered) 
   Stop();
 }
 
+TEST_F(ServerBadInputTest, ArcWeatherIsCheckedAndReported) {
+  Start(Config());
+  {
+    v1::SolveRouteRequest request = Route(-17.53, -149.83, -9.80, -139.03, 20, "tahiti-2000-07");
+    request.mutable_options()->set_arc_weather("midpoint");
+    grpc::ClientContext ctx;
+    Prepare(&ctx, 30000);
+    v1::SolveRouteResponse response;
+    const grpc::Status s = stub_->SolveRoute(&ctx, request, &response);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << s.error_message();
+    EXPECT_THAT(s.error_message(), HasSubstr("options.arc_weather"));
+    EXPECT_THAT(s.error_message(), HasSubstr("use trapezoid"));
+  }
+  for (const std::string& scheme :
+       {std::string(), std::string("start"), std::string("trapezoid")}) {
+    v1::SolveRouteRequest request = Route(-17.53, -149.83, -9.80, -139.03, 20, "tahiti-2000-07");
+    request.mutable_error_bars()->set_disabled(true);
+    request.mutable_options()->set_arc_weather(scheme);
+    grpc::ClientContext ctx;
+    Prepare(&ctx, 30000);
+    v1::SolveRouteResponse response;
+    const grpc::Status s = stub_->SolveRoute(&ctx, request, &response);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(response.arc_weather(), scheme.empty() ? "trapezoid" : scheme);
+    EXPECT_EQ(response.arc_model(), "hull");
+  }
+  {  // The paper's lattice takes the paper's start-node weather unless told otherwise.
+    v1::SolveRouteRequest request = Route(-17.53, -149.83, -9.80, -139.03, 20, "tahiti-2000-07");
+    request.mutable_error_bars()->set_disabled(true);
+    request.mutable_options()->set_lattice("paper");
+    grpc::ClientContext ctx;
+    Prepare(&ctx, 30000);
+    v1::SolveRouteResponse response;
+    const grpc::Status s = stub_->SolveRoute(&ctx, request, &response);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_EQ(response.arc_weather(), "start");
+    EXPECT_EQ(response.arc_model(), "paper");
+  }
+  Stop();
+}
+
 TEST_F(ServerBadInputTest, LandBoxesFarOutsideTheGlobeAreRefused) {
   Start(Config());
   for (const std::string bbox : {"400,-10,410,10", "-400,-10,-390,10", "-1000,-10,-900,10"}) {
