@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <string>
 #include <vector>
 
@@ -94,12 +95,22 @@ int Quick() {
   const Polar polar = LoadBoeck();
   Router router;
   auto weather = SyntheticFor(router, 10, false);
+  auto cpu_ms = [] {
+    timespec ts{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+    return 1e3 * double(ts.tv_sec) + 1e-6 * double(ts.tv_nsec);
+  };
   for (bool bars : {true, false}) {
-    std::vector<double> times;
+    std::vector<double> times, cpu;
     RouteResult last;
     for (int i = 0; i < 41; ++i) {
+      const double c0 = cpu_ms();
       times.push_back(TimeSolve(router, Request(10, bars), polar, *weather, 1, &last));
+      cpu.push_back(cpu_ms() - c0);
     }
+    std::printf("%s, d_n 10, %s: this thread's CPU time median %.2f ms, min %.2f ms\n",
+                ArcWeatherName(g_arc_weather), bars ? "with error bars" : "single grid",
+                Median(cpu), *std::min_element(cpu.begin(), cpu.end()));
     std::printf("%s, d_n 10, %s: median %.2f ms, min %.2f ms, V_t %.4f h\n",
                 ArcWeatherName(g_arc_weather), bars ? "with error bars" : "single grid",
                 Median(times), *std::min_element(times.begin(), times.end()),
