@@ -218,10 +218,8 @@ class Trapezoid {
       for (int s = 0; s < len; ++s) {
         const RouteGrid::Arc a = ArrivalFrom(grid_.arc(j, lo + s));
         const size_t e = size_t(j) * stride_ + s;
-        buf_.into[0][e] = a.distance_nm;
-        buf_.into[1][e] = a.frame_bearing_deg;
-        buf_.into[2][e] = a.frame_bearing_sin;
-        buf_.into[3][e] = a.frame_bearing_cos;
+        buf_.into[0][e] = a.frame_bearing_deg;  // distance and sine: row j's own
+        buf_.into[1][e] = a.frame_bearing_cos;
       }
       // S -> node j of rank 1 mirrors node j of rank n -> F.
       const RouteGrid::Arc a = ArrivalFrom(grid_.finish_arc(j));
@@ -354,8 +352,8 @@ class Trapezoid {
                &buf_.start_into[3][j], 1, b);
     } else {
       const size_t e = size_t(j) * stride_;
-      ArcHours(node, &buf_.into[0][e], &buf_.into[1][e], &buf_.into[2][e], &buf_.into[3][e], len,
-               b);
+      ArcHours(node, grid_.arc_distance_nm(j), &buf_.into[0][e], grid_.arc_frame_bearing_sin(j),
+               &buf_.into[1][e], len, b);
     }
     double best = kInf;
     int best_s = -1;

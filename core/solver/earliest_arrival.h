@@ -92,11 +92,12 @@ struct SolverScratch {
   std::vector<int64_t> masked_pred;
   // ArcWeather::kTrapezoid: each node's predicted time (where its weather was sampled), the
   // start-node hours of the arcs out of two ranks (row layout), the arcs into each node (row j
-  // holds the arcs from sources arc_lo(j)..arc_hi(j) as seen at j: distance, frame bearing, its
-  // sine and cosine), S's and F's arcs, and per thread one row of end-node hours.
+  // holds the arcs from sources arc_lo(j)..arc_hi(j) as seen at j: frame bearing and its cosine;
+  // the distance and the sine are row j's own), S's arcs as seen at rank 1 (distance, bearing,
+  // sine, cosine), F's start-node hours, and per thread two rows of work space.
   std::vector<double> predicted;
   std::vector<double> rank_hours[2];
-  std::vector<double> into[4];
+  std::vector<double> into[2];
   std::vector<double> start_hours, start_into[4], finish_hours;
   std::vector<double> end_hours;
 };
