@@ -169,6 +169,8 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
     grid_sin[g] = std::sin(rad);
   }
   std::vector<double> cos_theta, sin_theta, speed, grid_speed(kSteps + 1), phi;
+  std::vector<Point> pts, sorted, v;
+  std::vector<int> order;  // SortPoints' order from the previous table; reset with the angles
   double directions_start = -1;
   auto set_directions = [&]() {
     if (directions_start == theta_start) return;
@@ -185,8 +187,6 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
     }
   };
 
-  std::vector<Point> pts, sorted, v;
-  std::vector<int> order;  // SortPoints' order from the previous table; reset with the angles
   for (size_t k = 0; k < h.tws_.size(); ++k) {
     const double tws = h.tws_[k];
     set_angles(std::max(polar.twa_deg().front(), polar.BeatDegAt(tws)));
