@@ -1,5 +1,5 @@
-// The benchmark case of the issue: Upolu -> Moorea (METHOD.md §6) with the Boeck canoe polar
-// on the seeded synthetic field.
+// The benchmark case of the issue: Upolu -> Moorea (docs/paper-method.md §6) with the Boeck canoe
+// polar on the seeded synthetic field.
 #pragma once
 
 #include <cstdlib>

@@ -21,7 +21,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Independent check of the order equation of METHOD.md §4, written from the formula:
+// Independent check of the order equation of docs/paper-method.md §4, written from the formula:
 // returns p - |ln|e32/e21| + q(p)| / ln r21 with q(p) = ln((r21^p - s)/(r32^p - s)).
 double OrderEquationResidual(const GciAnalysis& a) {
   const double p = a.order;
@@ -78,9 +78,8 @@ TEST(ConvergenceCaseTest, DescriptionsAreDistinctSentences) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// NASA NPARC verification example (METHOD.md §4 and the gci_reference section of
-// /work/shared/reference/README.md): h = 1, 2, 4, V = 0.97050, 0.96854, 0.96178. Tolerances
-// are half a unit in the last printed digit.
+// NASA NPARC verification example (docs/paper-method.md §4): h = 1, 2, 4, V = 0.97050, 0.96854,
+// 0.96178. Tolerances are half a unit in the last printed digit.
 
 TEST(GciTest, NasaNparcExample) {
   const StatusOr<GciAnalysis> result = AnalyzeGci({1.0, 2.0, 4.0}, {0.97050, 0.96854, 0.96178});

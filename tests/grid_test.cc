@@ -43,7 +43,7 @@ TEST(Grid, DimensionsFollowTheMethod) {
   EXPECT_NEAR(g->rank_spacing_nm(), d / (n + 1), 1e-9);
   EXPECT_EQ(g->arc_count(), 2 * int64_t{g->nodes_per_rank()} +
                                 int64_t{n - 1} * g->nodes_per_rank() * g->nodes_per_rank());
-  // About 1285 nm and 2.1 M arcs (METHOD.md §6, issue).
+  // About 1285 nm and 2.1 M arcs (docs/paper-method.md §6, issue).
   EXPECT_NEAR(d, 1285, 10);
   EXPECT_NEAR(g->arc_count() / 1e6, 2.1, 0.1);
   auto narrow = Build(kUpolu, kMoorea, 10, 95.0);

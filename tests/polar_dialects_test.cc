@@ -296,11 +296,20 @@ INSTANTIATE_TEST_SUITE_P(
     [](const ::testing::TestParamInfo<DefectCase>& param_info) { return param_info.param.label; });
 
 TEST(DialectLimits, TooManyLinesIsRefusedWithTheBound) {
-  const std::string text = "TWA;6\n52;1\n" + std::string(100000, '\n');
+  // 100 000 lines with something on them are allowed; the next one is refused, where it is.
+  std::string text = "TWA;6\n\n";
+  for (int i = 0; i < 100000; ++i) text += "# a comment\n";
   const PolarLintReport r = LintPolarText(text, "long.csv");
   ASSERT_EQ(r.defects.size(), 1u);
-  EXPECT_EQ(r.defects[0].line, 100001);
-  EXPECT_THAT(r.defects[0].message, HasSubstr("more than 100000 lines"));
+  EXPECT_EQ(r.defects[0].line, 100002);
+  EXPECT_THAT(r.defects[0].message, HasSubstr("more than 100000 lines that are not blank"));
+  // Blank lines count only towards the bound of 1 000 000 lines in all.
+  const std::string blank = "TWA;6\n52;1\n" + std::string(200000, '\n');
+  EXPECT_TRUE(LintPolarText(blank, "blank.csv").defects.empty());
+  const std::string too_blank = "TWA;6\n52;1\n" + std::string(1000000, '\n');
+  const PolarLintReport rb = LintPolarText(too_blank, "blank.csv");
+  ASSERT_EQ(rb.defects.size(), 1u);
+  EXPECT_EQ(rb.defects[0].line, 1000001);
 }
 
 TEST(DialectLimits, AVeryLongLineIsBounded) {

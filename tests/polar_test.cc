@@ -1,5 +1,5 @@
-// Polar interpolation rules (METHOD.md §3.4). Expected values are read by eye from the
-// reference polars and interpolated by hand.
+// Polar interpolation rules (docs/paper-method.md §3 item 4). Expected values are read by eye from
+// the reference polars and interpolated by hand.
 #include "core/polar/polar.h"
 
 #include <cmath>

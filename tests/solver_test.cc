@@ -1,4 +1,4 @@
-// The earliest-arrival solver against analytical routes (METHOD.md §2-3).
+// The earliest-arrival solver against analytical routes (docs/paper-method.md §2-3).
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -76,7 +76,7 @@ TEST(Analytical, PerformanceScaleAndWaveFactorScaleTheSpeed) {
   half.performance_scale = 0.5;
   EXPECT_NEAR(Solve(*g, polar, UniformWeather(12, 45, std::nullopt, 0, 0), half).voyage_hours,
               d / 3, 1e-6 * d / 3);
-  // Hs 2.3 m keeps 94 % of the speed (METHOD.md §3.5).
+  // Hs 2.3 m keeps 94 % of the speed (docs/paper-method.md §3 item 5).
   EXPECT_NEAR(Solve(*g, polar, UniformWeather(12, 45, 2.3, 0, 0)).voyage_hours, d / (6 * 0.94),
               1e-6 * d / 6);
   SolveOptions no_waves;

@@ -1,7 +1,7 @@
 // Statistics of uncertainty studies (core/study/study_stats.h) on small hand-built samples whose
 // means and standard deviations are worked out by hand in the comments, and the NASA NPARC GCI
-// vector (METHOD.md §4) inside a sample. Tolerances: 1e-9 relative for sums of a few exact
-// decimals; 5e-7 (half a unit in the last published digit) for the NASA numbers.
+// vector (docs/paper-method.md §4) inside a sample. Tolerances: 1e-9 relative for sums of a few
+// exact decimals; 5e-7 (half a unit in the last published digit) for the NASA numbers.
 #include "core/study/study_stats.h"
 
 #include <gtest/gtest.h>

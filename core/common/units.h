@@ -1,4 +1,4 @@
-// Physical constants and unit conversions used everywhere (METHOD.md, "Units and conventions").
+// Physical constants and unit conversions used everywhere (docs/paper-method.md §0).
 #pragma once
 
 #include <cmath>

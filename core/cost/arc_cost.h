@@ -1,5 +1,5 @@
-// The arc cost c(i, j, t) of METHOD.md §3, split so that everything that depends only on the
-// departure node and its time is computed once per node (NodeCost), and the per-arc work is a
+// The arc cost c(i, j, t) of docs/paper-method.md §3, split so that everything that depends only on
+// the departure node and its time is computed once per node (NodeCost), and the per-arc work is a
 // short branch-free loop over the destination nodes that the compiler vectorises.
 //
 // Angles inside NodeCost are in the route frame of the grid (see core/grid/route_grid.h): a

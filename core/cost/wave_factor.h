@@ -1,5 +1,5 @@
-// Aertssen-style speed retention against significant wave height (METHOD.md §3.5): linear
-// between the tabulated points, flat outside them.
+// Aertssen-style speed retention against significant wave height (docs/paper-method.md §3 item 5):
+// linear between the tabulated points, flat outside them.
 #pragma once
 
 namespace wxroute {

@@ -1,6 +1,7 @@
-// The Grid Convergence Index (GCI) of one routing request solved on three grids (METHOD.md §4,
-// Celik et al. 2008): the observed order of convergence p, the Richardson-extrapolated voyage
-// time, and a numerical error bar +- GCI_fine * V1 on the finest-grid voyage time V1.
+// The Grid Convergence Index (GCI) of one routing request solved on three grids
+// (docs/paper-method.md §4, Celik et al. 2008): the observed order of convergence p, the
+// Richardson-extrapolated voyage time, and a numerical error bar +- GCI_fine * V1 on the
+// finest-grid voyage time V1.
 //
 //   r21 = h2/h1, r32 = h3/h2, e21 = V2 - V1, e32 = V3 - V2, s = sign(e32/e21)
 //   p   = | ln|e32/e21| + q(p) | / ln r21,   q(p) = ln((r21^p - s) / (r32^p - s))
@@ -39,7 +40,7 @@ inline constexpr double kGciMaxOrder = 20.0;
 inline constexpr double kGciScanStep = 0.05;
 inline constexpr int kGciMaxIterations = 200;
 // Observed orders outside [kGciMinPlausibleOrder, kGciMaxPlausibleOrder] make the GCI an
-// untrustworthy bound (METHOD.md §4).
+// untrustworthy bound (docs/paper-method.md §4).
 inline constexpr double kGciMinPlausibleOrder = 0.5;
 inline constexpr double kGciMaxPlausibleOrder = 4.0;
 // The value of a field that is undefined for the case at hand.
@@ -85,8 +86,8 @@ struct GciAnalysis {
   double gci_fine = kGciUndefined;
   // GCI32 = 1.25 e32a/(r32^p - 1) with e32a = |(V2 - V3)/V2|; NaN when degenerate/no_route.
   double gci_coarse = kGciUndefined;
-  // GCI32 / (r21^p GCI21), about 1 in the asymptotic range (METHOD.md §4). Note: the NASA
-  // verify.f90-derived tools (Topper's `convergence`, TAJD's discretization_error.jl, the
+  // GCI32 / (r21^p GCI21), about 1 in the asymptotic range (docs/paper-method.md §4). Note: the
+  // NASA verify.f90-derived tools (Topper's `convergence`, TAJD's discretization_error.jl, the
   // reference report) print the reciprocal r21^p GCI21 / GCI32. NaN when degenerate/no_route.
   double asymptotic_ratio = kGciUndefined;
   // kGciMinPlausibleOrder <= p <= kGciMaxPlausibleOrder and the order was solved.

@@ -1,4 +1,4 @@
-// Geodesy on the sphere of radius kEarthRadiusNm (METHOD.md, "Units and conventions").
+// Geodesy on the sphere of radius kEarthRadiusNm (docs/paper-method.md §0).
 // Angles in degrees, distances in nautical miles, bearings clockwise from true north in
 // [0, 360). All functions are pure and thread safe; they are correct across the antimeridian
 // and near the poles (where a bearing from the pole itself is taken along the meridian of the

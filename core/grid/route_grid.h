@@ -142,7 +142,7 @@ class RouteGrid {
   int64_t arc_count() const { return ArcCount(n_, m_, w_); }
   BoundingBox bounding_box() const { return bbox_; }
 
-  // Node j of rank k, k in 0..n-1 (rank k+1 of METHOD.md).
+  // Node j of rank k, k in 0..n-1 (rank k+1 of docs/paper-method.md §1).
   LatLon node(int k, int j) const { return nodes_[Index(k, j)]; }
   double north_offset_deg(int k, int j) const { return north_offset_deg_[Index(k, j)]; }
   const LatLon& start() const { return spec_.start; }

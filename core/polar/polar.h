@@ -1,7 +1,7 @@
 // A vessel's polar: boat speed through water (knots) as a function of true wind angle
 // (TWA, degrees 0-180) and true wind speed (TWS, knots).
 //
-// Interpolation rules (METHOD.md §3.4):
+// Interpolation rules (docs/paper-method.md §3 item 4):
 //  - bilinear in (TWA, TWS) over the table;
 //  - symmetric port/starboard: any angle is folded to 0-180 first;
 //  - TWA below the smallest tabulated angle is the no-go zone: speed 0;

@@ -27,7 +27,8 @@ constexpr size_t kMaxFileBytes = size_t{16} << 20;
 constexpr double kExpeditionGridStepDeg = 5.0;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-constexpr int kMaxLines = 100000;
+constexpr int kMaxLines = 100000;      // lines with something on them
+constexpr int kMaxAllLines = 1000000;  // blank lines included (they cost only their entry)
 constexpr size_t kMaxCellsPerLine = 1024;
 // A zero-speed row followed by a positive one further than this is reported: interpolation
 // between them invents speed the table does not state.
@@ -111,21 +112,29 @@ class ColumnCounter {
   int column_ = 1;
 };
 
-// Splits on LF, CRLF or CR; drops trailing blanks of each line. Stops after kMaxLines lines
-// (`*too_many` is set then).
-std::vector<Line> SplitLines(std::string_view text, bool* too_many) {
+// Splits on LF, CRLF or CR; drops trailing blanks of each line. Stops at the kMaxLines + 1-th
+// line that is not blank, or after kMaxAllLines lines in all (`*too_many` is set then, and
+// `*too_many_at` is the line where it stopped).
+std::vector<Line> SplitLines(std::string_view text, bool* too_many, int* too_many_at) {
   std::vector<Line> lines;
   size_t start = 0;
-  int number = 0;
+  int number = 0, filled = 0;
   *too_many = false;
   while (start < text.size()) {
-    if (number == kMaxLines) {
+    if (number == kMaxAllLines) {
       *too_many = true;
+      *too_many_at = number + 1;
       break;
     }
     size_t end = start;
     while (end < text.size() && text[end] != '\n' && text[end] != '\r') ++end;
-    lines.push_back({++number, TrimRight(text.substr(start, end - start))});
+    const std::string_view line = TrimRight(text.substr(start, end - start));
+    if (!TrimLeft(line).empty() && ++filled > kMaxLines) {
+      *too_many = true;
+      *too_many_at = number + 1;
+      break;
+    }
+    lines.push_back({++number, line});
     if (end + 1 < text.size() && text[end] == '\r' && text[end + 1] == '\n') ++end;
     start = end + 1;
   }
@@ -1015,13 +1024,15 @@ PolarLintReport Analyze(std::string_view text, std::string_view source_name,
   Checker check(source_name, &report.defects, &report.warnings);
   if (text.starts_with(kByteOrderMark)) text.remove_prefix(kByteOrderMark.size());
   bool too_many_lines = false;
-  const std::vector<Line> lines = SplitLines(text, &too_many_lines);
+  int too_many_at = 0;
+  const std::vector<Line> lines = SplitLines(text, &too_many_lines, &too_many_at);
   if (too_many_lines) {
     report.dialect = "unknown";
-    check.Add(kMaxLines + 1, 1,
-              absl::StrFormat("the file has more than %d lines; a polar holds at most %d TWA "
-                              "rows and %d TWS columns",
-                              kMaxLines, Polar::kMaxTwaRows, Polar::kMaxTwsColumns));
+    check.Add(too_many_at, 1,
+              absl::StrFormat("the file has more than %d lines that are not blank (or more than "
+                              "%d lines in all); a polar holds at most %d TWA rows and %d TWS "
+                              "columns",
+                              kMaxLines, kMaxAllLines, Polar::kMaxTwaRows, Polar::kMaxTwsColumns));
     return report;
   }
   Table table;

@@ -14,7 +14,8 @@
 // units (52°, 6.5kn, 10 kts). Lines starting with '#' or '!' are comments, except the first
 // "!Expedition polar" and the "# wxroute beat|run ANGLE..." lines that state beat and run
 // angles (as "Beat angle" / "Run angle" rows of a grid do). At most Polar::kMaxTwaRows TWA rows,
-// Polar::kMaxTwsColumns TWS columns, 100000 lines and 1024 cells a line.
+// Polar::kMaxTwsColumns TWS columns, 100000 lines that are not blank (1000000 in all) and 1024
+// cells a line.
 //
 // The Polar's name is the stem of `source_name` (the file name without directories and without
 // its last extension: "data/polars/boeck-v2.csv" gives "boeck-v2"), or "polar" if that is empty.

@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
+#include "core/cost/arc_cost.h"
 
 namespace wxroute {
 namespace {
@@ -74,8 +75,9 @@ std::string Pos(const LatLon& p) {
 
 // Reads why the fine grid found no route from its labels (scratch.earliest after the solve).
 NoRoute DiagnoseNoRoute(const RouteGrid& grid, const GridLand* land,
-                        const std::vector<double>& earliest, const WeatherSource& weather,
-                        const RouteRequest& request, const RouteSolution& solution) {
+                        const std::vector<double>& earliest, const Polar& polar,
+                        const WeatherSource& weather, const RouteRequest& request,
+                        const RouteSolution& solution) {
   const int n = grid.ranks(), m = grid.nodes_per_rank();
   NoRoute out;
   out.ranks = n;
@@ -95,17 +97,51 @@ NoRoute DiagnoseNoRoute(const RouteGrid& grid, const GridLand* land,
   out.time_hours = request.departure_hours;
   const FieldSelection fields{request.solve.use_waves, request.solve.use_currents};
   int64_t weather_ended = 0;
-  // The arcs out of one source at time t: destinations' land flags in `blocked(j)`.
-  auto count = [&](const LatLon& at, double t, int arcs, auto&& is_land) {
+  // One onward arc: where it ends and its geometry in the source's frame.
+  struct Onward {
+    LatLon to;
+    double distance_nm, bearing_deg, bearing_sin, bearing_cos;
+  };
+  auto row_arc = [](const RouteGrid::ArcRow& row, const LatLon& to, int a) {
+    return Onward{to, row.distance_nm[a], row.frame_bearing_deg[a], row.frame_bearing_sin[a],
+                  row.frame_bearing_cos[a]};
+  };
+  // With the weather at both ends of an arc (ArcWeather::kTrapezoid) an arc also needs weather
+  // where it ends, when the boat gets there: an arc with weather at its start can still end
+  // after the data do. True when the arc from a source with weather `node` has none at its end.
+  auto no_weather_at_end = [&](const NodeCost& node, double t, const Onward& arc, bool* ended) {
+    const ArcSailing sail =
+        SailArc(node, arc.distance_nm, arc.bearing_deg, arc.bearing_sin, arc.bearing_cos);
+    if (!sail.feasible) return false;
+    const double arrival = t + sail.hours;
+    WeatherSample at_end;
+    if (weather.Sample(arc.to.lat_deg, NormalizeLonDeg(arc.to.lon_deg), arrival,
+                       request.solve.time_interpolation, fields, &at_end)) {
+      return false;
+    }
+    *ended = arrival >= coverage.end_hours;
+    return true;
+  };
+  // The arcs out of one source at time t (north offset `offset`): a destination's land flag in
+  // `is_land(a)`, its geometry in `arc_of(a)`.
+  auto count = [&](const LatLon& at, double offset, double t, int arcs, auto&& is_land,
+                   auto&& arc_of) {
     WeatherSample sample;
     const bool data = weather.Sample(at.lat_deg, NormalizeLonDeg(at.lon_deg), t,
                                      request.solve.time_interpolation, fields, &sample);
+    NodeCost node;
+    const bool both_ends = data && request.solve.arc_weather == ArcWeather::kTrapezoid;
+    if (both_ends) {
+      MakeNodeCost(ConditionsFromSample(sample), polar, request.solve.performance_scale, offset,
+                   request.solve.arc_model, &node);
+    }
     for (int a = 0; a < arcs; ++a) {
+      bool ended = t >= coverage.end_hours;
       if (is_land(a)) {
         ++out.onward_land;
-      } else if (!data) {
+      } else if (!data || (both_ends && no_weather_at_end(node, t, arc_of(a), &ended))) {
         ++out.onward_no_data;
-        weather_ended += t >= coverage.end_hours;
+        weather_ended += ended;
       } else {
         ++out.onward_no_speed;
       }
@@ -113,8 +149,11 @@ NoRoute DiagnoseNoRoute(const RouteGrid& grid, const GridLand* land,
   };
   if (last < 0) {
     const uint8_t* row = land ? land->BlockedFromStart() : nullptr;
-    count(grid.start(), request.departure_hours, m,
-          [&](int j) { return land && (land->NodeOnLand(0, j) || (row && row[j])); });
+    const RouteGrid::ArcRow start = grid.start_row();
+    count(
+        grid.start(), grid.start_north_offset_deg(), request.departure_hours, m,
+        [&](int j) { return land && (land->NodeOnLand(0, j) || (row && row[j])); },
+        [&](int j) { return row_arc(start, grid.node(0, j), j); });
   } else {
     double best = std::numeric_limits<double>::infinity();
     for (int i = 0; i < m; ++i) {
@@ -125,14 +164,24 @@ NoRoute DiagnoseNoRoute(const RouteGrid& grid, const GridLand* land,
         out.position = grid.node(last, i);
         out.time_hours = t;
       }
+      const double offset = grid.north_offset_deg(last, i);
       if (last == n - 1) {
-        count(grid.node(last, i), t, 1, [&](int) { return land && land->BlockedToFinish(i); });
+        const RouteGrid::Arc f = grid.finish_arc(i);
+        count(
+            grid.node(last, i), offset, t, 1, [&](int) { return land && land->BlockedToFinish(i); },
+            [&](int) {
+              return Onward{grid.finish(), f.distance_nm, f.frame_bearing_deg, f.frame_bearing_sin,
+                            f.frame_bearing_cos};
+            });
       } else {
         const uint8_t* row = land ? land->BlockedArcs(last, i) : nullptr;
-        const int lo = grid.arc_lo(i);
-        count(grid.node(last, i), t, grid.arc_width(i), [&](int a) {
-          return land && (land->NodeOnLand(last + 1, lo + a) || (row && row[a]));
-        });
+        const RouteGrid::ArcRow arcs = grid.row(i);
+        count(
+            grid.node(last, i), offset, t, arcs.len,
+            [&](int a) {
+              return land && (land->NodeOnLand(last + 1, arcs.lo + a) || (row && row[a]));
+            },
+            [&](int a) { return row_arc(arcs, grid.node(last + 1, arcs.lo + a), a); });
       }
     }
   }
@@ -646,8 +695,8 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     runs.push_back({(*ladder)[g], solution->reachable, solution->voyage_hours, solution->stats});
     if (g == 0) {
       if (!solution->reachable) {
-        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), scratch.earliest, weather,
-                                          request, *solution);
+        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), scratch.earliest, polar,
+                                          weather, request, *solution);
       }
       result.route = std::move(*solution);
       if (request.isochrone_every_hours > 0) {

@@ -1,5 +1,5 @@
-// The forward earliest-arrival recursion of METHOD.md §2 on a RouteGrid, with the path read
-// back and described waypoint by waypoint.
+// The forward earliest-arrival recursion of docs/paper-method.md §2 on a RouteGrid, with the path
+// read back and described waypoint by waypoint.
 #pragma once
 
 #include <cstdint>

@@ -4,7 +4,9 @@
 // costs tens of microseconds on a virtual machine, paid once per rank: at d_n = 10 nm a rank's
 // work is only about 25 us, so the wake-ups ate the whole gain of a second thread. Here waiting
 // threads spin (with a pause instruction) for a bounded time, then fall back to yielding, so an
-// oversubscribed machine still makes progress.
+// oversubscribed machine still makes progress. The bound is short (kSpins pauses, tens of
+// microseconds): with 200 000 a thread whose partner had lost its core spun for milliseconds at
+// every barrier, and a two-thread solve on a loaded machine ran 10 times slower than one thread.
 #pragma once
 
 #include <atomic>
@@ -32,7 +34,7 @@ class SpinBarrier {
       return;
     }
     for (int spins = 0; phase_.load(std::memory_order_acquire) == phase; ++spins) {
-      if (spins < 200000) {
+      if (spins < kSpins) {
         Pause();
       } else {
         std::this_thread::yield();
@@ -41,6 +43,8 @@ class SpinBarrier {
   }
 
  private:
+  static constexpr int kSpins = 4096;
+
   static void Pause() {
 #if defined(__x86_64__) || defined(__i386__)
     _mm_pause();

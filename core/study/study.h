@@ -1,6 +1,6 @@
 // Uncertainty studies: one route solved for many departures, performance factors and grids
-// (METHOD.md §5). This header holds what a study is (StudySpec), what one solve of it gives
-// (StudySample: one departure and factor on every grid of its ladder), the checks made before
+// (docs/paper-method.md §5). This header holds what a study is (StudySpec), what one solve of it
+// gives (StudySample: one departure and factor on every grid of its ladder), the checks made before
 // any work, and the solve of one departure. Statistics and figures are in study_stats.h and
 // study_figures.h; storing, streaming and fanning out are the server's and the CLI's.
 #pragma once

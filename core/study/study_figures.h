@@ -1,4 +1,4 @@
-// Figures and tables of an uncertainty study (METHOD.md §5): SVG plots of the statistics
+// Figures and tables of an uncertainty study (docs/paper-method.md §5): SVG plots of the statistics
 // (study_stats.h), each with the CSV of the numbers it draws, and the CSV tables of the raw
 // results, the departures and the factors. A figure without data (a study in progress) is still
 // a valid SVG that says "no data yet". Pure functions of their arguments, safe from any thread.

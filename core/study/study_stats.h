@@ -1,7 +1,7 @@
-// Statistics of an uncertainty study (METHOD.md §5): for each performance factor P the mean and
-// spread of the voyage time V_t and of the non-dimensional time V_t(P)/V_t(P_ref); for each
-// departure the non-dimensional series and the GCI of the reference-factor sample; and a summary
-// of the numerical error over departures. V_t of a sample is its finest grid's voyage time
+// Statistics of an uncertainty study (docs/paper-method.md §5): for each performance factor P the
+// mean and spread of the voyage time V_t and of the non-dimensional time V_t(P)/V_t(P_ref); for
+// each departure the non-dimensional series and the GCI of the reference-factor sample; and a
+// summary of the numerical error over departures. V_t of a sample is its finest grid's voyage time
 // (FinestGrid). Everything here is a pure function of its arguments and safe to call from any
 // thread.
 #pragma once
@@ -135,8 +135,8 @@ struct StudySummary {
   double median_gci_fine = kGciUndefined;  // over departures_with_gci
   double mean_error_hours = kGciUndefined;
   // The same over the departures whose GCI is a trustworthy bound: monotone convergence with a
-  // plausible observed order, 0.5 <= p <= 4 (METHOD.md §4). Elsewhere the GCI rests on an order
-  // the three grids do not support and can be arbitrarily large (p near 0).
+  // plausible observed order, 0.5 <= p <= 4 (docs/paper-method.md §4). Elsewhere the GCI rests on
+  // an order the three grids do not support and can be arbitrarily large (p near 0).
   int64_t departures_trusted = 0;
   double trusted_mean_gci_fine = kGciUndefined;
   double trusted_median_gci_fine = kGciUndefined;

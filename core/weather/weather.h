@@ -1,4 +1,4 @@
-// Time-varying weather on regular latitude/longitude grids (METHOD.md §3.2).
+// Time-varying weather on regular latitude/longitude grids (docs/paper-method.md §3 item 2).
 //
 // A WeatherSource offers wind, waves and currents, each optional and each with its own grid and
 // time axis. Vectors are u/v components in m/s towards east and north (wind and current alike)
