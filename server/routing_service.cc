@@ -202,6 +202,7 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   // the one the bar used).
   record->lattice = LatticeName(request.lattice);
   record->arc_model = ArcModelName(request.solve.arc_model);
+  record->arc_weather = ArcWeatherName(request.solve.arc_weather);
   if (request.error_bars) record->estimator = std::string(ErrorEstimatorName(request.estimator));
   if (auto ladder = Router::LadderFor(request); ladder.ok()) {
     record->ladder_grids = int64_t(ladder->size());
@@ -596,6 +597,7 @@ void RunToProto(const RunRecord& r, v1::Run* run) {
   if (r.arc_model) run->set_arc_model(*r.arc_model);
   if (r.estimator) run->set_estimator(*r.estimator);
   if (r.ladder_grids) run->set_ladder_grids(int32_t(*r.ladder_grids));
+  if (r.arc_weather) run->set_arc_weather(*r.arc_weather);
 }
 
 }  // namespace wxroute::server

@@ -85,7 +85,15 @@ ALTER TABLE runs ADD COLUMN ladder_grids INTEGER;
 PRAGMA user_version = 4;
 )sql";
 
-constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3, kMigrationTo4};
+// 4 -> 5: where the arcs read the weather ("trapezoid": both ends, "start": the first node).
+// Older rows keep NULL: not recorded.
+constexpr const char* kMigrationTo5 = R"sql(
+ALTER TABLE runs ADD COLUMN arc_weather TEXT;
+PRAGMA user_version = 5;
+)sql";
+
+constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3, kMigrationTo4,
+                                       kMigrationTo5};
 static_assert(std::size(kMigrations) == static_cast<size_t>(RunLog::kSchemaVersion));
 
 // The columns every schema-3 row has, in the order shared by INSERT (parameters 1..26) and
@@ -106,10 +114,9 @@ struct OptionalColumn {
   std::optional<int64_t> RunRecord::*integer = nullptr;   // an INTEGER column
 };
 const OptionalColumn kOptionalColumns[] = {
-    {"lattice", &RunRecord::lattice},
-    {"arc_model", &RunRecord::arc_model},
-    {"estimator", &RunRecord::estimator},
-    {"ladder_grids", nullptr, &RunRecord::ladder_grids},
+    {"lattice", &RunRecord::lattice},         {"arc_model", &RunRecord::arc_model},
+    {"estimator", &RunRecord::estimator},     {"ladder_grids", nullptr, &RunRecord::ladder_grids},
+    {"arc_weather", &RunRecord::arc_weather},
 };
 constexpr int kColumnCount = kFixedColumnCount + int(std::size(kOptionalColumns));
 

@@ -80,6 +80,7 @@ void RecordStudyDiscretisation(const v1::StudySpec& proto, RunRecord* record) {
   record->arc_model = ArcModelName(StudyArcModel(*spec));
   record->estimator = std::string(ErrorEstimatorName(StudyEstimator(*spec)));
   record->ladder_grids = int64_t(spec->ladder_nm.size());
+  record->arc_weather = ArcWeatherName(StudyArcWeather(*spec));
 }
 
 grpc::Status ToGrpc(const absl::Status& s) {

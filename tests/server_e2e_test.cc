@@ -799,6 +799,7 @@ TEST_F(ServerE2eTest, RunsRecordTheDiscretisation) {
   EXPECT_EQ(paper_run.arc_model(), "paper");
   EXPECT_EQ(paper_run.estimator(), "gci3");
   EXPECT_EQ(paper_run.ladder_grids(), 3);
+  EXPECT_EQ(paper_run.arc_weather(), "start");
   // A request that solves nothing has no discretisation.
   v1::ListRunsRequest polars_only;
   polars_only.set_page_size(1000);
@@ -855,6 +856,7 @@ TEST_F(ServerE2eTest, RunsGetAndPagingOnBothTransports) {
   EXPECT_EQ(run.arc_model(), "hull");
   EXPECT_EQ(run.estimator(), "least_squares");
   EXPECT_EQ(run.ladder_grids(), 5);
+  EXPECT_EQ(run.arc_weather(), "trapezoid");
   EXPECT_GT(run.arcs(), 0);
   EXPECT_EQ(run.dataset_id(), kUniform);
   EXPECT_EQ(run.polar_id(), "boeck-v2");

@@ -102,6 +102,7 @@ RunRecord FullRecord(int i) {
   r.arc_model = i % 2 == 0 ? "hull" : "paper";
   r.estimator = i % 3 == 0 ? std::nullopt : std::optional<std::string>("least_squares");
   r.ladder_grids = i % 5 == 0 ? std::nullopt : std::optional<int64_t>(5);
+  r.arc_weather = i % 2 == 0 ? "trapezoid" : "start";
   return r;
 }
 
@@ -146,7 +147,7 @@ bool IsLowerHex32(const std::string& id) {
 TEST(RunLogTest, RoundTripsEveryField) {
   auto log = OpenOrDie(TempDbPath());
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 4);
+  EXPECT_EQ(log->schema_version(), 5);
 
   RunRecord full = FullRecord(7);
   StatusOr<std::string> id = log->Insert(full);
@@ -452,7 +453,7 @@ TEST(RunLogTest, ReopeningKeepsEveryRow) {
   for (int round = 0; round < 2; ++round) {
     auto log = OpenOrDie(path);
     ASSERT_NE(log, nullptr);
-    EXPECT_EQ(log->schema_version(), 4);
+    EXPECT_EQ(log->schema_version(), 5);
     EXPECT_EQ(*log->Count(), 100);
     for (const RunRecord& r : written) {
       StatusOr<RunRecord> got = log->Get(r.id);
@@ -461,7 +462,7 @@ TEST(RunLogTest, ReopeningKeepsEveryRow) {
     }
   }
   EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "wal");
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "4");
+  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
 }
 
 TEST(RunLogTest, TwoHandlesOnOneFileSeeEachOther) {
@@ -504,7 +505,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
 
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 4);
+  EXPECT_EQ(log->schema_version(), 5);
   StatusOr<RunRecord> got = log->Get("00000000000000000000000000000001");
   ASSERT_TRUE(got.ok()) << got.status();
   RunRecord expected;
@@ -540,7 +541,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
   by_status.status_code = "OK";
   EXPECT_EQ(Ids(log->List(by_status)->runs), std::vector<std::string>{expected.id});
   log.reset();
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "4");
+  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
   for (const char* index :
        {"runs_by_received", "runs_by_route", "runs_by_status", "runs_by_method"}) {
     EXPECT_EQ(QueryRaw(path, std::string("SELECT name FROM sqlite_schema WHERE type = 'index' AND "
@@ -587,7 +588,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
   ASSERT_EQ(QueryRaw(path, "PRAGMA user_version"), "3");
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 4);
+  EXPECT_EQ(log->schema_version(), 5);
   StatusOr<RunRecord> old = log->Get("00000000000000000000000000000003");
   ASSERT_TRUE(old.ok()) << old.status();
   EXPECT_EQ(old->grids, 5);
@@ -596,11 +597,13 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
   EXPECT_FALSE(old->arc_model.has_value());
   EXPECT_FALSE(old->estimator.has_value());
   EXPECT_FALSE(old->ladder_grids.has_value());
+  EXPECT_FALSE(old->arc_weather.has_value());
   RunRecord fresh = FullRecord(2);
   fresh.lattice = "paper";
   fresh.arc_model = "paper";
   fresh.estimator = "gci3";
   fresh.ladder_grids = 3;
+  fresh.arc_weather = "start";
   const std::string id = *log->Insert(fresh);
   StatusOr<RunRecord> got = log->Get(id);
   ASSERT_TRUE(got.ok()) << got.status();
@@ -608,6 +611,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
   EXPECT_EQ(got->arc_model, "paper");
   EXPECT_EQ(got->estimator, "gci3");
   EXPECT_EQ(got->ladder_grids, 3);
+  EXPECT_EQ(got->arc_weather, "start");
   // Listed too, NULL and all.
   const std::vector<RunRecord> all = ListAll(*log, RunQuery{});
   ASSERT_EQ(all.size(), 2u);
@@ -623,6 +627,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
       "coalesce(dflt_value, ''), ',') FROM pragma_table_info('runs')";
   EXPECT_EQ(QueryRaw(path, columns), QueryRaw(fresh_path, columns));
   EXPECT_THAT(QueryRaw(path, columns), HasSubstr("ladder_grids:INTEGER:0:"));
+  EXPECT_THAT(QueryRaw(path, columns), HasSubstr("arc_weather:TEXT:0:"));
 }
 
 TEST(RunLogTest, FailedMigrationLeavesVersion1Intact) {
@@ -648,7 +653,7 @@ TEST(RunLogTest, RefusesNewerSchemaVersion) {
   ASSERT_FALSE(log.ok());
   EXPECT_EQ(log.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(log.status().message(), HasSubstr("schema version 99"));
-  EXPECT_THAT(log.status().message(), HasSubstr("version 4"));
+  EXPECT_THAT(log.status().message(), HasSubstr(absl::StrCat("version ", RunLog::kSchemaVersion)));
   // Left untouched: still version 99, still in rollback-journal mode.
   EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "99");
   EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "delete");

@@ -49,6 +49,10 @@ ArcModel StudyArcModel(const StudySpec& spec) {
   return spec.lattice == Lattice::kPaper ? ArcModel::kPaper : ArcModel::kHull;
 }
 
+ArcWeather StudyArcWeather(const StudySpec& spec) {
+  return spec.lattice == Lattice::kPaper ? ArcWeather::kStartNode : ArcWeather::kTrapezoid;
+}
+
 ErrorEstimator StudyEstimator(const StudySpec& spec) {
   const size_t grids =
       spec.ladder_nm.empty() ? DefaultStudyLadder(spec.lattice).size() : spec.ladder_nm.size();
@@ -356,8 +360,7 @@ RouteRequest StudyRouteRequest(const StudySpec& raw, int32_t departure, int32_t 
   r.half_width_nm = spec.half_width_nm;
   r.lattice = spec.lattice;
   r.solve.arc_model = StudyArcModel(spec);
-  r.solve.arc_weather =
-      spec.lattice == Lattice::kPaper ? ArcWeather::kStartNode : ArcWeather::kTrapezoid;
+  r.solve.arc_weather = StudyArcWeather(spec);
   r.solve.performance_scale = spec.factors[static_cast<size_t>(factor)];
   r.solve.time_interpolation = spec.time_interpolation;
   r.solve.use_waves = spec.use_waves;

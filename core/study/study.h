@@ -68,6 +68,9 @@ struct StudySpec {
 // The arc cost a study solves with: spec.arc_model, or hull on the converging lattice and the
 // paper's single heading on the paper's.
 ArcModel StudyArcModel(const StudySpec& spec);
+// Where a study's arcs read the weather: at both ends on the converging lattice, at the start
+// node on the paper's (the paper mode reproduces the paper's method).
+ArcWeather StudyArcWeather(const StudySpec& spec);
 // The estimator of a sample's error bar: spec.estimator, or least squares when the ladder has 4
 // or more grids and Celik's three-grid GCI otherwise. Least squares asked for on 3 grids is the
 // GCI (EstimateErrorBar falls back to it).
