@@ -151,7 +151,7 @@ int All(const char* self, Lattice lattice) {
     const double warm = TimeSolve(router, Request(10, true), polar, *weather, 21, &result);
     int64_t arcs = 0;
     for (const GridRun& g : result.error_bar->grids) arcs += g.stats.arcs_evaluated;
-    std::printf("d_n 10 nm with error bars (10/15/20 nm): %.2f M arcs\n", arcs / 1e6);
+    std::printf("d_n 10 nm with error bars (10/12.5/15/17.5/20 nm): %.2f M arcs\n", arcs / 1e6);
     std::printf("  first solve, geometry built too : %8.2f ms\n", Ms(t0, t1));
     std::printf("  solve, geometry cached (median) : %8.2f ms   (%.2f ns per arc end to end)\n",
                 warm, warm * 1e6 / double(arcs));
@@ -167,6 +167,12 @@ int All(const char* self, Lattice lattice) {
       if (!first2.ok()) return 1;
       std::printf("  first solve, 2 threads           : %8.2f ms\n", Ms(t2, t3));
       PrintFirstSolve(*first2, Ms(t2, t3));
+      RouteResult result2;
+      const double warm2 = TimeSolve(router, Request(10, true, 2), polar, *weather, 21, &result2);
+      std::printf("  solve, geometry cached, 2 threads (median): %8.2f ms, V_t %s\n", warm2,
+                  result2.route.voyage_hours == result.route.voyage_hours
+                      ? "bit for bit the 1-thread answer"
+                      : "DIFFERS from the 1-thread answer");
     }
     std::printf("  V_t %.2f h +- %.2f h (%s), GCI %.3f %%\n", result.route.voyage_hours,
                 result.error_bar->half_width_hours,

@@ -306,5 +306,40 @@ TEST(Convergence, WithCurrentsTheFineGridsAgreeWithinAPercent) {
   EXPECT_LT(std::fabs(v[0] - v[1]), 0.01 * v[1]) << v[0] << " " << v[1];
 }
 
+// With threads the ladder's grids are solved side by side (one thread each): the error bar, the
+// fine route's isochrones and the grids' statistics are those of the serial solve, bit for bit.
+TEST(Router, LadderSolvedSideBySideEqualsSerialBitForBit) {
+  auto weather = Synthetic(false);
+  RouteRequest r = UpoluMoorea(20);
+  r.isochrone_every_hours = 24;
+  Router router;
+  const Polar polar = Boeck();
+  r.solve.threads = 1;
+  auto serial = router.Solve(r, polar, *weather);
+  r.solve.threads = 2;
+  auto side_by_side = router.Solve(r, polar, *weather);
+  ASSERT_TRUE(serial.ok()) << serial.status();
+  ASSERT_TRUE(side_by_side.ok()) << side_by_side.status();
+  ASSERT_TRUE(serial->error_bar && side_by_side->error_bar);
+  EXPECT_EQ(serial->error_bar->half_width_hours, side_by_side->error_bar->half_width_hours);
+  ASSERT_EQ(serial->error_bar->grids.size(), 5u);
+  for (size_t g = 0; g < 5; ++g) {
+    const GridRun &a = serial->error_bar->grids[g], &b = side_by_side->error_bar->grids[g];
+    EXPECT_EQ(a.voyage_hours, b.voyage_hours) << g;
+    EXPECT_EQ(a.stats.arcs_evaluated, b.stats.arcs_evaluated) << g;
+    EXPECT_EQ(a.stats.infeasible.no_speed, b.stats.infeasible.no_speed) << g;
+  }
+  ASSERT_FALSE(serial->isochrones.empty());
+  ASSERT_EQ(serial->isochrones.size(), side_by_side->isochrones.size());
+  for (size_t i = 0; i < serial->isochrones.size(); ++i) {
+    const auto &a = serial->isochrones[i].points, &b = side_by_side->isochrones[i].points;
+    ASSERT_EQ(a.size(), b.size()) << i;
+    for (size_t p = 0; p < a.size(); ++p) {
+      EXPECT_EQ(a[p].lat_deg, b[p].lat_deg);
+      EXPECT_EQ(a[p].lon_deg, b[p].lon_deg);
+    }
+  }
+}
+
 }  // namespace
 }  // namespace wxroute

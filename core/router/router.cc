@@ -686,25 +686,44 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     result.land->blocked_arcs = lands[0]->blocked_arc_count();
   }
   phase = Clock::now();
-  SolverScratch scratch;
-  std::vector<GridRun> runs;
-  for (size_t g = 0; g < grids.size(); ++g) {
-    auto solution = SolveOnGrid(*grids[g], polar, weather, request.departure_hours, request.solve,
-                                cancel, &scratch, lands[g].get());
-    if (!solution.ok()) return solution.status();
-    runs.push_back({(*ladder)[g], solution->reachable, solution->voyage_hours, solution->stats});
-    if (g == 0) {
+  // With threads to spare the ladder's grids are solved side by side, one thread each (the fine
+  // grid first, the others taken in turn): each grid's answer is the one its serial solve gives,
+  // bit for bit, and this costs no barrier per rank. A single grid uses the threads within it.
+  const bool by_grid = threads > 1 && n_grids > 1;
+  SolveOptions options = request.solve;
+  if (by_grid) options.threads = 1;
+  std::vector<SolverScratch> scratch(by_grid ? size_t(n_grids) : 1);
+  std::vector<std::optional<RouteSolution>> solutions(n_grids);
+  std::atomic<bool> failed{false};
+  status = ParallelFor(by_grid ? threads : 1, n_grids, [&](int g) -> Status {
+    if (failed) return absl::OkStatus();  // an earlier grid's error is the answer
+    SolverScratch& buf = scratch[by_grid ? size_t(g) : 0];
+    auto solution = SolveOnGrid(*grids[g], polar, weather, request.departure_hours, options, cancel,
+                                &buf, lands[g].get());
+    if (!solution.ok()) {
+      failed = true;
+      return solution.status();
+    }
+    if (g == 0) {  // read the fine grid's labels before another grid reuses the scratch
       if (!solution->reachable) {
-        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), scratch.earliest, polar,
-                                          weather, request, *solution);
+        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), buf.earliest, polar, weather,
+                                          request, *solution);
       }
-      result.route = std::move(*solution);
       if (request.isochrone_every_hours > 0) {
-        result.isochrones = TraceIsochrones(*grids[0], scratch.earliest, request.departure_hours,
+        result.isochrones = TraceIsochrones(*grids[0], buf.earliest, request.departure_hours,
                                             request.isochrone_every_hours);
       }
     }
+    solutions[g] = std::move(*solution);
+    return absl::OkStatus();
+  });
+  if (!status.ok()) return status;
+  std::vector<GridRun> runs;
+  for (int g = 0; g < n_grids; ++g) {
+    const RouteSolution& solution = *solutions[g];
+    runs.push_back({(*ladder)[g], solution.reachable, solution.voyage_hours, solution.stats});
   }
+  result.route = std::move(*solutions[0]);
   if (request.error_bars) {
     auto bar = EstimateErrorBar(runs, request.estimator);
     if (!bar.ok()) return bar.status();
