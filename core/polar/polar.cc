@@ -182,9 +182,10 @@ double Polar::SpeedFromRow(double twa_deg, double beat_deg, const double* row) c
 }
 
 double Polar::SpeedKn(double twa_deg, double tws_kn) const {
-  if (!std::isfinite(twa_deg) || FoldTwaDeg(twa_deg) < twa_deg_.front()) return 0.0;
+  if (!std::isfinite(twa_deg)) return 0.0;
   const double beat = has_beat() ? BeatDegAt(tws_kn) : 0.0;
-  if (FoldTwaDeg(twa_deg) < beat) return 0.0;
+  const double t = FoldTwaDeg(twa_deg);
+  if (t < twa_deg_.front() || t < beat) return 0.0;  // no-go: no row to interpolate
   double row[PolarCurve::kMaxKnots];
   RowAtTws(tws_kn, row);
   return SpeedFromRow(twa_deg, beat, row);
