@@ -899,20 +899,51 @@ TEST(Writer, Errors) {
 // ---------------------------------------------------------------------------------------------
 // Threads: every netCDF-C call is serialised by NetcdfMutex().
 
-TEST(Threads, ConcurrentReadsAgree) {
-  EXPECT_EQ(&NetcdfMutex(), &NetcdfMutex());
+// Every value of a field, in storage order (NaN compared by bits, so missing cells count too).
+std::vector<uint32_t> FieldBits(const std::optional<GriddedField>& field) {
+  std::vector<uint32_t> bits;
+  if (!field) return bits;
+  const LatLonGrid& g = field->grid();
+  for (size_t t = 0; t < field->times_hours().size(); ++t)
+    for (int c = 0; c < field->components(); ++c)
+      for (int i = 0; i < g.nlat; ++i)
+        for (int j = 0; j < g.nlon; ++j) {
+          bits.push_back(std::bit_cast<uint32_t>(field->value(t, c, i, j)));
+        }
+  return bits;
+}
+
+// Four threads read the wind and wave files five times each at once; every read must succeed
+// and hold, bit for bit, the values and times of a read made alone beforehand.
+TEST(Threads, ConcurrentReadsEqualASerialReadBitForBit) {
+  const std::string paths[2] = {kEraWind, kEraWave};
+  std::vector<uint32_t> serial[2];
+  std::vector<double> serial_times[2];
+  for (int f = 0; f < 2; ++f) {
+    StatusOr<WeatherFileContents> c = ReadNetcdfFile(paths[f]);
+    ASSERT_TRUE(c.ok()) << c.status();
+    const std::optional<GriddedField>& field = f == 0 ? c->fields.wind : c->fields.waves;
+    ASSERT_TRUE(field.has_value());
+    serial[f] = FieldBits(field);
+    serial_times[f] = field->times_hours();
+    ASSERT_FALSE(serial[f].empty());
+  }
   std::vector<std::thread> threads;
-  std::vector<int> ok(4, 0);
+  std::vector<int> same(4, 0);
   for (int i = 0; i < 4; ++i) {
-    threads.emplace_back([i, &ok]() {
+    threads.emplace_back([i, &same, &paths, &serial, &serial_times]() {
+      const int f = i % 2;
       for (int k = 0; k < 5; ++k) {
-        StatusOr<WeatherFileContents> c = ReadNetcdfFile(i % 2 ? kEraWave : kEraWind);
-        if (c.ok()) ++ok[size_t(i)];
+        StatusOr<WeatherFileContents> c = ReadNetcdfFile(paths[f]);
+        if (!c.ok()) continue;
+        const std::optional<GriddedField>& field = f == 0 ? c->fields.wind : c->fields.waves;
+        if (field && FieldBits(field) == serial[f] && field->times_hours() == serial_times[f])
+          ++same[size_t(i)];
       }
     });
   }
   for (std::thread& t : threads) t.join();
-  EXPECT_THAT(ok, ElementsAre(5, 5, 5, 5));
+  EXPECT_THAT(same, ElementsAre(5, 5, 5, 5));
 }
 
 }  // namespace
