@@ -306,8 +306,9 @@ Status WriteOutputs(const StudySpec& spec, const std::string& id,
       std::vector<std::string> parts;
       for (const auto& [name, n] : stops) parts.push_back(absl::StrFormat("%d %s", n, name));
       std::cout << absl::StrFormat(
-          "  adaptive refinement to GCI_fine < %.3g %%: %s; finest d_n %.3g to %.3g nm\n",
-          100 * spec.adaptive.target_gci, absl::StrJoin(parts, ", "), finest_min, finest_max);
+          "  adaptive refinement to U/V < %.3g %% (%s): %s; finest d_n %.3g to %.3g nm\n",
+          100 * spec.adaptive.target_gci, ErrorEstimatorName(StudyEstimator(spec)),
+          absl::StrJoin(parts, ", "), finest_min, finest_max);
     }
   }
   if (dir.empty()) return absl::OkStatus();
@@ -752,8 +753,10 @@ std::shared_ptr<StudyArgs> AddStudyCommands(CLI::App& app) {
   c->add_option("--polar", a->polar, "Polar id")->capture_default_str();
   c->add_option("--land", a->land, "Coastline resolution c|l|i|h|f or off")->capture_default_str();
   c->add_option("--time-interp", a->interp, "linear or nearest")->capture_default_str();
-  c->add_option("--adaptive-gci", a->adaptive_gci,
-                "Refine (d_n <- 0.75 d_n) until GCI_fine is below this fraction (e.g. 0.005)");
+  c->add_option(
+      "--adaptive-gci", a->adaptive_gci,
+      "Refine (d_n <- 0.75 d_n) until the error bar over the voyage time (GCI_fine with 3 "
+      "grids) is below this fraction (e.g. 0.005)");
   c->add_option("--adaptive-max-arcs", a->adaptive_max_arcs, "Arc budget per grid when refining");
   c->add_option("--shard", a->shard, "Only departures with index % COUNT == INDEX (INDEX/COUNT)");
   c->add_option("--out", a->out, "Write the CSV tables and SVG figures here");

@@ -493,11 +493,12 @@ TEST(CliStudy, AdaptiveRefinementReportsWhereAndWhyItStopped) {
                                      dir + "/out --store " + dir + "/s.db",
                                  std::chrono::seconds(240));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_THAT(r.out, HasSubstr("adaptive refinement to GCI_fine < 0.001 %: 1 arc_budget"));
+  EXPECT_THAT(r.out,
+              HasSubstr("adaptive refinement to U/V < 0.001 % (least_squares): 1 arc_budget"));
   const std::string csv = ReadFile(dir + "/out/results.csv");
   EXPECT_THAT(csv, HasSubstr(",arc_budget,"));
-  // The ladder (3 grids) and at least one refinement at 0.75 d_n = 7.5 nm.
-  EXPECT_GE(CsvRows(dir + "/out/results.csv"), 4u);
+  // The ladder (5 grids) and at least one refinement at 0.75 d_n = 7.5 nm.
+  EXPECT_GE(CsvRows(dir + "/out/results.csv"), 6u);
   EXPECT_THAT(csv, HasSubstr(",7.500,"));
 }
 

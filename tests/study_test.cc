@@ -359,5 +359,40 @@ TEST_F(AdaptiveTest, StopsAfterTheMostRefinements) {
   EXPECT_DOUBLE_EQ(s.grids[4].dn_nm, 40 * 0.75 * 0.75);
 }
 
+// A five-grid ladder's samples carry the least-squares bar, and refinement stops on it: a target
+// just above the ladder's own U / V_1 is met without refining, one just below it is not.
+TEST_F(AdaptiveTest, AFiveGridLadderStopsOnTheLeastSquaresBar) {
+  spec_.ladder_nm = {40, 50, 60, 70, 80};
+  spec_ = NormalizedStudySpec(spec_);
+  ASSERT_EQ(StudyEstimator(spec_), ErrorEstimator::kLeastSquares);
+  spec_.adaptive.enabled = false;
+  const StudySample ladder = Solve();
+  ASSERT_EQ(ladder.grids.size(), 5u);
+  auto bar = SampleErrorBar(ladder, ErrorEstimator::kLeastSquares);
+  ASSERT_TRUE(bar.ok()) << bar.status();
+  ASSERT_TRUE(bar->least_squares.has_value());
+  const double relative = bar->half_width_hours / bar->grids.front().voyage_hours;
+  if (!std::isfinite(relative) || relative <= 0) GTEST_SKIP() << "no finite bar: " << bar->verdict;
+
+  spec_.adaptive.enabled = true;
+  spec_.adaptive.target_gci = relative * 1.001;
+  StudySample s = Solve();
+  EXPECT_EQ(s.stop, RefineStop::kTargetMet) << RefineStopName(s.stop);
+  EXPECT_EQ(s.grids.size(), 5u);
+
+  spec_.adaptive.target_gci = relative * 0.999;
+  spec_.adaptive.max_refinements = 3;
+  s = Solve();
+  ASSERT_GT(s.grids.size(), 5u) << RefineStopName(s.stop);
+  EXPECT_DOUBLE_EQ(s.grids[5].dn_nm, 30);
+  if (s.stop == RefineStop::kTargetMet) {
+    auto last = SampleErrorBar(s, ErrorEstimator::kLeastSquares);
+    ASSERT_TRUE(last.ok());
+    EXPECT_LT(last->half_width_hours / last->grids.front().voyage_hours, relative * 0.999);
+  } else {
+    EXPECT_EQ(s.stop, RefineStop::kMaxRefinements) << RefineStopName(s.stop);
+  }
+}
+
 }  // namespace
 }  // namespace wxroute

@@ -387,21 +387,34 @@ StudyGridResult FromRun(const GridRun& run) {
   return g;
 }
 
-// Refines below the ladder until the GCI of the three finest grids meets the target.
+// The bar's half-width over the finest grid's voyage time; +inf when there is no bound.
+double RelativeHalfWidth(const ErrorBar& bar) {
+  if (bar.grids.empty() || !bar.grids.front().reachable) {
+    return std::numeric_limits<double>::infinity();
+  }
+  const double r = bar.half_width_hours / bar.grids.front().voyage_hours;
+  return std::isfinite(r) ? r : std::numeric_limits<double>::infinity();
+}
+
+// Refines below the ladder until the study's error bar (SampleErrorBar with StudyEstimator:
+// the least squares over the finest grids for a ladder of 4 or more, Celik's GCI of the three
+// finest for 3), relative to the finest grid's voyage time, meets the target. With the GCI that
+// relative bar is GCI_fine itself, the paper's rule.
 void Refine(const StudySpec& spec, const RouteRequest& base, const StudyContext& context,
             const CancelToken* cancel, StudySample* sample, Status* cancelled) {
+  const ErrorEstimator estimator = StudyEstimator(spec);
   for (int step = 0;; ++step) {
-    auto gci = SampleGci(*sample);
-    if (!gci.ok()) {
+    auto bar = SampleErrorBar(*sample, estimator);
+    if (!bar.ok()) {
       sample->stop = RefineStop::kError;
-      sample->error = std::string(gci.status().message());
+      sample->error = std::string(bar.status().message());
       return;
     }
-    if (gci->convergence == ConvergenceCase::kNoRoute) {
+    if (bar->gci.convergence == ConvergenceCase::kNoRoute) {
       sample->stop = RefineStop::kNoRoute;
       return;
     }
-    if (std::isfinite(gci->gci_fine) && gci->gci_fine < spec.adaptive.target_gci) {
+    if (RelativeHalfWidth(*bar) < spec.adaptive.target_gci) {
       sample->stop = RefineStop::kTargetMet;
       return;
     }

@@ -27,8 +27,11 @@ struct DepartureSchedule {
   double every_hours = 6;
 };
 
-// Adaptive refinement: after the ladder, keep refining (d_n <- 0.75 d_n, the three finest grids
-// giving the GCI) until GCI_fine is below `target_gci` or the next grid would exceed `max_arcs`.
+// Adaptive refinement: after the ladder, keep refining (d_n <- 0.75 d_n) until the study's error
+// bar (StudyEstimator over the finest grids: the least squares for a ladder of 4 or more grids,
+// Celik's GCI of the three finest for 3) relative to the finest voyage time is below `target_gci`
+// (the name is the paper's: with the GCI that ratio is GCI_fine), or the next grid would exceed
+// `max_arcs`.
 struct AdaptiveOptions {
   bool enabled = false;
   double target_gci = 0.005;           // a fraction, > 0
