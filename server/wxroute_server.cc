@@ -69,18 +69,25 @@ std::string ToJson(const google::protobuf::Message& m) {
   return out;
 }
 
-// A study's discretisation for its run-log row: the lattice, arc model and estimator its
-// samples use and the grids of its ladder (left unset when the spec is refused).
-void RecordStudyDiscretisation(const v1::StudySpec& proto, RunRecord* record) {
+// A study's run-log row before it runs: its route, dataset and polar, and its discretisation
+// (the lattice, arc model and estimator its samples use and the grids of its ladder; left unset
+// when the spec is refused). RunStudy and POST /v1/studies both start from it.
+RunRecord StudyRunRecord(const v1::StudySpec& proto) {
+  RunRecord record;
+  record.route_key = MakeRouteKey(proto.start().lat(), proto.start().lon(), proto.finish().lat(),
+                                  proto.finish().lon());
+  record.dataset_id = proto.dataset_id();
+  record.polar_id = proto.polar_id();
   StudyLimits limits;
   limits.max_solves = std::numeric_limits<int64_t>::max();  // the study's own checks say more
   auto spec = StudySpecFromProto(proto, limits);
-  if (!spec.ok()) return;
-  record->lattice = LatticeName(spec->lattice);
-  record->arc_model = ArcModelName(StudyArcModel(*spec));
-  record->estimator = std::string(ErrorEstimatorName(StudyEstimator(*spec)));
-  record->ladder_grids = int64_t(spec->ladder_nm.size());
-  record->arc_weather = ArcWeatherName(StudyArcWeather(*spec));
+  if (!spec.ok()) return record;
+  record.lattice = LatticeName(spec->lattice);
+  record.arc_model = ArcModelName(StudyArcModel(*spec));
+  record.estimator = std::string(ErrorEstimatorName(StudyEstimator(*spec)));
+  record.ladder_grids = int64_t(spec->ladder_nm.size());
+  record.arc_weather = ArcWeatherName(StudyArcWeather(*spec));
+  return record;
 }
 
 grpc::Status ToGrpc(const absl::Status& s) {
@@ -262,7 +269,7 @@ class WxrouteServer::Impl {
   // rest are counted in wxroute_unlogged_requests_total only.
   static constexpr double kUnauthenticatedRowsPerSecond = 10;
   static constexpr double kUnauthenticatedRowsBurst = 100;
-  void RecordRejected(const Call& call, const absl::Status& s) {
+  void RecordRejected(const Call& call, const absl::Status& s, RunRecord record = {}) {
     if (s.code() == absl::StatusCode::kUnauthenticated) {
       std::lock_guard lock(unauthenticated_mu);
       const double now = double(NowUnixMs()) / 1000.0;
@@ -278,7 +285,7 @@ class WxrouteServer::Impl {
       }
       unauthenticated_tokens -= 1;
     }
-    Record(call, {}, s);
+    Record(call, std::move(record), s);
   }
 
   // Writes the run-log row (before the client is answered: nothing acknowledged is lost) and
@@ -391,11 +398,11 @@ class WxrouteServer::Impl {
     for (CancelToken* t : running) t->Cancel();
   }
 
-  // Runs a quick request inline and logs it.
+  // Runs a quick request inline and logs it, with what `fn` put in `record` when given.
   template <typename Fn>
-  absl::Status Quick(Call call, Fn fn) {
+  absl::Status Quick(Call call, Fn fn, RunRecord* record = nullptr) {
     absl::Status s = stopping.load() ? absl::UnavailableError("the server is shutting down") : fn();
-    RecordRejected(call, s);
+    RecordRejected(call, s, record ? std::move(*record) : RunRecord{});
     return s;
   }
 
@@ -584,13 +591,8 @@ class GrpcRouting final : public v1::Routing::CallbackService {
     auto copy = std::make_shared<v1::RunStudyRequest>(*request);
     WxrouteServer::Impl* s = s_;
     s_->studies->Spawn([s, stream, token, copy, call] {
-      RunRecord record;
+      RunRecord record = StudyRunRecord(copy->spec());
       record.started_unix_ms = NowUnixMs();
-      record.route_key = MakeRouteKey(copy->spec().start().lat(), copy->spec().start().lon(),
-                                      copy->spec().finish().lat(), copy->spec().finish().lon());
-      record.dataset_id = copy->spec().dataset_id();
-      record.polar_id = copy->spec().polar_id();
-      RecordStudyDiscretisation(copy->spec(), &record);
       auto sink = [stream](const v1::StudyEvent& e) { return stream->Push(e); };
       absl::Status st = copy->departures_size() > 0 ? s->studies->RunShard(*copy, token.get(), sink)
                                                     : s->studies->Follow(*copy, token.get(), sink);
@@ -791,20 +793,24 @@ void WxrouteServer::Impl::StartHttp() {
   };
   // The quick endpoints: run inline, log, answer JSON.
   auto quick = [this, reply_error, peer](const char* method, const httplib::Request& req,
-                                         httplib::Response& res, auto fn) {
+                                         httplib::Response& res, auto fn,
+                                         RunRecord* record = nullptr) {
     Call call{method, "http", peer(req), req.body, NowUnixMs()};
     const google::protobuf::Message* message = nullptr;
     bool media_type_ok = true;
-    absl::Status s = Quick(call, [&]() -> absl::Status {
-      const absl::Status auth = Authorize(req.get_header_value("Authorization"));
-      if (!auth.ok()) return auth;
-      if (Status u = CheckUtf8Url(req); !u.ok()) return u;
-      if (req.method == "POST" && !IsJsonOrUnset(req)) {
-        media_type_ok = false;
-        return UnsupportedMediaType(req);
-      }
-      return fn(&message);
-    });
+    absl::Status s = Quick(
+        call,
+        [&]() -> absl::Status {
+          const absl::Status auth = Authorize(req.get_header_value("Authorization"));
+          if (!auth.ok()) return auth;
+          if (Status u = CheckUtf8Url(req); !u.ok()) return u;
+          if (req.method == "POST" && !IsJsonOrUnset(req)) {
+            media_type_ok = false;
+            return UnsupportedMediaType(req);
+          }
+          return fn(&message);
+        },
+        record);
     if (!s.ok()) {
       reply_error(res, s);
       if (!media_type_ok) res.status = 415;
@@ -958,13 +964,18 @@ void WxrouteServer::Impl::StartHttp() {
   });
   http.Post("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {
     v1::Study out;
-    quick("StartStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
-      *m = &out;
-      v1::StudySpec spec;
-      if (Status u = CheckUtf8(req.body, "the body (a StudySpec in JSON)"); !u.ok()) return u;
-      if (Status s = JsonToProto(req.body, &spec); !s.ok()) return s;
-      return Assign(studies->Start(spec), &out);
-    });
+    RunRecord record;
+    quick(
+        "StartStudy", req, res,
+        [&](const google::protobuf::Message** m) -> absl::Status {
+          *m = &out;
+          v1::StudySpec spec;
+          if (Status u = CheckUtf8(req.body, "the body (a StudySpec in JSON)"); !u.ok()) return u;
+          if (Status s = JsonToProto(req.body, &spec); !s.ok()) return s;
+          record = StudyRunRecord(spec);
+          return Assign(studies->Start(spec), &out);
+        },
+        &record);
     if (res.status == -1 || res.status == 200) res.status = 202;
   });
   http.Get("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {

@@ -25,6 +25,7 @@
 #include "google/protobuf/util/time_util.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
+#include "server/run_log.h"
 #include "server/study_convert.h"
 #include "server/study_store.h"
 #include "server/wxroute_server.h"
@@ -269,12 +270,16 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
     ASSERT_TRUE(store.ok());
     EXPECT_EQ((*store)->Get(study["id"])->origin, "server");
   }
-  // One run-log row per RunStudy call.
+  // One run-log row per RunStudy call, and one for the POST.
   const auto runs = GetJson("/v1/runs?pageSize=10");
-  int run_study = 0;
+  int run_study = 0, start_study = 0;
   for (const auto& r : runs["runs"]) {
-    if (r["method"] != "RunStudy") continue;
-    ++run_study;
+    if (r["method"] != "RunStudy" && r["method"] != "StartStudy") continue;
+    (r["method"] == "RunStudy" ? run_study : start_study) += 1;
+    EXPECT_EQ(r.value("routeKey", ""),
+              MakeRouteKey(request.spec().start().lat(), request.spec().start().lon(),
+                           request.spec().finish().lat(), request.spec().finish().lon()))
+        << r.dump();
     // The study's discretisation and estimator, as the run log records them.
     EXPECT_EQ(r.value("lattice", ""), "converging") << r.dump();
     EXPECT_EQ(r.value("arcModel", ""), "hull") << r.dump();
@@ -282,6 +287,7 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
     EXPECT_EQ(r.value("ladderGrids", 0), 5) << r.dump();
   }
   EXPECT_EQ(run_study, 2);
+  EXPECT_EQ(start_study, 1);
 }
 
 TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
