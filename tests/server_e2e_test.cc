@@ -1070,12 +1070,16 @@ TEST_F(ServerE2eTest, ShutdownRefusesNewWorkAndStopsSolvesAtTheDrainBound) {
   config.drain_ms = 150;  // far less than the slow solve needs (over a second)
   ASSERT_NO_FATAL_FAILURE(StartServer(config));
   v1::SolveRouteResponse unused;
-  {
-    // Build and cache the slow route's grids (a 50 ms deadline stops it at the first rank), so
-    // that the solve below is in its cancellable ranks when the drain bound runs out.
-    const grpc::Status s = Solve(SlowRequest(), &unused, 50);
+  // Build and cache the slow route's grids (a short deadline stops it at the first rank), so
+  // that the solve below is in its cancellable ranks when the drain bound runs out. On a loaded
+  // machine a 50 ms deadline can expire before the call reaches the server (no row is written
+  // then), so the deadline doubles until the server has seen and logged one.
+  size_t warm_rows = 0;
+  for (int deadline_ms = 50; warm_rows == 0; deadline_ms *= 2) {
+    ASSERT_LE(deadline_ms, 800) << "no short solve of the slow route reached the server";
+    const grpc::Status s = Solve(SlowRequest(), &unused, deadline_ms);
     EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
-    ASSERT_EQ(WaitForRoute(kSlowKey, 1).size(), 1u);
+    warm_rows = WaitForRoute(kSlowKey, 1).size();
   }
 
   grpc::Status slow_status;
@@ -1133,8 +1137,8 @@ TEST_F(ServerE2eTest, ShutdownRefusesNewWorkAndStopsSolvesAtTheDrainBound) {
   // bench/serve_bench).
   EXPECT_EQ(slow_status.error_code(), grpc::StatusCode::UNAVAILABLE) << slow_status.error_message();
 
-  std::vector<RunRecord> rows = WaitForRoute(kSlowKey, 2, 1000);
-  ASSERT_EQ(rows.size(), 2u);
+  std::vector<RunRecord> rows = WaitForRoute(kSlowKey, warm_rows + 1, 1000);
+  ASSERT_EQ(rows.size(), warm_rows + 1);
   EXPECT_EQ(rows[0].status_code, "UNAVAILABLE") << rows[0].status_message;
   EXPECT_THAT(rows[0].status_message, HasSubstr("drain"));
   EXPECT_GT(rows[0].started_unix_ms, 0);
