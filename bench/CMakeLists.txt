@@ -24,3 +24,8 @@ if(TARGET wxroute_reference)
   target_link_libraries(coverage_bench PRIVATE wxroute_reference)
   target_compile_definitions(coverage_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 endif()
+
+# 31 ensemble members through core/ensemble (the issue's <= 2 s target with geometry cached).
+add_executable(ensemble_bench ensemble_bench.cc)
+target_link_libraries(ensemble_bench PRIVATE wxroute::core)
+target_compile_definitions(ensemble_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

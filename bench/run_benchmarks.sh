@@ -10,6 +10,8 @@ echo
 echo
 "$build/bench/route_bench"
 echo
+"$build/bench/ensemble_bench"
+echo
 "$build/bench/data_bench"
 echo
 "$build/bench/land_bench"

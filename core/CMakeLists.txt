@@ -1,6 +1,6 @@
 # The solver library: plain C++ in, plain C++ out. No gRPC, protobuf, HTTP or SQLite here.
 # Each folder is one module; its sources are listed by folder so a new file needs no edit here.
-set(WXROUTE_CORE_MODULES common geodesy grid polar weather land cost solver gci router study)
+set(WXROUTE_CORE_MODULES common geodesy grid polar weather land cost solver gci router study ensemble)
 set(WXROUTE_CORE_SOURCES "")
 foreach(module IN LISTS WXROUTE_CORE_MODULES)
   file(GLOB module_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/${module}/*.cc")

@@ -1,0 +1,97 @@
+// 31 members (a GEFS-sized ensemble) routed at d_n 10 with error bars, Upolu -> Moorea
+// (1284.5 nm), land on (GSHHG i), Boeck canoe, geometry cached: the target is <= 2 s on
+// 2 cores. The members are the synthetic field with 31 seeds (the same region and time axis,
+// 0.5 deg, 6 h, waves; no currents), standing in for perturbed forecasts: each member's solve
+// costs what a real member's would. Prints the wall time with 1 and 2 threads, the per-member
+// mean, the peak memory, and the budget of the last run.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "bench/bench_fixture.h"
+#include "core/ensemble/ensemble.h"
+
+namespace wxroute::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::vector<EnsembleMember> Members(Router& router, int count) {
+  RouteRequest r;
+  r.start = kUpolu;
+  r.finish = kMoorea;
+  r.dn_nm = 10;
+  r.lattice = Lattice::kPaper;
+  std::vector<EnsembleMember> members;
+  for (int k = 0; k < count; ++k) {
+    SyntheticWeatherSpec s;
+    s.seed = uint64_t(1985 + k);
+    s.region = PadBox(*router.Region(r), 2.0);
+    s.begin_hours = kDeparture1985 - 6;
+    s.end_hours = kDeparture1985 + 45 * 24;
+    s.currents = false;
+    members.push_back(
+        {k, k == 0 ? "control" : "member " + std::to_string(k), *MakeSyntheticWeather(s)});
+  }
+  return members;
+}
+
+double Run(Router& router, const RouteRequest& request, const Polar& polar,
+           const std::vector<EnsembleMember>& members, int threads, EnsembleResult* out) {
+  EnsembleOptions options;
+  options.threads = threads;
+  const auto t0 = Clock::now();
+  auto result = SolveEnsemble(router, request, polar, members, options);
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  if (!result.ok()) {
+    std::fprintf(stderr, "ensemble failed: %s\n", std::string(result.status().message()).c_str());
+    std::exit(1);
+  }
+  *out = *result;
+  return ms;
+}
+
+int Main() {
+  const Polar polar = LoadBoeck();
+  Router router;
+  const std::vector<EnsembleMember> members = Members(router, 31);
+  RouteRequest request;
+  request.start = kUpolu;
+  request.finish = kMoorea;
+  request.departure_hours = kDeparture1985;
+  request.dn_nm = 10;
+  EnsembleResult result;
+  const double first = Run(router, request, polar, members, 2, &result);
+  std::printf("31 members, d_n 10 with error bars (10/12.5/15/17.5/20 nm), land i, P +-5 %%\n");
+  std::printf("  first run, geometry built too, 2 threads : %8.1f ms\n", first);
+  for (int threads : {1, 2}) {
+    std::vector<double> times;
+    for (int i = 0; i < 3; ++i)
+      times.push_back(Run(router, request, polar, members, threads, &result));
+    std::sort(times.begin(), times.end());
+    std::printf(
+        "  geometry cached, %d thread%s (median of 3) : %8.1f ms (%.1f ms a solve: 31 "
+        "members and the 2 performance solves)\n",
+        threads, threads == 1 ? " " : "s", times[1], times[1] / 33.0);
+  }
+  std::printf("  arrived %d of %d; mean %.2f h, sd %.2f h, P10/P50/P90 %.2f/%.2f/%.2f h\n",
+              result.arrival.arrived, result.arrival.members, result.arrival.mean_hours,
+              result.arrival.sd_hours, result.arrival.p10_hours.value_or(-1),
+              result.arrival.p50_hours.value_or(-1), result.arrival.p90_hours.value_or(-1));
+  std::printf("  budget: %s\n", result.budget.verdict.c_str());
+  std::printf("  corridor ring: %zu points\n", result.corridor.size());
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  std::printf("  peak memory: %.1f MB resident (31 members' weather included)\n",
+              double(usage.ru_maxrss) / 1024.0);
+  return 0;
+}
+
+}  // namespace
+}  // namespace wxroute::bench
+
+int main() { return wxroute::bench::Main(); }
