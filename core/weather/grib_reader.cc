@@ -258,6 +258,7 @@ struct FieldInfo {
   int nlat = 0, nlon = 0;
   double time_hours = 0;
   std::string units;
+  std::optional<long> member;  // ensemble member (`number`), when the message has one
   Role role = Role::kNone;
 
   bool Grib2Is(long d, long c, long n) const {
@@ -301,6 +302,7 @@ StatusOr<FieldInfo> ReadInfo(codes_handle* h, int index, const std::string& path
   }
   m.time_hours = *t;
   m.units = GetString(h, "units");
+  m.member = GetLong(h, "number");
   return m;
 }
 
@@ -683,6 +685,56 @@ std::string Inventory(const std::vector<FieldInfo>& infos,
   return absl::StrJoin(parts, ", ");
 }
 
+// The member ReadGribFile takes from a file's weather messages (wind, waves, currents): the one
+// asked for, which must be there; else the file's only member; nullopt for a file without member
+// numbers. Several members and none asked for is an error listing them.
+StatusOr<std::optional<long>> MemberFilter(const std::vector<FieldInfo>& infos,
+                                           std::optional<int> wanted, const std::string& path,
+                                           std::string* note) {
+  std::set<long> members;
+  bool unnumbered = false;
+  for (const FieldInfo& m : infos) {
+    if (m.role == Role::kNone || m.role == Role::kOtherWindU || m.role == Role::kOtherWindV) {
+      continue;
+    }
+    if (m.member) {
+      members.insert(*m.member);
+    } else {
+      unnumbered = true;
+    }
+  }
+  auto listed = [&] {
+    std::vector<std::string> parts;
+    for (long k : members) parts.push_back(absl::StrCat(k));
+    return absl::StrJoin(parts, ", ");
+  };
+  if (wanted) {
+    if (members.empty()) {
+      return InvalidArgument(
+          "GRIB file '%s' holds no ensemble members (no message has a member number), so member "
+          "%d cannot be read; leave the member out",
+          path, *wanted);
+    }
+    if (!members.count(*wanted)) {
+      return InvalidArgument("GRIB file '%s' has no ensemble member %d; it holds members %s", path,
+                             *wanted, listed());
+    }
+    *note = absl::StrFormat("ensemble member %d of the %d in the file", *wanted, members.size());
+    return std::optional<long>(*wanted);
+  }
+  if (members.size() > 1) {
+    return InvalidArgument(
+        "GRIB file '%s' holds %d ensemble members (%s); choose one member to read (0 is the "
+        "control)",
+        path, members.size(), listed());
+  }
+  if (members.size() == 1 && !unnumbered) {
+    *note = absl::StrFormat("ensemble member %d (the file's only one)", *members.begin());
+    return std::optional<long>(*members.begin());
+  }
+  return std::optional<long>();
+}
+
 std::string BaseName(const std::string& path) {
   const size_t slash = path.find_last_of('/');
   return slash == std::string::npos ? path : path.substr(slash + 1);
@@ -712,11 +764,14 @@ StatusOr<std::vector<GribVariable>> ListGribVariables(const std::string& path) {
       it = out.end() - 1;
     }
     it->times_hours.push_back(m.time_hours);
+    if (m.member) it->members.push_back(int(*m.member));
   }
   for (GribVariable& v : out) {
     std::sort(v.times_hours.begin(), v.times_hours.end());
     v.times_hours.erase(std::unique(v.times_hours.begin(), v.times_hours.end()),
                         v.times_hours.end());
+    std::sort(v.members.begin(), v.members.end());
+    v.members.erase(std::unique(v.members.begin(), v.members.end()), v.members.end());
   }
   return out;
 }
@@ -728,6 +783,7 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
   const std::string& wind_level = *wind_level_or;
   const std::lock_guard<std::mutex> lock(GribLibraryMutex());
 
+  std::string member_note;
   // Pass 1: headers only. Classify every field and choose what to decode.
   auto infos_or = ReadInfos(path);
   if (!infos_or.ok()) return infos_or.status();
@@ -740,10 +796,14 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
   const bool has_mean_dir = std::any_of(
       infos.begin(), infos.end(), [](const FieldInfo& m) { return m.role == Role::kMeanDir; });
   const Role dir_role = has_mean_dir ? Role::kMeanDir : Role::kWindWaveDir;
+  auto member_ok = MemberFilter(infos, options.member, path, &member_note);
+  if (!member_ok.ok()) return member_ok.status();
+  const std::optional<long> member = *member_ok;
   const std::string hs_level = PickLevel(infos, Role::kHs);
   const std::string dir_level = PickLevel(infos, dir_role);
   const std::string cur_level = PickLevel(infos, Role::kCurrentU);
   auto used = [&](const FieldInfo& m) {
+    if (member && m.member != member) return false;
     switch (m.role) {
       case Role::kWindU:
       case Role::kWindV:
@@ -793,6 +853,7 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
   WeatherFileContents out;
   out.path = path;
   out.format = editions.size() > 1 ? "grib1+grib2" : absl::StrCat("grib", *editions.begin());
+  if (!member_note.empty()) out.notes.push_back(member_note);
   const std::string base = BaseName(path);
   auto has = [&](Role r) { return series.count(r) > 0; };
   auto pair_error = [&](Role have, const std::string& lack_name) {

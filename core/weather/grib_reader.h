@@ -37,6 +37,7 @@
 #pragma once
 
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,10 @@ struct GribReadOptions {
   // 165/166, the default) or "<N>hPa" (u/v on an isobaric level, e.g. "1000hPa"); "<N>m"
   // (u/v at N m above ground, e.g. "100m") is accepted too.
   std::string wind_level = "10m";
+  // The ensemble member to read: only messages whose `number` (perturbationNumber) is this,
+  // 0 being the control. Unset: the file must hold at most one member (or none: a deterministic
+  // forecast or analysis); several members are refused with the list to choose from.
+  std::optional<int> member;
 };
 
 // One entry per (variable, level) found, for `wxroute datasets` and tests.
@@ -63,6 +68,9 @@ struct GribVariable {
   int nlat = 0, nlon = 0;
   std::vector<double> times_hours;  // validity times, epoch hours, sorted, without repeats
   std::string units;                // as the message says, e.g. "m s**-1", "Degree true"
+  // Ensemble member numbers (`number`, 0 the control) of its messages, sorted, without
+  // repeats; empty when no message carries one (a deterministic forecast or analysis).
+  std::vector<int> members;
 };
 
 // Lists every (shortName, level) in the GRIB file at `path`, in the order first met. Reads the
@@ -78,7 +86,8 @@ StatusOr<std::vector<GribVariable>> ListGribVariables(const std::string& path);
 // NotFound for a missing file; InvalidArgument for an empty, truncated or non-GRIB file, a file
 // with nothing usable (the message lists what it holds, and names the levels wind was found
 // on), a refused grid type, an unknown unit, repeated times, u and v (or Hs and direction) on
-// different grids or time axes. Thread-safe (serialised, see above).
+// different grids or time axes, several ensemble members and none chosen (the message lists
+// them), a member asked for that the file lacks. Thread-safe (serialised, see above).
 StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
                                            const GribReadOptions& options = {});
 
