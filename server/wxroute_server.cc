@@ -35,6 +35,7 @@
 #include "server/data_cache.h"
 #include "server/http_front.h"
 #include "server/metrics.h"
+#include "server/openapi.h"
 #include "server/routing_service.h"
 #include "server/run_log.h"
 #include "server/status_map.h"
@@ -227,6 +228,33 @@ bool SplitListen(const std::string& listen, std::string* host, int* port) {
   }
   return absl::SimpleAtoi(listen.substr(colon + 1), port);
 }
+
+// Registers REST routes on the HTTP server and records each method and pattern, so that the
+// OpenAPI document (server/openapi.h) can be checked against what is really served.
+class RouteRecorder {
+ public:
+  RouteRecorder(httplib::Server& http, std::vector<RegisteredRoute>* out)
+      : http_(http), out_(out) {}
+  template <typename Handler>
+  void Get(const std::string& pattern, Handler handler) {
+    out_->push_back({"get", pattern});
+    http_.Get(pattern, std::move(handler));
+  }
+  template <typename Handler>
+  void Post(const std::string& pattern, Handler handler) {
+    out_->push_back({"post", pattern});
+    http_.Post(pattern, std::move(handler));
+  }
+  template <typename Handler>
+  void Put(const std::string& pattern, Handler handler) {
+    out_->push_back({"put", pattern});
+    http_.Put(pattern, std::move(handler));
+  }
+
+ private:
+  httplib::Server& http_;
+  std::vector<RegisteredRoute>* out_;
+};
 
 }  // namespace
 
@@ -450,6 +478,7 @@ class WxrouteServer::Impl {
   std::unique_ptr<grpc::Server> grpc_server;
   int grpc_port = 0;
   HttpFront http;
+  std::vector<RegisteredRoute> rest_routes;  // as StartHttp registered them
   std::thread http_thread;
   std::shared_ptr<grpc::Channel> self_channel;  // to our own gRPC port, for /readyz
   std::mutex unauthenticated_mu;
@@ -819,8 +848,9 @@ void WxrouteServer::Impl::StartHttp() {
     res.set_content(message ? ToJson(*message) : "{}", "application/json");
   };
 
-  http.Post("/v1/routes:solve", [this, reply_error, peer](const httplib::Request& req,
-                                                          httplib::Response& res) {
+  RouteRecorder routes(http, &rest_routes);
+  routes.Post("/v1/routes:solve", [this, reply_error, peer](const httplib::Request& req,
+                                                            httplib::Response& res) {
     Call call{"SolveRoute", "http", peer(req), req.body, NowUnixMs()};
     absl::Status checked = Authorize(req.get_header_value("Authorization"));
     const bool media_type_ok = IsJsonOrUnset(req);
@@ -853,33 +883,33 @@ void WxrouteServer::Impl::StartHttp() {
     if (!status.ok()) return reply_error(res, status);
     res.set_content(body, "application/json");
   });
-  http.Get("/v1/datasets", [quick, this](const httplib::Request& req, httplib::Response& res) {
+  routes.Get("/v1/datasets", [quick, this](const httplib::Request& req, httplib::Response& res) {
     v1::ListDatasetsResponse out;
     quick("ListDatasets", req, res, [&](const google::protobuf::Message** m) {
       *m = &out;
       return service->ListDatasets(&out);
     });
   });
-  http.Get("/v1/polars", [quick, this](const httplib::Request& req, httplib::Response& res) {
+  routes.Get("/v1/polars", [quick, this](const httplib::Request& req, httplib::Response& res) {
     v1::ListPolarsResponse out;
     quick("ListPolars", req, res, [&](const google::protobuf::Message** m) {
       *m = &out;
       return service->ListPolars(&out);
     });
   });
-  http.Put(R"(/v1/polars/([^/]+))",
-           [quick, this](const httplib::Request& req, httplib::Response& res) {
-             v1::PutPolarResponse out;
-             quick("PutPolar", req, res, [&](const google::protobuf::Message** m) {
-               *m = &out;
-               v1::PutPolarRequest in;
-               in.set_id(req.matches[1]);
-               if (Status u = CheckUtf8(req.body, "the polar text"); !u.ok()) return u;
-               in.set_text(req.body);
-               return service->PutPolar(in, &out);
+  routes.Put(R"(/v1/polars/([^/]+))",
+             [quick, this](const httplib::Request& req, httplib::Response& res) {
+               v1::PutPolarResponse out;
+               quick("PutPolar", req, res, [&](const google::protobuf::Message** m) {
+                 *m = &out;
+                 v1::PutPolarRequest in;
+                 in.set_id(req.matches[1]);
+                 if (Status u = CheckUtf8(req.body, "the polar text"); !u.ok()) return u;
+                 in.set_text(req.body);
+                 return service->PutPolar(in, &out);
+               });
              });
-           });
-  http.Get("/v1/runs", [quick, this](const httplib::Request& req, httplib::Response& res) {
+  routes.Get("/v1/runs", [quick, this](const httplib::Request& req, httplib::Response& res) {
     v1::ListRunsResponse out;
     quick("ListRuns", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
       *m = &out;
@@ -907,17 +937,17 @@ void WxrouteServer::Impl::StartHttp() {
       return ListRuns(in, &out);
     });
   });
-  http.Get(R"(/v1/runs/([^/]+))",
-           [quick, this](const httplib::Request& req, httplib::Response& res) {
-             v1::Run out;
-             quick("GetRun", req, res, [&](const google::protobuf::Message** m) {
-               *m = &out;
-               v1::GetRunRequest in;
-               in.set_id(req.matches[1]);
-               return GetRun(in, &out);
+  routes.Get(R"(/v1/runs/([^/]+))",
+             [quick, this](const httplib::Request& req, httplib::Response& res) {
+               v1::Run out;
+               quick("GetRun", req, res, [&](const google::protobuf::Message** m) {
+                 *m = &out;
+                 v1::GetRunRequest in;
+                 in.set_id(req.matches[1]);
+                 return GetRun(in, &out);
+               });
              });
-           });
-  http.Get("/v1/land", [quick, this](const httplib::Request& req, httplib::Response& res) {
+  routes.Get("/v1/land", [quick, this](const httplib::Request& req, httplib::Response& res) {
     std::string body;
     quick("GetLand", req, res, [&](const google::protobuf::Message**) -> absl::Status {
       auto bbox = ParseBbox(req);
@@ -931,8 +961,8 @@ void WxrouteServer::Impl::StartHttp() {
     });
     if (res.status == -1 || res.status == 200) res.set_content(body, "application/geo+json");
   });
-  http.Get(R"(/v1/datasets/([^/]+)/wind)", [quick, this](const httplib::Request& req,
-                                                         httplib::Response& res) {
+  routes.Get(R"(/v1/datasets/([^/]+)/wind)", [quick, this](const httplib::Request& req,
+                                                           httplib::Response& res) {
     v1::WindField out;
     quick("GetWindField", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
       *m = &out;
@@ -962,7 +992,7 @@ void WxrouteServer::Impl::StartHttp() {
       return service->GetWindField(in, &out);
     });
   });
-  http.Post("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {
+  routes.Post("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {
     v1::Study out;
     RunRecord record;
     quick(
@@ -978,31 +1008,31 @@ void WxrouteServer::Impl::StartHttp() {
         &record);
     if (res.status == -1 || res.status == 200) res.status = 202;
   });
-  http.Get("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {
+  routes.Get("/v1/studies", [quick, this](const httplib::Request& req, httplib::Response& res) {
     v1::ListStudiesResponse out;
     quick("ListStudies", req, res, [&](const google::protobuf::Message** m) {
       *m = &out;
       return studies->List(&out);
     });
   });
-  http.Get(R"(/v1/studies/([^/:]+))",
-           [quick, this](const httplib::Request& req, httplib::Response& res) {
-             v1::Study out;
-             quick("GetStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
-               *m = &out;
-               return Assign(studies->Get(req.matches[1], req.get_param_value("view")), &out);
-             });
-           });
-  http.Post(R"(/v1/studies/([^/:]+):cancel)", [quick, this](const httplib::Request& req,
-                                                            httplib::Response& res) {
+  routes.Get(R"(/v1/studies/([^/:]+))", [quick, this](const httplib::Request& req,
+                                                      httplib::Response& res) {
+    v1::Study out;
+    quick("GetStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
+      *m = &out;
+      return Assign(studies->Get(req.matches[1], req.get_param_value("view")), &out);
+    });
+  });
+  routes.Post(R"(/v1/studies/([^/:]+):cancel)", [quick, this](const httplib::Request& req,
+                                                              httplib::Response& res) {
     v1::Study out;
     quick("CancelStudy", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
       *m = &out;
       return Assign(studies->Cancel(req.matches[1]), &out);
     });
   });
-  http.Get(R"(/v1/studies/([^/:]+)/results)", [quick, this](const httplib::Request& req,
-                                                            httplib::Response& res) {
+  routes.Get(R"(/v1/studies/([^/:]+)/results)", [quick, this](const httplib::Request& req,
+                                                              httplib::Response& res) {
     v1::ListStudyResultsResponse out;
     quick("ListStudyResults", req, res, [&](const google::protobuf::Message** m) -> absl::Status {
       *m = &out;
@@ -1019,22 +1049,22 @@ void WxrouteServer::Impl::StartHttp() {
       return studies->ListResults(in, &out);
     });
   });
-  http.Get(R"(/v1/studies/([^/:]+)/figures/([A-Za-z0-9_]+)\.([a-z]+))",
-           [quick, this](const httplib::Request& req, httplib::Response& res) {
-             std::string body;
-             const std::string ext = req.matches[3];
-             quick("GetStudyFigure", req, res,
-                   [&](const google::protobuf::Message**) -> absl::Status {
-                     auto f = studies->Figure(req.matches[1], req.matches[2], ext);
-                     if (!f.ok()) return f.status();
-                     body = std::move(*f);
-                     return absl::OkStatus();
-                   });
-             if (res.status == -1 || res.status == 200) {
-               res.set_content(body, ext == "svg" ? "image/svg+xml" : "text/csv");
-             }
-           });
-  http.Get("/healthz", [this](const httplib::Request&, httplib::Response& res) {
+  routes.Get(R"(/v1/studies/([^/:]+)/figures/([A-Za-z0-9_]+)\.([a-z]+))",
+             [quick, this](const httplib::Request& req, httplib::Response& res) {
+               std::string body;
+               const std::string ext = req.matches[3];
+               quick("GetStudyFigure", req, res,
+                     [&](const google::protobuf::Message**) -> absl::Status {
+                       auto f = studies->Figure(req.matches[1], req.matches[2], ext);
+                       if (!f.ok()) return f.status();
+                       body = std::move(*f);
+                       return absl::OkStatus();
+                     });
+               if (res.status == -1 || res.status == 200) {
+                 res.set_content(body, ext == "svg" ? "image/svg+xml" : "text/csv");
+               }
+             });
+  routes.Get("/healthz", [this](const httplib::Request&, httplib::Response& res) {
     const bool serving = !stopping.load();
     res.status = serving ? 200 : 503;
     res.set_content(serving ? R"({"status":"SERVING"})" : R"({"status":"NOT_SERVING"})",
@@ -1042,7 +1072,7 @@ void WxrouteServer::Impl::StartHttp() {
   });
   // Readiness: 200 only while both transports accept (this answers over HTTP and asks the gRPC
   // listener); 503 with the reason otherwise. Liveness stays /healthz (or the gRPC health check).
-  http.Get("/readyz", [this](const httplib::Request&, httplib::Response& res) {
+  routes.Get("/readyz", [this](const httplib::Request&, httplib::Response& res) {
     const absl::Status s = CheckGrpcServing();
     res.status = s.ok() ? 200 : 503;
     res.set_content(
@@ -1052,10 +1082,15 @@ void WxrouteServer::Impl::StartHttp() {
                   -1, ' ', false, nlohmann::json::error_handler_t::replace),
         "application/json");
   });
-  http.Get("/metrics", [this, reply_error](const httplib::Request& req, httplib::Response& res) {
+  routes.Get("/metrics", [this, reply_error](const httplib::Request& req, httplib::Response& res) {
     const absl::Status auth = Authorize(req.get_header_value("Authorization"));
     if (!auth.ok()) return reply_error(res, auth);
     res.set_content(registry.Render(), "text/plain; version=0.0.4");
+  });
+  // The OpenAPI document of the routes above (public, like /healthz).
+  routes.Get("/v1/openapi.json", [](const httplib::Request&, httplib::Response& res) {
+    static const std::string document = OpenApiDocument();
+    res.set_content(document, "application/json");
   });
   http.set_exception_handler(
       [reply_error](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
@@ -1215,6 +1250,10 @@ WxrouteServer::~WxrouteServer() { Shutdown(); }
 
 int WxrouteServer::grpc_port() const { return impl_->grpc_port; }
 int WxrouteServer::http_port() const { return impl_->http_port; }
+
+const std::vector<RegisteredRoute>& WxrouteServer::rest_routes() const {
+  return impl_->rest_routes;
+}
 
 void WxrouteServer::Shutdown() {
   std::call_once(impl_->shutdown_once, [this] {

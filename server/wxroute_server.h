@@ -5,11 +5,19 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/common/status.h"
 #include "server/server_config.h"
 
 namespace wxroute::server {
+
+// A REST route as the server registered it: "get", "post" or "put", and cpp-httplib's pattern
+// (a regular expression).
+struct RegisteredRoute {
+  std::string method;
+  std::string pattern;
+};
 
 class WxrouteServer {
  public:
@@ -19,6 +27,8 @@ class WxrouteServer {
 
   int grpc_port() const;
   int http_port() const;
+  // Every REST route registered, in order (tests compare them with the OpenAPI document).
+  const std::vector<RegisteredRoute>& rest_routes() const;
 
   // Health NOT_SERVING, stop accepting, let running and queued work finish within the
   // configured drain bound (what is left is answered UNAVAILABLE and logged), stop. Idempotent.

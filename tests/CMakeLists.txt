@@ -51,6 +51,13 @@ add_test(NAME web_browser
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web/run_browser_test.sh $<TARGET_FILE:wxroute-server>)
 set_tests_properties(web_browser PROPERTIES TIMEOUT 300 LABELS browser)
 
+# The REST API against its OpenAPI document (/v1/openapi.json): the real server's answers to every
+# documented operation validated with Ajv (npm, tests/api/package-lock.json).
+add_test(NAME api_openapi
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/api/run_openapi_test.sh ${CMAKE_CURRENT_BINARY_DIR}/api-npm
+          $<TARGET_FILE:wxroute-server>)
+set_tests_properties(api_openapi PROPERTIES TIMEOUT 300 LABELS integration)
+
 # Independent reference solvers (tests/reference/, docs/reference-solvers.md): a library for tests
 # and benchmarks that uses only core's polar (the vessel model), weather (the data access) and
 # units, never the router's grid, cost, solver or router. Tests named reference_*_test link it.

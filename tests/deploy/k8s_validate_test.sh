@@ -19,13 +19,9 @@ repo=$(cd "$here/../.." && pwd)
 k8s="$repo/deploy/k8s"
 command -v node >/dev/null && command -v npm >/dev/null || { echo "FAIL: node and npm are needed" >&2; exit 1; }
 
-mkdir -p "$workdir"
-cp "$here/package.json" "$here/package-lock.json" "$here/validate_k8s.mjs" "$workdir/"
-if ! cmp -s "$here/package-lock.json" "$workdir/node_modules/.wxroute-lock" 2>/dev/null; then
-  echo "npm ci in $workdir"
-  (cd "$workdir" && timeout 300 npm ci --prefer-offline --no-audit --no-fund --loglevel=error)
-  cp "$here/package-lock.json" "$workdir/node_modules/.wxroute-lock"
-fi
+# shellcheck source=../lib/test_lib.sh
+source "$here/../lib/test_lib.sh"
+npm_ci_into "$workdir" "$here" "$here/validate_k8s.mjs"
 
 timeout 120 node "$workdir/validate_k8s.mjs" --self-test "$k8s"
 
