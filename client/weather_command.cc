@@ -102,6 +102,9 @@ void Describe(const Dataset& d) {
   for (const DatasetFile& f : d.files()) {
     std::cout << absl::StrFormat("  file %s (%s; %s) sha256 %s\n", f.path, f.format,
                                  absl::StrJoin(f.fields, ", "), f.sha256);
+    for (const VariableChoice& c : f.choices) {
+      std::cout << absl::StrFormat("       uses: %s <- %s (%s)\n", c.role, c.variable, c.reason);
+    }
     for (const std::string& note : f.notes) std::cout << "       note: " << note << "\n";
   }
   std::cout << absl::StrFormat("  memory: %.1f MB\n", d.MemoryBytes() / 1e6);
@@ -128,6 +131,7 @@ int DatasetsFromServer(const WeatherArgs& a) {
           f.step_hours() > 0 ? absl::StrFormat(" every %g h", f.step_hours()) : std::string());
     }
     for (const std::string& h : d.sha256()) std::cout << "  file sha256 " << h << "\n";
+    for (const std::string& c : d.variable_choices()) std::cout << "  uses " << c << "\n";
   }
   return kExitOk;
 }

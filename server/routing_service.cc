@@ -1,6 +1,7 @@
 #include "server/routing_service.h"
 
 #include <cmath>
+#include <filesystem>
 #include <numbers>
 
 #include "absl/strings/str_format.h"
@@ -530,7 +531,14 @@ absl::Status RoutingService::ListDatasets(v1::ListDatasetsResponse* out) {
       *fi->mutable_end() = ToTimestamp(f.end_hours);
       fi->set_step_hours(f.step_hours);
     }
-    for (const DatasetFile& f : (*d)->files()) p->add_sha256(f.sha256);
+    for (const DatasetFile& f : (*d)->files()) {
+      p->add_sha256(f.sha256);
+      for (const VariableChoice& c : f.choices) {
+        p->add_variable_choices(absl::StrFormat("%s: %s <- %s (%s)",
+                                                std::filesystem::path(f.path).filename().string(),
+                                                c.role, c.variable, c.reason));
+      }
+    }
   }
   return absl::OkStatus();
 }

@@ -263,7 +263,7 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::Load(DatasetManifest manifest,
     }
     auto contents = ReadWeatherFile(path);
     if (!contents.ok()) return contents.status();
-    DatasetFile file{path, *sha, contents->format, {}, contents->notes};
+    DatasetFile file{path, *sha, contents->format, {}, contents->notes, contents->choices};
     struct Slot {
       const char* kind;
       std::optional<GriddedField>* from;

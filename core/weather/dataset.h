@@ -51,6 +51,7 @@ struct DatasetFile {
   std::string format;
   std::vector<std::string> fields;  // "wind", "waves", "currents"
   std::vector<std::string> notes;
+  std::vector<VariableChoice> choices;  // which variable serves which component, and why
 };
 
 // A summary of one field for listings.

@@ -326,6 +326,7 @@ struct VarInfo {
   std::string standard_name, units, long_name;
   bool coordinate = false;  // 1-D and named like its dimension
   std::string role;
+  std::string why;  // why it has its role
 };
 
 struct FileInfo {
@@ -342,26 +343,52 @@ std::string Describe(const VarInfo& v) {
 struct RoleSpec {
   const char* role;
   const char* standard_name;
-  const char* names[3];  // by preference; nullptr-padded
+  const char* names[8];  // known model names, by preference; nullptr-padded
 };
+// The known model names, for variables without a standard_name (or with this one):
+//   u10/v10, 10u/10v   ECMWF (ERA5, IFS) and GFS through grib_to_netcdf / cfgrib
+//   UGRD_10maboveground/VGRD_...   GFS through wgrib2 -netcdf
+//   u-component_of_wind_height_above_ground/v-...   GFS through a THREDDS (NCSS) server, as
+//                      in the 52North WeatherRoutingTool's files
+//   uwnd/vwnd          NCEP/NCAR reanalysis
+//   swh/mwd            ECMWF waves; VHM0/VMDR  Copernicus Marine waves; HTSGW/DIRPW  NCEP WW3
+//   uo/vo              Copernicus Marine currents; utotal/vtotal  Copernicus Marine (total
+//                      surface velocity) and GlobCurrent; u/v  OSCAR; ucur/vcur  WW3 output
+constexpr int kMaxNames = 8;
 constexpr RoleSpec kRoles[] = {
-    {"wind_u", "eastward_wind", {"u10", nullptr, nullptr}},
-    {"wind_v", "northward_wind", {"v10", nullptr, nullptr}},
-    {"wave_height", "sea_surface_wave_significant_height", {"swh", "VHM0", nullptr}},
-    {"wave_from_direction", "sea_surface_wave_from_direction", {"mwd", "VMDR", nullptr}},
-    {"current_u", "eastward_sea_water_velocity", {"uo", "utotal", "u"}},
-    {"current_v", "northward_sea_water_velocity", {"vo", "vtotal", "v"}},
+    {"wind_u",
+     "eastward_wind",
+     {"u10", "10u", "UGRD_10maboveground", "u-component_of_wind_height_above_ground", "uwnd",
+      nullptr, nullptr, nullptr}},
+    {"wind_v",
+     "northward_wind",
+     {"v10", "10v", "VGRD_10maboveground", "v-component_of_wind_height_above_ground", "vwnd",
+      nullptr, nullptr, nullptr}},
+    {"wave_height",
+     "sea_surface_wave_significant_height",
+     {"swh", "VHM0", "HTSGW_surface", "HTSGW", nullptr, nullptr, nullptr, nullptr}},
+    {"wave_from_direction",
+     "sea_surface_wave_from_direction",
+     {"mwd", "VMDR", "DIRPW_surface", "DIRPW", nullptr, nullptr, nullptr, nullptr}},
+    {"current_u",
+     "eastward_sea_water_velocity",
+     {"uo", "utotal", "u", "ucur", nullptr, nullptr, nullptr, nullptr}},
+    {"current_v",
+     "northward_sea_water_velocity",
+     {"vo", "vtotal", "v", "vcur", nullptr, nullptr, nullptr, nullptr}},
 };
 
 int NameRank(const RoleSpec& r, const std::string& name) {
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < kMaxNames; ++i) {
     if (r.names[i] != nullptr && name == r.names[i]) return i;
   }
   return -1;
 }
 
-// Gives each data variable its role. Several candidates for one role: the one with the most
-// preferred common name wins (then file order), so u/v pairs stay pairs.
+// Gives each data variable its role: CF standard_name first (among several with it, the one
+// with the most preferred known name, then file order), then, among variables without a
+// standard_name, the most preferred known model name, so u/v pairs stay pairs. Why each was
+// chosen is kept in its `why`.
 void AssignRoles(FileInfo* info) {
   for (const RoleSpec& r : kRoles) {
     VarInfo* best = nullptr;
@@ -372,9 +399,9 @@ void AssignRoles(FileInfo* info) {
       const int rank = NameRank(r, v.name);
       int score = -1;
       if (!v.standard_name.empty()) {
-        if (v.standard_name == r.standard_name) score = rank >= 0 ? rank : 3;
+        if (v.standard_name == r.standard_name) score = rank >= 0 ? rank : kMaxNames;
       } else if (rank >= 0) {
-        score = rank;
+        score = kMaxNames + 1 + rank;
       }
       if (score < 0) continue;
       if (best == nullptr || score < best_rank) {
@@ -387,6 +414,9 @@ void AssignRoles(FileInfo* info) {
     }
     if (best == nullptr) continue;
     best->role = r.role;
+    best->why = best_rank <= kMaxNames
+                    ? absl::StrCat("CF standard_name ", r.standard_name)
+                    : absl::StrCat("no standard_name; known model name ", best->name);
     for (const VarInfo* o : others) {
       info->notes.push_back(absl::StrFormat("variable %s would also serve as %s; %s is used",
                                             o->name, r.role, best->name));
@@ -812,26 +842,41 @@ struct Component {
   std::vector<float> values;  // [time][lat][lon], in the core's units
 };
 
+// The level a 4-D variable is read on: its level dimension's position (0 or 1) and index.
+struct LevelChoice {
+  size_t dim = 1;
+  size_t index = 0;
+};
+
 StatusOr<Component> ReadComponent(int ncid, const FileInfo& info, const VarInfo& v, Quantity q,
-                                  std::vector<std::string>* notes) {
+                                  bool is_wind, std::vector<std::string>* notes) {
   const std::string& path = info.path;
   const size_t nd = v.dims.size();
   const std::string dims = absl::StrJoin(v.dim_names, ", ");
   auto bad_dims = [&](const std::string& why) {
     return InvalidArgument(
         "variable %s in %s has dimensions (%s): %s; expected (time, [depth or height of size 1], "
-        "latitude, longitude)",
+        "latitude, longitude), the level also before the time, and for wind a height axis "
+        "holding 10 m",
         v.name, path, dims, why);
   };
   if (nd != 3 && nd != 4) return bad_dims(absl::StrCat(nd, " dimensions"));
-  const VarInfo* tc = FindCoordinate(info, v.dim_names[0]);
-  const VarInfo* yc = FindCoordinate(info, v.dim_names[nd - 2]);
-  const VarInfo* xc = FindCoordinate(info, v.dim_names[nd - 1]);
-  for (size_t i : {size_t(0), nd - 2, nd - 1}) {
+  auto is_time = [&](size_t i) {
+    const VarInfo* c = FindCoordinate(info, v.dim_names[i]);
+    return c != nullptr && NormalizedUnit(c->units).find(" since ") != std::string::npos;
+  };
+  // (time, level, lat, lon) or, as Copernicus Marine writes some, (level, time, lat, lon).
+  LevelChoice level;
+  const size_t time_dim = (nd == 4 && !is_time(0) && is_time(1)) ? 1 : 0;
+  level.dim = time_dim == 0 ? 1 : 0;
+  for (size_t i : {time_dim, nd - 2, nd - 1}) {
     if (FindCoordinate(info, v.dim_names[i]) == nullptr) {
       return bad_dims(absl::StrCat("dimension '", v.dim_names[i], "' has no coordinate variable"));
     }
   }
+  const VarInfo* tc = FindCoordinate(info, v.dim_names[time_dim]);
+  const VarInfo* yc = FindCoordinate(info, v.dim_names[nd - 2]);
+  const VarInfo* xc = FindCoordinate(info, v.dim_names[nd - 1]);
   if (!LooksLikeLatitude(*yc, TextAtt(ncid, yc->id, "axis"))) {
     return bad_dims(
         absl::StrCat("dimension '", yc->name, "' (units '", yc->units, "') is not latitude"));
@@ -840,27 +885,48 @@ StatusOr<Component> ReadComponent(int ncid, const FileInfo& info, const VarInfo&
     return bad_dims(
         absl::StrCat("dimension '", xc->name, "' (units '", xc->units, "') is not longitude"));
   }
-  if (NormalizedUnit(tc->units).find(" since ") == std::string::npos) {
+  if (!is_time(time_dim)) {
     return bad_dims(
         absl::StrCat("dimension '", tc->name, "' (units '", tc->units, "') is not a time"));
   }
   if (nd == 4) {
-    const std::string& level = v.dim_names[1];
-    if (v.shape[1] != 1) {
-      return InvalidArgument(
-          "variable %s in %s has a '%s' dimension of size %d; only a single level (size 1) is "
-          "supported, since which level is the surface is not guessed: extract it first (e.g. "
-          "ncks -d %s,0)",
-          v.name, path, level, v.shape[1], level);
+    const std::string& name = v.dim_names[level.dim];
+    // The level's coordinate values, when it has a coordinate variable that can be read.
+    const VarInfo* lc = FindCoordinate(info, name);
+    std::vector<double> lv;
+    if (lc != nullptr) {
+      if (auto read = ReadCoordinateValues(ncid, *lc, path); read.ok()) lv = std::move(*read);
     }
-    std::string value;
-    if (const VarInfo* lc = FindCoordinate(info, level); lc != nullptr) {
-      if (auto lv = ReadCoordinateValues(ncid, *lc, path); lv.ok() && !lv->empty()) {
-        value = absl::StrFormat(" (%g %s)", (*lv)[0], lc->units);
+    const std::string lunits = lc != nullptr ? NormalizedUnit(lc->units) : "";
+    const bool metres = lunits == "m" || lunits == "meter" || lunits == "meters" ||
+                        lunits == "metre" || lunits == "metres";
+    if (v.shape[level.dim] != 1) {
+      // Wind on several heights: the 10 m one, when the level axis is a height in metres.
+      bool found = false;
+      if (is_wind && metres && NormalizedUnit(TextAtt(ncid, lc->id, "positive")) != "down") {
+        for (size_t i = 0; i < lv.size(); ++i) {
+          if (std::fabs(lv[i] - 10.0) < 1e-6) {
+            level.index = i;
+            found = true;
+            break;
+          }
+        }
       }
+      if (!found) {
+        return InvalidArgument(
+            "variable %s in %s has a '%s' dimension of size %d; only a single level (size 1), "
+            "or for wind a height axis in m holding 10 m, is supported, since which level is the "
+            "surface is not guessed: extract it first (e.g. ncks -d %s,0)",
+            v.name, path, name, v.shape[level.dim], name);
+      }
+      notes->push_back(absl::StrFormat("%s: level %d of %d of dimension '%s' (10 m) is used",
+                                       v.name, level.index + 1, v.shape[level.dim], name));
+    } else {
+      const std::string value =
+          lv.empty() ? std::string() : absl::StrFormat(" (%g %s)", lv[0], lc->units);
+      notes->push_back(
+          absl::StrFormat("%s: the single level of dimension '%s'%s is used", v.name, name, value));
     }
-    notes->push_back(
-        absl::StrFormat("%s: the single level of dimension '%s'%s is used", v.name, level, value));
   }
 
   Component out;
@@ -1011,7 +1077,9 @@ StatusOr<Component> ReadComponent(int ncid, const FileInfo& info, const VarInfo&
   std::vector<double> buf(nlat * nlon_file);
   size_t masked = 0;
   for (size_t ti = 0; ti < nt; ++ti) {
-    size_t start[4] = {ti, 0, 0, 0}, count[4] = {1, 1, 1, 1};
+    size_t start[4] = {0, 0, 0, 0}, count[4] = {1, 1, 1, 1};
+    start[time_dim] = ti;
+    if (nd == 4) start[level.dim] = level.index;
     count[nd - 2] = nlat;
     count[nd - 1] = nlon_file;
     if (int s = nc_get_vara_double(ncid, v.id, start, count, buf.data()); s != NC_NOERR) {
@@ -1068,7 +1136,8 @@ bool SameGrid(const LatLonGrid& a, const LatLonGrid& b) {
 StatusOr<GriddedField> ReadField(int ncid, const FileInfo& info, const char* what, const VarInfo& a,
                                  Quantity qa, const VarInfo* b, Quantity qb,
                                  std::vector<std::string>* notes) {
-  StatusOr<Component> ca = ReadComponent(ncid, info, a, qa, notes);
+  const bool wind = std::string(what) == "wind";
+  StatusOr<Component> ca = ReadComponent(ncid, info, a, qa, wind, notes);
   if (!ca.ok()) return ca.status();
   std::string name = absl::StrCat(BaseName(info.path), " ", a.name);
   if (b == nullptr) {
@@ -1077,7 +1146,7 @@ StatusOr<GriddedField> ReadField(int ncid, const FileInfo& info, const char* wha
     if (!f.ok()) return InvalidArgument("%s: %s", info.path, f.status().message());
     return f;
   }
-  StatusOr<Component> cb = ReadComponent(ncid, info, *b, qb, notes);
+  StatusOr<Component> cb = ReadComponent(ncid, info, *b, qb, wind, notes);
   if (!cb.ok()) return cb.status();
   if (!SameGrid(ca->grid, cb->grid)) {
     return InvalidArgument("%s components %s and %s in %s are on different grids (%s: %s; %s: %s)",
@@ -1186,6 +1255,18 @@ StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path) {
                        &out.notes);
     if (!f.ok()) return f.status();
     out.fields.currents = std::move(*f);
+  }
+  // The choice of each variable, logged: what it is used for, why, and its convention.
+  for (const VarInfo* v : {wu, wv, hs, wd, cu, cv}) {
+    if (v == nullptr || v->role.empty()) continue;
+    const char* sense = v->role == "wind_u"                ? "towards east"
+                        : v->role == "wind_v"              ? "towards north"
+                        : v->role == "current_u"           ? "towards east"
+                        : v->role == "current_v"           ? "towards north"
+                        : v->role == "wave_from_direction" ? "the direction the waves come from"
+                                                           : "significant height";
+    out.choices.push_back(
+        {v->role, v->name, absl::StrFormat("%s; %s; units '%s'", v->why, sense, v->units)});
   }
   for (const VarInfo& v : info.vars) {
     if (v.coordinate || !v.role.empty()) continue;

@@ -1,16 +1,22 @@
 // Reading wind, waves and surface currents from CF-convention NetCDF files (NetCDF-3 classic,
 // 64-bit offset and CDF5, and NetCDF-4/HDF5) with the netCDF-C library.
 //
-// Variables are found by their CF standard_name (eastward_wind, northward_wind,
+// Variables are chosen by their CF standard_name first (eastward_wind, northward_wind,
 // sea_surface_wave_significant_height, sea_surface_wave_from_direction,
-// eastward_sea_water_velocity, northward_sea_water_velocity) or, when they have no standard_name,
-// by the common names u10/v10 (ERA5, GFS via grib_to_netcdf), swh/mwd (ECMWF waves), VHM0/VMDR
-// (Copernicus Marine waves), uo/vo (Copernicus Marine currents), utotal/vtotal (GlobCurrent) and
-// u/v (OSCAR currents). A variable whose standard_name is something else (sea_water_x_velocity on
-// a rotated model grid, say) is not used under its name either.
+// eastward_sea_water_velocity, northward_sea_water_velocity), then, for variables without a
+// standard_name, by a table of known model names: u10/v10 and 10u/10v (ERA5, IFS, GFS via
+// grib_to_netcdf), UGRD_10maboveground (wgrib2), u-component_of_wind_height_above_ground
+// (GFS from THREDDS), uwnd/vwnd (NCEP reanalysis), swh/mwd (ECMWF waves), VHM0/VMDR (Copernicus
+// Marine waves), HTSGW/DIRPW (WAVEWATCH III), uo/vo (Copernicus Marine currents), utotal/vtotal
+// (Copernicus Marine total velocity, GlobCurrent), u/v (OSCAR), ucur/vcur. A variable whose
+// standard_name is something else (sea_water_x_velocity on a rotated model grid, say) is not
+// used under its name either. Each choice is logged (WeatherFileContents::choices: the role,
+// the variable, why, its direction convention and units).
 //
 // What is accepted, and what is refused with a message naming the file and the variable:
-//  * dimensions (time, [depth or height of size 1], latitude, longitude), in that order; a level
+//  * dimensions (time, [level], latitude, longitude), or (level, time, latitude, longitude) as
+//    Copernicus Marine writes some currents; a level dimension of size 1 is used as it is; wind
+//    on a height axis in m (not positive down) holding 10 m is read at 10 m; any other level
 //    dimension of size > 1 is refused (which level is the surface is not guessed);
 //  * regular grids only: latitude ascending or descending, longitude increasing in any
 //    convention (0..360, -180..180, OSCAR's 20..420); columns that repeat the first ones 360

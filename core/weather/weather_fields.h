@@ -21,6 +21,17 @@ struct WeatherFields {
   std::optional<GriddedField> currents;
 };
 
+// Which variable of a file was used for which component of a field, and why (the CF
+// standard_name, a known model name, a GRIB parameter), for listings and logs.
+struct VariableChoice {
+  std::string role;      // "wind_u", "wind_v", "wave_height", "wave_from_direction",
+                         // "current_u", "current_v"
+  std::string variable;  // its name in the file
+  // Why it was chosen and how it was read, e.g. "CF standard_name eastward_sea_water_velocity;
+  // towards east; units 'm s-1'".
+  std::string reason;
+};
+
 // What one weather file held.
 struct WeatherFileContents {
   std::string path;
@@ -29,6 +40,9 @@ struct WeatherFileContents {
   // Things a user should know about how the file was read, e.g. "reduced lat/lon grid of 501
   // rows regridded to a regular 0.36 x 0.36 deg grid" or "variable t2m ignored".
   std::vector<std::string> notes;
+  // The variables used, one per component of each field read (NetCDF files; empty for GRIB,
+  // whose parameters are identified by their codes).
+  std::vector<VariableChoice> choices;
 };
 
 }  // namespace wxroute
