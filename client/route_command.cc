@@ -34,6 +34,7 @@ struct RouteArgs {
   std::string arcs;         // empty: hull, or paper with --lattice paper
   std::string arc_weather;  // empty: trapezoid, or start with --lattice paper
   bool no_waves = false, no_currents = false;
+  bool hold_weather = false;
   int threads = 1;
   int64_t max_arcs = kDefaultMaxArcs;
   std::string format = "table";
@@ -100,6 +101,9 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
       ->check(CLI::IsMember({"trapezoid", "start"}));
   c->add_flag("--no-waves", a->no_waves, "Ignore wave height");
   c->add_flag("--no-currents", a->no_currents, "Ignore currents");
+  c->add_flag("--hold-weather", a->hold_weather,
+              "Keep the weather's last time step beyond the end of the data (to route on one "
+              "analysis on purpose); the answer says from when and for how many hours");
   c->add_option("--threads", a->threads, "Threads within one solve (1-64)")->capture_default_str();
   c->add_option("--max-arcs", a->max_arcs, "Arc budget per grid")->capture_default_str();
   c->add_option("--format", a->format, "Output: table, json, geojson, gpx or csv (hourly)")
@@ -139,6 +143,7 @@ int RunRoute(const RouteArgs& a) {
   if (!arc_weather.ok()) return ReportError(cmd, arc_weather.status());
   request.solve.arc_weather = *arc_weather;
   request.solve.use_currents = !a.no_currents;
+  request.solve.hold_weather = a.hold_weather;
   request.solve.threads = a.threads;
   request.error_bars = !a.no_error_bars;
   request.max_arcs = a.max_arcs;

@@ -85,6 +85,13 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
       {"dnNm", s.dn_nm},
       {"arcModel", ArcModelName(s.arc_model)},
       {"arcWeather", ArcWeatherName(s.arc_weather)},
+      {"heldWeather",
+       s.hold_weather
+           ? nlohmann::json{{"from", std::isfinite(s.held_from_hours)
+                                         ? nlohmann::json(FormatUtcHours(s.held_from_hours, true))
+                                         : nlohmann::json()},
+                            {"hours", s.held_hours}}
+           : nlohmann::json()},
       {"performanceScale", c.performance_scale},
       {"polar", c.polar_name},
       {"weather", c.weather},
@@ -371,6 +378,14 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
   }
   out += absl::StrFormat("Polar        %s at P = %.2f\n", c.polar_name, c.performance_scale);
   out += absl::StrFormat("Weather      %s\n", c.weather);
+  if (s.hold_weather) {
+    out += std::isfinite(s.held_from_hours)
+               ? absl::StrFormat(
+                     "             held: the data end at %s; its last step was kept after that "
+                     "(--hold-weather), %.2f h of the route sailed on it\n",
+                     FormatUtcHours(s.held_from_hours), s.held_hours)
+               : std::string("             held (--hold-weather): this weather has no end\n");
+  }
   int64_t arcs = s.stats.arcs_evaluated;
   if (r.error_bar) {
     arcs = 0;

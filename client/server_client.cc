@@ -140,6 +140,7 @@ v1::SolveRouteRequest ToProto(const RouteRequest& r, const std::string& dataset_
   o->set_arc_model(r.solve.arc_model == ArcModel::kPaper ? v1::ARC_MODEL_PAPER
                                                          : v1::ARC_MODEL_HULL);
   o->set_arc_weather(ArcWeatherName(r.solve.arc_weather));
+  o->set_hold_weather(r.solve.hold_weather);
   return out;
 }
 
@@ -155,6 +156,12 @@ RouteResult FromProto(const v1::SolveRouteResponse& in) {
       in.has_voyage_hours() ? in.voyage_hours() : std::numeric_limits<double>::infinity();
   s.distance_nm = in.has_distance_nm() ? in.distance_nm() : 0.0;
   s.stats = StatsFrom(in.stats());
+  if (in.has_held_weather()) {
+    s.hold_weather = true;
+    s.held_from_hours = in.held_weather().has_from() ? Hours(in.held_weather().from())
+                                                     : std::numeric_limits<double>::infinity();
+    s.held_hours = in.held_weather().hours();
+  }
   for (const v1::Waypoint& w : in.waypoints()) {
     Waypoint p;
     p.time_hours = Hours(w.time());

@@ -143,6 +143,7 @@ StatusOr<RouteRequest> RoutingService::ToRouteRequest(const v1::SolveRouteReques
                                          : TimeInterpolation::kLinear;
   request.solve.use_waves = !o.no_waves();
   request.solve.use_currents = !o.no_currents();
+  request.solve.hold_weather = o.hold_weather();
   switch (o.arc_model()) {
     case v1::ARC_MODEL_UNSPECIFIED:  // the lattice's own: single-heading arcs with the paper's
       request.solve.arc_model =
@@ -267,6 +268,11 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   out->set_performance_scale(request.solve.performance_scale);
   out->set_arc_weather(ArcWeatherName(s.arc_weather));
   out->set_arc_model(ArcModelName(s.arc_model));
+  if (s.hold_weather) {
+    v1::HeldWeather* held = out->mutable_held_weather();
+    if (std::isfinite(s.held_from_hours)) *held->mutable_from() = ToTimestamp(s.held_from_hours);
+    held->set_hours(s.held_hours);
+  }
   for (const Waypoint& w : s.waypoints) {
     v1::Waypoint* p = out->add_waypoints();
     *p->mutable_time() = ToTimestamp(w.time_hours);

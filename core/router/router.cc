@@ -11,6 +11,7 @@
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
 #include "core/cost/arc_cost.h"
+#include "core/weather/held_weather.h"
 
 namespace wxroute {
 namespace {
@@ -706,7 +707,11 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     }
     if (g == 0) {  // read the fine grid's labels before another grid reuses the scratch
       if (!solution->reachable) {
-        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), buf.earliest, polar, weather,
+        // Diagnosed on the weather the solve saw (held beyond its end when asked).
+        std::optional<HeldWeather> held;
+        if (request.solve.hold_weather) held.emplace(weather);
+        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), buf.earliest, polar,
+                                          held ? static_cast<const WeatherSource&>(*held) : weather,
                                           request, *solution);
       }
       if (request.isochrone_every_hours > 0) {

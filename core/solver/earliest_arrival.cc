@@ -4,12 +4,14 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <thread>
 
 #include "core/common/time_utc.h"
 #include "core/common/units.h"
 #include "core/cost/arc_cost.h"
 #include "core/solver/spin_barrier.h"
+#include "core/weather/held_weather.h"
 
 namespace wxroute {
 namespace {
@@ -492,11 +494,16 @@ Status ValidateSolveOptions(const SolveOptions& options) {
 }
 
 StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
-                                    const WeatherSource& weather, double departure_hours,
+                                    const WeatherSource& data, double departure_hours,
                                     const SolveOptions& options, const CancelToken* cancel,
                                     SolverScratch* scratch, const GridLand* land) {
   const auto started = std::chrono::steady_clock::now();
   if (Status s = ValidateSolveOptions(options); !s.ok()) return s;
+  // Every weather lookup of the solve goes through `weather`: the data, or the data with their
+  // last step held (only the times looked up change).
+  std::optional<HeldWeather> held;
+  if (options.hold_weather) held.emplace(data);
+  const WeatherSource& weather = held ? static_cast<const WeatherSource&>(*held) : data;
   if (options.arc_model == ArcModel::kHull) polar.hull();  // built once, before the threads
   if (!std::isfinite(departure_hours)) {
     return InvalidArgument("departure time is not a finite time");
@@ -533,6 +540,8 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   result.departure_hours = departure_hours;
   result.arc_model = options.arc_model;
   result.arc_weather = options.arc_weather;
+  result.hold_weather = options.hold_weather;
+  if (held) result.held_from_hours = held->held_from_hours();
   result.stats.ranks = n;
   result.stats.nodes_per_rank = m;
   result.stats.arcs_in_grid = grid.arc_count();
@@ -713,6 +722,9 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
     f.position = grid.finish();
     DescribeFinish(maker, &f);
     result.distance_nm = distance;
+    if (held) {
+      result.held_hours = HeldHours(departure_hours, best_finish, result.held_from_hours);
+    }
   }
   result.stats.solve_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count();

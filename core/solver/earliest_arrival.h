@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "core/common/status.h"
@@ -29,6 +30,10 @@ struct SolveOptions {
   // at its start node and time only (the paper's) (docs/method.md, "Arc costs: the weather along
   // an arc").
   ArcWeather arc_weather = ArcWeather::kTrapezoid;
+  // Keep the weather's last time step beyond the end of its data (core/weather/held_weather.h),
+  // for routing on one analysis on purpose. Off: no weather after the data end (a departure
+  // there is OutOfRange, a route that outlasts the data has no route).
+  bool hold_weather = false;
 };
 
 struct InfeasibleCounts {
@@ -80,6 +85,12 @@ struct RouteSolution {
   SolveStats stats;
   ArcModel arc_model = ArcModel::kHull;  // what the solve used (SolveOptions)
   ArcWeather arc_weather = ArcWeather::kTrapezoid;
+  // With SolveOptions::hold_weather: the time the wind data end, after which the weather was
+  // held (+inf for weather without end), and the hours of the route sailed after it (0 when
+  // the route ends before it or there is no route). NaN and 0 without hold_weather.
+  bool hold_weather = false;
+  double held_from_hours = std::numeric_limits<double>::quiet_NaN();
+  double held_hours = 0;
 };
 
 // Per-solve buffers, reusable across solves of one thread (allocation-free after warm-up).

@@ -1,5 +1,6 @@
 #include "core/weather/gridded_weather.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_format.h"
@@ -84,21 +85,37 @@ StatusOr<GriddedWeather> GriddedWeather::Create(std::string description, Weather
 bool GriddedWeather::Sample(double lat_deg, double lon_deg, double t_hours,
                             TimeInterpolation interp, FieldSelection fields,
                             WeatherSample* out) const {
+  return SampleAt(lat_deg, lon_deg, t_hours, false, interp, fields, out);
+}
+
+bool GriddedWeather::SampleHeld(double lat_deg, double lon_deg, double t_hours,
+                                TimeInterpolation interp, FieldSelection fields,
+                                WeatherSample* out) const {
+  return SampleAt(lat_deg, lon_deg, t_hours, true, interp, fields, out);
+}
+
+bool GriddedWeather::SampleAt(double lat_deg, double lon_deg, double t_hours, bool hold,
+                              TimeInterpolation interp, FieldSelection fields,
+                              WeatherSample* out) const {
+  // Held: a time after a field's last step is that step's time.
+  auto at = [&](const GriddedField& f) {
+    return hold ? std::min(t_hours, f.times_hours().back()) : t_hours;
+  };
   double v[3];
-  if (!wind_->Sample(lat_deg, lon_deg, t_hours, interp, v)) return false;
+  if (!wind_->Sample(lat_deg, lon_deg, at(*wind_), interp, v)) return false;
   out->wind_u_mps = v[0];
   out->wind_v_mps = v[1];
   out->has_waves = false;
   out->has_current = false;
   if (fields.waves && waves_) {
-    if (!waves_->Sample(lat_deg, lon_deg, t_hours, interp, v)) return false;
+    if (!waves_->Sample(lat_deg, lon_deg, at(*waves_), interp, v)) return false;
     out->has_waves = true;
     out->hs_m = std::max(0.0, v[0]);
     out->wave_from_deg =
         (v[1] == 0 && v[2] == 0) ? std::nan("") : Wrap360(RadToDeg(std::atan2(v[1], v[2])));
   }
   if (fields.currents && currents_) {
-    if (!currents_->Sample(lat_deg, lon_deg, t_hours, interp, v)) return false;
+    if (!currents_->Sample(lat_deg, lon_deg, at(*currents_), interp, v)) return false;
     out->has_current = true;
     out->current_u_mps = v[0];
     out->current_v_mps = v[1];

@@ -24,6 +24,9 @@ class GriddedWeather final : public WeatherSource {
 
   bool Sample(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
               FieldSelection fields, WeatherSample* out) const override;
+  // Each field held at its own last step.
+  bool SampleHeld(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
+                  FieldSelection fields, WeatherSample* out) const override;
   TimeCoverage wind_time_coverage() const override { return wind_->time_coverage(); }
   bool has_waves() const override { return waves_.has_value(); }
   bool has_currents() const override { return currents_.has_value(); }
@@ -33,6 +36,8 @@ class GriddedWeather final : public WeatherSource {
 
  private:
   GriddedWeather() = default;
+  bool SampleAt(double lat_deg, double lon_deg, double t_hours, bool hold, TimeInterpolation interp,
+                FieldSelection fields, WeatherSample* out) const;
   std::string description_;
   std::optional<GriddedField> wind_;
   // Waves are stored as (Hs, sin(from), cos(from)) so the direction interpolates by component.

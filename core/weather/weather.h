@@ -4,7 +4,8 @@
 // time axis. Vectors are u/v components in m/s towards east and north (wind and current alike)
 // and are interpolated by component. Outside a field's space or time coverage, or where a grid
 // value is missing (masked), there is no data: the sample fails. The last time step is never
-// reused beyond the end of the axis.
+// reused beyond the end of the axis, except on request: SampleHeld, and the HeldWeather wrapper
+// (core/weather/held_weather.h) that a solve with SolveOptions::hold_weather routes on.
 //
 // Implementations are immutable after construction and safe to share between threads.
 #pragma once
@@ -50,6 +51,15 @@ class WeatherSource {
   // unspecified. Longitude in any convention.
   virtual bool Sample(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
                       FieldSelection fields, WeatherSample* out) const = 0;
+
+  // As Sample, but a time after a field's last step takes that field's last step (each field
+  // its own: wind, waves and currents may end at different times). Times before a field's first
+  // step still have no data. This default holds at the end of the wind's coverage.
+  virtual bool SampleHeld(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
+                          FieldSelection fields, WeatherSample* out) const {
+    const double end = wind_time_coverage().end_hours;
+    return Sample(lat_deg, lon_deg, t_hours > end ? end : t_hours, interp, fields, out);
+  }
 
   virtual TimeCoverage wind_time_coverage() const = 0;
   virtual bool has_waves() const = 0;
