@@ -7,7 +7,7 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 FUZZ_SECONDS ?= 30
 
-.PHONY: all setup configure build test test-quick demo bench fuzz format clean web
+.PHONY: all setup configure build test test-quick demo demo-forecast bench fuzz format clean web
 
 all: build
 
@@ -47,6 +47,12 @@ test-quick: configure
 # route.gpx.
 demo: build
 	@bash scripts/demo.sh $(BUILD_DIR)
+
+# The second demo, on a real forecast: Beaufort (North Carolina) -> Bermuda, leaving
+# 2017-09-06T18Z on the embedded GFS 1 degree forecast (gfs-2017-09-06-caribbean, 0-144 h), a
+# First 40, land avoided, with its error bar; writes forecast_route.geojson and forecast_route.gpx.
+demo-forecast: build
+	@bash scripts/demo_forecast.sh $(BUILD_DIR)
 
 bench: build
 	@bash bench/run_benchmarks.sh $(BUILD_DIR)

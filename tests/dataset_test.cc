@@ -102,9 +102,10 @@ TEST(ShippedDatasets, GfsSingleTime) {
 TEST(Datasets, ListAndUnknownIds) {
   auto list = ListDatasetManifests(kData);
   ASSERT_TRUE(list.ok()) << list.status();
-  ASSERT_EQ(list->size(), 2u);
-  EXPECT_EQ((*list)[0].first.id, "gfs-2023-06-01");
-  EXPECT_EQ((*list)[1].first.id, "tahiti-2000-07");
+  ASSERT_EQ(list->size(), 3u);
+  EXPECT_EQ((*list)[0].first.id, "gfs-2017-09-06-caribbean");
+  EXPECT_EQ((*list)[1].first.id, "gfs-2023-06-01");
+  EXPECT_EQ((*list)[2].first.id, "tahiti-2000-07");
   auto unknown = LoadDataset("atlantis-1999", kData);
   EXPECT_EQ(unknown.status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(unknown.status().message(), testing::HasSubstr("tahiti-2000-07"));

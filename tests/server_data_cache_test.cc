@@ -360,11 +360,12 @@ TEST_F(DataCacheTest, ListsShippedAndUserPolarsAndDatasets) {
   EXPECT_EQ(t->sha256, *Sha256OfFile(kDataDir + "/polars/tongiaki.csv"));
 
   const std::vector<DatasetInfo> datasets = cache.ListDatasets();
-  ASSERT_EQ(datasets.size(), 2u);
-  EXPECT_EQ(datasets[0].id, "gfs-2023-06-01");
-  EXPECT_EQ(datasets[1].id, "tahiti-2000-07");
-  EXPECT_EQ(datasets[1].files.size(), 2u);
-  EXPECT_THAT(datasets[1].attribution, HasSubstr("ERA-Interim"));
+  ASSERT_EQ(datasets.size(), 3u);
+  EXPECT_EQ(datasets[0].id, "gfs-2017-09-06-caribbean");
+  EXPECT_EQ(datasets[1].id, "gfs-2023-06-01");
+  EXPECT_EQ(datasets[2].id, "tahiti-2000-07");
+  EXPECT_EQ(datasets[2].files.size(), 2u);
+  EXPECT_THAT(datasets[2].attribution, HasSubstr("ERA-Interim"));
   EXPECT_EQ(cache.Stats().misses, 1u);  // listing loads nothing
 }
 
