@@ -15,6 +15,8 @@ PACKAGES=(
   # REST (cpp-httplib), logging, the SQLite run log
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libcpp-httplib-dev
   libspdlog-dev libsqlite3-dev
+  # PostgreSQL stores (libpq) and the server the store tests start (initdb, postgres)
+  libpq-dev postgresql
   # tests, benchmarks, and `make fuzz` (clang's libFuzzer)
   libgtest-dev libgmock-dev libbenchmark-dev clang libclang-rt-14-dev
   # deployment tests (tests/deploy): Debian's nginx in front of a test server, curl, python3

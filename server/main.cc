@@ -18,7 +18,13 @@ int main(int argc, char** argv) {
                    ->capture_default_str();
   auto* http = app.add_option("--http-listen", flags.http_listen, "REST HOST:PORT (port 0: any)")
                    ->capture_default_str();
-  auto* db = app.add_option("--db", flags.db_path, "SQLite run log")->capture_default_str();
+  auto* db = app.add_option("--db", flags.db_path,
+                            "Run log: a SQLite file (PATH or sqlite:PATH) or "
+                            "postgresql://USER@HOST:PORT/DB")
+                 ->capture_default_str();
+  auto* db_password = app.add_option(
+      "--db-password-file", flags.db_password_file,
+      "File whose first line is the PostgreSQL password (else the URL's or PGPASSWORD)");
   auto* data = app.add_option("--data-dir", flags.data_dir, "Data directory (default built-in)");
   auto* workers =
       app.add_option("--workers", flags.workers, "Solver threads (1-64)")->capture_default_str();
@@ -28,8 +34,10 @@ int main(int argc, char** argv) {
                                "Require \"authorization: Bearer TOKEN\" on every call");
   auto* drain = app.add_option("--drain-ms", flags.drain_ms, "Drain bound on shutdown, ms")
                     ->capture_default_str();
-  auto* study_db = app.add_option("--study-db", flags.study_db_path,
-                                  "SQLite study store (default <db dir>/studies.db)");
+  auto* study_db =
+      app.add_option("--study-db", flags.study_db_path,
+                     "Study store, SQLite or PostgreSQL like --db (default <db dir>/studies.db, or "
+                     "the --db database when that is PostgreSQL)");
   auto* web = app.add_option("--web-dir", flags.web_dir,
                              "Web front end served at / (default the built client/web/dist)");
   auto* http_threads =
@@ -69,6 +77,7 @@ int main(int argc, char** argv) {
   if (grpc->count()) config.grpc_listen = flags.grpc_listen;
   if (http->count()) config.http_listen = flags.http_listen;
   if (db->count()) config.db_path = flags.db_path;
+  if (db_password->count()) config.db_password_file = flags.db_password_file;
   if (data->count()) config.data_dir = flags.data_dir;
   if (workers->count()) config.workers = flags.workers;
   if (queue->count()) config.queue_capacity = flags.queue_capacity;

@@ -1,14 +1,21 @@
 // The run log of wxroute-server: every request (successes, failures and rejections) is one row
-// of a SQLite database, written before the response is acknowledged.
+// of a database, written before the response is acknowledged. Two backends behind one interface
+// (docs/storage.md): a SQLite file (the embedded default, one host) or a PostgreSQL database
+// (several replicas sharing one log).
 //
-// Durability: WAL journal with synchronous=FULL, so a row whose Insert returned OK is on disk and
-// survives a process crash, a restart or a power cut.
-// Concurrency: one sqlite3 connection per RunLog, every call serialised by a mutex, so all methods
-// are safe to call from any thread. Several processes may open the same file (busy_timeout 5 s).
-// Schema: PRAGMA user_version holds the schema version (kSchemaVersion = 5); Open creates a fresh
-// database by applying every migration from 0 and migrates older files forward in one transaction.
+// Durability: a row whose Insert returned OK is committed and synced (SQLite: WAL with
+// synchronous=FULL; PostgreSQL: its commit, fsync'd WAL) and survives a process crash, a restart
+// or a power cut. Group commit: concurrent Inserts queue, and one of them writes the whole queue
+// in one transaction with one sync; each Insert returns once its own batch committed.
+// Concurrency: every method is safe to call from any thread. Several processes may open the same
+// SQLite file (busy_timeout 5 s) or PostgreSQL database.
+// Schema: version kSchemaVersion = 5 on both backends, the same columns (SQLite: PRAGMA
+// user_version; PostgreSQL: the schema_version table). Open creates a fresh database by applying
+// every migration from 0 and migrates older ones forward in one transaction (on PostgreSQL under
+// an advisory lock, so servers starting together migrate once).
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -19,9 +26,6 @@
 #include <vector>
 
 #include "core/common/status.h"
-
-struct sqlite3;
-struct sqlite3_stmt;
 
 namespace wxroute::server {
 
@@ -100,24 +104,31 @@ class RunLog {
   static constexpr int kSchemaVersion = 5;
   static constexpr int64_t kMaxStoredRequestJsonBytes = int64_t{1} << 20;  // 1 MiB
   static constexpr int kMaxPageSize = 1000;
+  static constexpr size_t kMaxBatchRows = 256;                // rows per group commit
+  static constexpr size_t kMaxBatchBytes = size_t{16} << 20;  // their requests, past the first
 
-  // Opens the database file at `path`, creating it (and its schema) if absent. Sets WAL,
-  // synchronous=FULL and a 5 s busy_timeout, and migrates an older schema forward in one
-  // transaction. Errors: InvalidArgument for an empty path or a directory; NotFound when the
-  // parent directory does not exist; FailedPrecondition for a file with a newer schema version
-  // than kSchemaVersion (naming both), a SQLite file that is not a run log, or not a database;
-  // other SQLite failures carry the SQLite message. A refused file is not modified.
-  static StatusOr<std::unique_ptr<RunLog>> Open(const std::string& path);
+  // Opens the run log at `location`: a SQLite file (a path, or sqlite:PATH) created with its
+  // schema if absent, or a PostgreSQL database (postgresql://USER@HOST:PORT/DB; `password`, when
+  // not empty, overrides the URL's and PGPASSWORD's). Migrates an older schema forward in one
+  // transaction. Errors: InvalidArgument for an empty path, a directory or an unknown scheme;
+  // NotFound when the parent directory does not exist; FailedPrecondition for a database with a
+  // newer schema version than kSchemaVersion (naming both), or one that is not a run log;
+  // Unavailable when PostgreSQL cannot be reached; other failures carry the database's message.
+  // A refused database is not modified. Messages never show a password.
+  static StatusOr<std::unique_ptr<RunLog>> Open(const std::string& location,
+                                                const std::string& password = "");
 
-  ~RunLog();
+  virtual ~RunLog();
   RunLog(const RunLog&) = delete;
   RunLog& operator=(const RunLog&) = delete;
 
-  // Appends `record` durably (on disk when it returns OK) and returns its id, assigning a random
-  // one if record.id is empty. Keeps at most StoredRequestLimit(record) bytes of the request;
-  // every text field is stored as valid UTF-8 (invalid bytes become U+FFFD), so whatever is
-  // stored can be listed and serialised. AlreadyExists if the id is taken; InvalidArgument for an
-  // id longer than 128 bytes or a NaN solve_ms. Thread-safe.
+  // Appends `record` durably (committed and synced when it returns OK) and returns its id,
+  // assigning a random one if record.id is empty. Keeps at most StoredRequestLimit(record) bytes
+  // of the request; every text field is stored as valid UTF-8 (invalid bytes become U+FFFD; on
+  // PostgreSQL, which cannot store them, so do NUL bytes), so whatever is stored can be listed
+  // and serialised. AlreadyExists if the id is taken; InvalidArgument for an id longer than 128
+  // bytes or a NaN solve_ms; Unavailable when the database cannot be reached (the row may then
+  // not be stored: it was not acknowledged). Thread-safe; concurrent calls share a commit.
   StatusOr<std::string> Insert(RunRecord record);
 
   // How much of a request Insert keeps, by outcome: nothing for UNAUTHENTICATED or
@@ -128,7 +139,7 @@ class RunLog {
   static constexpr int64_t kMaxStoredRejectedBytes = 4096;
 
   // The run with this id; NotFound naming the id if there is none. Thread-safe.
-  StatusOr<RunRecord> Get(const std::string& id) const;
+  virtual StatusOr<RunRecord> Get(const std::string& id) const = 0;
 
   // One page of runs matching `query`, newest first, with keyset paging (pages stay consistent
   // while rows are inserted: no duplicates, no gaps among rows older than the first page).
@@ -137,29 +148,61 @@ class RunLog {
   StatusOr<RunPage> List(const RunQuery& query) const;
 
   // The number of runs stored. Thread-safe.
-  StatusOr<int64_t> Count() const;
+  virtual StatusOr<int64_t> Count() const = 0;
 
   // The schema version of the open database (kSchemaVersion once Open succeeded).
   int schema_version() const { return schema_version_; }
 
-  // The path given to Open.
-  const std::string& path() const { return path_; }
+  // Where the log is: the SQLite path given to Open, or the PostgreSQL URL without its password.
+  const std::string& path() const { return location_; }
+
+  // "sqlite" or "postgresql".
+  virtual const char* backend() const = 0;
+
+  // Group commits so far: transactions written and the rows they held.
+  struct CommitStats {
+    int64_t batches = 0;
+    int64_t rows = 0;
+  };
+  CommitStats commit_stats() const;
+
+  // The keyset position of a page: the last row of the previous one.
+  struct ListCursor {
+    int64_t received_unix_ms = 0;
+    std::string id;
+  };
+
+ protected:
+  // `text_holds_nul`: whether the backend stores NUL bytes in text (SQLite does, PostgreSQL not).
+  RunLog(std::string location, bool text_holds_nul);
+
+  // Writes `rows` (ids assigned, text valid) in one transaction with one sync; the status of each
+  // row, in order: OK, AlreadyExists for a taken id, or (for all of them) the error that failed
+  // the transaction. Called by one thread at a time.
+  virtual std::vector<Status> WriteBatch(const std::vector<const RunRecord*>& rows) = 0;
+
+  // Up to `limit` rows matching the filters of `query` and, when given, older than `cursor`
+  // (received_unix_ms, id), newest first.
+  virtual StatusOr<std::vector<RunRecord>> ListRows(const RunQuery& query,
+                                                    const std::optional<ListCursor>& cursor,
+                                                    int limit) const = 0;
+
+  int schema_version_ = 0;
 
  private:
-  RunLog(std::string path, sqlite3* db);
-  Status Prepare(const char* sql, sqlite3_stmt** stmt) const;
-  Status Error(const std::string& what) const;  // needs mutex_ held (reads sqlite3_errmsg)
-  std::string NewId();                          // needs mutex_ held
+  struct Pending;
+  std::string NewId();
 
-  std::string path_;
-  int schema_version_ = 0;
-  mutable std::mutex mutex_;
-  sqlite3* db_ = nullptr;
-  sqlite3_stmt* insert_stmt_ = nullptr;
-  sqlite3_stmt* get_stmt_ = nullptr;
-  sqlite3_stmt* count_stmt_ = nullptr;
-  mutable std::map<unsigned, sqlite3_stmt*> list_stmts_;  // by filter mask
-  std::random_device random_;
+  std::string location_;
+  bool text_holds_nul_;
+  std::mutex id_mutex_;
+  std::random_device random_;  // guarded by id_mutex_
+  // The group commit queue: Inserts waiting for a writer, and whether one is writing.
+  mutable std::mutex queue_mutex_;
+  std::condition_variable queue_cv_;
+  std::vector<Pending*> queue_;
+  bool writing_ = false;
+  CommitStats stats_;
 };
 
 }  // namespace wxroute::server

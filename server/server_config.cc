@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_format.h"
 #include "nlohmann/json.hpp"
+#include "server/store_url.h"
 
 namespace wxroute::server {
 namespace {
@@ -46,6 +47,8 @@ Status LoadServerConfigFile(const std::string& path, ServerConfig* c) {
       s = SetString(v, key, &c->http_listen);
     else if (key == "db_path")
       s = SetString(v, key, &c->db_path);
+    else if (key == "db_password_file")
+      s = SetString(v, key, &c->db_password_file);
     else if (key == "data_dir")
       s = SetString(v, key, &c->data_dir);
     else if (key == "user_polar_dir")
@@ -110,6 +113,14 @@ Status ValidateServerConfig(const ServerConfig& c) {
     return InvalidArgument("http_timeout_ms must be > 0 and drain_ms >= 0");
   }
   if (c.db_path.empty()) return InvalidArgument("db_path must not be empty");
+  if (auto where = ParseStoreLocation(c.db_path); !where.ok()) {
+    return InvalidArgument("db_path: %s", std::string(where.status().message()));
+  }
+  if (!c.study_db_path.empty()) {
+    if (auto where = ParseStoreLocation(c.study_db_path); !where.ok()) {
+      return InvalidArgument("study_db_path: %s", std::string(where.status().message()));
+    }
+  }
   if (c.max_study_solves < 1) return InvalidArgument("max_study_solves must be >= 1");
   if (c.http_threads < 1 || c.http_threads > 1024) {
     return InvalidArgument("http_threads = %d; allowed 1-1024", c.http_threads);
@@ -131,16 +142,19 @@ Status ValidateServerConfig(const ServerConfig& c) {
 
 std::string DescribeServerConfig(const ServerConfig& c) {
   return absl::StrFormat(
-      "grpc_listen=%s http_listen=%s db_path=%s data_dir=%s user_polar_dir=%s workers=%d "
+      "grpc_listen=%s http_listen=%s db_path=%s db_password_file=%s data_dir=%s user_polar_dir=%s "
+      "workers=%d "
       "queue_capacity=%d cache_bytes=%d max_request_bytes=%d max_arcs_per_grid=%d "
       "http_timeout_ms=%d drain_ms=%d bearer_token=%s study_db_path=%s max_study_solves=%d "
       "web_dir=%s http_threads=%d http_max_connections=%d http_keep_alive_ms=%d "
       "http_header_timeout_ms=%d http_read_timeout_ms=%d",
-      c.grpc_listen, c.http_listen, c.db_path, c.data_dir.empty() ? "(built-in)" : c.data_dir,
+      c.grpc_listen, c.http_listen, RedactUrl(c.db_path),
+      c.db_password_file.empty() ? "(none)" : c.db_password_file,
+      c.data_dir.empty() ? "(built-in)" : c.data_dir,
       c.user_polar_dir.empty() ? "(<db dir>/polars)" : c.user_polar_dir, c.workers,
       c.queue_capacity, c.cache_bytes, c.max_request_bytes, c.max_arcs_per_grid, c.http_timeout_ms,
       c.drain_ms, c.bearer_token.empty() ? "unset" : "set",
-      c.study_db_path.empty() ? "(<db dir>/studies.db)" : c.study_db_path, c.max_study_solves,
+      c.study_db_path.empty() ? "(default)" : RedactUrl(c.study_db_path), c.max_study_solves,
       c.web_dir.empty() ? "(built-in)" : c.web_dir, c.http_threads, c.http_max_connections,
       c.http_keep_alive_ms, c.http_header_timeout_ms, c.http_read_timeout_ms);
 }

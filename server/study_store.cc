@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "server/store_url.h"
 
 namespace wxroute::server {
 namespace {
@@ -109,6 +110,40 @@ StudyRow RowFrom(Stmt& q) {
 constexpr const char* kStudyColumns =
     "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms";
 
+using study_store_internal::StopFromName;
+
+class SqliteStudyStore final : public StudyStore {
+ public:
+  explicit SqliteStudyStore(sqlite3* db) : db_(db) {}
+  ~SqliteStudyStore() override { sqlite3_close(db_); }
+  static StatusOr<std::unique_ptr<StudyStore>> Open(const std::string& path);
+
+  StatusOr<bool> CreateIfAbsent(const StudyRow& row) override;
+  StatusOr<StudyRow> Get(const std::string& id) const override;
+  StatusOr<std::vector<StudyRow>> List() const override;
+  Status SetState(const std::string& id, const std::string& state,
+                  const std::string& error) override;
+  Status SetClient(const std::string& id, const std::string& servers,
+                   const std::string& out_dir) override;
+  Status SetOrigin(const std::string& id, const std::string& origin) override;
+  StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples) override;
+  StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id, int factors) const override;
+  StatusOr<int64_t> CountSolves(const std::string& id, int64_t per_failed_sample) const override;
+  const char* backend() const override { return "sqlite"; }
+
+ protected:
+  StatusOr<std::vector<StudySample>> LoadWhere(const std::string& id, int32_t begin,
+                                               int32_t end) const override;
+
+ private:
+  mutable std::mutex mu_;
+  sqlite3* db_;
+};
+
+}  // namespace
+
+namespace study_store_internal {
+
 RefineStop StopFromName(const std::string& name) {
   for (RefineStop s : {RefineStop::kNone, RefineStop::kTargetMet, RefineStop::kArcBudget,
                        RefineStop::kMaxRefinements, RefineStop::kNoRoute, RefineStop::kError}) {
@@ -117,9 +152,35 @@ RefineStop StopFromName(const std::string& name) {
   return RefineStop::kNone;
 }
 
-}  // namespace
+StatusOr<std::unique_ptr<StudyStore>> OpenSqlite(const std::string& path) {
+  return SqliteStudyStore::Open(path);
+}
 
-StatusOr<std::unique_ptr<StudyStore>> StudyStore::Open(const std::string& path) {
+}  // namespace study_store_internal
+
+StatusOr<std::unique_ptr<StudyStore>> StudyStore::Open(const std::string& location,
+                                                       const std::string& password) {
+  if (location.empty()) return absl::InvalidArgumentError("study store: the path is empty");
+  StatusOr<StoreLocation> where = ParseStoreLocation(location);
+  if (!where.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("study store: ", where.status().message()));
+  }
+  if (where->kind == StoreLocation::Kind::kPostgres) {
+    return study_store_internal::OpenPostgres(where->target, where->redacted, password);
+  }
+  return study_store_internal::OpenSqlite(where->target);
+}
+
+StatusOr<std::vector<StudySample>> StudyStore::Load(const std::string& id) const {
+  return LoadWhere(id, std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max());
+}
+
+StatusOr<std::vector<StudySample>> StudyStore::Load(const std::string& id, int32_t begin,
+                                                    int32_t end) const {
+  return LoadWhere(id, begin, end);
+}
+
+StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& path) {
   if (path.empty()) return absl::InvalidArgumentError("study store: the path is empty");
   const std::filesystem::path p(path);
   std::error_code ec;
@@ -139,7 +200,7 @@ StatusOr<std::unique_ptr<StudyStore>> StudyStore::Open(const std::string& path) 
     sqlite3_close(db);
     return s;
   }
-  std::unique_ptr<StudyStore> store(new StudyStore(db));
+  std::unique_ptr<StudyStore> store(new SqliteStudyStore(db));
   sqlite3_busy_timeout(db, 5000);
   // Switching a new file to WAL takes an exclusive lock, refused at once (no busy wait) while
   // another connection opens the same file: try again for up to 5 s.
@@ -217,9 +278,7 @@ StatusOr<std::unique_ptr<StudyStore>> StudyStore::Open(const std::string& path) 
   return store;
 }
 
-StudyStore::~StudyStore() { sqlite3_close(db_); }
-
-StatusOr<bool> StudyStore::CreateIfAbsent(const StudyRow& row) {
+StatusOr<bool> SqliteStudyStore::CreateIfAbsent(const StudyRow& row) {
   std::lock_guard lock(mu_);
   Stmt q(db_, absl::StrFormat("INSERT OR IGNORE INTO studies (%s) VALUES (?,?,?,?,?,?,?,?,?)",
                               kStudyColumns)
@@ -239,7 +298,7 @@ StatusOr<bool> StudyStore::CreateIfAbsent(const StudyRow& row) {
   return sqlite3_changes(db_) > 0;
 }
 
-StatusOr<StudyRow> StudyStore::Get(const std::string& id) const {
+StatusOr<StudyRow> SqliteStudyStore::Get(const std::string& id) const {
   std::lock_guard lock(mu_);
   Stmt q(db_, absl::StrFormat("SELECT %s FROM studies WHERE id = ?", kStudyColumns).c_str());
   if (!q.ok()) return SqlError(db_, "prepare get");
@@ -252,7 +311,7 @@ StatusOr<StudyRow> StudyStore::Get(const std::string& id) const {
   return SqlError(db_, "get study " + id);
 }
 
-StatusOr<std::vector<StudyRow>> StudyStore::List() const {
+StatusOr<std::vector<StudyRow>> SqliteStudyStore::List() const {
   std::lock_guard lock(mu_);
   Stmt q(db_,
          absl::StrFormat("SELECT %s FROM studies ORDER BY created_unix_ms DESC, id", kStudyColumns)
@@ -265,8 +324,8 @@ StatusOr<std::vector<StudyRow>> StudyStore::List() const {
   return rows;
 }
 
-Status StudyStore::SetState(const std::string& id, const std::string& state,
-                            const std::string& error) {
+Status SqliteStudyStore::SetState(const std::string& id, const std::string& state,
+                                  const std::string& error) {
   std::lock_guard lock(mu_);
   Stmt q(db_, "UPDATE studies SET state = ?, error = ?, updated_unix_ms = ? WHERE id = ?");
   if (!q.ok()) return SqlError(db_, "prepare update");
@@ -281,8 +340,8 @@ Status StudyStore::SetState(const std::string& id, const std::string& state,
   return absl::OkStatus();
 }
 
-Status StudyStore::SetClient(const std::string& id, const std::string& servers,
-                             const std::string& out_dir) {
+Status SqliteStudyStore::SetClient(const std::string& id, const std::string& servers,
+                                   const std::string& out_dir) {
   std::lock_guard lock(mu_);
   Stmt q(db_, "UPDATE studies SET servers = ?, out_dir = ?, updated_unix_ms = ? WHERE id = ?");
   if (!q.ok()) return SqlError(db_, "prepare update");
@@ -294,7 +353,7 @@ Status StudyStore::SetClient(const std::string& id, const std::string& servers,
   return absl::OkStatus();
 }
 
-Status StudyStore::SetOrigin(const std::string& id, const std::string& origin) {
+Status SqliteStudyStore::SetOrigin(const std::string& id, const std::string& origin) {
   std::lock_guard lock(mu_);
   Stmt q(db_, "UPDATE studies SET origin = ?, updated_unix_ms = ? WHERE id = ?");
   if (!q.ok()) return SqlError(db_, "prepare update");
@@ -305,7 +364,8 @@ Status StudyStore::SetOrigin(const std::string& id, const std::string& origin) {
   return absl::OkStatus();
 }
 
-StatusOr<int64_t> StudyStore::Put(const std::string& id, const std::vector<StudySample>& samples) {
+StatusOr<int64_t> SqliteStudyStore::Put(const std::string& id,
+                                        const std::vector<StudySample>& samples) {
   std::lock_guard lock(mu_);
   if (sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
     return SqlError(db_, "begin");
@@ -358,17 +418,8 @@ StatusOr<int64_t> StudyStore::Put(const std::string& id, const std::vector<Study
   return added;
 }
 
-StatusOr<std::vector<StudySample>> StudyStore::Load(const std::string& id) const {
-  return LoadWhere(id, std::numeric_limits<int32_t>::min(), std::numeric_limits<int32_t>::max());
-}
-
-StatusOr<std::vector<StudySample>> StudyStore::Load(const std::string& id, int32_t begin,
-                                                    int32_t end) const {
-  return LoadWhere(id, begin, end);
-}
-
-StatusOr<std::vector<StudySample>> StudyStore::LoadWhere(const std::string& id, int32_t begin,
-                                                         int32_t end) const {
+StatusOr<std::vector<StudySample>> SqliteStudyStore::LoadWhere(const std::string& id, int32_t begin,
+                                                               int32_t end) const {
   std::lock_guard lock(mu_);
   Stmt q(db_,
          "SELECT departure, factor, grid, dn_nm, reachable, voyage_hours, arcs, solve_ms, stop, "
@@ -403,8 +454,8 @@ StatusOr<std::vector<StudySample>> StudyStore::LoadWhere(const std::string& id, 
   return out;
 }
 
-StatusOr<std::set<int32_t>> StudyStore::CompleteDepartures(const std::string& id,
-                                                           int factors) const {
+StatusOr<std::set<int32_t>> SqliteStudyStore::CompleteDepartures(const std::string& id,
+                                                                 int factors) const {
   std::lock_guard lock(mu_);
   Stmt q(db_,
          "SELECT departure FROM (SELECT departure, count(DISTINCT factor) AS n FROM study_results "
@@ -419,7 +470,8 @@ StatusOr<std::set<int32_t>> StudyStore::CompleteDepartures(const std::string& id
   return out;
 }
 
-StatusOr<int64_t> StudyStore::CountSolves(const std::string& id, int64_t per_failed_sample) const {
+StatusOr<int64_t> SqliteStudyStore::CountSolves(const std::string& id,
+                                                int64_t per_failed_sample) const {
   std::lock_guard lock(mu_);
   Stmt q(db_,
          "SELECT coalesce(sum(CASE WHEN grid >= 0 THEN 1 ELSE ? END), 0) FROM study_results "

@@ -1,7 +1,9 @@
-// The SQLite store of studies and their results (one row per departure, factor and grid), so
-// a study survives a restart and resumes with nothing solved twice. Used by the server for the
-// studies it runs and by the CLI for the studies it spreads over replicas. Its own database file
-// (schema version in PRAGMA user_version), WAL, synchronous=FULL.
+// The store of studies and their results (one row per departure, factor and grid), so a study
+// survives a restart and resumes with nothing solved twice. Used by the server for the studies
+// it runs and by the CLI for the studies it spreads over replicas. Two backends
+// (docs/storage.md): a SQLite file of its own (schema version in PRAGMA user_version, WAL,
+// synchronous=FULL), or a PostgreSQL database (the schema_version table; it may be the run
+// log's database: the tables differ).
 #pragma once
 
 #include <cstdint>
@@ -13,8 +15,6 @@
 
 #include "core/common/status.h"
 #include "core/study/study.h"
-
-struct sqlite3;
 
 namespace wxroute::server {
 
@@ -34,39 +34,58 @@ class StudyStore {
  public:
   static constexpr int kSchemaVersion = 1;
 
-  // Opens (creating when absent) the database at `path`. NotFound when the folder does not
-  // exist; FailedPrecondition for a newer schema or a file that is not a study store.
-  static StatusOr<std::unique_ptr<StudyStore>> Open(const std::string& path);
-  ~StudyStore();
+  // Opens (creating when absent) the store at `location`: a SQLite file (a path or sqlite:PATH)
+  // or a PostgreSQL database (postgresql://USER@HOST:PORT/DB; `password`, when not empty,
+  // overrides the URL's and PGPASSWORD's). NotFound when the folder does not exist;
+  // FailedPrecondition for a newer schema or a database that is not a study store; Unavailable
+  // when PostgreSQL cannot be reached.
+  static StatusOr<std::unique_ptr<StudyStore>> Open(const std::string& location,
+                                                    const std::string& password = "");
+  virtual ~StudyStore() = default;
   StudyStore(const StudyStore&) = delete;
   StudyStore& operator=(const StudyStore&) = delete;
 
   // Inserts the study unless its id exists; true when it was created. Thread-safe (all are).
-  StatusOr<bool> CreateIfAbsent(const StudyRow& row);
-  StatusOr<StudyRow> Get(const std::string& id) const;  // NotFound naming the id
-  StatusOr<std::vector<StudyRow>> List() const;         // newest first
-  Status SetState(const std::string& id, const std::string& state, const std::string& error = "");
-  Status SetClient(const std::string& id, const std::string& servers, const std::string& out_dir);
-  Status SetOrigin(const std::string& id, const std::string& origin);
+  virtual StatusOr<bool> CreateIfAbsent(const StudyRow& row) = 0;
+  virtual StatusOr<StudyRow> Get(const std::string& id) const = 0;  // NotFound naming the id
+  virtual StatusOr<std::vector<StudyRow>> List() const = 0;         // newest first
+  virtual Status SetState(const std::string& id, const std::string& state,
+                          const std::string& error = "") = 0;
+  virtual Status SetClient(const std::string& id, const std::string& servers,
+                           const std::string& out_dir) = 0;
+  virtual Status SetOrigin(const std::string& id, const std::string& origin) = 0;
 
   // Stores samples in one transaction; rows already stored are kept as they are (never twice).
   // Returns the number of grid rows that were new.
-  StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples);
+  virtual StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples) = 0;
   // Every stored sample, by departure then factor; or those of departures [begin, end).
   StatusOr<std::vector<StudySample>> Load(const std::string& id) const;
   StatusOr<std::vector<StudySample>> Load(const std::string& id, int32_t begin, int32_t end) const;
   // Departures with a stored sample for each of `factors` factors.
-  StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id, int factors) const;
+  virtual StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id,
+                                                         int factors) const = 0;
   // Stored grid rows (solves) of the study, plus `per_failed_sample` for each sample stored as
   // failed without any grid (progress counts those as attempted: the ladder's size).
-  StatusOr<int64_t> CountSolves(const std::string& id, int64_t per_failed_sample = 0) const;
+  virtual StatusOr<int64_t> CountSolves(const std::string& id,
+                                        int64_t per_failed_sample = 0) const = 0;
 
- private:
-  explicit StudyStore(sqlite3* db) : db_(db) {}
-  StatusOr<std::vector<StudySample>> LoadWhere(const std::string& id, int32_t begin,
-                                               int32_t end) const;
-  mutable std::mutex mu_;
-  sqlite3* db_;
+  // "sqlite" or "postgresql".
+  virtual const char* backend() const = 0;
+
+ protected:
+  StudyStore() = default;
+  virtual StatusOr<std::vector<StudySample>> LoadWhere(const std::string& id, int32_t begin,
+                                                       int32_t end) const = 0;
 };
+
+// Internal to the backends (study_store*.cc).
+namespace study_store_internal {
+// The stop reason from its stored name (RefineStopName).
+RefineStop StopFromName(const std::string& name);
+StatusOr<std::unique_ptr<StudyStore>> OpenSqlite(const std::string& path);
+StatusOr<std::unique_ptr<StudyStore>> OpenPostgres(const std::string& url,
+                                                   const std::string& redacted,
+                                                   const std::string& password);
+}  // namespace study_store_internal
 
 }  // namespace wxroute::server

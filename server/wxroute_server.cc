@@ -38,6 +38,7 @@
 #include "server/routing_service.h"
 #include "server/run_log.h"
 #include "server/status_map.h"
+#include "server/store_url.h"
 #include "server/study_convert.h"
 #include "server/study_service.h"
 #include "server/study_store.h"
@@ -283,7 +284,10 @@ class WxrouteServer::Impl {
 
   // Writes the run-log row (before the client is answered: nothing acknowledged is lost) and
   // counts the request. Returns the run id ("" if the log failed, which is logged).
-  std::string Record(const Call& call, RunRecord record, const absl::Status& status) {
+  // When `log_error` is given, it receives the run log's failure (then the request must not be
+  // acknowledged as done: its row is not stored).
+  std::string Record(const Call& call, RunRecord record, const absl::Status& status,
+                     absl::Status* log_error = nullptr) {
     record.method = call.method;
     record.transport = call.transport;
     record.peer = call.peer;
@@ -297,6 +301,7 @@ class WxrouteServer::Impl {
     auto id = log->Insert(std::move(record));
     if (!id.ok()) {
       spdlog::error("run log: {}", std::string(id.status().message()));
+      if (log_error != nullptr) *log_error = id.status();
       return "";
     }
     return *id;
@@ -313,7 +318,14 @@ class WxrouteServer::Impl {
     auto answered = std::make_shared<std::atomic<bool>>(false);
     auto answer = [this, call, reply, response, answered](absl::Status s, RunRecord record) {
       if (answered->exchange(true)) return;
-      const std::string id = Record(call, std::move(record), s);
+      absl::Status logged;
+      const std::string id = Record(call, std::move(record), s, &logged);
+      if (s.ok() && !logged.ok()) {
+        // Nothing acknowledged is lost: a solve whose row is not stored is not answered OK.
+        s = absl::UnavailableError(
+            "the run log cannot record this request now (its database is unavailable), so it is "
+            "not acknowledged: try again");
+      }
       response->set_run_id(id);
       reply(s, *response);
     };
@@ -1072,14 +1084,25 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   if (Status s = ValidateServerConfig(config); !s.ok()) return s;
   auto impl = std::make_unique<Impl>(config);
   spdlog::info("wxroute-server {} starting: {}", WXROUTE_VERSION, DescribeServerConfig(config));
-  auto log = RunLog::Open(config.db_path);
+  std::string db_password;
+  if (!config.db_password_file.empty()) {
+    auto password = ReadPasswordFile(config.db_password_file);
+    if (!password.ok()) return password.status();
+    db_password = *std::move(password);
+  }
+  auto log = RunLog::Open(config.db_path, db_password);
   if (!log.ok()) return log.status();
   impl->log = std::move(*log);
+  spdlog::info("run log: {} ({})", impl->log->path(), impl->log->backend());
+  // Local files (user polars, the default SQLite study store) sit next to a SQLite run log, or in
+  // the working directory when the run log is a PostgreSQL database.
+  const std::filesystem::path local_dir =
+      IsPostgresUrl(config.db_path)
+          ? std::filesystem::current_path()
+          : std::filesystem::absolute(ParseStoreLocation(config.db_path)->target).parent_path();
   const std::string data_dir = config.data_dir.empty() ? DefaultDataDir() : config.data_dir;
   std::string polar_dir = config.user_polar_dir;
-  if (polar_dir.empty()) {
-    polar_dir = (std::filesystem::absolute(config.db_path).parent_path() / "polars").string();
-  }
+  if (polar_dir.empty()) polar_dir = (local_dir / "polars").string();
   impl->cache = std::make_unique<DataCache>(data_dir, polar_dir, config.cache_bytes);
   impl->metrics = std::make_unique<ServerMetrics>(impl->registry);
   impl->pool = std::make_unique<WorkerPool>(config.workers, size_t(config.queue_capacity));
@@ -1101,11 +1124,13 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   limits.max_arcs_per_grid = config.max_arcs_per_grid;
   limits.max_request_bytes = size_t(config.max_request_bytes);
   impl->service = std::make_unique<RoutingService>(impl->cache.get(), limits);
-  const std::string study_db =
-      config.study_db_path.empty()
-          ? (std::filesystem::absolute(config.db_path).parent_path() / "studies.db").string()
-          : config.study_db_path;
-  auto store = StudyStore::Open(study_db);
+  // The study store defaults to the run log's PostgreSQL database, or to studies.db next to a
+  // SQLite run log.
+  std::string study_db = config.study_db_path;
+  if (study_db.empty()) {
+    study_db = IsPostgresUrl(config.db_path) ? config.db_path : (local_dir / "studies.db").string();
+  }
+  auto store = StudyStore::Open(study_db, db_password);
   if (!store.ok()) return store.status();
   impl->studies_store = std::move(*store);
   StudyLimits study_limits;

@@ -16,8 +16,8 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
   if(test_name MATCHES "^(server_|cli_study)")
     target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_study reads stores
   endif()
-  if(test_name MATCHES "^cli_")
-    add_dependencies(${test_name} wxroute wxroute-server)  # they run both binaries
+  if(test_name MATCHES "^(cli_|server_postgres)")
+    add_dependencies(${test_name} wxroute wxroute-server)  # they run the binaries
   endif()
   if(test_name MATCHES "^(server_|cli_)")
     set(test_label integration)

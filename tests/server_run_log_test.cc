@@ -1,17 +1,22 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <signal.h>
 #include <sqlite3.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <set>
 #include <string>
 #include <system_error>
@@ -19,7 +24,9 @@
 #include <vector>
 
 #include "server/run_log.h"
+#include "server/store_url.h"
 #include "server/text_bytes.h"
+#include "tests/pg_fixture.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute::server {
@@ -27,6 +34,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr const char* kDbFileSuffixes[] = {"", "-wal", "-shm", "-journal"};
 
@@ -144,8 +152,22 @@ bool IsLowerHex32(const std::string& id) {
          });
 }
 
-TEST(RunLogTest, RoundTripsEveryField) {
-  auto log = OpenOrDie(TempDbPath());
+// The behaviour tests run on both backends: a SQLite file, and a fresh database of a real
+// PostgreSQL server (tests/pg_fixture.h; skipped, saying why, when PostgreSQL is not installed).
+class RunLogBackendTest : public testing_support::StoreBackendTest {
+ protected:
+  // A new, empty store: a file path, or a PostgreSQL URL (password included) of a new database.
+  std::string NewStore() {
+    if (sqlite()) return TempDbPath();
+    return pg_->UrlWithPassword(NewDatabase());
+  }
+};
+
+INSTANTIATE_TEST_SUITE_P(Backends, RunLogBackendTest, testing::Values("sqlite", "postgresql"),
+                         RunLogBackendTest::Name);
+
+TEST_P(RunLogBackendTest, RoundTripsEveryField) {
+  auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
   EXPECT_EQ(log->schema_version(), 5);
 
@@ -200,8 +222,8 @@ TEST(RunLogTest, RoundTripsEveryField) {
   EXPECT_EQ(*log->Count(), 3);
 }
 
-TEST(RunLogTest, IdsAreUniqueAndDuplicatesRefused) {
-  auto log = OpenOrDie(TempDbPath());
+TEST_P(RunLogBackendTest, IdsAreUniqueAndDuplicatesRefused) {
+  auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
   std::set<std::string> ids;
   for (int i = 0; i < 500; ++i) {
@@ -216,7 +238,9 @@ TEST(RunLogTest, IdsAreUniqueAndDuplicatesRefused) {
   again.id = *ids.begin();
   StatusOr<std::string> duplicate = log->Insert(again);
   EXPECT_EQ(duplicate.status().code(), absl::StatusCode::kAlreadyExists) << duplicate.status();
-  EXPECT_THAT(duplicate.status().message(), HasSubstr("UNIQUE constraint failed"));
+  EXPECT_THAT(duplicate.status().message(), HasSubstr(again.id));
+  EXPECT_THAT(duplicate.status().message(),
+              HasSubstr(sqlite() ? "UNIQUE constraint failed" : "the id is taken"));
 
   RunRecord long_id = FullRecord(0);
   long_id.id = std::string(129, 'x');
@@ -263,8 +287,8 @@ std::vector<RunRecord> Filter(const std::vector<RunRecord>& all, Pred pred) {
   return out;
 }
 
-TEST(RunLogTest, ListsNewestFirstWithFilters) {
-  auto log = OpenOrDie(TempDbPath());
+TEST_P(RunLogBackendTest, ListsNewestFirstWithFilters) {
+  auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
   const std::vector<RunRecord> all = InsertMix(*log);
 
@@ -326,8 +350,8 @@ TEST(RunLogTest, ListsNewestFirstWithFilters) {
   EXPECT_TRUE(page->next_page_token.empty());
 }
 
-TEST(RunLogTest, PagesWithoutDuplicatesOrGaps) {
-  auto log = OpenOrDie(TempDbPath());
+TEST_P(RunLogBackendTest, PagesWithoutDuplicatesOrGaps) {
+  auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
   const std::vector<RunRecord> all = InsertMix(*log);
 
@@ -383,8 +407,8 @@ TEST(RunLogTest, PagesWithoutDuplicatesOrGaps) {
   EXPECT_EQ(std::set<std::string>(ids.begin(), ids.end()).size(), ids.size());
 }
 
-TEST(RunLogTest, BadQueriesAreInvalidArgument) {
-  auto log = OpenOrDie(TempDbPath());
+TEST_P(RunLogBackendTest, BadQueriesAreInvalidArgument) {
+  auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
   InsertMix(*log);
 
@@ -436,8 +460,8 @@ TEST(RunLogTest, BadQueriesAreInvalidArgument) {
   EXPECT_EQ(*log->Count(), 40);
 }
 
-TEST(RunLogTest, ReopeningKeepsEveryRow) {
-  const std::string path = TempDbPath();
+TEST_P(RunLogBackendTest, ReopeningKeepsEveryRow) {
+  const std::string path = NewStore();
   std::vector<RunRecord> written;
   {
     auto log = OpenOrDie(path);
@@ -461,12 +485,19 @@ TEST(RunLogTest, ReopeningKeepsEveryRow) {
       EXPECT_EQ(*got, r);
     }
   }
-  EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "wal");
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
+  if (sqlite()) {
+    EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "wal");
+    EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
+  } else {
+    EXPECT_EQ(pg_->Query(database_,
+                         "SELECT version FROM schema_version WHERE component = "
+                         "'run_log'"),
+              "5");
+  }
 }
 
-TEST(RunLogTest, TwoHandlesOnOneFileSeeEachOther) {
-  const std::string path = TempDbPath();
+TEST_P(RunLogBackendTest, TwoHandlesOnOneFileSeeEachOther) {
+  const std::string path = NewStore();
   auto a = OpenOrDie(path);
   auto b = OpenOrDie(path);
   ASSERT_NE(a, nullptr);
@@ -694,8 +725,8 @@ TEST(RunLogTest, BadPathsGiveClearErrors) {
   EXPECT_EQ(log.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
-TEST(RunLogTest, ConcurrentInsertsFromEightThreads) {
-  auto log = OpenOrDie(TempDbPath());
+TEST_P(RunLogBackendTest, ConcurrentInsertsFromEightThreads) {
+  auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
   constexpr int kThreads = 8;
   constexpr int kPerThread = 200;
@@ -731,8 +762,8 @@ TEST(RunLogTest, ConcurrentInsertsFromEightThreads) {
   EXPECT_EQ(std::set<std::string>(listed.begin(), listed.end()), returned);
 }
 
-TEST(RunLogTest, ValuesAreBoundNotSpliced) {
-  const std::string path = TempDbPath();
+TEST_P(RunLogBackendTest, ValuesAreBoundNotSpliced) {
+  const std::string path = NewStore();
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
   const std::string evil = "x'); DROP TABLE runs; --";
@@ -763,11 +794,13 @@ TEST(RunLogTest, ValuesAreBoundNotSpliced) {
 
   EXPECT_EQ(*log->Count(), 1);
   log.reset();
-  EXPECT_EQ(QueryRaw(path, "SELECT count(*) FROM runs"), "1");
+  EXPECT_EQ(sqlite() ? QueryRaw(path, "SELECT count(*) FROM runs")
+                     : pg_->Query(database_, "SELECT count(*) FROM runs"),
+            "1");
 }
 
-TEST(RunLogTest, LargeRequestsAreTruncatedAtOneMebibyte) {
-  auto log = OpenOrDie(TempDbPath());
+TEST_P(RunLogBackendTest, LargeRequestsAreTruncatedAtOneMebibyte) {
+  auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
   constexpr size_t kCap = 1 << 20;
 
@@ -803,8 +836,8 @@ TEST(RunLogTest, RouteKeyFormat) {
 }
 
 // A child inserts and prints each id once Insert returned; SIGKILL mid-stream must lose none.
-TEST(RunLogCrashTest, AcknowledgedRowsSurviveSigkill) {
-  const std::string path = TempDbPath();
+TEST_P(RunLogBackendTest, AcknowledgedRowsSurviveSigkill) {
+  const std::string path = NewStore();
   ASSERT_NE(OpenOrDie(path), nullptr);  // create the schema up front
   int fds[2];
   ASSERT_EQ(pipe(fds), 0);
@@ -852,6 +885,244 @@ TEST(RunLogCrashTest, AcknowledgedRowsSurviveSigkill) {
   for (const std::string& id : ids) EXPECT_TRUE(log->Get(id).ok()) << id;
   EXPECT_GE(*log->Count(), static_cast<int64_t>(ids.size()));
   EXPECT_LE(*log->Count(), static_cast<int64_t>(ids.size()) + 1);  // at most one unprinted
+}
+
+// Group commit: 16 writers at once share transactions (fewer commits than rows), and every id
+// an Insert returned is stored.
+TEST_P(RunLogBackendTest, ConcurrentInsertsShareCommits) {
+  auto log = OpenOrDie(NewStore());
+  ASSERT_NE(log, nullptr);
+  constexpr int kThreads = 16;
+  constexpr int kPerThread = 100;
+  std::vector<std::vector<std::string>> ids(kThreads);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t) {
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kPerThread; ++i) {
+        StatusOr<std::string> id = log->Insert(FullRecord(t * kPerThread + i));
+        if (id.ok()) ids[static_cast<size_t>(t)].push_back(*id);
+      }
+    });
+  }
+  for (std::thread& thread : threads) thread.join();
+  std::set<std::string> returned;
+  for (const auto& list : ids) returned.insert(list.begin(), list.end());
+  ASSERT_EQ(returned.size(), static_cast<size_t>(kThreads * kPerThread));
+  for (const std::string& id : returned) ASSERT_TRUE(log->Get(id).ok()) << id;
+  const RunLog::CommitStats stats = log->commit_stats();
+  EXPECT_EQ(stats.rows, kThreads * kPerThread);
+  // 16 writers each waiting for a synced commit: while one batch syncs the others queue.
+  EXPECT_LT(stats.batches, stats.rows) << "no two inserts shared a commit";
+
+  // A taken id in a batch fails that row only.
+  RunRecord taken = FullRecord(1);
+  taken.id = *returned.begin();
+  std::vector<std::thread> mixed;
+  std::atomic<int> ok{0}, exists{0};
+  for (int t = 0; t < 8; ++t) {
+    mixed.emplace_back([&, t] {
+      StatusOr<std::string> id = log->Insert(t % 2 == 0 ? taken : FullRecord(t));
+      if (id.ok()) ++ok;
+      if (id.status().code() == absl::StatusCode::kAlreadyExists) ++exists;
+    });
+  }
+  for (std::thread& thread : mixed) thread.join();
+  EXPECT_EQ(ok.load(), 4);
+  EXPECT_EQ(exists.load(), 4);
+  EXPECT_EQ(*log->Count(), kThreads * kPerThread + 4);
+}
+
+TEST(RunLogTest, LocationsAreCheckedAndPasswordsHidden) {
+  StatusOr<std::unique_ptr<RunLog>> log = RunLog::Open("mysql://u@127.0.0.1/db");
+  EXPECT_EQ(log.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(log.status().message(), HasSubstr("postgresql://"));
+  log = RunLog::Open("sqlite:");
+  EXPECT_EQ(log.status().code(), absl::StatusCode::kInvalidArgument);
+  log = RunLog::Open("postgresql:///nohost");
+  EXPECT_EQ(log.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(log.status().message(), HasSubstr("no host"));
+  auto sqlite_prefixed = OpenOrDie("sqlite:" + TempDbPath());
+  ASSERT_NE(sqlite_prefixed, nullptr);
+  EXPECT_STREQ(sqlite_prefixed->backend(), "sqlite");
+
+  EXPECT_EQ(RedactUrl("postgresql://u:hunter2@h:5432/db"), "postgresql://u:***@h:5432/db");
+  EXPECT_EQ(RedactUrl("postgresql://u@h/db?password=hunter2&sslmode=disable"),
+            "postgresql://u@h/db?password=***&sslmode=disable");
+  EXPECT_EQ(RedactUrl("postgres://h/db"), "postgres://h/db");
+  EXPECT_EQ(RedactUrl("/var/lib/runs.db"), "/var/lib/runs.db");
+}
+
+// PostgreSQL only: migrations, refusals, credentials, reconnection.
+class PostgresRunLogTest : public testing::Test {
+ protected:
+  void SetUp() override {
+    if (const std::string why = testing_support::PostgresServer::SkipReason(); !why.empty()) {
+      GTEST_SKIP() << why;
+    }
+    std::string error;
+    pg_ = testing_support::PostgresServer::Shared(&error);
+    ASSERT_NE(pg_, nullptr) << error;
+    database_ = pg_->NewDatabase(&error);
+    ASSERT_FALSE(database_.empty()) << error;
+  }
+  testing_support::PostgresServer* pg_ = nullptr;
+  std::string database_;
+};
+
+TEST_F(PostgresRunLogTest, ServersStartingTogetherMigrateOnce) {
+  const std::string url = pg_->Url(database_);
+  std::vector<std::thread> threads;
+  std::vector<Status> results(8);
+  for (size_t i = 0; i < results.size(); ++i) {
+    threads.emplace_back([&, i] {
+      StatusOr<std::unique_ptr<RunLog>> log =
+          RunLog::Open(url, testing_support::PostgresServer::kPassword);
+      results[i] = log.status();
+      if (log.ok() && (*log)->schema_version() != RunLog::kSchemaVersion) {
+        results[i] = absl::InternalError("wrong version");
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (const Status& s : results) EXPECT_TRUE(s.ok()) << s;
+  EXPECT_EQ(pg_->Query(database_, "SELECT count(*) FROM schema_version"), "1");
+  EXPECT_EQ(pg_->Query(database_, "SELECT version FROM schema_version WHERE component = 'run_log'"),
+            "5");
+  // The same columns as the SQLite schema, in the same order.
+  EXPECT_EQ(pg_->Query(database_,
+                       "SELECT string_agg(column_name, ', ' ORDER BY ordinal_position) FROM "
+                       "information_schema.columns WHERE table_name = 'runs'"),
+            "id, method, received_unix_ms, started_unix_ms, finished_unix_ms, peer, request_json, "
+            "status_code, status_message, route_key, voyage_hours, gci_fine, convergence, grids, "
+            "arcs, solve_ms, dataset_id, dataset_sha256, polar_id, polar_sha256, server_version, "
+            "transport, half_width_hours, request_json_truncated, request_json_bytes, "
+            "request_sha256, lattice, arc_model, estimator, ladder_grids, arc_weather");
+}
+
+TEST_F(PostgresRunLogTest, RefusesNewerSchemaAndForeignDatabases) {
+  ASSERT_NE(OpenOrDie(pg_->UrlWithPassword(database_)), nullptr);
+  std::string error;
+  ASSERT_TRUE(pg_->Sql(database_, "UPDATE schema_version SET version = 6", &error)) << error;
+  StatusOr<std::unique_ptr<RunLog>> log = RunLog::Open(pg_->UrlWithPassword(database_));
+  EXPECT_EQ(log.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(log.status().message(), HasSubstr("schema version 6"));
+  EXPECT_THAT(log.status().message(), HasSubstr("version 5"));
+
+  const std::string other = pg_->NewDatabase(&error);
+  ASSERT_TRUE(pg_->Sql(other, "CREATE TABLE runs (x integer)", &error)) << error;
+  log = RunLog::Open(pg_->UrlWithPassword(other));
+  EXPECT_EQ(log.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(log.status().message(), HasSubstr("not a wxroute run_log"));
+  // Refused and left as it was: no schema_version table was kept.
+  EXPECT_EQ(pg_->Query(other, "SELECT to_regclass('schema_version') IS NULL"), "t");
+}
+
+TEST_F(PostgresRunLogTest, PasswordsNeverAppearAndUnreachableIsUnavailable) {
+  const std::string secret = testing_support::PostgresServer::kPassword;
+  auto log = OpenOrDie(pg_->UrlWithPassword(database_));
+  ASSERT_NE(log, nullptr);
+  EXPECT_STREQ(log->backend(), "postgresql");
+  EXPECT_THAT(log->path(), Not(HasSubstr(secret)));
+  EXPECT_THAT(log->path(), HasSubstr(":***@127.0.0.1"));
+  // The password given apart from the URL, and a wrong one.
+  auto apart = RunLog::Open(pg_->Url(database_), secret);
+  EXPECT_TRUE(apart.ok()) << apart.status();
+  auto wrong = RunLog::Open(absl::StrCat("postgresql://wxroute:not-", secret,
+                                         "@127.0.0.1:", pg_->port(), "/", database_));
+  EXPECT_FALSE(wrong.ok());
+  EXPECT_THAT(wrong.status().message(), HasSubstr("password authentication failed"));
+  EXPECT_THAT(wrong.status().message(), Not(HasSubstr(secret)));
+  // Nothing listens on a port just released.
+  int port = 0;
+  {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof addr;
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    ASSERT_EQ(getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len), 0);
+    port = ntohs(addr.sin_port);
+    close(fd);
+  }
+  auto unreachable = RunLog::Open(absl::StrCat("postgresql://wxroute@127.0.0.1:", port, "/x"));
+  EXPECT_EQ(unreachable.status().code(), absl::StatusCode::kUnavailable) << unreachable.status();
+}
+
+TEST_F(PostgresRunLogTest, NulBytesAreReplacedSinceTextCannotHoldThem) {
+  auto log = OpenOrDie(pg_->UrlWithPassword(database_));
+  ASSERT_NE(log, nullptr);
+  RunRecord r = FullRecord(1);
+  r.request_json = std::string("{\"a\":\"x\0y\"}", 11);
+  r.status_message = std::string("bad\0byte", 8);
+  StatusOr<std::string> id = log->Insert(r);
+  ASSERT_TRUE(id.ok()) << id.status();
+  StatusOr<RunRecord> got = log->Get(*id);
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(got->request_json, "{\"a\":\"x\xEF\xBF\xBDy\"}");
+  EXPECT_TRUE(got->request_json_truncated);
+  EXPECT_EQ(got->request_json_bytes, 11);
+  EXPECT_EQ(got->request_sha256, Sha256Hex(r.request_json));
+  EXPECT_EQ(got->status_message,
+            "bad\xEF\xBF\xBD"
+            "byte");
+}
+
+// The database restarted under load: inserts fail with Unavailable while it is down, the log
+// reconnects by itself, and every acknowledged row is there.
+TEST_F(PostgresRunLogTest, DatabaseRestartMidLoadLosesNothingAcknowledged) {
+  auto log = OpenOrDie(pg_->UrlWithPassword(database_));
+  ASSERT_NE(log, nullptr);
+  std::atomic<bool> stop{false};
+  std::mutex mu;
+  std::vector<std::string> acknowledged;
+  std::map<absl::StatusCode, int> failures;
+  std::vector<std::thread> writers;
+  for (int t = 0; t < 4; ++t) {
+    writers.emplace_back([&, t] {
+      for (int i = 0; !stop.load(); ++i) {
+        StatusOr<std::string> id = log->Insert(FullRecord(t * 1'000'000 + i));
+        std::lock_guard<std::mutex> lock(mu);
+        if (id.ok()) {
+          acknowledged.push_back(*id);
+        } else {
+          ++failures[id.status().code()];
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+      }
+    });
+  }
+  auto acknowledged_count = [&] {
+    std::lock_guard<std::mutex> lock(mu);
+    return acknowledged.size();
+  };
+  auto wait_for_more = [&](size_t than) {
+    for (int i = 0; i < 2000 && acknowledged_count() < than + 50; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return acknowledged_count() >= than + 50;
+  };
+  ASSERT_TRUE(wait_for_more(0));
+  pg_->Stop();
+  // While it is down every insert fails, as Unavailable.
+  const size_t during = acknowledged_count();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(acknowledged_count(), during);
+  std::string error;
+  ASSERT_TRUE(pg_->Restart(&error)) << error;
+  EXPECT_TRUE(wait_for_more(acknowledged_count())) << "the log did not reconnect";
+  stop = true;
+  for (std::thread& t : writers) t.join();
+
+  EXPECT_GT(failures[absl::StatusCode::kUnavailable], 0);
+  for (const auto& [code, n] : failures) {
+    EXPECT_EQ(code, absl::StatusCode::kUnavailable) << n << " inserts failed otherwise";
+  }
+  std::set<std::string> stored;
+  RunQuery all;
+  all.page_size = 1000;
+  for (const RunRecord& r : ListAll(*log, all)) stored.insert(r.id);
+  for (const std::string& id : acknowledged) EXPECT_EQ(stored.count(id), 1u) << id;
 }
 
 }  // namespace

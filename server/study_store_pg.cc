@@ -1,0 +1,290 @@
+// The study store's PostgreSQL backend: the same tables and columns as the SQLite one
+// (study_store.cc), one connection serialised by its lock, the schema version in the
+// schema_version table (docs/storage.md).
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "server/pg_conn.h"
+#include "server/study_store.h"
+
+namespace wxroute::server::study_store_internal {
+namespace {
+
+// Version 1, the SQLite schema's columns. Ids sort bytewise (COLLATE "C") as in SQLite.
+constexpr const char* kPgTo1 = R"sql(
+CREATE TABLE studies (
+  id              TEXT COLLATE "C" PRIMARY KEY NOT NULL,
+  spec_json       TEXT NOT NULL,
+  origin          TEXT NOT NULL,
+  state           TEXT NOT NULL,
+  error           TEXT NOT NULL DEFAULT '',
+  servers         TEXT NOT NULL DEFAULT '',
+  out_dir         TEXT NOT NULL DEFAULT '',
+  created_unix_ms BIGINT NOT NULL,
+  updated_unix_ms BIGINT NOT NULL
+);
+CREATE TABLE study_results (
+  study_id     TEXT COLLATE "C" NOT NULL,
+  departure    INTEGER NOT NULL,
+  factor       INTEGER NOT NULL,
+  grid         INTEGER NOT NULL,  -- -1: a failed sample without grids
+  dn_nm        DOUBLE PRECISION NOT NULL,
+  reachable    BOOLEAN NOT NULL,
+  voyage_hours DOUBLE PRECISION,  -- NULL when not reachable
+  arcs         BIGINT NOT NULL,
+  solve_ms     DOUBLE PRECISION NOT NULL,
+  stop         TEXT NOT NULL,
+  error        TEXT NOT NULL,
+  PRIMARY KEY (study_id, departure, factor, grid)
+);
+)sql";
+
+constexpr const char* kStudyColumns =
+    "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms";
+constexpr size_t kResultRowsPerStatement = 1000;  // 11 parameters each, well below 65535
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+PgParam Real(double v) {
+  if (!std::isfinite(v)) return std::nullopt;
+  return PgDouble(v);
+}
+
+double ColReal(const PgResult& r, int row, int column) {
+  return r.IsNull(row, column) ? std::numeric_limits<double>::infinity() : r.Double(row, column);
+}
+
+// PostgreSQL text cannot hold NUL bytes; a study's text never needs them.
+std::string NoNul(std::string text) {
+  std::replace(text.begin(), text.end(), '\0', ' ');
+  return text;
+}
+
+StudyRow RowFrom(const PgResult& r, int i) {
+  StudyRow row;
+  row.id = r.Text(i, 0);
+  row.spec_json = r.Text(i, 1);
+  row.origin = r.Text(i, 2);
+  row.state = r.Text(i, 3);
+  row.error = r.Text(i, 4);
+  row.servers = r.Text(i, 5);
+  row.out_dir = r.Text(i, 6);
+  row.created_unix_ms = r.Int(i, 7);
+  row.updated_unix_ms = r.Int(i, 8);
+  return row;
+}
+
+Status NoStudy(const std::string& id) {
+  return absl::NotFoundError(absl::StrFormat("there is no study with id %s", id));
+}
+
+class PgStudyStore final : public StudyStore {
+ public:
+  explicit PgStudyStore(std::unique_ptr<PgConnection> conn) : conn_(std::move(conn)) {}
+
+  StatusOr<bool> CreateIfAbsent(const StudyRow& row) override {
+    const int64_t now = NowMs();
+    auto lock = conn_->Lock();
+    auto r = conn_->Exec(
+        "insert study " + row.id,
+        absl::StrCat("INSERT INTO studies (", kStudyColumns,
+                     ") VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9) ON CONFLICT (id) DO NOTHING"),
+        {NoNul(row.id), NoNul(row.spec_json), NoNul(row.origin),
+         row.state.empty() ? "queued" : NoNul(row.state), NoNul(row.error), NoNul(row.servers),
+         NoNul(row.out_dir), absl::StrCat(row.created_unix_ms ? row.created_unix_ms : now),
+         absl::StrCat(now)});
+    if (!r.ok()) return r.status();
+    return r->Affected() > 0;
+  }
+
+  StatusOr<StudyRow> Get(const std::string& id) const override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Read("get study " + id,
+                         absl::StrCat("SELECT ", kStudyColumns, " FROM studies WHERE id = $1"),
+                         {NoNul(id)});
+    if (!r.ok()) return r.status();
+    if (r->rows() == 0) return NoStudy(id);
+    return RowFrom(*r, 0);
+  }
+
+  StatusOr<std::vector<StudyRow>> List() const override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Read(
+        "list studies",
+        absl::StrCat("SELECT ", kStudyColumns, " FROM studies ORDER BY created_unix_ms DESC, id"));
+    if (!r.ok()) return r.status();
+    std::vector<StudyRow> rows;
+    for (int i = 0; i < r->rows(); ++i) rows.push_back(RowFrom(*r, i));
+    return rows;
+  }
+
+  Status SetState(const std::string& id, const std::string& state,
+                  const std::string& error) override {
+    auto lock = conn_->Lock();
+    auto r =
+        conn_->Exec("update study " + id,
+                    "UPDATE studies SET state = $1, error = $2, updated_unix_ms = $3 WHERE id = $4",
+                    {NoNul(state), NoNul(error), absl::StrCat(NowMs()), NoNul(id)});
+    if (!r.ok()) return r.status();
+    if (r->Affected() == 0) return NoStudy(id);
+    return absl::OkStatus();
+  }
+
+  Status SetClient(const std::string& id, const std::string& servers,
+                   const std::string& out_dir) override {
+    auto lock = conn_->Lock();
+    return conn_
+        ->Exec("update study " + id,
+               "UPDATE studies SET servers = $1, out_dir = $2, updated_unix_ms = $3 WHERE id = $4",
+               {NoNul(servers), NoNul(out_dir), absl::StrCat(NowMs()), NoNul(id)})
+        .status();
+  }
+
+  Status SetOrigin(const std::string& id, const std::string& origin) override {
+    auto lock = conn_->Lock();
+    return conn_
+        ->Exec("update study " + id,
+               "UPDATE studies SET origin = $1, updated_unix_ms = $2 WHERE id = $3",
+               {NoNul(origin), absl::StrCat(NowMs()), NoNul(id)})
+        .status();
+  }
+
+  StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples) override {
+    // Every grid row as its 11 parameters.
+    std::vector<std::vector<PgParam>> rows;
+    for (const StudySample& s : samples) {
+      const size_t n = std::max<size_t>(1, s.grids.size());
+      for (size_t g = 0; g < n; ++g) {
+        const bool has = g < s.grids.size();
+        const StudyGridResult grid = has ? s.grids[g] : StudyGridResult{};
+        rows.push_back({NoNul(id), absl::StrCat(s.departure), absl::StrCat(s.factor),
+                        absl::StrCat(has ? int64_t(g) : -1), Real(grid.dn_nm),
+                        grid.reachable ? "true" : "false",
+                        grid.reachable ? Real(grid.voyage_hours) : std::nullopt,
+                        absl::StrCat(grid.arcs), Real(grid.solve_ms), RefineStopName(s.stop),
+                        NoNul(s.error)});
+      }
+    }
+    auto lock = conn_->Lock();
+    if (Status s = conn_->Begin("begin storing results of study " + id); !s.ok()) return s;
+    int64_t added = 0;
+    for (size_t first = 0; first < rows.size(); first += kResultRowsPerStatement) {
+      const size_t last = std::min(rows.size(), first + kResultRowsPerStatement);
+      std::string sql =
+          "INSERT INTO study_results (study_id, departure, factor, grid, dn_nm, reachable, "
+          "voyage_hours, arcs, solve_ms, stop, error) VALUES ";
+      std::vector<PgParam> params;
+      for (size_t r = first; r < last; ++r) {
+        absl::StrAppend(&sql, r == first ? "(" : ", (");
+        for (size_t c = 0; c < rows[r].size(); ++c) {
+          absl::StrAppend(&sql, c == 0 ? "$" : ", $", params.size() + 1);
+          params.push_back(rows[r][c]);
+        }
+        absl::StrAppend(&sql, ")");
+      }
+      absl::StrAppend(&sql, " ON CONFLICT DO NOTHING");
+      auto r = conn_->Exec("insert results of study " + id, sql, params);
+      if (!r.ok()) {
+        conn_->Rollback();
+        return r.status();
+      }
+      added += r->Affected();
+    }
+    // Strictly increasing, so that every change of the results has its own stamp.
+    auto u = conn_->Exec(
+        "stamp study " + id,
+        "UPDATE studies SET updated_unix_ms = GREATEST($1, updated_unix_ms + 1) WHERE id = $2",
+        {absl::StrCat(NowMs()), NoNul(id)});
+    if (!u.ok()) {
+      conn_->Rollback();
+      return u.status();
+    }
+    if (Status s = conn_->Commit("commit results of study " + id); !s.ok()) return s;
+    return added;
+  }
+
+  StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id,
+                                                 int factors) const override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Read("complete departures of study " + id,
+                         "SELECT departure FROM study_results WHERE study_id = $1 GROUP BY "
+                         "departure HAVING count(DISTINCT factor) >= $2",
+                         {NoNul(id), absl::StrCat(factors)});
+    if (!r.ok()) return r.status();
+    std::set<int32_t> out;
+    for (int i = 0; i < r->rows(); ++i) out.insert(int32_t(r->Int(i, 0)));
+    return out;
+  }
+
+  StatusOr<int64_t> CountSolves(const std::string& id, int64_t per_failed_sample) const override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Read("count results of study " + id,
+                         "SELECT coalesce(sum(CASE WHEN grid >= 0 THEN 1 ELSE $1::bigint END), 0) "
+                         "FROM study_results WHERE study_id = $2",
+                         {absl::StrCat(per_failed_sample), NoNul(id)});
+    if (!r.ok()) return r.status();
+    return r->Int(0, 0);
+  }
+
+  const char* backend() const override { return "postgresql"; }
+
+ protected:
+  StatusOr<std::vector<StudySample>> LoadWhere(const std::string& id, int32_t begin,
+                                               int32_t end) const override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Read(
+        "load results of study " + id,
+        "SELECT departure, factor, grid, dn_nm, reachable, voyage_hours, arcs, solve_ms, stop, "
+        "error FROM study_results WHERE study_id = $1 AND departure >= $2 AND departure < $3 "
+        "ORDER BY departure, factor, grid",
+        {NoNul(id), absl::StrCat(begin), absl::StrCat(end)});
+    if (!r.ok()) return r.status();
+    std::vector<StudySample> out;
+    for (int i = 0; i < r->rows(); ++i) {
+      const int32_t d = int32_t(r->Int(i, 0)), f = int32_t(r->Int(i, 1));
+      if (out.empty() || out.back().departure != d || out.back().factor != f) {
+        StudySample s;
+        s.departure = d;
+        s.factor = f;
+        s.stop = StopFromName(r->Text(i, 8));
+        s.error = r->Text(i, 9);
+        out.push_back(std::move(s));
+      }
+      if (r->Int(i, 2) < 0) continue;
+      StudyGridResult g;
+      g.dn_nm = ColReal(*r, i, 3);
+      g.reachable = r->Text(i, 4) == "t";
+      g.voyage_hours = g.reachable ? ColReal(*r, i, 5) : std::numeric_limits<double>::infinity();
+      g.arcs = r->Int(i, 6);
+      g.solve_ms = ColReal(*r, i, 7);
+      out.back().grids.push_back(g);
+    }
+    return out;
+  }
+
+ private:
+  std::unique_ptr<PgConnection> conn_;
+};
+
+}  // namespace
+
+StatusOr<std::unique_ptr<StudyStore>> OpenPostgres(const std::string& url,
+                                                   const std::string& redacted,
+                                                   const std::string& password) {
+  auto conn = PgConnection::Connect(url, password, absl::StrCat("study store ", redacted));
+  if (!conn.ok()) return conn.status();
+  StatusOr<int> version = (*conn)->Migrate("study_store", {kPgTo1}, "studies");
+  if (!version.ok()) return version.status();
+  return std::unique_ptr<StudyStore>(new PgStudyStore(*std::move(conn)));
+}
+
+}  // namespace wxroute::server::study_store_internal

@@ -1,0 +1,203 @@
+// The study store's behaviour on both backends: a SQLite file and a database of a real
+// PostgreSQL server (tests/pg_fixture.h; the PostgreSQL cases skip, saying why, only when it is
+// not installed).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <cmath>
+#include <limits>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "server/study_store.h"
+#include "tests/pg_fixture.h"
+#include "tests/temp_dir.h"
+
+namespace wxroute::server {
+namespace {
+
+using ::testing::HasSubstr;
+
+class StudyStoreTest : public testing_support::StoreBackendTest {
+ protected:
+  // A new, empty store location (the password passed apart for PostgreSQL).
+  std::string NewLocation() {
+    if (sqlite()) return testing_support::ProcessTempDir().File(absl::StrCat("s", ++files_, ".db"));
+    return pg_->Url(NewDatabase());
+  }
+  std::unique_ptr<StudyStore> OpenOrDie(const std::string& location) {
+    auto store =
+        StudyStore::Open(location, sqlite() ? "" : testing_support::PostgresServer::kPassword);
+    EXPECT_TRUE(store.ok()) << store.status();
+    return store.ok() ? *std::move(store) : nullptr;
+  }
+
+  static inline int files_ = 0;  // one file per store in the process's directory
+};
+
+INSTANTIATE_TEST_SUITE_P(Backends, StudyStoreTest, testing::Values("sqlite", "postgresql"),
+                         StudyStoreTest::Name);
+
+StudyRow Row(const std::string& id, int64_t created) {
+  StudyRow r;
+  r.id = id;
+  r.spec_json = R"({"name":"it's a \"test\""})";
+  r.origin = "server";
+  r.created_unix_ms = created;
+  return r;
+}
+
+StudySample Sample(int32_t departure, int32_t factor, int grids) {
+  StudySample s;
+  s.departure = departure;
+  s.factor = factor;
+  s.stop = RefineStop::kTargetMet;
+  for (int g = 0; g < grids; ++g) {
+    StudyGridResult r;
+    r.dn_nm = 20.0 / (g + 1);
+    r.reachable = g != 1;
+    r.voyage_hours = r.reachable ? 100.125 + g + departure : HUGE_VAL;
+    r.arcs = int64_t{1} << (33 + g);
+    r.solve_ms = 0.1 + g;
+    s.grids.push_back(r);
+  }
+  return s;
+}
+
+TEST_P(StudyStoreTest, StudiesAreCreatedOnceAndUpdated) {
+  auto store = OpenOrDie(NewLocation());
+  ASSERT_NE(store, nullptr);
+  EXPECT_EQ(*store->CreateIfAbsent(Row("b", 2000)), true);
+  EXPECT_EQ(*store->CreateIfAbsent(Row("b", 5000)), false);
+  EXPECT_EQ(*store->CreateIfAbsent(Row("a", 1000)), true);
+  EXPECT_EQ(*store->CreateIfAbsent(Row("c", 2000)), true);
+
+  StatusOr<StudyRow> b = store->Get("b");
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_EQ(b->spec_json, R"({"name":"it's a \"test\""})");
+  EXPECT_EQ(b->state, "queued");
+  EXPECT_EQ(b->created_unix_ms, 2000);
+  EXPECT_GT(b->updated_unix_ms, 0);
+  StatusOr<StudyRow> missing = store->Get("nope");
+  EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(missing.status().message(), HasSubstr("nope"));
+
+  // Newest first, then by id.
+  StatusOr<std::vector<StudyRow>> list = store->List();
+  ASSERT_TRUE(list.ok());
+  std::vector<std::string> ids;
+  for (const StudyRow& r : *list) ids.push_back(r.id);
+  EXPECT_EQ(ids, (std::vector<std::string>{"b", "c", "a"}));
+
+  EXPECT_TRUE(store->SetState("b", "failed", "it broke").ok());
+  EXPECT_TRUE(store->SetClient("b", "127.0.0.1:1,127.0.0.1:2", "/out").ok());
+  EXPECT_TRUE(store->SetOrigin("b", "client").ok());
+  b = store->Get("b");
+  EXPECT_EQ(b->state, "failed");
+  EXPECT_EQ(b->error, "it broke");
+  EXPECT_EQ(b->servers, "127.0.0.1:1,127.0.0.1:2");
+  EXPECT_EQ(b->out_dir, "/out");
+  EXPECT_EQ(b->origin, "client");
+  EXPECT_EQ(store->SetState("nope", "done").code(), absl::StatusCode::kNotFound);
+}
+
+TEST_P(StudyStoreTest, ResultsAreStoredOnceAndLoadBack) {
+  const std::string location = NewLocation();
+  auto store = OpenOrDie(location);
+  ASSERT_NE(store, nullptr);
+  ASSERT_TRUE(*store->CreateIfAbsent(Row("s", 1)));
+  StudySample failed;
+  failed.departure = 2;
+  failed.factor = 0;
+  failed.stop = RefineStop::kError;
+  failed.error = "no wind data at 2000-07-09";
+  const std::vector<StudySample> first = {Sample(0, 0, 3), Sample(0, 1, 3), Sample(1, 0, 2),
+                                          failed};
+  EXPECT_EQ(*store->Put("s", first), 3 + 3 + 2 + 1);
+  const int64_t stamp = store->Get("s")->updated_unix_ms;
+  // Again, with one new sample: only its rows are new, the old ones are kept as they were.
+  std::vector<StudySample> again = first;
+  again[0].grids[0].voyage_hours = 1;  // ignored: stored already
+  again.push_back(Sample(1, 1, 3));
+  EXPECT_EQ(*store->Put("s", again), 3);
+  EXPECT_GT(store->Get("s")->updated_unix_ms, stamp);
+
+  StatusOr<std::vector<StudySample>> all = store->Load("s");
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_EQ(all->size(), 5u);
+  const StudySample& s00 = (*all)[0];
+  EXPECT_EQ(s00.departure, 0);
+  EXPECT_EQ(s00.factor, 0);
+  EXPECT_EQ(s00.stop, RefineStop::kTargetMet);
+  ASSERT_EQ(s00.grids.size(), 3u);
+  EXPECT_EQ(s00.grids[0].voyage_hours, 100.125);
+  EXPECT_EQ(s00.grids[0].dn_nm, 20.0);
+  EXPECT_EQ(s00.grids[2].dn_nm, 20.0 / 3);  // bit for bit
+  EXPECT_FALSE(s00.grids[1].reachable);
+  EXPECT_EQ(s00.grids[1].voyage_hours, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(s00.grids[2].arcs, int64_t{1} << 35);
+  const StudySample& f = (*all)[4];
+  EXPECT_EQ(f.departure, 2);
+  EXPECT_TRUE(f.grids.empty());
+  EXPECT_EQ(f.stop, RefineStop::kError);
+  EXPECT_EQ(f.error, "no wind data at 2000-07-09");
+
+  StatusOr<std::vector<StudySample>> one = store->Load("s", 1, 2);
+  ASSERT_TRUE(one.ok());
+  EXPECT_EQ(one->size(), 2u);
+  EXPECT_EQ(*store->CompleteDepartures("s", 2), (std::set<int32_t>{0, 1}));
+  EXPECT_EQ(*store->CompleteDepartures("s", 1), (std::set<int32_t>{0, 1, 2}));
+  EXPECT_EQ(*store->CountSolves("s"), 3 + 3 + 2 + 3);
+  EXPECT_EQ(*store->CountSolves("s", 5), 3 + 3 + 2 + 3 + 5);
+  EXPECT_EQ(*store->CountSolves("other"), 0);
+
+  // Reopened: everything is still there.
+  store.reset();
+  store = OpenOrDie(location);
+  ASSERT_NE(store, nullptr);
+  EXPECT_EQ(store->Load("s")->size(), 5u);
+}
+
+TEST_P(StudyStoreTest, ConcurrentPutsStoreEachRowOnce) {
+  const std::string location = NewLocation();
+  auto a = OpenOrDie(location);
+  auto b = OpenOrDie(location);  // a second process's handle on the same store
+  ASSERT_NE(a, nullptr);
+  ASSERT_NE(b, nullptr);
+  ASSERT_TRUE(*a->CreateIfAbsent(Row("s", 1)));
+  std::vector<StudySample> samples;
+  for (int d = 0; d < 30; ++d) samples.push_back(Sample(d, 0, 2));
+  int64_t added_a = 0, added_b = 0;
+  std::thread ta([&] { added_a = *a->Put("s", samples); });
+  std::thread tb([&] { added_b = *b->Put("s", samples); });
+  ta.join();
+  tb.join();
+  EXPECT_EQ(added_a + added_b, 60);
+  EXPECT_EQ(*b->CountSolves("s"), 60);
+}
+
+TEST_P(StudyStoreTest, RefusesNewerSchemas) {
+  const std::string location = NewLocation();
+  ASSERT_NE(OpenOrDie(location), nullptr);
+  if (sqlite()) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(location.c_str(), &db), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db, "PRAGMA user_version = 2", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  } else {
+    std::string error;
+    ASSERT_TRUE(pg_->Sql(
+        database_, "UPDATE schema_version SET version = 2 WHERE component = 'study_store'", &error))
+        << error;
+  }
+  auto store =
+      StudyStore::Open(location, sqlite() ? "" : testing_support::PostgresServer::kPassword);
+  EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(store.status().message(), HasSubstr("schema version 2"));
+}
+
+}  // namespace
+}  // namespace wxroute::server
