@@ -24,3 +24,8 @@ if(TARGET wxroute_reference)
   target_link_libraries(coverage_bench PRIVATE wxroute_reference)
   target_compile_definitions(coverage_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 endif()
+
+# Durable run-log inserts/s with concurrent writers, SQLite and PostgreSQL (a server started as
+# the tests start it: tests/pg_fixture.h, which needs GoogleTest's TempDir).
+add_executable(store_bench store_bench.cc)
+target_link_libraries(store_bench PRIVATE wxroute_server_lib GTest::gtest)

@@ -249,8 +249,10 @@ struct RunLog::Pending {
   bool done = false;
 };
 
-RunLog::RunLog(std::string location, bool text_holds_nul)
-    : location_(std::move(location)), text_holds_nul_(text_holds_nul) {}
+RunLog::RunLog(std::string location, bool text_holds_nul, int writer_slots)
+    : location_(std::move(location)), text_holds_nul_(text_holds_nul) {
+  for (int slot = std::max(1, writer_slots) - 1; slot >= 0; --slot) free_slots_.push_back(slot);
+}
 
 RunLog::~RunLog() = default;
 
@@ -335,18 +337,19 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
   }
   if (record.id.empty()) record.id = NewId();
 
-  // Group commit: queue this row; whoever finds no writer busy writes everything queued (up to
-  // kMaxBatchRows) in one transaction, then wakes the others. Each Insert returns once the batch
-  // holding its row has committed.
+  // Group commit: queue this row; whoever finds a writer slot free (SQLite has one) takes
+  // everything queued (up to kMaxBatchRows) into one transaction, then wakes the others. Each
+  // Insert returns once the batch holding its row has committed.
   Pending me{&record, absl::OkStatus()};
   std::unique_lock<std::mutex> lock(queue_mutex_);
   queue_.push_back(&me);
   while (!me.done) {
-    if (writing_) {
+    if (free_slots_.empty() || queue_.empty()) {
       queue_cv_.wait(lock);
       continue;
     }
-    writing_ = true;
+    const int slot = free_slots_.back();
+    free_slots_.pop_back();
     // At most kMaxBatchRows rows and, past the first, kMaxBatchBytes of requests.
     size_t n = 0;
     for (size_t bytes = 0; n < std::min(queue_.size(), kMaxBatchRows); ++n) {
@@ -359,7 +362,7 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
     std::vector<const RunRecord*> rows;
     rows.reserve(n);
     for (Pending* p : batch) rows.push_back(p->record);
-    std::vector<Status> statuses = WriteBatch(rows);
+    std::vector<Status> statuses = WriteBatch(slot, rows);
     statuses.resize(n, absl::InternalError("run log: the batch returned too few statuses"));
     lock.lock();
     for (size_t i = 0; i < n; ++i) {
@@ -368,7 +371,7 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
     }
     ++stats_.batches;
     stats_.rows += static_cast<int64_t>(n);
-    writing_ = false;
+    free_slots_.push_back(slot);
     queue_cv_.notify_all();
   }
   lock.unlock();

@@ -174,12 +174,14 @@ class RunLog {
 
  protected:
   // `text_holds_nul`: whether the backend stores NUL bytes in text (SQLite does, PostgreSQL not).
-  RunLog(std::string location, bool text_holds_nul);
+  // `writer_slots`: how many batches may be written at once (SQLite 1: one writer per file;
+  // PostgreSQL several connections, whose commits the server flushes together).
+  RunLog(std::string location, bool text_holds_nul, int writer_slots = 1);
 
   // Writes `rows` (ids assigned, text valid) in one transaction with one sync; the status of each
   // row, in order: OK, AlreadyExists for a taken id, or (for all of them) the error that failed
-  // the transaction. Called by one thread at a time.
-  virtual std::vector<Status> WriteBatch(const std::vector<const RunRecord*>& rows) = 0;
+  // the transaction. At most one call at a time per `slot` (0 .. writer_slots - 1).
+  virtual std::vector<Status> WriteBatch(int slot, const std::vector<const RunRecord*>& rows) = 0;
 
   // Up to `limit` rows matching the filters of `query` and, when given, older than `cursor`
   // (received_unix_ms, id), newest first.
@@ -197,11 +199,11 @@ class RunLog {
   bool text_holds_nul_;
   std::mutex id_mutex_;
   std::random_device random_;  // guarded by id_mutex_
-  // The group commit queue: Inserts waiting for a writer, and whether one is writing.
+  // The group commit queue: Inserts waiting for a writer, and the writer slots not in use.
   mutable std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
   std::vector<Pending*> queue_;
-  bool writing_ = false;
+  std::vector<int> free_slots_;
   CommitStats stats_;
 };
 

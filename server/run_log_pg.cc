@@ -110,10 +110,14 @@ RunRecord ReadRecord(const PgResult& result, int row) {
 
 class PgRunLog final : public RunLog {
  public:
-  PgRunLog(std::string redacted, std::unique_ptr<PgConnection> writer,
+  // Batches written at once, each on a connection of its own: the server flushes concurrent
+  // commits together, so more rows share a sync than with one writer.
+  static constexpr size_t kWriters = 4;
+
+  PgRunLog(std::string redacted, std::vector<std::unique_ptr<PgConnection>> writers,
            std::unique_ptr<PgConnection> reader)
-      : RunLog(std::move(redacted), false),
-        writer_(std::move(writer)),
+      : RunLog(std::move(redacted), false, static_cast<int>(writers.size())),
+        writers_(std::move(writers)),
         reader_(std::move(reader)) {}
 
   static StatusOr<std::unique_ptr<RunLog>> Open(const std::string& url, const std::string& redacted,
@@ -123,13 +127,13 @@ class PgRunLog final : public RunLog {
   const char* backend() const override { return "postgresql"; }
 
  protected:
-  std::vector<Status> WriteBatch(const std::vector<const RunRecord*>& rows) override;
+  std::vector<Status> WriteBatch(int slot, const std::vector<const RunRecord*>& rows) override;
   StatusOr<std::vector<RunRecord>> ListRows(const RunQuery& query,
                                             const std::optional<ListCursor>& cursor,
                                             int limit) const override;
 
  private:
-  std::unique_ptr<PgConnection> writer_;
+  std::vector<std::unique_ptr<PgConnection>> writers_;  // one per writer slot
   std::unique_ptr<PgConnection> reader_;
 };
 
@@ -145,14 +149,22 @@ StatusOr<std::unique_ptr<RunLog>> PgRunLog::Open(const std::string& url,
     return absl::InternalError(absl::StrFormat("%s: schema version %d after migration, expected %d",
                                                label, *version, kSchemaVersion));
   }
+  std::vector<std::unique_ptr<PgConnection>> writers;
+  writers.push_back(*std::move(writer));
+  while (writers.size() < kWriters) {
+    auto more = PgConnection::Connect(url, password, label);
+    if (!more.ok()) return more.status();
+    writers.push_back(*std::move(more));
+  }
   auto reader = PgConnection::Connect(url, password, label);
   if (!reader.ok()) return reader.status();
-  auto log = std::make_unique<PgRunLog>(redacted, *std::move(writer), *std::move(reader));
+  auto log = std::make_unique<PgRunLog>(redacted, std::move(writers), *std::move(reader));
   log->schema_version_ = *version;
   return std::unique_ptr<RunLog>(std::move(log));
 }
 
-std::vector<Status> PgRunLog::WriteBatch(const std::vector<const RunRecord*>& rows) {
+std::vector<Status> PgRunLog::WriteBatch(int slot, const std::vector<const RunRecord*>& rows) {
+  PgConnection* writer = writers_[static_cast<size_t>(slot)].get();
   // One multi-row INSERT is one transaction and one WAL flush. ON CONFLICT DO NOTHING keeps a
   // taken id from failing the others; RETURNING tells which rows went in.
   const size_t columns = Columns().size();
@@ -168,11 +180,11 @@ std::vector<Status> PgRunLog::WriteBatch(const std::vector<const RunRecord*>& ro
     absl::StrAppend(&sql, ")");
   }
   absl::StrAppend(&sql, " ON CONFLICT (id) DO NOTHING RETURNING id");
-  auto lock = writer_->Lock();
+  auto lock = writer->Lock();
   StatusOr<PgResult> result =
-      writer_->Exec(rows.size() == 1 ? absl::StrCat("inserting run ", rows[0]->id)
-                                     : absl::StrFormat("inserting %d runs", rows.size()),
-                    sql, params);
+      writer->Exec(rows.size() == 1 ? absl::StrCat("inserting run ", rows[0]->id)
+                                    : absl::StrFormat("inserting %d runs", rows.size()),
+                   sql, params);
   if (!result.ok()) return std::vector<Status>(rows.size(), result.status());
   std::multiset<std::string> inserted;
   for (int i = 0; i < result->rows(); ++i) inserted.insert(result->Text(i, 0));
@@ -186,7 +198,7 @@ std::vector<Status> PgRunLog::WriteBatch(const std::vector<const RunRecord*>& ro
     } else {
       statuses.push_back(absl::AlreadyExistsError(
           absl::StrFormat("%s: inserting run %s: the id is taken (unique constraint runs_pkey)",
-                          writer_->label(), row->id)));
+                          writer->label(), row->id)));
     }
   }
   return statuses;

@@ -240,7 +240,7 @@ class SqliteRunLog final : public RunLog {
   const char* backend() const override { return "sqlite"; }
 
  protected:
-  std::vector<Status> WriteBatch(const std::vector<const RunRecord*>& rows) override;
+  std::vector<Status> WriteBatch(int slot, const std::vector<const RunRecord*>& rows) override;
   StatusOr<std::vector<RunRecord>> ListRows(const RunQuery& query,
                                             const std::optional<ListCursor>& cursor,
                                             int limit) const override;
@@ -418,7 +418,8 @@ StatusOr<std::unique_ptr<RunLog>> SqliteRunLog::Open(const std::string& path) {
   return std::unique_ptr<RunLog>(std::move(log));
 }
 
-std::vector<Status> SqliteRunLog::WriteBatch(const std::vector<const RunRecord*>& rows) {
+std::vector<Status> SqliteRunLog::WriteBatch(int /*slot*/,
+                                             const std::vector<const RunRecord*>& rows) {
   std::lock_guard<std::mutex> lock(mutex_);
   auto fail_all = [&rows](const Status& s) { return std::vector<Status>(rows.size(), s); };
   if (sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
