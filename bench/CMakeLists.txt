@@ -29,3 +29,8 @@ endif()
 add_executable(ensemble_bench ensemble_bench.cc)
 target_link_libraries(ensemble_bench PRIVATE wxroute::core)
 target_compile_definitions(ensemble_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+# Durable run-log inserts/s with concurrent writers, SQLite and PostgreSQL (a server started as
+# the tests start it: tests/pg_fixture.h, which needs GoogleTest's TempDir).
+add_executable(store_bench store_bench.cc)
+target_link_libraries(store_bench PRIVATE wxroute_server_lib GTest::gtest)
