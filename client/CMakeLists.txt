@@ -1,4 +1,12 @@
 # The `wxroute` command-line client.
+
+# Forecast download (`wxroute weather fetch`, docs/forecast-download.md): inventories, HTTP Range
+# requests through libcurl, datasets written atomically. Outside core/, which has no HTTP.
+find_package(CURL REQUIRED)
+add_library(wxroute_fetch STATIC fetch/inventory.cc)
+target_include_directories(wxroute_fetch PUBLIC "${PROJECT_SOURCE_DIR}")
+target_link_libraries(wxroute_fetch PUBLIC wxroute::core CURL::libcurl nlohmann_json::nlohmann_json)
+
 add_library(wxroute_cli STATIC
   cli_common.cc
   route_command.cc
@@ -12,7 +20,8 @@ add_library(wxroute_cli STATIC
 target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
 # The study store (SQLite) and the study message conversions are shared with the server.
 target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto wxroute_server_lib gRPC::grpc++
-                                          nlohmann_json::nlohmann_json CLI11::CLI11)
+                                          nlohmann_json::nlohmann_json CLI11::CLI11
+                                          wxroute_fetch)
 
 add_executable(wxroute wxroute_main.cc)
 target_link_libraries(wxroute PRIVATE wxroute_cli)

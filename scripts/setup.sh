@@ -11,6 +11,8 @@ PACKAGES=(
   # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF),
   # provenance hashes, coastlines (GSHHG c/l/i; h for the land tests)
   libeccodes-dev libeccodes-tools libnetcdf-dev netcdf-bin libssl-dev gmt-gshhg-low gmt-gshhg-high
+  # forecast download (wxroute weather fetch): HTTP Range requests through libcurl
+  libcurl4-gnutls-dev
   # the server: gRPC (CMake's find_package(gRPC) also needs protobuf-compiler-grpc), protobuf,
   # REST (cpp-httplib), logging, the SQLite run log
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libcpp-httplib-dev

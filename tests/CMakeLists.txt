@@ -16,10 +16,14 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
   if(test_name MATCHES "^(server_|cli_study)")
     target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_study reads stores
   endif()
+  if(test_name MATCHES "^fetch_")
+    target_link_libraries(${test_name} PRIVATE wxroute_fetch)
+    add_dependencies(${test_name} wxroute)  # the download tests run the CLI
+  endif()
   if(test_name MATCHES "^cli_")
     add_dependencies(${test_name} wxroute wxroute-server)  # they run both binaries
   endif()
-  if(test_name MATCHES "^(server_|cli_)")
+  if(test_name MATCHES "^(server_|cli_|fetch_cli)")
     set(test_label integration)
   else()
     set(test_label unit)
