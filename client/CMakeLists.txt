@@ -3,7 +3,7 @@
 # Forecast download (`wxroute weather fetch`, docs/forecast-download.md): inventories, HTTP Range
 # requests through libcurl, datasets written atomically. Outside core/, which has no HTTP.
 find_package(CURL REQUIRED)
-add_library(wxroute_fetch STATIC fetch/inventory.cc)
+add_library(wxroute_fetch STATIC fetch/inventory.cc fetch/http.cc fetch/fetcher.cc)
 target_include_directories(wxroute_fetch PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(wxroute_fetch PUBLIC wxroute::core CURL::libcurl nlohmann_json::nlohmann_json)
 

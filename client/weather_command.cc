@@ -1,11 +1,18 @@
-// `wxroute datasets` and `wxroute weather synth`.
-#include <cmath>
-#include <iostream>
+// `wxroute datasets`, `wxroute weather synth` and `wxroute weather fetch`.
+#include <unistd.h>
 
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+#include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
+#include "client/fetch/fetcher.h"
 #include "client/server_client.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
@@ -28,7 +35,62 @@ struct WeatherArgs {
   double resolution_deg = 0.5;
   uint64_t seed = 1;
   bool no_waves = false, no_currents = false;
+  // fetch
+  CLI::App* fetch = nullptr;
+  std::string model, run = "latest", steps = "0-120/3", vars = "wind", bbox, fetch_out, fetch_id;
+  std::string url, inventory_url, filter_url, sources;
+  int member = -1, probe_cycles = 8;
+  fetch::HttpOptions http;
+  bool progress_bar = true;
 };
+
+namespace {
+
+void AddFetchCommand(CLI::App& weather, WeatherArgs& a) {
+  a.fetch = weather.add_subcommand(
+      "fetch",
+      "Download a forecast run (NOAA GFS/GEFS, ECMWF open data) by byte range into a dataset "
+      "(docs/forecast-download.md)");
+  std::vector<std::string> models;
+  for (const fetch::ModelInfo& m : fetch::KnownModels()) models.push_back(m.name);
+  a.fetch->add_option("--model", a.model, "One of " + absl::StrJoin(models, ", "))->required();
+  a.fetch->add_option("--run", a.run, "Run: 2017-09-06T18Z, or latest (probed)")
+      ->capture_default_str();
+  a.fetch->add_option("--probe-cycles", a.probe_cycles, "How many cycles back 'latest' looks")
+      ->capture_default_str();
+  a.fetch->add_option("--steps", a.steps, "Forecast steps in hours: 0-144/3, 0,3,6, ...")
+      ->capture_default_str();
+  a.fetch
+      ->add_option("--vars", a.vars,
+                   "Variables: wind (the 10 m pair), or NAME[@LEVEL] as the inventory names "
+                   "them (UGRD@10 m above ground, 10u@sfc), comma-separated")
+      ->capture_default_str();
+  a.fetch->add_option("--member", a.member, "Ensemble member (0: control; gefs-*, ecmwf-ens)");
+  a.fetch->add_option("--bbox", a.bbox,
+                      "SOUTH,WEST,NORTH,EAST: subset on the server through NOAA's GRIB filter");
+  a.fetch
+      ->add_option("--out", a.fetch_out,
+                   "Weather folder to write into (DATA_DIR/weather makes it an id)")
+      ->required();
+  a.fetch->add_option("--id", a.fetch_id, "Dataset id (default MODEL-YYYYMMDDHH[-mNN])");
+  a.fetch->add_option("--url", a.url, "Data URL template (overrides the model's)");
+  a.fetch->add_option("--inventory-url", a.inventory_url, "Inventory URL template");
+  a.fetch->add_option("--filter-url", a.filter_url, "GRIB filter URL template (for --bbox)");
+  a.fetch->add_option("--sources", a.sources,
+                      "JSON file of URL templates per model: {\"gfs-0p25\": {\"data\": ..., "
+                      "\"inventory\": ..., \"filter\": ...}}");
+  a.fetch->add_option("--retries", a.http.retries, "Further attempts after a transient failure")
+      ->capture_default_str();
+  a.fetch
+      ->add_option("--backoff", a.http.backoff_seconds, "Seconds before the first retry (doubling)")
+      ->capture_default_str();
+  a.fetch
+      ->add_option("--stall-timeout", a.http.stall_seconds,
+                   "Seconds without data before a server counts as stopped")
+      ->capture_default_str();
+}
+
+}  // namespace
 
 std::shared_ptr<WeatherArgs> AddWeatherCommands(CLI::App& app) {
   auto a = std::make_shared<WeatherArgs>();
@@ -57,11 +119,12 @@ std::shared_ptr<WeatherArgs> AddWeatherCommands(CLI::App& app) {
   a->synth->add_flag("--no-waves", a->no_waves, "Leave out waves");
   a->synth->add_flag("--no-currents", a->no_currents, "Leave out currents");
   a->synth->add_option("-o,--out", a->out, "Output NetCDF file")->required();
+  AddFetchCommand(*weather, *a);
   return a;
 }
 
 bool WeatherCommandParsed(const WeatherArgs& a) {
-  return a.datasets->parsed() || a.synth->parsed();
+  return a.datasets->parsed() || a.synth->parsed() || a.fetch->parsed();
 }
 
 namespace {
@@ -197,10 +260,112 @@ int Synth(const WeatherArgs& a) {
   return kExitOk;
 }
 
+StatusOr<std::vector<fetch::VariableWanted>> ParseVars(const std::string& text,
+                                                       const fetch::ModelInfo& model) {
+  std::vector<fetch::VariableWanted> out;
+  for (absl::string_view part : absl::StrSplit(text, ',')) {
+    if (part == "wind") {
+      out.insert(out.end(), model.wind.begin(), model.wind.end());
+      continue;
+    }
+    const std::vector<std::string> nl = absl::StrSplit(part, absl::MaxSplits('@', 1));
+    if (nl[0].empty() || nl[0].size() > 64) {
+      return InvalidArgument(
+          "--vars '%s': \"%s\" is not allowed; use wind or NAME[@LEVEL] such as UGRD@10 m above "
+          "ground",
+          text, std::string(part));
+    }
+    out.push_back({nl[0], nl.size() > 1 ? nl[1] : ""});
+  }
+  return out;
+}
+
+int Fetch(const WeatherArgs& a) {
+  const std::string cmd = "weather fetch";
+  fetch::FetchRequest req;
+  auto model = fetch::FindModel(a.model);
+  if (!model.ok()) return ReportError(cmd, model.status());
+  req.model = *model;
+  if (!a.sources.empty()) {
+    std::ifstream in(a.sources);
+    if (!in) {
+      return ReportError(cmd, absl::NotFoundError(absl::StrFormat(
+                                  "--sources file \"%s\" cannot be read", a.sources)));
+    }
+    std::stringstream text;
+    text << in.rdbuf();
+    auto sources = fetch::ParseSourcesFile(text.str(), a.sources);
+    if (!sources.ok()) return ReportError(cmd, sources.status());
+    if (auto it = sources->find(req.model.name); it != sources->end()) {
+      req.model.sources = it->second;
+    }
+  }
+  if (!a.url.empty()) req.model.sources.data = a.url;
+  if (!a.inventory_url.empty()) {
+    req.model.sources.inventory = a.inventory_url;
+  } else if (!a.url.empty()) {
+    req.model.sources.inventory =
+        req.model.format == fetch::InventoryFormat::kNoaaIdx
+            ? a.url + ".idx"
+            : (absl::EndsWith(a.url, ".grib2") ? a.url.substr(0, a.url.size() - 6) : a.url) +
+                  ".index";
+  }
+  if (!a.filter_url.empty()) req.model.sources.filter = a.filter_url;
+  if (a.run != "latest") {
+    auto run = fetch::ParseRun(a.run);
+    if (!run.ok()) return ReportError(cmd, run.status());
+    req.run = *run;
+  }
+  req.probe_cycles = a.probe_cycles;
+  auto steps = fetch::ParseSteps(a.steps);
+  if (!steps.ok()) return ReportError(cmd, steps.status());
+  req.steps = *steps;
+  auto vars = ParseVars(a.vars, req.model);
+  if (!vars.ok()) return ReportError(cmd, vars.status());
+  req.variables = *vars;
+  if (a.member >= 0 || a.fetch->count("--member") > 0) req.member = a.member;
+  if (!a.bbox.empty()) {
+    auto box = fetch::ParseBoundingBox(a.bbox);
+    if (!box.ok()) return ReportError(cmd, box.status());
+    req.bbox = *box;
+  }
+  req.out_dir = a.fetch_out;
+  req.id = a.fetch_id;
+  req.http = a.http;
+  const bool tty = isatty(STDERR_FILENO) == 1;
+  auto progress = [tty](int done, int total, const std::string& line) {
+    if (tty) {
+      const int width = 30;
+      const int filled = total > 0 ? done * width / total : 0;
+      std::cerr << absl::StrFormat("\r[%s%s] %d/%d %-40s", std::string(size_t(filled), '#'),
+                                   std::string(size_t(width - filled), '.'), done, total,
+                                   line.substr(0, 40))
+                << std::flush;
+      if (done == total) std::cerr << "\n";
+    } else {
+      std::cerr << absl::StrFormat("fetch: [%d/%d] %s\n", done, total, line);
+    }
+  };
+  auto report = fetch::Fetch(req, progress);
+  if (tty) std::cerr << "\n";
+  if (!report.ok()) return ReportError(cmd, report.status());
+  std::cout << absl::StrFormat(
+      "dataset %s: %s run %s, %d files, %d messages fetched (%d bytes in %d requests), %d kept "
+      "from an earlier attempt\nmanifest %s\n",
+      report->id, req.model.name, report->run.Text(), report->files.size(),
+      report->messages_fetched, report->bytes_fetched, report->requests, report->messages_kept,
+      report->manifest_path);
+  for (size_t i = 0; i < report->files.size(); ++i) {
+    std::cout << absl::StrFormat("  %s sha256 %s\n", report->files[i], report->sha256[i]);
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int RunWeather(const WeatherArgs& a) {
   if (a.synth->parsed()) return Synth(a);
+  if (a.fetch->parsed()) return Fetch(a);
   return Datasets(a);
 }
 

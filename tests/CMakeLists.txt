@@ -17,8 +17,12 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_study reads stores
   endif()
   if(test_name MATCHES "^fetch_")
+    # The download tests run the CLI against tests/fetch_server.py on loopback.
     target_link_libraries(${test_name} PRIVATE wxroute_fetch)
-    add_dependencies(${test_name} wxroute)  # the download tests run the CLI
+    add_dependencies(${test_name} wxroute)
+    find_program(WXROUTE_PYTHON3 python3 REQUIRED)
+    target_compile_definitions(${test_name} PRIVATE WXROUTE_PYTHON3="${WXROUTE_PYTHON3}"
+      WXROUTE_FETCH_SERVER="${CMAKE_CURRENT_SOURCE_DIR}/fetch_server.py")
   endif()
   if(test_name MATCHES "^cli_")
     add_dependencies(${test_name} wxroute wxroute-server)  # they run both binaries

@@ -1,0 +1,302 @@
+// `wxroute weather fetch` end to end without the internet: the real CLI against
+// tests/fetch_server.py on 127.0.0.1 (port 0), which serves real GRIB messages in the real NOAA
+// and ECMWF layouts (tests/data/download/served, see its README) and misbehaves on purpose per
+// URL. Each failure must give its own clear error and leave no visible dataset; a fetch killed
+// with -9 and restarted must finish with the same files as a clean one.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <thread>
+
+#include "nlohmann/json.hpp"
+#include "tests/process_support.h"
+#include "tests/temp_dir.h"
+
+namespace wxroute {
+namespace {
+namespace fs = std::filesystem;
+using testing_support::CliProcess;
+using testing_support::CliRun;
+using testing_support::ReadFile;
+using testing_support::ScopedTempDir;
+
+bool WaitForFile(const std::string& path, std::chrono::seconds bound) {
+  const auto end = std::chrono::steady_clock::now() + bound;
+  while (std::chrono::steady_clock::now() < end) {
+    if (fs::exists(path)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+// tests/fetch_server.py serving tests/data/download/served, stopped by the destructor.
+class FetchServer {
+ public:
+  explicit FetchServer(int gate_after = 0) {
+    std::vector<std::string> args{WXROUTE_FETCH_SERVER,
+                                  "--root",
+                                  std::string(WXROUTE_TEST_DATA_DIR) + "/download/served",
+                                  "--port-file",
+                                  dir_.File("port"),
+                                  "--log",
+                                  log_path(),
+                                  "--gate-after",
+                                  std::to_string(gate_after),
+                                  "--gate-file",
+                                  gate_file(),
+                                  "--release-file",
+                                  release_file()};
+    pid_ = testing_support::Spawn(WXROUTE_PYTHON3, args, dir_.File("server.out"),
+                                  dir_.File("server.err"));
+    if (WaitForFile(dir_.File("port"), std::chrono::seconds(60))) {
+      std::ifstream(dir_.File("port")) >> port_;
+    }
+  }
+  ~FetchServer() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      int status = 0;
+      testing_support::WaitFor(pid_, std::chrono::seconds(10), &status);
+    }
+  }
+  int port() const { return port_; }
+  std::string log_path() const { return dir_.File("requests.log"); }
+  std::string gate_file() const { return dir_.File("gate-hit"); }
+  std::string release_file() const { return dir_.File("release"); }
+  std::string Log() const { return ReadFile(log_path()); }
+  std::string Base(const std::string& mode) const {
+    return "http://127.0.0.1:" + std::to_string(port_) + "/" + mode;
+  }
+  std::string NoaaUrl(const std::string& mode) const {
+    return Base(mode) + "/noaa/gfs.{date}/{hh}/atmos/gfs.t{hh}z.pgrb2.1p00.f{fff}";
+  }
+
+ private:
+  ScopedTempDir dir_;
+  pid_t pid_ = -1;
+  int port_ = 0;
+};
+
+class FetchCli : public ::testing::Test {
+ protected:
+  void SetUp() override { ASSERT_GT(server_.port(), 0) << "the test HTTP server did not start"; }
+
+  std::vector<std::string> NoaaArgs(const std::string& mode, const std::string& out,
+                                    const std::string& steps = "0-48/3") const {
+    return {"weather",   "fetch", "--model",   "gfs-1p00", "--run",           "2017-09-06T18Z",
+            "--steps",   steps,   "--out",     out,        "--url",           server_.NoaaUrl(mode),
+            "--retries", "1",     "--backoff", "0.01",     "--stall-timeout", "1"};
+  }
+  static CliRun Run(const std::vector<std::string>& args) {
+    return CliProcess(args).Wait(std::chrono::seconds(240));
+  }
+  // No manifest and no dataset folder: only the hidden staging folder may remain.
+  static void ExpectNothingVisible(const std::string& out) {
+    if (!fs::exists(out)) return;
+    for (const auto& e : fs::directory_iterator(out)) {
+      const std::string name = e.path().filename().string();
+      EXPECT_EQ(name[0], '.') << "visible after a failed fetch: " << e.path();
+    }
+  }
+  static nlohmann::json Manifest(const std::string& path) {
+    return nlohmann::json::parse(ReadFile(path), nullptr, false);
+  }
+
+  ScopedTempDir tmp_;
+  FetchServer server_;
+};
+
+int Count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (size_t p = text.find(what); p != std::string::npos; p = text.find(what, p + 1)) ++n;
+  return n;
+}
+
+TEST_F(FetchCli, NoaaFetchThenRoute) {
+  const std::string out = tmp_.File("weather");
+  const CliRun f = Run(NoaaArgs("ok", out));
+  ASSERT_EQ(f.exit_code, 0) << f.out << f.err;
+  const std::string manifest = out + "/gfs-1p00-2017090618.json";
+  ASSERT_TRUE(fs::exists(manifest)) << f.out;
+  const nlohmann::json m = Manifest(manifest);
+  ASSERT_FALSE(m.is_discarded());
+  EXPECT_EQ(m["model"], "gfs-1p00");
+  EXPECT_EQ(m["run"], "20170906T18Z");
+  EXPECT_EQ(m["files"].size(), 17u);
+  EXPECT_EQ(m["sources"].size(), 17u);
+  EXPECT_TRUE(m.contains("fetched_at"));
+  EXPECT_EQ(m["sources"][0],
+            server_.Base("ok") + "/noaa/gfs.20170906/18/atmos/gfs.t18z.pgrb2.1p00.f000");
+  for (const auto& file : m["files"]) EXPECT_EQ(file["sha256"].get<std::string>().size(), 64u);
+  // Only the wind: UGRD and VGRD are back to back, so one Range request per step, exact bytes.
+  const std::string log = server_.Log();
+  EXPECT_EQ(Count(log, " 206"), 17) << log;
+  EXPECT_NE(log.find("gfs.t18z.pgrb2.1p00.f000 bytes=944-2723 206"), std::string::npos) << log;
+  EXPECT_NE(log.find("gfs.t18z.pgrb2.1p00.f003 bytes=0-1779 206"), std::string::npos) << log;
+  EXPECT_EQ(Count(log, ".idx - 200"), 17) << log;
+  EXPECT_FALSE(fs::exists(out + "/.gfs-1p00-2017090618.partial"));
+
+  const CliRun r = Run({"route", "--local", "--weather", manifest, "--from", "25.0,-70.0", "--to",
+                        "27.0,-68.0", "--depart", "2017-09-06T18:00Z", "--dn", "10"});
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("ETA"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("gfs-1p00-2017090618"), std::string::npos) << r.out;
+  // The same dataset again is refused rather than overwritten.
+  const CliRun again = Run(NoaaArgs("ok", out));
+  EXPECT_NE(again.exit_code, 0);
+  EXPECT_NE(again.err.find("already exists"), std::string::npos) << again.err;
+}
+
+TEST_F(FetchCli, EcmwfLayoutAndExtraVariable) {
+  const std::string out = tmp_.File("weather");
+  const CliRun f =
+      Run({"weather", "fetch", "--model", "ecmwf-ifs", "--run", "2017-09-06T18Z", "--steps",
+           "0-12/3", "--vars", "wind,msl@sfc", "--out", out, "--id", "ifs-test", "--url",
+           server_.Base("ok") +
+               "/ecmwf/{date}/{hh}z/ifs/0p25/oper/{date}{hh}0000-{step}h-oper-fc.grib2"});
+  ASSERT_EQ(f.exit_code, 0) << f.out << f.err;
+  ASSERT_TRUE(fs::exists(out + "/ifs-test.json"));
+  const std::string log = server_.Log();
+  // .index next to the .grib2; 10u, 10v and msl back to back at step 3: one request.
+  EXPECT_NE(log.find("20170906180000-3h-oper-fc.index - 200"), std::string::npos) << log;
+  EXPECT_NE(log.find("20170906180000-3h-oper-fc.grib2 bytes=0-2723 206"), std::string::npos) << log;
+  // Step 0 has msl first, then the wind, then a second msl to the end: 4 messages, one range.
+  EXPECT_NE(log.find("20170906180000-0h-oper-fc.grib2 bytes=0-3667 206"), std::string::npos) << log;
+  const CliRun d = Run({"datasets", "--local", out + "/ifs-test.json"});
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  EXPECT_NE(d.out.find("5 steps"), std::string::npos) << d.out;
+}
+
+TEST_F(FetchCli, UnpublishedRunIsOneClearError) {
+  const std::string out = tmp_.File("weather");
+  std::vector<std::string> args = NoaaArgs("ok", out);
+  args[5] = "2017-09-07T00Z";
+  const CliRun f = Run(args);
+  EXPECT_NE(f.exit_code, 0);
+  EXPECT_NE(f.err.find("run 2017-09-07 00Z of gfs-1p00 is not published (yet): HTTP 404"),
+            std::string::npos)
+      << f.err;
+  ExpectNothingVisible(out);
+  // 404 is not retried.
+  EXPECT_EQ(Count(server_.Log(), " 404"), 1) << server_.Log();
+}
+
+TEST_F(FetchCli, LatestProbesBackAndSaysWhatItTried) {
+  const std::string out = tmp_.File("weather");
+  std::vector<std::string> args = NoaaArgs("ok", out);
+  args[5] = "latest";
+  args.insert(args.end(), {"--probe-cycles", "3"});
+  const CliRun f = Run(args);
+  EXPECT_NE(f.exit_code, 0);
+  EXPECT_NE(f.err.find("no run of gfs-1p00 is published among the last 3 cycles"),
+            std::string::npos)
+      << f.err;
+  EXPECT_EQ(Count(server_.Log(), " 404"), 3) << server_.Log();
+  ExpectNothingVisible(out);
+}
+
+TEST_F(FetchCli, TruncatedBody) {
+  const std::string out = tmp_.File("weather");
+  const CliRun f = Run(NoaaArgs("truncate", out));
+  EXPECT_NE(f.exit_code, 0);
+  EXPECT_NE(f.err.find("the body was cut short: 890 of the 1780 bytes announced arrived"),
+            std::string::npos)
+      << f.err;
+  EXPECT_NE(f.err.find("(after 2 attempts)"), std::string::npos) << f.err;
+  ExpectNothingVisible(out);
+}
+
+TEST_F(FetchCli, StalledServer) {
+  const std::string out = tmp_.File("weather");
+  std::vector<std::string> args = NoaaArgs("stall", out);
+  args[13] = "0";  // --retries 0
+  const CliRun f = Run(args);
+  EXPECT_NE(f.exit_code, 0);
+  EXPECT_NE(f.err.find("the server stopped answering: no data for 1 s"), std::string::npos)
+      << f.err;
+  ExpectNothingVisible(out);
+}
+
+TEST_F(FetchCli, WrongLength) {
+  const std::string out = tmp_.File("weather");
+  const CliRun f = Run(NoaaArgs("wronglen", out));
+  EXPECT_NE(f.exit_code, 0);
+  EXPECT_NE(f.err.find("wrong length: asked for bytes 944-2723 (1780 bytes)"), std::string::npos)
+      << f.err;
+  EXPECT_NE(f.err.find("got 1680 bytes"), std::string::npos) << f.err;
+  ExpectNothingVisible(out);
+}
+
+TEST_F(FetchCli, TransientFailuresAreRetried) {
+  const std::string out = tmp_.File("weather");
+  const CliRun f = Run(NoaaArgs("flaky", out, "0-6/3"));
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const std::string log = server_.Log();
+  // Each inventory and each range failed once (503) and then came through.
+  EXPECT_EQ(Count(log, " 503"), 6) << log;
+  EXPECT_EQ(Count(log, " 206"), 3) << log;
+  EXPECT_TRUE(fs::exists(out + "/gfs-1p00-2017090618.json"));
+}
+
+TEST_F(FetchCli, KilledMidFileThenResumedMatchesACleanFetch) {
+  FetchServer gated(/*gate_after=*/6);
+  ASSERT_GT(gated.port(), 0);
+  const std::string out = tmp_.File("resumed");
+  std::vector<std::string> args = NoaaArgs("gate", out);
+  args[11] = gated.NoaaUrl("gate");
+  {
+    CliProcess child(args);
+    // The 6th range request (step 15) gets half its bytes, then the server holds it.
+    ASSERT_TRUE(WaitForFile(gated.gate_file(), std::chrono::seconds(120))) << child.Stderr();
+    ASSERT_TRUE(child.Running());
+    // ~CliProcess kills it with SIGKILL mid-message.
+  }
+  ExpectNothingVisible(out);
+  EXPECT_TRUE(fs::exists(out + "/.gfs-1p00-2017090618.partial"));
+  std::ofstream(gated.release_file()).put('\n');
+  const CliRun resumed = Run(args);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.out << resumed.err;
+  // Steps 0-12 (5 steps, 10 messages) were kept; the cut message was fetched again.
+  EXPECT_NE(resumed.out.find("10 kept from an earlier attempt"), std::string::npos) << resumed.out;
+  EXPECT_NE(resumed.out.find("24 messages fetched"), std::string::npos) << resumed.out;
+
+  const std::string clean = tmp_.File("clean");
+  const CliRun c = Run(NoaaArgs("ok", clean));
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  const nlohmann::json a = Manifest(out + "/gfs-1p00-2017090618.json");
+  const nlohmann::json b = Manifest(clean + "/gfs-1p00-2017090618.json");
+  ASSERT_EQ(a["files"].size(), 17u);
+  EXPECT_EQ(a["files"], b["files"]);  // paths and SHA-256s
+}
+
+TEST_F(FetchCli, BadRequestsNameWhatIsAllowed) {
+  const std::string out = tmp_.File("weather");
+  struct Case {
+    std::vector<std::string> args;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {{"--model", "gfs-2p00"}, "--model 'gfs-2p00' is not known; use one of gfs-0p25"},
+      {{"--model", "gfs-1p00", "--steps", "0-2000"}, "use hours 0-1000"},
+      {{"--model", "gfs-1p00", "--run", "2017-09-06T17Z"}, "the cycle must be 00, 06, 12 or 18"},
+      {{"--model", "gfs-1p00", "--member", "3"}, "gfs-1p00 is not an ensemble"},
+      {{"--model", "ecmwf-ifs", "--bbox", "10,-80,30,-60"}, "--bbox needs a GRIB filter"},
+      {{"--model", "gfs-1p00", "--bbox", "30,-80,10,-60"}, "south < north"},
+      {{"--model", "gfs-1p00", "--retries", "99"}, "--retries 99 is not allowed"},
+  };
+  for (const Case& c : cases) {
+    std::vector<std::string> args{"weather", "fetch", "--out", out, "--url", server_.NoaaUrl("ok")};
+    args.insert(args.end(), c.args.begin(), c.args.end());
+    const CliRun f = Run(args);
+    EXPECT_EQ(f.exit_code, 2) << c.message << ": " << f.err;
+    EXPECT_NE(f.err.find(c.message), std::string::npos) << f.err;
+  }
+  ExpectNothingVisible(out);
+}
+
+}  // namespace
+}  // namespace wxroute
