@@ -3,9 +3,11 @@
 # Forecast download (`wxroute weather fetch`, docs/forecast-download.md): inventories, HTTP Range
 # requests through libcurl, datasets written atomically. Outside core/, which has no HTTP.
 find_package(CURL REQUIRED)
-add_library(wxroute_fetch STATIC fetch/inventory.cc fetch/http.cc fetch/fetcher.cc)
+add_library(wxroute_fetch STATIC fetch/inventory.cc fetch/http.cc fetch/fetcher.cc
+                                 fetch/subset.cc)
 target_include_directories(wxroute_fetch PUBLIC "${PROJECT_SOURCE_DIR}")
-target_link_libraries(wxroute_fetch PUBLIC wxroute::core CURL::libcurl nlohmann_json::nlohmann_json)
+target_link_libraries(wxroute_fetch PUBLIC wxroute::core CURL::libcurl nlohmann_json::nlohmann_json
+                                     PRIVATE eccodes)
 
 add_library(wxroute_cli STATIC
   cli_common.cc

@@ -40,6 +40,7 @@ struct WeatherArgs {
   std::string model, run = "latest", steps = "0-120/3", vars = "wind", bbox, fetch_out, fetch_id;
   std::string url, inventory_url, filter_url, sources;
   int member = -1, probe_cycles = 8;
+  bool grib_filter = false;
   fetch::HttpOptions http;
   bool progress_bar = true;
 };
@@ -66,8 +67,11 @@ void AddFetchCommand(CLI::App& weather, WeatherArgs& a) {
                    "them (UGRD@10 m above ground, 10u@sfc), comma-separated")
       ->capture_default_str();
   a.fetch->add_option("--member", a.member, "Ensemble member (0: control; gefs-*, ecmwf-ens)");
-  a.fetch->add_option("--bbox", a.bbox,
-                      "SOUTH,WEST,NORTH,EAST: subset on the server through NOAA's GRIB filter");
+  a.fetch->add_option(
+      "--bbox", a.bbox,
+      "SOUTH,WEST,NORTH,EAST: keep only this box (cut with ecCodes after download)");
+  a.fetch->add_flag("--grib-filter", a.grib_filter,
+                    "Cut the --bbox on the server with NOAA's GRIB filter (whole files, NOMADS)");
   a.fetch
       ->add_option("--out", a.fetch_out,
                    "Weather folder to write into (DATA_DIR/weather makes it an id)")
@@ -329,6 +333,7 @@ int Fetch(const WeatherArgs& a) {
     if (!box.ok()) return ReportError(cmd, box.status());
     req.bbox = *box;
   }
+  req.grib_filter = a.grib_filter;
   req.out_dir = a.fetch_out;
   req.id = a.fetch_id;
   req.http = a.http;

@@ -171,6 +171,45 @@ TEST_F(FetchCli, EcmwfLayoutAndExtraVariable) {
   EXPECT_NE(d.out.find("5 steps"), std::string::npos) << d.out;
 }
 
+TEST_F(FetchCli, BoundingBoxCutWithEccodesAfterDownload) {
+  const std::string out = tmp_.File("weather");
+  const CliRun f =
+      Run({"weather", "fetch", "--model", "ecmwf-ifs", "--run", "2017-09-06T18Z", "--steps",
+           "0-12/3", "--bbox", "20,-80,30,-70", "--out", out, "--id", "cut", "--url",
+           server_.Base("ok") +
+               "/ecmwf/{date}/{hh}z/ifs/0p25/oper/{date}{hh}0000-{step}h-oper-fc.grib2"});
+  ASSERT_EQ(f.exit_code, 0) << f.out << f.err;
+  const nlohmann::json m = Manifest(out + "/cut.json");
+  EXPECT_EQ(m["subset"], "ecCodes (after download)");
+  const CliRun d = Run({"datasets", "--local", out + "/cut.json"});
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  // The served grid is 19 x 23 points, 17..35 N, 275..297 E; the box keeps 11 x 11 of them.
+  EXPECT_NE(d.out.find("11 x 11, 1 x 1 deg, lat 20.00..30.00, lon 280.00..290.00"),
+            std::string::npos)
+      << d.out;
+  // Only the wind's bytes were fetched (the cut is local).
+  EXPECT_NE(server_.Log().find("20170906180000-3h-oper-fc.grib2 bytes=0-1779 206"),
+            std::string::npos);
+}
+
+TEST_F(FetchCli, GribFilterUrlCarriesVariablesAndBox) {
+  const std::string out = tmp_.File("weather");
+  std::vector<std::string> args = NoaaArgs("ok", out, "0-6/3");
+  args.insert(args.end(),
+              {"--bbox", "20,-80,30,-70", "--grib-filter", "--filter-url",
+               server_.NoaaUrl("ok") + "?{vars}&subregion=&toplat={north}&leftlon={west}"
+                                       "&rightlon={east}&bottomlat={south}"});
+  const CliRun f = Run(args);
+  ASSERT_EQ(f.exit_code, 0) << f.out << f.err;
+  const std::string log = server_.Log();
+  EXPECT_NE(log.find("gfs.t18z.pgrb2.1p00.f003?lev_10_m_above_ground=on&var_UGRD=on&var_VGRD=on&"
+                     "subregion=&toplat=30&leftlon=-80&rightlon=-70&bottomlat=20 - 200"),
+            std::string::npos)
+      << log;
+  EXPECT_EQ(Count(log, ".idx"), 0) << log;  // the filter answers whole files: no inventory
+  EXPECT_EQ(Manifest(out + "/gfs-1p00-2017090618.json")["subset"], "GRIB filter (server)");
+}
+
 TEST_F(FetchCli, UnpublishedRunIsOneClearError) {
   const std::string out = tmp_.File("weather");
   std::vector<std::string> args = NoaaArgs("ok", out);
@@ -284,7 +323,12 @@ TEST_F(FetchCli, BadRequestsNameWhatIsAllowed) {
       {{"--model", "gfs-1p00", "--steps", "0-2000"}, "use hours 0-1000"},
       {{"--model", "gfs-1p00", "--run", "2017-09-06T17Z"}, "the cycle must be 00, 06, 12 or 18"},
       {{"--model", "gfs-1p00", "--member", "3"}, "gfs-1p00 is not an ensemble"},
-      {{"--model", "ecmwf-ifs", "--bbox", "10,-80,30,-60"}, "--bbox needs a GRIB filter"},
+      {{"--model", "ecmwf-ifs", "--bbox", "10,-80,30,-60", "--grib-filter"},
+       "ecmwf-ifs has none: leave it out"},
+      {{"--model", "gfs-1p00", "--grib-filter"}, "--grib-filter needs --bbox"},
+      {{"--model", "gfs-1p00", "--run", "2017-09-06T18Z", "--steps", "0", "--bbox",
+        "40,-80,50,-60"},
+       "holds no grid point of GRIB message 1"},
       {{"--model", "gfs-1p00", "--bbox", "30,-80,10,-60"}, "south < north"},
       {{"--model", "gfs-1p00", "--retries", "99"}, "--retries 99 is not allowed"},
   };

@@ -12,7 +12,7 @@ and misbehaves on purpose by the URL's first path component:
 
 Inventories (.idx, .index) are always served whole and correctly; a missing file is a 404.
 The chosen port is written to --port-file; every request is appended to --log as
-"MODE PATH RANGE STATUS".
+"MODE PATH[?QUERY] RANGE STATUS".
 """
 import argparse
 import http.server
@@ -40,6 +40,7 @@ class Handler(http.server.BaseHTTPRequestHandler):
 
     def do_GET(self):
         global range_requests, gate_done
+        query = self.path.split("?", 1)[1] if "?" in self.path else ""
         parts = self.path.split("?")[0].lstrip("/").split("/", 1)
         mode, rel = (parts[0], parts[1]) if len(parts) == 2 else ("", "")
         full = os.path.realpath(os.path.join(args.root, rel))
@@ -62,7 +63,7 @@ class Handler(http.server.BaseHTTPRequestHandler):
                 self.send_error(503)
                 return
         if rng is None:
-            self.note(mode, rel, rng, 200)
+            self.note(mode, rel + ("?" + query if query else ""), rng, 200)
             self.send_response(200)
             self.send_header("Content-Length", str(len(data)))
             self.end_headers()

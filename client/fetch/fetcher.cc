@@ -418,15 +418,15 @@ struct Fetcher {
       auto bytes = ReadAll(final_path);
       if (bytes.ok() && CountGribMessages(*bytes) > 0) {
         report.messages_kept += CountGribMessages(*bytes);
-        sources.push_back(req.bbox ? Url(req.model.sources.filter, step)
-                                   : Url(req.model.sources.data, step));
+        sources.push_back(req.grib_filter ? Url(req.model.sources.filter, step)
+                                          : Url(req.model.sources.data, step));
         return absl::OkStatus();
       }
       fs::remove(final_path, ec);
     }
     const std::vector<VariableWanted>& vars =
         req.variables.empty() ? req.model.wind : req.variables;
-    if (req.bbox) {
+    if (req.grib_filter) {
       std::string url = absl::StrReplaceAll(Url(req.model.sources.filter, step),
                                             {{"{vars}", FilterVars(vars)},
                                              {"{south}", absl::StrFormat("%g", req.bbox->south)},
@@ -501,6 +501,11 @@ struct Fetcher {
       joined += *body;
     }
     sources.push_back(data_url);
+    if (req.bbox) {
+      auto cut = SubsetGribMessages(joined, *req.bbox, data_url);
+      if (!cut.ok()) return cut.status();
+      joined = std::move(*cut);
+    }
     if (Status s = WriteAtomically(final_path, joined); !s.ok()) return s;
     for (const auto& entry : fs::directory_iterator(work, ec)) {
       const std::string name = entry.path().filename().string();
@@ -541,10 +546,13 @@ struct Fetcher {
       return InvalidArgument(
           "--member: %s is not an ensemble; use gefs-0p25, gefs-0p50 or ecmwf-ens", req.model.name);
     }
-    if (req.bbox && req.model.sources.filter.empty()) {
+    if (req.grib_filter && !req.bbox) {
+      return InvalidArgument("--grib-filter needs --bbox (the box the server cuts out)");
+    }
+    if (req.grib_filter && req.model.sources.filter.empty()) {
       return InvalidArgument(
-          "--bbox needs a GRIB filter (a server-side subset, as NOAA's NOMADS has); %s has none: "
-          "its files are fetched whole-globe by message",
+          "--grib-filter needs a GRIB filter URL (a server-side subset, as NOAA's NOMADS has); %s "
+          "has none: leave it out and --bbox cuts the messages after download",
           req.model.name);
     }
     if (req.out_dir.empty()) return InvalidArgument("--out (the weather folder) is required");
@@ -585,7 +593,7 @@ struct Fetcher {
                           {"steps", req.steps},
                           {"data", req.model.sources.data},
                           {"inventory", req.model.sources.inventory},
-                          {"filter", req.bbox ? req.model.sources.filter : ""},
+                          {"filter", req.grib_filter ? req.model.sources.filter : ""},
                           {"member", req.member ? *req.member : -1}};
     nlohmann::json vars = nlohmann::json::array();
     for (const VariableWanted& v : req.variables) vars.push_back({v.variable, v.level});
@@ -646,6 +654,7 @@ struct Fetcher {
     if (req.member) manifest["member"] = *req.member;
     if (req.bbox) {
       manifest["bbox"] = {req.bbox->south, req.bbox->west, req.bbox->north, req.bbox->east};
+      manifest["subset"] = req.grib_filter ? "GRIB filter (server)" : "ecCodes (after download)";
     }
     const std::string staged_manifest = staging + "/" + report.id + ".json";
     if (Status s = WriteAtomically(staged_manifest, manifest.dump(2) + "\n"); !s.ok()) return s;

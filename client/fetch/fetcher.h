@@ -17,6 +17,7 @@
 
 #include "client/fetch/http.h"
 #include "client/fetch/inventory.h"
+#include "client/fetch/subset.h"
 #include "core/common/status.h"
 
 namespace wxroute::fetch {
@@ -62,9 +63,6 @@ StatusOr<Run> ParseRun(const std::string& text);
 // "0-144/3", "0,3,6", "0-24/3,30-120/6": hours 0-1000, at most 500 steps, sorted, unique.
 StatusOr<std::vector<int>> ParseSteps(const std::string& text);
 // "S,W,N,E" in degrees.
-struct BoundingBox {
-  double south = 0, west = 0, north = 0, east = 0;
-};
 StatusOr<BoundingBox> ParseBoundingBox(const std::string& text);
 
 std::string ExpandTemplate(const std::string& tmpl, const Run& run, int step,
@@ -77,7 +75,8 @@ struct FetchRequest {
   std::vector<int> steps;
   std::vector<VariableWanted> variables;  // empty: the model's wind
   std::optional<int> member;
-  std::optional<BoundingBox> bbox;  // through the GRIB filter (NOAA only)
+  std::optional<BoundingBox> bbox;  // cut with ecCodes after download, or on the server:
+  bool grib_filter = false;         // through NOAA's GRIB filter (whole files, no inventory)
   std::string out_dir;              // the weather folder the dataset goes into
   std::string id;                   // empty: <model>-<date><hh>[-mNN]
   HttpOptions http;
