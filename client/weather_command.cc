@@ -6,10 +6,8 @@
 #include <iostream>
 #include <sstream>
 
-#include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
-#include "absl/strings/str_split.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/fetch/fetcher.h"
@@ -264,26 +262,6 @@ int Synth(const WeatherArgs& a) {
   return kExitOk;
 }
 
-StatusOr<std::vector<fetch::VariableWanted>> ParseVars(const std::string& text,
-                                                       const fetch::ModelInfo& model) {
-  std::vector<fetch::VariableWanted> out;
-  for (absl::string_view part : absl::StrSplit(text, ',')) {
-    if (part == "wind") {
-      out.insert(out.end(), model.wind.begin(), model.wind.end());
-      continue;
-    }
-    const std::vector<std::string> nl = absl::StrSplit(part, absl::MaxSplits('@', 1));
-    if (nl[0].empty() || nl[0].size() > 64) {
-      return InvalidArgument(
-          "--vars '%s': \"%s\" is not allowed; use wind or NAME[@LEVEL] such as UGRD@10 m above "
-          "ground",
-          text, std::string(part));
-    }
-    out.push_back({nl[0], nl.size() > 1 ? nl[1] : ""});
-  }
-  return out;
-}
-
 int Fetch(const WeatherArgs& a) {
   const std::string cmd = "weather fetch";
   fetch::FetchRequest req;
@@ -304,16 +282,8 @@ int Fetch(const WeatherArgs& a) {
       req.model.sources = it->second;
     }
   }
-  if (!a.url.empty()) req.model.sources.data = a.url;
-  if (!a.inventory_url.empty()) {
-    req.model.sources.inventory = a.inventory_url;
-  } else if (!a.url.empty()) {
-    req.model.sources.inventory =
-        req.model.format == fetch::InventoryFormat::kNoaaIdx
-            ? a.url + ".idx"
-            : (absl::EndsWith(a.url, ".grib2") ? a.url.substr(0, a.url.size() - 6) : a.url) +
-                  ".index";
-  }
+  if (!a.url.empty()) fetch::SetDataUrl(&req.model, a.url);
+  if (!a.inventory_url.empty()) req.model.sources.inventory = a.inventory_url;
   if (!a.filter_url.empty()) req.model.sources.filter = a.filter_url;
   if (a.run != "latest") {
     auto run = fetch::ParseRun(a.run);
@@ -324,7 +294,7 @@ int Fetch(const WeatherArgs& a) {
   auto steps = fetch::ParseSteps(a.steps);
   if (!steps.ok()) return ReportError(cmd, steps.status());
   req.steps = *steps;
-  auto vars = ParseVars(a.vars, req.model);
+  auto vars = fetch::ParseVariables(a.vars, req.model);
   if (!vars.ok()) return ReportError(cmd, vars.status());
   req.variables = *vars;
   if (a.member >= 0 || a.fetch->count("--member") > 0) req.member = a.member;
@@ -352,8 +322,10 @@ int Fetch(const WeatherArgs& a) {
     }
   };
   auto report = fetch::Fetch(req, progress);
-  if (tty) std::cerr << "\n";
-  if (!report.ok()) return ReportError(cmd, report.status());
+  if (!report.ok()) {
+    if (tty) std::cerr << "\n";  // end the progress bar's line
+    return ReportError(cmd, report.status());
+  }
   std::cout << absl::StrFormat(
       "dataset %s: %s run %s, %d files, %d messages fetched (%d bytes in %d requests), %d kept "
       "from an earlier attempt\nmanifest %s\n",

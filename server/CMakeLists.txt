@@ -7,7 +7,7 @@ target_include_directories(wxroute_server_lib PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(wxroute_server_lib
   PUBLIC wxroute::core wxroute_proto gRPC::grpc++ gRPC::grpc++_reflection SQLite::SQLite3
          spdlog::spdlog nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads
-         OpenSSL::Crypto)
+         OpenSSL::Crypto wxroute_fetch)  # wxroute_fetch: the forecast refresh
 
 target_compile_definitions(wxroute_server_lib
   PRIVATE WXROUTE_BUILT_IN_WEB_DIR="${PROJECT_SOURCE_DIR}/client/web/dist")

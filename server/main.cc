@@ -3,8 +3,12 @@
 #include <spdlog/spdlog.h>
 
 #include <iostream>
+#include <memory>
+#include <optional>
 
 #include "CLI/CLI.hpp"
+#include "core/common/data_dir.h"
+#include "server/forecast_refresh.h"
 #include "server/wxroute_server.h"
 
 int main(int argc, char** argv) {
@@ -50,6 +54,10 @@ int main(int argc, char** argv) {
                                    "How long a request body, and each response write, may take, ms")
                         ->capture_default_str();
   std::string port_file;
+  std::string refresh_file;
+  app.add_option("--refresh", refresh_file,
+                 "JSON file of a forecast fetch to repeat on a schedule into DATA_DIR/weather "
+                 "(docs/forecast-download.md)");
   app.add_option("--port-file", port_file,
                  "Write \"GRPC_PORT HTTP_PORT\" here once listening (for scripts and tests)");
   try {
@@ -82,6 +90,16 @@ int main(int argc, char** argv) {
   if (http_header->count()) config.http_header_timeout_ms = flags.http_header_timeout_ms;
   if (http_read->count()) config.http_read_timeout_ms = flags.http_read_timeout_ms;
 
+  std::optional<wxroute::server::RefreshConfig> refresh;
+  if (!refresh_file.empty()) {
+    auto r = wxroute::server::LoadRefreshConfig(refresh_file);
+    if (!r.ok()) {
+      std::cerr << "wxroute-server: " << r.status().message() << "\n";
+      return 2;
+    }
+    refresh = std::move(*r);
+  }
+
   // Signals are taken by a dedicated thread (sigwait), not by a handler.
   sigset_t signals;
   sigemptyset(&signals);
@@ -101,9 +119,18 @@ int main(int argc, char** argv) {
       std::fclose(f);
     }
   }
+  std::unique_ptr<wxroute::server::ForecastRefresher> refresher;
+  if (refresh) {
+    const std::string data_dir =
+        config.data_dir.empty() ? wxroute::DefaultDataDir() : config.data_dir;
+    refresher = std::make_unique<wxroute::server::ForecastRefresher>(std::move(*refresh),
+                                                                     data_dir + "/weather");
+    refresher->StartSchedule();
+  }
   int sig = 0;
   sigwait(&signals, &sig);
   spdlog::info("signal {} received", sig);
+  refresher.reset();  // a fetch in progress finishes first
   (*server)->Shutdown();
   return 0;
 }

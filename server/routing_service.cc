@@ -248,6 +248,8 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
     weather = (*d)->weather();
     for (const DatasetFile& f : (*d)->files()) hashes.push_back(f.sha256);
     record->dataset_sha256 = absl::StrJoin(hashes, ",");
+    record->dataset_version =
+        (*d)->manifest().version.empty() ? (*d)->manifest().id : (*d)->manifest().version;
   }
 
   auto result = router_.Solve(request, *polar, *weather, cancel);
@@ -515,6 +517,7 @@ absl::Status RoutingService::ListDatasets(v1::ListDatasetsResponse* out) {
     p->set_description(info.description);
     p->set_licence(info.licence);
     p->set_attribution(info.attribution);
+    p->set_version((*d)->manifest().version.empty() ? info.id : (*d)->manifest().version);
     for (const FieldSummary& f : (*d)->Summaries()) {
       v1::FieldInfo* fi = p->add_fields();
       fi->set_kind(f.kind);
@@ -598,6 +601,7 @@ void RunToProto(const RunRecord& r, v1::Run* run) {
   if (r.estimator) run->set_estimator(*r.estimator);
   if (r.ladder_grids) run->set_ladder_grids(int32_t(*r.ladder_grids));
   if (r.arc_weather) run->set_arc_weather(*r.arc_weather);
+  if (r.dataset_version) run->set_dataset_version(*r.dataset_version);
 }
 
 }  // namespace wxroute::server

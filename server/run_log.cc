@@ -92,8 +92,15 @@ ALTER TABLE runs ADD COLUMN arc_weather TEXT;
 PRAGMA user_version = 5;
 )sql";
 
-constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3, kMigrationTo4,
-                                       kMigrationTo5};
+// 5 -> 6: the dataset version a run solved on (a refreshed forecast alias names one run).
+// Older rows keep NULL: not recorded.
+constexpr const char* kMigrationTo6 = R"sql(
+ALTER TABLE runs ADD COLUMN dataset_version TEXT;
+PRAGMA user_version = 6;
+)sql";
+
+constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3,
+                                       kMigrationTo4, kMigrationTo5, kMigrationTo6};
 static_assert(std::size(kMigrations) == static_cast<size_t>(RunLog::kSchemaVersion));
 
 // The columns every schema-3 row has, in the order shared by INSERT (parameters 1..26) and
@@ -116,7 +123,7 @@ struct OptionalColumn {
 const OptionalColumn kOptionalColumns[] = {
     {"lattice", &RunRecord::lattice},         {"arc_model", &RunRecord::arc_model},
     {"estimator", &RunRecord::estimator},     {"ladder_grids", nullptr, &RunRecord::ladder_grids},
-    {"arc_weather", &RunRecord::arc_weather},
+    {"arc_weather", &RunRecord::arc_weather}, {"dataset_version", &RunRecord::dataset_version},
 };
 constexpr int kColumnCount = kFixedColumnCount + int(std::size(kOptionalColumns));
 

@@ -5,7 +5,7 @@
 // survives a process crash, a restart or a power cut.
 // Concurrency: one sqlite3 connection per RunLog, every call serialised by a mutex, so all methods
 // are safe to call from any thread. Several processes may open the same file (busy_timeout 5 s).
-// Schema: PRAGMA user_version holds the schema version (kSchemaVersion = 5); Open creates a fresh
+// Schema: PRAGMA user_version holds the schema version (kSchemaVersion = 6); Open creates a fresh
 // database by applying every migration from 0 and migrates older files forward in one transaction.
 #pragma once
 
@@ -70,6 +70,9 @@ struct RunRecord {
   std::optional<std::string> estimator;
   std::optional<int64_t> ladder_grids;
   std::optional<std::string> arc_weather;  // "trapezoid" or "start" (schema 5)
+  // The dataset version solved on: the manifest's "version" (a refreshed alias's run), else the
+  // dataset id; absent for generated weather (schema 6).
+  std::optional<std::string> dataset_version;
 
   friend bool operator==(const RunRecord&, const RunRecord&) = default;
 };
@@ -97,7 +100,7 @@ struct RunPage {
 
 class RunLog {
  public:
-  static constexpr int kSchemaVersion = 5;
+  static constexpr int kSchemaVersion = 6;
   static constexpr int64_t kMaxStoredRequestJsonBytes = int64_t{1} << 20;  // 1 MiB
   static constexpr int kMaxPageSize = 1000;
 

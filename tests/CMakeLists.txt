@@ -13,13 +13,13 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     WXROUTE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     WXROUTE_CLI_PATH="${PROJECT_BINARY_DIR}/client/wxroute")
-  if(test_name MATCHES "^(server_|cli_study)")
+  if(test_name MATCHES "^(server_|cli_study|fetch_server)")
     target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_study reads stores
   endif()
   if(test_name MATCHES "^fetch_")
     # The download tests run the CLI against tests/fetch_server.py on loopback.
     target_link_libraries(${test_name} PRIVATE wxroute_fetch)
-    add_dependencies(${test_name} wxroute)
+    add_dependencies(${test_name} wxroute wxroute-server)
     find_program(WXROUTE_PYTHON3 python3 REQUIRED)
     target_compile_definitions(${test_name} PRIVATE WXROUTE_PYTHON3="${WXROUTE_PYTHON3}"
       WXROUTE_FETCH_SERVER="${CMAKE_CURRENT_SOURCE_DIR}/fetch_server.py")
@@ -27,7 +27,7 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
   if(test_name MATCHES "^cli_")
     add_dependencies(${test_name} wxroute wxroute-server)  # they run both binaries
   endif()
-  if(test_name MATCHES "^(server_|cli_|fetch_cli)")
+  if(test_name MATCHES "^(server_|cli_|fetch_cli|fetch_server)")
     set(test_label integration)
   else()
     set(test_label unit)

@@ -103,6 +103,7 @@ RunRecord FullRecord(int i) {
   r.estimator = i % 3 == 0 ? std::nullopt : std::optional<std::string>("least_squares");
   r.ladder_grids = i % 5 == 0 ? std::nullopt : std::optional<int64_t>(5);
   r.arc_weather = i % 2 == 0 ? "trapezoid" : "start";
+  r.dataset_version = i % 4 == 0 ? std::nullopt : std::optional<std::string>("gfs-2024010100");
   return r;
 }
 
@@ -147,7 +148,7 @@ bool IsLowerHex32(const std::string& id) {
 TEST(RunLogTest, RoundTripsEveryField) {
   auto log = OpenOrDie(TempDbPath());
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 5);
+  EXPECT_EQ(log->schema_version(), 6);
 
   RunRecord full = FullRecord(7);
   StatusOr<std::string> id = log->Insert(full);
@@ -453,7 +454,7 @@ TEST(RunLogTest, ReopeningKeepsEveryRow) {
   for (int round = 0; round < 2; ++round) {
     auto log = OpenOrDie(path);
     ASSERT_NE(log, nullptr);
-    EXPECT_EQ(log->schema_version(), 5);
+    EXPECT_EQ(log->schema_version(), 6);
     EXPECT_EQ(*log->Count(), 100);
     for (const RunRecord& r : written) {
       StatusOr<RunRecord> got = log->Get(r.id);
@@ -462,7 +463,7 @@ TEST(RunLogTest, ReopeningKeepsEveryRow) {
     }
   }
   EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "wal");
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
+  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "6");
 }
 
 TEST(RunLogTest, TwoHandlesOnOneFileSeeEachOther) {
@@ -505,7 +506,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
 
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 5);
+  EXPECT_EQ(log->schema_version(), 6);
   StatusOr<RunRecord> got = log->Get("00000000000000000000000000000001");
   ASSERT_TRUE(got.ok()) << got.status();
   RunRecord expected;
@@ -541,7 +542,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
   by_status.status_code = "OK";
   EXPECT_EQ(Ids(log->List(by_status)->runs), std::vector<std::string>{expected.id});
   log.reset();
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
+  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "6");
   for (const char* index :
        {"runs_by_received", "runs_by_route", "runs_by_status", "runs_by_method"}) {
     EXPECT_EQ(QueryRaw(path, std::string("SELECT name FROM sqlite_schema WHERE type = 'index' AND "
@@ -588,7 +589,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
   ASSERT_EQ(QueryRaw(path, "PRAGMA user_version"), "3");
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 5);
+  EXPECT_EQ(log->schema_version(), 6);
   StatusOr<RunRecord> old = log->Get("00000000000000000000000000000003");
   ASSERT_TRUE(old.ok()) << old.status();
   EXPECT_EQ(old->grids, 5);
@@ -598,6 +599,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
   EXPECT_FALSE(old->estimator.has_value());
   EXPECT_FALSE(old->ladder_grids.has_value());
   EXPECT_FALSE(old->arc_weather.has_value());
+  EXPECT_FALSE(old->dataset_version.has_value());
   RunRecord fresh = FullRecord(2);
   fresh.lattice = "paper";
   fresh.arc_model = "paper";

@@ -188,6 +188,14 @@ const std::vector<ModelInfo>& KnownModels() {
   return models;
 }
 
+void SetDataUrl(ModelInfo* model, const std::string& url) {
+  model->sources.data = url;
+  model->sources.inventory =
+      model->format == InventoryFormat::kNoaaIdx
+          ? url + ".idx"
+          : (url.ends_with(".grib2") ? url.substr(0, url.size() - 6) : url) + ".index";
+}
+
 StatusOr<ModelInfo> FindModel(const std::string& name) {
   std::vector<std::string> names;
   for (const ModelInfo& m : KnownModels()) {
@@ -515,7 +523,15 @@ struct Fetcher {
   }
 
   StatusOr<Run> Latest() {
-    const time_t now = time(nullptr);
+    time_t now = time(nullptr);
+    if (req.probe_from) {
+      struct tm tm = {};
+      tm.tm_year = std::stoi(req.probe_from->date.substr(0, 4)) - 1900;
+      tm.tm_mon = std::stoi(req.probe_from->date.substr(4, 2)) - 1;
+      tm.tm_mday = std::stoi(req.probe_from->date.substr(6, 2));
+      tm.tm_hour = req.probe_from->cycle;
+      now = timegm(&tm);
+    }
     const int first = req.steps.front();
     std::vector<std::string> tried;
     for (int i = 0; i < req.probe_cycles; ++i) {
@@ -565,8 +581,8 @@ struct Fetcher {
     }
     report.id = req.id;
     if (report.id.empty()) {
-      report.id = req.model.name + "-" + report.run.date + Pad(report.run.cycle, 2) +
-                  (req.member ? "-m" + Pad(*req.member, 2) : "");
+      report.id = (req.id_prefix.empty() ? req.model.name : req.id_prefix) + "-" + report.run.date +
+                  Pad(report.run.cycle, 2) + (req.member ? "-m" + Pad(*req.member, 2) : "");
     }
     if (!IsId(report.id)) {
       return InvalidArgument("--id '%s' is not allowed; use 1-64 letters, digits, '-' or '_'",
@@ -692,6 +708,26 @@ struct Fetcher {
 };
 
 }  // namespace
+
+StatusOr<std::vector<VariableWanted>> ParseVariables(const std::string& text,
+                                                     const ModelInfo& model) {
+  std::vector<VariableWanted> out;
+  for (absl::string_view part : absl::StrSplit(text, ',')) {
+    if (part == "wind") {
+      out.insert(out.end(), model.wind.begin(), model.wind.end());
+      continue;
+    }
+    const std::vector<std::string> nl = absl::StrSplit(part, absl::MaxSplits('@', 1));
+    if (nl[0].empty() || nl[0].size() > 64) {
+      return InvalidArgument(
+          "--vars '%s': \"%s\" is not allowed; use wind or NAME[@LEVEL] such as UGRD@10 m above "
+          "ground",
+          text, std::string(part));
+    }
+    out.push_back({nl[0], nl.size() > 1 ? nl[1] : ""});
+  }
+  return out;
+}
 
 StatusOr<FetchReport> Fetch(const FetchRequest& request, const FetchProgressFn& progress) {
   Fetcher f{request, progress, {}, {}};

@@ -42,6 +42,10 @@ struct ModelInfo {
   std::string licence, attribution;
 };
 
+// Points the model at another data URL template; the inventory follows (NOAA: + ".idx"; ECMWF:
+// ".index" in place of ".grib2").
+void SetDataUrl(ModelInfo* model, const std::string& url);
+
 // The models known, by name.
 const std::vector<ModelInfo>& KnownModels();
 StatusOr<ModelInfo> FindModel(const std::string& name);
@@ -70,15 +74,17 @@ std::string ExpandTemplate(const std::string& tmpl, const Run& run, int step,
 
 struct FetchRequest {
   ModelInfo model;
-  std::optional<Run> run;  // none: the latest run, found by probing
-  int probe_cycles = 8;    // how many cycles back from now "latest" looks (1-40)
+  std::optional<Run> run;         // none: the latest run, found by probing
+  int probe_cycles = 8;           // how many cycles back from now "latest" looks (1-40)
+  std::optional<Run> probe_from;  // "latest" looks back from this run instead of now (replays)
   std::vector<int> steps;
   std::vector<VariableWanted> variables;  // empty: the model's wind
   std::optional<int> member;
   std::optional<BoundingBox> bbox;  // cut with ecCodes after download, or on the server:
   bool grib_filter = false;         // through NOAA's GRIB filter (whole files, no inventory)
   std::string out_dir;              // the weather folder the dataset goes into
-  std::string id;                   // empty: <model>-<date><hh>[-mNN]
+  std::string id;                   // empty: <id_prefix>-<date><hh>[-mNN]
+  std::string id_prefix;            // empty: the model's name
   HttpOptions http;
 };
 
@@ -98,6 +104,10 @@ struct FetchReport {
 using FetchProgressFn = std::function<void(int done, int total, const std::string& line)>;
 
 StatusOr<FetchReport> Fetch(const FetchRequest& request, const FetchProgressFn& progress);
+
+// The model's 10 m wind plus NAME[@LEVEL] variables: "wind", "wind,PRMSL@mean sea level".
+StatusOr<std::vector<VariableWanted>> ParseVariables(const std::string& text,
+                                                     const ModelInfo& model);
 
 // Checks that `bytes` is a sequence of whole GRIB messages (each "GRIB" ... "7777", its length
 // from its own header) and, when `lengths` is not empty, that they have those lengths.

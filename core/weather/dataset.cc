@@ -126,6 +126,7 @@ StatusOr<DatasetManifest> ParseDatasetManifest(std::string_view json_text,
   m.description = GetString(j, "description", true, source, &error);
   m.licence = GetString(j, "licence", true, source, &error);
   m.attribution = GetString(j, "attribution", false, source, &error);
+  m.version = GetString(j, "version", false, source, &error);
   if (!error.ok()) return error;
   if (!IsId(m.id)) {
     return InvalidArgument(

@@ -37,6 +37,9 @@ struct DatasetManifest {
   std::string licence;
   std::string attribution;
   std::vector<DatasetFileEntry> files;
+  // Optional "version": the version an alias names (a refreshed forecast's <alias>-YYYYMMDDHH);
+  // empty when the manifest gives none.
+  std::string version;
 };
 
 // Parses and validates a manifest's JSON text (`source` names it in messages): id made of
