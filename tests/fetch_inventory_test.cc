@@ -154,6 +154,8 @@ TEST(EcmwfIndex, EnsembleNumberSelects) {
       R"({"date": "20250301", "time": "0000", "step": "6", "levtype": "sfc", "number": "1", "param": "10u", "_offset": 0, "_length": 10})"
       "\n"
       R"({"date": "20250301", "time": "0000", "step": "6", "levtype": "sfc", "number": "2", "param": "10u", "_offset": 10, "_length": 10})"
+      "\n"
+      R"({"date": "20250301", "time": "0000", "type": "cf", "step": "6", "levtype": "sfc", "param": "10u", "_offset": 20, "_length": 10})"
       "\n";
   auto all = ParseEcmwfIndex(text, "ens");
   ASSERT_TRUE(all.ok()) << all.status();
@@ -161,6 +163,10 @@ TEST(EcmwfIndex, EnsembleNumberSelects) {
   ASSERT_TRUE(two.ok()) << two.status();
   ASSERT_EQ(two->size(), 1u);
   EXPECT_EQ((*two)[0].offset, 10);
+  auto control = SelectMessages(*all, {{{"10u", "sfc"}}, 6, {0}}, "ens");
+  ASSERT_TRUE(control.ok()) << control.status();
+  ASSERT_EQ(control->size(), 1u);
+  EXPECT_EQ((*control)[0].offset, 20);
 }
 
 TEST(Inventory, BadInputNamesTheLine) {

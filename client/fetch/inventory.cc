@@ -194,6 +194,9 @@ StatusOr<std::vector<InventoryMessage>> ParseEcmwfIndex(absl::string_view text,
     if (!m.member.empty()) {
       const auto n = ParseInt(m.member);
       if (n && *n >= 0 && *n <= 1000) m.member_number = int(*n);
+    } else if (JsonText(j, "type") == "cf") {
+      m.member = "cf";  // ENS's control forecast: member 0
+      m.member_number = 0;
     }
     out.push_back(std::move(m));
   }

@@ -12,6 +12,7 @@
 // ECMWF open data (.index, JSON lines):
 //   {"date": "20250301", "time": "0000", "step": "6", "levtype": "sfc", "param": "10u",
 //    "number": "3", "_offset": 23748566, "_length": 746311, ...}
+// (an ENS control forecast, "type": "cf", has no "number": it is member 0).
 #pragma once
 
 #include <cstdint>
