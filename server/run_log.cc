@@ -104,12 +104,14 @@ const std::vector<Column>& Columns() {
       WX_TEXT(polar_sha256),
       WX_TEXT(server_version),
       WX_TEXT(request_sha256),
-      // schema 4: the discretisation and estimator; schema 5: arc_weather
+      // schema 4: the discretisation and estimator; schema 5: arc_weather; schema 6: the
+      // dataset version solved on
       WX_OPT_TEXT(lattice),
       WX_OPT_TEXT(arc_model),
       WX_OPT_TEXT(estimator),
       WX_OPT_INT(ladder_grids),
       WX_OPT_TEXT(arc_weather),
+      WX_OPT_TEXT(dataset_version),
   };
   return *columns;
 }
@@ -322,7 +324,8 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
       if (text->find('\0') != std::string::npos) *text = WithoutNul(*text);
     }
     for (std::optional<std::string>* text :
-         {&record.lattice, &record.arc_model, &record.estimator, &record.arc_weather}) {
+         {&record.lattice, &record.arc_model, &record.estimator, &record.arc_weather,
+          &record.dataset_version}) {
       if (text->has_value() && (*text)->find('\0') != std::string::npos) {
         *text = WithoutNul(**text);
       }

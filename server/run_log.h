@@ -9,7 +9,7 @@
 // in one transaction with one sync; each Insert returns once its own batch committed.
 // Concurrency: every method is safe to call from any thread. Several processes may open the same
 // SQLite file (busy_timeout 5 s) or PostgreSQL database.
-// Schema: version kSchemaVersion = 5 on both backends, the same columns (SQLite: PRAGMA
+// Schema: version kSchemaVersion = 6 on both backends, the same columns (SQLite: PRAGMA
 // user_version; PostgreSQL: the schema_version table). Open creates a fresh database by applying
 // every migration from 0 and migrates older ones forward in one transaction (on PostgreSQL under
 // an advisory lock, so servers starting together migrate once).
@@ -74,6 +74,9 @@ struct RunRecord {
   std::optional<std::string> estimator;
   std::optional<int64_t> ladder_grids;
   std::optional<std::string> arc_weather;  // "trapezoid" or "start" (schema 5)
+  // The dataset version solved on: the manifest's "version" (a refreshed alias's run), else the
+  // dataset id; absent for generated weather (schema 6).
+  std::optional<std::string> dataset_version;
 
   friend bool operator==(const RunRecord&, const RunRecord&) = default;
 };
@@ -101,7 +104,7 @@ struct RunPage {
 
 class RunLog {
  public:
-  static constexpr int kSchemaVersion = 5;
+  static constexpr int kSchemaVersion = 6;
   static constexpr int64_t kMaxStoredRequestJsonBytes = int64_t{1} << 20;  // 1 MiB
   static constexpr int kMaxPageSize = 1000;
   static constexpr size_t kMaxBatchRows = 256;                // rows per group commit

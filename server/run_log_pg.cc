@@ -72,8 +72,14 @@ constexpr const char* kPgTo5 = R"sql(
 ALTER TABLE runs ADD COLUMN arc_weather TEXT;
 )sql";
 
+// 5 -> 6: the dataset version a run solved on (a refreshed forecast alias names one run).
+constexpr const char* kPgTo6 = R"sql(
+ALTER TABLE runs ADD COLUMN dataset_version TEXT;
+)sql";
+
 const std::vector<const char*>& PgMigrations() {
-  static const std::vector<const char*> steps = {kPgTo1, kPgTo2, kPgTo3, kPgTo4, kPgTo5};
+  static const std::vector<const char*> steps = {kPgTo1, kPgTo2, kPgTo3, kPgTo4, kPgTo5,
+                                                 kPgTo6};
   return steps;
 }
 

@@ -91,8 +91,15 @@ ALTER TABLE runs ADD COLUMN arc_weather TEXT;
 PRAGMA user_version = 5;
 )sql";
 
-constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3, kMigrationTo4,
-                                       kMigrationTo5};
+// 5 -> 6: the dataset version a run solved on (a refreshed forecast alias names one run).
+// Older rows keep NULL: not recorded.
+constexpr const char* kMigrationTo6 = R"sql(
+ALTER TABLE runs ADD COLUMN dataset_version TEXT;
+PRAGMA user_version = 6;
+)sql";
+
+constexpr const char* kMigrations[] = {kMigrationTo1, kMigrationTo2, kMigrationTo3,
+                                       kMigrationTo4, kMigrationTo5, kMigrationTo6};
 static_assert(std::size(kMigrations) == static_cast<size_t>(RunLog::kSchemaVersion));
 
 constexpr int kBusyTimeoutMs = 5000;

@@ -111,6 +111,7 @@ RunRecord FullRecord(int i) {
   r.estimator = i % 3 == 0 ? std::nullopt : std::optional<std::string>("least_squares");
   r.ladder_grids = i % 5 == 0 ? std::nullopt : std::optional<int64_t>(5);
   r.arc_weather = i % 2 == 0 ? "trapezoid" : "start";
+  r.dataset_version = i % 4 == 0 ? std::nullopt : std::optional<std::string>("gfs-2024010100");
   return r;
 }
 
@@ -169,7 +170,7 @@ INSTANTIATE_TEST_SUITE_P(Backends, RunLogBackendTest, testing::Values("sqlite", 
 TEST_P(RunLogBackendTest, RoundTripsEveryField) {
   auto log = OpenOrDie(NewStore());
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 5);
+  EXPECT_EQ(log->schema_version(), 6);
 
   RunRecord full = FullRecord(7);
   StatusOr<std::string> id = log->Insert(full);
@@ -477,7 +478,7 @@ TEST_P(RunLogBackendTest, ReopeningKeepsEveryRow) {
   for (int round = 0; round < 2; ++round) {
     auto log = OpenOrDie(path);
     ASSERT_NE(log, nullptr);
-    EXPECT_EQ(log->schema_version(), 5);
+    EXPECT_EQ(log->schema_version(), 6);
     EXPECT_EQ(*log->Count(), 100);
     for (const RunRecord& r : written) {
       StatusOr<RunRecord> got = log->Get(r.id);
@@ -487,12 +488,12 @@ TEST_P(RunLogBackendTest, ReopeningKeepsEveryRow) {
   }
   if (sqlite()) {
     EXPECT_EQ(QueryRaw(path, "PRAGMA journal_mode"), "wal");
-    EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
+    EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "6");
   } else {
     EXPECT_EQ(pg_->Query(database_,
                          "SELECT version FROM schema_version WHERE component = "
                          "'run_log'"),
-              "5");
+              "6");
   }
 }
 
@@ -536,7 +537,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
 
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 5);
+  EXPECT_EQ(log->schema_version(), 6);
   StatusOr<RunRecord> got = log->Get("00000000000000000000000000000001");
   ASSERT_TRUE(got.ok()) << got.status();
   RunRecord expected;
@@ -572,7 +573,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000001', 'SolveRoute', 16000
   by_status.status_code = "OK";
   EXPECT_EQ(Ids(log->List(by_status)->runs), std::vector<std::string>{expected.id});
   log.reset();
-  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "5");
+  EXPECT_EQ(QueryRaw(path, "PRAGMA user_version"), "6");
   for (const char* index :
        {"runs_by_received", "runs_by_route", "runs_by_status", "runs_by_method"}) {
     EXPECT_EQ(QueryRaw(path, std::string("SELECT name FROM sqlite_schema WHERE type = 'index' AND "
@@ -619,7 +620,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
   ASSERT_EQ(QueryRaw(path, "PRAGMA user_version"), "3");
   auto log = OpenOrDie(path);
   ASSERT_NE(log, nullptr);
-  EXPECT_EQ(log->schema_version(), 5);
+  EXPECT_EQ(log->schema_version(), 6);
   StatusOr<RunRecord> old = log->Get("00000000000000000000000000000003");
   ASSERT_TRUE(old.ok()) << old.status();
   EXPECT_EQ(old->grids, 5);
@@ -629,6 +630,7 @@ INSERT INTO runs VALUES ('00000000000000000000000000000003', 'SolveRoute', 17000
   EXPECT_FALSE(old->estimator.has_value());
   EXPECT_FALSE(old->ladder_grids.has_value());
   EXPECT_FALSE(old->arc_weather.has_value());
+  EXPECT_FALSE(old->dataset_version.has_value());
   RunRecord fresh = FullRecord(2);
   fresh.lattice = "paper";
   fresh.arc_model = "paper";
@@ -987,7 +989,7 @@ TEST_F(PostgresRunLogTest, ServersStartingTogetherMigrateOnce) {
   for (const Status& s : results) EXPECT_TRUE(s.ok()) << s;
   EXPECT_EQ(pg_->Query(database_, "SELECT count(*) FROM schema_version"), "1");
   EXPECT_EQ(pg_->Query(database_, "SELECT version FROM schema_version WHERE component = 'run_log'"),
-            "5");
+            "6");
   // The same columns as the SQLite schema, in the same order.
   EXPECT_EQ(pg_->Query(database_,
                        "SELECT string_agg(column_name, ', ' ORDER BY ordinal_position) FROM "
