@@ -114,6 +114,7 @@ RouteRequest Across(double dn, double half_width_nm) {
   r.error_bars = false;
   r.lattice = Lattice::kPaper;
   r.land = CoastResolution::kIntermediate;
+  r.passages = false;  // the lattice alone (with passages a spine goes round: land_passage_test)
   return r;
 }
 
@@ -165,6 +166,7 @@ TEST(NoRoute, LandBetweenTheStartAndTheOpenSea) {
   r.error_bars = false;
   r.lattice = Lattice::kPaper;
   r.land = CoastResolution::kIntermediate;
+  r.passages = false;  // the lattice alone (with passages a leg gets out: land_passage_test)
   auto result = router.Solve(r, *polar, wind);
   ASSERT_TRUE(result.ok()) << result.status();
   EXPECT_FALSE(result->land->start_moved.has_value());

@@ -11,6 +11,8 @@
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
 #include "core/cost/arc_cost.h"
+#include "core/land/water_path.h"
+#include "core/router/passage.h"
 
 namespace wxroute {
 namespace {
@@ -28,15 +30,62 @@ std::string GridKey(const GridSpec& s) {
                          s.max_arcs, LatticeName(s.lattice), s.cone_max_deg);
 }
 
-GridSpec SpecFor(const RouteRequest& r, double dn_nm) {
+GridSpec SpecFor(const RouteRequest& r, const LatLon& a, const LatLon& b, double dn_nm) {
   GridSpec s;
-  s.start = r.start;
-  s.finish = r.finish;
+  s.start = a;
+  s.finish = b;
   s.dn_nm = dn_nm;
   s.half_width_nm = r.half_width_nm;
   s.max_arcs = r.max_arcs;
   s.lattice = r.lattice;
   return s;
+}
+
+GridSpec SpecFor(const RouteRequest& r, double dn_nm) {
+  return SpecFor(r, r.start, r.finish, dn_nm);
+}
+
+// The points a route sails through: the start, the via points, the finish.
+std::vector<LatLon> ChainPoints(const RouteRequest& r) {
+  std::vector<LatLon> points = {r.start};
+  points.insert(points.end(), r.via.begin(), r.via.end());
+  points.push_back(r.finish);
+  return points;
+}
+
+// The via points: at most kMaxVia, each a valid position at least 0.1 nm from the point before
+// it, and the finish at least 0.1 nm from the last.
+Status ValidateVia(const RouteRequest& r) {
+  if (r.via.empty()) return absl::OkStatus();
+  if (r.via.size() > kMaxVia) {
+    return InvalidArgument("%d via points given; at most %d are allowed", r.via.size(), kMaxVia);
+  }
+  if (Status s = ValidatePosition(r.start, "start"); !s.ok()) return s;
+  if (Status s = ValidatePosition(r.finish, "finish"); !s.ok()) return s;
+  constexpr double kMinApartNm = 0.1;
+  for (size_t i = 0; i < r.via.size(); ++i) {
+    const std::string what = absl::StrFormat("via[%d]", i);
+    if (Status s = ValidatePosition(r.via[i], what.c_str()); !s.ok()) return s;
+    const LatLon& before = i == 0 ? r.start : r.via[i - 1];
+    if (HaversineNm(before, r.via[i]) < kMinApartNm) {
+      return InvalidArgument(
+          "via[%d] (%g, %g) is within %g nm of %s; each via point must be at least %g nm from "
+          "the point before it",
+          i, r.via[i].lat_deg, r.via[i].lon_deg, kMinApartNm,
+          i == 0 ? std::string("the start") : absl::StrFormat("via[%d]", i - 1), kMinApartNm);
+    }
+  }
+  if (HaversineNm(r.via.back(), r.finish) < kMinApartNm) {
+    return InvalidArgument(
+        "the finish is within %g nm of the last via point via[%d]; leave it out or move it",
+        kMinApartNm, r.via.size() - 1);
+  }
+  return absl::OkStatus();
+}
+
+BoundingBox Union(const BoundingBox& a, const BoundingBox& b) {
+  return {std::min(a.lat_min_deg, b.lat_min_deg), std::max(a.lat_max_deg, b.lat_max_deg),
+          std::min(a.lon_min_deg, b.lon_min_deg), std::max(a.lon_max_deg, b.lon_max_deg)};
 }
 
 // Moves the ends that are on land or in enclosed water to the nearest water connected to the
@@ -67,6 +116,11 @@ Status SnapEnds(const LandMask& mask, double max_nm, RouteRequest* request, Land
     return s;
   }
   return snap(&request->finish, component(request->start), "finish", &report->finish_moved);
+}
+
+bool IsLandCause(NoRouteCause cause) {
+  return cause == NoRouteCause::kLandAtStart || cause == NoRouteCause::kLandAtFinish ||
+         cause == NoRouteCause::kLandCorridor;
 }
 
 std::string Pos(const LatLon& p) {
@@ -530,20 +584,15 @@ StatusOr<std::vector<double>> Router::LadderFor(const RouteRequest& request) {
 StatusOr<BoundingBox> Router::Region(const RouteRequest& request) {
   auto ladder = LadderFor(request);
   if (!ladder.ok()) return ladder.status();
+  const std::vector<LatLon> points = ChainPoints(request);
   BoundingBox box;
   bool first = true;
   for (double dn : *ladder) {
-    auto b_or = GridBox(SpecFor(request, dn));
-    if (!b_or.ok()) return b_or.status();
-    const BoundingBox b = *b_or;
-    if (first) {
-      box = b;
+    for (size_t i = 0; i + 1 < points.size(); ++i) {
+      auto b_or = GridBox(SpecFor(request, points[i], points[i + 1], dn));
+      if (!b_or.ok()) return b_or.status();
+      box = first ? *b_or : Union(box, *b_or);
       first = false;
-    } else {
-      box.lat_min_deg = std::min(box.lat_min_deg, b.lat_min_deg);
-      box.lat_max_deg = std::max(box.lat_max_deg, b.lat_max_deg);
-      box.lon_min_deg = std::min(box.lon_min_deg, b.lon_min_deg);
-      box.lon_max_deg = std::max(box.lon_max_deg, b.lon_max_deg);
     }
   }
   return box;
@@ -572,20 +621,275 @@ StatusOr<RoutePlan> Router::Plan(const RouteRequest& request) {
     return InvalidArgument("max snap distance %g nm is not allowed; use 0 to 50 nm",
                            request.max_snap_nm);
   }
+  if (Status s = ValidateVia(request); !s.ok()) return s;
   auto ladder = LadderFor(request);
   if (!ladder.ok()) return ladder.status();
   RoutePlan plan;
   plan.grids_nm = *ladder;
+  const std::vector<LatLon> points = ChainPoints(request);
+  auto add = [](int64_t a, int64_t b) {
+    return b > std::numeric_limits<int64_t>::max() - a ? std::numeric_limits<int64_t>::max()
+                                                       : a + b;
+  };
   for (double dn : *ladder) {
-    auto grid = RouteGrid::Plan(SpecFor(request, dn));
-    if (!grid.ok()) return grid.status();
-    plan.grids.push_back(*grid);
-    plan.total_arcs = grid->arcs > std::numeric_limits<int64_t>::max() - plan.total_arcs
-                          ? std::numeric_limits<int64_t>::max()
-                          : plan.total_arcs + grid->arcs;
+    // One grid per segment; a ladder grid is the chain of them, its budget counts them all.
+    GridPlan chain;
+    for (size_t i = 0; i + 1 < points.size(); ++i) {
+      auto grid = RouteGrid::Plan(SpecFor(request, points[i], points[i + 1], dn));
+      if (!grid.ok()) {
+        if (points.size() == 2) return grid.status();
+        return absl::Status(grid.status().code(),
+                            absl::StrFormat("segment %d of %d: %s", i + 1, points.size() - 1,
+                                            grid.status().message()));
+      }
+      if (i == 0) {
+        chain = *grid;
+        continue;
+      }
+      chain.route_nm += grid->route_nm;
+      chain.ranks += grid->ranks;
+      chain.nodes_per_rank = std::max(chain.nodes_per_rank, grid->nodes_per_rank);
+      chain.arcs = add(chain.arcs, grid->arcs);
+      chain.table_entries = std::max(chain.table_entries, grid->table_entries);
+    }
+    if (points.size() > 2 && chain.arcs > request.max_arcs) {
+      return absl::ResourceExhaustedError(absl::StrFormat(
+          "the %d segments through the via points at d_n = %g nm have %d arcs together, over "
+          "the budget of %d arcs per grid; choose a larger d_n or fewer via points",
+          points.size() - 1, dn, chain.arcs, request.max_arcs));
+    }
+    plan.grids.push_back(chain);
+    plan.total_arcs = add(plan.total_arcs, chain.arcs);
   }
   return plan;
 }
+
+// A request solved as a chain of segments through its via points (and the spine's), each
+// segment its own lattice at the ladder grid's d_n, departing at the previous one's arrival; a
+// segment end whose lattice finds no route for land gets a departure or arrival leg
+// (docs/land.md).
+struct Router::Chain {
+  const RouteRequest& request;  // the ends and via points as moved off the land
+  const Polar& polar;
+  const WeatherSource& weather;
+  const CancelToken* cancel;
+  std::shared_ptr<const LandMask> mask;  // widened when a leg's lattice leaves it
+  BoundingBox region;
+  std::vector<LatLon> points;  // start, via and spine points, finish
+  SolveOptions options;
+  double leg_search_nm = 0;  // how far the water searches for legs reach
+  double grid_land_ms = 0;
+  // Water searches out of each point, by point and clearance sought.
+  std::map<std::pair<size_t, double>, std::optional<WaterSearch>> searches;
+};
+
+struct Router::ChainRun {
+  RouteSolution route;
+  std::optional<NoRoute> no_route;
+  int failed_segment = -1;    // the segment that found no route (-1: routed)
+  bool land_blocked = false;  // and land refused some of its arcs
+  std::optional<Leg> departure_leg, arrival_leg;
+};
+
+namespace {
+// The legs tried, as multiples of the segment's rank spacing: the clearance from land a leg
+// sails out to before the lattice takes over (0: the lattice alone).
+constexpr double kLegLevels[] = {0, 0.5, 1, 2};
+// Water searches reach at most this far (nm).
+constexpr double kMaxLegSearchNm = 250;
+}  // namespace
+
+StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool skip_plain_first) {
+  const RouteRequest& request = chain.request;
+  ChainRun run;
+  RouteSolution& total = run.route;
+  total.dn_nm = dn_nm;
+  total.departure_hours = request.departure_hours;
+  total.arc_model = chain.options.arc_model;
+  total.arc_weather = chain.options.arc_weather;
+  total.voyage_hours = std::numeric_limits<double>::infinity();
+  const size_t segments = chain.points.size() - 1;
+  double t = request.departure_hours;
+  std::vector<Waypoint> waypoints;
+  // The water path out of point i to clearance r, towards `toward` (nullopt: none).
+  auto path_out = [&](size_t i, double r,
+                      const LatLon& toward) -> std::optional<std::vector<LatLon>> {
+    const double radius = std::min(chain.leg_search_nm, 3 * r + 30);
+    const auto key = std::make_pair(i, r);
+    auto it = chain.searches.find(key);
+    if (it == chain.searches.end()) {
+      const double step = std::max(chain.mask->cell_nm() / 4, radius / 400);
+      WaterSearchOptions options;
+      options.stop_clearance_nm = r;
+      auto search = WaterSearch::Run(*chain.mask, chain.points[i], radius, step, options);
+      it = chain.searches
+               .emplace(key,
+                        search.ok() ? std::optional<WaterSearch>(std::move(*search)) : std::nullopt)
+               .first;
+    }
+    if (!it->second) return std::nullopt;
+    return it->second->PathOut(r, toward);
+  };
+  for (size_t s = 0; s < segments; ++s) {
+    const LatLon a = chain.points[s], b = chain.points[s + 1];
+    auto plan = RouteGrid::Plan(SpecFor(request, a, b, dn_nm));
+    if (!plan.ok()) return plan.status();
+    const double rank_spacing = plan->route_nm / (plan->ranks + 1);
+    bool routed = false;
+    std::optional<NoRoute> failure;
+    // The caller skips the plain lattice of a grid it saw fail for land.
+    bool land_blocked = skip_plain_first && segments == 1;
+    for (double level : kLegLevels) {
+      if (level == 0 && skip_plain_first && segments == 1) continue;
+      if (level > 0 && (!chain.mask || !request.passages)) break;
+      LatLon a2 = a, b2 = b;
+      std::vector<LatLon> dep_points, arr_points;
+      if (level > 0) {
+        const double r = level * rank_spacing;
+        if (chain.mask->ClearanceNm(a) < r) {
+          auto path = path_out(s, r, b);
+          if (!path || path->size() < 2) continue;
+          dep_points = std::move(*path);
+          a2 = dep_points.back();
+        }
+        if (chain.mask->ClearanceNm(b) < r) {
+          auto path = path_out(s + 1, r, a2);
+          if (!path || path->size() < 2) continue;
+          arr_points.assign(path->rbegin(), path->rend());
+          b2 = arr_points.front();
+        }
+        if (dep_points.empty() && arr_points.empty()) continue;
+        if (HaversineNm(a2, b2) < 2 * rank_spacing) continue;  // the legs meet: no lattice
+      }
+      const double piece_nm = 0.5 * std::min(dn_nm, rank_spacing);
+      SailedLeg dep, arr;
+      double t1 = t;
+      if (!dep_points.empty()) {
+        dep = SailPolyline(dep_points, t, piece_nm, chain.polar, chain.weather, chain.options,
+                           PathPart::kDepartureLeg);
+        if (!dep.feasible) continue;
+        t1 += dep.hours;
+      }
+      const GridSpec spec = SpecFor(request, a2, b2, dn_nm);
+      auto grid = Grid(spec);
+      if (!grid.ok()) return grid.status();
+      std::shared_ptr<const GridLand> land;
+      if (chain.mask) {
+        if (!chain.mask->ContainsBox((*grid)->bounding_box())) {
+          chain.region = Union(chain.region, (*grid)->bounding_box());
+          double ms = 0;
+          auto wider = Mask(*request.land, chain.region, &ms);
+          if (!wider.ok()) return wider.status();
+          chain.mask = *wider;
+        }
+        auto l = LandFor(GridKey(spec), **grid, *chain.mask, &chain.grid_land_ms);
+        if (!l.ok()) return l.status();
+        land = *l;
+      }
+      const TimeCoverage coverage = chain.weather.wind_time_coverage();
+      SolverScratch scratch;
+      RouteRequest at = request;
+      at.start = a2;
+      at.finish = b2;
+      at.departure_hours = t1;
+      if (!coverage.Contains(t1)) {  // a later segment departing after the weather ends
+        NoRoute no;
+        no.cause = NoRouteCause::kWeatherEnds;
+        no.position = a2;
+        no.time_hours = t1;
+        no.weather_end_hours = coverage.end_hours;
+        no.message = absl::StrFormat(
+            "no route: the weather data end at %s, before the route gets away from %s at %s",
+            FormatUtcHours(coverage.end_hours), Pos(a2), FormatUtcHours(t1));
+        failure = no;
+        land_blocked = false;
+        break;
+      }
+      auto solution = SolveOnGrid(**grid, chain.polar, chain.weather, t1, chain.options,
+                                  chain.cancel, &scratch, land.get());
+      if (!solution.ok()) return solution.status();
+      total.stats.arcs_evaluated += solution->stats.arcs_evaluated;
+      total.stats.infeasible.land += solution->stats.infeasible.land;
+      total.stats.infeasible.no_data += solution->stats.infeasible.no_data;
+      total.stats.infeasible.no_speed += solution->stats.infeasible.no_speed;
+      total.stats.solve_ms += solution->stats.solve_ms;
+      if (!solution->reachable) {
+        failure = DiagnoseNoRoute(**grid, land.get(), scratch.earliest, chain.polar, chain.weather,
+                                  at, *solution);
+        land_blocked = IsLandCause(failure->cause);
+        if (!land_blocked) break;  // no leg can help
+        continue;
+      }
+      const double t2 = t1 + solution->voyage_hours;
+      if (!arr_points.empty()) {
+        arr = SailPolyline(arr_points, t2, piece_nm, chain.polar, chain.weather, chain.options,
+                           PathPart::kArrivalLeg);
+        if (!arr.feasible) continue;
+      }
+      waypoints.insert(waypoints.end(), dep.waypoints.begin(), dep.waypoints.end());
+      waypoints.insert(waypoints.end(), solution->waypoints.begin(), solution->waypoints.end() - 1);
+      waypoints.insert(waypoints.end(), arr.waypoints.begin(), arr.waypoints.end());
+      total.distance_nm += dep.distance_nm + solution->distance_nm + arr.distance_nm;
+      total.stats.ranks += solution->stats.ranks;
+      total.stats.nodes_per_rank =
+          std::max(total.stats.nodes_per_rank, solution->stats.nodes_per_rank);
+      total.stats.arcs_in_grid += solution->stats.arcs_in_grid;
+      t = t2 + arr.hours;
+      if (s == 0 && !dep_points.empty()) {
+        run.departure_leg = Leg{dep_points, dep.distance_nm, dep.hours};
+      }
+      if (s + 1 == segments && !arr_points.empty()) {
+        run.arrival_leg = Leg{arr_points, arr.distance_nm, arr.hours};
+      }
+      if (s + 1 == segments) {
+        waypoints.push_back(
+            FinishWaypoint(b, t, chain.weather, chain.options,
+                           arr_points.empty() ? PathPart::kLattice : PathPart::kArrivalLeg));
+      }
+      routed = true;
+      break;
+    }
+    if (!routed) {
+      run.failed_segment = static_cast<int>(s);
+      run.land_blocked = land_blocked;
+      if (failure && segments > 1) {
+        failure->message = absl::StrFormat("segment %d of %d, %s to %s: %s", s + 1, segments,
+                                           Pos(a), Pos(b), failure->message);
+      }
+      run.no_route = failure;
+      return run;
+    }
+  }
+  total.reachable = true;
+  total.voyage_hours = t - request.departure_hours;
+  total.waypoints = std::move(waypoints);
+  return run;
+}
+
+namespace {
+// A shortest water path from a to b on a coarse lattice kept `margin` off the coast, smoothed
+// to a few turning points: the spine's via points between them (empty when a straight arc is
+// clear; nullopt when there is no water path within reach).
+std::optional<std::vector<LatLon>> SpineBetween(const LandMask& mask, const LatLon& a,
+                                                const LatLon& b) {
+  const double d = HaversineNm(a, b);
+  const double radius = std::min(900.0, 1.6 * d + 40);
+  const double step = std::max(mask.cell_nm(), radius / 300);
+  const double margin = std::max(2.0, 1.5 * step);
+  for (double keep_off : {margin, 0.0}) {
+    WaterSearchOptions options;
+    options.min_clearance_nm = keep_off;
+    options.free_radius_nm = 2 * keep_off + 2 * step;
+    options.target = b;
+    auto search = WaterSearch::Run(mask, a, radius, step, options);
+    if (!search.ok()) return std::nullopt;
+    if (auto path = search->PathTo(b)) {
+      return std::vector<LatLon>(path->begin() + 1, path->end() - 1);
+    }
+  }
+  return std::nullopt;
+}
+}  // namespace
 
 StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& polar,
                                     const WeatherSource& weather, const CancelToken* cancel) {
@@ -634,6 +938,20 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     mask = *m;
     const double water_before = mask->water_build_ms();
     if (Status s = SnapEnds(*mask, request.max_snap_nm, &request, &report); !s.ok()) return s;
+    // Via points on land or in enclosed water move like the ends (to water connected to the
+    // open sea or to the start's).
+    const int32_t start_component =
+        mask->InOpenSeaCell(request.start) || mask->IsLand(request.start)
+            ? -1
+            : mask->WaterComponent(request.start);
+    for (size_t i = 0; i < request.via.size(); ++i) {
+      auto v = mask->SnapToConnectedSea(request.via[i], request.max_snap_nm, start_component);
+      if (!v.ok()) {
+        return absl::Status(v.status().code(),
+                            absl::StrFormat("via[%d]: %s", i, v.status().message()));
+      }
+      request.via[i] = v->to;
+    }
     report.water_ms = mask->water_build_ms() - water_before;
     result.land = report;
     result.timings.land_mask_ms = report.mask_ms > 0 ? MsSince(phase) : 0;
@@ -649,12 +967,15 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   // when the request has threads to spare.
   const int n_grids = static_cast<int>(ladder->size());
   const int threads = request.solve.threads;
+  // A request with via points is solved as a chain of segments (below), not from S to F.
+  const bool chained = !request.via.empty();
+  const int plain_grids = chained ? 0 : n_grids;
   std::vector<std::shared_ptr<const RouteGrid>> grids(n_grids);
   std::vector<std::shared_ptr<const GridLand>> lands(n_grids);
   std::vector<double> land_ms(n_grids, 0.0);
   phase = Clock::now();
   std::atomic<bool> built{false};
-  Status status = ParallelFor(threads, n_grids, [&](int g) -> Status {
+  Status status = ParallelFor(threads, plain_grids, [&](int g) -> Status {
     const GridSpec spec = SpecFor(request, (*ladder)[g]);
     {
       std::lock_guard lock(mu_);
@@ -671,9 +992,9 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   });
   if (!status.ok()) return status;
   if (built) result.timings.grids_ms = MsSince(phase);
-  if (mask) {
+  if (mask && !chained) {
     phase = Clock::now();
-    status = ParallelFor(threads, n_grids, [&](int g) -> Status {
+    status = ParallelFor(threads, plain_grids, [&](int g) -> Status {
       auto land = LandFor(GridKey(SpecFor(request, (*ladder)[g])), *grids[g], *mask, &land_ms[g]);
       if (!land.ok()) return land.status();
       lands[g] = *land;
@@ -695,7 +1016,9 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   std::vector<SolverScratch> scratch(by_grid ? size_t(n_grids) : 1);
   std::vector<std::optional<RouteSolution>> solutions(n_grids);
   std::atomic<bool> failed{false};
-  status = ParallelFor(by_grid ? threads : 1, n_grids, [&](int g) -> Status {
+  // Grids that found no route for land (a land cause of DiagnoseNoRoute).
+  std::vector<uint8_t> land_failed(n_grids, 0);
+  status = ParallelFor(by_grid ? threads : 1, plain_grids, [&](int g) -> Status {
     if (failed) return absl::OkStatus();  // an earlier grid's error is the answer
     SolverScratch& buf = scratch[by_grid ? size_t(g) : 0];
     auto solution = SolveOnGrid(*grids[g], polar, weather, request.departure_hours, options, cancel,
@@ -708,16 +1031,92 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
       if (!solution->reachable) {
         result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), buf.earliest, polar, weather,
                                           request, *solution);
+        land_failed[0] = IsLandCause(result.no_route->cause);
       }
       if (request.isochrone_every_hours > 0) {
         result.isochrones = TraceIsochrones(*grids[0], buf.earliest, request.departure_hours,
                                             request.isochrone_every_hours);
       }
     }
+    if (g > 0 && !solution->reachable && mask && request.passages &&
+        solution->stats.infeasible.land > 0) {
+      land_failed[g] = IsLandCause(DiagnoseNoRoute(*grids[g], lands[g].get(), buf.earliest, polar,
+                                                   weather, request, *solution)
+                                       .cause);
+    }
     solutions[g] = std::move(*solution);
     return absl::OkStatus();
   });
   if (!status.ok()) return status;
+  result.passage.via = request.via;
+
+  // Passages: a request with via points is solved as a chain of segments on every grid; with
+  // land on, a grid that found no route for land is solved again with departure and arrival
+  // legs, and if that fails too, through a spine of via points around the land on every grid
+  // (docs/land.md). A route the lattice alone solves is not touched.
+  bool any_land_failure = false;
+  for (int g = 0; g < n_grids; ++g) any_land_failure |= land_failed[g] != 0;
+  const bool passages = mask && request.passages;
+  if (chained || (passages && any_land_failure)) {
+    Chain chain{request,
+                polar,
+                weather,
+                cancel,
+                mask,
+                mask ? mask->extent() : BoundingBox{},
+                ChainPoints(request),
+                request.solve,
+                0,
+                0,
+                {}};
+    // Legs reach out to twice the coarsest grid's rank spacing (about its d_n) from land.
+    chain.leg_search_nm = std::min(kMaxLegSearchNm, 4 * ladder->back() + 30);
+    std::vector<bool> is_spine(chain.points.size(), false);
+    std::vector<std::optional<ChainRun>> chain_runs(n_grids);
+    auto solve_all = [&](bool plain_done) -> Status {
+      for (int g = 0; g < n_grids; ++g) {
+        if (plain_done && !land_failed[g]) continue;
+        auto run = SolveChain(chain, (*ladder)[g], plain_done);
+        if (!run.ok()) return run.status();
+        chain_runs[g] = std::move(*run);
+      }
+      return absl::OkStatus();
+    };
+    if (Status s = solve_all(!chained); !s.ok()) return s;
+    // A spine around the land where a segment stays blocked on some grid (a few rounds: each
+    // adds the spine of one segment, and every grid is solved again through it).
+    for (int round = 0; passages && round < 3; ++round) {
+      int segment = -1;
+      for (int g = 0; g < n_grids && segment < 0; ++g) {
+        if (chain_runs[g] && chain_runs[g]->land_blocked) segment = chain_runs[g]->failed_segment;
+      }
+      if (segment < 0) break;
+      auto spine = SpineBetween(*chain.mask, chain.points[segment], chain.points[segment + 1]);
+      if (!spine || spine->empty()) break;
+      chain.points.insert(chain.points.begin() + segment + 1, spine->begin(), spine->end());
+      is_spine.insert(is_spine.begin() + segment + 1, spine->size(), true);
+      chain.searches.clear();
+      if (Status s = solve_all(false); !s.ok()) return s;
+    }
+    for (size_t i = 0; i < chain.points.size(); ++i) {
+      if (is_spine[i]) result.passage.spine.push_back(chain.points[i]);
+    }
+    for (int g = 0; g < n_grids; ++g) {
+      if (!chain_runs[g]) continue;
+      ChainRun& run = *chain_runs[g];
+      // A grid the lattice alone solved keeps its route unless the chain (via points) is the
+      // request itself.
+      if (!run.route.reachable && !chained && solutions[g]->reachable) continue;
+      if (g == 0) {
+        result.isochrones.clear();  // traced on the plain lattice only
+        if (run.no_route || run.route.reachable) result.no_route = run.no_route;
+        result.passage.departure_leg = run.departure_leg;
+        result.passage.arrival_leg = run.arrival_leg;
+      }
+      solutions[g] = std::move(run.route);
+    }
+    if (result.land) result.land->grid_land_ms += chain.grid_land_ms;
+  }
   std::vector<GridRun> runs;
   for (int g = 0; g < n_grids; ++g) {
     const RouteSolution& solution = *solutions[g];

@@ -74,9 +74,22 @@ struct RouteRequest {
   // end), is moved to the nearest water connected to the open sea (or to the other end) within
   // this distance (LandMask::SnapToConnectedSea). 0 to 50 nm.
   double max_snap_nm = 10.0;
-  // Isochrones of the fine grid every this many hours after departure; 0 for none.
+  // Isochrones of the fine grid every this many hours after departure; 0 for none (traced on
+  // the lattice of a route without via points, legs or spine only).
   double isochrone_every_hours = 0;
+  // Points sailed through in order, 0..kMaxVia of them (docs/land.md, "Via points"): each finite,
+  // latitude within +-90 and longitude within +-540 degrees, not within 0.1 nm of the point
+  // before it (the start for via[0]), and the finish not within 0.1 nm of the last. The route
+  // is solved segment by segment, each its own lattice at the request's d_n departing at the
+  // previous segment's arrival; with land on, a via point on land or in enclosed water is moved
+  // like the ends.
+  std::vector<LatLon> via;
+  // With land on, departure and arrival legs and a spine of via points around land where the
+  // lattice alone finds no route (docs/land.md). false: the lattice alone.
+  bool passages = true;
 };
+
+inline constexpr size_t kMaxVia = 16;
 
 // A start or finish that was on land or in enclosed water and has been moved to connected water.
 struct MovedPoint {
@@ -154,12 +167,26 @@ struct NoRoute {
   double weather_end_hours = 0;  // the end of the wind's time coverage
 };
 
+// A leg sailed between a harbour (a route's start or finish) and the lattice.
+struct Leg {
+  std::vector<LatLon> points;  // from the harbour outwards (departure), inwards (arrival)
+  double distance_nm = 0;
+  double hours = 0;
+};
+
+struct Passage {
+  std::vector<LatLon> via;    // the request's via points as sailed (after snapping)
+  std::vector<LatLon> spine;  // via points the router added to go around land
+  std::optional<Leg> departure_leg, arrival_leg;  // of the fine grid's route, when needed
+};
+
 struct RouteResult {
   RouteSolution route;              // on the fine grid
   std::optional<NoRoute> no_route;  // when the fine grid found no route: why
   std::optional<ErrorBar> error_bar;
   std::optional<LandReport> land;     // when land avoidance was on
   std::vector<Isochrone> isochrones;  // when asked for
+  Passage passage;
   double total_ms = 0;
   SolveTimings timings;
 };
@@ -224,6 +251,11 @@ class Router {
   StatusOr<std::shared_ptr<const GridLand>> LandFor(const std::string& grid_key,
                                                     const RouteGrid& grid, const LandMask& mask,
                                                     double* build_ms);
+
+  // One grid of the ladder solved as a chain of segments (router.cc).
+  struct Chain;
+  struct ChainRun;
+  StatusOr<ChainRun> SolveChain(Chain& chain, double dn_nm, bool skip_plain_first);
 
   mutable std::mutex mu_;
   Cache<RouteGrid> grids_;

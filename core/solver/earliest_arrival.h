@@ -46,6 +46,10 @@ struct SolveStats {
   double solve_ms = 0;
 };
 
+// Which part of a route a waypoint belongs to: the lattice, or a departure or arrival leg
+// sailed between a harbour and the lattice (docs/land.md, "Departure and arrival legs").
+enum class PathPart { kLattice, kDepartureLeg, kArrivalLeg };
+
 // One point of the route. Sailing fields describe the leg that starts here; at the finish they
 // are NaN. Conditions are those at the point and time (NaN where there is no weather).
 // A leg may tack or gybe (ArcModel::kHull): `share1` of its time on heading_deg, the rest on
@@ -68,6 +72,7 @@ struct Waypoint {
   double current_kn = 0;
   double current_towards_deg = 0;
   double leg_nm = 0;
+  PathPart part = PathPart::kLattice;
 };
 
 struct RouteSolution {

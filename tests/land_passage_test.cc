@@ -1,0 +1,305 @@
+// Passages between harbours on the real GSHHG i coastline (docs/land.md): departure and arrival
+// legs, via points, and spines around land. Every route point and every leg of a route is
+// checked at sea by an independent point-in-polygon parity test every 0.25 nm.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "absl/strings/str_format.h"
+#include "core/common/time_utc.h"
+#include "core/land/coastline.h"
+#include "core/polar/polar_catalog.h"
+#include "core/router/router.h"
+#include "core/weather/dataset.h"
+#include "tests/land_parity.h"
+
+namespace wxroute {
+namespace {
+
+using ::testing::HasSubstr;
+
+const std::string kData = WXROUTE_DATA_DIR;
+
+// Open sea inside the loaded box, for the parity test.
+constexpr LatLon kOpenSea = {-12.0, -146.0};
+
+class Passage : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto dataset = LoadDataset("tahiti-2000-07", kData);
+    ASSERT_TRUE(dataset.ok()) << dataset.status();
+    dataset_ = *dataset;
+    auto polar = LoadPolar("boeck-v2", kData);
+    ASSERT_TRUE(polar.ok()) << polar.status();
+    polar_ = new Polar(std::move(*polar));
+    auto coast = Coastline::Load(CoastResolution::kIntermediate, {-22, -7, -155, -134});
+    ASSERT_TRUE(coast.ok()) << coast.status();
+    coast_ = *coast;
+    router_ = new Router();
+  }
+
+  static RouteRequest Demo(double dn) {
+    RouteRequest r;
+    r.start = {-17.53, -149.83};  // "Moorea", on the island
+    r.finish = {-9.80, -139.03};  // "Hiva Oa", on the island
+    r.departure_hours = *ParseUtcHours("2000-07-01T00:00Z");
+    r.dn_nm = dn;
+    r.land = CoastResolution::kIntermediate;
+    return r;
+  }
+
+  static StatusOr<RouteResult> Solve(const RouteRequest& r) {
+    return router_->Solve(r, *polar_, *dataset_->weather());
+  }
+
+  // Every waypoint and every stretch between two at sea, sampled every 0.25 nm.
+  static void ExpectAtSea(const RouteSolution& route) {
+    ASSERT_TRUE(route.reachable);
+    const auto& w = route.waypoints;
+    for (size_t i = 0; i + 1 < w.size(); ++i) {
+      EXPECT_EQ(FirstLandOnArc(*coast_, kOpenSea, w[i].position, w[i + 1].position, 0.25), "")
+          << "stretch " << i << " of " << w.size() - 1;
+    }
+  }
+
+  static std::shared_ptr<const Dataset> dataset_;
+  static Polar* polar_;
+  static std::shared_ptr<const Coastline> coast_;
+  static Router* router_;
+};
+
+std::shared_ptr<const Dataset> Passage::dataset_;
+Polar* Passage::polar_ = nullptr;
+std::shared_ptr<const Coastline> Passage::coast_;
+Router* Passage::router_ = nullptr;
+
+// Every end of the ladder's lattice solves; the error bar is finite.
+void ExpectBar(const RouteResult& result) {
+  ASSERT_TRUE(result.route.reachable)
+      << (result.no_route ? result.no_route->message : std::string("no message"));
+  ASSERT_TRUE(result.error_bar.has_value());
+  for (const GridRun& g : result.error_bar->grids) {
+    EXPECT_TRUE(g.reachable) << "grid d_n " << g.dn_nm;
+  }
+  EXPECT_TRUE(std::isfinite(result.error_bar->half_width_hours)) << result.error_bar->verdict;
+}
+
+// The demo's route (Moorea -> Hiva Oa, both given on land) at every d_n of the issue.
+TEST_F(Passage, TheDemoRoutesWithAnErrorBarAtEveryDn) {
+  for (double dn : {10.0, 20.0, 30.0, 40.0}) {
+    SCOPED_TRACE(dn);
+    auto result = Solve(Demo(dn));
+    ASSERT_TRUE(result.ok()) << result.status();
+    ExpectBar(*result);
+    ExpectAtSea(result->route);
+  }
+}
+
+// Papeete's harbour front (north-west Tahiti, inside the reef) to Teahupoo (south-west Tahiti
+// Iti): the lattice alone finds no way out of the harbour; the legs take the route out to the
+// lattice and in again, and each grid of the ladder has its own.
+TEST_F(Passage, LegsTakeAHarbourOutToTheLattice) {
+  double dep_nm_coarse = 0;
+  for (double dn : {10.0, 5.0}) {
+    SCOPED_TRACE(dn);
+    RouteRequest r = Demo(dn);
+    r.start = {-17.535, -149.57};
+    r.finish = {-17.85, -149.27};
+    r.passages = false;
+    auto plain = Solve(r);
+    ASSERT_TRUE(plain.ok()) << plain.status();
+    ASSERT_FALSE(plain->route.reachable);
+    ASSERT_TRUE(plain->no_route.has_value());
+    EXPECT_EQ(plain->no_route->cause, NoRouteCause::kLandAtStart) << plain->no_route->message;
+    r.passages = true;
+    auto result = Solve(r);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ExpectBar(*result);
+    EXPECT_FALSE(result->no_route.has_value());
+    ExpectAtSea(result->route);
+    const auto& p = result->passage;
+    ASSERT_TRUE(p.departure_leg.has_value());
+    ASSERT_TRUE(p.arrival_leg.has_value());
+    EXPECT_TRUE(p.spine.empty());
+    EXPECT_TRUE(p.via.empty());
+    // The legs start and end at the harbours (as moved to connected water).
+    const auto& w = result->route.waypoints;
+    EXPECT_EQ(p.departure_leg->points.front().lat_deg, w.front().position.lat_deg);
+    EXPECT_EQ(p.arrival_leg->points.back().lat_deg, w.back().position.lat_deg);
+    EXPECT_EQ(w.front().part, PathPart::kDepartureLeg);
+    EXPECT_EQ(w.back().part, PathPart::kArrivalLeg);
+    // The waypoints go departure leg, lattice, arrival leg; the legs' hours are in the voyage.
+    int phase = 0;
+    double dep_hours = 0, arr_hours = 0;
+    for (size_t i = 0; i < w.size(); ++i) {
+      const int part = w[i].part == PathPart::kDepartureLeg ? 0
+                       : w[i].part == PathPart::kLattice    ? 1
+                                                            : 2;
+      EXPECT_GE(part, phase) << "waypoint " << i;
+      phase = std::max(phase, part);
+      if (i + 1 < w.size()) {
+        const double h = w[i + 1].time_hours - w[i].time_hours;
+        EXPECT_GT(h, 0);
+        if (w[i].part == PathPart::kDepartureLeg) dep_hours += h;
+        if (w[i].part == PathPart::kArrivalLeg) arr_hours += h;
+      }
+    }
+    EXPECT_NEAR(dep_hours, p.departure_leg->hours, 1e-9);
+    EXPECT_NEAR(arr_hours, p.arrival_leg->hours, 1e-9);
+    EXPECT_NEAR(w.back().time_hours - w.front().time_hours, result->route.voyage_hours, 1e-9);
+    EXPECT_GT(p.departure_leg->distance_nm, 0.5);
+    // The leg refines with the grid: it sails out to a clearance of a share of the rank spacing.
+    if (dn == 10.0) {
+      dep_nm_coarse = p.departure_leg->distance_nm;
+    } else {
+      EXPECT_LT(p.departure_leg->distance_nm, dep_nm_coarse);
+    }
+  }
+}
+
+// West of Tahiti to east of it along -17.65, through the island, in a corridor 4 nm wide: the
+// lattice alone finds the corridor closed; a spine of via points takes the route round.
+TEST_F(Passage, ASpineGoesRoundAnIslandThatClosesTheCorridor) {
+  for (double dn : {10.0, 5.0}) {
+    SCOPED_TRACE(dn);
+    RouteRequest r = Demo(dn);
+    r.start = {-17.65, -149.75};
+    r.finish = {-17.65, -149.05};
+    r.half_width_nm = 4;
+    r.passages = false;
+    auto plain = Solve(r);
+    ASSERT_TRUE(plain.ok()) << plain.status();
+    ASSERT_FALSE(plain->route.reachable);
+    EXPECT_EQ(plain->no_route->cause, NoRouteCause::kLandCorridor) << plain->no_route->message;
+    r.passages = true;
+    auto result = Solve(r);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ExpectBar(*result);
+    ExpectAtSea(result->route);
+    ASSERT_FALSE(result->passage.spine.empty());
+    // The spine's points are sailed through, at sea and off the coast.
+    for (const LatLon& v : result->passage.spine) {
+      bool through = false;
+      for (const Waypoint& w : result->route.waypoints) {
+        through |= w.position.lat_deg == v.lat_deg && w.position.lon_deg == v.lon_deg;
+      }
+      EXPECT_TRUE(through) << v.lat_deg << "," << v.lon_deg;
+      EXPECT_GT(coast_->DistanceToCoastNm(v, 5), 1.0);
+    }
+  }
+}
+
+// Papeete's harbour (north-west Tahiti) to Tautira (east of Tahiti Iti): round the island,
+// "no route" for the lattice alone at d_n 10 and 5.
+TEST_F(Passage, AHarbourToTheFarSideOfTahitiRoutes) {
+  for (double dn : {10.0, 5.0}) {
+    SCOPED_TRACE(dn);
+    RouteRequest r = Demo(dn);
+    r.start = {-17.535, -149.57};
+    r.finish = {-17.75, -149.15};
+    r.passages = false;
+    auto plain = Solve(r);
+    ASSERT_TRUE(plain.ok()) << plain.status();
+    ASSERT_FALSE(plain->route.reachable);
+    r.passages = true;
+    auto result = Solve(r);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ExpectBar(*result);
+    ExpectAtSea(result->route);
+  }
+}
+
+// Round Tahiti north or south: a via point on the side the route does not take forces it there.
+TEST_F(Passage, AViaPointForcesTheSideOfAnIsland) {
+  RouteRequest r = Demo(5);
+  r.start = {-17.65, -149.75};
+  r.finish = {-17.65, -149.05};
+  auto free = Solve(r);
+  ASSERT_TRUE(free.ok()) << free.status();
+  ExpectBar(*free);
+  ExpectAtSea(free->route);
+  double lat_sum = 0;
+  for (const Waypoint& w : free->route.waypoints) lat_sum += w.position.lat_deg;
+  const bool went_north = lat_sum / free->route.waypoints.size() > -17.65;
+  // North of Point Venus, or south of the isthmus of Taravao.
+  const LatLon other_side = went_north ? LatLon{-17.95, -149.40} : LatLon{-17.40, -149.45};
+  r.via = {other_side};
+  auto forced = Solve(r);
+  ASSERT_TRUE(forced.ok()) << forced.status();
+  ExpectBar(*forced);
+  ExpectAtSea(forced->route);
+  ASSERT_EQ(forced->passage.via.size(), 1u);
+  bool through = false;
+  for (const Waypoint& w : forced->route.waypoints) {
+    through |= HaversineNm(w.position, forced->passage.via[0]) < 1e-9;
+  }
+  EXPECT_TRUE(through);
+  EXPECT_GT(forced->route.voyage_hours, free->route.voyage_hours);
+  printf("free %.4f +- %.4f (%s), forced %.4f +- %.4f\n", free->route.voyage_hours,
+         free->error_bar->half_width_hours, went_north ? "north" : "south",
+         forced->route.voyage_hours, forced->error_bar->half_width_hours);
+}
+
+// A via point on the route the lattice takes anyway changes its time by less than the error bar
+// of the route through it (measured: 208.38 h +- 1.01 h free, 210.90 h +- 14.2 h through the
+// middle waypoint: the two segments' coarse grids are further off than the one lattice's).
+TEST_F(Passage, AViaPointOnTheOptimalRouteChangesLittle) {
+  RouteRequest r = Demo(10);
+  auto free = Solve(r);
+  ASSERT_TRUE(free.ok()) << free.status();
+  ExpectBar(*free);
+  const auto& w = free->route.waypoints;
+  r.via = {w[w.size() / 2].position};
+  auto through = Solve(r);
+  ASSERT_TRUE(through.ok()) << through.status();
+  ExpectBar(*through);
+  ExpectAtSea(through->route);
+  printf("free %.4f +- %.4f, through %.4f +- %.4f\n", free->route.voyage_hours,
+         free->error_bar->half_width_hours, through->route.voyage_hours,
+         through->error_bar->half_width_hours);
+  EXPECT_LT(std::fabs(through->route.voyage_hours - free->route.voyage_hours),
+            through->error_bar->half_width_hours);
+}
+
+// Bad via input is refused before any work, naming the point and what is allowed; the plan
+// counts every segment's arcs.
+TEST(ViaPoints, BadInputIsRefused) {
+  RouteRequest r;
+  r.start = {-17.3, -149.9};
+  r.finish = {-9.9, -139.1};
+  r.departure_hours = *ParseUtcHours("2000-07-01T00:00Z");
+  auto refused = [&](std::vector<LatLon> via, const std::string& text) {
+    RouteRequest q = r;
+    q.via = std::move(via);
+    auto plan = Router::Plan(q);
+    ASSERT_FALSE(plan.ok()) << text;
+    EXPECT_EQ(plan.status().code(), absl::StatusCode::kInvalidArgument) << plan.status();
+    EXPECT_THAT(plan.status().message(), HasSubstr(text));
+  };
+  refused(std::vector<LatLon>(17, LatLon{-15, -145}), "17 via points given; at most 16");
+  refused({{-15, -145}, {std::nan(""), -145}}, "via[1] position");
+  refused({{91, -145}}, "via[0] latitude 91 is out of range");
+  refused({{-15, -145}, {-15, 400}}, "via[1] longitude 400 is out of range");
+  refused({{-15, -145}, {-15.0005, -145}}, "via[1] (-15.0005, -145) is within 0.1 nm of via[0]");
+  refused({{-17.3005, -149.9}}, "via[0] (-17.3005, -149.9) is within 0.1 nm of the start");
+  refused({{-9.9005, -139.1}}, "the finish is within 0.1 nm of the last via point via[0]");
+  // Every segment counts against the budget.
+  RouteRequest q = r;
+  q.error_bars = false;
+  auto one = Router::Plan(q);
+  ASSERT_TRUE(one.ok()) << one.status();
+  q.via = {{-15, -145}};
+  auto two = Router::Plan(q);
+  ASSERT_TRUE(two.ok()) << two.status();
+  EXPECT_GT(two->total_arcs, 0);
+  q.max_arcs = std::max<int64_t>(two->total_arcs - 1, one->total_arcs);
+  if (q.max_arcs < two->total_arcs) {
+    auto over = Router::Plan(q);
+    ASSERT_FALSE(over.ok());
+    EXPECT_THAT(over.status().message(), HasSubstr("segments through the via points"));
+  }
+}
+
+}  // namespace
+}  // namespace wxroute
