@@ -40,6 +40,7 @@ struct RouteArgs {
   std::string server = "localhost:50051";
   std::string token;
   std::string geojson_out, gpx_out, csv_out;
+  std::vector<std::string> via;  // LAT,LON each, in order
 };
 
 std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
@@ -51,6 +52,10 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
   c->add_option("--token", a->token, "Bearer token, when the server needs one");
   c->add_option("--from", a->from, "Start LAT,LON in decimal degrees")->required();
   c->add_option("--to", a->to, "Finish LAT,LON in decimal degrees")->required();
+  c->add_option("--via", a->via,
+                "A point LAT,LON to sail through on the way (repeat for several, in order; at "
+                "most 16)")
+      ->allow_extra_args(false);
   c->add_option("--depart", a->depart, "Departure time, ISO-8601 UTC (2000-07-01T00:00Z)")
       ->required();
   c->add_option("--dn", a->dn_nm, "Grid spacing d_n in nautical miles (> 0)")
@@ -122,6 +127,11 @@ int RunRoute(const RouteArgs& a) {
   if (!depart.ok()) return ReportError(cmd, depart.status());
   request.start = *from;
   request.finish = *to;
+  for (size_t i = 0; i < a.via.size(); ++i) {
+    auto v = ParseLatLon(a.via[i], "--via");
+    if (!v.ok()) return ReportError(cmd, v.status());
+    request.via.push_back(*v);
+  }
   request.departure_hours = *depart;
   request.dn_nm = a.dn_nm;
   request.half_width_nm = a.half_width_nm;

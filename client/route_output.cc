@@ -6,6 +6,7 @@
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
 #include "core/geodesy/great_circle.h"
+#include "core/router/passage.h"
 
 namespace wxroute::cli {
 namespace {
@@ -73,7 +74,8 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
                          {"hsM", Num(w.hs_m)},
                          {"currentKn", Num(w.current_kn)},
                          {"currentTowardsDeg", Num(w.current_towards_deg)},
-                         {"legNm", w.leg_nm}});
+                         {"legNm", w.leg_nm},
+                         {"part", PathPartName(w.part)}});
   }
   nlohmann::json out = {
       {"reachable", s.reachable},
@@ -91,6 +93,22 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
       {"waypoints", waypoints},
       {"stats", StatsToJson(s.stats)},
       {"totalMs", r.total_ms}};
+  {
+    // The contract's JSON (proto Passage): via, spine and the legs (absent when none).
+    auto points = [](const std::vector<LatLon>& v) {
+      nlohmann::json a = nlohmann::json::array();
+      for (const LatLon& p : v) a.push_back({{"lat", p.lat_deg}, {"lon", p.lon_deg}});
+      return a;
+    };
+    auto leg = [&](const Leg& l) {
+      return nlohmann::json{
+          {"points", points(l.points)}, {"distanceNm", l.distance_nm}, {"hours", l.hours}};
+    };
+    nlohmann::json passage = {{"via", points(r.passage.via)}, {"spine", points(r.passage.spine)}};
+    if (r.passage.departure_leg) passage["departureLeg"] = leg(*r.passage.departure_leg);
+    if (r.passage.arrival_leg) passage["arrivalLeg"] = leg(*r.passage.arrival_leg);
+    out["passage"] = passage;
+  }
   if (r.no_route) {
     const NoRoute& n = *r.no_route;
     out["noRoute"] = {{"cause", std::string(NoRouteCauseName(n.cause))},
@@ -368,6 +386,35 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
     }
   } else {
     out += "Land         not checked (--land off)\n";
+  }
+  const Passage& p = r.passage;
+  if (!p.via.empty() || !p.spine.empty() || p.departure_leg || p.arrival_leg) {
+    auto list = [](const std::vector<LatLon>& v) {
+      std::string t;
+      for (const LatLon& q : v) {
+        absl::StrAppend(&t, t.empty() ? "" : ", ",
+                        absl::StrFormat("(%.4f, %.4f)", q.lat_deg, q.lon_deg));
+      }
+      return t;
+    };
+    std::string head = "Passage      ";
+    auto line = [&](const std::string& text) {
+      out += head + text + "\n";
+      head = "             ";
+    };
+    if (!p.via.empty())
+      line(absl::StrFormat("through %d via point(s): %s", p.via.size(), list(p.via)));
+    if (!p.spine.empty()) {
+      line(absl::StrFormat("round land through %d spine point(s): %s", p.spine.size(),
+                           list(p.spine)));
+    }
+    for (const auto& [what, leg] :
+         {std::pair{"departure", &p.departure_leg}, std::pair{"arrival", &p.arrival_leg}}) {
+      if (!*leg) continue;
+      line(absl::StrFormat(
+          "%s leg %.2f nm, %.2f h, %d turning points (out of the lattice's reach of land)", what,
+          (*leg)->distance_nm, (*leg)->hours, (*leg)->points.size()));
+    }
   }
   out += absl::StrFormat("Polar        %s at P = %.2f\n", c.polar_name, c.performance_scale);
   out += absl::StrFormat("Weather      %s\n", c.weather);

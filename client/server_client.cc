@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "absl/strings/str_format.h"
+#include "core/router/passage.h"
 #include "google/protobuf/util/time_util.h"
 
 namespace wxroute::cli {
@@ -119,6 +120,11 @@ v1::SolveRouteRequest ToProto(const RouteRequest& r, const std::string& dataset_
   out.mutable_start()->set_lon(r.start.lon_deg);
   out.mutable_finish()->set_lat(r.finish.lat_deg);
   out.mutable_finish()->set_lon(r.finish.lon_deg);
+  for (const LatLon& v : r.via) {
+    v1::LatLon* l = out.add_via();
+    l->set_lat(v.lat_deg);
+    l->set_lon(v.lon_deg);
+  }
   *out.mutable_departure() = Stamp(r.departure_hours);
   out.set_dn_nm(r.dn_nm);
   out.set_performance_scale(r.solve.performance_scale);
@@ -174,7 +180,23 @@ RouteResult FromProto(const v1::SolveRouteResponse& in) {
     p.current_kn = w.has_current_kn() ? w.current_kn() : kNaN;
     p.current_towards_deg = w.has_current_towards_deg() ? w.current_towards_deg() : kNaN;
     p.leg_nm = w.leg_nm();
+    p.part = PathPartFromName(w.part());
     s.waypoints.push_back(p);
+  }
+  if (in.has_passage()) {
+    const v1::Passage& pp = in.passage();
+    auto points = [](const auto& list) {
+      std::vector<LatLon> v;
+      for (const v1::LatLon& l : list) v.push_back({l.lat(), l.lon()});
+      return v;
+    };
+    auto leg = [&](const v1::Leg& l) {
+      return Leg{points(l.points()), l.distance_nm(), l.hours()};
+    };
+    out.passage.via = points(pp.via());
+    out.passage.spine = points(pp.spine());
+    if (pp.has_departure_leg()) out.passage.departure_leg = leg(pp.departure_leg());
+    if (pp.has_arrival_leg()) out.passage.arrival_leg = leg(pp.arrival_leg());
   }
   if (in.has_error_bar() && in.error_bar().grids_size() >= 3) {
     const v1::ErrorBar& e = in.error_bar();

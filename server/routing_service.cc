@@ -8,6 +8,7 @@
 #include "core/common/time_utc.h"
 #include "core/common/units.h"
 #include "core/land/shoreline.h"
+#include "core/router/passage.h"
 #include "core/weather/weather_spec.h"
 #include "google/protobuf/util/time_util.h"
 #include "nlohmann/json.hpp"
@@ -98,6 +99,8 @@ StatusOr<RouteRequest> RoutingService::ToRouteRequest(const v1::SolveRouteReques
   RouteRequest request;
   request.start = {in.start().lat(), in.start().lon()};
   request.finish = {in.finish().lat(), in.finish().lon()};
+  // Checked (count, ranges, spacing) by Router::Plan, as for --local.
+  for (const v1::LatLon& v : in.via()) request.via.push_back({v.lat(), v.lon()});
   request.departure_hours = ToEpochHours(in.departure());
   request.dn_nm = in.dn_nm() == 0 ? 10.0 : in.dn_nm();
   if (!std::isfinite(request.dn_nm) || request.dn_nm <= 0) {
@@ -286,6 +289,27 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
     SetIfFinite(w.current_kn, [&](double v) { p->set_current_kn(v); });
     SetIfFinite(w.current_towards_deg, [&](double v) { p->set_current_towards_deg(v); });
     p->set_leg_nm(w.leg_nm);
+    p->set_part(PathPartName(w.part));
+  }
+  {
+    const Passage& passage = result->passage;
+    auto points = [](const std::vector<LatLon>& from, auto* to) {
+      for (const LatLon& q : from) {
+        v1::LatLon* l = to->Add();
+        l->set_lat(q.lat_deg);
+        l->set_lon(NormalizeLonDeg(q.lon_deg));
+      }
+    };
+    auto leg = [&](const Leg& from, v1::Leg* to) {
+      points(from.points, to->mutable_points());
+      to->set_distance_nm(from.distance_nm);
+      to->set_hours(from.hours);
+    };
+    v1::Passage* p = out->mutable_passage();
+    points(passage.via, p->mutable_via());
+    points(passage.spine, p->mutable_spine());
+    if (passage.departure_leg) leg(*passage.departure_leg, p->mutable_departure_leg());
+    if (passage.arrival_leg) leg(*passage.arrival_leg, p->mutable_arrival_leg());
   }
   StatsToProto(s.stats, out->mutable_stats());
   int64_t arcs = s.stats.arcs_evaluated;

@@ -72,6 +72,24 @@ double SailPiece(const LatLon& a, const LatLon& b, double t, const Polar& polar,
 
 }  // namespace
 
+const char* PathPartName(PathPart part) {
+  switch (part) {
+    case PathPart::kDepartureLeg:
+      return "departure_leg";
+    case PathPart::kArrivalLeg:
+      return "arrival_leg";
+    case PathPart::kLattice:
+      break;
+  }
+  return "lattice";
+}
+
+PathPart PathPartFromName(std::string_view name) {
+  if (name == "departure_leg") return PathPart::kDepartureLeg;
+  if (name == "arrival_leg") return PathPart::kArrivalLeg;
+  return PathPart::kLattice;
+}
+
 SailedLeg SailPolyline(const std::vector<LatLon>& points, double t0, double max_piece_nm,
                        const Polar& polar, const WeatherSource& weather,
                        const SolveOptions& options, PathPart part) {

@@ -2,6 +2,7 @@
 // cost of the lattice (docs/land.md, "Departure and arrival legs").
 #pragma once
 
+#include <string_view>
 #include <vector>
 
 #include "core/geodesy/great_circle.h"
@@ -10,6 +11,11 @@
 #include "core/weather/weather.h"
 
 namespace wxroute {
+
+// "lattice", "departure_leg", "arrival_leg" (the API's names), and back (kLattice for any other
+// text).
+const char* PathPartName(PathPart part);
+PathPart PathPartFromName(std::string_view name);
 
 struct SailedLeg {
   bool feasible = false;  // every piece has weather and a positive speed over ground

@@ -582,6 +582,7 @@ StatusOr<std::vector<double>> Router::LadderFor(const RouteRequest& request) {
 }
 
 StatusOr<BoundingBox> Router::Region(const RouteRequest& request) {
+  if (Status s = ValidateVia(request); !s.ok()) return s;
   auto ladder = LadderFor(request);
   if (!ladder.ok()) return ladder.status();
   const std::vector<LatLon> points = ChainPoints(request);
@@ -689,6 +690,7 @@ struct Router::ChainRun {
   int failed_segment = -1;    // the segment that found no route (-1: routed)
   bool land_blocked = false;  // and land refused some of its arcs
   std::optional<Leg> departure_leg, arrival_leg;
+  int64_t land_nodes = 0, blocked_arcs = 0;  // of the segments' lattices as sailed
 };
 
 namespace {
@@ -834,6 +836,10 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
       total.stats.nodes_per_rank =
           std::max(total.stats.nodes_per_rank, solution->stats.nodes_per_rank);
       total.stats.arcs_in_grid += solution->stats.arcs_in_grid;
+      if (land) {
+        run.land_nodes += land->land_node_count();
+        run.blocked_arcs += land->blocked_arc_count();
+      }
       t = t2 + arr.hours;
       if (s == 0 && !dep_points.empty()) {
         run.departure_leg = Leg{dep_points, dep.distance_nm, dep.hours};
@@ -1112,6 +1118,10 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
         if (run.no_route || run.route.reachable) result.no_route = run.no_route;
         result.passage.departure_leg = run.departure_leg;
         result.passage.arrival_leg = run.arrival_leg;
+        if (result.land) {
+          result.land->land_nodes = run.land_nodes;
+          result.land->blocked_arcs = run.blocked_arcs;
+        }
       }
       solutions[g] = std::move(run.route);
     }
