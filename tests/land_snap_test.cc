@@ -15,11 +15,13 @@
 #include "core/polar/polar_catalog.h"
 #include "core/router/router.h"
 #include "core/weather/gridded_weather.h"
+#include "tests/coast_check.h"
 
 namespace wxroute {
 namespace {
 
 using ::testing::HasSubstr;
+using testing_coast::ParityIsLand;
 
 const std::string kData = WXROUTE_DATA_DIR;
 
@@ -40,28 +42,6 @@ std::shared_ptr<const LandMask> Mask(CoastResolution r, const LatLon& p, double 
   auto m = LandMask::Build(r, Around(p, half_deg));
   EXPECT_TRUE(m.ok()) << m.status();
   return m.ok() ? *m : nullptr;
-}
-
-// Land by the parity of level-1 shoreline crossings of the straight (lon, lat) line from a point
-// known to be open sea to p, over every loaded edge: no bins, corners or tiles involved.
-bool ParityIsLand(const Coastline& c, const LatLon& sea, const LatLon& p) {
-  const double x0 = c.FrameLon(sea.lon_deg), y0 = sea.lat_deg;
-  const double x1 = x0 + Wrap180(c.FrameLon(p.lon_deg) - x0), y1 = p.lat_deg;
-  int crossings = 0;
-  for (const CoastEdge& e : c.edges()) {
-    if (e.level != 1) continue;
-    const CoastVertex& a = c.vertices()[e.a];
-    const CoastVertex& b = c.vertices()[e.b];
-    const double ax = x0 + Wrap180(a.lon_deg - x0), bx = ax + (b.lon_deg - a.lon_deg);
-    auto side = [](double px, double py, double qx, double qy, double rx, double ry) {
-      return (qx - px) * (ry - py) - (qy - py) * (rx - px);
-    };
-    const double d1 = side(x0, y0, x1, y1, ax, a.lat_deg), d2 = side(x0, y0, x1, y1, bx, b.lat_deg);
-    const double d3 = side(ax, a.lat_deg, bx, b.lat_deg, x0, y0);
-    const double d4 = side(ax, a.lat_deg, bx, b.lat_deg, x1, y1);
-    if (((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0))) ++crossings;
-  }
-  return crossings % 2 == 1;
 }
 
 // Whether water samples `step_nm` apart (Coastline::IsLand) lead from p to the edge of the box
