@@ -1,0 +1,206 @@
+// Harbour to harbour on real coastlines (issue 12, "What it must reach"): the pairs of
+// tests/data/harbours/pairs.csv, typed as town coordinates (many on land), each routed at d_n 10
+// and 20 on GSHHG i with the Boeck canoe in a steady beam wind. Each must be reachable with a
+// finite error bar, and no point of the route (every waypoint, the departure and arrival legs
+// included, sampled every 0.25 nm along each segment) may lie on land by the parity check of
+// tests/coast_check.h, which uses only the coastline's raw edges.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "core/common/units.h"
+#include "core/geodesy/great_circle.h"
+#include "core/land/coastline.h"
+#include "core/polar/polar_catalog.h"
+#include "core/router/router.h"
+#include "core/weather/gridded_weather.h"
+#include "tests/coast_check.h"
+
+namespace wxroute {
+namespace {
+
+const std::string kData = WXROUTE_DATA_DIR;
+const std::string kPairsFile = std::string(WXROUTE_TEST_DATA_DIR) + "/harbours/pairs.csv";
+constexpr double kSampleNm = 0.25;
+
+struct HarbourPair {
+  std::string id, region, from_name, to_name;
+  LatLon from, to, sea;
+};
+
+void PrintTo(const HarbourPair& p, std::ostream* os) { *os << p.id; }
+
+// The pairs of the data file; a malformed line is a pair with an empty region (the test fails).
+std::vector<HarbourPair> LoadPairs() {
+  std::vector<HarbourPair> out;
+  std::ifstream in(kPairsFile);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> f = absl::StrSplit(line, ',');
+    HarbourPair p;
+    p.id = f.empty() ? "bad" : f[0];
+    double v[6];
+    if (f.size() == 10 && absl::SimpleAtod(f[3], &v[0]) && absl::SimpleAtod(f[4], &v[1]) &&
+        absl::SimpleAtod(f[6], &v[2]) && absl::SimpleAtod(f[7], &v[3]) &&
+        absl::SimpleAtod(f[8], &v[4]) && absl::SimpleAtod(f[9], &v[5])) {
+      p.region = f[1];
+      p.from_name = f[2];
+      p.to_name = f[5];
+      p.from = {v[0], v[1]};
+      p.to = {v[2], v[3]};
+      p.sea = {v[4], v[5]};
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+const std::vector<HarbourPair>& Pairs() {
+  static const std::vector<HarbourPair> pairs = LoadPairs();
+  return pairs;
+}
+
+TEST(HarbourPairsFile, HoldsAtLeastTwentyPairsInTheThreeSeas) {
+  const auto& pairs = Pairs();
+  ASSERT_GE(pairs.size(), 20u) << kPairsFile;
+  int pacific = 0, caribbean = 0, med = 0;
+  for (const HarbourPair& p : pairs) {
+    EXPECT_FALSE(p.region.empty()) << "malformed line for " << p.id;
+    pacific += p.region == "pacific";
+    caribbean += p.region == "caribbean";
+    med += p.region == "mediterranean";
+  }
+  EXPECT_GE(pacific, 5);
+  EXPECT_GE(caribbean, 5);
+  EXPECT_GE(med, 5);
+  EXPECT_EQ(pacific + caribbean + med, static_cast<int>(pairs.size()));
+}
+
+// The checker itself: a path straight across Tongatapu has samples on land (about as many as
+// the island is wide in 0.25-nm steps), one that goes round it has none.
+TEST(HarbourPairsChecker, FindsTheLandOfAPathAcrossAnIsland) {
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) {
+    GTEST_SKIP() << "GSHHG i not installed (Debian package gmt-gshhg-low, scripts/setup.sh)";
+  }
+  auto coast = Coastline::Load(CoastResolution::kIntermediate, {-22, -20, -177, -174});
+  ASSERT_TRUE(coast.ok()) << coast.status();
+  const testing_coast::PathLandCheck check(**coast);
+  const LatLon sea{-21.5, -175.5}, west{-21.15, -175.75}, east{-21.15, -174.55};
+  ASSERT_TRUE((*coast)->SegmentCrossesLand(west, east));
+  const auto across = check.Check(sea, {west, east}, kSampleNm);
+  EXPECT_GT(across.samples, 250u);
+  EXPECT_GT(across.on_land.size(), 20u);
+  EXPECT_LT(across.on_land.size(), across.samples / 2);
+  for (const LatLon& p : across.on_land)
+    EXPECT_TRUE((*coast)->IsLand(p)) << p.lat_deg << "," << p.lon_deg;
+  const std::vector<LatLon> round_path{west, {-21.6, -175.2}, {-21.6, -174.6}, east};
+  for (size_t i = 0; i + 1 < round_path.size(); ++i) {
+    ASSERT_FALSE((*coast)->SegmentCrossesLand(round_path[i], round_path[i + 1])) << i;
+  }
+  const auto round = check.Check(sea, round_path, kSampleNm);
+  EXPECT_TRUE(round.on_land.empty()) << round.on_land.size();
+  // A path that starts on land is caught at its first sample.
+  const auto inland = check.Check(sea, {{-21.17, -175.25}, {-21.6, -175.2}}, kSampleNm);
+  ASSERT_FALSE(inland.on_land.empty());
+  EXPECT_EQ(inland.on_land[0].lat_deg, -21.17);
+}
+
+// Every point of the route in sailing order: the waypoints (lattice and legs).
+std::vector<LatLon> RoutePoints(const RouteResult& result) {
+  std::vector<LatLon> pts;
+  for (const Waypoint& w : result.route.waypoints) pts.push_back(w.position);
+  return pts;
+}
+
+BoundingBox BoxAround(const std::vector<LatLon>& pts, double pad_deg) {
+  BoundingBox b{pts[0].lat_deg, pts[0].lat_deg, pts[0].lon_deg, pts[0].lon_deg};
+  for (const LatLon& p : pts) {
+    const double lon = pts[0].lon_deg + Wrap180(p.lon_deg - pts[0].lon_deg);
+    b.lat_min_deg = std::min(b.lat_min_deg, p.lat_deg);
+    b.lat_max_deg = std::max(b.lat_max_deg, p.lat_deg);
+    b.lon_min_deg = std::min(b.lon_min_deg, lon);
+    b.lon_max_deg = std::max(b.lon_max_deg, lon);
+  }
+  return {b.lat_min_deg - pad_deg, b.lat_max_deg + pad_deg, b.lon_min_deg - pad_deg,
+          b.lon_max_deg + pad_deg};
+}
+
+class HarbourPairs : public ::testing::TestWithParam<HarbourPair> {};
+
+TEST_P(HarbourPairs, RoutesAtDn10And20WithAnErrorBarAndNoPointOnLand) {
+  const HarbourPair& pair = GetParam();
+  ASSERT_FALSE(pair.region.empty()) << "malformed line in " << kPairsFile;
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) {
+    GTEST_SKIP() << "GSHHG i not installed (Debian package gmt-gshhg-low, scripts/setup.sh)";
+  }
+  auto polar = LoadPolar("boeck-v2", kData);
+  ASSERT_TRUE(polar.ok()) << polar.status();
+  // A steady 12-kn wind on the beam of the straight line: any pair can be sailed, and what is
+  // tested is the way round the land, not the polar's no-go zone.
+  const double twd = Wrap360(InitialBearingDeg(pair.from, pair.to) + 90);
+  const UniformWeather wind(12, twd, std::nullopt, 0, 0);
+  Router router;
+  for (double dn : {10.0, 20.0}) {
+    SCOPED_TRACE(
+        absl::StrCat(pair.id, " (", pair.from_name, " -> ", pair.to_name, ") at d_n ", dn));
+    RouteRequest r;
+    r.start = pair.from;
+    r.finish = pair.to;
+    r.departure_hours = 0;
+    r.dn_nm = dn;
+    r.land = CoastResolution::kIntermediate;
+    auto result = router.Solve(r, *polar, wind);
+    ASSERT_TRUE(result.ok()) << result.status();
+    const RouteSolution& route = result->route;
+    ASSERT_TRUE(route.reachable) << (result->no_route ? result->no_route->message : "no route");
+    ASSERT_TRUE(result->error_bar.has_value());
+    EXPECT_TRUE(std::isfinite(result->error_bar->half_width_hours))
+        << "no error bar: " << result->error_bar->verdict;
+    EXPECT_GT(route.voyage_hours, 0);
+    ASSERT_GE(route.waypoints.size(), 2u);
+    // The route starts and ends at the towns as moved to connected water (within the snap limit).
+    EXPECT_LE(HaversineNm(route.waypoints.front().position, pair.from), r.max_snap_nm + 1e-6);
+    EXPECT_LE(HaversineNm(route.waypoints.back().position, pair.to), r.max_snap_nm + 1e-6);
+
+    const std::vector<LatLon> pts = RoutePoints(*result);
+    std::vector<LatLon> all = pts;
+    all.push_back(pair.sea);
+    auto coast = Coastline::Load(CoastResolution::kIntermediate, BoxAround(all, 0.5));
+    ASSERT_TRUE(coast.ok()) << coast.status();
+    ASSERT_FALSE((*coast)->IsLand(pair.sea));
+    ASSERT_GT((*coast)->DistanceToCoastNm(pair.sea, 3), 2)
+        << "the reference point (" << pair.sea.lat_deg << ", " << pair.sea.lon_deg
+        << ") must be open sea";
+    const testing_coast::PathLandCheck check(**coast);
+    const auto found = check.Check(pair.sea, pts, kSampleNm);
+    EXPECT_GT(found.samples, pts.size());
+    std::string where;
+    for (size_t i = 0; i < found.on_land.size() && i < 5; ++i) {
+      absl::StrAppend(&where, " (", found.on_land[i].lat_deg, ", ", found.on_land[i].lon_deg, ")");
+    }
+    EXPECT_TRUE(found.on_land.empty())
+        << found.on_land.size() << " of " << found.samples << " samples on land, first:" << where;
+    std::printf("%s d_n %.0f: %.2f h +- %.2f h, %.1f nm, %zu waypoints, %zu samples checked\n",
+                pair.id.c_str(), dn, route.voyage_hours, result->error_bar->half_width_hours,
+                route.distance_nm, route.waypoints.size(), found.samples);
+  }
+}
+
+std::string PairName(const ::testing::TestParamInfo<HarbourPair>& info) {
+  std::string name;
+  for (char c : info.param.id) name += std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+  return name.empty() ? absl::StrCat("pair", info.index) : name;
+}
+
+INSTANTIATE_TEST_SUITE_P(Pairs, HarbourPairs, ::testing::ValuesIn(Pairs()), PairName);
+
+}  // namespace
+}  // namespace wxroute
