@@ -8,7 +8,10 @@
 // solves Moorea -> Hiva Oa on ERA-Interim July 2000 with the Boeck canoe, and checks what the
 // page shows against the server's own answer: the path drawn as a Leaflet polyline, the ETA, the
 // voyage time with its error bar, the verdict, the convergence plot, the isochrones, the wind
-// arrows, the coastlines; that impossible input is refused before sending; that a request the
+// arrows, the coastlines; the departure and arrival legs drawn apart from the lattice route; via
+// points added by clicking the chart (a mode and Shift-click), listed, removed, sent as `via`, and
+// the answer's via points as sailed, the router's turning points and the legs' nm and hours
+// shown; that impossible input is refused before sending; that a request the
 // server refuses shows the server's message; and the runs and studies pages. On the studies page
 // it starts a small study through the form (60 solves) and waits until it is done, checks the five
 // figures loaded, their CSV links, the per-factor table and the GCI summary against the server's
@@ -129,7 +132,58 @@ async function solve({ dn, departure = '2000-07-01T00:00' }) {
     () => ['solved', 'unreachable', 'error'].includes(document.getElementById('page-planner')?.dataset.solveState ?? ''),
     null, { timeout: 30_000 },
   );
-  return { status: response.status(), body };
+  let request = {};
+  try {
+    request = response.request().postDataJSON() ?? {};
+  } catch {
+    request = {};
+  }
+  return { status: response.status(), body, request };
+}
+
+const isHarbourPart = (w) => w.part === 'departure_leg' || w.part === 'arrival_leg';
+
+/** Screen position of the point halfway along the drawn route, moved dy pixels up. */
+async function routeMidpoint(dy) {
+  return page.locator('path.wx-route').first().evaluate((p, up) => {
+    const q = p.getPointAtLength(p.getTotalLength() / 2);
+    const m = p.getScreenCTM();
+    return { x: m.a * q.x + m.c * q.y + m.e, y: m.b * q.x + m.d * q.y + m.f - up };
+  }, dy);
+}
+
+/** The departure and arrival legs and the via points of an answer, as the page draws them. */
+async function checkPassage(label, b) {
+  const wps = b.waypoints ?? [];
+  const p = b.passage ?? {};
+  const fmt = (l) => (l === undefined ? '–' : Number(l).toFixed(1));
+  for (const [key, cls, id, name] of [['departureLeg', 'wx-departure-leg', '#leg-departure', 'Out of the harbour'],
+    ['arrivalLeg', 'wx-arrival-leg', '#leg-arrival', 'Into the harbour']]) {
+    const leg = p[key];
+    const drawn = await page.locator(`path.${cls}`).count();
+    const pts = drawn ? Number(await page.getAttribute(`path.${cls}`, 'data-points')) : 0;
+    const shown = await text(id);
+    if (leg && (leg.points ?? []).length >= 2) {
+      check(`${label}: the ${key} is drawn as its own dashed path with its nm and hours shown`,
+        drawn === 1 && pts === leg.points.length && shown === `${name} ${fmt(leg.distanceNm)} nm · ${fmt(leg.hours)} h`,
+        `${pts} points, "${shown}"`, `${drawn} paths of ${pts} points for ${leg.points.length}; page "${shown}"`);
+    } else {
+      check(`${label}: no ${key} in the answer, none drawn`, drawn === 0 && shown === `${name}: none needed`, `"${shown}"`,
+        `${drawn} paths, "${shown}"`);
+    }
+  }
+  const harbourSegs = wps.slice(0, -1).filter(isHarbourPart).length;
+  const drawnHarbour = await page.locator('path.wx-harbour-leg').count();
+  const drawnLattice = await page.locator('path.wx-leg').count();
+  check(`${label}: leg segments (part departure_leg / arrival_leg) are drawn apart from the lattice's`,
+    drawnHarbour === harbourSegs && drawnLattice === wps.length - 1 - harbourSegs,
+    `${drawnHarbour} leg segments, ${drawnLattice} lattice segments`,
+    `page ${drawnHarbour} leg + ${drawnLattice} lattice segments; waypoints: ${harbourSegs} leg, ${wps.length - 1 - harbourSegs} lattice`);
+  const sailed = await page.locator('.wx-via-sailed').count();
+  const spine = await page.locator('.wx-spine').count();
+  check(`${label}: the via points as sailed and the router's turning points are marked`,
+    sailed === (p.via ?? []).length && spine === (p.spine ?? []).length,
+    `${sailed} via, ${spine} turning points`, `page ${sailed} via, ${spine} spine; server ${(p.via ?? []).length}, ${(p.spine ?? []).length}`);
 }
 
 /** Checks that the page shows the answer it got. */
@@ -143,8 +197,9 @@ async function checkSolved(label, r) {
   check(`${label}: the route is drawn as a Leaflet polyline`, drawn === n && n >= 20,
     `${drawn} points in path.wx-route (waypoints: ${n})`, `path points ${drawn}, waypoints ${n}`);
   const legs = await page.locator('path.wx-leg').count();
+  const harbourLegs = await page.locator('path.wx-harbour-leg').count();
   check(`${label}: the route is coloured by speed, one segment per leg, with a legend`,
-    legs === n - 1 && (await page.isVisible('#speed-legend')), `${legs} legs`);
+    legs + harbourLegs === n - 1 && (await page.isVisible('#speed-legend')), `${legs} lattice + ${harbourLegs} harbour-leg segments`);
   const eta = await text('#eta');
   const expectEta = new Date(b.eta).toISOString().slice(0, 16).replace('T', ' ');
   check(`${label}: the ETA is shown`, eta === `${expectEta} UTC`, eta, `page "${eta}", server ${b.eta}`);
@@ -453,6 +508,58 @@ try {
   const b10 = await checkSolved('Moorea -> Hiva Oa, d_n 10', r10);
   const voyage = await text('#voyage');
   check('d_n 10: the error bar reads "V h ± E h"', /^\d+(\.\d)? h ± ?\d+(\.\d)? h$/.test(voyage), voyage);
+  check('d_n 10: the request had no via points', r10.request && !('via' in r10.request), JSON.stringify(r10.request?.via));
+  if (b10) await checkPassage('Moorea -> Hiva Oa, d_n 10', b10);
+
+  // ---- Via points: one by the "via point" click mode, one by Shift-click, one removed again.
+  if (b10) {
+    await page.check('input[name=click][value=via]');
+    const at = await routeMidpoint(60);
+    await page.mouse.click(at.x, at.y);
+    await page.waitForFunction(() => document.getElementById('page-planner')?.dataset.via === '1', null, { timeout: 5_000 }).catch(() => {});
+    const first = { lat: await page.getAttribute('#via-list li', 'data-lat'), lon: await page.getAttribute('#via-list li', 'data-lon') };
+    check('a click in "via point" mode adds a via point, listed and marked on the chart',
+      (await page.locator('#via-list li').count()) === 1 && (await page.locator('.wx-via').count()) === 1 &&
+        (await text('#via-count')) === '(1)' && (await page.isChecked('input[name=click][value=via]')) &&
+        (await page.inputValue('#start-place')) === 'moorea',
+      `${first.lat}, ${first.lon}; the start did not move`);
+    await page.check('input[name=click][value=start]');
+    await page.keyboard.down('Shift');
+    await page.mouse.click(at.x + 80, at.y + 40);
+    await page.keyboard.up('Shift');
+    check('a Shift-click adds a second via point whatever the click mode',
+      (await page.locator('#via-list li').count()) === 2 && (await page.locator('.wx-via').count()) === 2 &&
+        (await page.inputValue('#start-place')) === 'moorea', await text('#via-list'));
+    await page.click('#via-list li[data-index="1"] button.via-remove');
+    check('the remove button takes a via point off the list and the chart',
+      (await page.locator('#via-list li').count()) === 1 && (await page.locator('.wx-via').count()) === 1 &&
+        (await page.getAttribute('#via-list li', 'data-lat')) === first.lat, await text('#via-list'));
+
+    const rv = await solve({ dn: 10 });
+    const sent = rv.request?.via;
+    check('the solve request carries the via point as `via`',
+      Array.isArray(sent) && sent.length === 1 && String(sent[0].lat) === first.lat && String(sent[0].lon) === first.lon,
+      JSON.stringify(sent), `request via ${JSON.stringify(sent)}, listed ${JSON.stringify(first)}`);
+    const bv = await checkSolved('Moorea -> Hiva Oa via a point, d_n 10', rv);
+    if (bv) {
+      // The server sails the via point: the answer's passage names it (moved only if it was on
+      // land), and the route passes through it.
+      const pv = bv.passage?.via ?? [];
+      const nm = (a, b2) => {
+        const r = Math.PI / 180;
+        const h = Math.sin(((b2.lat - a.lat) * r) / 2) ** 2 +
+          Math.cos(a.lat * r) * Math.cos(b2.lat * r) * Math.sin(((b2.lon - a.lon) * r) / 2) ** 2;
+        return 2 * 3440.065 * Math.asin(Math.sqrt(h));
+      };
+      const q = { lat: Number(first.lat), lon: Number(first.lon) };
+      const nearest = Math.min(...bv.waypoints.map((w) => nm(w, q)));
+      check('the answer sails the via point (passage.via) and the route passes within 10 nm of it',
+        pv.length === 1 && nm({ lat: pv[0].lat ?? 0, lon: pv[0].lon ?? 0 }, q) < 10 && nearest < 10,
+        `as sailed ${JSON.stringify(pv[0])}, nearest waypoint ${nearest.toFixed(2)} nm`,
+        `passage.via ${JSON.stringify(pv)}, nearest waypoint ${nearest.toFixed(1)} nm`);
+      await checkPassage('Moorea -> Hiva Oa via a point, d_n 10', bv);
+    }
+  }
 
   // ---- Wind at the departure.
   if (skip.has('wind')) skipped_('wind arrows');
@@ -479,6 +586,11 @@ try {
   await page.waitForTimeout(400);
   await page.screenshot({ path: screenshot, fullPage: false });
   ok('screenshot saved', screenshot);
+  if (await page.isVisible('#via-clear')) {
+    await page.click('#via-clear');
+    check('"remove all" clears the via points', (await page.locator('#via-list li').count()) === 0 &&
+      (await page.locator('.wx-via').count()) === 0);
+  }
 
   // ---- The runs page shows this run.
   await page.click('nav a[data-tab=runs]');

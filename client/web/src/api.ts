@@ -99,6 +99,8 @@ export interface Waypoint {
   time: string; lat: number; lon: number; headingDeg?: number; cogDeg?: number; sogKn?: number;
   stwKn?: number; twaDeg?: number; twsKn?: number; twdDeg?: number; hsM?: number;
   currentKn?: number; currentTowardsDeg?: number; legNm?: number;
+  /** "lattice" (absent: the default), "departure_leg" or "arrival_leg". */
+  part?: string;
 }
 export interface SolveStats {
   ranks?: number; nodesPerRank?: number; arcsInGrid?: string; arcsEvaluated?: string;
@@ -122,13 +124,20 @@ export interface LandReport {
 export interface Provenance {
   datasetId?: string; datasetSha256?: string[]; polarId?: string; polarSha256?: string; serverVersion?: string;
 }
+/** A water path from a harbour out to the lattice (departure) or in from it (arrival). */
+export interface Leg { points?: LatLon[]; distanceNm?: number; hours?: number }
+/**
+ * How the route got round the land: the request's via points as sailed (after snapping), the
+ * via points the router added itself (spine; empty when the corridor was open) and the legs.
+ */
+export interface Passage { via?: LatLon[]; spine?: LatLon[]; departureLeg?: Leg; arrivalLeg?: Leg }
 export interface Isochrone { hours?: number; time?: string; points?: LatLon[] }
 export interface SolveRouteResponse {
   noRoute?: { cause?: string; message?: string; lastRank?: number; ranks?: number; position?: LatLon; time?: string };
   reachable?: boolean; departure?: string; eta?: string; voyageHours?: number; distanceNm?: number;
   dnNm?: number; performanceScale?: number; waypoints?: Waypoint[]; errorBar?: ErrorBar;
   stats?: SolveStats; land?: LandReport; provenance?: Provenance; runId?: string; totalMs?: number;
-  isochrones?: Isochrone[];
+  isochrones?: Isochrone[]; passage?: Passage;
 }
 export interface SolveRouteRequest {
   start: { lat: number; lon: number };
@@ -138,6 +147,8 @@ export interface SolveRouteRequest {
   performanceScale: number;
   datasetId: string;
   polarId: string;
+  /** Points sailed through in order (0 to 16). */
+  via?: { lat: number; lon: number }[];
   isochrones?: { everyHours: number };
   options?: { landResolution?: string };
 }

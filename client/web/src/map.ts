@@ -1,8 +1,10 @@
 // The chart: Leaflet without tiles (none is reachable). The sea is the container's background
 // colour, land is the server's GSHHG polygons for the visible box (GET v1/land), and on top the
-// isochrones, the wind arrows, the route coloured by boat speed and its two ends.
+// isochrones, the wind arrows, the route coloured by boat speed (its departure and arrival legs
+// dashed in violet), the via points (the user's, numbered; as sailed; the router's own turning
+// points) and the two ends.
 import L from 'leaflet';
-import { api, ApiError, type Isochrone, type LandReport, type WindField, type Waypoint } from './api';
+import { api, ApiError, type Isochrone, type LandReport, type LatLon, type Passage, type WindField, type Waypoint } from './api';
 import { fmtLatLon, num, ramp, utc } from './util';
 
 type Feature = {
@@ -35,6 +37,8 @@ export class WxMap {
   private wind = L.layerGroup();
   private route = L.layerGroup();
   private ends = L.layerGroup();
+  private vias = L.layerGroup();
+  private passage = L.layerGroup();
   private notice: HTMLDivElement;
   private legend: HTMLDivElement;
   private windLegend: HTMLDivElement;
@@ -43,7 +47,8 @@ export class WxMap {
   private landTimer: number | undefined;
   private landSeq = 0;
   private waypoints: Waypoint[] = [];
-  onClick: ((lat: number, lon: number) => void) | null = null;
+  /** A click on the chart; `modified` when Shift was held (adds a via point). */
+  onClick: ((lat: number, lon: number, modified: boolean) => void) | null = null;
   /** The last land request's outcome, for the page and the test. */
   landState: 'idle' | 'loading' | 'ok' | 'error' = 'idle';
 
@@ -69,6 +74,8 @@ export class WxMap {
     this.wind.addTo(this.map);
     this.route.addTo(this.map);
     this.ends.addTo(this.map);
+    this.vias.addTo(this.map);
+    this.passage.addTo(this.map);
     L.control.scale({ imperial: true, metric: false, position: 'bottomleft' }).addTo(this.map);
 
     const info = new L.Control({ position: 'topright' });
@@ -100,7 +107,7 @@ export class WxMap {
 
     this.map.on('click', (e: L.LeafletMouseEvent) => {
       const lon = ((((e.latlng.lng + 180) % 360) + 360) % 360) - 180;
-      this.onClick?.(+e.latlng.lat.toFixed(4), +lon.toFixed(4));
+      this.onClick?.(+e.latlng.lat.toFixed(4), +lon.toFixed(4), !!e.originalEvent?.shiftKey);
     });
     this.map.on('moveend', () => this.scheduleLand());
     this.scheduleLand();
@@ -215,7 +222,61 @@ export class WxMap {
     if (finish) mk(finish, 'wx-finish', 'Finish', '#d73027');
   }
 
-  /** The route, one leg per segment coloured by speed, over a dark full-length path. */
+  /** The user's via points, numbered in sailing order (before and after solving). */
+  setVia(points: { lat: number; lon: number }[], ref?: number): void {
+    this.vias.clearLayers();
+    const r = ref ?? points[0]?.lon ?? this.map.getCenter().lng;
+    points.forEach((p, i) => {
+      L.marker([p.lat, near(p.lon, r)], {
+        pane: 'ends',
+        keyboard: false,
+        icon: L.divIcon({ className: 'wx-via', html: `<span>${i + 1}</span>`, iconSize: [18, 18], iconAnchor: [9, 9] }),
+      })
+        .bindTooltip(`Via ${i + 1}: ${fmtLatLon(p.lat, p.lon)}`, { direction: 'top', offset: [0, -8] })
+        .addTo(this.vias);
+    });
+    this.map.getContainer().dataset.via = String(points.length);
+  }
+
+  /**
+   * What the router says about the passage: the via points as sailed (a ring where each was
+   * moved to), the router's own turning points round land (spine, diamonds) and the departure
+   * and arrival legs as whole paths (violet, dashed; their segments are drawn by showRoute too).
+   */
+  showPassage(p: Passage | undefined, ref: number): void {
+    this.passage.clearLayers();
+    const c = this.map.getContainer().dataset;
+    const ll = (q: LatLon): L.LatLngTuple => [q.lat ?? 0, near(q.lon ?? 0, ref)];
+    (p?.via ?? []).forEach((q, i) =>
+      L.circleMarker(ll(q), { pane: 'ends', radius: 9, color: '#7b2cbf', weight: 2, fill: false, className: 'wx-via-sailed' })
+        .bindTooltip(`Via ${i + 1} as sailed: ${fmtLatLon(q.lat ?? 0, q.lon ?? 0)}`)
+        .addTo(this.passage));
+    (p?.spine ?? []).forEach((q, i) =>
+      L.marker(ll(q), {
+        pane: 'ends', keyboard: false,
+        icon: L.divIcon({ className: 'wx-spine', html: '', iconSize: [10, 10], iconAnchor: [5, 5] }),
+      })
+        .bindTooltip(`Turning point ${i + 1} (the router's, round land): ${fmtLatLon(q.lat ?? 0, q.lon ?? 0)}`)
+        .addTo(this.passage));
+    for (const [leg, cls, label] of [[p?.departureLeg, 'wx-departure-leg', 'Departure leg'], [p?.arrivalLeg, 'wx-arrival-leg', 'Arrival leg']] as const) {
+      const pts = (leg?.points ?? []).map(ll);
+      if (pts.length < 2) continue;
+      const line = L.polyline(pts, {
+        pane: 'route', color: '#7b2cbf', weight: 2, opacity: 0.9, dashArray: '2 5', className: cls, smoothFactor: 0,
+      })
+        .bindTooltip(`${label}: ${num(leg?.distanceNm, 1)} nm, ${num(leg?.hours, 1)} h`, { sticky: true })
+        .addTo(this.passage);
+      line.getElement()?.setAttribute('data-points', String(pts.length));
+    }
+    c.passageVia = String(p?.via?.length ?? 0);
+    c.passageSpine = String(p?.spine?.length ?? 0);
+  }
+
+  /**
+   * The route, one segment per leg over a dark full-length path: lattice segments coloured by
+   * speed, departure and arrival leg segments (a waypoint's part; a segment is the part of the
+   * waypoint it leaves) dashed in violet.
+   */
   showRoute(waypoints: Waypoint[], key: SpeedKey, land?: LandReport): void {
     this.waypoints = waypoints;
     this.route.clearLayers();
@@ -241,10 +302,14 @@ export class WxMap {
     for (let i = 0; i + 1 < waypoints.length; i++) {
       const w = waypoints[i];
       const v = w[key];
+      const harbour = w.part === 'departure_leg' || w.part === 'arrival_leg';
       const color = v === undefined ? '#888' : ramp((v - lo) / (hi - lo));
-      L.polyline([pts[i], pts[i + 1]], { pane: 'route', color, weight: 5, opacity: 1, className: 'wx-leg' })
+      const style: L.PolylineOptions = harbour
+        ? { pane: 'route', color, weight: 5, opacity: 1, dashArray: '7 5', className: `wx-harbour-leg ${w.part}` }
+        : { pane: 'route', color, weight: 5, opacity: 1, className: 'wx-leg' };
+      L.polyline([pts[i], pts[i + 1]], style)
         .bindTooltip(
-          `<b>${utc(w.time)}</b><br>SOG ${num(w.sogKn)} kn · STW ${num(w.stwKn)} kn<br>` +
+          `<b>${utc(w.time)}</b>${harbour ? ` · ${w.part === 'departure_leg' ? 'departure' : 'arrival'} leg` : ''}<br>SOG ${num(w.sogKn)} kn · STW ${num(w.stwKn)} kn<br>` +
             `heading ${num(w.headingDeg, 0)}° · COG ${num(w.cogDeg, 0)}°<br>` +
             `TWS ${num(w.twsKn)} kn from ${num(w.twdDeg, 0)}° · TWA ${num(w.twaDeg, 0)}°` +
             (w.hsM !== undefined ? `<br>Hs ${num(w.hsM)} m` : ''),
@@ -265,7 +330,10 @@ export class WxMap {
     this.legend.innerHTML =
       `<div class="legend-title">Boat speed (${key === 'sogKn' ? 'SOG' : 'STW'}), kn</div>` +
       `<div class="legend-bar" style="background:linear-gradient(to right,${stops})"></div>` +
-      `<div class="legend-scale"><span>${lo}</span><span>${((lo + hi) / 2).toFixed(1)}</span><span>${hi}</span></div>`;
+      `<div class="legend-scale"><span>${lo}</span><span>${((lo + hi) / 2).toFixed(1)}</span><span>${hi}</span></div>` +
+      (waypoints.some((w) => w.part === 'departure_leg' || w.part === 'arrival_leg')
+        ? '<div class="legend-note"><span class="legend-dash"></span> departure / arrival legs (water path to and from the lattice)</div>'
+        : '');
   }
 
   recolour(key: SpeedKey, land?: LandReport): void {
@@ -276,6 +344,7 @@ export class WxMap {
     const layers: L.Layer[] = [];
     this.route.eachLayer((l) => layers.push(l));
     this.ends.eachLayer((l) => layers.push(l));
+    this.vias.eachLayer((l) => layers.push(l));
     const group = L.featureGroup(layers);
     const b = group.getBounds();
     if (b.isValid()) this.map.fitBounds(b, { padding: [40, 40], maxZoom: 9 });
@@ -371,6 +440,7 @@ export class WxMap {
     this.waypoints = [];
     this.route.clearLayers();
     this.iso.clearLayers();
+    this.passage.clearLayers();
     this.legend.classList.add('hidden');
   }
 

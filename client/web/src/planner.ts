@@ -1,9 +1,12 @@
 // The route planner: the form (checked here before sending; the server's checks stay the
 // authority), the chart, and the answer: ETA and voyage time with the error bar, the verdict in
 // words, the convergence plot, the waypoint table, the wind at a chosen time and the isochrones.
+// Via points (up to 16, sailed in order) are added by clicking the chart in "via" mode or with
+// Shift held, listed with a remove button each, and sent as `via`; the answer's departure and
+// arrival legs, via points as sailed and the router's own turning points are drawn and listed.
 import {
   api, ApiError,
-  type DatasetInfo, type MovedPoint, type PolarInfo, type SolveRouteRequest, type SolveRouteResponse, type WindField,
+  type DatasetInfo, type LatLon, type Leg, type MovedPoint, type PolarInfo, type SolveRouteRequest, type SolveRouteResponse, type WindField,
 } from './api';
 import { WxMap, type SpeedKey } from './map';
 import { PLACES, placeAt, placeById } from './places';
@@ -11,6 +14,9 @@ import { alongRoutePlot, clearPlot, convergencePlot } from './plots';
 import { el, fmtLatLon, int, isoToLocalInput, localInputToIso, num, pct, utc } from './util';
 
 const $ = <T extends HTMLElement = HTMLElement>(root: ParentNode, sel: string) => root.querySelector(sel) as T;
+
+/** The most via points a request may carry (the server's limit too). */
+const MAX_VIA = 16;
 
 const TEMPLATE = `
 <div class="planner">
@@ -35,10 +41,19 @@ const TEMPLATE = `
         </div>
         <div class="field-error" id="finish-err" role="alert"></div>
       </fieldset>
+      <fieldset class="point" id="via-fieldset">
+        <legend><span class="dot via"></span>Via points <span class="muted" id="via-count">(none)</span></legend>
+        <ol id="via-list" class="via-list"></ol>
+        <div class="hint">Sailed through in order. Choose <b>via point</b> below and click the chart, or
+          Shift-click it at any time, to add one (up to ${MAX_VIA}).
+          <button type="button" id="via-clear" class="link hidden">remove all</button></div>
+        <div class="field-error" id="via-err" role="alert"></div>
+      </fieldset>
       <div class="click-mode">
         Map click sets
         <label><input type="radio" name="click" value="start" checked> start</label>
         <label><input type="radio" name="click" value="finish"> finish</label>
+        <label><input type="radio" name="click" value="via"> via point</label>
         <button type="button" id="swap" class="link" title="Swap start and finish">⇄ swap</button>
       </div>
       <label class="block">Departure <b>(UTC)</b>
@@ -83,6 +98,8 @@ const TEMPLATE = `
       <div class="card wide"><div class="k">Voyage time (fine grid, error bar = GCI<sub>fine</sub>·V<sub>t</sub>)</div>
         <div class="v" id="voyage"></div><div class="s" id="gci-line"></div></div>
       <div class="card"><div class="k">Distance sailed</div><div class="v" id="distance"></div><div class="s" id="avg-speed"></div></div>
+      <div class="card" id="legs-card"><div class="k">Harbour legs</div><div class="v small" id="legs"></div>
+        <div class="s" id="via-line"></div></div>
       <div class="card verdict-card"><div class="k">Convergence</div><div class="v small" id="convergence"></div>
         <div class="s" id="verdict"></div></div>
     </div>
@@ -121,6 +138,7 @@ export class Planner {
   private last: SolveRouteResponse | null = null;
   private solving: AbortController | null = null;
   private ready: Promise<void> = Promise.resolve();
+  private via: Point[] = [];
 
   constructor(root: HTMLElement) {
     this.root = root;
@@ -130,7 +148,12 @@ export class Planner {
   /** Called once the element is visible (Leaflet needs a size). */
   init(): void {
     this.map = new WxMap($(this.root, '#map'));
-    this.map.onClick = (lat, lon) => this.setFromClick(lat, lon);
+    this.map.onClick = (lat, lon, modified) => this.setFromClick(lat, lon, modified);
+    $(this.root, '#via-clear').addEventListener('click', () => this.setVia([]));
+    $(this.root, '#via-list').addEventListener('click', (e) => {
+      const i = (e.target as HTMLElement).closest<HTMLElement>('button[data-remove]')?.dataset.remove;
+      if (i !== undefined) this.setVia(this.via.filter((_, k) => k !== Number(i)));
+    });
     for (const which of ['start', 'finish'] as const) {
       const sel = $<HTMLSelectElement>(this.root, `#${which}-place`);
       sel.append(el('option', { value: '', text: 'Custom position…' }));
@@ -263,11 +286,46 @@ export class Planner {
     this.updateEnds();
   }
 
-  private setFromClick(lat: number, lon: number): void {
+  private setFromClick(lat: number, lon: number, modified = false): void {
     const radios = this.root.querySelectorAll<HTMLInputElement>('input[name=click]');
-    const which = [...radios].find((r) => r.checked)?.value === 'finish' ? 'finish' : 'start';
+    const mode = [...radios].find((r) => r.checked)?.value;
+    if (modified || mode === 'via') {
+      this.addVia(lat, lon);
+      return;
+    }
+    const which = mode === 'finish' ? 'finish' : 'start';
     this.setPoint(which, lat, lon);
     for (const r of radios) r.checked = r.value === (which === 'start' ? 'finish' : 'start');
+  }
+
+  /** Adds a via point at the end of the list, unless there are MAX_VIA or it repeats the last. */
+  private addVia(lat: number, lon: number): void {
+    if (this.via.length >= MAX_VIA) {
+      this.fieldError('via', `At most ${MAX_VIA} via points; remove one to add another.`);
+      return;
+    }
+    const last = this.via[this.via.length - 1];
+    if (last && nmBetween(last, { lat, lon }) < 0.1) {
+      this.fieldError('via', `Via ${this.via.length + 1} is within 0.1 nm of via ${this.via.length}: not added.`);
+      return;
+    }
+    this.setVia([...this.via, { lat, lon }]);
+  }
+
+  private setVia(points: Point[]): void {
+    this.via = points.slice(0, MAX_VIA);
+    this.fieldError('via', '');
+    const list = $(this.root, '#via-list');
+    list.replaceChildren(
+      ...this.via.map((p, i) =>
+        el('li', { 'data-index': String(i), 'data-lat': String(p.lat), 'data-lon': String(p.lon) },
+          el('span', { class: 'via-pos', text: fmtLatLon(p.lat, p.lon) }),
+          el('button', { type: 'button', class: 'link via-remove', 'data-remove': String(i), title: `Remove via ${i + 1}`, text: '✕ remove' }))),
+    );
+    $(this.root, '#via-count').textContent = this.via.length ? `(${this.via.length})` : '(none)';
+    $(this.root, '#via-clear').classList.toggle('hidden', this.via.length === 0);
+    this.root.dataset.via = String(this.via.length);
+    this.map?.setVia(this.via, this.readPoint('start')?.lon);
   }
 
   private readPoint(which: 'start' | 'finish'): Point | null {
@@ -349,7 +407,8 @@ export class Planner {
     const polarId = $<HTMLSelectElement>(this.root, '#polar').value;
     if (!datasetId) errors.dataset = 'Choose a weather dataset (the list could not be loaded).';
     if (!polarId) errors.polar = 'Choose a polar (the list could not be loaded).';
-    for (const f of ['start', 'finish', 'departure', 'dataset', 'polar', 'dn', 'scale', 'iso']) {
+    if (this.via.length > MAX_VIA) errors.via = `At most ${MAX_VIA} via points (there are ${this.via.length}).`;
+    for (const f of ['start', 'finish', 'departure', 'dataset', 'polar', 'dn', 'scale', 'iso', 'via']) {
       this.fieldError(f, errors[f] ?? '');
     }
     if (Object.keys(errors).length) return null;
@@ -357,6 +416,7 @@ export class Planner {
       start: start!, finish: finish!, departure: departure!, dnNm: dn!, performanceScale: scale!,
       datasetId, polarId,
     };
+    if (this.via.length) req.via = this.via.map((p) => ({ lat: p.lat, lon: p.lon }));
     if (isoOn && every) req.isochrones = { everyHours: every };
     const land = $<HTMLSelectElement>(this.root, '#land-res').value;
     if (land) req.options = { landResolution: land };
@@ -368,6 +428,7 @@ export class Planner {
     await this.ready;
     if (r.start?.lat !== undefined) this.setPoint('start', r.start.lat, r.start.lon ?? 0);
     if (r.finish?.lat !== undefined) this.setPoint('finish', r.finish.lat, r.finish.lon ?? 0);
+    this.setVia((Array.isArray(r.via) ? r.via : []).map((p) => ({ lat: p.lat ?? 0, lon: p.lon ?? 0 })));
     if (typeof r.departure === 'string') $<HTMLInputElement>(this.root, '#departure').value = isoToLocalInput(r.departure);
     if (r.dnNm) $<HTMLInputElement>(this.root, '#dn').value = String(r.dnNm);
     if (r.performanceScale) $<HTMLInputElement>(this.root, '#scale').value = String(r.performanceScale);
@@ -450,8 +511,11 @@ export class Planner {
 
     this.map.clearResult();
     this.map.showRoute(wps, this.speedKey(), r.land);
+    this.map.showPassage(r.passage, wps[0]?.lon ?? this.readPoint('start')?.lon ?? 0);
     this.map.showIsochrones(r.isochrones ?? [], r.dnNm, r.voyageHours);
     this.map.fitRoute();
+
+    this.legs(r);
 
     const convTarget = $(this.root, '#conv-plot');
     if (eb) convergencePlot(convTarget, eb);
@@ -469,6 +533,22 @@ export class Planner {
     hours.disabled = !v;
     $(this.root, '#wind-hours-label').textContent = v ? '+0 h' : '';
     $<HTMLInputElement>(this.root, '#wind-time').value = isoToLocalInput(r.departure);
+  }
+
+  /** The departure and arrival legs' nm and hours, and the via points as sailed. */
+  private legs(r: SolveRouteResponse): void {
+    const p = r.passage;
+    const leg = (id: string, name: string, l: Leg | undefined) =>
+      el('div', { id, text: l ? `${name} ${num(l.distanceNm, 1)} nm · ${num(l.hours, 1)} h` : `${name}: none needed` });
+    $(this.root, '#legs').replaceChildren(
+      leg('leg-departure', 'Out of the harbour', p?.departureLeg),
+      leg('leg-arrival', 'Into the harbour', p?.arrivalLeg),
+    );
+    const via = p?.via?.length ?? 0;
+    const spine = p?.spine?.length ?? 0;
+    $(this.root, '#via-line').textContent =
+      `${via ? `${via} via point${via > 1 ? 's' : ''} sailed` : 'no via points'}` +
+      `${spine ? ` · ${spine} turning point${spine > 1 ? 's' : ''} added round land` : ''}`;
   }
 
   private gridTable(r: SolveRouteResponse): void {
@@ -504,6 +584,13 @@ export class Planner {
     }
     const moved = (m: MovedPoint | undefined) =>
       m ? `moved ${num(m.distanceNm, 2)} nm ${m.reason === 'enclosed_water' ? 'out of enclosed water' : 'off land'} to ${fmtLatLon(m.to?.lat ?? 0, m.to?.lon ?? 0)}` : 'at sea';
+    const lg = (l: Leg | undefined) => (l ? `${num(l.distanceNm, 2)} nm, ${num(l.hours, 2)} h, ${l.points?.length ?? 0} points` : 'none');
+    if (r.passage) {
+      rows.push(['Departure leg / arrival leg', `${lg(r.passage.departureLeg)} / ${lg(r.passage.arrivalLeg)}`]);
+      const pts = (l: LatLon[] | undefined) => (l ?? []).map((q) => fmtLatLon(q.lat ?? 0, q.lon ?? 0)).join('; ') || 'none';
+      rows.push(['Via points as sailed', pts(r.passage.via)]);
+      rows.push(["The router's turning points", pts(r.passage.spine)]);
+    }
     if (r.land) {
       rows.push(['Land (GSHHG ' + (r.land.resolution ?? '?') + ')', `start ${moved(r.land.startMoved)}; finish ${moved(r.land.finishMoved)}`]);
       rows.push(['Land nodes / blocked arcs', `${int(r.land.landNodes)} / ${int(r.land.blockedArcs).toLocaleString('en')}`]);
@@ -529,7 +616,7 @@ export class Planner {
   private waypointTable(r: SolveRouteResponse): void {
     const wps = r.waypoints ?? [];
     $(this.root, '#wp-count').textContent = `(${wps.length})`;
-    const head = ['time (UTC)', 'lat', 'lon', 'heading °', 'COG °', 'SOG kn', 'STW kn', 'TWA °', 'TWS kn', 'TWD ° (from)',
+    const head = ['time (UTC)', 'part', 'lat', 'lon', 'heading °', 'COG °', 'SOG kn', 'STW kn', 'TWA °', 'TWS kn', 'TWD ° (from)',
       'Hs m', 'current kn', 'towards °', 'leg nm'];
     const t = $<HTMLTableElement>(this.root, '#waypoints');
     const thead = el('thead', {}, el('tr', {}, ...head.map((h) => el('th', { text: h }))));
@@ -538,6 +625,7 @@ export class Planner {
       tbody.append(
         el('tr', {},
           el('td', { text: utc(w.time).replace(' UTC', '') }),
+          el('td', { text: w.part === 'departure_leg' ? 'departure' : w.part === 'arrival_leg' ? 'arrival' : 'lattice' }),
           el('td', { text: w.lat.toFixed(3) }), el('td', { text: w.lon.toFixed(3) }),
           el('td', { text: num(w.headingDeg, 0) }), el('td', { text: num(w.cogDeg, 0) }),
           el('td', { text: num(w.sogKn, 2) }), el('td', { text: num(w.stwKn, 2) }),
@@ -575,6 +663,15 @@ export class Planner {
       this.status('#wind-status', `Wind: ${describe(err)}`, 'error');
     }
   }
+}
+
+/** Great-circle distance in nm. */
+function nmBetween(a: Point, b: Point): number {
+  const r = Math.PI / 180;
+  const dLat = (b.lat - a.lat) * r;
+  const dLon = (b.lon - a.lon) * r;
+  const h = Math.sin(dLat / 2) ** 2 + Math.cos(a.lat * r) * Math.cos(b.lat * r) * Math.sin(dLon / 2) ** 2;
+  return 2 * 3440.065 * Math.asin(Math.min(1, Math.sqrt(h)));
 }
 
 export function describe(e: unknown): string {
