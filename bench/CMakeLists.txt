@@ -24,3 +24,9 @@ if(TARGET wxroute_reference)
   target_link_libraries(coverage_bench PRIVATE wxroute_reference)
   target_compile_definitions(coverage_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 endif()
+
+# Harbour to harbour (issue 12): the pairs of tests/data/harbours and the open-ocean case.
+add_executable(harbour_bench harbour_bench.cc)
+target_link_libraries(harbour_bench PRIVATE wxroute::core)
+target_compile_definitions(harbour_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                                                 WXROUTE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")

@@ -1,0 +1,182 @@
+// Harbour to harbour (issue 12): for each pair of tests/data/harbours/pairs.csv at d_n 10 and 20
+// (GSHHG i, Boeck canoe, a steady 12-kn wind on the beam of the straight line, as
+// tests/harbour_pairs_test.cc routes them), the first solve's wall time (a fresh router: land
+// raster, grids and legs built too), the median of 5 solves with the geometry cached, and the
+// voyage time with its error bar, or why there is no route. Then the open-ocean case of
+// bench/route_bench.cc (Upolu -> Moorea, d_n 10 with error bars, synthetic seed 1985), whose
+// cached solve time must not grow by more than 25 % with the passage code (issue 12): run this
+// program on main and on the branch and compare the last lines.
+//
+//   harbour_bench [PAIR_ID ...]     (default: every pair)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "bench/bench_fixture.h"
+#include "core/common/units.h"
+#include "core/geodesy/great_circle.h"
+#include "core/weather/gridded_weather.h"
+
+namespace wxroute::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+struct Pair {
+  std::string id;
+  LatLon from, to;
+};
+
+std::vector<Pair> LoadPairs(const std::string& path) {
+  std::vector<Pair> out;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> f = absl::StrSplit(line, ',');
+    double v[4];
+    if (f.size() != 10 || !absl::SimpleAtod(f[3], &v[0]) || !absl::SimpleAtod(f[4], &v[1]) ||
+        !absl::SimpleAtod(f[6], &v[2]) || !absl::SimpleAtod(f[7], &v[3])) {
+      std::fprintf(stderr, "%s: malformed line: %s\n", path.c_str(), line.c_str());
+      std::exit(1);
+    }
+    out.push_back({f[0], {v[0], v[1]}, {v[2], v[3]}});
+  }
+  return out;
+}
+
+StatusOr<RouteResult> SolveTimed(Router& router, const RouteRequest& r, const Polar& polar,
+                                 const WeatherSource& w, double* ms) {
+  const auto t0 = Clock::now();
+  auto result = router.Solve(r, polar, w);
+  *ms = Ms(t0, Clock::now());
+  return result;
+}
+
+void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
+  std::printf("%-26s %5s %10s %10s %18s %8s  %s\n", "pair", "d_n", "first ms", "cached ms",
+              "V_t +- U, h", "nm", "legs / why no route");
+  int routed = 0, barred = 0, total = 0;
+  for (const Pair& p : pairs) {
+    const UniformWeather wind(12, Wrap360(InitialBearingDeg(p.from, p.to) + 90), std::nullopt, 0,
+                              0);
+    for (double dn : {10.0, 20.0}) {
+      ++total;
+      RouteRequest r;
+      r.start = p.from;
+      r.finish = p.to;
+      r.dn_nm = dn;
+      r.land = CoastResolution::kIntermediate;
+      Router router;
+      double first_ms = 0;
+      auto first = SolveTimed(router, r, polar, wind, &first_ms);
+      if (!first.ok()) {
+        std::printf("%-26s %5.0f  error: %s\n", p.id.c_str(), dn,
+                    std::string(first.status().message()).c_str());
+        continue;
+      }
+      std::vector<double> times;
+      for (int i = 0; i < 5; ++i) {
+        double ms = 0;
+        auto again = SolveTimed(router, r, polar, wind, &ms);
+        if (!again.ok()) break;
+        times.push_back(ms);
+      }
+      const RouteResult& res = *first;
+      char vt[64] = "no route";
+      const double u = res.error_bar ? res.error_bar->half_width_hours : std::nan("");
+      if (res.route.reachable) {
+        ++routed;
+        barred += std::isfinite(u);
+        std::snprintf(vt, sizeof vt, "%.2f +- %.2f", res.route.voyage_hours, u);
+      }
+      std::string note;
+      if (!res.route.reachable && res.no_route) {
+        note = std::string(NoRouteCauseName(res.no_route->cause));
+      }
+      std::printf("%-26s %5.0f %10.1f %10.1f %18s %8.1f  %s\n", p.id.c_str(), dn, first_ms,
+                  times.empty() ? std::nan("") : Median(times), vt, res.route.distance_nm,
+                  note.c_str());
+    }
+  }
+  std::printf("routed %d of %d pair-grids, %d with a finite error bar\n\n", routed, total, barred);
+}
+
+void OpenOcean(const Polar& polar) {
+  Router router;
+  auto weather = SyntheticFor(router, 10, false);
+  RouteRequest r;
+  r.start = kUpolu;
+  r.finish = kMoorea;
+  r.departure_hours = kDeparture1985;
+  r.dn_nm = 10;
+  Router fresh;
+  double first_ms = 0;
+  auto first = SolveTimed(fresh, r, polar, *weather, &first_ms);
+  if (!first.ok()) {
+    std::fprintf(stderr, "open ocean: %s\n", std::string(first.status().message()).c_str());
+    std::exit(1);
+  }
+  std::vector<double> times;
+  RouteResult last;
+  for (int i = 0; i < 21; ++i) {
+    double ms = 0;
+    auto again = SolveTimed(router, r, polar, *weather, &ms);
+    if (!again.ok()) std::exit(1);
+    times.push_back(ms);
+    last = *again;
+  }
+  std::printf(
+      "open ocean: Upolu -> Moorea, d_n 10 with error bars, synthetic seed 1985, GSHHG i\n"
+      "  first solve, geometry built too : %8.2f ms\n"
+      "  solve, geometry cached (median of 21): %8.2f ms (min %.2f ms)\n"
+      "  V_t %.2f h +- %.2f h\n",
+      first_ms, Median(times), *std::min_element(times.begin(), times.end()),
+      last.route.voyage_hours, last.error_bar ? last.error_bar->half_width_hours : std::nan(""));
+}
+
+}  // namespace
+}  // namespace wxroute::bench
+
+int main(int argc, char** argv) {
+  using namespace wxroute;
+  using namespace wxroute::bench;
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) {
+    std::fprintf(stderr, "GSHHG i is not installed (gmt-gshhg-low, scripts/setup.sh)\n");
+    return 1;
+  }
+  std::vector<Pair> pairs = LoadPairs(std::string(WXROUTE_TEST_DATA_DIR) + "/harbours/pairs.csv");
+  if (argc > 1) {
+    std::vector<Pair> chosen;
+    for (int i = 1; i < argc; ++i) {
+      auto it =
+          std::find_if(pairs.begin(), pairs.end(), [&](const Pair& p) { return p.id == argv[i]; });
+      if (it == pairs.end()) {
+        std::fprintf(stderr, "no pair '%s' in tests/data/harbours/pairs.csv\n", argv[i]);
+        return 2;
+      }
+      chosen.push_back(*it);
+    }
+    pairs = chosen;
+  }
+  const Polar polar = LoadBoeck();
+  std::printf(
+      "wxroute harbour_bench: %zu harbour pairs, GSHHG i, Boeck canoe, 12 kn on the beam\n\n",
+      pairs.size());
+  Pairs(pairs, polar);
+  OpenOcean(polar);
+  return 0;
+}
