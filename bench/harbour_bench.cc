@@ -12,16 +12,14 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <string>
 #include <vector>
 
-#include "absl/strings/numbers.h"
-#include "absl/strings/str_split.h"
 #include "bench/bench_fixture.h"
 #include "core/common/units.h"
 #include "core/geodesy/great_circle.h"
 #include "core/weather/gridded_weather.h"
+#include "tests/harbour_pairs.h"
 
 namespace wxroute::bench {
 namespace {
@@ -35,28 +33,7 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-struct Pair {
-  std::string id;
-  LatLon from, to;
-};
-
-std::vector<Pair> LoadPairs(const std::string& path) {
-  std::vector<Pair> out;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> f = absl::StrSplit(line, ',');
-    double v[4];
-    if (f.size() != 10 || !absl::SimpleAtod(f[3], &v[0]) || !absl::SimpleAtod(f[4], &v[1]) ||
-        !absl::SimpleAtod(f[6], &v[2]) || !absl::SimpleAtod(f[7], &v[3])) {
-      std::fprintf(stderr, "%s: malformed line: %s\n", path.c_str(), line.c_str());
-      std::exit(1);
-    }
-    out.push_back({f[0], {v[0], v[1]}, {v[2], v[3]}});
-  }
-  return out;
-}
+using Pair = testing_coast::HarbourPair;
 
 StatusOr<RouteResult> SolveTimed(Router& router, const RouteRequest& r, const Polar& polar,
                                  const WeatherSource& w, double* ms) {
@@ -158,7 +135,18 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "GSHHG i is not installed (gmt-gshhg-low, scripts/setup.sh)\n");
     return 1;
   }
-  std::vector<Pair> pairs = LoadPairs(std::string(WXROUTE_TEST_DATA_DIR) + "/harbours/pairs.csv");
+  const std::string file = testing_coast::HarbourPairsFile(WXROUTE_TEST_DATA_DIR);
+  std::vector<Pair> pairs = testing_coast::LoadHarbourPairs(file);
+  for (const Pair& p : pairs) {
+    if (p.region.empty()) {
+      std::fprintf(stderr, "%s: malformed line for '%s'\n", file.c_str(), p.id.c_str());
+      return 1;
+    }
+  }
+  if (pairs.empty()) {
+    std::fprintf(stderr, "%s: no pairs\n", file.c_str());
+    return 1;
+  }
   if (argc > 1) {
     std::vector<Pair> chosen;
     for (int i = 1; i < argc; ++i) {

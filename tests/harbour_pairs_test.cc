@@ -4,17 +4,15 @@
 // finite error bar, and no point of the route (every waypoint, the departure and arrival legs
 // included, sampled every 0.25 nm along each segment) may lie on land by the parity check of
 // tests/coast_check.h, which uses only the coastline's raw edges.
+#include "tests/harbour_pairs.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_split.h"
 #include "core/common/units.h"
 #include "core/geodesy/great_circle.h"
 #include "core/land/coastline.h"
@@ -27,44 +25,13 @@ namespace wxroute {
 namespace {
 
 const std::string kData = WXROUTE_DATA_DIR;
-const std::string kPairsFile = std::string(WXROUTE_TEST_DATA_DIR) + "/harbours/pairs.csv";
+const std::string kPairsFile = testing_coast::HarbourPairsFile(WXROUTE_TEST_DATA_DIR);
 constexpr double kSampleNm = 0.25;
 
-struct HarbourPair {
-  std::string id, region, from_name, to_name;
-  LatLon from, to, sea;
-};
-
-void PrintTo(const HarbourPair& p, std::ostream* os) { *os << p.id; }
-
-// The pairs of the data file; a malformed line is a pair with an empty region (the test fails).
-std::vector<HarbourPair> LoadPairs() {
-  std::vector<HarbourPair> out;
-  std::ifstream in(kPairsFile);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> f = absl::StrSplit(line, ',');
-    HarbourPair p;
-    p.id = f.empty() ? "bad" : f[0];
-    double v[6];
-    if (f.size() == 10 && absl::SimpleAtod(f[3], &v[0]) && absl::SimpleAtod(f[4], &v[1]) &&
-        absl::SimpleAtod(f[6], &v[2]) && absl::SimpleAtod(f[7], &v[3]) &&
-        absl::SimpleAtod(f[8], &v[4]) && absl::SimpleAtod(f[9], &v[5])) {
-      p.region = f[1];
-      p.from_name = f[2];
-      p.to_name = f[5];
-      p.from = {v[0], v[1]};
-      p.to = {v[2], v[3]};
-      p.sea = {v[4], v[5]};
-    }
-    out.push_back(p);
-  }
-  return out;
-}
+using testing_coast::HarbourPair;
 
 const std::vector<HarbourPair>& Pairs() {
-  static const std::vector<HarbourPair> pairs = LoadPairs();
+  static const std::vector<HarbourPair> pairs = testing_coast::LoadHarbourPairs(kPairsFile);
   return pairs;
 }
 
