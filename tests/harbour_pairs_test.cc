@@ -49,6 +49,16 @@ TEST(HarbourPairsFile, HoldsAtLeastTwentyPairsInTheThreeSeas) {
   EXPECT_GE(caribbean, 5);
   EXPECT_GE(med, 5);
   EXPECT_EQ(pacific + caribbean + med, static_cast<int>(pairs.size()));
+  // Every reference point is open sea (not land, 2 nm or more from any shoreline at i).
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) return;
+  for (const HarbourPair& p : pairs) {
+    auto coast = Coastline::Load(
+        CoastResolution::kIntermediate,
+        {p.sea.lat_deg - 0.2, p.sea.lat_deg + 0.2, p.sea.lon_deg - 0.2, p.sea.lon_deg + 0.2});
+    ASSERT_TRUE(coast.ok()) << coast.status();
+    EXPECT_FALSE((*coast)->IsLand(p.sea)) << p.id;
+    EXPECT_GT((*coast)->DistanceToCoastNm(p.sea, 3), 2) << p.id;
+  }
 }
 
 // The checker itself: a path straight across Tongatapu has samples on land (about as many as
