@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_format.h"
 #include "bench/bench_fixture.h"
 #include "core/common/units.h"
 #include "core/geodesy/great_circle.h"
@@ -83,6 +84,14 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
       std::string note;
       if (!res.route.reachable && res.no_route) {
         note = std::string(NoRouteCauseName(res.no_route->cause));
+      } else if (res.route.reachable) {
+        const Passage& pa = res.passage;
+        note = absl::StrFormat("legs out %.1f nm / %.2f h, in %.1f nm / %.2f h, spine %d",
+                               pa.departure_leg ? pa.departure_leg->distance_nm : 0.0,
+                               pa.departure_leg ? pa.departure_leg->hours : 0.0,
+                               pa.arrival_leg ? pa.arrival_leg->distance_nm : 0.0,
+                               pa.arrival_leg ? pa.arrival_leg->hours : 0.0,
+                               static_cast<int>(pa.spine.size()));
       }
       std::printf("%-26s %5.0f %10.1f %10.1f %18s %8.1f  %s\n", p.id.c_str(), dn, first_ms,
                   times.empty() ? std::nan("") : Median(times), vt, res.route.distance_nm,

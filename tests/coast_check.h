@@ -1,9 +1,8 @@
-// An on-land check for tests that is independent of the router's land code: point-in-polygon by
-// the parity of level-1 GSHHG shoreline crossings, computed here from Coastline's raw vertices
-// and edges (no bins, corners, tiles, rasters or water graphs of core/land involved).
-//
-// Shared by the land tests (tests/land_snap_test.cc, tests/harbour_pairs_test.cc). Edges are
-// straight in (lon, lat), as Coastline::IsLand treats them (coastline.h).
+// An on-land check of whole routes for tests, independent of the router's land code: the parity
+// of level-1 GSHHG shoreline crossings (ParityIsLand, tests/land_parity.h) carried along a path
+// sampled every few tenths of a nm, from Coastline's raw vertices and edges (no bins, corners,
+// tiles, rasters or water graphs of core/land involved). Edges are straight in (lon, lat), as
+// Coastline::IsLand treats them (coastline.h). Used by tests/harbour_pairs_test.cc.
 #pragma once
 
 #include <algorithm>
@@ -15,6 +14,7 @@
 #include "core/common/units.h"
 #include "core/geodesy/great_circle.h"
 #include "core/land/coastline.h"
+#include "tests/land_parity.h"
 
 namespace wxroute::testing_coast {
 
@@ -27,22 +27,6 @@ inline bool StraightSegmentsCross(double px0, double py0, double px1, double py1
   const double d1 = side(px0, py0, px1, py1, qx0, qy0), d2 = side(px0, py0, px1, py1, qx1, qy1);
   const double d3 = side(qx0, qy0, qx1, qy1, px0, py0), d4 = side(qx0, qy0, qx1, qy1, px1, py1);
   return ((d1 > 0) != (d2 > 0)) && ((d3 > 0) != (d4 > 0));
-}
-
-// Land by the parity of level-1 shoreline crossings of the straight (lon, lat) line from a point
-// known to be open sea to p, over every loaded edge.
-inline bool ParityIsLand(const Coastline& c, const LatLon& sea, const LatLon& p) {
-  const double x0 = c.FrameLon(sea.lon_deg), y0 = sea.lat_deg;
-  const double x1 = x0 + Wrap180(c.FrameLon(p.lon_deg) - x0), y1 = p.lat_deg;
-  int crossings = 0;
-  for (const CoastEdge& e : c.edges()) {
-    if (e.level != 1) continue;
-    const CoastVertex& a = c.vertices()[e.a];
-    const CoastVertex& b = c.vertices()[e.b];
-    const double ax = x0 + Wrap180(a.lon_deg - x0), bx = ax + (b.lon_deg - a.lon_deg);
-    if (StraightSegmentsCross(x0, y0, x1, y1, ax, a.lat_deg, bx, b.lat_deg)) ++crossings;
-  }
-  return crossings % 2 == 1;
 }
 
 // Points every at most step_nm along the great circles between consecutive path points (the

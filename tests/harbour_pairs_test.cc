@@ -1,8 +1,9 @@
 // Harbour to harbour on real coastlines (issue 12, "What it must reach"): the pairs of
 // tests/data/harbours/pairs.csv, typed as town coordinates (many on land), each routed at d_n 10
 // and 20 on GSHHG i with the Boeck canoe in a steady beam wind. Each must be reachable with a
-// finite error bar, and no point of the route (every waypoint, the departure and arrival legs
-// included, sampled every 0.25 nm along each segment) may lie on land by the parity check of
+// finite error bar, and no point of the route (every waypoint, the departure and arrival legs'
+// waypoints and RouteResult::passage's leg points included, sampled every 0.25 nm along each
+// segment) may lie on land by the parity check of
 // tests/coast_check.h, which uses only the coastline's raw edges.
 #include "tests/harbour_pairs.h"
 
@@ -97,6 +98,15 @@ std::vector<LatLon> RoutePoints(const RouteResult& result) {
   return pts;
 }
 
+// The departure and arrival legs' own points (RouteResult::passage), when there are legs.
+std::vector<std::vector<LatLon>> LegPaths(const RouteResult& result) {
+  std::vector<std::vector<LatLon>> out;
+  for (const auto& leg : {result.passage.departure_leg, result.passage.arrival_leg}) {
+    if (leg && !leg->points.empty()) out.push_back(leg->points);
+  }
+  return out;
+}
+
 BoundingBox BoxAround(const std::vector<LatLon>& pts, double pad_deg) {
   BoundingBox b{pts[0].lat_deg, pts[0].lat_deg, pts[0].lon_deg, pts[0].lon_deg};
   for (const LatLon& p : pts) {
@@ -148,7 +158,9 @@ TEST_P(HarbourPairs, RoutesAtDn10And20WithAnErrorBarAndNoPointOnLand) {
     EXPECT_LE(HaversineNm(route.waypoints.back().position, pair.to), r.max_snap_nm + 1e-6);
 
     const std::vector<LatLon> pts = RoutePoints(*result);
+    const std::vector<std::vector<LatLon>> legs = LegPaths(*result);
     std::vector<LatLon> all = pts;
+    for (const auto& leg : legs) all.insert(all.end(), leg.begin(), leg.end());
     all.push_back(pair.sea);
     auto coast = Coastline::Load(CoastResolution::kIntermediate, BoxAround(all, 0.5));
     ASSERT_TRUE(coast.ok()) << coast.status();
@@ -157,17 +169,27 @@ TEST_P(HarbourPairs, RoutesAtDn10And20WithAnErrorBarAndNoPointOnLand) {
         << "the reference point (" << pair.sea.lat_deg << ", " << pair.sea.lon_deg
         << ") must be open sea";
     const testing_coast::PathLandCheck check(**coast);
-    const auto found = check.Check(pair.sea, pts, kSampleNm);
+    auto found = check.Check(pair.sea, pts, kSampleNm);
     EXPECT_GT(found.samples, pts.size());
+    for (const auto& leg : legs) {
+      const auto on_leg = check.Check(pair.sea, leg, kSampleNm);
+      found.samples += on_leg.samples;
+      found.on_land.insert(found.on_land.end(), on_leg.on_land.begin(), on_leg.on_land.end());
+    }
     std::string where;
     for (size_t i = 0; i < found.on_land.size() && i < 5; ++i) {
       absl::StrAppend(&where, " (", found.on_land[i].lat_deg, ", ", found.on_land[i].lon_deg, ")");
     }
     EXPECT_TRUE(found.on_land.empty())
         << found.on_land.size() << " of " << found.samples << " samples on land, first:" << where;
-    std::printf("%s d_n %.0f: %.2f h +- %.2f h, %.1f nm, %zu waypoints, %zu samples checked\n",
-                pair.id.c_str(), dn, route.voyage_hours, result->error_bar->half_width_hours,
-                route.distance_nm, route.waypoints.size(), found.samples);
+    int leg_waypoints = 0;
+    for (const Waypoint& w : route.waypoints) leg_waypoints += w.part != PathPart::kLattice;
+    std::printf(
+        "%s d_n %.0f: %.2f h +- %.2f h, %.1f nm, %zu waypoints (%d on legs), %zu legs, %zu via "
+        "points added round land, %zu samples checked\n",
+        pair.id.c_str(), dn, route.voyage_hours, result->error_bar->half_width_hours,
+        route.distance_nm, route.waypoints.size(), leg_waypoints, legs.size(),
+        result->passage.spine.size(), found.samples);
   }
 }
 

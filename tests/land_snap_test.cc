@@ -15,13 +15,12 @@
 #include "core/polar/polar_catalog.h"
 #include "core/router/router.h"
 #include "core/weather/gridded_weather.h"
-#include "tests/coast_check.h"
+#include "tests/land_parity.h"
 
 namespace wxroute {
 namespace {
 
 using ::testing::HasSubstr;
-using testing_coast::ParityIsLand;
 
 const std::string kData = WXROUTE_DATA_DIR;
 
