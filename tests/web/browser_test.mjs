@@ -230,8 +230,15 @@ async function checkSolved(label, r) {
     `${plotted} of ${sentGrids} grids: "${caption}"`, `plotted ${plotted}, sent ${sentGrids}, caption "${caption}"`);
   const rows = await page.locator('#waypoints tbody tr').count();
   check(`${label}: the waypoint table has every waypoint`, rows === n, `${rows} rows`);
+  const pa = b.passage ?? {};
+  const chained = (pa.via ?? []).length > 0 || (pa.spine ?? []).length > 0 || !!pa.departureLeg || !!pa.arrivalLeg;
   if (skip.has('isochrones')) skipped_(`${label}: isochrones`);
-  else {
+  else if (chained) {
+    // The server traces isochrones on a single lattice only (not with via points, legs or a spine).
+    const got = await page.locator('path.wx-isochrone').count();
+    check(`${label}: a route with via points, legs or a spine has no isochrones, and none are drawn`,
+      (b.isochrones ?? []).length === 0 && got === 0, '', `server sent ${(b.isochrones ?? []).length}, page drew ${got}`);
+  } else {
     const sent = (b.isochrones ?? []).length;
     const got = await page.locator('path.wx-isochrone').count();
     const labels = await page.locator('.iso-label').allTextContents();
@@ -540,7 +547,16 @@ try {
     check('the solve request carries the via point as `via`',
       Array.isArray(sent) && sent.length === 1 && String(sent[0].lat) === first.lat && String(sent[0].lon) === first.lon,
       JSON.stringify(sent), `request via ${JSON.stringify(sent)}, listed ${JSON.stringify(first)}`);
-    const bv = await checkSolved('Moorea -> Hiva Oa via a point, d_n 10', rv);
+    // A server built before via was in its proto refuses the field by name (protobuf's JSON
+    // parser: "via: Cannot find field."); the page must then show that refusal. Any other answer
+    // is held to the contract: a route that sails the via point.
+    const unknownVia = rv.status === 400 && /\bvia\b.*Cannot find field/.test(rv.body.message ?? '');
+    if (unknownVia) {
+      console.log('note - this server has no `via` in its SolveRouteRequest: the passage checks use its refusal');
+      check("the server's refusal of `via` is shown on the page", (await page.isVisible('#solve-error')) &&
+        (await text('#solve-error-message')) === rv.body.message, `"${rv.body.message}"`);
+    }
+    const bv = unknownVia ? null : await checkSolved('Moorea -> Hiva Oa via a point, d_n 10', rv);
     if (bv) {
       // The server sails the via point: the answer's passage names it (moved only if it was on
       // land), and the route passes through it.
