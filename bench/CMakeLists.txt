@@ -34,3 +34,9 @@ target_compile_definitions(ensemble_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SO
 # the tests start it: tests/pg_fixture.h, which needs GoogleTest's TempDir).
 add_executable(store_bench store_bench.cc)
 target_link_libraries(store_bench PRIVATE wxroute_server_lib GTest::gtest)
+
+# Harbour to harbour (issue 12): the pairs of tests/data/harbours and the open-ocean case.
+add_executable(harbour_bench harbour_bench.cc)
+target_link_libraries(harbour_bench PRIVATE wxroute::core)
+target_compile_definitions(harbour_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
+                                                 WXROUTE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")

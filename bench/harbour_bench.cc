@@ -1,0 +1,179 @@
+// Harbour to harbour (issue 12): for each pair of tests/data/harbours/pairs.csv at d_n 10 and 20
+// (GSHHG i, Boeck canoe, a steady 12-kn wind on the beam of the straight line, as
+// tests/harbour_pairs_test.cc routes them), the first solve's wall time (a fresh router: land
+// raster, grids and legs built too), the median of 5 solves with the geometry cached, and the
+// voyage time with its error bar, or why there is no route. Then the open-ocean case of
+// bench/route_bench.cc (Upolu -> Moorea, d_n 10 with error bars, synthetic seed 1985), whose
+// cached solve time must not grow by more than 25 % with the passage code (issue 12): run this
+// program on main and on the branch and compare the last lines.
+//
+//   harbour_bench [PAIR_ID ...]     (default: every pair)
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_format.h"
+#include "bench/bench_fixture.h"
+#include "core/common/units.h"
+#include "core/geodesy/great_circle.h"
+#include "core/weather/gridded_weather.h"
+#include "tests/harbour_pairs.h"
+
+namespace wxroute::bench {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+using Pair = testing_coast::HarbourPair;
+
+StatusOr<RouteResult> SolveTimed(Router& router, const RouteRequest& r, const Polar& polar,
+                                 const WeatherSource& w, double* ms) {
+  const auto t0 = Clock::now();
+  auto result = router.Solve(r, polar, w);
+  *ms = Ms(t0, Clock::now());
+  return result;
+}
+
+void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
+  std::printf("%-26s %5s %10s %10s %18s %8s  %s\n", "pair", "d_n", "first ms", "cached ms",
+              "V_t +- U, h", "nm", "legs / why no route");
+  int routed = 0, barred = 0, total = 0;
+  for (const Pair& p : pairs) {
+    const UniformWeather wind(12, Wrap360(InitialBearingDeg(p.from, p.to) + 90), std::nullopt, 0,
+                              0);
+    for (double dn : {10.0, 20.0}) {
+      ++total;
+      RouteRequest r;
+      r.start = p.from;
+      r.finish = p.to;
+      r.dn_nm = dn;
+      r.land = CoastResolution::kIntermediate;
+      Router router;
+      double first_ms = 0;
+      auto first = SolveTimed(router, r, polar, wind, &first_ms);
+      if (!first.ok()) {
+        std::printf("%-26s %5.0f  error: %s\n", p.id.c_str(), dn,
+                    std::string(first.status().message()).c_str());
+        continue;
+      }
+      std::vector<double> times;
+      for (int i = 0; i < 5; ++i) {
+        double ms = 0;
+        auto again = SolveTimed(router, r, polar, wind, &ms);
+        if (!again.ok()) break;
+        times.push_back(ms);
+      }
+      const RouteResult& res = *first;
+      char vt[64] = "no route";
+      const double u = res.error_bar ? res.error_bar->half_width_hours : std::nan("");
+      if (res.route.reachable) {
+        ++routed;
+        barred += std::isfinite(u);
+        std::snprintf(vt, sizeof vt, "%.2f +- %.2f", res.route.voyage_hours, u);
+      }
+      std::string note;
+      if (!res.route.reachable && res.no_route) {
+        note = std::string(NoRouteCauseName(res.no_route->cause));
+      } else if (res.route.reachable) {
+        const Passage& pa = res.passage;
+        note = absl::StrFormat("legs out %.1f nm / %.2f h, in %.1f nm / %.2f h, spine %d",
+                               pa.departure_leg ? pa.departure_leg->distance_nm : 0.0,
+                               pa.departure_leg ? pa.departure_leg->hours : 0.0,
+                               pa.arrival_leg ? pa.arrival_leg->distance_nm : 0.0,
+                               pa.arrival_leg ? pa.arrival_leg->hours : 0.0,
+                               static_cast<int>(pa.spine.size()));
+      }
+      std::printf("%-26s %5.0f %10.1f %10.1f %18s %8.1f  %s\n", p.id.c_str(), dn, first_ms,
+                  times.empty() ? std::nan("") : Median(times), vt, res.route.distance_nm,
+                  note.c_str());
+    }
+  }
+  std::printf("routed %d of %d pair-grids, %d with a finite error bar\n\n", routed, total, barred);
+}
+
+void OpenOcean(const Polar& polar) {
+  Router router;
+  auto weather = SyntheticFor(router, 10, false);
+  RouteRequest r;
+  r.start = kUpolu;
+  r.finish = kMoorea;
+  r.departure_hours = kDeparture1985;
+  r.dn_nm = 10;
+  Router fresh;
+  double first_ms = 0;
+  auto first = SolveTimed(fresh, r, polar, *weather, &first_ms);
+  if (!first.ok()) {
+    std::fprintf(stderr, "open ocean: %s\n", std::string(first.status().message()).c_str());
+    std::exit(1);
+  }
+  std::vector<double> times;
+  RouteResult last;
+  for (int i = 0; i < 21; ++i) {
+    double ms = 0;
+    auto again = SolveTimed(router, r, polar, *weather, &ms);
+    if (!again.ok()) std::exit(1);
+    times.push_back(ms);
+    last = *again;
+  }
+  std::printf(
+      "open ocean: Upolu -> Moorea, d_n 10 with error bars, synthetic seed 1985, GSHHG i\n"
+      "  first solve, geometry built too : %8.2f ms\n"
+      "  solve, geometry cached (median of 21): %8.2f ms (min %.2f ms)\n"
+      "  V_t %.2f h +- %.2f h\n",
+      first_ms, Median(times), *std::min_element(times.begin(), times.end()),
+      last.route.voyage_hours, last.error_bar ? last.error_bar->half_width_hours : std::nan(""));
+}
+
+}  // namespace
+}  // namespace wxroute::bench
+
+int main(int argc, char** argv) {
+  using namespace wxroute;
+  using namespace wxroute::bench;
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) {
+    std::fprintf(stderr, "GSHHG i is not installed (gmt-gshhg-low, scripts/setup.sh)\n");
+    return 1;
+  }
+  const std::string file = testing_coast::HarbourPairsFile(WXROUTE_TEST_DATA_DIR);
+  std::vector<Pair> pairs = testing_coast::LoadHarbourPairs(file);
+  for (const Pair& p : pairs) {
+    if (p.region.empty()) {
+      std::fprintf(stderr, "%s: malformed line for '%s'\n", file.c_str(), p.id.c_str());
+      return 1;
+    }
+  }
+  if (pairs.empty()) {
+    std::fprintf(stderr, "%s: no pairs\n", file.c_str());
+    return 1;
+  }
+  if (argc > 1) {
+    std::vector<Pair> chosen;
+    for (int i = 1; i < argc; ++i) {
+      auto it =
+          std::find_if(pairs.begin(), pairs.end(), [&](const Pair& p) { return p.id == argv[i]; });
+      if (it == pairs.end()) {
+        std::fprintf(stderr, "no pair '%s' in tests/data/harbours/pairs.csv\n", argv[i]);
+        return 2;
+      }
+      chosen.push_back(*it);
+    }
+    pairs = chosen;
+  }
+  const Polar polar = LoadBoeck();
+  std::printf(
+      "wxroute harbour_bench: %zu harbour pairs, GSHHG i, Boeck canoe, 12 kn on the beam\n\n",
+      pairs.size());
+  Pairs(pairs, polar);
+  OpenOcean(polar);
+  return 0;
+}
