@@ -43,7 +43,7 @@ RUN apt-get update -qq \
  && apt-get install -y -qq --no-install-recommends \
       libgrpc++1.51 libgrpc29 libprotobuf32 libabsl20220623 libspdlog1.10 libfmt9 \
       libsqlite3-0 libeccodes0 libnetcdf19 libhdf5-103-1 libssl3 libcpp-httplib0.11 \
-      gmt-gshhg-low curl ca-certificates \
+      libpq5 libcurl3-gnutls gmt-gshhg-low curl ca-certificates \
  && rm -rf /var/lib/apt/lists/* \
  && groupadd --system --gid 10001 wxroute \
  && useradd --system --uid 10001 --gid wxroute --home-dir /var/lib/wxroute \
