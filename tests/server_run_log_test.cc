@@ -998,17 +998,21 @@ TEST_F(PostgresRunLogTest, ServersStartingTogetherMigrateOnce) {
             "status_code, status_message, route_key, voyage_hours, gci_fine, convergence, grids, "
             "arcs, solve_ms, dataset_id, dataset_sha256, polar_id, polar_sha256, server_version, "
             "transport, half_width_hours, request_json_truncated, request_json_bytes, "
-            "request_sha256, lattice, arc_model, estimator, ladder_grids, arc_weather");
+            "request_sha256, lattice, arc_model, estimator, ladder_grids, arc_weather, "
+            "dataset_version");
 }
 
 TEST_F(PostgresRunLogTest, RefusesNewerSchemaAndForeignDatabases) {
   ASSERT_NE(OpenOrDie(pg_->UrlWithPassword(database_)), nullptr);
   std::string error;
-  ASSERT_TRUE(pg_->Sql(database_, "UPDATE schema_version SET version = 6", &error)) << error;
+  const int newer = RunLog::kSchemaVersion + 1;
+  ASSERT_TRUE(
+      pg_->Sql(database_, absl::StrCat("UPDATE schema_version SET version = ", newer), &error))
+      << error;
   StatusOr<std::unique_ptr<RunLog>> log = RunLog::Open(pg_->UrlWithPassword(database_));
   EXPECT_EQ(log.status().code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_THAT(log.status().message(), HasSubstr("schema version 6"));
-  EXPECT_THAT(log.status().message(), HasSubstr("version 5"));
+  EXPECT_THAT(log.status().message(), HasSubstr(absl::StrCat("schema version ", newer)));
+  EXPECT_THAT(log.status().message(), HasSubstr(absl::StrCat("version ", RunLog::kSchemaVersion)));
 
   const std::string other = pg_->NewDatabase(&error);
   ASSERT_TRUE(pg_->Sql(other, "CREATE TABLE runs (x integer)", &error)) << error;
