@@ -608,6 +608,34 @@ try {
       (await page.locator('.wx-via').count()) === 0);
   }
 
+  // ---- A harbour start typed as coordinates: Papeete's harbour front to Teahupoo. The lattice
+  // alone cannot leave the harbour (docs/land.md, "Passages"), so the answer has departure and
+  // arrival legs, which the page must draw apart from the lattice route with their nm and hours.
+  {
+    await page.fill('#start-lat', '-17.535');
+    await page.fill('#start-lon', '-149.57');
+    await page.fill('#finish-lat', '-17.85');
+    await page.fill('#finish-lon', '-149.27');
+    await page.fill('#dn', '10');
+    const [response] = await Promise.all([
+      page.waitForResponse((r) => r.url().includes('/v1/routes:solve'), { timeout: 150_000 }),
+      page.click('#solve'),
+    ]);
+    const hb = await response.json().catch(() => ({}));
+    await page.waitForFunction(
+      () => ['solved', 'unreachable', 'error'].includes(document.getElementById('page-planner')?.dataset.solveState ?? ''),
+      null, { timeout: 30_000 },
+    );
+    const pa = hb.passage ?? {};
+    if (check('Papeete harbour -> Teahupoo (typed coordinates): routed with departure and arrival legs',
+      response.status() === 200 && hb.reachable === true &&
+        (pa.departureLeg?.points ?? []).length >= 2 && (pa.arrivalLeg?.points ?? []).length >= 2,
+      `${hb.voyageHours?.toFixed(2)} h, legs ${pa.departureLeg?.distanceNm?.toFixed(1)} + ${pa.arrivalLeg?.distanceNm?.toFixed(1)} nm`,
+      `HTTP ${response.status()} ${JSON.stringify(hb).slice(0, 300)}`)) {
+      await checkPassage('Papeete harbour -> Teahupoo, d_n 10', hb);
+    }
+  }
+
   // ---- The runs page shows this run.
   await page.click('nav a[data-tab=runs]');
   await page.waitForSelector('#runs-table tbody tr', { timeout: 15_000 });
