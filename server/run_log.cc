@@ -323,9 +323,8 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
           &record.dataset_sha256, &record.polar_id, &record.polar_sha256, &record.server_version}) {
       if (text->find('\0') != std::string::npos) *text = WithoutNul(*text);
     }
-    for (std::optional<std::string>* text :
-         {&record.lattice, &record.arc_model, &record.estimator, &record.arc_weather,
-          &record.dataset_version}) {
+    for (std::optional<std::string>* text : {&record.lattice, &record.arc_model, &record.estimator,
+                                             &record.arc_weather, &record.dataset_version}) {
       if (text->has_value() && (*text)->find('\0') != std::string::npos) {
         *text = WithoutNul(**text);
       }

@@ -78,8 +78,7 @@ ALTER TABLE runs ADD COLUMN dataset_version TEXT;
 )sql";
 
 const std::vector<const char*>& PgMigrations() {
-  static const std::vector<const char*> steps = {kPgTo1, kPgTo2, kPgTo3, kPgTo4, kPgTo5,
-                                                 kPgTo6};
+  static const std::vector<const char*> steps = {kPgTo1, kPgTo2, kPgTo3, kPgTo4, kPgTo5, kPgTo6};
   return steps;
 }
 

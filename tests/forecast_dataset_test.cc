@@ -160,7 +160,8 @@ TEST(GfsCaribbeanForecast, PassageOfSeveralDaysRoutesWithAnErrorBar) {
                        TimeInterpolation::kLinear, {true, true}, &at_arrival));
   ASSERT_TRUE(w.Sample(f.position.lat_deg, f.position.lon_deg, r.departure_hours,
                        TimeInterpolation::kLinear, {true, true}, &at_departure));
-  const double tws_arrival = std::hypot(at_arrival.wind_u_mps, at_arrival.wind_v_mps) * kKnotsPerMps;
+  const double tws_arrival =
+      std::hypot(at_arrival.wind_u_mps, at_arrival.wind_v_mps) * kKnotsPerMps;
   const double tws_departure =
       std::hypot(at_departure.wind_u_mps, at_departure.wind_v_mps) * kKnotsPerMps;
   EXPECT_NEAR(f.tws_kn, tws_arrival, 1e-6);

@@ -11,9 +11,9 @@
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
 #include "core/cost/arc_cost.h"
-#include "core/weather/held_weather.h"
 #include "core/land/water_path.h"
 #include "core/router/passage.h"
+#include "core/weather/held_weather.h"
 
 namespace wxroute {
 namespace {
