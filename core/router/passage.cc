@@ -39,19 +39,7 @@ double SailPiece(const LatLon& a, const LatLon& b, double t, const Polar& polar,
   NodeConditions c;
   if (!MakeCost(a, t, polar, weather, options, &node, &c)) return kInf;
   const ArcSailing s = SailArc(node, d, bearing, std::sin(rad), std::cos(rad));
-  w->tws_kn = c.tws_kn;
-  w->twd_deg = c.twd_deg;
-  w->hs_m = c.hs_m;
-  w->current_kn = c.current_kn;
-  w->current_towards_deg = c.has_current ? c.current_towards_deg : 0.0;
-  w->twa_deg = s.twa_deg;
-  w->stw_kn = s.stw_kn;
-  w->sog_kn = s.sog_kn;
-  w->heading_deg = Wrap360(s.heading_frame_deg);
-  w->heading2_deg = Wrap360(s.heading2_frame_deg);
-  w->twa2_deg = s.twa2_deg;
-  w->stw2_kn = s.stw2_kn;
-  w->share1 = s.share1;
+  DescribeSailing(c, s, 0.0, w);
   if (!s.feasible) return kInf;
   if (options.arc_weather == ArcWeather::kStartNode) return s.hours;
   // The weather at both ends: the predictor's arrival time gives the end's weather, and the
@@ -121,7 +109,6 @@ SailedLeg SailPolyline(const std::vector<LatLon>& points, double t0, double max_
 
 Waypoint FinishWaypoint(const LatLon& p, double t, const WeatherSource& weather,
                         const SolveOptions& options, PathPart part) {
-  const double nan = std::numeric_limits<double>::quiet_NaN();
   Waypoint w;
   w.position = p;
   w.time_hours = t;
@@ -131,14 +118,7 @@ Waypoint FinishWaypoint(const LatLon& p, double t, const WeatherSource& weather,
       weather.Sample(p.lat_deg, NormalizeLonDeg(p.lon_deg), t, options.time_interpolation,
                      {options.use_waves, options.use_currents}, &sample);
   const NodeConditions c = has ? ConditionsFromSample(sample) : NodeConditions{};
-  w.tws_kn = has ? c.tws_kn : nan;
-  w.twd_deg = has ? c.twd_deg : nan;
-  w.hs_m = has ? c.hs_m : nan;
-  w.current_kn = has ? c.current_kn : nan;
-  w.current_towards_deg = has && c.has_current ? c.current_towards_deg : (has ? 0.0 : nan);
-  w.heading_deg = w.cog_deg = w.sog_kn = w.stw_kn = w.twa_deg = nan;
-  w.heading2_deg = w.stw2_kn = w.twa2_deg = w.share1 = nan;
-  w.leg_nm = 0;
+  DescribeEnd(has ? &c : nullptr, &w);
   return w;
 }
 

@@ -135,37 +135,17 @@ double DescribeLeg(const RouteGrid::Arc& arc, const NodeCostMaker& maker, double
   if (!maker.Make(w->position, w->time_hours, north_offset_deg, &node, &c)) return kInf;
   const ArcSailing s = SailArc(node, arc.distance_nm, arc.frame_bearing_deg, arc.frame_bearing_sin,
                                arc.frame_bearing_cos);
-  w->tws_kn = c.tws_kn;
-  w->twd_deg = c.twd_deg;
-  w->hs_m = c.hs_m;
-  w->current_kn = c.current_kn;
-  w->current_towards_deg = c.has_current ? c.current_towards_deg : 0.0;
-  w->twa_deg = s.twa_deg;
-  w->stw_kn = s.stw_kn;
-  w->sog_kn = s.sog_kn;
-  w->heading_deg = Wrap360(s.heading_frame_deg + north_offset_deg);
-  w->heading2_deg = Wrap360(s.heading2_frame_deg + north_offset_deg);
-  w->twa2_deg = s.twa2_deg;
-  w->stw2_kn = s.stw2_kn;
-  w->share1 = s.share1;
+  DescribeSailing(c, s, north_offset_deg, w);
   w->cog_deg = Wrap360(arc.frame_bearing_deg + north_offset_deg);
   w->leg_nm = arc.distance_nm;
   return s.hours;
 }
 
 void DescribeFinish(const NodeCostMaker& maker, Waypoint* w) {
-  const double nan = std::numeric_limits<double>::quiet_NaN();
   NodeCost node;
   NodeConditions c;
   const bool has = maker.Make(w->position, w->time_hours, 0.0, &node, &c);
-  w->tws_kn = has ? c.tws_kn : nan;
-  w->twd_deg = has ? c.twd_deg : nan;
-  w->hs_m = has ? c.hs_m : nan;
-  w->current_kn = has ? c.current_kn : nan;
-  w->current_towards_deg = has && c.has_current ? c.current_towards_deg : (has ? 0.0 : nan);
-  w->heading_deg = w->cog_deg = w->sog_kn = w->stw_kn = w->twa_deg = nan;
-  w->heading2_deg = w->stw2_kn = w->twa2_deg = w->share1 = nan;
-  w->leg_nm = 0;
+  DescribeEnd(has ? &c : nullptr, w);
 }
 
 // The arc i -> j as seen at its end j, from the arc j -> i of the same two nodes (`reverse`):
@@ -470,6 +450,35 @@ bool SolveTrapezoidRanks(const Trapezoid& trap, int n, int m, int stride, int th
 }
 
 }  // namespace
+
+void DescribeSailing(const NodeConditions& c, const ArcSailing& s, double north_offset_deg,
+                     Waypoint* w) {
+  w->tws_kn = c.tws_kn;
+  w->twd_deg = c.twd_deg;
+  w->hs_m = c.hs_m;
+  w->current_kn = c.current_kn;
+  w->current_towards_deg = c.has_current ? c.current_towards_deg : 0.0;
+  w->twa_deg = s.twa_deg;
+  w->stw_kn = s.stw_kn;
+  w->sog_kn = s.sog_kn;
+  w->heading_deg = Wrap360(s.heading_frame_deg + north_offset_deg);
+  w->heading2_deg = Wrap360(s.heading2_frame_deg + north_offset_deg);
+  w->twa2_deg = s.twa2_deg;
+  w->stw2_kn = s.stw2_kn;
+  w->share1 = s.share1;
+}
+
+void DescribeEnd(const NodeConditions* c, Waypoint* w) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  w->tws_kn = c ? c->tws_kn : nan;
+  w->twd_deg = c ? c->twd_deg : nan;
+  w->hs_m = c ? c->hs_m : nan;
+  w->current_kn = c ? c->current_kn : nan;
+  w->current_towards_deg = c && c->has_current ? c->current_towards_deg : (c ? 0.0 : nan);
+  w->heading_deg = w->cog_deg = w->sog_kn = w->stw_kn = w->twa_deg = nan;
+  w->heading2_deg = w->stw2_kn = w->twa2_deg = w->share1 = nan;
+  w->leg_nm = 0;
+}
 
 Status ValidateSolveOptions(const SolveOptions& options) {
   if (!std::isfinite(options.performance_scale) || options.performance_scale <= 0) {

@@ -80,6 +80,15 @@ struct Waypoint {
   PathPart part = PathPart::kLattice;
 };
 
+// A waypoint's conditions (from `c`) and sailing (from `s`, frame headings turned true by
+// `north_offset_deg`); its position, time, course and leg length are the caller's. Shared by the
+// lattice's legs and the router's harbour legs.
+void DescribeSailing(const NodeConditions& c, const ArcSailing& s, double north_offset_deg,
+                     Waypoint* w);
+// A waypoint with no leg after it (the finish): the conditions from `c`, or NaN when there is no
+// weather (`c` null), and NaN sailing, leg 0.
+void DescribeEnd(const NodeConditions* c, Waypoint* w);
+
 struct RouteSolution {
   bool reachable = false;
   double dn_nm = 0;
