@@ -2,15 +2,28 @@
 // polar on the seeded synthetic field.
 #pragma once
 
+#include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/polar/polar_io.h"
 #include "core/router/router.h"
 #include "core/weather/synthetic_weather.h"
 
 namespace wxroute::bench {
+
+using Clock = std::chrono::steady_clock;
+inline double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+// The upper median (the middle element, or the later of the two middle ones).
+inline double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
 
 inline const LatLon kUpolu{-13.917, -171.750};
 inline const LatLon kMoorea{-17.530, -149.830};

@@ -18,8 +18,6 @@
 namespace wxroute::bench {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
 std::vector<EnsembleMember> Members(Router& router, int count) {
   RouteRequest r;
   r.start = kUpolu;

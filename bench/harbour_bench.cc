@@ -25,15 +25,6 @@
 namespace wxroute::bench {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
-}
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 using Pair = testing_coast::HarbourPair;
 
 StatusOr<RouteResult> SolveTimed(Router& router, const RouteRequest& r, const Polar& polar,
