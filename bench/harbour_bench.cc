@@ -2,7 +2,8 @@
 // (GSHHG i, Boeck canoe, a steady 12-kn wind on the beam of the straight line, as
 // tests/harbour_pairs_test.cc routes them), the first solve's wall time (a fresh router: land
 // raster, grids and legs built too), the median of 5 solves with the geometry cached, and the
-// voyage time with its error bar, or why there is no route. Then the open-ocean case of
+// voyage time with its error bar, or why there is no route; the cached solves' CPU time too (the
+// machine may be loaded) and each ladder grid's outcome. Then the open-ocean case of
 // bench/route_bench.cc (Upolu -> Moorea, d_n 10 with error bars, synthetic seed 1985), whose
 // cached solve time must not grow by more than 25 % with the passage code (issue 12): run this
 // program on main and on the branch and compare the last lines.
@@ -12,9 +13,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "bench/bench_fixture.h"
 #include "core/common/units.h"
@@ -27,18 +30,40 @@ namespace {
 
 using Pair = testing_coast::HarbourPair;
 
+// The process's CPU time in ms (the machine may be loaded: wall times vary with the load, the
+// CPU time of a single-threaded solve much less).
+double CpuMs() {
+  timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
 StatusOr<RouteResult> SolveTimed(Router& router, const RouteRequest& r, const Polar& polar,
-                                 const WeatherSource& w, double* ms) {
+                                 const WeatherSource& w, double* ms, double* cpu_ms = nullptr) {
   const auto t0 = Clock::now();
+  const double c0 = CpuMs();
   auto result = router.Solve(r, polar, w);
   *ms = Ms(t0, Clock::now());
+  if (cpu_ms) *cpu_ms = CpuMs() - c0;
   return result;
 }
 
+// The ladder's grids as "20+ 25+ 30-": d_n, and + for a route, - for none.
+std::string Ladder(const RouteResult& res) {
+  std::string out;
+  if (!res.error_bar) return out;
+  for (const GridRun& g : res.error_bar->grids) {
+    absl::StrAppendFormat(&out, "%s%.4g%s", out.empty() ? "" : " ", g.dn_nm,
+                          g.reachable ? "+" : "-");
+  }
+  return out;
+}
+
 void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
-  std::printf("%-26s %5s %10s %10s %18s %8s  %s\n", "pair", "d_n", "first ms", "cached ms",
-              "V_t +- U, h", "nm", "legs / why no route");
+  std::printf("%-26s %5s %10s %10s %10s %18s %8s  %s\n", "pair", "d_n", "first ms", "cached ms",
+              "cached cpu", "V_t +- U, h", "nm", "legs / why no route; ladder");
   int routed = 0, barred = 0, total = 0;
+  double cpu_sum = 0;
   for (const Pair& p : pairs) {
     const UniformWeather wind(12, Wrap360(InitialBearingDeg(p.from, p.to) + 90), std::nullopt, 0,
                               0);
@@ -57,13 +82,15 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
                     std::string(first.status().message()).c_str());
         continue;
       }
-      std::vector<double> times;
+      std::vector<double> times, cpu;
       for (int i = 0; i < 5; ++i) {
-        double ms = 0;
-        auto again = SolveTimed(router, r, polar, wind, &ms);
+        double ms = 0, cpu_ms = 0;
+        auto again = SolveTimed(router, r, polar, wind, &ms, &cpu_ms);
         if (!again.ok()) break;
         times.push_back(ms);
+        cpu.push_back(cpu_ms);
       }
+      if (!cpu.empty()) cpu_sum += Median(cpu);
       const RouteResult& res = *first;
       char vt[64] = "no route";
       const double u = res.error_bar ? res.error_bar->half_width_hours : std::nan("");
@@ -84,12 +111,16 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
                                pa.arrival_leg ? pa.arrival_leg->hours : 0.0,
                                static_cast<int>(pa.spine.size()));
       }
-      std::printf("%-26s %5.0f %10.1f %10.1f %18s %8.1f  %s\n", p.id.c_str(), dn, first_ms,
-                  times.empty() ? std::nan("") : Median(times), vt, res.route.distance_nm,
-                  note.c_str());
+      std::printf("%-26s %5.0f %10.1f %10.1f %10.1f %18s %8.1f  %s; %s\n", p.id.c_str(), dn,
+                  first_ms, times.empty() ? std::nan("") : Median(times),
+                  cpu.empty() ? std::nan("") : Median(cpu), vt, res.route.distance_nm, note.c_str(),
+                  Ladder(res).c_str());
     }
   }
-  std::printf("routed %d of %d pair-grids, %d with a finite error bar\n\n", routed, total, barred);
+  std::printf(
+      "routed %d of %d pair-grids, %d with a finite error bar; cached solves' CPU time (sum of "
+      "the medians) %.0f ms\n\n",
+      routed, total, barred, cpu_sum);
 }
 
 void OpenOcean(const Polar& polar) {
@@ -107,21 +138,22 @@ void OpenOcean(const Polar& polar) {
     std::fprintf(stderr, "open ocean: %s\n", std::string(first.status().message()).c_str());
     std::exit(1);
   }
-  std::vector<double> times;
+  std::vector<double> times, cpu;
   RouteResult last;
   for (int i = 0; i < 21; ++i) {
-    double ms = 0;
-    auto again = SolveTimed(router, r, polar, *weather, &ms);
+    double ms = 0, cpu_ms = 0;
+    auto again = SolveTimed(router, r, polar, *weather, &ms, &cpu_ms);
     if (!again.ok()) std::exit(1);
     times.push_back(ms);
+    cpu.push_back(cpu_ms);
     last = *again;
   }
   std::printf(
       "open ocean: Upolu -> Moorea, d_n 10 with error bars, synthetic seed 1985, GSHHG i\n"
       "  first solve, geometry built too : %8.2f ms\n"
-      "  solve, geometry cached (median of 21): %8.2f ms (min %.2f ms)\n"
+      "  solve, geometry cached (median of 21): %8.2f ms (min %.2f ms), CPU %.2f ms\n"
       "  V_t %.2f h +- %.2f h\n",
-      first_ms, Median(times), *std::min_element(times.begin(), times.end()),
+      first_ms, Median(times), *std::min_element(times.begin(), times.end()), Median(cpu),
       last.route.voyage_hours, last.error_bar ? last.error_bar->half_width_hours : std::nan(""));
 }
 
