@@ -120,14 +120,6 @@ BoundingBox BoxAround(const std::vector<LatLon>& pts, double pad_deg) {
           b.lon_max_deg + pad_deg};
 }
 
-// Pairs and grids the router does not yet route with an error bar (tests/data/harbours/README.md,
-// "Known gaps"): Port Vila's first 18.6 nm arcs at d_n 20 all cross Efate and no departure leg is
-// laid; St John's -> Gustavia is 74 nm, so the ladder's 30-40 nm grids leave no room for a lattice
-// between the legs and find no route.
-bool IsKnownGap(const std::string& id, double dn) {
-  return dn == 20 && (id == "portvila-luganville" || id == "stjohns-gustavia");
-}
-
 class HarbourPairs : public ::testing::TestWithParam<HarbourPair> {};
 
 TEST_P(HarbourPairs, RoutesAtDn10And20WithAnErrorBarAndNoPointOnLand) {
@@ -155,15 +147,6 @@ TEST_P(HarbourPairs, RoutesAtDn10And20WithAnErrorBarAndNoPointOnLand) {
     auto result = router.Solve(r, *polar, wind);
     ASSERT_TRUE(result.ok()) << result.status();
     const RouteSolution& route = result->route;
-    if (IsKnownGap(pair.id, dn)) {
-      // Still failing as the README of the pairs describes: this fails once the router routes
-      // the pair with an error bar, so that the gap is taken off the list.
-      EXPECT_FALSE(route.reachable && result->error_bar &&
-                   std::isfinite(result->error_bar->half_width_hours))
-          << pair.id << " at d_n " << dn << " now routes with an error bar: remove it from "
-          << "kKnownGaps and the README";
-      continue;
-    }
     ASSERT_TRUE(route.reachable) << (result->no_route ? result->no_route->message : "no route");
     ASSERT_TRUE(result->error_bar.has_value());
     EXPECT_TRUE(std::isfinite(result->error_bar->half_width_hours))

@@ -9,9 +9,12 @@
 #include "absl/strings/str_format.h"
 #include "core/common/time_utc.h"
 #include "core/land/coastline.h"
+#include "core/land/land_mask.h"
+#include "core/land/water_path.h"
 #include "core/polar/polar_catalog.h"
 #include "core/router/router.h"
 #include "core/weather/dataset.h"
+#include "core/weather/gridded_weather.h"
 #include "tests/land_parity.h"
 
 namespace wxroute {
@@ -260,6 +263,130 @@ TEST_F(Passage, AViaPointOnTheOptimalRouteChangesLittle) {
          through->error_bar->half_width_hours);
   EXPECT_LT(std::fabs(through->route.voyage_hours - free->route.voyage_hours),
             through->error_bar->half_width_hours);
+}
+
+// A harbour route that needs legs and cannot be sailed still names the right cause. The weather
+// data end an hour after departure from Papeete's harbour (where the lattice alone cannot get
+// out): the answer is weather_ends, not land, whether the weather ends on the leg or after it.
+TEST_F(Passage, WeatherEndingOnAHarbourRouteIsNamed) {
+  const double end = dataset_->weather()->wind_time_coverage().end_hours;
+  for (double before_end : {0.25, 1.0, 3.0}) {
+    SCOPED_TRACE(before_end);
+    RouteRequest r = Demo(10);
+    r.start = {-17.535, -149.57};
+    r.finish = {-17.85, -149.27};
+    r.departure_hours = end - before_end;
+    auto result = Solve(r);
+    ASSERT_TRUE(result.ok()) << result.status();
+    ASSERT_FALSE(result->route.reachable);
+    ASSERT_TRUE(result->no_route.has_value());
+    EXPECT_EQ(result->no_route->cause, NoRouteCause::kWeatherEnds) << result->no_route->message;
+    EXPECT_THAT(result->no_route->message,
+                HasSubstr("the weather data end at " + FormatUtcHours(end)));
+    EXPECT_FALSE(std::isfinite(result->error_bar->half_width_hours));
+  }
+}
+
+// A start in a lagoon closed off from the sea (Kiritimati's inland lagoon, GSHHG i) that may not
+// move far enough to leave it: an error naming the start and the enclosed water, before any leg
+// or spine is tried; with room to move, it moves out and routes.
+TEST(ClosedWater, AStartInAClosedLagoonIsNamed) {
+  auto polar = LoadPolar("boeck-v2", kData);
+  ASSERT_TRUE(polar.ok()) << polar.status();
+  const UniformWeather wind(12, 90, std::nullopt, 0, 0);
+  Router router;
+  RouteRequest r;
+  r.start = {1.8783, -157.3983};  // in the lagoon
+  r.finish = {2.3, -157.9};       // at sea north-west of the atoll
+  r.dn_nm = 10;
+  r.land = CoastResolution::kIntermediate;
+  r.max_snap_nm = 0.2;
+  auto refused = router.Solve(r, *polar, wind);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(refused.status().message(), HasSubstr("the start: "));
+  EXPECT_THAT(refused.status().message(), HasSubstr("(1.8783, -157.3983) is in enclosed water"));
+  r.max_snap_nm = 10;
+  auto moved = router.Solve(r, *polar, wind);
+  ASSERT_TRUE(moved.ok()) << moved.status();
+  ASSERT_TRUE(moved->land->start_moved.has_value());
+  EXPECT_EQ(moved->land->start_moved->reason, SnapReason::kEnclosedWater);
+  EXPECT_TRUE(moved->route.reachable)
+      << (moved->no_route ? moved->no_route->message : std::string("no message"));
+}
+
+// Port Vila's harbour point as the router snaps it for d_n 20 (tests/data/harbours): a channel
+// whose neighbours 0.05 nm away are land in all but one direction. The water search's 8
+// directions cannot leave it at any step; joined to the nodes within reach by land-free arcs,
+// it gets out to open water, and the path stays at sea.
+TEST(WaterSearch, AnOriginInACreekGetsOutWithReach) {
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) {
+    GTEST_SKIP() << "GSHHG i not installed (Debian package gmt-gshhg-low, scripts/setup.sh)";
+  }
+  auto mask = LandMask::Build(CoastResolution::kIntermediate, {-18.5, -15, 166.5, 169});
+  ASSERT_TRUE(mask.ok()) << mask.status();
+  const LatLon creek{-17.74394, 168.32324}, luganville{-15.512, 167.176};
+  ASSERT_FALSE((*mask)->IsLand(creek));
+  for (double step : {0.25, 0.05}) {
+    WaterSearchOptions options;
+    options.stop_clearance_nm = 1;
+    auto shut = WaterSearch::Run(**mask, creek, 10, step, options);
+    ASSERT_TRUE(shut.ok()) << shut.status();
+    EXPECT_EQ(shut->nodes_settled(), 1) << step;
+    EXPECT_FALSE(shut->PathOut(1, luganville).has_value());
+    options.origin_reach_nm = 20 * step;
+    auto out = WaterSearch::Run(**mask, creek, 10, step, options);
+    ASSERT_TRUE(out.ok()) << out.status();
+    EXPECT_GT(out->nodes_settled(), 1000) << step;
+    auto path = out->PathOut(1, luganville);
+    ASSERT_TRUE(path.has_value()) << step;
+    EXPECT_EQ(path->front().lat_deg, creek.lat_deg);
+    EXPECT_GE((*mask)->ClearanceNm(path->back()), 1);
+    const LatLon sea{-17.9, 168.0};
+    ASSERT_FALSE((*mask)->IsLand(sea));
+    for (size_t i = 0; i + 1 < path->size(); ++i) {
+      EXPECT_EQ(FirstLandOnArc((*mask)->coastline(), sea, (*path)[i], (*path)[i + 1], 0.05), "")
+          << "step " << step << ", stretch " << i;
+    }
+  }
+}
+
+// The legs and spines come from the router's cache on a repeated solve, and the answer is the
+// same bit for bit (Port Vila -> Luganville at d_n 20 goes through a spine from the creek above).
+TEST(WaterPathCache, ARepeatedSolveGivesTheSameRoute) {
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) {
+    GTEST_SKIP() << "GSHHG i not installed (Debian package gmt-gshhg-low, scripts/setup.sh)";
+  }
+  auto polar = LoadPolar("boeck-v2", kData);
+  ASSERT_TRUE(polar.ok()) << polar.status();
+  RouteRequest r;
+  r.start = {-17.734, 168.322};
+  r.finish = {-15.512, 167.176};
+  r.dn_nm = 20;
+  r.land = CoastResolution::kIntermediate;
+  const UniformWeather wind(12, Wrap360(InitialBearingDeg(r.start, r.finish) + 90), std::nullopt,
+                            0, 0);
+  Router router;
+  auto first = router.Solve(r, *polar, wind);
+  ASSERT_TRUE(first.ok()) << first.status();
+  ExpectBar(*first);
+  EXPECT_FALSE(first->passage.spine.empty());
+  auto again = router.Solve(r, *polar, wind);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->route.voyage_hours, first->route.voyage_hours);
+  ASSERT_EQ(again->route.waypoints.size(), first->route.waypoints.size());
+  for (size_t i = 0; i < first->route.waypoints.size(); ++i) {
+    EXPECT_EQ(again->route.waypoints[i].position.lat_deg,
+              first->route.waypoints[i].position.lat_deg);
+    EXPECT_EQ(again->route.waypoints[i].position.lon_deg,
+              first->route.waypoints[i].position.lon_deg);
+  }
+  EXPECT_EQ(again->error_bar->half_width_hours, first->error_bar->half_width_hours);
+  // A fresh router (nothing cached) gives the same answer too.
+  Router fresh;
+  auto cold = fresh.Solve(r, *polar, wind);
+  ASSERT_TRUE(cold.ok()) << cold.status();
+  EXPECT_EQ(cold->route.voyage_hours, first->route.voyage_hours);
 }
 
 // Bad via input is refused before any work, naming the point and what is allowed; the plan

@@ -84,6 +84,25 @@ StatusOr<WaterSearch> WaterSearch::Run(const LandMask& mask, const LatLon& origi
   s.dist_[size_t(start)] = 0;
   queue.push({0.0, start});
   std::vector<uint8_t> done(count, 0);
+  if (std::isfinite(options.origin_reach_nm) && options.origin_reach_nm > 0) {
+    const int reach = std::min(20, static_cast<int>(options.origin_reach_nm / step_nm));
+    for (int dr = -reach; dr <= reach; ++dr) {
+      for (int dc = -reach; dc <= reach; ++dc) {
+        const int r = s.half_ + dr, c = s.half_ + dc;
+        if ((dr == 0 && dc == 0) || r < 0 || c < 0 || r >= s.side_ || c >= s.side_) continue;
+        const LatLon q = s.Node(r, c);
+        const double d = HaversineNm(origin, q);
+        if (d > options.origin_reach_nm || d > radius_nm || !water(r, c) || !Clear(mask, origin, q))
+          continue;
+        const int32_t j = r * s.side_ + c;
+        if (d < s.dist_[size_t(j)]) {
+          s.dist_[size_t(j)] = d;
+          s.pred_[size_t(j)] = start;
+          queue.push({d, j});
+        }
+      }
+    }
+  }
   static constexpr int kDr[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
   static constexpr int kDc[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
   // Edge lengths depend only on the row (and the direction).

@@ -28,6 +28,10 @@ struct WaterSearchOptions {
   // > 0 ends the search early, once the paths settled are half again as long as the first one
   // out to this clearance (plus two steps): enough for PathOut at this clearance.
   double stop_clearance_nm = 0;
+  // > 0: the origin is also joined to every water node within this distance (at most 20 steps)
+  // that a land-free great-circle arc reaches, not only to its 8 neighbours: an origin in a
+  // creek narrower than the step, or one running off the lattice's 8 directions, gets out.
+  double origin_reach_nm = 0;
 };
 
 class WaterSearch {

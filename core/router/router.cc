@@ -373,7 +373,8 @@ Router::Router(size_t grid_cache_capacity)
     : grids_(std::max<size_t>(1, grid_cache_capacity)),
       masks_(8),
       grid_lands_(std::max<size_t>(1, grid_cache_capacity)),
-      boxes_(std::max<size_t>(1, grid_cache_capacity)) {}
+      boxes_(std::max<size_t>(1, grid_cache_capacity)),
+      water_paths_(16 * std::max<size_t>(1, grid_cache_capacity)) {}
 
 size_t Router::cached_grids() const {
   std::lock_guard lock(mu_);
@@ -681,8 +682,6 @@ struct Router::Chain {
   SolveOptions options;
   double leg_search_nm = 0;  // how far the water searches for legs reach
   double grid_land_ms = 0;
-  // Water searches out of each point, by point and clearance sought.
-  std::map<std::pair<size_t, double>, std::optional<WaterSearch>> searches;
 };
 
 struct Router::ChainRun {
@@ -717,21 +716,9 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
   // The water path out of point i to clearance r, towards `toward` (nullopt: none).
   auto path_out = [&](size_t i, double r,
                       const LatLon& toward) -> std::optional<std::vector<LatLon>> {
-    const double radius = std::min(chain.leg_search_nm, 3 * r + 30);
-    const auto key = std::make_pair(i, r);
-    auto it = chain.searches.find(key);
-    if (it == chain.searches.end()) {
-      const double step = std::max(chain.mask->cell_nm() / 4, radius / 400);
-      WaterSearchOptions options;
-      options.stop_clearance_nm = r;
-      auto search = WaterSearch::Run(*chain.mask, chain.points[i], radius, step, options);
-      it = chain.searches
-               .emplace(key,
-                        search.ok() ? std::optional<WaterSearch>(std::move(*search)) : std::nullopt)
-               .first;
-    }
-    if (!it->second) return std::nullopt;
-    return it->second->PathOut(r, toward);
+    return LegPath(*chain.mask, chain.points[i], r, toward,
+                   std::min(chain.leg_search_nm, 3 * r + 30))
+        ->points;
   };
   for (size_t s = 0; s < segments; ++s) {
     const LatLon a = chain.points[s], b = chain.points[s + 1];
@@ -874,29 +861,101 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
 }
 
 namespace {
+// The cache key of a land raster: its resolution, cell and extent (a raster is a function of
+// them), then the numbers that follow.
+std::string WaterPathKey(const char* what, const LandMask& mask, std::initializer_list<double> v) {
+  std::string key =
+      absl::StrFormat("%s|%s,%.17g,%.17g,%.17g,%.17g,%.17g", what,
+                      CoastResolutionLetter(mask.coastline().resolution()), mask.cell_nm(),
+                      mask.extent().lat_min_deg, mask.extent().lat_max_deg,
+                      mask.extent().lon_min_deg, mask.extent().lon_max_deg);
+  for (double x : v) absl::StrAppendFormat(&key, ",%.17g", x);
+  return key;
+}
+
+// The water path out of `from` to clearance r towards `toward` on a lattice of `step` (nullopt:
+// none within the radius).
+std::optional<std::vector<LatLon>> SearchOut(const LandMask& mask, const LatLon& from, double r,
+                                             const LatLon& toward, double radius, double step,
+                                             double origin_reach_nm = 0) {
+  WaterSearchOptions options;
+  options.stop_clearance_nm = r;
+  options.origin_reach_nm = origin_reach_nm;
+  auto search = WaterSearch::Run(mask, from, radius, step, options);
+  if (!search.ok()) return std::nullopt;
+  return search->PathOut(r, toward);
+}
+}  // namespace
+
+std::shared_ptr<const Router::WaterPath> Router::LegPath(const LandMask& mask, const LatLon& from,
+                                                         double r, const LatLon& toward,
+                                                         double radius_nm) {
+  const std::string key = WaterPathKey(
+      "leg", mask, {from.lat_deg, from.lon_deg, r, toward.lat_deg, toward.lon_deg, radius_nm});
+  {
+    std::lock_guard lock(mu_);
+    if (auto cached = water_paths_.Get(key)) return cached;
+  }
+  auto out = std::make_shared<WaterPath>();
+  const double step = std::max(mask.cell_nm() / 4, radius_nm / 400);
+  out->points = SearchOut(mask, from, r, toward, radius_nm, step);
+  if (!out->points) {
+    // A harbour point in a creek or a gap narrower than the lattice's step (the snapping's
+    // water graph joins sub-cells by any clear line, the lattice only along its 8 directions):
+    // a search at a fifth of the step, its origin joined to every node within 20 of those
+    // steps by a land-free arc, first finds the way out to water two steps clear of land, and
+    // the leg goes on from there (docs/land.md).
+    const double fine = std::max(0.05, step / 5);
+    const double clear = std::min(r, 2 * step);
+    auto exit =
+        SearchOut(mask, from, clear, toward, std::min(radius_nm, 400 * fine), fine, 20 * fine);
+    if (exit && exit->size() >= 2) {
+      auto rest = SearchOut(mask, exit->back(), r, toward, radius_nm, step);
+      if (rest) {
+        exit->insert(exit->end(), rest->begin() + 1, rest->end());
+        out->points = SmoothByLineOfSight(mask, *exit);
+      }
+    }
+  }
+  std::lock_guard lock(mu_);
+  water_paths_.Put(key, out);
+  return out;
+}
+
 // A shortest water path from a to b on a coarse lattice kept `margin` off the coast, smoothed
 // to a few turning points: the spine's via points between them (empty when a straight arc is
-// clear; nullopt when there is no water path within reach).
-std::optional<std::vector<LatLon>> SpineBetween(const LandMask& mask, const LatLon& a,
-                                                const LatLon& b) {
+// clear; none when there is no water path within reach).
+std::shared_ptr<const Router::WaterPath> Router::Spine(const LandMask& mask, const LatLon& a,
+                                                       const LatLon& b) {
+  const std::string key = WaterPathKey("spine", mask, {a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg});
+  {
+    std::lock_guard lock(mu_);
+    if (auto cached = water_paths_.Get(key)) return cached;
+  }
+  auto out = std::make_shared<WaterPath>();
   const double d = HaversineNm(a, b);
   const double radius = std::min(900.0, 1.6 * d + 40);
   const double step = std::max(mask.cell_nm(), radius / 300);
   const double margin = std::max(2.0, 1.5 * step);
-  for (double keep_off : {margin, 0.0}) {
+  // Kept off the coast, then not; then with the ends joined to every node within 4 steps that a
+  // land-free arc reaches (an end in a creek narrower than the step, as LegPath).
+  for (const auto& [keep_off, reach] : {std::pair{margin, 0.0}, {0.0, 0.0}, {0.0, 4 * step}}) {
     WaterSearchOptions options;
     options.min_clearance_nm = keep_off;
     options.free_radius_nm = 2 * keep_off + 2 * step;
     options.target = b;
+    options.origin_reach_nm = reach;
     auto search = WaterSearch::Run(mask, a, radius, step, options);
-    if (!search.ok()) return std::nullopt;
+    if (!search.ok()) break;
     if (auto path = search->PathTo(b)) {
-      return std::vector<LatLon>(path->begin() + 1, path->end() - 1);
+      out->points = std::vector<LatLon>(path->begin() + 1, path->end() - 1);
+      break;
     }
   }
-  return std::nullopt;
+  std::lock_guard lock(mu_);
+  water_paths_.Put(key, out);
+  return out;
 }
-}  // namespace
 
 StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& polar,
                                     const WeatherSource& weather, const CancelToken* cancel) {
@@ -1078,8 +1137,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
                 ChainPoints(request),
                 request.solve,
                 0,
-                0,
-                {}};
+                0};
     // Legs reach out to twice the coarsest grid's rank spacing (about its d_n) from land.
     chain.leg_search_nm = std::min(kMaxLegSearchNm, 4 * ladder->back() + 30);
     std::vector<bool> is_spine(chain.points.size(), false);
@@ -1102,11 +1160,11 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
         if (chain_runs[g] && chain_runs[g]->land_blocked) segment = chain_runs[g]->failed_segment;
       }
       if (segment < 0) break;
-      auto spine = SpineBetween(*chain.mask, chain.points[segment], chain.points[segment + 1]);
+      const auto found = Spine(*chain.mask, chain.points[segment], chain.points[segment + 1]);
+      const auto& spine = found->points;
       if (!spine || spine->empty()) break;
       chain.points.insert(chain.points.begin() + segment + 1, spine->begin(), spine->end());
       is_spine.insert(is_spine.begin() + segment + 1, spine->size(), true);
-      chain.searches.clear();
       if (Status s = solve_all(false); !s.ok()) return s;
     }
     for (size_t i = 0; i < chain.points.size(); ++i) {

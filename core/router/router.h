@@ -257,11 +257,24 @@ class Router {
   struct ChainRun;
   StatusOr<ChainRun> SolveChain(Chain& chain, double dn_nm, bool skip_plain_first);
 
+  // A water path (a departure or arrival leg, or a spine), or none; cached per land raster and
+  // ends so that a repeated solve runs no water search (docs/land.md, "Passages").
+  struct WaterPath {
+    std::optional<std::vector<LatLon>> points;
+  };
+  // The leg out of `from` to clearance r from land, towards `toward`, within radius_nm
+  // (docs/land.md, "Departure and arrival legs").
+  std::shared_ptr<const WaterPath> LegPath(const LandMask& mask, const LatLon& from, double r,
+                                           const LatLon& toward, double radius_nm);
+  // The spine's via points from a to b round the land (docs/land.md, "Routes around land").
+  std::shared_ptr<const WaterPath> Spine(const LandMask& mask, const LatLon& a, const LatLon& b);
+
   mutable std::mutex mu_;
   Cache<RouteGrid> grids_;
   Cache<LandMask> masks_;
   Cache<GridLand> grid_lands_;
   Cache<BoundingBox> boxes_;
+  Cache<WaterPath> water_paths_;
 };
 
 }  // namespace wxroute
