@@ -364,8 +364,8 @@ TEST(WaterPathCache, ARepeatedSolveGivesTheSameRoute) {
   r.finish = {-15.512, 167.176};
   r.dn_nm = 20;
   r.land = CoastResolution::kIntermediate;
-  const UniformWeather wind(12, Wrap360(InitialBearingDeg(r.start, r.finish) + 90), std::nullopt,
-                            0, 0);
+  const UniformWeather wind(12, Wrap360(InitialBearingDeg(r.start, r.finish) + 90), std::nullopt, 0,
+                            0);
   Router router;
   auto first = router.Solve(r, *polar, wind);
   ASSERT_TRUE(first.ok()) << first.status();
