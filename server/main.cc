@@ -2,12 +2,15 @@
 #include <signal.h>
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <iostream>
 #include <memory>
 #include <optional>
 
 #include "CLI/CLI.hpp"
 #include "core/common/data_dir.h"
+#include "core/weather/dataset.h"
+#include "core/weather/grib_reader.h"
 #include "server/forecast_refresh.h"
 #include "server/wxroute_server.h"
 
@@ -116,6 +119,24 @@ int main(int argc, char** argv) {
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
+  // ecCodes' one-time start-up (its definition files and parameter tables), paid here once,
+  // before serving, instead of by the first request that reads a GRIB dataset
+  // (bench/forecast_load_bench.cc measures both).
+  {
+    const auto begin = std::chrono::steady_clock::now();
+    const std::vector<std::string> files = wxroute::GribFilesToWarm(
+        config.data_dir.empty() ? wxroute::DefaultDataDir() : config.data_dir);
+    const wxroute::Status warmed = wxroute::WarmGribLibrary(files);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - begin).count();
+    if (warmed.ok()) {
+      spdlog::info("ecCodes warmed up on {} GRIB file(s) in {:.0f} ms (once, before serving)",
+                   files.size(), ms);
+    } else {
+      spdlog::warn("ecCodes warm-up failed ({}); the first GRIB read pays its start-up",
+                   std::string(warmed.message()));
+    }
+  }
   auto server = wxroute::server::WxrouteServer::Start(config);
   if (!server.ok()) {
     std::cerr << "wxroute-server: " << server.status().message() << "\n";

@@ -366,6 +366,26 @@ StatusOr<std::vector<std::pair<DatasetManifest, std::string>>> ListDatasetManife
   return out;
 }
 
+std::vector<std::string> GribFilesToWarm(const std::string& data_dir) {
+  std::vector<std::string> out;
+  auto manifests = ListDatasetManifests(data_dir);
+  if (!manifests.ok()) return out;
+  for (const auto& [m, manifest_path] : *manifests) {
+    const fs::path base = fs::path(manifest_path).parent_path();
+    for (const DatasetFileEntry& e : m.files) {
+      const std::string path = (base / e.path).string();
+      std::ifstream in(path, std::ios::binary);
+      char magic[4] = {};
+      if (in.read(magic, sizeof(magic)) && std::string_view(magic, 4) == "GRIB") {
+        out.push_back(path);
+        break;
+      }
+    }
+    if (out.size() >= 64) break;
+  }
+  return out;
+}
+
 StatusOr<std::shared_ptr<const Dataset>> LoadDataset(const std::string& id_or_path,
                                                      const std::string& data_dir) {
   if (IsId(id_or_path)) {

@@ -100,6 +100,11 @@ StatusOr<std::vector<std::pair<DatasetManifest, std::string>>> ListDatasetManife
 StatusOr<std::shared_ptr<const Dataset>> LoadDataset(const std::string& id_or_path,
                                                      const std::string& data_dir);
 
+// For WarmGribLibrary at a server's start-up: the first GRIB file (sniffed) of each manifest in
+// <data_dir>/weather, in manifest order, at most 64; manifests that do not parse and files that
+// cannot be read are left out (loading them reports why).
+std::vector<std::string> GribFilesToWarm(const std::string& data_dir);
+
 // Reads one weather file of any supported format (sniffed from its first bytes).
 StatusOr<WeatherFileContents> ReadWeatherFile(const std::string& path);
 

@@ -429,13 +429,20 @@ StatusOr<std::vector<float>> DecodeValues(codes_handle* h, const FieldInfo& m,
       GetLong(h, "bitmapPresent").value_or(0) != 0 || GetLong(h, "numberOfMissing").value_or(0) > 0;
   size_t n = 0;
   int err = codes_get_size(h, "values", &n);
-  std::vector<double> raw(n);
+  // ecCodes 2.28 decodes to double only; one buffer per thread, kept between fields, so that a
+  // file of many fields does not map and unmap a fresh buffer (and fault its pages in) for each.
+  thread_local std::vector<double> raw;
+  if (raw.size() < n) raw.resize(n);
+  if (raw.capacity() > (size_t(1) << 24) && n < (size_t(1) << 20)) {  // do not keep 128 MB
+    raw.resize(n);
+    raw.shrink_to_fit();
+  }
   if (err == CODES_SUCCESS) err = codes_get_double_array(h, "values", raw.data(), &n);
   if (err != CODES_SUCCESS) {
     return InvalidArgument("GRIB file '%s': the values of field %d (%s) cannot be decoded: %s",
                            path, m.index, m.Label(), codes_get_error_message(err));
   }
-  std::vector<float> out(n);
+  std::vector<float> out(n);  // the field's own storage (moved on when rows need no reordering)
   for (size_t i = 0; i < n; ++i) {
     const double v = raw[i];
     if ((may_miss && v == missing) || !std::isfinite(v)) {
@@ -492,6 +499,10 @@ StatusOr<Decoded> DecodeRegular(codes_handle* h, const FieldInfo& m, const std::
   }
   Decoded d;
   d.grid = LatLonGrid{*lat1, dlat, nlat, lon0, dlon, nlon};
+  if (!j_consecutive && !i_neg) {  // rows west to east already, as most files are
+    d.values = std::move(vals);
+    return d;
+  }
   d.values.resize(vals.size());
   for (int j = 0; j < nlat; ++j) {
     for (int i = 0; i < nlon; ++i) {
@@ -742,6 +753,39 @@ std::string BaseName(const std::string& path) {
 
 }  // namespace
 
+Status WarmGribLibrary(const std::vector<std::string>& paths) {
+  const std::lock_guard<std::mutex> lock(GribLibraryMutex());
+  Status first_error;
+  for (const std::string& path : paths) {
+    // The first message only, read and decoded as ReadGribFile would.
+    File f(std::fopen(path.c_str(), "rb"));
+    if (!f) {
+      if (first_error.ok()) {
+        first_error = InvalidArgument("cannot open GRIB file '%s': %s", path, std::strerror(errno));
+      }
+      continue;
+    }
+    const MultiFieldScope multi(f.get());
+    int err = CODES_SUCCESS;
+    Handle h(codes_handle_new_from_file(nullptr, f.get(), PRODUCT_GRIB, &err));
+    if (!h) {
+      if (first_error.ok()) {
+        first_error = InvalidArgument("GRIB file '%s': its first message cannot be read: %s", path,
+                                      codes_get_error_message(err));
+      }
+      continue;
+    }
+    auto info = ReadInfo(h.get(), 1, path);
+    if (!info.ok()) {
+      if (first_error.ok()) first_error = info.status();
+      continue;
+    }
+    info->role = Classify(*info, "10m");
+    if (info->role != Role::kNone) (void)DecodeField(h.get(), *info, path);
+  }
+  return first_error;
+}
+
 StatusOr<std::vector<GribVariable>> ListGribVariables(const std::string& path) {
   const std::lock_guard<std::mutex> lock(GribLibraryMutex());
   auto infos = ReadInfos(path);
@@ -784,15 +828,28 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
   const std::lock_guard<std::mutex> lock(GribLibraryMutex());
 
   std::string member_note;
-  // Pass 1: headers only. Classify every field and choose what to decode.
-  auto infos_or = ReadInfos(path);
-  if (!infos_or.ok()) return infos_or.status();
-  std::vector<FieldInfo>& infos = *infos_or;
+  // One pass over the file: every field's header is read and classified, and the fields that
+  // may be used (wind at the level asked for, waves, currents, of the member asked for) are
+  // decoded at once, so that no message is parsed twice. Which of them are used (the member,
+  // the levels) is decided once all headers are known; a field decoded but not used is dropped,
+  // and its decoding error, if any, is reported only if it is used.
+  std::vector<FieldInfo> infos;
+  std::vector<std::optional<StatusOr<Decoded>>> decoded;  // by field, for the candidates
+  const Status read = ForEachField(path, [&](codes_handle* h, int index) -> Status {
+    auto info = ReadInfo(h, index, path);
+    if (!info.ok()) return info.status();
+    info->role = Classify(*info, wind_level);
+    const bool candidate = info->role != Role::kNone && info->role != Role::kOtherWindU &&
+                           info->role != Role::kOtherWindV &&
+                           (!options.member || info->member == options.member);
+    decoded.emplace_back();
+    if (candidate) decoded.back() = DecodeField(h, *info, path);
+    infos.push_back(*std::move(info));
+    return absl::OkStatus();
+  });
+  if (!read.ok()) return read;
   std::set<long> editions;
-  for (FieldInfo& m : infos) {
-    m.role = Classify(m, wind_level);
-    editions.insert(m.edition);
-  }
+  for (const FieldInfo& m : infos) editions.insert(m.edition);
   const bool has_mean_dir = std::any_of(
       infos.begin(), infos.end(), [](const FieldInfo& m) { return m.role == Role::kMeanDir; });
   const Role dir_role = has_mean_dir ? Role::kMeanDir : Role::kWindWaveDir;
@@ -820,7 +877,7 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
         return false;
     }
   };
-  // Repeated times are an error before anything is decoded.
+  // Repeated times are an error before any decoding error is reported.
   std::map<std::pair<Role, double>, const FieldInfo*> seen;
   for (const FieldInfo& m : infos) {
     if (!used(m)) continue;
@@ -833,22 +890,19 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
     }
   }
 
-  // Pass 2: decode the fields chosen.
   std::map<Role, Series> series;
-  const Status decoded = ForEachField(path, [&](codes_handle* h, int index) -> Status {
-    if (index < 1 || size_t(index) > infos.size()) {
-      return InvalidArgument("GRIB file '%s' changed while it was read", path);
-    }
-    const FieldInfo& m = infos[size_t(index) - 1];
-    if (!used(m)) return absl::OkStatus();
-    auto d = DecodeField(h, m, path);
+  for (size_t i = 0; i < infos.size(); ++i) {
+    const FieldInfo& m = infos[i];
+    if (!used(m)) continue;
+    if (!decoded[i]) return absl::InternalError("GRIB reader: a used field was not decoded");
+    StatusOr<Decoded>& d = *decoded[i];
     if (!d.ok()) return d.status();
     Series& s = series[m.role];
     s.label = m.Label();
     s.steps.emplace(m.time_hours, *std::move(d));
-    return absl::OkStatus();
-  });
-  if (!decoded.ok()) return decoded;
+    decoded[i].reset();
+  }
+  decoded.clear();
 
   WeatherFileContents out;
   out.path = path;

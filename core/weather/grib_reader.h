@@ -30,6 +30,10 @@
 // message ("units" key) and are converted to the core's (m/s, m, degrees); a unit the reader
 // does not know is InvalidArgument naming variable, unit and file.
 //
+// Cost: ReadGribFile parses each message once (headers and values in one pass over the file,
+// decoding only the fields it may use) and keeps values as float; ecCodes' one-time start-up is
+// paid by the first read in a process, or earlier by WarmGribLibrary().
+//
 // Thread safety: both functions may be called from any thread. ecCodes' multi-field switch is
 // process-global, so every call holds one process-wide mutex while it reads; code elsewhere in
 // the process must not use ecCodes' default context concurrently without that lock
@@ -90,6 +94,15 @@ StatusOr<std::vector<GribVariable>> ListGribVariables(const std::string& path);
 // them), a member asked for that the file lacks. Thread-safe (serialised, see above).
 StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
                                            const GribReadOptions& options = {});
+
+// Pays ecCodes' one-time start-up now instead of in the first read (~0.1 s CPU for GRIB2 from
+// NCEP, as much again for each further edition or centre: ecCodes parses its definition files
+// and each centre's parameter tables on first use, and keeps them for the life of the process):
+// reads and decodes the first message of each file in `paths` as ReadGribFile would. A server
+// calls it once at start-up, before serving, with a file of each GRIB dataset it serves
+// (GribFilesToWarm in core/weather/dataset.h). Returns the first error met (a file missing or
+// not GRIB) after trying every file. Thread-safe (serialised, see above).
+Status WarmGribLibrary(const std::vector<std::string>& paths);
 
 // The lock ReadGribFile and ListGribVariables hold around all ecCodes use; take it before
 // using ecCodes elsewhere in the process.
