@@ -40,3 +40,15 @@ add_executable(harbour_bench harbour_bench.cc)
 target_link_libraries(harbour_bench PRIVATE wxroute::core)
 target_compile_definitions(harbour_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                                                  WXROUTE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+
+# Loading a 10-day 0.25 deg GFS subset over 40 x 30 deg (81 steps, wind) through the server's
+# dataset cache (issue 13: <= 2 s, <= 500 MB resident, ecCodes start-up paid once per process).
+# The input is built at bench time from a real GFS message (gfs_subset.h).
+add_library(wxroute_gfs_subset STATIC gfs_subset.cc)
+target_include_directories(wxroute_gfs_subset PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(wxroute_gfs_subset PUBLIC wxroute::core PRIVATE eccodes)
+add_executable(make_gfs_subset make_gfs_subset.cc)
+target_link_libraries(make_gfs_subset PRIVATE wxroute_gfs_subset)
+add_executable(forecast_load_bench forecast_load_bench.cc)
+target_link_libraries(forecast_load_bench PRIVATE wxroute_gfs_subset wxroute_server_lib)
+target_compile_definitions(forecast_load_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -14,6 +14,8 @@ echo
 echo
 "$build/bench/data_bench"
 echo
+"$build/bench/forecast_load_bench" 2>&1 | grep -v "\[info\]"
+echo
 "$build/bench/land_bench"
 echo
 "$build/bench/serve_bench" 2>&1 | grep -v "\[info\]"

@@ -24,6 +24,13 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     target_compile_definitions(${test_name} PRIVATE WXROUTE_PYTHON3="${WXROUTE_PYTHON3}"
       WXROUTE_FETCH_SERVER="${CMAKE_CURRENT_SOURCE_DIR}/fetch_server.py")
   endif()
+  if(test_name STREQUAL "gfs_subset_test")
+    # The load benchmark's input generator (bench/gfs_subset.h), checked against ecCodes' own
+    # tools (grib_get, grib_get_data: Debian libeccodes-tools, installed by scripts/setup.sh).
+    target_sources(${test_name} PRIVATE ${PROJECT_SOURCE_DIR}/bench/gfs_subset.cc)
+    target_include_directories(${test_name} PRIVATE ${PROJECT_SOURCE_DIR})
+    target_link_libraries(${test_name} PRIVATE eccodes)
+  endif()
   if(test_name MATCHES "^(cli_|server_postgres)")
     add_dependencies(${test_name} wxroute wxroute-server)  # they run the binaries
   endif()
