@@ -151,20 +151,17 @@ class MultiFieldScope {
 
 bool Defined(codes_handle* h, const char* key) { return codes_is_defined(h, key) != 0; }
 
-bool IsMissing(codes_handle* h, const char* key) {
-  int err = 0;
-  return codes_is_missing(h, key, &err) == 1 && err == CODES_SUCCESS;
-}
-
+// Key access by name costs a hash lookup (and for concepts such as shortName, paramId, units an
+// evaluation) each time, many per message: each getter asks ecCodes once, relying on it to
+// answer CODES_NOT_FOUND for an undefined key and CODES_MISSING_LONG / CODES_MISSING_DOUBLE for
+// a key that can be missing and is (all bits set).
 std::optional<long> GetLong(codes_handle* h, const char* key) {
-  if (!Defined(h, key) || IsMissing(h, key)) return std::nullopt;
   long v = 0;
   if (codes_get_long(h, key, &v) != CODES_SUCCESS || v == CODES_MISSING_LONG) return std::nullopt;
   return v;
 }
 
 std::optional<double> GetDouble(codes_handle* h, const char* key) {
-  if (!Defined(h, key) || IsMissing(h, key)) return std::nullopt;
   double v = 0;
   if (codes_get_double(h, key, &v) != CODES_SUCCESS || v == CODES_MISSING_DOUBLE) {
     return std::nullopt;
@@ -173,9 +170,11 @@ std::optional<double> GetDouble(codes_handle* h, const char* key) {
 }
 
 std::string GetString(codes_handle* h, const char* key) {
-  if (!Defined(h, key)) return "";
-  size_t len = 0;
-  if (codes_get_length(h, key, &len) != CODES_SUCCESS) return "";
+  char buf[256];
+  size_t len = sizeof(buf);
+  int err = codes_get_string(h, key, buf, &len);
+  if (err == CODES_SUCCESS) return std::string(buf, strnlen(buf, sizeof(buf)));
+  if (err != CODES_BUFFER_TOO_SMALL || codes_get_length(h, key, &len) != CODES_SUCCESS) return "";
   std::string s(len + 1, '\0');
   if (codes_get_string(h, key, s.data(), &len) != CODES_SUCCESS) return "";
   s.resize(std::strlen(s.c_str()));
