@@ -132,8 +132,9 @@ void Print(const char* what, const Timing& t) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // --keep: leave the temporary directory; --profile N [--no-warm-up]: only N loads in this
-  // process, warmed or not (for perf record / perf stat --no-inherit), after the file is built.
+  // --keep: leave the temporary directory; --profile N [--no-warm-up | --warm-with-file]: only
+  // N loads in this process after the file is built, warmed as the server does, not at all, or
+  // by reading the 1 deg source file (for perf record / perf stat --no-inherit, valgrind).
   const std::string flag = argc > 1 ? argv[1] : "";
   const bool keep = flag == "--keep";
   const int profile_loads = flag == "--profile" && argc > 2 ? std::atoi(argv[2]) : 0;
