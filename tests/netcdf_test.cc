@@ -32,6 +32,7 @@ namespace {
 
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 const std::string kWeatherData = std::string(WXROUTE_TEST_DATA_DIR) + "/weather/";
 const std::string kGfs = kWeatherData + "gfs_1p00_10uv_cds_layout.nc";
@@ -420,6 +421,90 @@ TEST(WrittenFile, CmemsStyleKnotsDegreesCentimetres) {
   EXPECT_THAT(cur.times_hours(), ElementsAre(438288.0, 438294.0));
   EXPECT_NEAR(cur.value(0, 0, 1, 1), 0.5, kTol);
   EXPECT_NEAR(cur.value(1, 1, 2, 3), -0.25, kTol);
+}
+
+// A wave direction given "towards" (CF sea_surface_wave_to_direction) is turned to "from"
+// (+180, mod 360) when read: the field equals the one read from the same waves written "from".
+TEST(WrittenFile, WaveDirectionTowardsIsTurnedToFrom) {
+  // 2 times x 3 latitudes x 4 longitudes; every quadrant, the wrap at 0/360 and fractions.
+  const std::vector<double> from = {0,  10,  90,  180, 270, 350,    359.5, 45.25,
+                                    1,  179, 181, 300, 0.5, 200,    100,   30,
+                                    60, 120, 240, 330, 5,   175.75, 185,   355};
+  std::vector<double> to;
+  for (size_t i = 0; i < from.size(); ++i) {
+    const double t = std::fmod(from[i] + 180, 360);
+    // Some written in -180..180, as some producers do.
+    to.push_back(i % 3 == 0 && t > 180 ? t - 360 : t);
+  }
+  const std::vector<double> hs = Constant(2.0);
+  std::vector<double> to_masked = to;
+  to_masked[7] = -999;  // a missing direction stays missing
+  std::vector<double> from_masked = from;
+  from_masked[7] = -999;
+  auto write = [&](const std::string& path, const std::vector<double>& dir, const char* standard) {
+    Var h = Field("VHM0", "m", hs, {"time", "latitude", "longitude"});
+    h.text.push_back({"standard_name", "sea_surface_wave_significant_height"});
+    h.num.push_back({"_FillValue", NC_FLOAT, {-999}});
+    Var d = Field("dir", "degree", dir, {"time", "latitude", "longitude"});
+    d.text.push_back({"standard_name", standard});
+    d.num.push_back({"_FillValue", NC_FLOAT, {-999}});
+    WriteFile(path, SmallCoords(), {h, d});
+  };
+  const std::string from_path = TempPath("waves_from.nc");
+  const std::string to_path = TempPath("waves_to.nc");
+  write(from_path, from_masked, "sea_surface_wave_from_direction");
+  write(to_path, to_masked, "sea_surface_wave_to_direction");
+
+  const WeatherFileContents f = ReadOk(from_path);
+  const WeatherFileContents t = ReadOk(to_path);
+  ASSERT_TRUE(f.fields.waves && t.fields.waves);
+  const GriddedField& a = *f.fields.waves;
+  const GriddedField& b = *t.fields.waves;
+  ASSERT_EQ(a.grid().nlat, b.grid().nlat);
+  ASSERT_EQ(a.grid().nlon, b.grid().nlon);
+  for (int k = 0; k < 2; ++k) {
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        const size_t i = size_t(k * 12 + r * 4 + c);
+        const float ad = a.value(k, 1, r, c), bd = b.value(k, 1, r, c);
+        if (i == 7) {
+          EXPECT_TRUE(std::isnan(ad) && std::isnan(bd)) << ad << " " << bd;
+          continue;
+        }
+        EXPECT_FLOAT_EQ(bd, ad) << "time " << k << " row " << r << " col " << c;
+        EXPECT_FLOAT_EQ(bd, float(from[i])) << i;
+        EXPECT_GE(bd, 0.0f);
+        EXPECT_LT(bd, 360.0f);
+      }
+    }
+  }
+  const std::string notes = Notes(t);
+  EXPECT_THAT(notes, HasSubstr("dir: wave direction given towards (standard_name "
+                               "sea_surface_wave_to_direction); turned to the direction the waves "
+                               "come from (+180, mod 360)"));
+  EXPECT_THAT(Notes(f), Not(HasSubstr("towards")));
+  bool logged = false;
+  for (const VariableChoice& ch : t.choices) {
+    if (ch.role != "wave_from_direction") continue;
+    logged = true;
+    EXPECT_EQ(ch.variable, "dir");
+    EXPECT_THAT(ch.reason, HasSubstr("sea_surface_wave_to_direction, turned to from"));
+  }
+  EXPECT_TRUE(logged);
+
+  // With both, the "from" direction is used and the "towards" one is named as not used.
+  const std::string both = TempPath("waves_both.nc");
+  Var h = Field("VHM0", "m", hs, {"time", "latitude", "longitude"});
+  h.text.push_back({"standard_name", "sea_surface_wave_significant_height"});
+  Var d_from = Field("VMDR", "degree", from, {"time", "latitude", "longitude"});
+  d_from.text.push_back({"standard_name", "sea_surface_wave_from_direction"});
+  Var d_to = Field("VMDR_TO", "degree", to, {"time", "latitude", "longitude"});
+  d_to.text.push_back({"standard_name", "sea_surface_wave_to_direction"});
+  WriteFile(both, SmallCoords(), {h, d_to, d_from});
+  const WeatherFileContents w = ReadOk(both);
+  ASSERT_TRUE(w.fields.waves);
+  EXPECT_FLOAT_EQ(w.fields.waves->value(0, 1, 0, 1), 10.0f);
+  EXPECT_THAT(Notes(w), HasSubstr("variable VMDR_TO (wave direction towards) not used"));
 }
 
 TEST(WrittenFile, OscarStyleNames) {

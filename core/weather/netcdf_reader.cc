@@ -327,6 +327,9 @@ struct VarInfo {
   bool coordinate = false;  // 1-D and named like its dimension
   std::string role;
   std::string why;  // why it has its role
+  // A wave direction given towards (standard_name sea_surface_wave_to_direction), turned to
+  // "from" (+180, mod 360) when read.
+  bool towards = false;
 };
 
 struct FileInfo {
@@ -421,6 +424,26 @@ void AssignRoles(FileInfo* info) {
       info->notes.push_back(absl::StrFormat("variable %s would also serve as %s; %s is used",
                                             o->name, r.role, best->name));
     }
+  }
+  // A wave direction given towards serves as the "from" direction when the file has none: it is
+  // turned round when read (ReadField). ecCodes' GRIB parameters have no "towards" wave
+  // direction: GRIB wave directions are read as "from".
+  bool has_from = false;
+  for (const VarInfo& v : info->vars) has_from |= v.role == "wave_from_direction";
+  for (VarInfo& v : info->vars) {
+    if (v.coordinate || v.dims.size() < 2 || v.standard_name != "sea_surface_wave_to_direction") {
+      continue;
+    }
+    if (has_from) {
+      info->notes.push_back(absl::StrFormat(
+          "variable %s (wave direction towards) not used: the file has a wave direction from",
+          v.name));
+      continue;
+    }
+    v.role = "wave_from_direction";
+    v.towards = true;
+    v.why = "CF standard_name sea_surface_wave_to_direction, turned to from (+180, mod 360)";
+    has_from = true;
   }
   // A wave direction alone is of no use.
   VarInfo* height = nullptr;
@@ -1148,6 +1171,17 @@ StatusOr<GriddedField> ReadField(int ncid, const FileInfo& info, const char* wha
   }
   StatusOr<Component> cb = ReadComponent(ncid, info, *b, qb, wind, notes);
   if (!cb.ok()) return cb.status();
+  if (b->towards) {
+    // Towards -> from: +180, mod 360 (missing values stay NaN).
+    for (float& d : cb->values) {
+      const double from = std::fmod(double(d) + 180.0, 360.0);
+      d = float(from < 0 ? from + 360.0 : from);
+    }
+    notes->push_back(absl::StrFormat(
+        "%s: wave direction given towards (standard_name sea_surface_wave_to_direction); turned "
+        "to the direction the waves come from (+180, mod 360)",
+        b->name));
+  }
   if (!SameGrid(ca->grid, cb->grid)) {
     return InvalidArgument("%s components %s and %s in %s are on different grids (%s: %s; %s: %s)",
                            what, a.name, b->name, info.path, a.name, GridText(*ca), b->name,
