@@ -415,7 +415,9 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
 
 StatusOr<std::shared_ptr<const WeatherSource>> RoutingService::Weather(const std::string& id,
                                                                        const BoundingBox& region,
-                                                                       double hours) {
+                                                                       double hours,
+                                                                       std::string* version) {
+  if (version != nullptr) version->clear();
   if (id.empty()) {
     return absl::InvalidArgumentError(
         "dataset_id is required: a dataset id (see ListDatasets), \"synthetic:seed=N\" or "
@@ -428,6 +430,9 @@ StatusOr<std::shared_ptr<const WeatherSource>> RoutingService::Weather(const std
   }
   auto d = cache_->GetDataset(id);
   if (!d.ok()) return FieldError("dataset_id", d.status());
+  if (version != nullptr) {
+    *version = (*d)->manifest().version.empty() ? (*d)->manifest().id : (*d)->manifest().version;
+  }
   return (*d)->weather();
 }
 

@@ -37,8 +37,11 @@ class RoutingService {
   // pieces of larger polygons (cut at GSHHG's bin sides) as LineStrings; property "level".
   StatusOr<std::string> LandGeoJson(const BoundingBox& box, const std::string& resolution);
   // A dataset id or generated spec as a weather source (generated over `region` from `hours`).
+  // `version`, when given, gets the dataset version it is (DatasetInfo.version; empty for
+  // generated weather).
   StatusOr<std::shared_ptr<const WeatherSource>> Weather(const std::string& id,
-                                                         const BoundingBox& region, double hours);
+                                                         const BoundingBox& region, double hours,
+                                                         std::string* version = nullptr);
   DataCache* cache() { return cache_; }
   absl::Status ListPolars(v1::ListPolarsResponse* response);
   absl::Status PutPolar(const v1::PutPolarRequest& request, v1::PutPolarResponse* response);

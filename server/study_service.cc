@@ -109,8 +109,13 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
   }
   auto region = routing_->router().Region(StudyRouteRequest(spec, 0, 0));
   if (!region.ok()) return region.status();
-  auto weather = routing_->Weather(spec.weather, *region, spec.schedule.from_hours);
+  std::string dataset_version;
+  auto weather =
+      routing_->Weather(spec.weather, *region, spec.schedule.from_hours, &dataset_version);
   if (!weather.ok()) return weather.status();
+  // The version solved on, recorded before any result (a refreshed alias may name another one
+  // on a later run: both are kept).
+  if (Status s = store_->AddDatasetVersion(id, dataset_version); !s.ok()) return s;
   std::shared_ptr<const Polar> polar_ptr = polar->polar;
   std::shared_ptr<const WeatherSource> weather_ptr = *weather;
 
@@ -339,6 +344,7 @@ void StudyService::FillStudy(const StudySpec& spec, const StudyRow& row, v1::Stu
   *out->mutable_created() = TimeUtil::MillisecondsToTimestamp(row.created_unix_ms);
   *out->mutable_updated() = TimeUtil::MillisecondsToTimestamp(row.updated_unix_ms);
   out->set_error(row.error);
+  out->set_dataset_version(row.dataset_version);
   std::shared_ptr<Background> bg;
   {
     std::lock_guard lock(mu_);

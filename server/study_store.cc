@@ -8,7 +8,9 @@
 #include <limits>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "server/store_url.h"
 
 namespace wxroute::server {
@@ -24,7 +26,8 @@ CREATE TABLE studies (
   servers         TEXT NOT NULL DEFAULT '',
   out_dir         TEXT NOT NULL DEFAULT '',
   created_unix_ms INTEGER NOT NULL,
-  updated_unix_ms INTEGER NOT NULL
+  updated_unix_ms INTEGER NOT NULL,
+  dataset_version TEXT NOT NULL DEFAULT ''
 );
 CREATE TABLE study_results (
   study_id     TEXT NOT NULL,
@@ -40,7 +43,13 @@ CREATE TABLE study_results (
   error        TEXT NOT NULL,
   PRIMARY KEY (study_id, departure, factor, grid)
 ) WITHOUT ROWID;
-PRAGMA user_version = 1;
+PRAGMA user_version = 2;
+)sql";
+
+// Schema 1 to 2: the dataset versions a study solved on.
+constexpr const char* kSqliteTo2 = R"sql(
+ALTER TABLE studies ADD COLUMN dataset_version TEXT NOT NULL DEFAULT '';
+PRAGMA user_version = 2;
 )sql";
 
 int64_t NowMs() {
@@ -104,11 +113,13 @@ StudyRow RowFrom(Stmt& q) {
   r.out_dir = q.ColText(6);
   r.created_unix_ms = q.ColInt(7);
   r.updated_unix_ms = q.ColInt(8);
+  r.dataset_version = q.ColText(9);
   return r;
 }
 
 constexpr const char* kStudyColumns =
-    "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms";
+    "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms, "
+    "dataset_version";
 
 using study_store_internal::StopFromName;
 
@@ -126,6 +137,7 @@ class SqliteStudyStore final : public StudyStore {
   Status SetClient(const std::string& id, const std::string& servers,
                    const std::string& out_dir) override;
   Status SetOrigin(const std::string& id, const std::string& origin) override;
+  Status AddDatasetVersion(const std::string& id, const std::string& version) override;
   StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples) override;
   StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id, int factors) const override;
   StatusOr<int64_t> CountSolves(const std::string& id, int64_t per_failed_sample) const override;
@@ -154,6 +166,15 @@ RefineStop StopFromName(const std::string& name) {
 
 StatusOr<std::unique_ptr<StudyStore>> OpenSqlite(const std::string& path) {
   return SqliteStudyStore::Open(path);
+}
+
+std::string MergeDatasetVersions(const std::string& stored, const std::string& version) {
+  if (version.empty()) return stored;
+  if (stored.empty()) return version;
+  for (absl::string_view v : absl::StrSplit(stored, ',')) {
+    if (v == version) return stored;
+  }
+  return absl::StrCat(stored, ",", version);
 }
 
 }  // namespace study_store_internal
@@ -268,6 +289,25 @@ StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& 
     }
     if (version > kSchemaVersion) return newer(version);
   }
+  if (version == 1) {
+    // Schema 1 to 2 under the write lock, looking again once it is held.
+    if (sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
+      return SqlError(db, "lock " + path + " to upgrade the schema");
+    }
+    char* err = nullptr;
+    if (read_int("PRAGMA user_version", &version) && version == 1 &&
+        sqlite3_exec(db, kSqliteTo2, nullptr, nullptr, &err) != SQLITE_OK) {
+      const std::string msg = err ? err : "";
+      sqlite3_free(err);
+      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      return absl::InternalError("study store: upgrade the schema to version 2: " + msg);
+    }
+    if (sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
+      Status s = SqlError(db, "upgrade the schema");
+      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+      return s;
+    }
+  }
   int64_t known = 0;
   if (!read_int("SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results')",
                 &known) ||
@@ -280,7 +320,7 @@ StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& 
 
 StatusOr<bool> SqliteStudyStore::CreateIfAbsent(const StudyRow& row) {
   std::lock_guard lock(mu_);
-  Stmt q(db_, absl::StrFormat("INSERT OR IGNORE INTO studies (%s) VALUES (?,?,?,?,?,?,?,?,?)",
+  Stmt q(db_, absl::StrFormat("INSERT OR IGNORE INTO studies (%s) VALUES (?,?,?,?,?,?,?,?,?,?)",
                               kStudyColumns)
                   .c_str());
   if (!q.ok()) return SqlError(db_, "prepare insert");
@@ -294,6 +334,7 @@ StatusOr<bool> SqliteStudyStore::CreateIfAbsent(const StudyRow& row) {
   q.Text(7, row.out_dir);
   q.Int(8, row.created_unix_ms ? row.created_unix_ms : now);
   q.Int(9, now);
+  q.Text(10, row.dataset_version);
   if (q.Step() != SQLITE_DONE) return SqlError(db_, "insert study " + row.id);
   return sqlite3_changes(db_) > 0;
 }
@@ -358,6 +399,32 @@ Status SqliteStudyStore::SetOrigin(const std::string& id, const std::string& ori
   Stmt q(db_, "UPDATE studies SET origin = ?, updated_unix_ms = ? WHERE id = ?");
   if (!q.ok()) return SqlError(db_, "prepare update");
   q.Text(1, origin);
+  q.Int(2, NowMs());
+  q.Text(3, id);
+  if (q.Step() != SQLITE_DONE) return SqlError(db_, "update study " + id);
+  return absl::OkStatus();
+}
+
+Status SqliteStudyStore::AddDatasetVersion(const std::string& id, const std::string& version) {
+  if (version.empty()) return absl::OkStatus();
+  std::lock_guard lock(mu_);
+  std::string stored;
+  {
+    Stmt q(db_, "SELECT dataset_version FROM studies WHERE id = ?");
+    if (!q.ok()) return SqlError(db_, "prepare get");
+    q.Text(1, id);
+    const int rc = q.Step();
+    if (rc == SQLITE_DONE) {
+      return absl::NotFoundError(absl::StrFormat("there is no study with id %s", id));
+    }
+    if (rc != SQLITE_ROW) return SqlError(db_, "get study " + id);
+    stored = q.ColText(0);
+  }
+  const std::string merged = study_store_internal::MergeDatasetVersions(stored, version);
+  if (merged == stored) return absl::OkStatus();
+  Stmt q(db_, "UPDATE studies SET dataset_version = ?, updated_unix_ms = ? WHERE id = ?");
+  if (!q.ok()) return SqlError(db_, "prepare update");
+  q.Text(1, merged);
   q.Int(2, NowMs());
   q.Text(3, id);
   if (q.Step() != SQLITE_DONE) return SqlError(db_, "update study " + id);

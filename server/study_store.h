@@ -28,11 +28,20 @@ struct StudyRow {
   std::string out_dir;  // the client's: where it writes the CSV and SVG files
   int64_t created_unix_ms = 0;
   int64_t updated_unix_ms = 0;  // moves forward with every change, results included
+  // The dataset versions the study solved on (DatasetInfo.version), in the order first used,
+  // joined with ','; one unless a refresh replaced the dataset between runs of the study.
+  // Empty for generated weather and for studies stored before schema 2.
+  std::string dataset_version;
 };
+
+namespace study_store_internal {
+// `stored` with `version` appended (after a ',') unless it is already one of them.
+std::string MergeDatasetVersions(const std::string& stored, const std::string& version);
+}  // namespace study_store_internal
 
 class StudyStore {
  public:
-  static constexpr int kSchemaVersion = 1;
+  static constexpr int kSchemaVersion = 2;  // 2: studies.dataset_version
 
   // Opens (creating when absent) the store at `location`: a SQLite file (a path or sqlite:PATH)
   // or a PostgreSQL database (postgresql://USER@HOST:PORT/DB; `password`, when not empty,
@@ -54,6 +63,9 @@ class StudyStore {
   virtual Status SetClient(const std::string& id, const std::string& servers,
                            const std::string& out_dir) = 0;
   virtual Status SetOrigin(const std::string& id, const std::string& origin) = 0;
+  // Records that the study solves on this dataset version (StudyRow::dataset_version; an empty
+  // version records nothing). NotFound naming the id.
+  virtual Status AddDatasetVersion(const std::string& id, const std::string& version) = 0;
 
   // Stores samples in one transaction; rows already stored are kept as they are (never twice).
   // Returns the number of grid rows that were new.

@@ -44,8 +44,14 @@ CREATE TABLE study_results (
 );
 )sql";
 
+// Version 2: the dataset versions a study solved on (StudyRow::dataset_version).
+constexpr const char* kPgTo2 = R"sql(
+ALTER TABLE studies ADD COLUMN dataset_version TEXT NOT NULL DEFAULT '';
+)sql";
+
 constexpr const char* kStudyColumns =
-    "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms";
+    "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms, "
+    "dataset_version";
 constexpr size_t kResultRowsPerStatement = 1000;  // 11 parameters each, well below 65535
 
 int64_t NowMs() {
@@ -80,6 +86,7 @@ StudyRow RowFrom(const PgResult& r, int i) {
   row.out_dir = r.Text(i, 6);
   row.created_unix_ms = r.Int(i, 7);
   row.updated_unix_ms = r.Int(i, 8);
+  row.dataset_version = r.Text(i, 9);
   return row;
 }
 
@@ -97,11 +104,11 @@ class PgStudyStore final : public StudyStore {
     auto r = conn_->Exec(
         "insert study " + row.id,
         absl::StrCat("INSERT INTO studies (", kStudyColumns,
-                     ") VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9) ON CONFLICT (id) DO NOTHING"),
+                     ") VALUES ($1,$2,$3,$4,$5,$6,$7,$8,$9,$10) ON CONFLICT (id) DO NOTHING"),
         {NoNul(row.id), NoNul(row.spec_json), NoNul(row.origin),
          row.state.empty() ? "queued" : NoNul(row.state), NoNul(row.error), NoNul(row.servers),
          NoNul(row.out_dir), absl::StrCat(row.created_unix_ms ? row.created_unix_ms : now),
-         absl::StrCat(now)});
+         absl::StrCat(now), NoNul(row.dataset_version)});
     if (!r.ok()) return r.status();
     return r->Affected() > 0;
   }
@@ -155,6 +162,23 @@ class PgStudyStore final : public StudyStore {
         ->Exec("update study " + id,
                "UPDATE studies SET origin = $1, updated_unix_ms = $2 WHERE id = $3",
                {NoNul(origin), absl::StrCat(NowMs()), NoNul(id)})
+        .status();
+  }
+
+  Status AddDatasetVersion(const std::string& id, const std::string& version) override {
+    if (version.empty()) return absl::OkStatus();
+    auto lock = conn_->Lock();
+    auto r = conn_->Read("get study " + id, "SELECT dataset_version FROM studies WHERE id = $1",
+                         {NoNul(id)});
+    if (!r.ok()) return r.status();
+    if (r->rows() == 0) return NoStudy(id);
+    const std::string stored = r->Text(0, 0);
+    const std::string merged = MergeDatasetVersions(stored, NoNul(version));
+    if (merged == stored) return absl::OkStatus();
+    return conn_
+        ->Exec("update study " + id,
+               "UPDATE studies SET dataset_version = $1, updated_unix_ms = $2 WHERE id = $3",
+               {merged, absl::StrCat(NowMs()), NoNul(id)})
         .status();
   }
 
@@ -282,7 +306,7 @@ StatusOr<std::unique_ptr<StudyStore>> OpenPostgres(const std::string& url,
                                                    const std::string& password) {
   auto conn = PgConnection::Connect(url, password, absl::StrCat("study store ", redacted));
   if (!conn.ok()) return conn.status();
-  StatusOr<int> version = (*conn)->Migrate("study_store", {kPgTo1}, "studies");
+  StatusOr<int> version = (*conn)->Migrate("study_store", {kPgTo1, kPgTo2}, "studies");
   if (!version.ok()) return version.status();
   return std::unique_ptr<StudyStore>(new PgStudyStore(*std::move(conn)));
 }

@@ -185,18 +185,89 @@ TEST_P(StudyStoreTest, RefusesNewerSchemas) {
   if (sqlite()) {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(location.c_str(), &db), SQLITE_OK);
-    EXPECT_EQ(sqlite3_exec(db, "PRAGMA user_version = 2", nullptr, nullptr, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db, "PRAGMA user_version = 3", nullptr, nullptr, nullptr), SQLITE_OK);
     sqlite3_close(db);
   } else {
     std::string error;
     ASSERT_TRUE(pg_->Sql(
-        database_, "UPDATE schema_version SET version = 2 WHERE component = 'study_store'", &error))
+        database_, "UPDATE schema_version SET version = 3 WHERE component = 'study_store'", &error))
         << error;
   }
   auto store =
       StudyStore::Open(location, sqlite() ? "" : testing_support::PostgresServer::kPassword);
   EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_THAT(store.status().message(), HasSubstr("schema version 2"));
+  EXPECT_THAT(store.status().message(), HasSubstr("schema version 3"));
+}
+
+// The dataset versions a study solved on: recorded once each, in the order first used.
+TEST_P(StudyStoreTest, RecordsTheDatasetVersionsSolvedOn) {
+  auto store = OpenOrDie(NewLocation());
+  ASSERT_NE(store, nullptr);
+  StudyRow row = Row("v", 1000);
+  row.dataset_version = "gfs-2017090600";
+  ASSERT_TRUE(*store->CreateIfAbsent(row));
+  ASSERT_TRUE(*store->CreateIfAbsent(Row("w", 1000)));
+  EXPECT_EQ(store->Get("v")->dataset_version, "gfs-2017090600");
+  EXPECT_EQ(store->Get("w")->dataset_version, "");
+  ASSERT_TRUE(store->AddDatasetVersion("v", "gfs-2017090600").ok());
+  ASSERT_TRUE(store->AddDatasetVersion("v", "").ok());  // generated weather: nothing
+  EXPECT_EQ(store->Get("v")->dataset_version, "gfs-2017090600");
+  ASSERT_TRUE(store->AddDatasetVersion("v", "gfs-2017090606").ok());
+  ASSERT_TRUE(store->AddDatasetVersion("v", "gfs-2017090600").ok());
+  EXPECT_EQ(store->Get("v")->dataset_version, "gfs-2017090600,gfs-2017090606");
+  ASSERT_TRUE(store->AddDatasetVersion("w", "tahiti-2000-07").ok());
+  EXPECT_EQ(store->Get("w")->dataset_version, "tahiti-2000-07");
+  auto all = store->List();
+  ASSERT_TRUE(all.ok());
+  ASSERT_EQ(all->size(), 2u);
+  const Status missing = store->AddDatasetVersion("nope", "x");
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(missing.message(), HasSubstr("nope"));
+}
+
+// A schema 1 SQLite store (before dataset versions) is upgraded in place: its studies keep
+// everything and have no version until they run again.
+TEST(StudyStoreUpgrade, SqliteSchemaOneGainsDatasetVersions) {
+  const std::string path = testing_support::ProcessTempDir().File("schema1.db");
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  const char* v1 = R"sql(
+CREATE TABLE studies (
+  id TEXT PRIMARY KEY NOT NULL, spec_json TEXT NOT NULL, origin TEXT NOT NULL,
+  state TEXT NOT NULL, error TEXT NOT NULL DEFAULT '', servers TEXT NOT NULL DEFAULT '',
+  out_dir TEXT NOT NULL DEFAULT '', created_unix_ms INTEGER NOT NULL,
+  updated_unix_ms INTEGER NOT NULL);
+CREATE TABLE study_results (
+  study_id TEXT NOT NULL, departure INTEGER NOT NULL, factor INTEGER NOT NULL,
+  grid INTEGER NOT NULL, dn_nm REAL NOT NULL, reachable INTEGER NOT NULL, voyage_hours REAL,
+  arcs INTEGER NOT NULL, solve_ms REAL NOT NULL, stop TEXT NOT NULL, error TEXT NOT NULL,
+  PRIMARY KEY (study_id, departure, factor, grid)) WITHOUT ROWID;
+INSERT INTO studies VALUES ('old', '{}', 'server', 'done', '', '', '', 5, 6);
+PRAGMA user_version = 1;
+)sql";
+  ASSERT_EQ(sqlite3_exec(db, v1, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+  auto store = StudyStore::Open(path);
+  ASSERT_TRUE(store.ok()) << store.status();
+  auto old = (*store)->Get("old");
+  ASSERT_TRUE(old.ok()) << old.status();
+  EXPECT_EQ(old->state, "done");
+  EXPECT_EQ(old->created_unix_ms, 5);
+  EXPECT_EQ(old->dataset_version, "");
+  ASSERT_TRUE((*store)->AddDatasetVersion("old", "tahiti-2000-07").ok());
+  EXPECT_EQ((*store)->Get("old")->dataset_version, "tahiti-2000-07");
+  store->reset();
+  // Opened again: version 2, nothing redone.
+  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+  sqlite3_stmt* q = nullptr;
+  ASSERT_EQ(sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &q, nullptr), SQLITE_OK);
+  ASSERT_EQ(sqlite3_step(q), SQLITE_ROW);
+  EXPECT_EQ(sqlite3_column_int(q, 0), 2);
+  sqlite3_finalize(q);
+  sqlite3_close(db);
+  auto again = StudyStore::Open(path);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ((*again)->Get("old")->dataset_version, "tahiti-2000-07");
 }
 
 }  // namespace

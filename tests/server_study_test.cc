@@ -301,6 +301,9 @@ TEST_F(ServerStudyTest, RestStudyRunsWithStatisticsAndFigures) {
   EXPECT_EQ(id.size(), 32u);
   const auto done = WaitDone(id);
   EXPECT_EQ(done["progress"]["done"], "45");  // int64 as a JSON string
+  // The dataset version it ran on (a shipped dataset is its own version), in the listing too.
+  EXPECT_EQ(done.value("datasetVersion", ""), "tahiti-2000-07") << done.dump().substr(0, 400);
+  EXPECT_EQ(GetJson("/v1/studies")["studies"][0].value("datasetVersion", ""), "tahiti-2000-07");
   EXPECT_EQ(done["progress"]["departuresDone"], "3");
   ASSERT_EQ(done["statistics"]["factors"].size(), 3u);
   for (const auto& f : done["statistics"]["factors"]) {
