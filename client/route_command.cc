@@ -35,6 +35,7 @@ struct RouteArgs {
   std::string arc_weather;  // empty: trapezoid, or start with --lattice paper
   bool no_waves = false, no_currents = false;
   bool hold_weather = false;
+  double beat_angle_deg = 0, run_angle_deg = 0;  // 0: the polar's own
   int threads = 1;
   int64_t max_arcs = kDefaultMaxArcs;
   std::string format = "table";
@@ -109,6 +110,12 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
   c->add_flag("--hold-weather", a->hold_weather,
               "Keep the weather's last time step beyond the end of the data (to route on one "
               "analysis on purpose); the answer says from when and for how many hours");
+  c->add_option("--beat-angle", a->beat_angle_deg,
+                "Beat angle in degrees (20-90) for every TWS, in place of the polar's: nothing "
+                "closer to the wind is sailed (default: the polar's own)");
+  c->add_option("--run-angle", a->run_angle_deg,
+                "Run angle in degrees (90-180, above the beat angle) for every TWS, in place of "
+                "the polar's (default: the polar's own)");
   c->add_option("--threads", a->threads, "Threads within one solve (1-64)")->capture_default_str();
   c->add_option("--max-arcs", a->max_arcs, "Arc budget per grid")->capture_default_str();
   c->add_option("--format", a->format, "Output: table, json, geojson, gpx or csv (hourly)")
@@ -154,6 +161,7 @@ int RunRoute(const RouteArgs& a) {
   request.solve.arc_weather = *arc_weather;
   request.solve.use_currents = !a.no_currents;
   request.solve.hold_weather = a.hold_weather;
+  request.angles = {a.beat_angle_deg, a.run_angle_deg};  // bounded by Router::Plan
   request.solve.threads = a.threads;
   request.error_bars = !a.no_error_bars;
   request.max_arcs = a.max_arcs;

@@ -116,6 +116,20 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
     if (r.passage.arrival_leg) passage["arrivalLeg"] = leg(*r.passage.arrival_leg);
     out["passage"] = passage;
   }
+  if (r.sailed_twa) {
+    // The contract's JSON (proto SailedTwa).
+    const SailedTwa& t = *r.sailed_twa;
+    out["sailedTwa"] = {
+        {"minDeg", t.min_deg},
+        {"maxDeg", t.max_deg},
+        {"twsMinKn", t.tws_min_kn},
+        {"twsMaxKn", t.tws_max_kn},
+        {"polarFromDeg",
+         t.polar_from_deg >= 0 ? nlohmann::json(t.polar_from_deg) : nlohmann::json()},
+        {"polarToDeg", t.polar_to_deg >= 0 ? nlohmann::json(t.polar_to_deg) : nlohmann::json()},
+        {"anglesSource", t.angles_source},
+        {"anglesNote", t.angles_note}};
+  }
   if (r.no_route) {
     const NoRoute& n = *r.no_route;
     out["noRoute"] = {{"cause", std::string(NoRouteCauseName(n.cause))},
@@ -432,6 +446,15 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
                      "(--hold-weather), %.2f h of the route sailed on it\n",
                      FormatUtcHours(s.held_from_hours), s.held_hours)
                : std::string("             held (--hold-weather): this weather has no end\n");
+  }
+  if (r.sailed_twa) {
+    const SailedTwa& t = *r.sailed_twa;
+    out += absl::StrFormat("TWA sailed   %.1f-%.1f deg at TWS %.1f-%.1f kn; the polar sails %s\n",
+                           t.min_deg, t.max_deg, t.tws_min_kn, t.tws_max_kn,
+                           t.polar_from_deg >= 0 ? absl::StrFormat("%.1f-%.1f deg there",
+                                                                   t.polar_from_deg, t.polar_to_deg)
+                                                 : std::string("nothing there"));
+    out += absl::StrFormat("             angles: %s\n", t.angles_note);
   }
   int64_t arcs = s.stats.arcs_evaluated;
   if (r.error_bar) {

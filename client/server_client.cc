@@ -147,6 +147,8 @@ v1::SolveRouteRequest ToProto(const RouteRequest& r, const std::string& dataset_
                                                          : v1::ARC_MODEL_HULL);
   o->set_arc_weather(ArcWeatherName(r.solve.arc_weather));
   o->set_hold_weather(r.solve.hold_weather);
+  if (r.angles.beat_deg != 0) o->set_beat_angle_deg(r.angles.beat_deg);
+  if (r.angles.run_deg != 0) o->set_run_angle_deg(r.angles.run_deg);
   return out;
 }
 
@@ -167,6 +169,18 @@ RouteResult FromProto(const v1::SolveRouteResponse& in) {
     s.held_from_hours = in.held_weather().has_from() ? Hours(in.held_weather().from())
                                                      : std::numeric_limits<double>::infinity();
     s.held_hours = in.held_weather().hours();
+  }
+  if (in.has_sailed_twa()) {
+    const v1::SailedTwa& t = in.sailed_twa();
+    SailedTwa& st = out.sailed_twa.emplace();
+    st.min_deg = t.min_deg();
+    st.max_deg = t.max_deg();
+    st.tws_min_kn = t.tws_min_kn();
+    st.tws_max_kn = t.tws_max_kn();
+    st.polar_from_deg = t.has_polar_from_deg() ? t.polar_from_deg() : -1;
+    st.polar_to_deg = t.has_polar_to_deg() ? t.polar_to_deg() : -1;
+    st.angles_source = t.angles_source();
+    st.angles_note = t.angles_note();
   }
   for (const v1::Waypoint& w : in.waypoints()) {
     Waypoint p;

@@ -9,6 +9,7 @@
 #include "core/common/time_utc.h"
 #include "core/common/units.h"
 #include "core/land/shoreline.h"
+#include "core/polar/polar_io.h"
 #include "core/router/passage.h"
 #include "core/weather/weather_spec.h"
 #include "google/protobuf/util/time_util.h"
@@ -147,6 +148,9 @@ StatusOr<RouteRequest> RoutingService::ToRouteRequest(const v1::SolveRouteReques
   request.solve.use_waves = !o.no_waves();
   request.solve.use_currents = !o.no_currents();
   request.solve.hold_weather = o.hold_weather();
+  // Bounded by Router::Plan (below), as for --local.
+  request.angles.beat_deg = o.beat_angle_deg();
+  request.angles.run_deg = o.run_angle_deg();
   switch (o.arc_model()) {
     case v1::ARC_MODEL_UNSPECIFIED:  // the lattice's own: single-heading arcs with the paper's
       request.solve.arc_model =
@@ -277,6 +281,18 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
     v1::HeldWeather* held = out->mutable_held_weather();
     if (std::isfinite(s.held_from_hours)) *held->mutable_from() = ToTimestamp(s.held_from_hours);
     held->set_hours(s.held_hours);
+  }
+  if (result->sailed_twa) {
+    const SailedTwa& t = *result->sailed_twa;
+    v1::SailedTwa* st = out->mutable_sailed_twa();
+    st->set_min_deg(t.min_deg);
+    st->set_max_deg(t.max_deg);
+    st->set_tws_min_kn(t.tws_min_kn);
+    st->set_tws_max_kn(t.tws_max_kn);
+    if (t.polar_from_deg >= 0) st->set_polar_from_deg(t.polar_from_deg);
+    if (t.polar_to_deg >= 0) st->set_polar_to_deg(t.polar_to_deg);
+    st->set_angles_source(t.angles_source);
+    st->set_angles_note(t.angles_note);
   }
   for (const Waypoint& w : s.waypoints) {
     v1::Waypoint* p = out->add_waypoints();
@@ -607,6 +623,11 @@ absl::Status RoutingService::ListPolars(v1::ListPolarsResponse* out) {
 
 absl::Status RoutingService::PutPolar(const v1::PutPolarRequest& in, v1::PutPolarResponse* out) {
   if (absl::Status s = cache_->PutPolar(in.id(), in.text()); !s.ok()) return s;
+  // The linter's warnings as `wxroute polar lint <id>.csv` prints them (the text is stored as
+  // <id>.csv; a 256 KiB text lints in milliseconds).
+  for (const PolarDefect& w : LintPolarText(in.text(), in.id() + ".csv").warnings) {
+    out->add_warnings(FormatPolarDefect(w));
+  }
   return FillPolarInfo(cache_, in.id(), true, out->mutable_polar());
 }
 

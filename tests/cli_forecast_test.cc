@@ -104,4 +104,49 @@ TEST(CliForecast, HoldWeatherLocallyAndThroughTheServer) {
   EXPECT_THAT(served_plain.out, HasSubstr("weather data end at 2023-06-01T12:00Z"));
 }
 
+// --beat-angle / --run-angle, in process and through the server: the same route, the TWA range
+// sailed in the table and the JSON, and out-of-range angles refused naming the flag.
+TEST(CliForecast, BeatAndRunAnglesAndTheTwaSailed) {
+  const std::string upwind =
+      "route --from 0.0,-30.0 --to 2.0,-30.0 --depart 2023-06-01T12:00Z --dn 10 --land off "
+      "--no-error-bars --weather uniform:tws=12,twd=0 --polar first40-orgi";
+  const CliRun own = Wxroute(upwind + " --local --format json");
+  ASSERT_EQ(own.exit_code, 0) << own.err;
+  const auto o = nlohmann::json::parse(own.out);
+  EXPECT_NEAR(o["sailedTwa"]["minDeg"].get<double>(), 52, 0.5);
+  EXPECT_EQ(o["sailedTwa"]["anglesSource"], "none");
+  const CliRun local = Wxroute(upwind + " --local --beat-angle 60 --run-angle 150 --format json");
+  ASSERT_EQ(local.exit_code, 0) << local.err;
+  const auto j = nlohmann::json::parse(local.out);
+  EXPECT_NEAR(j["sailedTwa"]["minDeg"].get<double>(), 60, 0.5);
+  EXPECT_NEAR(j["sailedTwa"]["maxDeg"].get<double>(), 60, 0.5);
+  EXPECT_EQ(j["sailedTwa"]["polarFromDeg"], 60.0);
+  EXPECT_EQ(j["sailedTwa"]["polarToDeg"], 180.0);
+  EXPECT_EQ(j["sailedTwa"]["anglesSource"], "request");
+  EXPECT_GT(j["voyageHours"].get<double>(), o["voyageHours"].get<double>());
+  const CliRun table = Wxroute(upwind + " --local --beat-angle 60");
+  ASSERT_EQ(table.exit_code, 0) << table.err;
+  EXPECT_THAT(table.out,
+              HasSubstr("TWA sailed   60.0-60.0 deg at TWS 12.0-12.0 kn; the polar sails "
+                        "60.0-180.0 deg there"));
+  EXPECT_THAT(table.out, HasSubstr("angles: beat 60 deg from the request, at every TWS"));
+
+  const CliRun bad = Wxroute(upwind + " --local --beat-angle 95");
+  EXPECT_EQ(bad.exit_code, 2) << bad.out;
+  EXPECT_THAT(bad.err, HasSubstr("beat_angle_deg (--beat-angle) = 95 is not allowed"));
+  EXPECT_THAT(bad.err, HasSubstr("20 to 90 degrees"));
+
+  ServerProcess server;
+  ASSERT_GT(server.grpc_port(), 0) << "wxroute-server did not start";
+  const std::string at = " --server 127.0.0.1:" + std::to_string(server.grpc_port());
+  const CliRun served = Wxroute(upwind + at + " --beat-angle 60 --run-angle 150 --format json");
+  ASSERT_EQ(served.exit_code, 0) << served.err;
+  const auto s = nlohmann::json::parse(served.out);
+  EXPECT_EQ(s["voyageHours"], j["voyageHours"]);
+  EXPECT_EQ(s["sailedTwa"], j["sailedTwa"]);
+  const CliRun served_bad = Wxroute(upwind + at + " --run-angle 200");
+  EXPECT_EQ(served_bad.exit_code, 2) << served_bad.out;
+  EXPECT_THAT(served_bad.err, HasSubstr("run_angle_deg (--run-angle) = 200 is not allowed"));
+}
+
 }  // namespace

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "core/polar/polar_io.h"
 #include "gmock/gmock.h"
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/message_differencer.h"
@@ -776,6 +777,106 @@ TEST_F(ServerE2eTest, DatasetsAndPolarsOnBothTransports) {
   s = Solve(route, &solved);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND) << s.error_message();
   EXPECT_THAT(s.error_message(), HasSubstr("polar_id"));
+}
+
+// Beat and run angles in the request, the TWA range sailed in the answer, and the linter's
+// warnings when a polar is stored, on both transports; the run log keeps the angles asked for.
+TEST_F(ServerE2eTest, RequestAnglesSailedTwaAndPolarWarnings) {
+  ASSERT_NO_FATAL_FAILURE(StartServer(Config()));
+  // A polar whose first row is TWA 0 at 0 kn: the linter warns, the store keeps it.
+  const std::string ramp = "TWA\\TWS;6;10\n0;0;0\n60;5.0;6.0\n90;6.5;7.5\n150;5.5;7.0\n";
+  std::vector<std::string> expected;
+  for (const PolarDefect& w : LintPolarText(ramp, "e2e-ramp.csv").warnings) {
+    expected.push_back(FormatPolarDefect(w));
+  }
+  ASSERT_EQ(expected.size(), 1u);
+  EXPECT_THAT(expected[0], ::testing::ContainsRegex("^e2e-ramp\\.csv:2:[0-9]+: warning: "));
+  v1::PutPolarRequest put;
+  put.set_id("e2e-ramp");
+  put.set_text(ramp);
+  v1::PutPolarResponse stored;
+  grpc::Status s = Call(&v1::Routing::Stub::PutPolar, put, &stored);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_THAT(stored.warnings(), ::testing::ElementsAreArray(expected));
+  auto res = http_->Put("/v1/polars/e2e-ramp", ramp, "text/plain");
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body;
+  EXPECT_THAT(FromJson<v1::PutPolarResponse>(res->body).warnings(),
+              ::testing::ElementsAreArray(expected));
+  // A clean polar has none.
+  put.set_id("e2e-clean");
+  put.set_text("TWA\\TWS;6;10\n45;5.0;6.0\n90;6.5;7.5\n150;5.5;7.0\n");
+  s = Call(&v1::Routing::Stub::PutPolar, put, &stored);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_EQ(stored.warnings_size(), 0);
+
+  // Dead upwind in a uniform northerly: the polar tacks at its first row (45), and at 55 when
+  // the request says so; the answer reports the range and where the angle came from.
+  v1::SolveRouteRequest up = Route(-20.0, -150.0, -19.0, -150.0, 5, "uniform:tws=10,twd=0");
+  up.set_polar_id("e2e-clean");
+  up.mutable_error_bars()->set_disabled(true);
+  up.mutable_options()->set_land_resolution("off");
+  v1::SolveRouteResponse own;
+  s = Solve(up, &own);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  ASSERT_TRUE(own.reachable());
+  ASSERT_TRUE(own.has_sailed_twa());
+  EXPECT_NEAR(own.sailed_twa().min_deg(), 45, 0.5);
+  EXPECT_DOUBLE_EQ(own.sailed_twa().polar_from_deg(), 45);
+  EXPECT_DOUBLE_EQ(own.sailed_twa().polar_to_deg(), 180);
+  EXPECT_DOUBLE_EQ(own.sailed_twa().tws_min_kn(), 10);
+  EXPECT_EQ(own.sailed_twa().angles_source(), "none");
+  v1::SolveRouteRequest angled = up;
+  angled.mutable_options()->set_beat_angle_deg(55);
+  angled.mutable_options()->set_run_angle_deg(150);
+  v1::SolveRouteResponse by_grpc;
+  s = Solve(angled, &by_grpc);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  ASSERT_TRUE(by_grpc.reachable());
+  EXPECT_NEAR(by_grpc.sailed_twa().min_deg(), 55, 0.5);
+  EXPECT_NEAR(by_grpc.sailed_twa().max_deg(), 55, 0.5);
+  EXPECT_DOUBLE_EQ(by_grpc.sailed_twa().polar_from_deg(), 55);
+  EXPECT_EQ(by_grpc.sailed_twa().angles_source(), "request");
+  EXPECT_THAT(by_grpc.sailed_twa().angles_note(), HasSubstr("beat 55 deg and run 150 deg"));
+  EXPECT_GT(by_grpc.voyage_hours(), own.voyage_hours());  // tacking wider is slower upwind
+  res = PostSolve(ToJson(angled));
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200) << res->body;
+  const auto by_rest = FromJson<v1::SolveRouteResponse>(res->body);
+  EXPECT_EQ(by_rest.voyage_hours(), by_grpc.voyage_hours());
+  EXPECT_TRUE(MessageDifferencer::Equals(by_rest.sailed_twa(), by_grpc.sailed_twa()));
+  // The run log keeps the request with its angles.
+  v1::GetRunRequest get;
+  get.set_id(by_grpc.run_id());
+  v1::Run run;
+  s = Call(&v1::Routing::Stub::GetRun, get, &run);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_THAT(run.request_json(), HasSubstr("\"beatAngleDeg\":55"));
+  EXPECT_THAT(run.request_json(), HasSubstr("\"runAngleDeg\":150"));
+
+  // Out of range: INVALID_ARGUMENT naming the field and the range, on both transports.
+  v1::SolveRouteRequest bad = up;
+  bad.mutable_options()->set_beat_angle_deg(100);
+  v1::SolveRouteResponse none;
+  s = Solve(bad, &none);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), HasSubstr("beat_angle_deg"));
+  EXPECT_THAT(s.error_message(), HasSubstr("20 to 90 degrees"));
+  bad = up;
+  bad.mutable_options()->set_beat_angle_deg(80);
+  bad.mutable_options()->set_run_angle_deg(70);
+  res = PostSolve(ToJson(bad));
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400);
+  EXPECT_EQ(ParseError(res->body).code, "INVALID_ARGUMENT");
+  EXPECT_THAT(ParseError(res->body).message, HasSubstr("run_angle_deg"));
+  EXPECT_THAT(ParseError(res->body).message, HasSubstr("90 to 180 degrees"));
+  nlohmann::json nan_request = nlohmann::json::parse(ToJson(up));
+  nan_request["options"]["beatAngleDeg"] = "NaN";
+  res = PostSolve(nan_request.dump());
+  ASSERT_TRUE(res);
+  EXPECT_EQ(res->status, 400) << res->body;
+  EXPECT_THAT(ParseError(res->body).message, HasSubstr("beat_angle_deg (--beat-angle) = nan"));
 }
 
 // The run log records the discretisation and estimator: the paper's method is logged as such,

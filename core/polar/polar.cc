@@ -136,35 +136,46 @@ double Polar::BeatDegAt(double tws_kn) const {
 }
 
 Polar::TwaRange Polar::SailedRange(size_t tws_index) const {
+  double row[PolarCurve::kMaxKnots];
+  for (size_t a = 0; a < twa_deg_.size(); ++a) row[a] = At(a, tws_index);
+  return RangeOfRow(row, has_beat() ? angles_.beat_deg[tws_index] : 0.0);
+}
+
+Polar::TwaRange Polar::SailableRangeAt(double tws_kn) const {
+  double row[PolarCurve::kMaxKnots];
+  RowAtTws(tws_kn, row);
+  return RangeOfRow(row, has_beat() ? BeatDegAt(tws_kn) : 0.0);
+}
+
+Polar::TwaRange Polar::RangeOfRow(const double* row, double beat_deg) const {
   TwaRange range;
   const size_t nt = twa_deg_.size();
-  const double start =
-      has_beat() ? std::max(twa_deg_.front(), angles_.beat_deg[tws_index]) : twa_deg_.front();
+  const double start = std::max(twa_deg_.front(), beat_deg);
   // The first row above the start, and the speed at the start itself.
   size_t a = static_cast<size_t>(std::upper_bound(twa_deg_.begin(), twa_deg_.end(), start) -
                                  twa_deg_.begin());
   double at_start;
   if (a >= nt) {
-    at_start = At(nt - 1, tws_index);
+    at_start = row[nt - 1];
   } else if (a == 0 || twa_deg_[a - 1] == start) {
-    at_start = At(a == 0 ? 0 : a - 1, tws_index);
+    at_start = row[a == 0 ? 0 : a - 1];
   } else {
     const double w = (start - twa_deg_[a - 1]) / (twa_deg_[a] - twa_deg_[a - 1]);
-    at_start = (1 - w) * At(a - 1, tws_index) + w * At(a, tws_index);
+    at_start = (1 - w) * row[a - 1] + w * row[a];
   }
   if (at_start > 0) {
     range.from_deg = start;
   } else {
     double previous = start;
-    for (; a < nt && !(At(a, tws_index) > 0); ++a) previous = twa_deg_[a];
+    for (; a < nt && !(row[a] > 0); ++a) previous = twa_deg_[a];
     if (a == nt) return range;  // nothing positive
     range.from_deg = previous;
   }
-  if (At(nt - 1, tws_index) > 0) {
+  if (row[nt - 1] > 0) {
     range.to_deg = 180;
   } else {
     size_t last = nt - 1;
-    while (last > 0 && !(At(last - 1, tws_index) > 0)) --last;
+    while (last > 0 && !(row[last - 1] > 0)) --last;
     range.to_deg = twa_deg_[last];  // the zero row the speed falls to
   }
   return range;
@@ -253,6 +264,22 @@ const PolarHull& Polar::hull() const {
   HullState& state = *hull_state_;
   std::call_once(state.once, [&] { state.hull = PolarHull::Build(*this); });
   return *state.hull;
+}
+
+StatusOr<Polar> WithRequestAngles(const Polar& polar, const RequestAngles& request) {
+  PolarAngles angles = polar.angles();
+  const size_t columns = polar.tws_kn().size();
+  if (request.beat_deg != 0) angles.beat_deg.assign(columns, request.beat_deg);
+  if (request.run_deg != 0) angles.run_deg.assign(columns, request.run_deg);
+  auto built = Polar::Create(polar.name(), polar.twa_deg(), polar.tws_kn(), polar.speed_kn(),
+                             std::move(angles));
+  if (!built.ok()) {
+    return InvalidArgument(
+        "beat_angle_deg %g / run_angle_deg %g do not fit polar '%s' (%s); a request angle "
+        "replaces the polar's at every TWS, and the beat angle must stay below the run angle",
+        request.beat_deg, request.run_deg, polar.name(), built.status().message());
+  }
+  return built;
 }
 
 }  // namespace wxroute

@@ -102,6 +102,9 @@ class Polar {
     double to_deg = -1;
   };
   TwaRange SailedRange(size_t tws_index) const;
+  // The same range at any TWS (the table interpolated in TWS as SpeedKn does, the beat angle
+  // BeatDegAt): what the polar can sail at the wind a route meets.
+  TwaRange SailableRangeAt(double tws_kn) const;
 
   // The polar's convex hull (core/polar/polar_hull.h), built on first use (thread-safe) and
   // shared by every copy of this Polar.
@@ -118,6 +121,8 @@ class Polar {
   void RowAtTws(double tws_kn, double* row) const;
   // SpeedKn's interpolation in TWA on a row of RowAtTws; 0 below beat_deg (0 when none is stated).
   double SpeedFromRow(double twa_deg, double beat_deg, const double* row) const;
+  // SailedRange on a row of speeds at every tabulated TWA, with the beat angle `beat_deg`.
+  TwaRange RangeOfRow(const double* row, double beat_deg) const;
 
   std::string name_;
   std::vector<double> twa_deg_;
@@ -127,5 +132,21 @@ class Polar {
   PolarAngles angles_;
   std::shared_ptr<HullState> hull_state_ = std::make_shared<HullState>();
 };
+
+// The beat and run angles a route request states (RouteRequest::beat_angle_deg and
+// run_angle_deg; docs/polars.md, "Beat and run angles"): 0 keeps the polar's own.
+struct RequestAngles {
+  double beat_deg = 0;
+  double run_deg = 0;
+  bool any() const { return beat_deg != 0 || run_deg != 0; }
+};
+
+// `polar` with the request's angles stated at every TWS column, built by Polar::Create exactly as
+// a file's stated angles are (a "# wxroute beat ANGLE" line): a request angle replaces the one
+// the polar states for every TWS; an angle the request leaves at 0 keeps the polar's. The
+// request's angles must lie within 0-180 degrees (Router::Plan bounds them tighter);
+// InvalidArgument naming the field when an angle does not fit the polar's other one (a request
+// beat angle at or above the polar's run angle at some TWS).
+StatusOr<Polar> WithRequestAngles(const Polar& polar, const RequestAngles& angles);
 
 }  // namespace wxroute

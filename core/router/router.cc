@@ -1,5 +1,6 @@
 #include "core/router/router.h"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -9,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "core/common/time_utc.h"
 #include "core/cost/arc_cost.h"
 #include "core/land/water_path.h"
@@ -29,6 +31,93 @@ std::string GridKey(const GridSpec& s) {
                          s.start.lon_deg, s.finish.lat_deg, s.finish.lon_deg, s.dn_nm,
                          s.half_width_nm ? absl::StrFormat("%.17g", *s.half_width_nm) : "-",
                          s.max_arcs, LatticeName(s.lattice), s.cone_max_deg);
+}
+
+// A polar with a request's angles, keyed by everything Polar::Create reads (exact: the bytes of
+// the tables) and the angles.
+std::string PolarKey(const Polar& p, const RequestAngles& a) {
+  std::string key = absl::StrFormat("%s|%d|%d|%.17g|%.17g|", p.name(), p.twa_deg().size(),
+                                    p.tws_kn().size(), a.beat_deg, a.run_deg);
+  for (const std::vector<double>* v :
+       {&p.twa_deg(), &p.tws_kn(), &p.speed_kn(), &p.angles().beat_deg, &p.angles().run_deg}) {
+    key.append(reinterpret_cast<const char*>(v->data()), v->size() * sizeof(double));
+    key += '|';
+  }
+  return key;
+}
+
+Status ValidateAngles(const RequestAngles& a) {
+  if (!std::isfinite(a.beat_deg) || (a.beat_deg != 0 && (a.beat_deg < 20 || a.beat_deg > 90))) {
+    return InvalidArgument(
+        "beat_angle_deg (--beat-angle) = %g is not allowed; the beat angle must be within 20 to "
+        "90 degrees, or 0 for the polar's own",
+        a.beat_deg);
+  }
+  if (!std::isfinite(a.run_deg) || (a.run_deg != 0 && (a.run_deg < 90 || a.run_deg > 180))) {
+    return InvalidArgument(
+        "run_angle_deg (--run-angle) = %g is not allowed; the run angle must be within 90 to 180 "
+        "degrees, or 0 for the polar's own",
+        a.run_deg);
+  }
+  if (a.beat_deg != 0 && a.run_deg != 0 && !(a.run_deg > a.beat_deg)) {
+    return InvalidArgument(
+        "run_angle_deg (--run-angle) = %g is not above beat_angle_deg (--beat-angle) = %g; the "
+        "run angle must be the larger",
+        a.run_deg, a.beat_deg);
+  }
+  return absl::OkStatus();
+}
+
+// The TWA range the route sails and the polar's at the winds it meets.
+SailedTwa DescribeSailedTwa(const RouteSolution& route, const Polar& polar,
+                            const RequestAngles& angles) {
+  SailedTwa out;
+  bool any = false;
+  auto twa = [&](double t) {
+    if (!std::isfinite(t)) return;
+    const double a = std::fabs(t);
+    out.min_deg = any ? std::min(out.min_deg, a) : a;
+    out.max_deg = any ? std::max(out.max_deg, a) : a;
+    any = true;
+  };
+  bool any_tws = false;
+  for (const Waypoint& w : route.waypoints) {
+    if (!std::isfinite(w.twa_deg)) continue;  // the finish: no leg after it
+    twa(w.twa_deg);
+    if (std::isfinite(w.share1) && w.share1 < 1) twa(w.twa2_deg);
+    if (!std::isfinite(w.tws_kn)) continue;
+    out.tws_min_kn = any_tws ? std::min(out.tws_min_kn, w.tws_kn) : w.tws_kn;
+    out.tws_max_kn = any_tws ? std::max(out.tws_max_kn, w.tws_kn) : w.tws_kn;
+    any_tws = true;
+    const Polar::TwaRange r = polar.SailableRangeAt(w.tws_kn);
+    if (r.from_deg < 0) continue;
+    out.polar_from_deg =
+        out.polar_from_deg < 0 ? r.from_deg : std::min(out.polar_from_deg, r.from_deg);
+    out.polar_to_deg = std::max(out.polar_to_deg, r.to_deg);
+  }
+  auto span = [](const std::vector<double>& v) {
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    return *lo == *hi ? absl::StrFormat("%g", *lo) : absl::StrFormat("%g-%g", *lo, *hi);
+  };
+  if (angles.any()) {
+    out.angles_source = "request";
+    std::vector<std::string> parts;
+    if (angles.beat_deg != 0) parts.push_back(absl::StrFormat("beat %g deg", angles.beat_deg));
+    if (angles.run_deg != 0) parts.push_back(absl::StrFormat("run %g deg", angles.run_deg));
+    out.angles_note = absl::StrCat(absl::StrJoin(parts, " and "),
+                                   " from the request, at every TWS, in place of the polar's");
+  } else if (polar.has_beat() || !polar.angles().run_deg.empty()) {
+    out.angles_source = "polar";
+    std::vector<std::string> parts;
+    if (polar.has_beat()) parts.push_back("beat " + span(polar.angles().beat_deg) + " deg");
+    if (!polar.angles().run_deg.empty()) {
+      parts.push_back("run " + span(polar.angles().run_deg) + " deg");
+    }
+    out.angles_note = absl::StrCat(absl::StrJoin(parts, " and "), " as the polar states them");
+  } else {
+    out.angles_note = "neither the polar nor the request states beat or run angles";
+  }
+  return out;
 }
 
 GridSpec SpecFor(const RouteRequest& r, const LatLon& a, const LatLon& b, double dn_nm) {
@@ -373,7 +462,8 @@ Router::Router(size_t grid_cache_capacity)
     : grids_(std::max<size_t>(1, grid_cache_capacity)),
       masks_(8),
       grid_lands_(std::max<size_t>(1, grid_cache_capacity)),
-      boxes_(std::max<size_t>(1, grid_cache_capacity)) {}
+      boxes_(std::max<size_t>(1, grid_cache_capacity)),
+      polars_(16) {}
 
 size_t Router::cached_grids() const {
   std::lock_guard lock(mu_);
@@ -624,6 +714,7 @@ StatusOr<RoutePlan> Router::Plan(const RouteRequest& request) {
                            request.max_snap_nm);
   }
   if (Status s = ValidateVia(request); !s.ok()) return s;
+  if (Status s = ValidateAngles(request.angles); !s.ok()) return s;
   auto ladder = LadderFor(request);
   if (!ladder.ok()) return ladder.status();
   RoutePlan plan;
@@ -898,13 +989,30 @@ std::optional<std::vector<LatLon>> SpineBetween(const LandMask& mask, const LatL
 }
 }  // namespace
 
-StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& polar,
+StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& given_polar,
                                     const WeatherSource& weather, const CancelToken* cancel) {
   const auto started = Clock::now();
   RouteRequest request = original;
   RouteResult result;
   auto plan = Plan(request);
   if (!plan.ok()) return plan.status();
+  // The request's beat and run angles: the polar rebuilt with them, cached with its hull.
+  std::shared_ptr<const Polar> angled;
+  if (request.angles.any()) {
+    const std::string key = PolarKey(given_polar, request.angles);
+    {
+      std::lock_guard lock(mu_);
+      angled = polars_.Get(key);
+    }
+    if (!angled) {
+      auto p = WithRequestAngles(given_polar, request.angles);
+      if (!p.ok()) return p.status();
+      angled = std::make_shared<const Polar>(std::move(*p));
+      std::lock_guard lock(mu_);
+      polars_.Put(key, angled);
+    }
+  }
+  const Polar& polar = angled ? *angled : given_polar;
   const std::vector<double>* ladder = &plan->grids_nm;
 
   // The polar's hull (built once per polar): alongside the land raster when the request has a
@@ -1138,6 +1246,9 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     runs.push_back({(*ladder)[g], solution.reachable, solution.voyage_hours, solution.stats});
   }
   result.route = std::move(*solutions[0]);
+  if (result.route.reachable) {
+    result.sailed_twa = DescribeSailedTwa(result.route, polar, request.angles);
+  }
   if (request.error_bars) {
     auto bar = EstimateErrorBar(runs, request.estimator);
     if (!bar.ok()) return bar.status();

@@ -87,6 +87,11 @@ struct RouteRequest {
   // With land on, departure and arrival legs and a spine of via points around land where the
   // lattice alone finds no route (docs/land.md). false: the lattice alone.
   bool passages = true;
+  // The beat and run angles the route sails by (docs/polars.md, "Beat and run angles"), in
+  // degrees; 0 keeps the polar's own. A stated angle replaces the polar's at every TWS
+  // (WithRequestAngles): the boat sails nothing closer to the wind than the beat angle. Bounded
+  // by Plan: finite, beat within 20-90, run within 90-180, run above beat.
+  RequestAngles angles;
 };
 
 inline constexpr size_t kMaxVia = 16;
@@ -180,6 +185,25 @@ struct Passage {
   std::optional<Leg> departure_leg, arrival_leg;  // of the fine grid's route, when needed
 };
 
+// The true wind angles the route sails (docs/polars.md, "The TWA range sailed").
+struct SailedTwa {
+  // |TWA| over the route's legs as sailed (lattice and harbour legs), counting both headings of
+  // a leg that tacks or gybes; degrees.
+  double min_deg = 0;
+  double max_deg = 0;
+  // The TWS met at the legs' starts, kn.
+  double tws_min_kn = 0;
+  double tws_max_kn = 0;
+  // The polar's own sailable range at those winds (Polar::SailableRangeAt at each leg's TWS:
+  // the smallest start and the largest end); -1 when it sails nothing there.
+  double polar_from_deg = -1;
+  double polar_to_deg = -1;
+  // Where the beat and run angles in force come from: "request" (RouteRequest::angles, for
+  // every TWS), "polar" (the polar's own), or "none" (neither states one); and in words.
+  std::string angles_source = "none";
+  std::string angles_note;
+};
+
 struct RouteResult {
   RouteSolution route;              // on the fine grid
   std::optional<NoRoute> no_route;  // when the fine grid found no route: why
@@ -187,6 +211,7 @@ struct RouteResult {
   std::optional<LandReport> land;     // when land avoidance was on
   std::vector<Isochrone> isochrones;  // when asked for
   Passage passage;
+  std::optional<SailedTwa> sailed_twa;  // when the route was found
   double total_ms = 0;
   SolveTimings timings;
 };
@@ -262,6 +287,9 @@ class Router {
   Cache<LandMask> masks_;
   Cache<GridLand> grid_lands_;
   Cache<BoundingBox> boxes_;
+  // Polars with a request's beat and run angles (WithRequestAngles), by the polar's content
+  // and the angles, so their hulls are built once.
+  Cache<Polar> polars_;
 };
 
 }  // namespace wxroute
