@@ -4,7 +4,11 @@
 // URL. Each failure must give its own clear error and leave no visible dataset; a fetch killed
 // with -9 and restarted must finish with the same files as a clean one.
 #include <gtest/gtest.h>
+#include <poll.h>
+#include <pty.h>
 #include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
@@ -12,6 +16,7 @@
 #include <regex>
 #include <thread>
 
+#include "absl/strings/str_format.h"
 #include "nlohmann/json.hpp"
 #include "tests/fetch_test_support.h"
 
@@ -93,6 +98,93 @@ TEST_F(FetchCli, NoaaFetchThenRoute) {
   const CliRun again = Run(NoaaArgs("ok", out));
   EXPECT_NE(again.exit_code, 0);
   EXPECT_NE(again.err.find("already exists"), std::string::npos) << again.err;
+}
+
+// `wxroute ARGS` on a real pseudo-terminal (forkpty: its stdin, stdout and stderr are the
+// terminal), everything it wrote as the terminal shows it, and its exit code; bounded.
+CliRun RunOnTerminal(const std::vector<std::string>& args, std::chrono::seconds bound) {
+  std::vector<std::string> all{WXROUTE_CLI_PATH};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  CliRun r;
+  int master = -1;
+  struct winsize size = {24, 120, 0, 0};
+  const pid_t pid = forkpty(&master, nullptr, nullptr, &size);
+  if (pid < 0) return r;
+  if (pid == 0) {
+    execv(all[0].c_str(), argv.data());
+    _exit(127);
+  }
+  const auto end = std::chrono::steady_clock::now() + bound;
+  char buf[4096];
+  while (std::chrono::steady_clock::now() < end) {
+    pollfd p{master, POLLIN, 0};
+    if (poll(&p, 1, 100) <= 0) continue;
+    const ssize_t n = read(master, buf, sizeof buf);
+    if (n <= 0) break;  // EIO once the child has closed the terminal
+    r.out.append(buf, size_t(n));
+  }
+  close(master);
+  int status = 0;
+  if (!testing_support::WaitFor(pid, std::chrono::seconds(10), &status)) {
+    kill(pid, SIGKILL);
+    testing_support::WaitFor(pid, std::chrono::seconds(10), &status);
+    r.exit_code = CliRun::kTimedOut;
+    return r;
+  }
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+// On a terminal the fetch draws a progress bar on one line, redrawn after every step; the last
+// frame is full and ends the line, and the summary follows. Written to files it prints one
+// plain line per step and no bar.
+TEST_F(FetchCli, ProgressBarOnATerminalOnly) {
+  const std::string out = tmp_.File("weather");
+  const CliRun t = RunOnTerminal(NoaaArgs("ok", out), std::chrono::seconds(240));
+  ASSERT_EQ(t.exit_code, 0) << t.out;
+  // Frames: "\r[" 30 cells of '#' (done * 30 / total) and '.', "] DONE/TOTAL " and the step's
+  // line padded to 40 characters.
+  const std::regex frame(R"(\r\[([#.]{30})\] (\d+)/17 (f\d{3}: \d+ bytes fetched *))");
+  int frames = 0;
+  size_t last_end = 0;
+  for (auto it = std::sregex_iterator(t.out.begin(), t.out.end(), frame);
+       it != std::sregex_iterator(); ++it) {
+    ++frames;
+    const int done = std::stoi((*it)[2]);
+    EXPECT_EQ(done, frames) << (*it)[0];
+    const std::string cells = (*it)[1];
+    const int filled = done * 30 / 17;
+    EXPECT_EQ(cells, std::string(size_t(filled), '#') + std::string(size_t(30 - filled), '.'));
+    const int step = (done - 1) * 3;
+    EXPECT_EQ((*it)[3].str().substr(0, 5), absl::StrFormat("f%03d:", step)) << (*it)[0];
+    EXPECT_EQ((*it)[3].length(), 40u) << (*it)[0];  // padded: a shorter line leaves no trail
+    last_end = size_t(it->position(0) + it->length(0));
+  }
+  EXPECT_EQ(frames, 17) << t.out;
+  // Frames redraw the same line: no line end between them, the last one full and then ended
+  // (the terminal shows "\n" as "\r\n"), the summary after it.
+  const size_t first = t.out.find("\r[");
+  ASSERT_NE(first, std::string::npos);
+  EXPECT_EQ(t.out.substr(first, last_end - first).find('\n'), std::string::npos);
+  EXPECT_NE(t.out.find("\r[##############################] 17/17 f048: "), std::string::npos);
+  EXPECT_EQ(t.out.substr(last_end, 2), "\r\n") << t.out.substr(last_end, 80);
+  EXPECT_EQ(t.out.substr(last_end + 2, 28), "dataset gfs-1p00-2017090618:") << t.out;
+  EXPECT_EQ(t.out.find("fetch: ["), std::string::npos) << "plain lines on a terminal";
+
+  // Not a terminal: no bar, no carriage return, one plain line per step.
+  const std::string out2 = tmp_.File("weather2");
+  const CliRun f = Run(NoaaArgs("ok", out2));
+  ASSERT_EQ(f.exit_code, 0) << f.out << f.err;
+  EXPECT_EQ(f.err.find('\r'), std::string::npos) << f.err;
+  EXPECT_EQ(f.err.find("[#"), std::string::npos) << f.err;
+  EXPECT_EQ(f.err.find("[."), std::string::npos) << f.err;
+  EXPECT_EQ(Count(f.err, "fetch: ["), 17) << f.err;
+  EXPECT_NE(f.err.find("fetch: [1/17] f000: "), std::string::npos) << f.err;
+  EXPECT_NE(f.err.find("fetch: [17/17] f048: "), std::string::npos) << f.err;
+  EXPECT_EQ(f.out.substr(0, 28), "dataset gfs-1p00-2017090618:") << f.out;
 }
 
 TEST_F(FetchCli, EcmwfLayoutAndExtraVariable) {
