@@ -186,6 +186,37 @@ async function checkPassage(label, b) {
     `${sailed} via, ${spine} turning points`, `page ${sailed} via, ${spine} spine; server ${(p.via ?? []).length}, ${(p.spine ?? []).length}`);
 }
 
+/** The wind angles card: the TWA range sailed, the polar's range there and the held weather. */
+async function checkWindAngles(label, b) {
+  const t = b.sailedTwa;
+  const deg = (x) => (x ?? 0).toFixed(0);
+  const kn = (x) => (x ?? 0).toFixed(1);
+  const sailed = await text('#twa-sailed');
+  const polar = await text('#twa-polar');
+  if (check(`${label}: the answer has the TWA range sailed`, !!t && (t.maxDeg ?? 0) >= (t.minDeg ?? 0) && (t.maxDeg ?? 0) > 0,
+    JSON.stringify(t), `sailedTwa ${JSON.stringify(t)}`)) {
+    const want = `TWA ${deg(t.minDeg)}–${deg(t.maxDeg)}° at TWS ${kn(t.twsMinKn)}–${kn(t.twsMaxKn)} kn`;
+    check(`${label}: the page shows the TWA range sailed and the TWS met`, sailed === want, sailed, `page "${sailed}", expected "${want}"`);
+    const wantPolar = `the polar sails ${deg(t.polarFromDeg)}–${deg(t.polarToDeg)}° there · ${t.anglesNote}`;
+    check(`${label}: the page shows the polar's own range there and where its angles come from`, polar === wantPolar, polar,
+      `page "${polar}", expected "${wantPolar}"`);
+    // The waypoints as sent agree: every leg's |TWA| (and its second heading's) is within the range.
+    const twas = (b.waypoints ?? []).flatMap((w) => [w.twaDeg, w.share1 !== undefined && w.share1 < 1 ? w.twa2Deg : undefined])
+      .filter((x) => x !== undefined).map(Math.abs);
+    check(`${label}: the range is the waypoints' own`, twas.length > 0 &&
+      Math.abs(Math.min(...twas) - (t.minDeg ?? 0)) < 1e-9 && Math.abs(Math.max(...twas) - (t.maxDeg ?? 0)) < 1e-9,
+      `${twas.length} angles`, `waypoints ${Math.min(...twas)}-${Math.max(...twas)}, answer ${t.minDeg}-${t.maxDeg}`);
+  }
+  const held = await text('#held-line');
+  const h = b.heldWeather;
+  const wantHeld = h
+    ? h.from ? `weather held after ${new Date(h.from).toISOString().slice(0, 16).replace('T', ' ')} UTC: ${(h.hours ?? 0).toFixed(1)} h of the route sailed on it`
+      : 'weather held (this weather has no end)'
+    : 'weather not held';
+  check(`${label}: the page says whether the weather was held`, held === wantHeld, held, `page "${held}", expected "${wantHeld}"`);
+  return h;
+}
+
 /** Checks that the page shows the answer it got. */
 async function checkSolved(label, r) {
   const b = r.body;
@@ -517,6 +548,11 @@ try {
   check('d_n 10: the error bar reads "V h ± E h"', /^\d+(\.\d)? h ± ?\d+(\.\d)? h$/.test(voyage), voyage);
   check('d_n 10: the request had no via points', r10.request && !('via' in r10.request), JSON.stringify(r10.request?.via));
   if (b10) await checkPassage('Moorea -> Hiva Oa, d_n 10', b10);
+  if (b10) {
+    await checkWindAngles('Moorea -> Hiva Oa, d_n 10', b10);
+    check('without "hold the weather" the request does not ask for it and the answer has no held weather',
+      r10.request?.options?.holdWeather === undefined && b10.heldWeather === undefined, JSON.stringify(r10.request?.options ?? {}));
+  }
 
   // ---- Via points: one by the "via point" click mode, one by Shift-click, one removed again.
   if (b10) {
@@ -634,6 +670,26 @@ try {
       `HTTP ${response.status()} ${JSON.stringify(hb).slice(0, 300)}`)) {
       await checkPassage('Papeete harbour -> Teahupoo, d_n 10', hb);
     }
+  }
+
+  // ---- Held weather: leaving two days before the wind data end (2000-07-14), the route sails on
+  // the last step after that when the option is on; the page shows from when and for how long.
+  {
+    await page.evaluate(() => { const d = document.querySelector('#hold-weather')?.closest('details'); if (d) d.open = true; });
+    await page.setChecked('#hold-weather', true);
+    const rh = await solve({ dn: 20, departure: '2000-07-12T00:00' });
+    const bh = rh.body;
+    check('"hold the weather" sends options.holdWeather', rh.request?.options?.holdWeather === true,
+      JSON.stringify(rh.request?.options ?? {}));
+    if (check('leaving 2000-07-12 with the weather held: a route, part of it on held weather',
+      rh.status === 200 && bh.reachable === true && (bh.heldWeather?.hours ?? 0) > 0 && !!bh.heldWeather?.from,
+      `${bh.voyageHours?.toFixed(1)} h, ${bh.heldWeather?.hours?.toFixed(1)} h held after ${bh.heldWeather?.from}`,
+      `HTTP ${rh.status} ${JSON.stringify(bh).slice(0, 300)}`)) {
+      await checkWindAngles('held weather', bh);
+      check('the wind card is marked as held', (await page.getAttribute('#wind-card', 'class'))?.includes('held'),
+        await page.getAttribute('#wind-card', 'class'));
+    }
+    await page.setChecked('#hold-weather', false);
   }
 
   // ---- The runs page shows this run.

@@ -132,12 +132,22 @@ export interface Leg { points?: LatLon[]; distanceNm?: number; hours?: number }
  */
 export interface Passage { via?: LatLon[]; spine?: LatLon[]; departureLeg?: Leg; arrivalLeg?: Leg }
 export interface Isochrone { hours?: number; time?: string; points?: LatLon[] }
+/** The weather after the end of the data was held (options.holdWeather): from when, for how long. */
+export interface HeldWeather { from?: string; hours?: number }
+/**
+ * The true wind angles the route sails (|TWA| over its legs, both headings of a tacking leg), the
+ * TWS met, the polar's own sailable range there, and where the beat/run angles come from.
+ */
+export interface SailedTwa {
+  minDeg?: number; maxDeg?: number; twsMinKn?: number; twsMaxKn?: number;
+  polarFromDeg?: number; polarToDeg?: number; anglesSource?: string; anglesNote?: string;
+}
 export interface SolveRouteResponse {
   noRoute?: { cause?: string; message?: string; lastRank?: number; ranks?: number; position?: LatLon; time?: string };
   reachable?: boolean; departure?: string; eta?: string; voyageHours?: number; distanceNm?: number;
   dnNm?: number; performanceScale?: number; waypoints?: Waypoint[]; errorBar?: ErrorBar;
   stats?: SolveStats; land?: LandReport; provenance?: Provenance; runId?: string; totalMs?: number;
-  isochrones?: Isochrone[]; passage?: Passage;
+  isochrones?: Isochrone[]; passage?: Passage; heldWeather?: HeldWeather; sailedTwa?: SailedTwa;
 }
 export interface SolveRouteRequest {
   start: { lat: number; lon: number };
@@ -150,7 +160,7 @@ export interface SolveRouteRequest {
   /** Points sailed through in order (0 to 16). */
   via?: { lat: number; lon: number }[];
   isochrones?: { everyHours: number };
-  options?: { landResolution?: string };
+  options?: { landResolution?: string; holdWeather?: boolean };
 }
 
 export interface WindVector { lat: number; lon: number; speedKn?: number; fromDeg?: number }

@@ -86,6 +86,7 @@ const TEMPLATE = `
             <option value="off">off</option>
           </select>
         </label>
+        <label class="check"><input id="hold-weather" type="checkbox"> Hold the weather's last step beyond the end of the data</label>
       </details>
       <button id="solve" type="submit" class="primary">Solve route</button>
       <div id="solve-status" class="status" aria-live="polite"></div>
@@ -100,6 +101,8 @@ const TEMPLATE = `
       <div class="card"><div class="k">Distance sailed</div><div class="v" id="distance"></div><div class="s" id="avg-speed"></div></div>
       <div class="card" id="legs-card"><div class="k">Harbour legs</div><div class="v small" id="legs"></div>
         <div class="s" id="via-line"></div></div>
+      <div class="card" id="wind-card"><div class="k">Wind angles sailed</div><div class="v small" id="twa-sailed"></div>
+        <div class="s" id="twa-polar"></div><div class="s" id="held-line"></div></div>
       <div class="card verdict-card"><div class="k">Convergence</div><div class="v small" id="convergence"></div>
         <div class="s" id="verdict"></div></div>
     </div>
@@ -420,6 +423,7 @@ export class Planner {
     if (isoOn && every) req.isochrones = { everyHours: every };
     const land = $<HTMLSelectElement>(this.root, '#land-res').value;
     if (land) req.options = { landResolution: land };
+    if ($<HTMLInputElement>(this.root, '#hold-weather').checked) req.options = { ...req.options, holdWeather: true };
     return req;
   }
 
@@ -516,6 +520,7 @@ export class Planner {
     this.map.fitRoute();
 
     this.legs(r);
+    this.windAngles(r);
 
     const convTarget = $(this.root, '#conv-plot');
     if (eb) convergencePlot(convTarget, eb);
@@ -533,6 +538,26 @@ export class Planner {
     hours.disabled = !v;
     $(this.root, '#wind-hours-label').textContent = v ? '+0 h' : '';
     $<HTMLInputElement>(this.root, '#wind-time').value = isoToLocalInput(r.departure);
+  }
+
+  /** The TWA range the route sails against the polar's, and whether the weather was held. */
+  private windAngles(r: SolveRouteResponse): void {
+    const t = r.sailedTwa;
+    const deg = (x: number | undefined) => (x ?? 0).toFixed(0);
+    const kn = (x: number | undefined) => (x ?? 0).toFixed(1);
+    $(this.root, '#twa-sailed').textContent = t
+      ? `TWA ${deg(t.minDeg)}–${deg(t.maxDeg)}° at TWS ${kn(t.twsMinKn)}–${kn(t.twsMaxKn)} kn`
+      : 'no route';
+    $(this.root, '#twa-polar').textContent = t
+      ? `${t.polarFromDeg !== undefined ? `the polar sails ${deg(t.polarFromDeg)}–${deg(t.polarToDeg)}° there` : 'the polar sails nothing there'} · ${t.anglesNote ?? ''}`
+      : '';
+    const h = r.heldWeather;
+    $(this.root, '#held-line').textContent = h
+      ? h.from
+        ? `weather held after ${utc(h.from)}: ${(h.hours ?? 0).toFixed(1)} h of the route sailed on it`
+        : 'weather held (this weather has no end)'
+      : 'weather not held';
+    $(this.root, '#wind-card').classList.toggle('held', !!h && (h.hours ?? 0) > 0);
   }
 
   /** The departure and arrival legs' nm and hours, and the via points as sailed. */
