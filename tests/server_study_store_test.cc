@@ -225,6 +225,42 @@ TEST_P(StudyStoreTest, RecordsTheDatasetVersionsSolvedOn) {
   EXPECT_THAT(missing.message(), HasSubstr("nope"));
 }
 
+// A schema 1 store (made by taking version 2's column off again) migrates to 2 on open, keeping
+// its studies, on both backends (the next test upgrades a hand-made schema 1 SQLite file).
+TEST_P(StudyStoreTest, SchemaOneMigratesKeepingItsStudies) {
+  const std::string location = NewLocation();
+  ASSERT_NE(OpenOrDie(location), nullptr);
+  const char* insert =
+      "INSERT INTO studies (id, spec_json, origin, state, created_unix_ms, updated_unix_ms) "
+      "VALUES ('old', '{}', 'server', 'done', 5, 6)";
+  if (sqlite()) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(location.c_str(), &db), SQLITE_OK);
+    const std::string sql = absl::StrCat(
+        "ALTER TABLE studies DROP COLUMN dataset_version; PRAGMA user_version = 1; ", insert);
+    EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
+        << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  } else {
+    std::string error;
+    ASSERT_TRUE(pg_->Sql(database_,
+                         absl::StrCat("ALTER TABLE studies DROP COLUMN dataset_version; "
+                                      "UPDATE schema_version SET version = 1 WHERE component = "
+                                      "'study_store'; ",
+                                      insert),
+                         &error))
+        << error;
+  }
+  auto store = OpenOrDie(location);
+  ASSERT_NE(store, nullptr);
+  auto old = store->Get("old");
+  ASSERT_TRUE(old.ok()) << old.status();
+  EXPECT_EQ(old->state, "done");
+  EXPECT_EQ(old->dataset_version, "");
+  ASSERT_TRUE(store->AddDatasetVersion("old", "tahiti-2000-07").ok());
+  EXPECT_EQ(store->Get("old")->dataset_version, "tahiti-2000-07");
+}
+
 // A schema 1 SQLite store (before dataset versions) is upgraded in place: its studies keep
 // everything and have no version until they run again.
 TEST(StudyStoreUpgrade, SqliteSchemaOneGainsDatasetVersions) {
