@@ -132,6 +132,16 @@ TEST(PolarAngles, RequestAngleIsAppliedAsAFileStatesIt) {
   EXPECT_EQ(run_only->angles().beat_deg, file45.angles().beat_deg);
   EXPECT_EQ(run_only->angles().run_deg, std::vector<double>(plain.tws_kn().size(), 150.0));
 
+  // A request stating one angle names the polar's other in the answer.
+  {
+    Router router;
+    auto r = router.Solve(Upwind({0, 150}), file45, kNortherly);
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->sailed_twa->angles_note,
+              "run 150 deg from the request, at every TWS, in place of the polar's; beat 45-51 deg "
+              "as the polar states it");
+  }
+
   // The same route to the last bit, on a lattice that is not dead upwind (both tacks, reaches).
   RouteRequest r = Upwind();
   r.finish = {1.5, -29.0};

@@ -106,6 +106,15 @@ SailedTwa DescribeSailedTwa(const RouteSolution& route, const Polar& polar,
     if (angles.run_deg != 0) parts.push_back(absl::StrFormat("run %g deg", angles.run_deg));
     out.angles_note = absl::StrCat(absl::StrJoin(parts, " and "),
                                    " from the request, at every TWS, in place of the polar's");
+    // The other angle, when the request leaves it to the polar and the polar states it.
+    if (angles.beat_deg == 0 && polar.has_beat()) {
+      absl::StrAppend(&out.angles_note, "; beat ", span(polar.angles().beat_deg),
+                      " deg as the polar states it");
+    }
+    if (angles.run_deg == 0 && !polar.angles().run_deg.empty()) {
+      absl::StrAppend(&out.angles_note, "; run ", span(polar.angles().run_deg),
+                      " deg as the polar states it");
+    }
   } else if (polar.has_beat() || !polar.angles().run_deg.empty()) {
     out.angles_source = "polar";
     std::vector<std::string> parts;
