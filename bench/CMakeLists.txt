@@ -40,3 +40,8 @@ add_executable(harbour_bench harbour_bench.cc)
 target_link_libraries(harbour_bench PRIVATE wxroute::core)
 target_compile_definitions(harbour_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
                                                  WXROUTE_TEST_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
+
+# The first solve of a process (geometry built), one per process: the issue's cold case.
+add_executable(cold_bench cold_bench.cc)
+target_link_libraries(cold_bench PRIVATE wxroute::core)
+target_compile_definitions(cold_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

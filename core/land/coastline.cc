@@ -1,5 +1,6 @@
 #include "core/land/coastline.h"
 
+#include <hdf5.h>
 #include <netcdf.h>
 
 #include <algorithm>
@@ -66,47 +67,112 @@ Vec3 AlongArc(const Vec3& a, const Vec3& u, double t) {
   return Add(Scale(a, std::cos(t)), Scale(u, std::sin(t)));
 }
 
-struct NcFile {
-  int id = -1;
-  ~NcFile() {
-    if (id >= 0) nc_close(id);
-  }
-};
-
-Status NcError(const std::string& path, const char* what, int err) {
+Status NcError(const std::string& path, const char* what, const std::string& why) {
   return InvalidArgument("GSHHG file %s: cannot read %s: %s; it is not a GMT binned GSHHG file",
-                         path, what, nc_strerror(err));
+                         path, what, why);
 }
 
-Status ReadScalar(const std::string& path, int nc, const char* name, int* value) {
-  int var = -1;
-  if (int e = nc_inq_varid(nc, name, &var); e != NC_NOERR) return NcError(path, name, e);
-  const size_t start[1] = {0};
-  if (int e = nc_get_var1_int(nc, var, start, value); e != NC_NOERR) return NcError(path, name, e);
-  return absl::OkStatus();
-}
-
-Status VarId(const std::string& path, int nc, const char* name, int* var) {
-  if (int e = nc_inq_varid(nc, name, var); e != NC_NOERR) return NcError(path, name, e);
-  return absl::OkStatus();
-}
-
-template <typename T>
-Status ReadRange(const std::string& path, int nc, int var, const char* name, size_t start,
-                 size_t count, std::vector<T>* out) {
-  out->resize(count);
-  if (count == 0) return absl::OkStatus();
-  const size_t s[1] = {start}, c[1] = {count};
-  int e = NC_NOERR;
-  if constexpr (std::is_same_v<T, int>) {
-    e = nc_get_vara_int(nc, var, s, c, out->data());
-  } else {
-    static_assert(std::is_same_v<T, short>);
-    e = nc_get_vara_short(nc, var, s, c, out->data());
+// A GSHHG file open for reading, under NetcdfMutex(). The files are netCDF-4, that is HDF5:
+// they are read with the HDF5 library directly, which opens only the variables read (nc_open
+// reads the metadata of every object in the file: 14 ms of the first request's ~18 ms of
+// coastline loading, docs/lattice.md "The first request"). A file HDF5 does not recognise
+// (netCDF-3, or not netCDF at all) goes through netCDF-C as before, which names the problem.
+class GshhgFile {
+ public:
+  explicit GshhgFile(std::string path) : path_(std::move(path)) {}
+  GshhgFile(const GshhgFile&) = delete;
+  GshhgFile& operator=(const GshhgFile&) = delete;
+  ~GshhgFile() {
+    for (hid_t d : datasets_) H5Dclose(d);
+    if (h5_ >= 0) H5Fclose(h5_);
+    if (nc_ >= 0) nc_close(nc_);
   }
-  if (e != NC_NOERR) return NcError(path, name, e);
-  return absl::OkStatus();
-}
+
+  Status Open() {
+    if (H5Fis_hdf5(path_.c_str()) > 0) {
+      h5_ = H5Fopen(path_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+      if (h5_ >= 0) return absl::OkStatus();
+    }
+    if (int e = nc_open(path_.c_str(), NC_NOWRITE, &nc_); e != NC_NOERR) {
+      nc_ = -1;
+      return InvalidArgument("GSHHG file %s cannot be opened as netCDF: %s", path_, nc_strerror(e));
+    }
+    return absl::OkStatus();
+  }
+
+  // The variable `name` (a handle for Range).
+  Status Var(const char* name, int* var) {
+    if (h5_ < 0) {
+      if (int e = nc_inq_varid(nc_, name, var); e != NC_NOERR) {
+        return NcError(path_, name, nc_strerror(e));
+      }
+      return absl::OkStatus();
+    }
+    const hid_t d =
+        H5Lexists(h5_, name, H5P_DEFAULT) > 0 ? H5Dopen2(h5_, name, H5P_DEFAULT) : H5I_INVALID_HID;
+    if (d < 0) return NcError(path_, name, "no such variable");
+    *var = static_cast<int>(datasets_.size());
+    datasets_.push_back(d);
+    return absl::OkStatus();
+  }
+
+  // The first value of the one-dimensional variable `name`.
+  Status Scalar(const char* name, int* value) {
+    int var = -1;
+    if (Status s = Var(name, &var); !s.ok()) return s;
+    std::vector<int> one;
+    if (Status s = Range(var, name, 0, 1, &one); !s.ok()) return s;
+    *value = one[0];
+    return absl::OkStatus();
+  }
+
+  // Values start..start+count-1 of the one-dimensional variable var.
+  template <typename T>
+  Status Range(int var, const char* name, size_t start, size_t count, std::vector<T>* out) {
+    static_assert(std::is_same_v<T, int> || std::is_same_v<T, short>);
+    out->resize(count);
+    if (count == 0) return absl::OkStatus();
+    if (h5_ < 0) {
+      const size_t s[1] = {start}, c[1] = {count};
+      int e = NC_NOERR;
+      if constexpr (std::is_same_v<T, int>) {
+        e = nc_get_vara_int(nc_, var, s, c, out->data());
+      } else {
+        e = nc_get_vara_short(nc_, var, s, c, out->data());
+      }
+      if (e != NC_NOERR) return NcError(path_, name, nc_strerror(e));
+      return absl::OkStatus();
+    }
+    const hid_t d = datasets_[size_t(var)];
+    const hid_t space = H5Dget_space(d);
+    hsize_t dims[1] = {0};
+    const bool one_dim = space >= 0 && H5Sget_simple_extent_ndims(space) == 1 &&
+                         H5Sget_simple_extent_dims(space, dims, nullptr) == 1;
+    if (!one_dim || start > dims[0] || count > dims[0] - start) {
+      if (space >= 0) H5Sclose(space);
+      return NcError(path_, name,
+                     absl::StrFormat("values %d..%d asked of a variable of %d", start,
+                                     start + count, one_dim ? dims[0] : 0));
+    }
+    const hsize_t h_start[1] = {start}, h_count[1] = {count};
+    herr_t e = H5Sselect_hyperslab(space, H5S_SELECT_SET, h_start, nullptr, h_count, nullptr);
+    const hid_t memory = H5Screate_simple(1, h_count, nullptr);
+    if (e >= 0 && memory >= 0) {
+      e = H5Dread(d, std::is_same_v<T, int> ? H5T_NATIVE_INT : H5T_NATIVE_SHORT, memory, space,
+                  H5P_DEFAULT, out->data());
+    }
+    if (memory >= 0) H5Sclose(memory);
+    H5Sclose(space);
+    if (e < 0 || memory < 0) return NcError(path_, name, "HDF5 read error");
+    return absl::OkStatus();
+  }
+
+ private:
+  std::string path_;
+  hid_t h5_ = H5I_INVALID_HID;
+  int nc_ = -1;
+  std::vector<hid_t> datasets_;
+};
 
 bool Finite(const BoundingBox& b) {
   return std::isfinite(b.lat_min_deg) && std::isfinite(b.lat_max_deg) &&
@@ -251,19 +317,15 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
   coast->path_ = path;
 
   std::lock_guard<std::mutex> lock(NetcdfMutex());
-  NcFile file;
-  if (int e = nc_open(path.c_str(), NC_NOWRITE, &file.id); e != NC_NOERR) {
-    file.id = -1;
-    return InvalidArgument("GSHHG file %s cannot be opened as netCDF: %s", path, nc_strerror(e));
-  }
-  const int nc = file.id;
+  GshhgFile file(path);
+  if (Status s = file.Open(); !s.ok()) return s;
   int bin_minutes = 0, nx = 0, ny = 0, n_bins = 0, n_seg = 0, n_pt = 0;
   for (auto [name, value] :
        {std::pair{"Bin_size_in_minutes", &bin_minutes},
         std::pair{"N_bins_in_360_longitude_range", &nx},
         std::pair{"N_bins_in_180_degree_latitude_range", &ny}, std::pair{"N_bins_in_file", &n_bins},
         std::pair{"N_segments_in_file", &n_seg}, std::pair{"N_points_in_file", &n_pt}}) {
-    if (Status s = ReadScalar(path, nc, name, value); !s.ok()) return s;
+    if (Status s = file.Scalar(name, value); !s.ok()) return s;
   }
   if (bin_minutes <= 0 || nx <= 0 || ny <= 0 || int64_t{nx} * bin_minutes != 21600 ||
       int64_t{ny} * bin_minutes != 10800 || int64_t{n_bins} != int64_t{nx} * ny || n_seg < 0 ||
@@ -286,17 +348,14 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
                            std::pair{"Id_of_first_point_in_a_segment", &v_start},
                            std::pair{"Relative_longitude_from_SW_corner_of_bin", &v_dx},
                            std::pair{"Relative_latitude_from_SW_corner_of_bin", &v_dy}}) {
-    if (Status s = VarId(path, nc, name, var); !s.ok()) return s;
+    if (Status s = file.Var(name, var); !s.ok()) return s;
   }
   std::vector<short> levels, nseg;
   std::vector<int> first;
-  if (Status s = ReadRange(path, nc, v_levels, "Embedded_node_levels_in_a_bin", 0, n_bins, &levels);
-      !s.ok())
+  if (Status s = file.Range(v_levels, "Embedded_node_levels_in_a_bin", 0, n_bins, &levels); !s.ok())
     return s;
-  if (Status s = ReadRange(path, nc, v_nseg, "N_segments_in_a_bin", 0, n_bins, &nseg); !s.ok())
-    return s;
-  if (Status s = ReadRange(path, nc, v_first, "Id_of_first_segment_in_a_bin", 0, n_bins, &first);
-      !s.ok())
+  if (Status s = file.Range(v_nseg, "N_segments_in_a_bin", 0, n_bins, &nseg); !s.ok()) return s;
+  if (Status s = file.Range(v_first, "Id_of_first_segment_in_a_bin", 0, n_bins, &first); !s.ok())
     return s;
 
   // The loaded frame: whole bin columns from the region's west edge.
@@ -342,11 +401,9 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
   }
   std::vector<int> info_span, start_span;
   if (seg_hi > seg_lo) {
-    if (Status s = ReadRange(path, nc, v_info, "segment info", seg_lo, seg_hi - seg_lo, &info_span);
-        !s.ok())
+    if (Status s = file.Range(v_info, "segment info", seg_lo, seg_hi - seg_lo, &info_span); !s.ok())
       return s;
-    if (Status s =
-            ReadRange(path, nc, v_start, "segment points", seg_lo, seg_hi - seg_lo, &start_span);
+    if (Status s = file.Range(v_start, "segment points", seg_lo, seg_hi - seg_lo, &start_span);
         !s.ok())
       return s;
   }
@@ -369,12 +426,10 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
     }
     std::vector<short> row_dx, row_dy;
     if (row_p1 > row_p0) {
-      if (Status s =
-              ReadRange(path, nc, v_dx, "point longitudes", row_p0, row_p1 - row_p0, &row_dx);
+      if (Status s = file.Range(v_dx, "point longitudes", row_p0, row_p1 - row_p0, &row_dx);
           !s.ok())
         return s;
-      if (Status s = ReadRange(path, nc, v_dy, "point latitudes", row_p0, row_p1 - row_p0, &row_dy);
-          !s.ok())
+      if (Status s = file.Range(v_dy, "point latitudes", row_p0, row_p1 - row_p0, &row_dy); !s.ok())
         return s;
     }
     for (int q = 0; q < coast->frame_cols_; ++q) {
