@@ -116,6 +116,15 @@ int Run(int threads) {
               static_cast<long long>(result->land->blocked_arcs));
   for (const GridRun& g : result->error_bar->grids) std::printf(" %.17g", g.voyage_hours);
   std::printf(", U %.17g h\n", result->error_bar->half_width_hours);
+  // For reference: the same router's next solve (geometry cached), CPU and wall.
+  const double cpu2 = CpuMs();
+  const auto t2 = Clock::now();
+  auto again = router.Solve(r, polar, *weather);
+  const auto t3 = Clock::now();
+  const double cpu3 = CpuMs();
+  if (!again.ok() || again->route.voyage_hours != result->route.voyage_hours) return 1;
+  std::printf("  next solve (geometry cached): wall %.2f ms, cpu %.2f ms\n", Ms(t2, t3),
+              cpu3 - cpu2);
   return 0;
 }
 

@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -648,6 +649,62 @@ TEST(LandMask, BuildsTheUpoluMooreaRegionAndAgreesWithTheCoastline) {
     blocked += !clear;
   }
   EXPECT_GT(blocked, 50);
+}
+
+// Built with a helper thread (LandMaskOptions::threads 2: the raster's memory touched and the
+// distance field computed there, the water graph here while it runs, `alongside` there), the
+// mask is the one-thread mask: clearance bit for bit, land, water components and snaps alike.
+TEST(LandMask, TwoThreadBuildEqualsOneThreadBitForBit) {
+  REQUIRE_GSHHG();
+  const BoundingBox box = UpoluMooreaBox();
+  auto one = LandMask::Build(CoastResolution::kIntermediate, box);
+  ASSERT_TRUE(one.ok()) << one.status();
+  LandMaskOptions o;
+  o.threads = 2;
+  o.water_points = {kUpolu, kMoorea};  // both on land at i: the water graph is built in Build
+  int alongside = 0;
+  o.alongside = [&] { ++alongside; };
+  auto two = LandMask::Build(CoastResolution::kIntermediate, box, o);
+  ASSERT_TRUE(two.ok()) << two.status();
+  EXPECT_EQ(alongside, 1);
+  EXPECT_GT((*two)->water_build_ms(), 0);  // built during Build, before any look-up
+  const LandMask &a = **one, &b = **two;
+  ASSERT_EQ(a.rows(), b.rows());
+  ASSERT_EQ(a.cols(), b.cols());
+  EXPECT_EQ(a.land_cells(), b.land_cells());
+  EXPECT_EQ(a.coast_cells(), b.coast_cells());
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> lat(box.lat_min_deg, box.lat_max_deg),
+      lon(box.lon_min_deg, box.lon_max_deg), jitter(-0.2, 0.2);
+  for (int k = 0; k < 40000; ++k) {
+    const LatLon p = k % 4 ? LatLon{lat(rng), lon(rng)}
+                           : LatLon{kMoorea.lat_deg + jitter(rng), kMoorea.lon_deg + jitter(rng)};
+    const double ca = a.ClearanceNm(p), cb = b.ClearanceNm(p);
+    ASSERT_EQ(std::memcmp(&ca, &cb, sizeof ca), 0) << p.lat_deg << " " << p.lon_deg;
+    ASSERT_EQ(a.IsLand(p), b.IsLand(p)) << p.lat_deg << " " << p.lon_deg;
+    if (k % 16 == 0) {
+      ASSERT_EQ(a.WaterComponent(p), b.WaterComponent(p)) << p.lat_deg << " " << p.lon_deg;
+    }
+  }
+  for (const LatLon& p : {kUpolu, kMoorea, kTongatapu, kAtiu}) {
+    auto sa = a.SnapToConnectedSea(p, 10), sb = b.SnapToConnectedSea(p, 10);
+    ASSERT_TRUE(sa.ok() && sb.ok()) << sa.status() << sb.status();
+    EXPECT_EQ(sa->to.lat_deg, sb->to.lat_deg);
+    EXPECT_EQ(sa->to.lon_deg, sb->to.lon_deg);
+    EXPECT_EQ(sa->reason, sb->reason);
+  }
+  // Ends in the open sea need no water graph: Build leaves it to the first look-up.
+  o.water_points = {{-16, -160}, {-15, -155}};
+  auto open = LandMask::Build(CoastResolution::kIntermediate, box, o);
+  ASSERT_TRUE(open.ok()) << open.status();
+  EXPECT_EQ(alongside, 2);
+  EXPECT_TRUE((*open)->InOpenSeaCell({-16, -160}));
+  // A bad thread count is refused before any work.
+  o.threads = 0;
+  auto bad = LandMask::Build(CoastResolution::kIntermediate, box, o);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_THAT(std::string(bad.status().message()), HasSubstr("threads 0"));
+  EXPECT_EQ(alongside, 2);
 }
 
 TEST(LandMask, WorksAcrossTheAntimeridian) {

@@ -4,7 +4,9 @@
 // one page fault per 2 MiB instead of one per 4 KiB. A first request touches ~12 MB of fresh
 // geometry (Upolu -> Moorea at d_n 10), and on the 2-vCPU VM of bench/RESULTS.md a 4 KiB fault
 // cost 10-40 us: filling the 5.3 MB raster took 58-68 ms in 4 KiB pages and 0.2 ms in huge
-// pages (docs/lattice.md, "The first request"). Smaller blocks, and systems without
+// pages (docs/lattice.md, "The first request"). From 256 KiB up a block goes in huge pages: one
+// fault and 2 MiB zeroed by the kernel (~0.25 ms) against 64+ faults (~0.8 ms or more; 545 KiB
+// took 1.7 ms in 4 KiB pages there). Smaller blocks, and systems without
 // MADV_HUGEPAGE (or where the kernel declines the advice), behave as operator new. Stateless,
 // so containers using it compare and swap as with std::allocator.
 #pragma once
@@ -20,7 +22,7 @@
 namespace wxroute {
 
 inline constexpr size_t kHugePageBytes = size_t{2} << 20;
-inline constexpr size_t kHugePageMinBytes = size_t{1} << 20;
+inline constexpr size_t kHugePageMinBytes = size_t{256} << 10;
 
 template <typename T>
 struct HugePageAllocator {

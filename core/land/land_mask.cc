@@ -4,7 +4,11 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <limits>
+#include <mutex>
+#include <system_error>
+#include <thread>
 
 #include "core/common/units.h"
 
@@ -67,6 +71,9 @@ Status LandMask::Validate(const BoundingBox& b, const LandMaskOptions& o) {
         "from the resolution), pad >= 0, max cells >= 1000",
         o.cell_nm, o.pad_nm, o.max_cells);
   }
+  if (o.threads < 1 || o.threads > 64) {
+    return InvalidArgument("land mask threads %d is not allowed; use 1 to 64", o.threads);
+  }
   return absl::OkStatus();
 }
 
@@ -108,37 +115,116 @@ void LandMask::Layout(const BoundingBox& region, const LandMaskOptions& o, Coast
 StatusOr<std::shared_ptr<const LandMask>> LandMask::Build(CoastResolution r,
                                                           const BoundingBox& region,
                                                           const LandMaskOptions& options) {
-  if (Status s = Validate(region, options); !s.ok()) return s;
-  LandMask layout;
-  Layout(region, options, r, &layout);
-  StatusOr<std::shared_ptr<const Coastline>> coast = Coastline::Load(r, layout.extent());
-  if (!coast.ok()) return coast.status();
-  return Build(*std::move(coast), region, options);
+  return BuildWith(r, region, options,
+                   [r](const BoundingBox& extent) { return Coastline::Load(r, extent); });
 }
 
 StatusOr<std::shared_ptr<const LandMask>> LandMask::Build(std::shared_ptr<const Coastline> coast,
                                                           const BoundingBox& region,
                                                           const LandMaskOptions& options) {
   if (coast == nullptr) return InvalidArgument("land mask needs a coastline");
+  const CoastResolution r = coast->resolution();
+  return BuildWith(r, region, options,
+                   [&coast](const BoundingBox&) -> StatusOr<std::shared_ptr<const Coastline>> {
+                     return std::move(coast);
+                   });
+}
+
+StatusOr<std::shared_ptr<const LandMask>> LandMask::BuildWith(
+    CoastResolution r, const BoundingBox& region, const LandMaskOptions& options,
+    const std::function<StatusOr<std::shared_ptr<const Coastline>>(const BoundingBox&)>& load) {
   if (Status s = Validate(region, options); !s.ok()) return s;
-  const auto t0 = std::chrono::steady_clock::now();
   auto mask = std::shared_ptr<LandMask>(new LandMask());
-  Layout(region, options, coast->resolution(), mask.get());
+  Layout(region, options, r, mask.get());
   const BoundingBox ext = mask->extent();
-  if (!coast->CoversBox(ext)) {
-    const BoundingBox c = coast->covered();
+
+  // The helper thread (threads >= 2): touch the raster's memory, run `alongside`, then wait for
+  // the raster and compute the distance field. `stage` moves 0 -> 1 (rasterised: the distance
+  // field may start) or -1 (failed: the helper stops).
+  std::thread helper;
+  std::mutex mu;
+  std::condition_variable cv;
+  int stage = 0;
+  bool memory_ready = false;
+  auto set_stage = [&](int v) {
+    {
+      std::lock_guard lock(mu);
+      stage = v;
+    }
+    cv.notify_all();
+  };
+  struct Join {
+    std::thread* t;
+    std::function<void()> fail;
+    ~Join() {
+      if (t->joinable()) {
+        fail();
+        t->join();
+      }
+    }
+  } join{&helper, [&] { set_stage(-1); }};
+  if (options.threads > 1) {
+    try {
+      helper = std::thread([&] {
+        mask->AllocateRaster();
+        {
+          std::lock_guard lock(mu);
+          memory_ready = true;
+        }
+        cv.notify_all();
+        if (options.alongside) options.alongside();
+        std::unique_lock lock(mu);
+        cv.wait(lock, [&] { return stage != 0; });
+        if (stage < 0) return;
+        lock.unlock();
+        mask->DistanceTransform();
+      });
+    } catch (const std::system_error&) {
+      // No thread to be had: everything on this one.
+    }
+  }
+  StatusOr<std::shared_ptr<const Coastline>> coast = load(ext);
+  if (!coast.ok()) return coast.status();
+  if (*coast == nullptr) return InvalidArgument("land mask needs a coastline");
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!(*coast)->CoversBox(ext)) {
+    const BoundingBox c = (*coast)->covered();
     return absl::FailedPreconditionError(absl::StrFormat(
         "the coastline covers lat %g..%g, lon %g..%g but the land mask needs lat %g..%g, lon "
         "%g..%g (region plus %g nm); load the coastline for that box",
         c.lat_min_deg, c.lat_max_deg, c.lon_min_deg, c.lon_max_deg, ext.lat_min_deg,
         ext.lat_max_deg, ext.lon_min_deg, ext.lon_max_deg, options.pad_nm));
   }
-  mask->coast_ = std::move(coast);
+  mask->coast_ = *std::move(coast);
+  if (helper.joinable()) {
+    std::unique_lock lock(mu);
+    cv.wait(lock, [&] { return memory_ready; });
+  } else {
+    mask->AllocateRaster();
+  }
   mask->Rasterise();
-  mask->DistanceTransform();
+  if (!helper.joinable()) {
+    mask->DistanceTransform();
+  } else {
+    // The water graph reads only which cells are zero (land or shoreline), which the distance
+    // field keeps, and is built from this thread's raster before the helper starts on it.
+    bool water = false;
+    for (const LatLon& p : options.water_points) {
+      water |= std::isfinite(p.lat_deg) && std::isfinite(p.lon_deg) && mask->Contains(p) &&
+               !mask->InOpenSeaCell(p);
+    }
+    set_stage(1);
+    if (water) mask->EnsureWater();
+    helper.join();
+  }
   mask->build_ms_ =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return std::shared_ptr<const LandMask>(std::move(mask));
+}
+
+void LandMask::AllocateRaster() {
+  dist_.assign(size_t(rows_ + 2) * (cols_ + 2), kFar);
+  coast_bits_.assign((size_t(rows_) * cols_ + 63) / 64, 0);
 }
 
 void LandMask::Rasterise() {
@@ -146,8 +232,6 @@ void LandMask::Rasterise() {
   const double bs = coast.bin_size_deg();
   const double bh = bs / Coastline::kBands;
   const int W = cols_ + 2;
-  dist_.assign(size_t(rows_ + 2) * W, kFar);
-  coast_bits_.assign((size_t(rows_) * cols_ + 63) / 64, 0);
   const auto& vx = coast.vertices();
   const auto& ed = coast.edges();
   const double lon1 = lon0_ + cols_ * dlon_;

@@ -22,6 +22,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <string_view>
@@ -65,6 +66,20 @@ struct LandMaskOptions {
   // points of the region bulge out of its latitude range; 60 nm covers arcs up to ~1500 nm).
   double pad_nm = 60;
   int64_t max_cells = 24'000'000;
+  // 1 to 64. With 2 or more the build uses one helper thread (docs/lattice.md, "The first
+  // request"): it first touches the raster's memory while the coastline loads (a fresh page
+  // costs 10-40 us on a VM), then runs `alongside`, then computes the distance field while this
+  // thread builds the water graph if `water_points` need it. Every value is the one-thread
+  // build's: the pieces are the same code on disjoint data.
+  int threads = 1;
+  // The points that will be snapped (a route's ends and via points). With threads >= 2 the water
+  // graph (WaterComponent, SnapToConnectedSea) is built during Build when one of them lies in
+  // the raster but not in an open-sea cell, which is when SnapToConnectedSea would build it.
+  std::vector<LatLon> water_points;
+  // With threads >= 2, run on the helper thread once the raster's memory is touched: the
+  // caller's own work that can overlap the coastline's loading (the router's polar hull). Not
+  // run with one thread, nor when Build fails before the raster.
+  std::function<void()> alongside;
 };
 
 class LandMask {
@@ -146,7 +161,8 @@ class LandMask {
   double dlon_deg() const { return dlon_; }
   int64_t land_cells() const { return land_cells_; }    // centre on land, no shoreline
   int64_t coast_cells() const { return coast_cells_; }  // a level-1 shoreline passes through
-  // Wall time of the raster and distance field (excluding the coastline's loading) in ms.
+  // Wall time of the raster and distance field (excluding the coastline's loading; with threads
+  // >= 2 including the water graph when it was built alongside) in ms.
   double build_ms() const { return build_ms_; }
   size_t MemoryBytes() const;
 
@@ -155,6 +171,11 @@ class LandMask {
   static Status Validate(const BoundingBox& region, const LandMaskOptions& options);
   static void Layout(const BoundingBox& region, const LandMaskOptions& options, CoastResolution r,
                      LandMask* mask);
+  // Layout, coastline (from `load`, given the raster's extent), raster, distance field.
+  static StatusOr<std::shared_ptr<const LandMask>> BuildWith(
+      CoastResolution r, const BoundingBox& region, const LandMaskOptions& options,
+      const std::function<StatusOr<std::shared_ptr<const Coastline>>(const BoundingBox&)>& load);
+  void AllocateRaster();  // dist_ all kFar (the border ring too), coast_bits_ all 0
   void Rasterise();
   void DistanceTransform();
   // Calls fn(row, col) for every cell of the raster cut `split` times finer (rows_ * split by

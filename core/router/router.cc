@@ -412,8 +412,8 @@ StatusOr<BoundingBox> Router::GridBox(const GridSpec& spec) {
 }
 
 StatusOr<std::shared_ptr<const LandMask>> Router::Mask(CoastResolution resolution,
-                                                       const BoundingBox& region,
-                                                       double* build_ms) {
+                                                       const BoundingBox& region, double* build_ms,
+                                                       const LandMaskOptions& options) {
   const std::string key = absl::StrFormat(
       "%s,%.6f,%.6f,%.6f,%.6f", CoastResolutionLetter(resolution), region.lat_min_deg,
       region.lat_max_deg, region.lon_min_deg, region.lon_max_deg);
@@ -422,7 +422,7 @@ StatusOr<std::shared_ptr<const LandMask>> Router::Mask(CoastResolution resolutio
     if (auto m = masks_.Get(key)) return m;
   }
   const auto t0 = Clock::now();
-  auto mask = LandMask::Build(resolution, region);
+  auto mask = LandMask::Build(resolution, region, options);
   if (!mask.ok()) return mask.status();
   *build_ms = MsSince(t0);
   std::lock_guard lock(mu_);
@@ -907,27 +907,16 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   if (!plan.ok()) return plan.status();
   const std::vector<double>* ladder = &plan->grids_nm;
 
-  // The polar's hull (built once per polar): alongside the land raster when the request has a
-  // second thread, else first.
+  // The polar's hull (built once per polar): with a second thread and land on, on the land
+  // raster's helper thread while this one loads the coastline (LandMaskOptions::alongside);
+  // else first.
   const bool hull = request.solve.arc_model == ArcModel::kHull;
-  std::thread hull_thread;
+  const bool hull_alongside = hull && request.land && request.solve.threads > 1;
   Clock::time_point phase = Clock::now();
-  if (hull && request.solve.threads > 1) {
-    try {
-      hull_thread = std::thread([&polar] { polar.hull(); });
-    } catch (const std::system_error&) {
-      polar.hull();  // no thread to be had: built here
-    }
-  } else if (hull) {
+  if (hull && !hull_alongside) {
     polar.hull();
     result.timings.hull_ms = MsSince(phase);
   }
-  struct JoinHull {
-    std::thread* t;
-    ~JoinHull() {
-      if (t->joinable()) t->join();
-    }
-  } join_hull{&hull_thread};
 
   // Land: one raster over the region of every grid (with a margin that also covers grids whose
   // ends moved off the land), then the start and finish moved to the sea if they are on land.
@@ -940,7 +929,15 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     phase = Clock::now();
     LandReport report;
     report.resolution = *request.land;
-    auto m = Mask(*request.land, *region, &report.mask_ms);
+    LandMaskOptions options;
+    if (request.solve.threads > 1) {
+      // Two threads: the raster's memory first touched and its distance field computed on a
+      // helper, the hull there too, the water graph here (docs/lattice.md, "The first request").
+      options.threads = 2;
+      options.water_points = ChainPoints(request);
+      if (hull_alongside) options.alongside = [&polar] { polar.hull(); };
+    }
+    auto m = Mask(*request.land, *region, &report.mask_ms, options);
     if (!m.ok()) return m.status();
     mask = *m;
     const double water_before = mask->water_build_ms();
@@ -963,9 +960,10 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     result.land = report;
     result.timings.land_mask_ms = report.mask_ms > 0 ? MsSince(phase) : 0;
   }
-  if (hull_thread.joinable()) {
+  if (hull_alongside) {
+    // Built on the raster's helper, unless the raster came from the cache.
     phase = Clock::now();
-    hull_thread.join();
+    polar.hull();
     result.timings.hull_ms = MsSince(phase);
   }
 
@@ -980,9 +978,16 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   std::vector<std::shared_ptr<const RouteGrid>> grids(n_grids);
   std::vector<std::shared_ptr<const GridLand>> lands(n_grids);
   std::vector<double> land_ms(n_grids, 0.0);
-  phase = Clock::now();
+  // With threads to spare the ladder's grids are built, flagged and solved side by side, one
+  // thread each (the fine grid first, the others taken in turn), as one pipeline per grid:
+  // each grid's answer is the one its serial solve gives, bit for bit, and this costs no
+  // barrier per rank nor between the phases. A single grid uses the threads within it.
+  const bool by_grid = threads > 1 && n_grids > 1;
+  const bool pipeline = by_grid && !chained;
+  std::vector<double> grid_ms(n_grids, 0.0), solve_ms(n_grids, 0.0);
   std::atomic<bool> built{false};
-  Status status = ParallelFor(threads, plain_grids, [&](int g) -> Status {
+  auto build_grid = [&](int g) -> Status {
+    const auto t0 = Clock::now();
     const GridSpec spec = SpecFor(request, (*ladder)[g]);
     {
       std::lock_guard lock(mu_);
@@ -995,29 +1000,35 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     if (!grid.ok()) return grid.status();
     grids[g] = *grid;
     built = true;
+    grid_ms[g] = MsSince(t0);
     return absl::OkStatus();
-  });
-  if (!status.ok()) return status;
-  if (built) result.timings.grids_ms = MsSince(phase);
-  if (mask && !chained) {
-    phase = Clock::now();
-    status = ParallelFor(threads, plain_grids, [&](int g) -> Status {
-      auto land = LandFor(GridKey(SpecFor(request, (*ladder)[g])), *grids[g], *mask, &land_ms[g]);
-      if (!land.ok()) return land.status();
-      lands[g] = *land;
-      return absl::OkStatus();
-    });
-    if (!status.ok()) return status;
+  };
+  auto build_land = [&](int g) -> Status {
+    auto land = LandFor(GridKey(SpecFor(request, (*ladder)[g])), *grids[g], *mask, &land_ms[g]);
+    if (!land.ok()) return land.status();
+    lands[g] = *land;
+    return absl::OkStatus();
+  };
+  auto land_report = [&] {
     for (double ms : land_ms) result.land->grid_land_ms += ms;
-    if (result.land->grid_land_ms > 0) result.timings.grid_land_ms = MsSince(phase);
     result.land->land_nodes = lands[0]->land_node_count();
     result.land->blocked_arcs = lands[0]->blocked_arc_count();
-  }
+  };
   phase = Clock::now();
-  // With threads to spare the ladder's grids are solved side by side, one thread each (the fine
-  // grid first, the others taken in turn): each grid's answer is the one its serial solve gives,
-  // bit for bit, and this costs no barrier per rank. A single grid uses the threads within it.
-  const bool by_grid = threads > 1 && n_grids > 1;
+  Status status;
+  if (!pipeline) {
+    status = ParallelFor(threads, plain_grids, build_grid);
+    if (!status.ok()) return status;
+    if (built) result.timings.grids_ms = MsSince(phase);
+    if (mask && !chained) {
+      phase = Clock::now();
+      status = ParallelFor(threads, plain_grids, build_land);
+      if (!status.ok()) return status;
+      land_report();
+      if (result.land->grid_land_ms > 0) result.timings.grid_land_ms = MsSince(phase);
+    }
+    phase = Clock::now();
+  }
   SolveOptions options = request.solve;
   if (by_grid) options.threads = 1;
   std::vector<SolverScratch> scratch(by_grid ? size_t(n_grids) : 1);
@@ -1025,8 +1036,9 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
   std::atomic<bool> failed{false};
   // Grids that found no route for land (a land cause of DiagnoseNoRoute).
   std::vector<uint8_t> land_failed(n_grids, 0);
-  status = ParallelFor(by_grid ? threads : 1, plain_grids, [&](int g) -> Status {
+  auto solve_grid = [&](int g) -> Status {
     if (failed) return absl::OkStatus();  // an earlier grid's error is the answer
+    const auto t0 = Clock::now();
     SolverScratch& buf = scratch[by_grid ? size_t(g) : 0];
     auto solution = SolveOnGrid(*grids[g], polar, weather, request.departure_hours, options, cancel,
                                 &buf, lands[g].get());
@@ -1056,8 +1068,47 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
                                        .cause);
     }
     solutions[g] = std::move(*solution);
+    solve_ms[g] = MsSince(t0);
     return absl::OkStatus();
-  });
+  };
+  double pipeline_solve_ms = 0;  // the solves' share of the pipeline's wall time
+  if (pipeline) {
+    // A grid's build or land error is the answer, in the ladder's order, before any solve's.
+    std::vector<Status> geometry(n_grids);
+    status = ParallelFor(threads, plain_grids, [&](int g) -> Status {
+      if (failed) return absl::OkStatus();
+      Status s = build_grid(g);
+      if (s.ok() && mask) s = build_land(g);
+      if (!s.ok()) {
+        failed = true;
+        geometry[g] = s;
+        return s;
+      }
+      return solve_grid(g);
+    });
+    for (const Status& s : geometry) {
+      if (!s.ok()) return s;
+    }
+    if (!status.ok()) return status;
+    if (mask) land_report();
+    // The pipeline's wall time, shared out by the parts' sums over the grids.
+    const double wall = MsSince(phase);
+    double sums[3] = {0, 0, 0};
+    for (int g = 0; g < n_grids; ++g) {
+      sums[0] += grid_ms[g];
+      sums[1] += land_ms[g];
+      sums[2] += solve_ms[g];
+    }
+    const double total = sums[0] + sums[1] + sums[2];
+    if (total > 0) {
+      result.timings.grids_ms = wall * sums[0] / total;
+      result.timings.grid_land_ms = wall * sums[1] / total;
+    }
+    pipeline_solve_ms = total > 0 ? wall * sums[2] / total : 0;
+    phase = Clock::now();
+  } else {
+    status = ParallelFor(by_grid ? threads : 1, plain_grids, solve_grid);
+  }
   if (!status.ok()) return status;
   result.passage.via = request.via;
 
@@ -1143,7 +1194,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     if (!bar.ok()) return bar.status();
     result.error_bar = std::move(*bar);
   }
-  result.timings.solve_ms = MsSince(phase);
+  result.timings.solve_ms = MsSince(phase) + pipeline_solve_ms;
   result.total_ms = MsSince(started);
   return result;
 }

@@ -130,8 +130,11 @@ struct LandReport {
 
 // Where a solve's wall time went, in ms. The geometry's parts are 0 when they came from the
 // router's caches (or, for the hull, from an earlier solve with the same polar). With threads > 1
-// the geometry is built on the request's threads: the hull alongside the land raster, the grids
-// and their land flags several at a time, so the parts are wall times of those phases.
+// the geometry is built on the request's threads: the hull on the land raster's helper thread
+// while the coastline loads, and, with error bars, each grid of the ladder built, flagged and
+// solved in turn by one thread, several grids at a time; the wall time of that pipeline is
+// shared out among grids_ms, grid_land_ms and solve_ms by the parts' times summed over the
+// grids.
 struct SolveTimings {
   double region_ms = 0;     // the grids' bounding boxes (RouteGrid::BoundingBoxFor)
   double land_mask_ms = 0;  // coastline and land raster, start and finish moved off land
@@ -247,7 +250,8 @@ class Router {
   // too) without building it.
   StatusOr<BoundingBox> GridBox(const GridSpec& spec);
   StatusOr<std::shared_ptr<const LandMask>> Mask(CoastResolution resolution,
-                                                 const BoundingBox& region, double* build_ms);
+                                                 const BoundingBox& region, double* build_ms,
+                                                 const LandMaskOptions& options = {});
   StatusOr<std::shared_ptr<const GridLand>> LandFor(const std::string& grid_key,
                                                     const RouteGrid& grid, const LandMask& mask,
                                                     double* build_ms);
