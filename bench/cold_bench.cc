@@ -3,7 +3,8 @@
 // One solve per process, so run it as a fresh process each time (old and new binaries
 // alternating on a shared machine; bench/RESULTS.md, "the first solve").
 //
-//   cold_bench [THREADS]   prints wall and CPU time (every thread of the process) of the first
+//   cold_bench [THREADS [paper] [currents]]  (the paper's lattice and method; with currents)
+//                          prints wall and CPU time (every thread of the process) of the first
 //                          solve, its breakdown (RouteResult::timings), page faults, and every
 //                          grid's V_t to 17 digits (to check answers bit for bit between builds)
 //   cold_bench --coast-hash  a hash of the GSHHG coastlines c, l, i and h as loaded over three
@@ -77,12 +78,12 @@ int CoastHash() {
   return 0;
 }
 
-int Run(int threads) {
+int Run(int threads, bool paper, bool currents) {
   const Polar polar = LoadBoeck();
   std::shared_ptr<const GriddedWeather> weather;
   {
     Router scratch;
-    weather = SyntheticFor(scratch, 10, false);
+    weather = SyntheticFor(scratch, 10, currents);
   }
   RouteRequest r;
   r.start = kUpolu;
@@ -91,6 +92,12 @@ int Run(int threads) {
   r.dn_nm = 10;
   r.error_bars = true;
   r.solve.threads = threads;
+  if (paper) {  // the paper's lattice, arcs, start-node weather and three-grid GCI
+    r.lattice = Lattice::kPaper;
+    r.solve.arc_model = ArcModel::kPaper;
+    r.solve.arc_weather = ArcWeather::kStartNode;
+    r.estimator = ErrorEstimator::kCelikGci;
+  }
   Router router;
   const long faults0 = MinorFaults();
   const double cpu0 = CpuMs();
@@ -138,5 +145,16 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "threads %s is not allowed; use 1 to 64\n", argv[1]);
     return 2;
   }
-  return wxroute::bench::Run(threads);
+  bool paper = false, currents = false;
+  for (int i = 2; i < argc; ++i) {
+    if (std::strcmp(argv[i], "paper") == 0) {
+      paper = true;
+    } else if (std::strcmp(argv[i], "currents") == 0) {
+      currents = true;
+    } else {
+      std::fprintf(stderr, "unknown option %s; use paper and/or currents\n", argv[i]);
+      return 2;
+    }
+  }
+  return wxroute::bench::Run(threads, paper, currents);
 }

@@ -407,10 +407,12 @@ TEST(Grid, BoundingBoxForEqualsTheBuiltGridsBoxBitForBit) {
   EXPECT_GT(compared, 600);
 }
 
-// Every node is the frame's point converted by LatLonFromVec, and its north offset the initial
-// bearing from it to the route frame's pole, bit for bit (Build computes both with the pole's
-// terms and the cross-track trigonometry hoisted, and skips fmod where angles are in range).
-TEST(Grid, NorthOffsetsAreTheBearingToTheFramePoleBitForBit) {
+// Every node is the frame's point converted by LatLonFromVec, bit for bit (Build hoists the
+// cross-track trigonometry and skips fmod where angles are in range), and its north offset the
+// initial bearing from it to the route frame's pole within 1e-12 degrees (Build takes it from
+// the node's and the pole's vectors with one atan2; InitialBearingDeg needs two sincos more).
+TEST(Grid, NorthOffsetsAreTheBearingToTheFramePole) {
+  double worst = 0;
   const std::pair<LatLon, LatLon> routes[] = {
       {kUpolu, kMoorea}, {{-18.0, 178.0}, {-21.0, -175.0}}, {{80.0, 0.0}, {80.0, 180.0}}};
   for (const auto& [from, to] : routes) {
@@ -442,11 +444,16 @@ TEST(Grid, NorthOffsetsAreTheBearingToTheFramePoleBitForBit) {
               << k << " " << j;
           const double want = InitialBearingDeg(g->node(k, j), pole);
           const double got = g->north_offset_deg(k, j);
-          ASSERT_EQ(std::memcmp(&want, &got, sizeof(double)), 0) << k << " " << j;
+          ASSERT_GE(got, 0);
+          ASSERT_LT(got, 360);
+          ASSERT_NEAR(AngleDiff(got, want), 0, 1e-12) << k << " " << j;
+          worst = std::max(worst, std::fabs(AngleDiff(got, want)));
         }
       }
     }
   }
+  std::printf("[ grid ] north offsets: worst difference from InitialBearingDeg %.3g degrees\n",
+              worst);
 }
 
 // The geometry's allocator: large blocks aligned to huge pages, small ones as operator new, and

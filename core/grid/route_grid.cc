@@ -298,9 +298,7 @@ StatusOr<std::shared_ptr<const RouteGrid>> RouteGrid::Build(const GridSpec& spec
   const double da = f.da;
   const double dc = f.dc;
   const int centre = (m - 1) / 2;
-  // North offsets: InitialBearingDeg(p, pole_ll) with the pole's terms computed once.
-  const double pole_lat = DegToRad(pole_ll.lat_deg);
-  const double cos_pole = std::cos(pole_lat), sin_pole = std::sin(pole_lat);
+  const Vec3& P = f.pole;
 
   grid->nodes_.resize(size_t(n) * m);
   grid->north_offset_deg_.resize(size_t(n) * m);
@@ -312,11 +310,14 @@ StatusOr<std::shared_ptr<const RouteGrid>> RouteGrid::Build(const GridSpec& spec
       const Vec3 v = NodeVec(f, ca, sa, j);
       const LatLon p = QuickLatLonFromVec(v);
       grid->nodes_[grid->Index(k, j)] = p;
-      const double lat1 = DegToRad(p.lat_deg);
-      const double dlon = DegToRad(QuickWrap180(pole_ll.lon_deg - p.lon_deg));
-      const double y = std::sin(dlon) * cos_pole;
-      const double x = std::cos(lat1) * sin_pole - std::sin(lat1) * cos_pole * std::cos(dlon);
-      grid->north_offset_deg_[grid->Index(k, j)] = QuickWrap360(RadToDeg(std::atan2(y, x)));
+      // North offset: the initial bearing from the node to the frame pole P, from the vectors
+      // (east E = (-y, x, 0) / h and north N = (-z x, -z y, h^2) / h at v, h = |(x, y)|; the
+      // common 1 / h cancels in atan2): one atan2 instead of InitialBearingDeg's atan2 and two
+      // sincos; the two agree to ~1e-14 degrees (grid_test).
+      const double h2 = v[0] * v[0] + v[1] * v[1];
+      const double east = P[1] * v[0] - P[0] * v[1];
+      const double north = P[2] * h2 - v[2] * (P[0] * v[0] + P[1] * v[1]);
+      grid->north_offset_deg_[grid->Index(k, j)] = QuickWrap360(RadToDeg(std::atan2(east, north)));
       Extend(spec, p, &box);
     }
   }
