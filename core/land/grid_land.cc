@@ -209,7 +209,7 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
   }
 
   constexpr int64_t kNone = -1, kAll = -2;
-  std::vector<int64_t, HugePageAllocator<int64_t>> row_offset(size_t(n) * m, kNone);
+  g.row_offset_.assign(size_t(n) * m, kAllClear);
   int64_t start_offset = kNone;
   g.finish_.assign(m, 0);
   g.all_blocked_.assign(std::max(m, grid.row_stride()), 1);
@@ -263,7 +263,7 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
         } else if (to_finish) {
           g.finish_[i] = 1;
         } else {
-          row_offset[size_t(r - 1) * m + i] = kAll;
+          g.row_offset_[size_t(r - 1) * m + i] = kAllBlocked;
         }
         continue;
       }
@@ -350,22 +350,19 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
         continue;
       }
       const int64_t off = static_cast<int64_t>(g.pool_.size());
+      if (off + dests >= int64_t{kAllBlocked}) {
+        return absl::ResourceExhaustedError(absl::StrFormat(
+            "the land flags of a %d x %d grid exceed 4 GiB; use a coarser grid", n, m));
+      }
       g.pool_.insert(g.pool_.end(), row.begin(), row.begin() + dests);
       if (from_start) {
         start_offset = off;
       } else {
-        row_offset[size_t(r - 1) * m + i] = off;
+        g.row_offset_[size_t(r - 1) * m + i] = static_cast<uint32_t>(off);
       }
     }
   }
 
-  g.rows_.assign(size_t(n) * m, nullptr);
-  for (size_t k = 0; k < row_offset.size(); ++k) {
-    if (row_offset[k] == kAll)
-      g.rows_[k] = g.all_blocked_.data();
-    else if (row_offset[k] >= 0)
-      g.rows_[k] = g.pool_.data() + row_offset[k];
-  }
   if (start_offset == kAll)
     g.start_row_ = g.all_blocked_.data();
   else if (start_offset >= 0)
@@ -377,7 +374,7 @@ StatusOr<std::shared_ptr<const GridLand>> GridLand::Build(const RouteGrid& grid,
 
 size_t GridLand::MemoryBytes() const {
   return sizeof(*this) + node_land_.capacity() + pool_.capacity() + all_blocked_.capacity() +
-         rows_.capacity() * sizeof(const uint8_t*) + finish_.capacity();
+         row_offset_.capacity() * sizeof(uint32_t) + finish_.capacity();
 }
 
 }  // namespace wxroute

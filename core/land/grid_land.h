@@ -51,7 +51,10 @@ class GridLand {
   // out as the grid's table row i: arc_width(i) flags, flag 0 for destination arc_lo(i) (in
   // the paper's lattice, flag j for destination j). 1 = the arc crosses land. nullptr when
   // every one of them is clear.
-  const uint8_t* BlockedArcs(int k, int i) const { return rows_[size_t(k) * m_ + i]; }
+  const uint8_t* BlockedArcs(int k, int i) const {
+    const uint32_t o = row_offset_[size_t(k) * m_ + i];
+    return o < kAllBlocked ? pool_.data() + o : o == kAllBlocked ? all_blocked_.data() : nullptr;
+  }
   // The m flags of the arcs from S to nodes 0..m-1 of rank 0, nullptr when all clear.
   const uint8_t* BlockedFromStart() const { return start_row_; }
   // Whether the arc from node i of the last rank to F crosses land.
@@ -75,7 +78,10 @@ class GridLand {
   bool start_land_ = false, finish_land_ = false;
   std::vector<uint8_t> pool_;         // stored rows of m flags
   std::vector<uint8_t> all_blocked_;  // row_stride ones, shared by land source nodes
-  std::vector<const uint8_t*, HugePageAllocator<const uint8_t*>> rows_;  // n x m
+  // Per node (n x m): its row's offset in pool_, or kAllBlocked / kAllClear. 4 bytes a node
+  // (a pointer per node, and an offset per node while building, cost a first request 16).
+  static constexpr uint32_t kAllBlocked = UINT32_MAX - 1, kAllClear = UINT32_MAX;
+  std::vector<uint32_t, HugePageAllocator<uint32_t>> row_offset_;
   const uint8_t* start_row_ = nullptr;
   std::vector<uint8_t> finish_;  // m
   int64_t land_nodes_ = 0, blocked_arcs_ = 0, arcs_tested_ = 0;
