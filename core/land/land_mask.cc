@@ -206,8 +206,9 @@ StatusOr<std::shared_ptr<const LandMask>> LandMask::BuildWith(
   if (!helper.joinable()) {
     mask->DistanceTransform();
   } else {
-    // The water graph reads only which cells are zero (land or shoreline), which the distance
-    // field keeps, and is built from this thread's raster before the helper starts on it.
+    // The water graph's first stage (InOpenSeaCell below) reads which cells are zero, before
+    // the helper starts on the distance field; its second stage (EnsureWater) reads neither
+    // the raster nor the distance field, only the first stage and the coastline.
     bool water = false;
     for (const LatLon& p : options.water_points) {
       water |= std::isfinite(p.lat_deg) && std::isfinite(p.lon_deg) && mask->Contains(p) &&

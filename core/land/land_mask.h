@@ -78,7 +78,7 @@ struct LandMaskOptions {
   std::vector<LatLon> water_points;
   // With threads >= 2, run on the helper thread once the raster's memory is touched: the
   // caller's own work that can overlap the coastline's loading (the router's polar hull). Not
-  // run with one thread, nor when Build fails before the raster.
+  // run with one thread, when no thread can be had, or when the region or options are refused.
   std::function<void()> alongside;
 };
 
