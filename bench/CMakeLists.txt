@@ -52,6 +52,7 @@ target_link_libraries(make_gfs_subset PRIVATE wxroute_gfs_subset)
 add_executable(forecast_load_bench forecast_load_bench.cc)
 target_link_libraries(forecast_load_bench PRIVATE wxroute_gfs_subset wxroute_server_lib)
 target_compile_definitions(forecast_load_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
 # The first solve of a process (geometry built), one per process: the issue's cold case.
 add_executable(cold_bench cold_bench.cc)
 target_link_libraries(cold_bench PRIVATE wxroute::core)

@@ -8,9 +8,10 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config clang-format
   # core and CLI
   libabsl-dev nlohmann-json3-dev libcli11-dev
-  # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF),
+  # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF; HDF5,
+  # which reads the GSHHG netCDF-4 coastlines directly),
   # provenance hashes, coastlines (GSHHG c/l/i; h for the land tests)
-  libeccodes-dev libeccodes-tools libnetcdf-dev netcdf-bin libssl-dev gmt-gshhg-low gmt-gshhg-high
+  libeccodes-dev libeccodes-tools libnetcdf-dev libhdf5-dev netcdf-bin libssl-dev gmt-gshhg-low gmt-gshhg-high
   # forecast download (wxroute weather fetch): HTTP Range requests through libcurl
   libcurl4-gnutls-dev
   # the server: gRPC (CMake's find_package(gRPC) also needs protobuf-compiler-grpc), protobuf,
