@@ -16,6 +16,7 @@ add_library(wxroute_cli STATIC
   polar_command.cc
   weather_command.cc
   route_output.cc
+  ensemble_output.cc
   runs_command.cc
   study_command.cc
   server_client.cc)

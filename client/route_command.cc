@@ -1,18 +1,24 @@
 // `wxroute route`: solve one route with its error bar.
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 
 #include "client/cli_common.h"
 #include "client/commands.h"
+#include "client/ensemble_output.h"
 #include "client/route_output.h"
 #include "client/server_client.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
+#include "core/ensemble/ensemble.h"
 #include "core/polar/polar_catalog.h"
 #include "core/polar/polar_io.h"
 #include "core/router/router.h"
+#include "core/weather/dataset.h"
 #include "core/weather/weather_spec.h"
+#include "google/protobuf/util/time_util.h"
+#include "server/routing_service.h"
 
 namespace wxroute::cli {
 
@@ -42,6 +48,9 @@ struct RouteArgs {
   std::string token;
   std::string geojson_out, gpx_out, csv_out;
   std::vector<std::string> via;  // LAT,LON each, in order
+  bool ensemble = false;
+  std::string members;  // N,M,...: the ensemble members to solve (default all)
+  double perf_fraction = 0.05;
 };
 
 std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
@@ -109,9 +118,22 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
   c->add_flag("--hold-weather", a->hold_weather,
               "Keep the weather's last time step beyond the end of the data (to route on one "
               "analysis on purpose); the answer says from when and for how many hours");
+  c->add_flag("--ensemble", a->ensemble,
+              "Solve the route on every member of an ensemble dataset (--weather): member times "
+              "with error bars, arrival distribution, corridor and the uncertainty budget "
+              "(docs/ensembles.md)");
+  c->add_option("--members", a->members,
+                "With --ensemble: the member numbers to solve, N,M,... (default: all, at most "
+                "100)");
+  c->add_option("--perf-fraction", a->perf_fraction,
+                "With --ensemble: the budget's performance term solves the control at P x (1 -+ "
+                "F), F from 0 to 0.5 (0 leaves it out)")
+      ->capture_default_str();
   c->add_option("--threads", a->threads, "Threads within one solve (1-64)")->capture_default_str();
   c->add_option("--max-arcs", a->max_arcs, "Arc budget per grid")->capture_default_str();
-  c->add_option("--format", a->format, "Output: table, json, geojson, gpx or csv (hourly)")
+  c->add_option("--format", a->format,
+                "Output: table, json, geojson, gpx or csv (hourly); table, json or geojson with "
+                "--ensemble")
       ->capture_default_str()
       ->check(CLI::IsMember({"table", "json", "geojson", "gpx", "csv"}));
   c->add_option("--geojson", a->geojson_out, "Also write the route as GeoJSON to this file");
@@ -119,6 +141,118 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
   c->add_option("--csv", a->csv_out, "Also write the hourly table as CSV to this file");
   return a;
 }
+
+namespace {
+
+// The wire request of a route: the dataset id and polar (a local polar file travels inline).
+StatusOr<v1::SolveRouteRequest> WireRequest(const RouteArgs& a, const RouteRequest& request) {
+  std::error_code ec;
+  v1::SolveRouteRequest message = ToProto(request, a.weather, a.polar);
+  if (std::filesystem::is_regular_file(a.polar, ec)) {
+    auto polar = ReadPolarFile(a.polar);
+    if (!polar.ok()) return polar.status();
+    v1::PolarTable* t = message.mutable_polar_table();
+    t->set_name(polar->name());
+    for (double v : polar->twa_deg()) t->add_twa_deg(v);
+    for (double v : polar->tws_kn()) t->add_tws_kn(v);
+    for (double v : polar->speed_kn()) t->add_speeds_kn(v);
+  }
+  if (!IsGeneratedWeatherSpec(a.weather) && std::filesystem::exists(a.weather, ec)) {
+    return InvalidArgument(
+        "--weather %s is a local file: the server routes on its own datasets (see `wxroute "
+        "datasets`); use --local for local files",
+        a.weather);
+  }
+  return message;
+}
+
+// `wxroute route --ensemble`: every member of the dataset, on the server or here.
+int RunEnsembleRoute(const RouteArgs& a, const RouteRequest& request, const std::string& data_dir) {
+  const std::string cmd = "route";
+  if (a.format != "table" && a.format != "json" && a.format != "geojson") {
+    return ReportError(cmd, InvalidArgument("--format %s is not available with --ensemble; use "
+                                            "table, json or geojson",
+                                            a.format));
+  }
+  if (!a.gpx_out.empty() || !a.csv_out.empty()) {
+    return ReportError(cmd, InvalidArgument("--gpx and --csv are not available with --ensemble; "
+                                            "use --geojson for the members' routes"));
+  }
+  std::vector<int> numbers;
+  if (!a.members.empty()) {
+    auto list = ParseNumberList(a.members, "--members");
+    if (!list.ok()) return ReportError(cmd, list.status());
+    for (double v : *list) {
+      if (v != std::floor(v) || v < 0 || v > 999) {
+        return ReportError(cmd, InvalidArgument("--members %s: %g is not a member number; use "
+                                                "whole numbers 0 (the control) to 999",
+                                                a.members, v));
+      }
+      numbers.push_back(int(v));
+    }
+  }
+  v1::SolveEnsembleResponse response;
+  std::string polar_name = a.polar;
+  if (a.local) {
+    if (IsGeneratedWeatherSpec(a.weather)) {
+      return ReportError(cmd, InvalidArgument("--weather %s is generated weather, not an "
+                                              "ensemble; give an ensemble dataset, manifest or "
+                                              "GRIB file",
+                                              a.weather));
+    }
+    auto polar = LoadPolar(a.polar, data_dir);
+    if (!polar.ok()) return ReportError(cmd, polar.status());
+    polar_name = polar->name();
+    auto dataset = LoadDataset(a.weather, data_dir);
+    if (!dataset.ok()) return ReportError(cmd, dataset.status());
+    auto members = ChooseMembers(a.weather, (*dataset)->members(), numbers);
+    if (!members.ok()) return ReportError(cmd, members.status());
+    EnsembleOptions options;
+    options.threads = a.threads;
+    options.performance_fraction = a.perf_fraction;
+    Router router;
+    auto result = SolveEnsemble(router, request, *polar, *members, options);
+    if (!result.ok()) return ReportError(cmd, result.status());
+    server::EnsemblePlan plan;
+    plan.departure_hours = request.departure_hours;
+    plan.head.set_dataset_id((*dataset)->manifest().id);
+    *plan.head.mutable_departure() = google::protobuf::util::TimeUtil::MillisecondsToTimestamp(
+        std::llround(request.departure_hours * 3.6e6));
+    plan.head.set_dn_nm(request.dn_nm);
+    plan.head.set_performance_scale(request.solve.performance_scale);
+    server::RunRecord unused;
+    server::RoutingService::FinishEnsemble(*result, plan, &response, &unused);
+  } else {
+    auto route = WireRequest(a, request);
+    if (!route.ok()) return ReportError(cmd, route.status());
+    v1::SolveEnsembleRequest message;
+    *message.mutable_route() = *route;
+    for (int n : numbers) message.add_members(n);
+    message.set_performance_fraction(a.perf_fraction);
+    ServerClient client(a.server, a.token);
+    auto answer = client.SolveEnsemble(message);
+    if (!answer.ok()) return ReportError(cmd, answer.status());
+    response = *std::move(answer);
+    polar_name = response.provenance().polar_id();
+  }
+  if (!a.geojson_out.empty()) {
+    std::ofstream f(a.geojson_out);
+    f << EnsembleToGeoJson(response).dump(1) << "\n";
+    if (!f) {
+      return ReportError(cmd, InvalidArgument("cannot write geojson to \"%s\"", a.geojson_out));
+    }
+  }
+  if (a.format == "json") {
+    std::cout << EnsembleToJson(response) << "\n";
+  } else if (a.format == "geojson") {
+    std::cout << EnsembleToGeoJson(response).dump(1) << "\n";
+  } else {
+    std::cout << EnsembleToTable(response, polar_name);
+  }
+  return response.arrival().arrived() > 0 ? kExitOk : kExitNoRoute;
+}
+
+}  // namespace
 
 int RunRoute(const RouteArgs& a) {
   const std::string cmd = "route";
@@ -181,6 +315,7 @@ int RunRoute(const RouteArgs& a) {
   }
 
   const std::string data_dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
+  if (a.ensemble) return RunEnsembleRoute(a, request, data_dir);
   StatusOr<RouteResult> result = absl::UnknownError("not solved");
   RouteContext context{a.polar, a.weather, a.perf};
   if (a.local) {
@@ -195,26 +330,10 @@ int RunRoute(const RouteArgs& a) {
     result = router.Solve(request, *polar, *weather);
     context = {polar->name(), weather->Describe(), a.perf};
   } else {
-    std::error_code ec;
-    v1::SolveRouteRequest message = ToProto(request, a.weather, a.polar);
-    if (std::filesystem::is_regular_file(a.polar, ec)) {
-      // A local polar file travels inline.
-      auto polar = ReadPolarFile(a.polar);
-      if (!polar.ok()) return ReportError(cmd, polar.status());
-      v1::PolarTable* t = message.mutable_polar_table();
-      t->set_name(polar->name());
-      for (double v : polar->twa_deg()) t->add_twa_deg(v);
-      for (double v : polar->tws_kn()) t->add_tws_kn(v);
-      for (double v : polar->speed_kn()) t->add_speeds_kn(v);
-    }
-    if (!IsGeneratedWeatherSpec(a.weather) && std::filesystem::exists(a.weather, ec)) {
-      return ReportError(
-          cmd, InvalidArgument("--weather %s is a local file: the server routes on its own "
-                               "datasets (see `wxroute datasets`); use --local for local files",
-                               a.weather));
-    }
+    auto message = WireRequest(a, request);
+    if (!message.ok()) return ReportError(cmd, message.status());
     ServerClient client(a.server, a.token);
-    auto response = client.SolveRoute(message);
+    auto response = client.SolveRoute(*message);
     if (!response.ok()) return ReportError(cmd, response.status());
     result = FromProto(*response);
     context = {response->provenance().polar_id(), response->provenance().dataset_id(), a.perf};

@@ -79,6 +79,15 @@ StatusOr<v1::SolveRouteResponse> ServerClient::SolveRoute(const v1::SolveRouteRe
   return response;
 }
 
+StatusOr<v1::SolveEnsembleResponse> ServerClient::SolveEnsemble(
+    const v1::SolveEnsembleRequest& request) {
+  grpc::ClientContext ctx;
+  Prepare(&ctx);
+  v1::SolveEnsembleResponse response;
+  if (Status s = FromGrpc(stub_->SolveEnsemble(&ctx, request, &response)); !s.ok()) return s;
+  return response;
+}
+
 StatusOr<v1::ListRunsResponse> ServerClient::ListRuns(const v1::ListRunsRequest& request) {
   grpc::ClientContext ctx;
   Prepare(&ctx);

@@ -21,6 +21,7 @@ class ServerClient {
   void set_deadline_seconds(double s) { deadline_seconds_ = s; }
 
   StatusOr<v1::SolveRouteResponse> SolveRoute(const v1::SolveRouteRequest& request);
+  StatusOr<v1::SolveEnsembleResponse> SolveEnsemble(const v1::SolveEnsembleRequest& request);
   StatusOr<v1::ListRunsResponse> ListRuns(const v1::ListRunsRequest& request);
   StatusOr<v1::Run> GetRun(const std::string& id);
   StatusOr<v1::ListDatasetsResponse> ListDatasets();

@@ -153,6 +153,19 @@ std::string GridText(const LatLonGrid& g) {
                          g.IsGlobal() ? " (global)" : "");
 }
 
+// "3 members: 0 (control), 1, 2": the numbers, with the labels that are not the default one.
+std::string MembersText(const std::vector<int>& numbers, const std::vector<std::string>& labels) {
+  std::vector<std::string> parts;
+  for (size_t i = 0; i < numbers.size(); ++i) {
+    const std::string plain = absl::StrFormat("member %d", numbers[i]);
+    const std::string label = i < labels.size() ? labels[i] : plain;
+    parts.push_back(label == plain ? std::to_string(numbers[i])
+                                   : absl::StrFormat("%d (%s)", numbers[i], label));
+  }
+  return absl::StrFormat("%d member%s: %s", numbers.size(), numbers.size() == 1 ? "" : "s",
+                         absl::StrJoin(parts, ", "));
+}
+
 void Describe(const Dataset& d) {
   const DatasetManifest& m = d.manifest();
   std::cout << absl::StrFormat("%s: %s\n", m.id, m.description);
@@ -171,6 +184,15 @@ void Describe(const Dataset& d) {
       std::cout << absl::StrFormat("       uses: %s <- %s (%s)\n", c.role, c.variable, c.reason);
     }
     for (const std::string& note : f.notes) std::cout << "       note: " << note << "\n";
+  }
+  if (!d.members().empty()) {
+    std::vector<int> numbers;
+    std::vector<std::string> labels;
+    for (const DatasetMember& m : d.members()) {
+      numbers.push_back(m.number);
+      labels.push_back(m.label);
+    }
+    std::cout << "  ensemble: " << MembersText(numbers, labels) << "\n";
   }
   std::cout << absl::StrFormat("  memory: %.1f MB\n", d.MemoryBytes() / 1e6);
 }
@@ -197,6 +219,12 @@ int DatasetsFromServer(const WeatherArgs& a) {
     }
     for (const std::string& h : d.sha256()) std::cout << "  file sha256 " << h << "\n";
     for (const std::string& c : d.variable_choices()) std::cout << "  uses " << c << "\n";
+    if (d.members_size() > 0) {
+      std::cout << "  ensemble: "
+                << MembersText({d.members().begin(), d.members().end()},
+                               {d.member_labels().begin(), d.member_labels().end()})
+                << "\n";
+    }
   }
   return kExitOk;
 }

@@ -131,6 +131,10 @@ const std::vector<RestRoute>& RestApi() {
     };
     proto("post", "/v1/routes:solve", "SolveRoute", "Solve a route with its error bar", {},
           v1::SolveRouteResponse::descriptor(), v1::SolveRouteRequest::descriptor());
+    proto("post", "/v1/routes:solveEnsemble", "SolveEnsemble",
+          "Solve a route on every member of an ensemble: arrival times, corridor and the "
+          "uncertainty budget",
+          {}, v1::SolveEnsembleResponse::descriptor(), v1::SolveEnsembleRequest::descriptor());
     proto("get", "/v1/datasets", "ListDatasets", "The weather datasets the server offers", {},
           v1::ListDatasetsResponse::descriptor());
     proto("get", "/v1/datasets/{id}/wind", "GetWindField",

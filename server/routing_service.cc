@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
+#include <set>
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -57,6 +58,41 @@ void MovedToProto(const MovedPoint& m, v1::MovedPoint* out) {
   out->mutable_to()->set_lon(m.to.lon_deg);
   out->set_distance_nm(m.distance_nm);
   out->set_reason(SnapReasonName(m.reason));
+}
+
+void WaypointToProto(const Waypoint& w, v1::Waypoint* p) {
+  *p->mutable_time() = ToTimestamp(w.time_hours);
+  p->set_lat(w.position.lat_deg);
+  p->set_lon(w.position.lon_deg);
+  SetIfFinite(w.heading_deg, [&](double v) { p->set_heading_deg(v); });
+  SetIfFinite(w.cog_deg, [&](double v) { p->set_cog_deg(v); });
+  SetIfFinite(w.sog_kn, [&](double v) { p->set_sog_kn(v); });
+  SetIfFinite(w.stw_kn, [&](double v) { p->set_stw_kn(v); });
+  SetIfFinite(w.twa_deg, [&](double v) { p->set_twa_deg(v); });
+  SetIfFinite(w.heading2_deg, [&](double v) { p->set_heading2_deg(v); });
+  SetIfFinite(w.stw2_kn, [&](double v) { p->set_stw2_kn(v); });
+  SetIfFinite(w.twa2_deg, [&](double v) { p->set_twa2_deg(v); });
+  SetIfFinite(w.share1, [&](double v) { p->set_share1(v); });
+  SetIfFinite(w.tws_kn, [&](double v) { p->set_tws_kn(v); });
+  SetIfFinite(w.twd_deg, [&](double v) { p->set_twd_deg(v); });
+  SetIfFinite(w.hs_m, [&](double v) { p->set_hs_m(v); });
+  SetIfFinite(w.current_kn, [&](double v) { p->set_current_kn(v); });
+  SetIfFinite(w.current_towards_deg, [&](double v) { p->set_current_towards_deg(v); });
+  p->set_leg_nm(w.leg_nm);
+  p->set_part(PathPartName(w.part));
+}
+
+void NoRouteToProto(const NoRoute& n, v1::NoRoute* p) {
+  p->set_cause(std::string(NoRouteCauseName(n.cause)));
+  p->set_message(n.message);
+  p->set_last_rank(n.last_rank);
+  p->set_ranks(n.ranks);
+  p->mutable_position()->set_lat(n.position.lat_deg);
+  p->mutable_position()->set_lon(NormalizeLonDeg(n.position.lon_deg));
+  *p->mutable_time() = ToTimestamp(n.time_hours);
+  p->set_onward_land(n.onward_land);
+  p->set_onward_no_data(n.onward_no_data);
+  p->set_onward_no_speed(n.onward_no_speed);
 }
 
 absl::Status ValidatePositionField(const char* field, bool present, const v1::LatLon& p) {
@@ -194,15 +230,7 @@ StatusOr<RouteRequest> RoutingService::ToRouteRequest(const v1::SolveRouteReques
   return request;
 }
 
-absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const CancelToken* cancel,
-                                        v1::SolveRouteResponse* out, RunRecord* record) {
-  if (ValidatePositionField("start", in.has_start(), in.start()).ok() &&
-      ValidatePositionField("finish", in.has_finish(), in.finish()).ok()) {
-    record->route_key = RouteKey(in);
-  }
-  auto converted = ToRouteRequest(in, limits_);
-  if (!converted.ok()) return converted.status();
-  RouteRequest& request = *converted;
+void RoutingService::RecordDiscretisation(const RouteRequest& request, RunRecord* record) {
   // The discretisation, logged even when the solve fails later (the estimator is replaced by
   // the one the bar used).
   record->lattice = LatticeName(request.lattice);
@@ -212,25 +240,40 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   if (auto ladder = Router::LadderFor(request); ladder.ok()) {
     record->ladder_grids = int64_t(ladder->size());
   }
+}
 
-  // Polar: an id (default boeck-v2) or an inline table.
-  std::optional<Polar> polar;
+StatusOr<Polar> RoutingService::ResolvePolar(const v1::SolveRouteRequest& in, RunRecord* record) {
+  // An id (default boeck-v2) or an inline table.
   if (in.has_polar_table()) {
     const v1::PolarTable& t = in.polar_table();
     auto p = Polar::Create(
         t.name().empty() ? "inline" : t.name(), {t.twa_deg().begin(), t.twa_deg().end()},
         {t.tws_kn().begin(), t.tws_kn().end()}, {t.speeds_kn().begin(), t.speeds_kn().end()});
     if (!p.ok()) return FieldError("polar_table", p.status());
-    polar = *p;
-    record->polar_id = "inline:" + polar->name();
-  } else {
-    const std::string id = in.polar_id().empty() ? "boeck-v2" : in.polar_id();
-    auto p = cache_->GetPolar(id);
-    if (!p.ok()) return FieldError("polar_id", p.status());
-    polar = *p->polar;
-    record->polar_id = id;
-    record->polar_sha256 = p->sha256;
+    record->polar_id = "inline:" + p->name();
+    return *p;
   }
+  const std::string id = in.polar_id().empty() ? "boeck-v2" : in.polar_id();
+  auto p = cache_->GetPolar(id);
+  if (!p.ok()) return FieldError("polar_id", p.status());
+  record->polar_id = id;
+  record->polar_sha256 = p->sha256;
+  return *p->polar;
+}
+
+absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const CancelToken* cancel,
+                                        v1::SolveRouteResponse* out, RunRecord* record) {
+  if (ValidatePositionField("start", in.has_start(), in.start()).ok() &&
+      ValidatePositionField("finish", in.has_finish(), in.finish()).ok()) {
+    record->route_key = RouteKey(in);
+  }
+  auto converted = ToRouteRequest(in, limits_);
+  if (!converted.ok()) return converted.status();
+  RouteRequest& request = *converted;
+  RecordDiscretisation(request, record);
+
+  auto polar = ResolvePolar(in, record);
+  if (!polar.ok()) return polar.status();
 
   // Weather: a dataset id, or a generated field spec.
   if (in.dataset_id().empty()) {
@@ -278,28 +321,7 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
     if (std::isfinite(s.held_from_hours)) *held->mutable_from() = ToTimestamp(s.held_from_hours);
     held->set_hours(s.held_hours);
   }
-  for (const Waypoint& w : s.waypoints) {
-    v1::Waypoint* p = out->add_waypoints();
-    *p->mutable_time() = ToTimestamp(w.time_hours);
-    p->set_lat(w.position.lat_deg);
-    p->set_lon(w.position.lon_deg);
-    SetIfFinite(w.heading_deg, [&](double v) { p->set_heading_deg(v); });
-    SetIfFinite(w.cog_deg, [&](double v) { p->set_cog_deg(v); });
-    SetIfFinite(w.sog_kn, [&](double v) { p->set_sog_kn(v); });
-    SetIfFinite(w.stw_kn, [&](double v) { p->set_stw_kn(v); });
-    SetIfFinite(w.twa_deg, [&](double v) { p->set_twa_deg(v); });
-    SetIfFinite(w.heading2_deg, [&](double v) { p->set_heading2_deg(v); });
-    SetIfFinite(w.stw2_kn, [&](double v) { p->set_stw2_kn(v); });
-    SetIfFinite(w.twa2_deg, [&](double v) { p->set_twa2_deg(v); });
-    SetIfFinite(w.share1, [&](double v) { p->set_share1(v); });
-    SetIfFinite(w.tws_kn, [&](double v) { p->set_tws_kn(v); });
-    SetIfFinite(w.twd_deg, [&](double v) { p->set_twd_deg(v); });
-    SetIfFinite(w.hs_m, [&](double v) { p->set_hs_m(v); });
-    SetIfFinite(w.current_kn, [&](double v) { p->set_current_kn(v); });
-    SetIfFinite(w.current_towards_deg, [&](double v) { p->set_current_towards_deg(v); });
-    p->set_leg_nm(w.leg_nm);
-    p->set_part(PathPartName(w.part));
-  }
+  for (const Waypoint& w : s.waypoints) WaypointToProto(w, out->add_waypoints());
   {
     const Passage& passage = result->passage;
     auto points = [](const std::vector<LatLon>& from, auto* to) {
@@ -365,20 +387,7 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   } else {
     record->grids = 1;
   }
-  if (result->no_route) {
-    const NoRoute& n = *result->no_route;
-    v1::NoRoute* p = out->mutable_no_route();
-    p->set_cause(std::string(NoRouteCauseName(n.cause)));
-    p->set_message(n.message);
-    p->set_last_rank(n.last_rank);
-    p->set_ranks(n.ranks);
-    p->mutable_position()->set_lat(n.position.lat_deg);
-    p->mutable_position()->set_lon(NormalizeLonDeg(n.position.lon_deg));
-    *p->mutable_time() = ToTimestamp(n.time_hours);
-    p->set_onward_land(n.onward_land);
-    p->set_onward_no_data(n.onward_no_data);
-    p->set_onward_no_speed(n.onward_no_speed);
-  }
+  if (result->no_route) NoRouteToProto(*result->no_route, out->mutable_no_route());
   if (result->land) {
     v1::LandReport* l = out->mutable_land();
     l->set_resolution(CoastResolutionLetter(result->land->resolution));
@@ -411,6 +420,168 @@ absl::Status RoutingService::SolveRoute(const v1::SolveRouteRequest& in, const C
   record->arcs = arcs;
   record->solve_ms = solve_ms;
   return absl::OkStatus();
+}
+
+StatusOr<EnsemblePlan> RoutingService::PrepareEnsemble(const v1::SolveEnsembleRequest& in,
+                                                       RunRecord* record) {
+  // The member count first: nothing else is looked at for a request over the bound.
+  if (in.members_size() > kMaxEnsembleMembers) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "members lists %d member numbers; at most %d are allowed in one ensemble request",
+        in.members_size(), kMaxEnsembleMembers));
+  }
+  std::set<int> asked;
+  for (int number : in.members()) {
+    if (number < 0 || number > 999) {
+      return absl::InvalidArgumentError(absl::StrFormat(
+          "members: %d is not a member number; use 0 (the control) to 999", number));
+    }
+    if (!asked.insert(number).second) {
+      return absl::InvalidArgumentError(
+          absl::StrFormat("members: %d appears twice; list each member once", number));
+    }
+  }
+  const double f = in.has_performance_fraction() ? in.performance_fraction() : 0.05;
+  if (!std::isfinite(f) || f < 0 || f > 0.5) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "performance_fraction = %g is not allowed; use 0 to 0.5 (default 0.05 = P +-5 %%; 0 "
+        "leaves the performance term out)",
+        f));
+  }
+  if (!in.has_route()) {
+    return absl::InvalidArgumentError(
+        "route is required: the SolveRouteRequest to solve on every member");
+  }
+  const v1::SolveRouteRequest& route = in.route();
+  if (ValidatePositionField("start", route.has_start(), route.start()).ok() &&
+      ValidatePositionField("finish", route.has_finish(), route.finish()).ok()) {
+    record->route_key = RouteKey(route);
+  }
+  auto converted = ToRouteRequest(route, limits_);
+  if (!converted.ok()) return FieldError("route", converted.status());
+  const RouteRequest& request = *converted;
+  RecordDiscretisation(request, record);
+  auto polar = ResolvePolar(route, record);
+  if (!polar.ok()) return FieldError("route", polar.status());
+
+  record->dataset_id = route.dataset_id();
+  if (route.dataset_id().empty() || IsGeneratedWeatherSpec(route.dataset_id())) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "route.dataset_id \"%s\" is not an ensemble dataset; SolveEnsemble needs a dataset with "
+        "members (ListDatasets lists them; docs/ensembles.md)",
+        route.dataset_id()));
+  }
+  auto d = cache_->GetDataset(route.dataset_id());
+  if (!d.ok()) return FieldError("route.dataset_id", d.status());
+  const Dataset& dataset = **d;
+  const std::vector<DatasetMember>& all = dataset.members();
+  auto chosen = ChooseMembers(route.dataset_id(), all, {in.members().begin(), in.members().end()});
+  if (!chosen.ok()) return chosen.status();
+  std::vector<EnsembleMember> members = std::move(*chosen);
+  std::vector<std::string> hashes;
+  for (const DatasetFile& file : dataset.files()) hashes.push_back(file.sha256);
+  record->dataset_sha256 = absl::StrJoin(hashes, ",");
+  record->dataset_version =
+      dataset.manifest().version.empty() ? dataset.manifest().id : dataset.manifest().version;
+
+  EnsembleOptions options;
+  options.performance_fraction = f;
+  options.max_total_arcs = limits_.max_ensemble_arcs;
+  auto run = EnsembleRun::Start(router_, request, *polar, std::move(members), options);
+  if (!run.ok()) return run.status();
+
+  EnsemblePlan plan;
+  plan.run = std::move(*run);
+  plan.departure_hours = request.departure_hours;
+  v1::SolveEnsembleResponse& head = plan.head;
+  head.set_dataset_id(route.dataset_id());
+  *head.mutable_departure() = ToTimestamp(request.departure_hours);
+  head.set_dn_nm(request.dn_nm);
+  head.set_performance_scale(request.solve.performance_scale);
+  v1::Provenance* prov = head.mutable_provenance();
+  prov->set_dataset_id(route.dataset_id());
+  for (const std::string& h : hashes) prov->add_dataset_sha256(h);
+  prov->set_polar_id(record->polar_id);
+  prov->set_polar_sha256(record->polar_sha256);
+  prov->set_server_version(WXROUTE_VERSION);
+  return plan;
+}
+
+void RoutingService::FinishEnsemble(const EnsembleResult& result, const EnsemblePlan& plan,
+                                    v1::SolveEnsembleResponse* out, RunRecord* record) {
+  *out = plan.head;
+  const double t0 = plan.departure_hours;
+  int64_t arcs = 0;
+  v1::ArrivalDistribution* a = out->mutable_arrival();
+  for (const MemberRoute& m : result.members) {
+    v1::EnsembleMemberRoute* p = out->add_members();
+    p->set_number(m.number);
+    p->set_label(m.label);
+    p->set_reachable(m.reachable);
+    if (m.reachable) {
+      p->set_voyage_hours(m.voyage_hours);
+      *p->mutable_eta() = ToTimestamp(t0 + m.voyage_hours);
+    }
+    SetIfFinite(m.half_width_hours, [&](double v) { p->set_half_width_hours(v); });
+    p->set_bar_verdict(m.bar_verdict);
+    for (const Waypoint& w : m.waypoints) WaypointToProto(w, p->add_waypoints());
+    if (m.no_route) NoRouteToProto(*m.no_route, p->mutable_no_route());
+    p->set_error(m.error);
+    p->set_arcs_evaluated(m.arcs_evaluated);
+    arcs += m.arcs_evaluated;
+    if (!m.reachable) {
+      v1::MemberNotArrived* n = a->add_not_arrived();
+      n->set_number(m.number);
+      n->set_reason(!m.error.empty() ? "not solved: " + m.error
+                    : m.no_route     ? m.no_route->message
+                                     : std::string("no route to the finish"));
+    }
+  }
+  const ArrivalDistribution& d = result.arrival;
+  a->set_members(d.members);
+  a->set_arrived(d.arrived);
+  SetIfFinite(d.mean_hours, [&](double v) { a->set_mean_hours(v); });
+  SetIfFinite(d.sd_hours, [&](double v) { a->set_sd_hours(v); });
+  if (d.p10_hours) a->set_p10_hours(*d.p10_hours);
+  if (d.p50_hours) {
+    a->set_p50_hours(*d.p50_hours);
+    *a->mutable_p50_eta() = ToTimestamp(t0 + *d.p50_hours);
+  }
+  if (d.p90_hours) a->set_p90_hours(*d.p90_hours);
+  SetIfFinite(d.earliest_hours, [&](double v) { a->set_earliest_hours(v); });
+  SetIfFinite(d.latest_hours, [&](double v) { a->set_latest_hours(v); });
+  nlohmann::json ring = nlohmann::json::array();
+  for (const LatLon& q : result.corridor) {
+    v1::LatLon* l = out->add_corridor();
+    l->set_lat(q.lat_deg);
+    l->set_lon(NormalizeLonDeg(q.lon_deg));
+    ring.push_back({NormalizeLonDeg(q.lon_deg), q.lat_deg});
+  }
+  nlohmann::json feature = {
+      {"type", "Feature"},
+      {"geometry", ring.empty() ? nlohmann::json(nullptr)
+                                : nlohmann::json{{"type", "Polygon"},
+                                                 {"coordinates", nlohmann::json::array({ring})}}},
+      {"properties",
+       {{"kind", "ensemble_corridor"}, {"members", d.members}, {"arrived", d.arrived}}}};
+  out->set_corridor_geojson(feature.dump());
+  const UncertaintyBudget& b = result.budget;
+  v1::UncertaintyBudget* pb = out->mutable_budget();
+  SetIfFinite(b.numerical_hours, [&](double v) { pb->set_numerical_hours(v); });
+  SetIfFinite(b.performance_hours, [&](double v) { pb->set_performance_hours(v); });
+  pb->set_performance_fraction(b.performance_fraction);
+  SetIfFinite(b.weather_hours, [&](double v) { pb->set_weather_hours(v); });
+  pb->set_dominant(b.dominant);
+  pb->set_verdict(b.verdict);
+  SetIfFinite(result.performance_low_hours, [&](double v) { pb->set_performance_low_hours(v); });
+  SetIfFinite(result.performance_high_hours, [&](double v) { pb->set_performance_high_hours(v); });
+  pb->set_performance_member(result.performance_member);
+  out->set_total_ms(result.total_ms);
+  if (d.p50_hours) record->voyage_hours = *d.p50_hours;
+  if (std::isfinite(b.numerical_hours)) record->half_width_hours = b.numerical_hours;
+  record->arcs = arcs;
+  record->solve_ms = result.total_ms;
+  record->grids = record->ladder_grids ? int(*record->ladder_grids) : 1;
 }
 
 StatusOr<std::shared_ptr<const WeatherSource>> RoutingService::Weather(const std::string& id,
@@ -563,6 +734,10 @@ absl::Status RoutingService::ListDatasets(v1::ListDatasetsResponse* out) {
       *fi->mutable_begin() = ToTimestamp(f.begin_hours);
       *fi->mutable_end() = ToTimestamp(f.end_hours);
       fi->set_step_hours(f.step_hours);
+    }
+    for (const DatasetMember& m : (*d)->members()) {
+      p->add_members(m.number);
+      p->add_member_labels(m.label);
     }
     for (const DatasetFile& f : (*d)->files()) {
       p->add_sha256(f.sha256);

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "core/ensemble/ensemble.h"
 #include "core/router/router.h"
 #include "core/solver/cancel.h"
 #include "server/data_cache.h"
@@ -18,6 +19,16 @@ namespace wxroute::server {
 struct ServiceLimits {
   int64_t max_arcs_per_grid = kDefaultMaxArcs;
   size_t max_request_bytes = 1 << 20;
+  // Arcs of one SolveEnsemble over all its members (EnsembleOptions::max_total_arcs).
+  int64_t max_ensemble_arcs = kDefaultMaxEnsembleArcs;
+};
+
+// A SolveEnsemble request checked and loaded: the jobs to run (one per member, and the two
+// performance solves) and the head of the answer.
+struct EnsemblePlan {
+  std::unique_ptr<EnsembleRun> run;
+  double departure_hours = 0;
+  v1::SolveEnsembleResponse head;  // dataset, departure, d_n, P, provenance
 };
 
 class RoutingService {
@@ -29,6 +40,19 @@ class RoutingService {
   // hours, GCI, grids, arcs, hashes); the caller fills times, peer, status. Thread safe.
   absl::Status SolveRoute(const v1::SolveRouteRequest& request, const CancelToken* cancel,
                           v1::SolveRouteResponse* response, RunRecord* record);
+
+  // Everything of a SolveEnsemble before its members are solved, so that a request that cannot
+  // be solved is refused before any work: the member count (at most kMaxEnsembleMembers), the
+  // fraction, the route (as SolveRoute), the polar, the dataset (an ensemble), the members
+  // asked for (each in the dataset) and the arcs of all the members together. Fills what the
+  // run log keeps so far. Thread safe.
+  StatusOr<EnsemblePlan> PrepareEnsemble(const v1::SolveEnsembleRequest& request,
+                                         RunRecord* record);
+  // The answer of a finished ensemble (plan.head completed with the members, the arrival
+  // distribution, the corridor and the budget) and the run log's figures: the P50 as the
+  // voyage time, the budget's numerical term as the half-width, the arcs of every solve.
+  static void FinishEnsemble(const EnsembleResult& result, const EnsemblePlan& plan,
+                             v1::SolveEnsembleResponse* response, RunRecord* record);
 
   absl::Status ListDatasets(v1::ListDatasetsResponse* response);
   // The wind on a lattice over a box at one time.
@@ -54,6 +78,9 @@ class RoutingService {
   Router& router() { return router_; }
 
  private:
+  static void RecordDiscretisation(const RouteRequest& request, RunRecord* record);
+  StatusOr<Polar> ResolvePolar(const v1::SolveRouteRequest& request, RunRecord* record);
+
   DataCache* cache_;
   ServiceLimits limits_;
   Router router_;

@@ -342,16 +342,15 @@ class WxrouteServer::Impl {
     return *id;
   }
 
-  // Runs a solve on the worker pool; `reply` is called exactly once with the outcome (on a
-  // worker, or at once when the queue is full or the server is stopping).
-  void SubmitSolve(Call call, std::shared_ptr<v1::SolveRouteRequest> request,
-                   std::shared_ptr<CancelToken> token,
-                   std::function<void(absl::Status, const v1::SolveRouteResponse&)> reply) {
-    auto response = std::make_shared<v1::SolveRouteResponse>();
-    // Whatever happens (a solve that throws, a drop at shutdown, a full queue), the caller is
-    // answered and the run logged exactly once.
+  // The one way a pooled request is answered: whatever happens (a solve that throws, a drop at
+  // shutdown, a full queue), the run is logged and `reply` called exactly once, with the run id
+  // in the response (cleared on failure).
+  template <typename Response>
+  std::function<void(absl::Status, RunRecord)> Answerer(
+      const Call& call, std::function<void(absl::Status, const Response&)> reply,
+      std::shared_ptr<Response> response) {
     auto answered = std::make_shared<std::atomic<bool>>(false);
-    auto answer = [this, call, reply, response, answered](absl::Status s, RunRecord record) {
+    return [this, call, reply, response, answered](absl::Status s, RunRecord record) {
       if (answered->exchange(true)) return;
       absl::Status logged;
       const std::string id = Record(call, std::move(record), s, &logged);
@@ -361,9 +360,19 @@ class WxrouteServer::Impl {
             "the run log cannot record this request now (its database is unavailable), so it is "
             "not acknowledged: try again");
       }
+      if (!s.ok()) response->Clear();
       response->set_run_id(id);
       reply(s, *response);
     };
+  }
+
+  // Runs a solve on the worker pool; `reply` is called exactly once with the outcome (on a
+  // worker, or at once when the queue is full or the server is stopping).
+  void SubmitSolve(Call call, std::shared_ptr<v1::SolveRouteRequest> request,
+                   std::shared_ptr<CancelToken> token,
+                   std::function<void(absl::Status, const v1::SolveRouteResponse&)> reply) {
+    auto response = std::make_shared<v1::SolveRouteResponse>();
+    auto answer = Answerer(call, reply, response);
     if (stopping.load()) return answer(absl::UnavailableError("the server is shutting down"), {});
     WorkerPool::Job job;
     job.run = [this, request, token, response, answer]() {
@@ -397,23 +406,167 @@ class WxrouteServer::Impl {
     }
   }
 
+  // Runs a SolveEnsemble on the worker pool: one job prepares (checks, loads, plans), then
+  // every member (and each performance solve) is a job of its own. A member job queues the
+  // next one when it ends, so an ensemble takes turns with the other requests in the FIFO
+  // queue; at most `workers` of its jobs are in the pool at once. No thread waits for the
+  // others: the job that finishes last answers. Cancellation and deadlines reach every member
+  // through the shared token; every job answers whatever it throws. `reply` is called exactly
+  // once (on a worker, or at once when the queue is full or the server is stopping).
+  struct EnsembleState {
+    EnsemblePlan plan;
+    RunRecord record;
+    std::atomic<size_t> next{0};
+    std::atomic<int> live{0};  // chains of jobs still going
+    std::mutex mu;
+    absl::Status stopped;  // guarded by mu: the first stop (cancel, deadline, shutdown)
+    std::function<void(absl::Status, RunRecord)> answer;
+    std::shared_ptr<CancelToken> token;
+    std::shared_ptr<v1::SolveEnsembleResponse> response;
+    int64_t started_ms = 0;
+  };
+
+  void SubmitEnsemble(Call call, std::shared_ptr<v1::SolveEnsembleRequest> request,
+                      std::shared_ptr<CancelToken> token,
+                      std::function<void(absl::Status, const v1::SolveEnsembleResponse&)> reply) {
+    auto response = std::make_shared<v1::SolveEnsembleResponse>();
+    auto answer = Answerer(call, reply, response);
+    if (stopping.load()) return answer(absl::UnavailableError("the server is shutting down"), {});
+    WorkerPool::Job job;
+    job.run = [this, request, token, response, answer]() {
+      auto state = std::make_shared<EnsembleState>();
+      state->answer = answer;
+      state->token = token;
+      state->response = response;
+      state->started_ms = NowUnixMs();
+      state->record.started_unix_ms = state->started_ms;
+      RegisterRunning(token.get());
+      absl::Status s = Guarded("SolveEnsemble", [&] {
+        auto plan = service->PrepareEnsemble(*request, &state->record);
+        if (!plan.ok()) return plan.status();
+        state->plan = std::move(*plan);
+        return absl::OkStatus();
+      });
+      if (!s.ok()) {
+        UnregisterRunning(token.get());
+        state->record.finished_unix_ms = NowUnixMs();
+        return answer(s, std::move(state->record));
+      }
+      // At most `workers` chains of member jobs; this job is the first.
+      const size_t chains =
+          std::min<size_t>(state->plan.run->jobs(), size_t(std::max(1, config.workers)));
+      state->live.store(int(chains));
+      for (size_t i = 1; i < chains; ++i) {
+        if (!pool->TrySubmit(EnsembleJob(state))) EndChain(state);
+      }
+      EnsembleStep(state);
+    };
+    job.on_drop = [answer]() {
+      answer(absl::UnavailableError("the server shut down before this request could be solved"),
+             {});
+    };
+    if (!pool->TrySubmit(std::move(job))) {
+      answer(absl::ResourceExhaustedError(
+                 absl::StrFormat("all %d workers are busy and the queue of %d is full; retry later",
+                                 config.workers, config.queue_capacity)),
+             {});
+    }
+  }
+
+  WorkerPool::Job EnsembleJob(std::shared_ptr<EnsembleState> state) {
+    WorkerPool::Job job;
+    job.run = [this, state] { EnsembleStep(state); };
+    job.on_drop = [this, state] {
+      {
+        std::lock_guard lock(state->mu);
+        if (state->stopped.ok()) {
+          state->stopped =
+              absl::UnavailableError("the server shut down before every member was solved");
+        }
+      }
+      EndChain(state);
+    };
+    return job;
+  }
+
+  // Solves the next job of the ensemble, then queues the one after (or goes on inline when the
+  // queue has no room); ends the chain when none is left or the ensemble stopped.
+  void EnsembleStep(const std::shared_ptr<EnsembleState>& state) {
+    while (true) {
+      bool stop;
+      {
+        std::lock_guard lock(state->mu);
+        stop = !state->stopped.ok();
+      }
+      const size_t job = stop ? state->plan.run->jobs() : state->next.fetch_add(1);
+      if (job >= state->plan.run->jobs()) return EndChain(state);
+      absl::Status s = Guarded("SolveEnsemble member",
+                               [&] { return state->plan.run->Run(job, state->token.get()); });
+      if (!s.ok()) {
+        if (absl::IsCancelled(s) || absl::IsDeadlineExceeded(s)) {
+          std::lock_guard lock(state->mu);
+          if (state->stopped.ok()) state->stopped = s;
+        } else {
+          state->plan.run->Fail(job, std::string(s.message()));  // it threw: the member failed
+        }
+      }
+      if (pool->TrySubmit(EnsembleJob(state))) return;
+    }
+  }
+
+  // One chain of member jobs ended; the last one answers.
+  void EndChain(const std::shared_ptr<EnsembleState>& state) {
+    if (state->live.fetch_sub(1) != 1) return;
+    UnregisterRunning(state->token.get());
+    absl::Status s;
+    {
+      std::lock_guard lock(state->mu);
+      s = state->stopped;
+    }
+    if (s.code() == absl::StatusCode::kCancelled && state->token->DeadlinePassed()) {
+      s = absl::DeadlineExceededError("the deadline passed during the ensemble; it was stopped");
+    } else if (s.code() == absl::StatusCode::kCancelled && drain_expired.load()) {
+      s = absl::UnavailableError(
+          "the server shut down before this ensemble finished (drain bound reached); it was "
+          "stopped");
+    }
+    if (s.ok()) {
+      s = Guarded("SolveEnsemble", [&] {
+        RoutingService::FinishEnsemble(state->plan.run->Finish(), state->plan,
+                                       state->response.get(), &state->record);
+        return absl::OkStatus();
+      });
+    }
+    state->record.finished_unix_ms = NowUnixMs();
+    metrics->solve_seconds.Get().Observe(
+        double(state->record.finished_unix_ms - state->started_ms) / 1000.0);
+    state->answer(s, std::move(state->record));
+  }
+
+  // `fn` with anything it throws turned into a status, so that a job always answers.
+  template <typename Fn>
+  absl::Status Guarded(const char* what, Fn fn) {
+    try {
+      return fn();
+    } catch (const std::bad_alloc&) {
+      spdlog::error("{}: out of memory", what);
+      return absl::ResourceExhaustedError(
+          "the solve ran out of memory; use a coarser grid (larger d_n) or a narrower half-width");
+    } catch (const std::exception& e) {
+      spdlog::error("{} threw: {}", what, e.what());
+      return absl::InternalError("internal error during the solve (logged on the server)");
+    } catch (...) {
+      spdlog::error("{} threw a non-standard exception", what);
+      return absl::InternalError("internal error during the solve (logged on the server)");
+    }
+  }
+
   // RoutingService::SolveRoute with anything it throws turned into a status, so that a job
   // always answers (the pool would swallow the exception and leave the caller waiting).
   absl::Status SolveGuarded(const v1::SolveRouteRequest& request, CancelToken* token,
                             v1::SolveRouteResponse* response, RunRecord* record) {
-    try {
-      return service->SolveRoute(request, token, response, record);
-    } catch (const std::bad_alloc&) {
-      spdlog::error("SolveRoute: out of memory");
-      return absl::ResourceExhaustedError(
-          "the solve ran out of memory; use a coarser grid (larger d_n) or a narrower half-width");
-    } catch (const std::exception& e) {
-      spdlog::error("SolveRoute threw: {}", e.what());
-      return absl::InternalError("internal error during the solve (logged on the server)");
-    } catch (...) {
-      spdlog::error("SolveRoute threw a non-standard exception");
-      return absl::InternalError("internal error during the solve (logged on the server)");
-    }
+    return Guarded("SolveRoute",
+                   [&] { return service->SolveRoute(request, token, response, record); });
   }
 
   // The tokens of the running solves, so that Shutdown can stop them at the drain bound. A
@@ -530,6 +683,7 @@ class GrpcRouting final : public v1::Routing::CallbackService {
   using v1::Routing::CallbackService::ListStudyResults;
   using v1::Routing::CallbackService::PutPolar;
   using v1::Routing::CallbackService::RunStudy;
+  using v1::Routing::CallbackService::SolveEnsemble;
   using v1::Routing::CallbackService::SolveRoute;
 
   // A server stream fed by a producer thread: one write in flight, the rest queued (the
@@ -676,18 +830,22 @@ class GrpcRouting final : public v1::Routing::CallbackService {
     });
   }
 
-  grpc::ServerUnaryReactor* SolveRoute(grpc::CallbackServerContext* ctx,
-                                       const v1::SolveRouteRequest* request,
-                                       v1::SolveRouteResponse* response) override {
-    class Reactor final : public grpc::ServerUnaryReactor {
-     public:
-      explicit Reactor(std::shared_ptr<CancelToken> token) : token_(std::move(token)) {}
-      void OnCancel() override { token_->Cancel(); }
-      void OnDone() override { delete this; }
+  // A unary reactor that cancels its solve when the client goes away or the deadline passes.
+  class SolveReactor final : public grpc::ServerUnaryReactor {
+   public:
+    explicit SolveReactor(std::shared_ptr<CancelToken> token) : token_(std::move(token)) {}
+    void OnCancel() override { token_->Cancel(); }
+    void OnDone() override { delete this; }
 
-     private:
-      std::shared_ptr<CancelToken> token_;
-    };
+   private:
+    std::shared_ptr<CancelToken> token_;
+  };
+
+  // A long call (a solve) on the pool through `submit`: the token carries the deadline, the
+  // request is authorised and its timestamps checked first (a refusal is logged and answered).
+  template <typename Request, typename Response, typename Submit>
+  grpc::ServerUnaryReactor* Solve(grpc::CallbackServerContext* ctx, const char* method,
+                                  const Request* request, Response* response, Submit submit) {
     auto token = std::make_shared<CancelToken>();
     const auto deadline = ctx->deadline();
     if (deadline != std::chrono::system_clock::time_point::max()) {
@@ -695,9 +853,8 @@ class GrpcRouting final : public v1::Routing::CallbackService {
                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                              deadline - std::chrono::system_clock::now()));
     }
-    auto* reactor = new Reactor(token);
-    WxrouteServer::Impl::Call call{"SolveRoute", "grpc", ctx->peer(), ToJson(*request),
-                                   NowUnixMs()};
+    auto* reactor = new SolveReactor(token);
+    WxrouteServer::Impl::Call call{method, "grpc", ctx->peer(), ToJson(*request), NowUnixMs()};
     absl::Status auth = s_->Authorize(Authorization(ctx));
     if (auth.ok()) auth = CheckTimestamps(*request);
     if (!auth.ok()) {
@@ -705,13 +862,28 @@ class GrpcRouting final : public v1::Routing::CallbackService {
       reactor->Finish(ToGrpc(auth));
       return reactor;
     }
-    auto copy = std::make_shared<v1::SolveRouteRequest>(*request);
-    s_->SubmitSolve(std::move(call), copy, token,
-                    [reactor, response](absl::Status st, const v1::SolveRouteResponse& r) {
-                      if (st.ok()) *response = r;
-                      reactor->Finish(ToGrpc(st));
-                    });
+    auto copy = std::make_shared<Request>(*request);
+    submit(std::move(call), copy, token, [reactor, response](absl::Status st, const Response& r) {
+      if (st.ok()) *response = r;
+      reactor->Finish(ToGrpc(st));
+    });
     return reactor;
+  }
+
+  grpc::ServerUnaryReactor* SolveRoute(grpc::CallbackServerContext* ctx,
+                                       const v1::SolveRouteRequest* request,
+                                       v1::SolveRouteResponse* response) override {
+    return Solve(ctx, "SolveRoute", request, response, [this](auto&&... args) {
+      s_->SubmitSolve(std::forward<decltype(args)>(args)...);
+    });
+  }
+
+  grpc::ServerUnaryReactor* SolveEnsemble(grpc::CallbackServerContext* ctx,
+                                          const v1::SolveEnsembleRequest* request,
+                                          v1::SolveEnsembleResponse* response) override {
+    return Solve(ctx, "SolveEnsemble", request, response, [this](auto&&... args) {
+      s_->SubmitEnsemble(std::forward<decltype(args)>(args)...);
+    });
   }
 
   grpc::ServerUnaryReactor* ListDatasets(grpc::CallbackServerContext* ctx,
@@ -860,25 +1032,29 @@ void WxrouteServer::Impl::StartHttp() {
     res.set_content(message ? ToJson(*message) : "{}", "application/json");
   };
 
-  RouteRecorder routes(http, &rest_routes);
-  routes.Post("/v1/routes:solve", [this, reply_error, peer](const httplib::Request& req,
-                                                            httplib::Response& res) {
-    Call call{"SolveRoute", "http", peer(req), req.body, NowUnixMs()};
+  // A solve over REST: checked (authorisation, media type, UTF-8, JSON), run on the pool
+  // through `submit` with the HTTP deadline, answered when it is done.
+  auto solve = [this, reply_error, peer](const char* method, const char* body_name,
+                                         const httplib::Request& req, httplib::Response& res,
+                                         auto request, auto* response_tag, auto submit) {
+    using Response = std::remove_pointer_t<decltype(response_tag)>;
+    Call call{method, "http", peer(req), req.body, NowUnixMs()};
     absl::Status checked = Authorize(req.get_header_value("Authorization"));
     const bool media_type_ok = IsJsonOrUnset(req);
     if (checked.ok() && !media_type_ok) checked = UnsupportedMediaType(req);
-    if (checked.ok()) checked = CheckUtf8(req.body, "the body (a SolveRouteRequest in JSON)");
+    if (checked.ok()) {
+      checked = CheckUtf8(req.body, absl::StrFormat("the body (a %s in JSON)", body_name));
+    }
     if (!checked.ok()) {
       RecordRejected(call, checked);
       reply_error(res, checked);
       if (!media_type_ok && checked.code() == absl::StatusCode::kInvalidArgument) res.status = 415;
       return;
     }
-    auto request = std::make_shared<v1::SolveRouteRequest>();
     const auto parsed = google::protobuf::util::JsonStringToMessage(req.body, request.get());
     if (!parsed.ok()) {
-      const absl::Status s = absl::InvalidArgumentError(
-          "the body is not a SolveRouteRequest in JSON: " + std::string(parsed.message()));
+      const absl::Status s = absl::InvalidArgumentError(absl::StrFormat(
+          "the body is not a %s in JSON: %s", body_name, std::string(parsed.message())));
       Record(call, {}, s);
       return reply_error(res, s);
     }
@@ -887,13 +1063,26 @@ void WxrouteServer::Impl::StartHttp() {
                        std::chrono::milliseconds(config.http_timeout_ms));
     std::promise<std::pair<absl::Status, std::string>> promise;
     auto future = promise.get_future();
-    SubmitSolve(std::move(call), request, token,
-                [&promise](absl::Status s, const v1::SolveRouteResponse& r) {
-                  promise.set_value({s, s.ok() ? ToJson(r) : std::string()});
-                });
+    submit(std::move(call), request, token, [&promise](absl::Status s, const Response& r) {
+      promise.set_value({s, s.ok() ? ToJson(r) : std::string()});
+    });
     auto [status, body] = future.get();
     if (!status.ok()) return reply_error(res, status);
     res.set_content(body, "application/json");
+  };
+  RouteRecorder routes(http, &rest_routes);
+  routes.Post("/v1/routes:solve", [this, solve](const httplib::Request& req,
+                                                httplib::Response& res) {
+    solve("SolveRoute", "SolveRouteRequest", req, res, std::make_shared<v1::SolveRouteRequest>(),
+          static_cast<v1::SolveRouteResponse*>(nullptr),
+          [this](auto&&... args) { SubmitSolve(std::forward<decltype(args)>(args)...); });
+  });
+  routes.Post("/v1/routes:solveEnsemble", [this, solve](const httplib::Request& req,
+                                                        httplib::Response& res) {
+    solve("SolveEnsemble", "SolveEnsembleRequest", req, res,
+          std::make_shared<v1::SolveEnsembleRequest>(),
+          static_cast<v1::SolveEnsembleResponse*>(nullptr),
+          [this](auto&&... args) { SubmitEnsemble(std::forward<decltype(args)>(args)...); });
   });
   routes.Get("/v1/datasets", [quick, this](const httplib::Request& req, httplib::Response& res) {
     v1::ListDatasetsResponse out;

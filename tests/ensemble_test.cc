@@ -318,6 +318,69 @@ TEST_F(EnsembleTest, BadMembersAndOptionsAreRefusedNamingTheProblem) {
   EXPECT_EQ(s.status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+TEST_F(EnsembleTest, TheTotalArcBudgetIsCheckedBeforeAnySolve) {
+  auto plan = Router::Plan(request_);
+  ASSERT_TRUE(plan.ok());
+  const std::vector<EnsembleMember> members = {Uniform(0, 12, 30), Uniform(1, 13, 30),
+                                               Uniform(2, 14, 30)};
+  // Three ladders and the fine grid twice: exactly at the budget is allowed, one arc less not.
+  const int64_t need = 3 * plan->total_arcs + 2 * plan->grids.front().arcs;
+  EnsembleOptions options;
+  options.max_total_arcs = need - 1;
+  auto refused = EnsembleRun::Start(router_, request_, *polar_, members, options);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(refused.status().message(), HasSubstr("3 members x"));
+  EXPECT_THAT(refused.status().message(), HasSubstr("over its budget"));
+  options.max_total_arcs = need;
+  auto run = EnsembleRun::Start(router_, request_, *polar_, members, options);
+  ASSERT_TRUE(run.ok()) << run.status();
+  EXPECT_EQ((*run)->planned_arcs(), need);
+  // Without the performance term the two fine grids are not counted.
+  options.performance_fraction = 0;
+  options.max_total_arcs = 3 * plan->total_arcs;
+  EXPECT_TRUE(EnsembleRun::Start(router_, request_, *polar_, members, options).ok());
+}
+
+// The steps SolveEnsemble is made of give its answer, jobs run in any order; a job that failed
+// (as a server job that threw) is reported with its reason and counted as not arrived.
+TEST_F(EnsembleTest, StepsInAnyOrderGiveSolveEnsemblesAnswer) {
+  const std::vector<EnsembleMember> members = {Uniform(2, 14, 30), Uniform(0, 12, 30),
+                                               Uniform(1, 13, 30)};
+  EnsembleOptions options;
+  auto whole = SolveEnsemble(router_, request_, *polar_, members, options);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  auto run = EnsembleRun::Start(router_, request_, *polar_, members, options);
+  ASSERT_TRUE(run.ok()) << run.status();
+  ASSERT_EQ((*run)->jobs(), 5u);
+  for (size_t job : {4u, 2u, 0u, 3u, 1u}) ASSERT_TRUE((*run)->Run(job, nullptr).ok());
+  const EnsembleResult steps = (*run)->Finish();
+  ASSERT_EQ(steps.members.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(steps.members[i].number, int(i));
+    EXPECT_EQ(steps.members[i].voyage_hours, whole->members[i].voyage_hours);
+    EXPECT_GT(steps.members[i].arcs_evaluated, 0);
+  }
+  EXPECT_EQ(steps.budget.performance_hours, whole->budget.performance_hours);
+  EXPECT_EQ(steps.performance_low_hours, whole->performance_low_hours);
+  EXPECT_GT(steps.performance_low_hours, steps.performance_high_hours);  // slower at P (1 - f)
+  EXPECT_EQ(steps.budget.weather_hours, whole->budget.weather_hours);
+
+  auto failing = EnsembleRun::Start(router_, request_, *polar_, members, options);
+  ASSERT_TRUE(failing.ok());
+  for (size_t job = 0; job < 5; ++job) {
+    if (job == 1) {
+      (*failing)->Fail(job, "it threw");
+    } else {
+      ASSERT_TRUE((*failing)->Run(job, nullptr).ok());
+    }
+  }
+  const EnsembleResult partial = (*failing)->Finish();
+  EXPECT_EQ(partial.members[1].error, "it threw");
+  EXPECT_FALSE(partial.members[1].reachable);
+  EXPECT_EQ(partial.arrival.arrived, 2);
+}
+
 TEST_F(EnsembleTest, CancellationStopsTheWholeEnsemble) {
   CancelToken cancel;
   cancel.Cancel();

@@ -72,7 +72,7 @@ TEST(OpenApi, EveryRegisteredRouteIsDocumentedAndEveryDocumentedOneRegistered) {
   EXPECT_EQ(res->body, OpenApiDocument());
   const auto doc = nlohmann::json::parse(res->body);
   EXPECT_EQ(doc["openapi"], "3.1.0");
-  EXPECT_EQ(doc["paths"].size(), 17u);
+  EXPECT_EQ(doc["paths"].size(), 18u);
   // Generated from the proto: a field of the route request is there under its JSON name.
   const auto& request = doc["components"]["schemas"]["wxroute.v1.SolveRouteRequest"];
   EXPECT_TRUE(request["properties"].contains("dnNm")) << request.dump();

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "core/common/units.h"
 #include "core/geodesy/great_circle.h"
 
@@ -113,6 +114,11 @@ MemberRoute FromResult(const EnsembleMember& member, const RouteResult& r) {
   out.voyage_hours = r.route.reachable ? r.route.voyage_hours : kInf;
   out.waypoints = r.route.waypoints;
   out.no_route = r.no_route;
+  out.arcs_evaluated = r.route.stats.arcs_evaluated;
+  if (r.error_bar) {
+    out.arcs_evaluated = 0;
+    for (const GridRun& g : r.error_bar->grids) out.arcs_evaluated += g.stats.arcs_evaluated;
+  }
   out.half_width_hours = kNaN;
   if (r.error_bar) {
     out.half_width_hours = r.error_bar->half_width_hours;
@@ -124,6 +130,48 @@ MemberRoute FromResult(const EnsembleMember& member, const RouteResult& r) {
 }
 
 }  // namespace
+
+StatusOr<std::vector<EnsembleMember>> ChooseMembers(const std::string& dataset_id,
+                                                    const std::vector<DatasetMember>& all,
+                                                    const std::vector<int>& numbers) {
+  if (numbers.size() > size_t(kMaxEnsembleMembers)) {
+    return InvalidArgument(
+        "members lists %d member numbers; at most %d are allowed in one ensemble request",
+        numbers.size(), kMaxEnsembleMembers);
+  }
+  if (all.empty()) {
+    return InvalidArgument(
+        "dataset %s is not an ensemble (it has no members); an ensemble route needs a dataset "
+        "with members (docs/ensembles.md)",
+        dataset_id);
+  }
+  std::vector<EnsembleMember> out;
+  if (numbers.empty()) {
+    if (all.size() > size_t(kMaxEnsembleMembers)) {
+      return InvalidArgument(
+          "dataset %s has %d members; at most %d can be solved at once: choose them by number",
+          dataset_id, all.size(), kMaxEnsembleMembers);
+    }
+    for (const DatasetMember& m : all) out.push_back({m.number, m.label, m.weather});
+    return out;
+  }
+  std::set<int> seen;
+  for (int number : numbers) {
+    if (!seen.insert(number).second) {
+      return InvalidArgument("members: %d appears twice; list each member once", number);
+    }
+    auto it = std::find_if(all.begin(), all.end(),
+                           [&](const DatasetMember& m) { return m.number == number; });
+    if (it == all.end()) {
+      std::vector<std::string> have;
+      for (const DatasetMember& m : all) have.push_back(std::to_string(m.number));
+      return InvalidArgument("members: dataset %s has no member %d; its members are %s", dataset_id,
+                             number, absl::StrJoin(have, ", "));
+    }
+    out.push_back({it->number, it->label, it->weather});
+  }
+  return out;
+}
 
 ArrivalDistribution ArrivalStatistics(const std::vector<double>& voyage_hours) {
   ArrivalDistribution d;
@@ -256,61 +304,134 @@ std::vector<LatLon> RouteCorridor(const LatLon& start, const LatLon& finish,
   return ring;
 }
 
-StatusOr<EnsembleResult> SolveEnsemble(Router& router, const RouteRequest& request,
-                                       const Polar& polar,
-                                       const std::vector<EnsembleMember>& raw_members,
-                                       const EnsembleOptions& options, const CancelToken* cancel) {
-  const auto t0 = std::chrono::steady_clock::now();
-  if (Status s = CheckEnsemble(raw_members, options); !s.ok()) return s;
-  if (auto plan = Router::Plan(request); !plan.ok()) return plan.status();
-  std::vector<EnsembleMember> members = raw_members;
+EnsembleRun::EnsembleRun(Router& router, const RouteRequest& request, const Polar& polar,
+                         std::vector<EnsembleMember> members, const EnsembleOptions& options)
+    : router_(router),
+      request_(request),
+      polar_(polar),
+      members_(std::move(members)),
+      options_(options),
+      routes_(members_.size()),
+      performance_{kNaN, kNaN},
+      started_(std::chrono::steady_clock::now()) {}
+
+StatusOr<std::unique_ptr<EnsembleRun>> EnsembleRun::Start(Router& router,
+                                                          const RouteRequest& request,
+                                                          const Polar& polar,
+                                                          std::vector<EnsembleMember> members,
+                                                          const EnsembleOptions& options) {
+  if (Status s = CheckEnsemble(members, options); !s.ok()) return s;
+  auto plan = Router::Plan(request);
+  if (!plan.ok()) return plan.status();
+  // Every member's ladder, and the fine grid twice more for the performance term.
+  const int64_t fine = plan->grids.empty() ? 0 : plan->grids.front().arcs;
+  const int64_t jobs_extra = options.performance_fraction > 0 ? 2 : 0;
+  const double total =
+      double(plan->total_arcs) * double(members.size()) + double(fine) * double(jobs_extra);
+  if (!(options.max_total_arcs > 0) || total > double(options.max_total_arcs)) {
+    return absl::ResourceExhaustedError(absl::StrFormat(
+        "the ensemble would evaluate up to %.4g arcs (%d members x %.4g arcs each%s), over its "
+        "budget of %.4g; use fewer members, a coarser grid (larger d_n) or a narrower half-width",
+        total, members.size(), double(plan->total_arcs),
+        jobs_extra ? absl::StrFormat(", plus 2 x %.4g for the performance term", double(fine))
+                   : std::string(),
+        double(options.max_total_arcs)));
+  }
   std::sort(members.begin(), members.end(),
             [](const EnsembleMember& a, const EnsembleMember& b) { return a.number < b.number; });
-  const size_t n = members.size();
-  const double f = options.performance_fraction;
-  // Jobs 0..n-1 the members; with f > 0, jobs n and n+1 the control (the lowest number, 0 when
-  // present) at P (1 - f) and P (1 + f), on the fine grid alone.
-  const size_t jobs = n + (f > 0 ? 2 : 0);
-  std::vector<MemberRoute> routes(n);
-  double performance[2] = {kNaN, kNaN};
+  auto run = std::unique_ptr<EnsembleRun>(
+      new EnsembleRun(router, request, polar, std::move(members), options));
+  run->planned_arcs_ = int64_t(total);
+  return run;
+}
+
+Status EnsembleRun::Run(size_t job, const CancelToken* cancel) {
+  const size_t n = members_.size();
+  if (job >= jobs()) return InvalidArgument("ensemble job %d of %d", job, jobs());
+  const double f = options_.performance_fraction;
+  // The control is the lowest number: members_ are sorted.
+  const EnsembleMember& member = members_[job < n ? job : 0];
+  RouteRequest r = request_;
+  r.solve.threads = 1;
+  if (job >= n) {
+    r.error_bars = false;
+    r.isochrone_every_hours = 0;
+    r.solve.performance_scale *= job == n ? 1 - f : 1 + f;
+  }
+  StatusOr<RouteResult> result = router_.Solve(r, polar_, *member.weather, cancel);
+  if (!result.ok() &&
+      (absl::IsCancelled(result.status()) || absl::IsDeadlineExceeded(result.status()))) {
+    return result.status();
+  }
+  if (job >= n) {
+    if (result.ok() && result->route.reachable) performance_[job - n] = result->route.voyage_hours;
+    return absl::OkStatus();
+  }
+  if (result.ok()) {
+    routes_[job] = FromResult(member, *result);
+  } else {
+    Fail(job, std::string(result.status().message()));
+  }
+  return absl::OkStatus();
+}
+
+void EnsembleRun::Fail(size_t job, const std::string& why) {
+  if (job >= members_.size()) return;  // a performance solve: the term is absent
+  MemberRoute& m = routes_[job];
+  m = MemberRoute{};
+  m.number = members_[job].number;
+  m.label = members_[job].label;
+  m.error = why;
+  m.voyage_hours = kInf;
+  m.half_width_hours = kNaN;
+  m.bar_verdict = "the member was not solved";
+}
+
+EnsembleResult EnsembleRun::Finish() {
+  EnsembleResult out;
+  std::vector<double> hours, widths;
+  std::vector<std::vector<LatLon>> paths;
+  for (const MemberRoute& m : routes_) {
+    hours.push_back(m.voyage_hours);
+    if (!m.reachable) continue;
+    widths.push_back(m.half_width_hours);
+    auto& path = paths.emplace_back();
+    for (const Waypoint& w : m.waypoints) path.push_back(w.position);
+  }
+  const double f = options_.performance_fraction;
+  out.arrival = ArrivalStatistics(hours);
+  out.budget = MakeBudget(widths, performance_[0], performance_[1], f, out.arrival);
+  out.performance_low_hours = performance_[0];
+  out.performance_high_hours = performance_[1];
+  out.performance_member = members_.empty() ? 0 : members_.front().number;
+  out.corridor = RouteCorridor(request_.start, request_.finish, paths);
+  out.members = std::move(routes_);
+  routes_.clear();
+  out.total_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started_)
+          .count();
+  return out;
+}
+
+StatusOr<EnsembleResult> SolveEnsemble(Router& router, const RouteRequest& request,
+                                       const Polar& polar,
+                                       const std::vector<EnsembleMember>& members,
+                                       const EnsembleOptions& options, const CancelToken* cancel) {
+  auto run = EnsembleRun::Start(router, request, polar, members, options);
+  if (!run.ok()) return run.status();
+  EnsembleRun& e = **run;
+  const size_t jobs = e.jobs();
   std::atomic<size_t> next{0};
   std::atomic<bool> halt{false};
   std::mutex mu;
   Status stopped = absl::OkStatus();
   auto work = [&] {
     for (size_t job; !halt.load() && (job = next.fetch_add(1)) < jobs;) {
-      const EnsembleMember& member = members[job < n ? job : 0];
-      RouteRequest r = request;
-      r.solve.threads = 1;
-      if (job >= n) {
-        r.error_bars = false;
-        r.isochrone_every_hours = 0;
-        r.solve.performance_scale *= job == n ? 1 - f : 1 + f;
-      }
-      StatusOr<RouteResult> result = router.Solve(r, polar, *member.weather, cancel);
-      if (!result.ok() &&
-          (absl::IsCancelled(result.status()) || absl::IsDeadlineExceeded(result.status()))) {
+      if (Status s = e.Run(job, cancel); !s.ok()) {
         std::lock_guard lock(mu);
-        stopped = result.status();
+        stopped = s;
         halt.store(true);
         return;
-      }
-      if (job >= n) {
-        if (result.ok() && result->route.reachable) {
-          performance[job - n] = result->route.voyage_hours;
-        }
-        continue;
-      }
-      if (result.ok()) {
-        routes[job] = FromResult(member, *result);
-      } else {
-        MemberRoute& m = routes[job];
-        m.number = member.number;
-        m.label = member.label;
-        m.error = std::string(result.status().message());
-        m.voyage_hours = kInf;
-        m.half_width_hours = kNaN;
-        m.bar_verdict = "the member was not solved";
       }
     }
   };
@@ -320,24 +441,7 @@ StatusOr<EnsembleResult> SolveEnsemble(Router& router, const RouteRequest& reque
   work();
   for (std::thread& t : pool) t.join();
   if (!stopped.ok()) return stopped;
-
-  EnsembleResult out;
-  std::vector<double> hours, widths;
-  std::vector<std::vector<LatLon>> paths;
-  for (const MemberRoute& m : routes) {
-    hours.push_back(m.voyage_hours);
-    if (!m.reachable) continue;
-    widths.push_back(m.half_width_hours);
-    auto& path = paths.emplace_back();
-    for (const Waypoint& w : m.waypoints) path.push_back(w.position);
-  }
-  out.arrival = ArrivalStatistics(hours);
-  out.budget = MakeBudget(widths, performance[0], performance[1], f, out.arrival);
-  out.corridor = RouteCorridor(request.start, request.finish, paths);
-  out.members = std::move(routes);
-  out.total_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  return out;
+  return e.Finish();
 }
 
 }  // namespace wxroute

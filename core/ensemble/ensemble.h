@@ -10,6 +10,8 @@
 // Pure core: no I/O. Thread safety as Router::Solve.
 #pragma once
 
+#include <chrono>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -17,11 +19,15 @@
 
 #include "core/common/status.h"
 #include "core/router/router.h"
+#include "core/weather/dataset.h"
 
 namespace wxroute {
 
 // Members of one ensemble request, at most (GEFS has 31, ECMWF ENS 51; room for both and more).
 inline constexpr int kMaxEnsembleMembers = 100;
+// Arcs one ensemble may evaluate over all its solves (every member's grids and the two
+// performance solves), by default: 100 members of a 100-million-arc ladder.
+inline constexpr int64_t kDefaultMaxEnsembleArcs = 10'000'000'000;
 
 struct EnsembleMember {
   int number = 0;     // 0 the control forecast, 1.. the perturbed ones; unique, 0..999
@@ -34,6 +40,9 @@ struct EnsembleOptions {
   // The budget's performance term: the control member solved again at P (1 - f) and P (1 + f),
   // f in [0, 0.5]; 0 leaves the term out.
   double performance_fraction = 0.05;
+  // Bound on the arcs of all the solves together (Router::Plan's total_arcs per member, plus
+  // the fine grid twice for the performance term), checked before any solve.
+  int64_t max_total_arcs = kDefaultMaxEnsembleArcs;
 };
 
 struct MemberRoute {
@@ -48,6 +57,7 @@ struct MemberRoute {
   std::string bar_verdict;      // the error bar's verdict, or why there is none
   std::vector<Waypoint> waypoints;
   std::optional<NoRoute> no_route;  // when solved and not reachable: why
+  int64_t arcs_evaluated = 0;       // over all its grids
 };
 
 // The members' voyage times. Percentiles by linear interpolation between order statistics
@@ -85,8 +95,20 @@ struct EnsembleResult {
   // each as wide across the track as the routes that pass through it (docs/ensembles.md).
   std::vector<LatLon> corridor;
   UncertaintyBudget budget;
+  // The control's voyage time at P (1 - f) and P (1 + f) (NaN when f is 0 or it did not
+  // arrive): the budget's performance term is half their difference.
+  double performance_low_hours = 0, performance_high_hours = 0;
+  int performance_member = 0;  // the member they were solved on
   double total_ms = 0;
 };
+
+// The members of an ensemble dataset to solve: `numbers` (each at most once, in the dataset), or
+// every member when empty. InvalidArgument for a dataset without members ("not an ensemble"), a
+// number it lacks (the message lists those it has), a repeated number, or more than
+// kMaxEnsembleMembers.
+StatusOr<std::vector<EnsembleMember>> ChooseMembers(const std::string& dataset_id,
+                                                    const std::vector<DatasetMember>& all,
+                                                    const std::vector<int>& numbers);
 
 // The distribution of a set of voyage times (+inf or NaN: did not arrive).
 ArrivalDistribution ArrivalStatistics(const std::vector<double>& voyage_hours);
@@ -100,9 +122,47 @@ UncertaintyBudget MakeBudget(const std::vector<double>& member_half_widths_hours
 std::vector<LatLon> RouteCorridor(const LatLon& start, const LatLon& finish,
                                   const std::vector<std::vector<LatLon>>& routes, int bins = 48);
 
+// SolveEnsemble in steps, for callers that run the solves on workers of their own (the
+// server's pool, one job per solve): Start checks everything and plans the jobs, Run solves
+// one job (any thread, each job once), Finish sums up after every job has run or failed.
+class EnsembleRun {
+ public:
+  // The checks of SolveEnsemble, before any solve. Keeps references to `router` only.
+  static StatusOr<std::unique_ptr<EnsembleRun>> Start(Router& router, const RouteRequest& request,
+                                                      const Polar& polar,
+                                                      std::vector<EnsembleMember> members,
+                                                      const EnsembleOptions& options);
+  // Jobs: the members in number order, then (f > 0) the control at P (1 - f) and P (1 + f).
+  size_t jobs() const { return members_.size() + (options_.performance_fraction > 0 ? 2 : 0); }
+  size_t members() const { return members_.size(); }
+  // Solves job `job`. Returns Cancelled or DeadlineExceeded when the solve was stopped (the
+  // ensemble must stop); any other failure is kept as the member's error and returns OK.
+  Status Run(size_t job, const CancelToken* cancel);
+  // Marks job `job` as failed with `why` (e.g. it threw); the member is reported not solved.
+  void Fail(size_t job, const std::string& why);
+  // The result, once every job has run or failed.
+  EnsembleResult Finish();
+  // The arcs all the jobs may evaluate (checked against options.max_total_arcs by Start).
+  int64_t planned_arcs() const { return planned_arcs_; }
+
+ private:
+  EnsembleRun(Router& router, const RouteRequest& request, const Polar& polar,
+              std::vector<EnsembleMember> members, const EnsembleOptions& options);
+  Router& router_;
+  RouteRequest request_;
+  Polar polar_;
+  std::vector<EnsembleMember> members_;
+  EnsembleOptions options_;
+  std::vector<MemberRoute> routes_;
+  double performance_[2];
+  int64_t planned_arcs_ = 0;
+  std::chrono::steady_clock::time_point started_;
+};
+
 // Checks the members and options (1..kMaxEnsembleMembers members, numbers unique in 0..999,
-// weather set, threads 1..64, f in [0, 0.5]) and the request (Router::Plan), then solves. A
-// member that fails is reported in its MemberRoute; cancellation stops the whole ensemble.
+// weather set, threads 1..64, f in [0, 0.5]), the request (Router::Plan) and the total arcs,
+// then solves. A member that fails is reported in its MemberRoute; cancellation stops the
+// whole ensemble.
 StatusOr<EnsembleResult> SolveEnsemble(Router& router, const RouteRequest& request,
                                        const Polar& polar,
                                        const std::vector<EnsembleMember>& members,

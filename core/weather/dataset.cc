@@ -7,8 +7,10 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <system_error>
 
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/weather/grib_reader.h"
@@ -105,6 +107,121 @@ Status AddField(const std::string& kind, const std::string& path, GriddedField f
   return absl::OkStatus();
 }
 
+bool IsGribFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[4] = {};
+  in.read(magic, sizeof(magic));
+  return in.gcount() == 4 && std::string(magic, 4) == "GRIB";
+}
+
+// The member numbers a GRIB file's messages carry (sorted, unique); empty for other files and
+// for GRIB files without member keys.
+StatusOr<std::vector<int>> GribMembers(const std::string& path) {
+  if (!IsGribFile(path)) return std::vector<int>{};
+  auto vars = ListGribVariables(path);
+  if (!vars.ok()) return vars.status();
+  std::set<int> numbers;
+  for (const GribVariable& v : *vars) numbers.insert(v.members.begin(), v.members.end());
+  return std::vector<int>(numbers.begin(), numbers.end());
+}
+
+// Whether any of the files is a GRIB file of more than one member.
+StatusOr<bool> AnyMemberKeyedFile(const std::vector<std::string>& paths) {
+  for (const std::string& p : paths) {
+    auto m = GribMembers(p);
+    if (!m.ok()) return m.status();
+    if (m->size() > 1) return true;
+  }
+  return false;
+}
+
+// One {"path": ..., "sha256": ...} entry of a file list.
+StatusOr<DatasetFileEntry> ParseFileEntry(const nlohmann::json& f, std::string_view source) {
+  if (!f.is_object()) {
+    return InvalidArgument("manifest %s: each entry of \"files\" must be an object with a path",
+                           std::string(source));
+  }
+  Status error;
+  DatasetFileEntry e;
+  e.path = GetString(f, "path", true, source, &error);
+  e.sha256 = GetString(f, "sha256", false, source, &error);
+  if (!error.ok()) return error;
+  if (!StaysInside(e.path)) {
+    return InvalidArgument(
+        "manifest %s: file path \"%s\" would leave the manifest's folder; "
+        "paths must be relative, without '..'",
+        std::string(source), e.path);
+  }
+  std::transform(e.sha256.begin(), e.sha256.end(), e.sha256.begin(),
+                 [](char c) { return (c >= 'A' && c <= 'F') ? char(c - 'A' + 'a') : c; });
+  if (!e.sha256.empty() && !IsHex64(e.sha256)) {
+    return InvalidArgument("manifest %s: sha256 of \"%s\" must be 64 hex digits",
+                           std::string(source), e.path);
+  }
+  return e;
+}
+
+std::string DefaultMemberLabel(int number) {
+  return number == 0 ? "control" : absl::StrFormat("member %d", number);
+}
+
+// The optional "members" array (docs/ensembles.md, "Ensemble datasets").
+Status ParseMemberEntries(const nlohmann::json& j, std::string_view source,
+                          std::vector<DatasetMemberEntry>* out) {
+  if (!j.contains("members")) return absl::OkStatus();
+  const nlohmann::json& list = j["members"];
+  if (!list.is_array() || list.empty() || list.size() > size_t(kMaxDatasetMembers)) {
+    return InvalidArgument(
+        "manifest %s: \"members\" must be an array of 1 to %d objects {\"number\": N, "
+        "\"label\": ..., \"files\": [...]}",
+        std::string(source), kMaxDatasetMembers);
+  }
+  std::set<int> seen;
+  for (const auto& entry : list) {
+    if (!entry.is_object() || !entry.contains("number") || !entry["number"].is_number_integer()) {
+      return InvalidArgument(
+          "manifest %s: each member must be an object with a whole \"number\" (0 the "
+          "control, 0..999)",
+          std::string(source));
+    }
+    const int64_t number = entry["number"].get<int64_t>();
+    if (number < 0 || number > 999) {
+      return InvalidArgument("manifest %s: member number %d is not allowed; use 0 to 999",
+                             std::string(source), number);
+    }
+    if (!seen.insert(int(number)).second) {
+      return InvalidArgument("manifest %s: member number %d appears twice; list each member once",
+                             std::string(source), number);
+    }
+    DatasetMemberEntry m;
+    m.number = int(number);
+    Status error;
+    m.label = GetString(entry, "label", false, source, &error);
+    if (!error.ok()) return error;
+    if (m.label.size() > 64) {
+      return InvalidArgument("manifest %s: member %d's label is longer than 64 characters",
+                             std::string(source), number);
+    }
+    if (m.label.empty()) m.label = DefaultMemberLabel(m.number);
+    if (entry.contains("files")) {
+      if (!entry["files"].is_array()) {
+        return InvalidArgument("manifest %s: member %d's \"files\" must be an array",
+                               std::string(source), number);
+      }
+      for (const auto& f : entry["files"]) {
+        auto e = ParseFileEntry(f, source);
+        if (!e.ok()) return e.status();
+        m.files.push_back(std::move(*e));
+      }
+    }
+    out->push_back(std::move(m));
+  }
+  std::sort(out->begin(), out->end(), [](const DatasetMemberEntry& a, const DatasetMemberEntry& b) {
+    return a.number < b.number;
+  });
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 StatusOr<DatasetManifest> ParseDatasetManifest(std::string_view json_text,
@@ -134,32 +251,27 @@ StatusOr<DatasetManifest> ParseDatasetManifest(std::string_view json_text,
         "or '_'",
         std::string(source), m.id);
   }
-  if (!j.contains("files") || !j["files"].is_array() || j["files"].empty()) {
+  const bool has_members = j.contains("members");
+  if (!j.contains("files") && has_members) {
+    // An ensemble given member by member may have no shared files.
+  } else if (!j.contains("files") || !j["files"].is_array() ||
+             (j["files"].empty() && !has_members)) {
     return InvalidArgument("manifest %s: \"files\" must be a non-empty array of {\"path\": ...}",
                            std::string(source));
   }
-  for (const auto& f : j["files"]) {
-    if (!f.is_object()) {
-      return InvalidArgument("manifest %s: each entry of \"files\" must be an object with a path",
-                             std::string(source));
-    }
-    DatasetFileEntry e;
-    e.path = GetString(f, "path", true, source, &error);
-    e.sha256 = GetString(f, "sha256", false, source, &error);
-    if (!error.ok()) return error;
-    if (!StaysInside(e.path)) {
+  if (Status s = ParseMemberEntries(j, source, &m.members); !s.ok()) return s;
+  for (const auto& f : j.contains("files") ? j["files"] : nlohmann::json::array()) {
+    auto e = ParseFileEntry(f, source);
+    if (!e.ok()) return e.status();
+    m.files.push_back(std::move(*e));
+  }
+  for (const DatasetMemberEntry& e : m.members) {
+    if (e.files.empty() && m.files.empty()) {
       return InvalidArgument(
-          "manifest %s: file path \"%s\" would leave the manifest's folder; "
-          "paths must be relative, without '..'",
-          std::string(source), e.path);
+          "manifest %s: member %d has no files and there are no shared \"files\" to read it "
+          "from; give the member its \"files\", or shared GRIB files keyed by member number",
+          std::string(source), e.number);
     }
-    std::transform(e.sha256.begin(), e.sha256.end(), e.sha256.begin(),
-                   [](char c) { return (c >= 'A' && c <= 'F') ? char(c - 'A' + 'a') : c; });
-    if (!e.sha256.empty() && !IsHex64(e.sha256)) {
-      return InvalidArgument("manifest %s: sha256 of \"%s\" must be 64 hex digits",
-                             std::string(source), e.path);
-    }
-    m.files.push_back(std::move(e));
   }
   return m;
 }
@@ -310,6 +422,139 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::Load(DatasetManifest manifest,
 
 std::vector<FieldSummary> Dataset::Summaries() const { return summaries_; }
 
+StatusOr<std::shared_ptr<const Dataset>> Dataset::LoadEnsemble(
+    DatasetManifest manifest, std::vector<std::string> shared,
+    std::vector<std::vector<std::string>> member_paths) {
+  auto ds = std::shared_ptr<Dataset>(new Dataset());
+  // Every file once: its hash (checked against the manifest) and its member numbers.
+  struct FileInfo {
+    std::string path, expected_sha256;
+    std::vector<int> members;
+  };
+  std::vector<FileInfo> files;
+  for (size_t i = 0; i < shared.size(); ++i) {
+    files.push_back({shared[i], manifest.files[i].sha256, {}});
+  }
+  for (size_t k = 0; k < member_paths.size(); ++k) {
+    for (size_t i = 0; i < member_paths[k].size(); ++i) {
+      files.push_back({member_paths[k][i], manifest.members[k].files[i].sha256, {}});
+    }
+  }
+  std::map<std::string, std::string> hashes;
+  for (FileInfo& f : files) {
+    if (hashes.count(f.path) == 0) {
+      auto sha = Sha256OfFile(f.path);
+      if (!sha.ok()) {
+        return absl::NotFoundError(absl::StrFormat(
+            "dataset %s: file \"%s\" (from the manifest) cannot be read", manifest.id, f.path));
+      }
+      hashes[f.path] = *sha;
+    }
+    if (!f.expected_sha256.empty() && f.expected_sha256 != hashes[f.path]) {
+      return InvalidArgument(
+          "dataset %s: file \"%s\" has SHA-256 %s but the manifest says %s; the file changed or "
+          "the manifest is wrong",
+          manifest.id, f.path, hashes[f.path], f.expected_sha256);
+    }
+    auto numbers = GribMembers(f.path);
+    if (!numbers.ok()) return numbers.status();
+    f.members = *numbers;
+  }
+  // The members: as the manifest lists them, or every number the shared GRIB files carry.
+  std::vector<DatasetMemberEntry> entries = manifest.members;
+  if (entries.empty()) {
+    std::set<int> numbers;
+    for (const FileInfo& f : files) numbers.insert(f.members.begin(), f.members.end());
+    if (numbers.size() > size_t(kMaxDatasetMembers)) {
+      return InvalidArgument("dataset %s holds %d members; at most %d are allowed", manifest.id,
+                             numbers.size(), kMaxDatasetMembers);
+    }
+    for (int n : numbers) entries.push_back({n, DefaultMemberLabel(n), {}});
+    member_paths.assign(entries.size(), {});
+  }
+  // Reads a file for a member: its own messages from a member-keyed GRIB file, the whole file
+  // otherwise (read once and shared by the members).
+  std::map<std::string, WeatherFileContents> whole;
+  auto read = [&](const FileInfo& f, int number) -> StatusOr<WeatherFileContents> {
+    if (f.members.size() > 1) {
+      GribReadOptions options;
+      options.member = number;
+      return ReadGribFile(f.path, options);
+    }
+    auto it = whole.find(f.path);
+    if (it == whole.end()) {
+      auto contents = ReadWeatherFile(f.path);
+      if (!contents.ok()) return contents.status();
+      it = whole.emplace(f.path, std::move(*contents)).first;
+    }
+    return it->second;
+  };
+  std::set<std::string> listed;
+  for (size_t k = 0; k < entries.size(); ++k) {
+    const DatasetMemberEntry& entry = entries[k];
+    std::vector<const FileInfo*> mine;
+    for (size_t i = 0; i < shared.size(); ++i) mine.push_back(&files[i]);
+    size_t offset = shared.size();
+    for (size_t j = 0; j < k; ++j) offset += member_paths[j].size();
+    for (size_t i = 0; i < member_paths[k].size(); ++i) mine.push_back(&files[offset + i]);
+    WeatherFields fields;
+    std::map<std::string, std::string> origin;
+    for (const FileInfo* f : mine) {
+      auto contents = read(*f, entry.number);
+      if (!contents.ok()) {
+        return Status(contents.status().code(),
+                      absl::StrFormat("dataset %s, member %d: %s", manifest.id, entry.number,
+                                      std::string(contents.status().message())));
+      }
+      DatasetFile file{f->path, hashes[f->path], contents->format,
+                       {},      contents->notes, contents->choices};
+      struct Slot {
+        const char* kind;
+        std::optional<GriddedField>* from;
+        std::optional<GriddedField>* to;
+      };
+      for (const Slot& slot : {Slot{"wind", &contents->fields.wind, &fields.wind},
+                               Slot{"waves", &contents->fields.waves, &fields.waves},
+                               Slot{"currents", &contents->fields.currents, &fields.currents}}) {
+        if (!slot.from->has_value()) continue;
+        file.fields.push_back(slot.kind);
+        if (Status s = AddField(slot.kind, f->path, std::move(**slot.from), slot.to, &origin);
+            !s.ok()) {
+          return s;
+        }
+      }
+      if (listed.insert(f->path).second) ds->files_.push_back(std::move(file));
+    }
+    if (!fields.wind) {
+      return InvalidArgument(
+          "dataset %s: member %d has no wind field (10 m u and v) in any of its %d files; wind "
+          "is required",
+          manifest.id, entry.number, mine.size());
+    }
+    for (const std::optional<GriddedField>* f : {&fields.wind, &fields.waves, &fields.currents}) {
+      if (*f) {
+        ds->bytes_ += (*f)->times_hours().size() * size_t((*f)->components()) * (*f)->grid().nlat *
+                      (*f)->grid().nlon * sizeof(float);
+      }
+    }
+    if (k == 0) {
+      if (fields.wind) ds->summaries_.push_back(Summarise("wind", *fields.wind));
+      if (fields.waves) ds->summaries_.push_back(Summarise("waves", *fields.waves));
+      if (fields.currents) ds->summaries_.push_back(Summarise("currents", *fields.currents));
+    }
+    auto weather = GriddedWeather::Create(
+        absl::StrFormat("%s %s: %s", manifest.id, entry.label, manifest.description),
+        std::move(fields));
+    if (!weather.ok()) return weather.status();
+    ds->members_.push_back(
+        {entry.number, entry.label, std::make_shared<const GriddedWeather>(std::move(*weather))});
+  }
+  ds->weather_ = ds->members_.front().weather;
+  manifest.members = std::move(entries);
+  ds->manifest_ = std::move(manifest);
+  return std::shared_ptr<const Dataset>(std::move(ds));
+}
+
 StatusOr<std::shared_ptr<const Dataset>> Dataset::FromManifest(const std::string& manifest_path) {
   std::ifstream in(manifest_path, std::ios::binary);
   if (!in) {
@@ -324,16 +569,30 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::FromManifest(const std::string
   if (!manifest.ok()) return manifest.status();
   std::error_code ec;
   const fs::path base = fs::weakly_canonical(fs::absolute(manifest_path).parent_path(), ec);
-  std::vector<std::string> resolved;
-  for (const DatasetFileEntry& e : manifest->files) {
-    const fs::path full = fs::weakly_canonical(base / e.path, ec);
-    // Links may not lead out of the manifest's folder either.
-    const auto rel = full.lexically_relative(base);
-    if (ec || rel.empty() || *rel.begin() == "..") {
-      return InvalidArgument("manifest %s: file \"%s\" resolves outside the manifest's folder %s",
-                             manifest_path, e.path, base.string());
+  auto resolve = [&](const std::vector<DatasetFileEntry>& entries,
+                     std::vector<std::string>* out) -> Status {
+    for (const DatasetFileEntry& e : entries) {
+      const fs::path full = fs::weakly_canonical(base / e.path, ec);
+      // Links may not lead out of the manifest's folder either.
+      const auto rel = full.lexically_relative(base);
+      if (ec || rel.empty() || *rel.begin() == "..") {
+        return InvalidArgument("manifest %s: file \"%s\" resolves outside the manifest's folder %s",
+                               manifest_path, e.path, base.string());
+      }
+      out->push_back(full.string());
     }
-    resolved.push_back(full.string());
+    return absl::OkStatus();
+  };
+  std::vector<std::string> resolved;
+  if (Status s = resolve(manifest->files, &resolved); !s.ok()) return s;
+  std::vector<std::vector<std::string>> member_paths;
+  for (const DatasetMemberEntry& m : manifest->members) {
+    if (Status s = resolve(m.files, &member_paths.emplace_back()); !s.ok()) return s;
+  }
+  auto keyed = AnyMemberKeyedFile(resolved);
+  if (!keyed.ok()) return keyed.status();
+  if (!manifest->members.empty() || *keyed) {
+    return LoadEnsemble(std::move(*manifest), std::move(resolved), std::move(member_paths));
   }
   return Load(std::move(*manifest), std::move(resolved));
 }
@@ -345,6 +604,9 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::FromFiles(const std::vector<st
   m.description = absl::StrJoin(paths, ", ");
   m.licence = "as the files' own terms";
   for (const std::string& p : paths) m.files.push_back({p, ""});
+  auto keyed = AnyMemberKeyedFile(paths);
+  if (!keyed.ok()) return keyed.status();
+  if (*keyed) return LoadEnsemble(std::move(m), paths, {});
   return Load(std::move(m), paths);
 }
 

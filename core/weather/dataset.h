@@ -8,6 +8,18 @@
 //     "files": [ {"path": "erainterim_wind_2000-07_tahiti.nc", "sha256": "9f2c..."}, ... ]
 //   }
 //
+// An ensemble (docs/ensembles.md, "Ensemble datasets") is either a GRIB file whose messages carry
+// member numbers (`number` / `perturbationNumber`: every member found becomes one), or a
+// manifest with "members": one entry per member, each with its own files (per-member files),
+// or with none to read that member from the top-level files' member-keyed messages:
+//
+//     "members": [ {"number": 0, "label": "control", "files": [{"path": "gec00.grib2"}]},
+//                  {"number": 1, "files": [{"path": "gep01.grib2"}]}, ... ]
+//
+// The top-level "files" (may then be empty) are shared by every member: a file without member
+// keys (waves, currents, a deterministic wind) serves them all, a member-keyed GRIB file gives
+// each member its own messages.
+//
 // File paths are relative to the manifest's folder and may not leave it (no absolute paths, no
 // "..", no links out). A "sha256" given in the manifest is checked; every file's SHA-256 is kept
 // for provenance either way. Formats are sniffed from the first bytes (GRIB, NetCDF classic,
@@ -31,6 +43,15 @@ struct DatasetFileEntry {
   std::string sha256;  // lower-case hex, or empty when the manifest gives none
 };
 
+// At most this many members in one dataset (GEFS has 31, ECMWF ENS 51).
+inline constexpr int kMaxDatasetMembers = 200;
+
+struct DatasetMemberEntry {
+  int number = 0;                       // 0 the control; unique, 0..999
+  std::string label;                    // default "control" for 0, "member N" otherwise
+  std::vector<DatasetFileEntry> files;  // its own files (may be empty: see above)
+};
+
 struct DatasetManifest {
   std::string id;
   std::string description;
@@ -40,11 +61,15 @@ struct DatasetManifest {
   // Optional "version": the version an alias names (a refreshed forecast's <alias>-YYYYMMDDHH);
   // empty when the manifest gives none.
   std::string version;
+  // Optional "members" (an ensemble given member by member); empty otherwise.
+  std::vector<DatasetMemberEntry> members;
 };
 
 // Parses and validates a manifest's JSON text (`source` names it in messages): id made of
 // letters, digits, '-', '_' (1-64 characters), at least one file, relative paths inside the
-// manifest's folder, sha256 of 64 hex digits when present. Pure; used by the fuzz target.
+// manifest's folder, sha256 of 64 hex digits when present; members (when given) 1 to
+// kMaxDatasetMembers, numbers unique in 0..999, each member with files or top-level files to read
+// it from. Pure; used by the fuzz target.
 StatusOr<DatasetManifest> ParseDatasetManifest(std::string_view json_text, std::string_view source);
 
 // What one loaded file contributed.
@@ -66,6 +91,13 @@ struct FieldSummary {
   double step_hours = 0;  // 0 when there is one step or the steps are irregular
 };
 
+// One member of an ensemble dataset.
+struct DatasetMember {
+  int number = 0;
+  std::string label;
+  std::shared_ptr<const GriddedWeather> weather;
+};
+
 class Dataset {
  public:
   // Loads the manifest at `manifest_path` and every file it lists.
@@ -76,17 +108,24 @@ class Dataset {
   const DatasetManifest& manifest() const { return manifest_; }
   const std::vector<DatasetFile>& files() const { return files_; }
   std::vector<FieldSummary> Summaries() const;
+  // The weather; for an ensemble, the control's (the lowest member number).
   std::shared_ptr<const GriddedWeather> weather() const { return weather_; }
+  // An ensemble's members by number (control first); empty for a deterministic dataset.
+  const std::vector<DatasetMember>& members() const { return members_; }
   // Approximate bytes held by the fields.
   size_t MemoryBytes() const { return bytes_; }
 
  private:
   static StatusOr<std::shared_ptr<const Dataset>> Load(DatasetManifest manifest,
                                                        std::vector<std::string> resolved_paths);
+  static StatusOr<std::shared_ptr<const Dataset>> LoadEnsemble(
+      DatasetManifest manifest, std::vector<std::string> resolved_paths,
+      std::vector<std::vector<std::string>> member_paths);
   DatasetManifest manifest_;
   std::vector<DatasetFile> files_;
   std::vector<FieldSummary> summaries_;
   std::shared_ptr<const GriddedWeather> weather_;
+  std::vector<DatasetMember> members_;
   size_t bytes_ = 0;
 };
 

@@ -20,7 +20,15 @@ npm_ci_into "$workdir" "$here" "$here/validate_openapi.mjs"
 tmp="$(mktemp -d "${TMPDIR:-/tmp}/wxroute-openapi-test.XXXXXX")"
 trap 'stop_wxroute_server; rm -rf "$tmp"' EXIT
 trap 'exit 130' INT TERM
-start_wxroute_server "$server" "$tmp" 280 || die "could not start $server"
+# The shipped data plus an ensemble dataset (three members keyed in one GRIB file,
+# tests/data/weather/ensemble/README.md) for POST /v1/routes:solveEnsemble.
+cp -r "$repo/data" "$tmp/data"
+cp "$repo/tests/data/weather/ensemble/gfs_ens3_caribbean.grib2" "$tmp/data/weather/"
+cat >"$tmp/data/weather/ens3-caribbean.json" <<'JSON'
+{"id": "ens3-caribbean", "description": "three members made from the GFS forecast of 2017-09-06 18Z",
+ "licence": "public domain (NOAA/NCEP)", "files": [{"path": "gfs_ens3_caribbean.grib2"}]}
+JSON
+start_wxroute_server "$server" "$tmp" 280 --data-dir "$tmp/data" || die "could not start $server"
 echo "run_openapi_test: wxroute-server at $BASE_URL"
 (cd "$workdir" && timeout 240 node validate_openapi.mjs "$BASE_URL" "$repo") ||
   { tail -20 "$tmp/server.log" >&2; exit 1; }

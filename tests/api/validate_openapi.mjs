@@ -128,6 +128,28 @@ if (solved?.status !== 200) fail(`the route solve answered ${solved?.status}`);
 const refused = await call('post', '/v1/routes:solve', {}, { body: { dnNm: -1 } });
 if (refused?.status !== 400) fail(`a bad route request answered ${refused?.status}, not 400`);
 
+// An ensemble: every member of the GRIB ensemble the test script adds to the data.
+const ensembleRoute = {
+  start: { lat: 26.0, lon: -72.0 },
+  finish: { lat: 27.0, lon: -71.0 },
+  departure: '2017-09-06T18:00:00Z',
+  dnNm: 20,
+  datasetId: 'ens3-caribbean',
+  options: { landResolution: 'off' },
+};
+const ensemble = await call('post', '/v1/routes:solveEnsemble', {}, {
+  body: { route: ensembleRoute, performanceFraction: 0.05 },
+});
+if (ensemble?.status !== 200) fail(`the ensemble solve answered ${ensemble?.status}`);
+if (ensemble?.value?.members?.length !== 3) fail('the ensemble answer does not hold 3 members');
+if (!ensemble?.value?.budget?.dominant) fail('the ensemble budget names no dominant term');
+const refusedEnsemble = await call('post', '/v1/routes:solveEnsemble', {}, {
+  body: { route: ensembleRoute, members: [0, 7] },
+});
+if (refusedEnsemble?.status !== 400 || !String(refusedEnsemble?.value?.message).includes('no member 7')) {
+  fail(`a missing member answered ${refusedEnsemble?.status} ${JSON.stringify(refusedEnsemble?.value)}`);
+}
+
 await call('get', '/v1/runs', {}, { query: '?pageSize=5' });
 const runId = solved?.value?.runId;
 if (!runId) fail('the solve answer has no runId');
