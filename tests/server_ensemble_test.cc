@@ -18,6 +18,7 @@
 #include <fstream>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "gmock/gmock.h"
@@ -395,6 +396,33 @@ TEST_F(ServerEnsembleTest, RefusalsNameTheProblemBeforeAnyWork) {
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 400);
   EXPECT_THAT(res->body, HasSubstr("has no member 7"));
+}
+
+// A deadline reaches every member: the server stops them and logs DEADLINE_EXCEEDED (a member
+// left running would finish and log OK).
+TEST_F(ServerEnsembleTest, ADeadlineStopsEveryMember) {
+  v1::SolveEnsembleRequest request;
+  *request.mutable_route() = Route(26.0, -72.0, 33.0, -66.0, 2, "same3");  // ~450 nm at d_n 2
+  ASSERT_TRUE(google::protobuf::util::TimeUtil::FromString(
+      "2017-09-06T18:00:00Z", request.mutable_route()->mutable_departure()));
+  request.mutable_route()->mutable_options()->set_land_resolution("off");
+  grpc::ClientContext ctx;
+  Prepare(&ctx, 300);
+  v1::SolveEnsembleResponse out;
+  const grpc::Status s = stub_->SolveEnsemble(&ctx, request, &out);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED) << s.error_message();
+  RunQuery q;
+  q.method = "SolveEnsemble";
+  for (int i = 0; i < 600; ++i) {  // the row is written when the last member job has stopped
+    auto rows = log_->List(q);
+    ASSERT_TRUE(rows.ok());
+    if (!rows->runs.empty()) {
+      EXPECT_EQ(rows->runs[0].status_code, "DEADLINE_EXCEEDED") << rows->runs[0].status_message;
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  FAIL() << "no run-log row for the ensemble";
 }
 
 }  // namespace
