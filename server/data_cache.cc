@@ -63,6 +63,13 @@ std::vector<std::string> ResolveFiles(const std::string& manifest_path,
   for (const DatasetFileEntry& e : manifest.files) {
     out.push_back(fs::weakly_canonical(base / e.path, ec).string());
   }
+  // An ensemble's per-member files, each once, in the order Dataset::files() lists them.
+  for (const DatasetMemberEntry& m : manifest.members) {
+    for (const DatasetFileEntry& e : m.files) {
+      const std::string path = fs::weakly_canonical(base / e.path, ec).string();
+      if (std::find(out.begin(), out.end(), path) == out.end()) out.push_back(path);
+    }
+  }
   return out;
 }
 

@@ -398,6 +398,23 @@ TEST_F(ServerEnsembleTest, RefusalsNameTheProblemBeforeAnyWork) {
   EXPECT_THAT(res->body, HasSubstr("has no member 7"));
 }
 
+// A per-member manifest is loaded once and then served from the data cache (its key holds
+// every member's files).
+TEST_F(ServerEnsembleTest, APerMemberDatasetIsLoadedOnce) {
+  v1::SolveEnsembleRequest request;
+  *request.mutable_route() = CaribbeanRoute("same3");
+  request.set_performance_fraction(0);
+  request.mutable_route()->mutable_error_bars()->set_disabled(true);
+  for (int i = 0; i < 3; ++i) {
+    v1::SolveEnsembleResponse out;
+    ASSERT_TRUE(Ensemble(request, &out).ok());
+  }
+  auto res = http_->Get("/metrics");
+  ASSERT_TRUE(res);
+  EXPECT_THAT(res->body, HasSubstr("wxroute_cache_misses_total{kind=\"dataset\"} 1\n"));
+  EXPECT_THAT(res->body, HasSubstr("wxroute_cache_hits_total{kind=\"dataset\"} 2\n"));
+}
+
 // A deadline reaches every member: the server stops them and logs DEADLINE_EXCEEDED (a member
 // left running would finish and log OK).
 TEST_F(ServerEnsembleTest, ADeadlineStopsEveryMember) {
