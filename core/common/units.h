@@ -19,6 +19,13 @@ inline constexpr double RadToDeg(double rad) { return rad * kDegPerRad; }
 
 // Wraps an angle in degrees to [0, 360).
 inline double Wrap360(double deg) {
+  // Angles already in [0, 360) or one turn below it (the common cases), without fmod: there
+  // fmod(deg, 360) is deg itself, so the answer is the same bit for bit.
+  if (deg >= 0.0 && deg < 360.0) return deg;
+  if (deg < 0.0 && deg > -360.0) {
+    const double r = deg + 360.0;
+    return r >= 360.0 ? 0.0 : r;
+  }
   double r = std::fmod(deg, 360.0);
   if (r < 0) r += 360.0;
   return r >= 360.0 ? 0.0 : r;

@@ -61,7 +61,10 @@ class NodeCostMaker {
             NodeConditions* conditions = nullptr) const {
     WeatherSample sample;
     if (!weather_.Sample(p.lat_deg, p.lon_deg, t_hours, options_.time_interpolation,
-                         {options_.use_waves, options_.use_currents}, &sample)) {
+                         {.waves = options_.use_waves,
+                          .currents = options_.use_currents,
+                          .wave_direction = false},
+                         &sample)) {
       return false;
     }
     const NodeConditions c = ConditionsFromSample(sample);

@@ -49,6 +49,8 @@ StatusOr<GriddedField> GriddedField::Create(std::string name, LatLonGrid grid,
   f.grid_ = grid;
   f.times_hours_ = std::move(times_hours);
   f.components_ = components;
+  f.global_ = grid.IsGlobal();
+  f.plane_ = size_t(grid.nlat) * size_t(grid.nlon);
   f.values_ = std::move(values);
   return f;
 }
@@ -57,7 +59,7 @@ bool GriddedField::Locate(double lat_deg, double lon_deg, double* row, double* c
   const double r = (lat_deg - grid_.lat0_deg) / grid_.dlat_deg;
   if (!(r >= -1e-9 && r <= grid_.nlat - 1 + 1e-9)) return false;
   const double c = Wrap360(lon_deg - grid_.lon0_deg) / grid_.dlon_deg;
-  if (!grid_.IsGlobal()) {
+  if (!global_) {
     // A regional grid: the point must lie between the first and last columns. A point just
     // west of column 0 wraps to nearly 360 degrees and is rejected here, as it should be.
     const double c_west = c - 360.0 / grid_.dlon_deg;  // the same point, measured westwards
@@ -75,14 +77,21 @@ bool GriddedField::Locate(double lat_deg, double lon_deg, double* row, double* c
   return true;
 }
 
-bool GriddedField::SampleStep(size_t t, double row, double col, double* out) const {
+bool GriddedField::Find(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
+                        FieldPoint* p) const {
+  if (!std::isfinite(t_hours)) return false;
+  double row = 0, col = 0;
+  if (!Locate(lat_deg, lon_deg, &row, &col)) return false;
+  const auto& ts = times_hours_;
+  if (t_hours < ts.front() || t_hours > ts.back()) return false;
+  // The corners and their weights.
   const int nlat = grid_.nlat, nlon = grid_.nlon;
-  int r0 = std::min(static_cast<int>(row), nlat - 2);
+  const int r0 = std::min(static_cast<int>(row), nlat - 2);
   const double wr = row - r0;
   int c0 = static_cast<int>(col);
   int c1;
   double wc;
-  if (grid_.IsGlobal()) {
+  if (global_) {
     c0 %= nlon;
     c1 = (c0 + 1) % nlon;
     wc = col - std::floor(col);
@@ -91,44 +100,82 @@ bool GriddedField::SampleStep(size_t t, double row, double col, double* out) con
     c1 = c0 + 1;
     wc = col - c0;
   }
+  const size_t row0 = size_t(r0) * nlon, row1 = size_t(r0 + 1) * nlon;
+  p->cell[0] = row0 + c0;
+  p->cell[1] = row0 + c1;
+  p->cell[2] = row1 + c0;
+  p->cell[3] = row1 + c1;
+  p->weight[0] = (1 - wr) * (1 - wc);
+  p->weight[1] = (1 - wr) * wc;
+  p->weight[2] = wr * (1 - wc);
+  p->weight[3] = wr * wc;
+  // The time steps.
+  p->two_steps = false;
+  p->step_weight = 0;
+  if (ts.size() == 1) {
+    p->step_lo = p->step_hi = 0;
+    return true;
+  }
+  size_t hi = static_cast<size_t>(std::upper_bound(ts.begin(), ts.end(), t_hours) - ts.begin());
+  if (hi >= ts.size()) hi = ts.size() - 1;  // t == last step
+  const size_t lo = hi - 1;
+  const double w = (t_hours - ts[lo]) / (ts[hi] - ts[lo]);
+  size_t one = lo;
+  if (interp == TimeInterpolation::kNearest) {
+    one = w > 0.5 ? hi : lo;
+  } else if (w == 1) {
+    one = hi;
+  } else if (w != 0) {
+    p->step_lo = lo;
+    p->step_hi = hi;
+    p->step_weight = w;
+    p->two_steps = true;
+    return true;
+  }
+  p->step_lo = p->step_hi = one;
+  return true;
+}
+
+bool GriddedField::SampleStep(const FieldPoint& p, size_t t, int first, int count,
+                              double* out) const {
   // A corner with zero weight is not used, so a point on a grid line next to a masked value
   // still has data; a masked corner with any weight makes the point "no data".
-  const double w[4] = {(1 - wr) * (1 - wc), (1 - wr) * wc, wr * (1 - wc), wr * wc};
-  for (int comp = 0; comp < components_; ++comp) {
-    const float v[4] = {value(t, comp, r0, c0), value(t, comp, r0, c1), value(t, comp, r0 + 1, c0),
-                        value(t, comp, r0 + 1, c1)};
+  for (int k = 0; k < count; ++k) {
+    const float* plane = &values_[(t * components_ + size_t(first + k)) * plane_];
     double sum = 0;
     for (int q = 0; q < 4; ++q) {
-      if (w[q] == 0) continue;
-      if (std::isnan(v[q])) return false;
-      sum += w[q] * double(v[q]);
+      if (p.weight[q] == 0) continue;
+      const float v = plane[p.cell[q]];
+      if (std::isnan(v)) return false;
+      sum += p.weight[q] * double(v);
     }
-    out[comp] = sum;
+    out[k] = sum;
   }
+  return true;
+}
+
+bool GriddedField::SampleAt(const FieldPoint& p, int first, int count, double* out) const {
+  if (!p.two_steps) return SampleStep(p, p.step_lo, first, count, out);
+  double a[8], b[8];
+  if (!SampleStep(p, p.step_lo, first, count, a) || !SampleStep(p, p.step_hi, first, count, b)) {
+    return false;
+  }
+  const double w = p.step_weight;
+  for (int k = 0; k < count; ++k) out[k] = (1 - w) * a[k] + w * b[k];
   return true;
 }
 
 bool GriddedField::Sample(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
                           double* out) const {
-  if (!std::isfinite(t_hours)) return false;
-  double row = 0, col = 0;
-  if (!Locate(lat_deg, lon_deg, &row, &col)) return false;
-  const auto& ts = times_hours_;
-  if (t_hours < ts.front() || t_hours > ts.back()) return false;
-  if (ts.size() == 1) return SampleStep(0, row, col, out);
-  size_t hi = static_cast<size_t>(std::upper_bound(ts.begin(), ts.end(), t_hours) - ts.begin());
-  if (hi >= ts.size()) hi = ts.size() - 1;  // t == last step
-  const size_t lo = hi - 1;
-  const double w = (t_hours - ts[lo]) / (ts[hi] - ts[lo]);
-  if (interp == TimeInterpolation::kNearest) {
-    return SampleStep(w > 0.5 ? hi : lo, row, col, out);
-  }
-  if (w == 0) return SampleStep(lo, row, col, out);
-  if (w == 1) return SampleStep(hi, row, col, out);
-  double a[8], b[8];
-  if (!SampleStep(lo, row, col, a) || !SampleStep(hi, row, col, b)) return false;
-  for (int comp = 0; comp < components_; ++comp) out[comp] = (1 - w) * a[comp] + w * b[comp];
-  return true;
+  FieldPoint p;
+  return Find(lat_deg, lon_deg, t_hours, interp, &p) && SampleAt(p, 0, components_, out);
+}
+
+bool GriddedField::SameAxes(const GriddedField& other) const {
+  const LatLonGrid &a = grid_, &b = other.grid_;
+  return a.lat0_deg == b.lat0_deg && a.dlat_deg == b.dlat_deg && a.nlat == b.nlat &&
+         a.lon0_deg == b.lon0_deg && a.dlon_deg == b.dlon_deg && a.nlon == b.nlon &&
+         times_hours_ == other.times_hours_;
 }
 
 }  // namespace wxroute

@@ -3,6 +3,7 @@
 // now, GRIB and NetCDF readers later).
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -22,6 +23,18 @@ struct LatLonGrid {
   bool IsGlobal() const;
 };
 
+// A point and time located on a field's grid and time axis (GriddedField::Find): the four
+// corners of the bilinear interpolation and their weights, and the one or two time steps with
+// the weight of the later one. Fields with the same grid and time axis (SameAxes) share it, so
+// a weather sample locates the point once for wind, waves and currents.
+struct FieldPoint {
+  size_t cell[4];  // corners' offsets within a plane (lat_index * nlon + lon_index)
+  double weight[4];
+  size_t step_lo = 0, step_hi = 0;
+  double step_weight = 0;  // of step_hi; 0 when only step_lo is used
+  bool two_steps = false;
+};
+
 class GriddedField {
  public:
   // values: [time][component][lat][lon], size times * components * nlat * nlon; NaN = missing.
@@ -35,6 +48,16 @@ class GriddedField {
   bool Sample(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
               double* out) const;
 
+  // Sample in two steps: Find locates the point and time (false when outside the grid or the
+  // time axis), SampleAt interpolates components [first, first + count) there into
+  // out[0..count) (false when any grid value used is missing). Find then SampleAt of every
+  // component gives Sample's answer bit for bit.
+  bool Find(double lat_deg, double lon_deg, double t_hours, TimeInterpolation interp,
+            FieldPoint* point) const;
+  bool SampleAt(const FieldPoint& point, int first, int count, double* out) const;
+  // The same grid and time axis (exactly), so that a FieldPoint of one is valid for the other.
+  bool SameAxes(const GriddedField& other) const;
+
   const std::string& name() const { return name_; }
   const LatLonGrid& grid() const { return grid_; }
   const std::vector<double>& times_hours() const { return times_hours_; }
@@ -47,14 +70,16 @@ class GriddedField {
 
  private:
   GriddedField() = default;
-  // Bilinear at one time step; false when outside or masked.
-  bool SampleStep(size_t t, double row, double col_wrapped, double* out) const;
+  // Bilinear at one time step of components [first, first + count); false when masked.
+  bool SampleStep(const FieldPoint& p, size_t t, int first, int count, double* out) const;
   bool Locate(double lat_deg, double lon_deg, double* row, double* col) const;
 
   std::string name_;
   LatLonGrid grid_;
   std::vector<double> times_hours_;
   int components_ = 0;
+  bool global_ = false;  // grid_.IsGlobal()
+  size_t plane_ = 0;     // nlat * nlon
   std::vector<float> values_;
 };
 

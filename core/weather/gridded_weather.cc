@@ -70,6 +70,8 @@ StatusOr<GriddedWeather> GriddedWeather::Create(std::string description, Gridded
     if (!f.ok()) return f.status();
     w.waves_ = std::move(*f);
   }
+  w.waves_on_wind_axes_ = w.waves_ && w.waves_->SameAxes(*w.wind_);
+  w.currents_on_wind_axes_ = w.currents_ && w.currents_->SameAxes(*w.wind_);
   return w;
 }
 
@@ -97,25 +99,43 @@ bool GriddedWeather::SampleHeld(double lat_deg, double lon_deg, double t_hours,
 bool GriddedWeather::SampleAt(double lat_deg, double lon_deg, double t_hours, bool hold,
                               TimeInterpolation interp, FieldSelection fields,
                               WeatherSample* out) const {
-  // Held: a time after a field's last step is that step's time.
+  // Held: a time after a field's last step is that step's time (the same for fields on the
+  // wind's axes).
   auto at = [&](const GriddedField& f) {
     return hold ? std::min(t_hours, f.times_hours().back()) : t_hours;
   };
+  FieldPoint wind_point, other;
   double v[3];
-  if (!wind_->Sample(lat_deg, lon_deg, at(*wind_), interp, v)) return false;
+  if (!wind_->Find(lat_deg, lon_deg, at(*wind_), interp, &wind_point) ||
+      !wind_->SampleAt(wind_point, 0, 2, v)) {
+    return false;
+  }
   out->wind_u_mps = v[0];
   out->wind_v_mps = v[1];
   out->has_waves = false;
   out->has_current = false;
   if (fields.waves && waves_) {
-    if (!waves_->Sample(lat_deg, lon_deg, at(*waves_), interp, v)) return false;
+    const FieldPoint* p = &wind_point;
+    if (!waves_on_wind_axes_) {
+      if (!waves_->Find(lat_deg, lon_deg, at(*waves_), interp, &other)) return false;
+      p = &other;
+    }
+    // Hs alone when the direction is not asked for: its (sin, cos) are missing exactly where Hs
+    // is (Create), so the answer's availability is the same.
+    if (!waves_->SampleAt(*p, 0, fields.wave_direction ? 3 : 1, v)) return false;
     out->has_waves = true;
     out->hs_m = std::max(0.0, v[0]);
-    out->wave_from_deg =
-        (v[1] == 0 && v[2] == 0) ? std::nan("") : Wrap360(RadToDeg(std::atan2(v[1], v[2])));
+    out->wave_from_deg = !fields.wave_direction || (v[1] == 0 && v[2] == 0)
+                             ? std::nan("")
+                             : Wrap360(RadToDeg(std::atan2(v[1], v[2])));
   }
   if (fields.currents && currents_) {
-    if (!currents_->Sample(lat_deg, lon_deg, at(*currents_), interp, v)) return false;
+    const FieldPoint* p = &wind_point;
+    if (!currents_on_wind_axes_) {
+      if (!currents_->Find(lat_deg, lon_deg, at(*currents_), interp, &other)) return false;
+      p = &other;
+    }
+    if (!currents_->SampleAt(*p, 0, 2, v)) return false;
     out->has_current = true;
     out->current_u_mps = v[0];
     out->current_v_mps = v[1];
@@ -146,7 +166,7 @@ bool UniformWeather::Sample(double, double, double t_hours, TimeInterpolation,
   out->wind_v_mps = wind_v_mps_;
   out->has_waves = fields.waves && hs_m_.has_value();
   out->hs_m = out->has_waves ? *hs_m_ : 0;
-  out->wave_from_deg = wave_from_deg_;
+  out->wave_from_deg = fields.wave_direction ? wave_from_deg_ : std::nan("");
   out->has_current = fields.currents && has_currents();
   out->current_u_mps = out->has_current ? current_u_mps_ : 0;
   out->current_v_mps = out->has_current ? current_v_mps_ : 0;

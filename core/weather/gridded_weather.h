@@ -43,6 +43,9 @@ class GriddedWeather final : public WeatherSource {
   // Waves are stored as (Hs, sin(from), cos(from)) so the direction interpolates by component.
   std::optional<GriddedField> waves_;
   std::optional<GriddedField> currents_;
+  // Waves / currents on the wind's grid and time axis: a sample locates the point once.
+  bool waves_on_wind_axes_ = false;
+  bool currents_on_wind_axes_ = false;
 };
 
 // The same wind, waves and current everywhere and at every time (for tests and the CLI's

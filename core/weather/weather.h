@@ -24,13 +24,16 @@ enum class TimeInterpolation {
 struct FieldSelection {
   bool waves = true;
   bool currents = true;
+  // The waves' direction (WeatherSample::wave_from_deg); false leaves it NaN (no arc cost reads
+  // it, and it costs an atan2 per sample).
+  bool wave_direction = true;
 };
 
 struct WeatherSample {
   double wind_u_mps = 0, wind_v_mps = 0;  // towards east, towards north
   bool has_waves = false;
   double hs_m = 0;
-  double wave_from_deg = std::numeric_limits<double>::quiet_NaN();
+  double wave_from_deg = std::numeric_limits<double>::quiet_NaN();  // NaN: none, or not asked
   bool has_current = false;
   double current_u_mps = 0, current_v_mps = 0;  // towards east, towards north
 };
