@@ -1,7 +1,8 @@
 // The inner loop: nanoseconds per arc of RelaxArcs over one rank transition of the
 // Upolu -> Moorea grid at d_n = 10 nm (129 x 129 arcs), with node costs from real samples of
 // the synthetic field, with wind and waves only and with currents as well, for the paper's
-// single-heading arcs and the hull's; and the per-node work of each.
+// single-heading arcs and the hull's; and the per-node work of each, and the per-node weather
+// sample.
 #include <benchmark/benchmark.h>
 
 #include <vector>
@@ -95,6 +96,26 @@ void MakeNodes(benchmark::State& state, ArcModel model) {
     benchmark::ClobberMemory();
   }
 }
+// The per-node weather sample of a solve: wind and waves on the synthetic field (one location
+// for both: they share the grid), without the wave direction (what solves ask for) and with it.
+void SampleNodes(benchmark::State& state, bool wave_direction) {
+  static Router router;
+  static const auto weather = SyntheticFor(router, 10, false);
+  double lat = -15, lon = -165, t = kDeparture1985 + 10;
+  WeatherSample s;
+  for (auto _ : state) {
+    lat = lat > -14 ? -17 : lat + 0.013;
+    lon = lon > -150 ? -170 : lon + 0.021;
+    t = t > kDeparture1985 + 900 ? kDeparture1985 + 10 : t + 0.01;
+    benchmark::DoNotOptimize(
+        weather->Sample(lat, lon, t, TimeInterpolation::kLinear,
+                        {.waves = true, .currents = false, .wave_direction = wave_direction}, &s));
+    benchmark::ClobberMemory();
+  }
+}
+void BM_SampleForSolve(benchmark::State& state) { SampleNodes(state, false); }
+void BM_SampleWithWaveDirection(benchmark::State& state) { SampleNodes(state, true); }
+
 void BM_NodeCostPaper(benchmark::State& state) { MakeNodes(state, ArcModel::kPaper); }
 void BM_NodeCostHull(benchmark::State& state) { MakeNodes(state, ArcModel::kHull); }
 BENCHMARK(BM_ArcsWindWaves);
@@ -103,6 +124,8 @@ BENCHMARK(BM_HullArcsWindWaves);
 BENCHMARK(BM_HullArcsWindWavesCurrents);
 BENCHMARK(BM_NodeCostPaper);
 BENCHMARK(BM_NodeCostHull);
+BENCHMARK(BM_SampleForSolve);
+BENCHMARK(BM_SampleWithWaveDirection);
 
 }  // namespace
 }  // namespace wxroute::bench

@@ -3,9 +3,10 @@
 //
 //   route_bench                 all figures, both lattices
 //   route_bench --lattice L     the figures of one lattice (paper or converging)
-//   route_bench --quick [trapezoid|start]  d_n 10, wind and waves, converging lattice: the solve
-//                               with error bars and the single grid, median and minimum of 41
-//                               (the minimum is steadier on a shared machine)
+//   route_bench --quick [trapezoid|start] [currents]  d_n 10, wind and waves (and currents),
+//                               converging lattice: the solve with error bars and the single
+//                               grid, median and minimum of 41 (the minimum is steadier on a
+//                               shared machine), this thread's CPU time too
 //   route_bench --peak-memory DN L  (internal) one solve at d_n = DN on lattice L, prints peak
 //                                   RSS in MB
 #include <sys/resource.h>
@@ -91,10 +92,10 @@ int PeakMemory(double dn) {
   return 0;
 }
 
-int Quick() {
+int Quick(bool currents) {
   const Polar polar = LoadBoeck();
   Router router;
-  auto weather = SyntheticFor(router, 10, false);
+  auto weather = SyntheticFor(router, 10, currents);
   auto cpu_ms = [] {
     timespec ts{};
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -108,13 +109,15 @@ int Quick() {
       times.push_back(TimeSolve(router, Request(10, bars), polar, *weather, 1, &last));
       cpu.push_back(cpu_ms() - c0);
     }
-    std::printf("%s, d_n 10, %s: this thread's CPU time median %.2f ms, min %.2f ms\n",
-                ArcWeatherName(g_arc_weather), bars ? "with error bars" : "single grid",
-                Median(cpu), *std::min_element(cpu.begin(), cpu.end()));
-    std::printf("%s, d_n 10, %s: median %.2f ms, min %.2f ms, V_t %.4f h\n",
-                ArcWeatherName(g_arc_weather), bars ? "with error bars" : "single grid",
-                Median(times), *std::min_element(times.begin(), times.end()),
-                last.route.voyage_hours);
+    const char* what = bars ? "with error bars" : "single grid";
+    const char* fields = currents ? "wind, waves and currents" : "wind and waves";
+    std::printf("%s, d_n 10, %s, %s: this thread's CPU time median %.2f ms, min %.2f ms\n",
+                ArcWeatherName(g_arc_weather), fields, what, Median(cpu),
+                *std::min_element(cpu.begin(), cpu.end()));
+    // V_t to 10 decimals, so that a change to the arithmetic shows.
+    std::printf("%s, d_n 10, %s, %s: median %.2f ms, min %.2f ms, V_t %.10f h\n",
+                ArcWeatherName(g_arc_weather), fields, what, Median(times),
+                *std::min_element(times.begin(), times.end()), last.route.voyage_hours);
   }
   return 0;
 }
@@ -237,10 +240,18 @@ int main(int argc, char** argv) {
     return true;
   };
   if (argc >= 2 && std::strcmp(argv[1], "--quick") == 0) {
-    if (argc == 3 && std::strcmp(argv[2], "start") == 0) {
-      wxroute::bench::g_arc_weather = wxroute::ArcWeather::kStartNode;
+    bool currents = false;
+    for (int a = 2; a < argc; ++a) {
+      if (std::strcmp(argv[a], "start") == 0) {
+        wxroute::bench::g_arc_weather = wxroute::ArcWeather::kStartNode;
+      } else if (std::strcmp(argv[a], "currents") == 0) {
+        currents = true;
+      } else if (std::strcmp(argv[a], "trapezoid") != 0) {
+        std::fprintf(stderr, "usage: route_bench --quick [trapezoid|start] [currents]\n");
+        return 2;
+      }
     }
-    return wxroute::bench::Quick();
+    return wxroute::bench::Quick(currents);
   }
   if (argc == 4 && std::strcmp(argv[1], "--peak-memory") == 0) {
     if (!parse(argv[3], &wxroute::bench::g_lattice)) return 2;

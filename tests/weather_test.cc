@@ -91,6 +91,90 @@ TEST(GriddedField, GlobalGridWrapsAndDescendingLatitudes) {
   EXPECT_NEAR(out[0], 5.0, 1e-6);
 }
 
+// Find + SampleAt of some components is Sample's answer for them, bit for bit.
+TEST(GriddedField, FindThenSampleAtIsSample) {
+  const LatLonGrid g{-20, 0.5, 9, 170, 0.5, 11};
+  const GriddedField f = LinearField(g, {0, 6, 12});
+  for (double t : {0.0, 2.5, 6.0, 11.9, 12.0}) {
+    for (double lat = -20; lat <= -16; lat += 0.37) {
+      for (double lon = 170; lon <= 175; lon += 0.41) {
+        for (TimeInterpolation interp : {TimeInterpolation::kLinear, TimeInterpolation::kNearest}) {
+          double whole[2], second = 0;
+          FieldPoint p;
+          ASSERT_TRUE(f.Sample(lat, lon, t, interp, whole));
+          ASSERT_TRUE(f.Find(lat, lon, t, interp, &p));
+          ASSERT_TRUE(f.SampleAt(p, 1, 1, &second));
+          EXPECT_EQ(second, whole[1]);
+        }
+      }
+    }
+  }
+  FieldPoint p;
+  EXPECT_FALSE(f.Find(-21, 171, 1, TimeInterpolation::kLinear, &p));   // outside the grid
+  EXPECT_FALSE(f.Find(-18, 171, 13, TimeInterpolation::kLinear, &p));  // after the last step
+  EXPECT_TRUE(f.SameAxes(LinearField(g, {0, 6, 12})));
+  EXPECT_FALSE(f.SameAxes(LinearField(g, {0, 6, 13})));
+  EXPECT_FALSE(f.SameAxes(LinearField({-20, 0.5, 9, 170.25, 0.5, 11}, {0, 6, 12})));
+}
+
+// Wind, waves and currents sampled together (sharing the wind's location where a field is on
+// the wind's axes) give each field's own answer; without the wave direction Hs is the same and
+// the direction NaN.
+TEST(GriddedWeather, FieldsOnAndOffTheWindsAxesSampleAsTheirOwn) {
+  const LatLonGrid g{-20, 0.5, 9, 170, 0.5, 11};
+  const std::vector<double> times{0, 6, 12};
+  for (bool waves_on_wind_axes : {true, false}) {
+    const LatLonGrid wave_grid = waves_on_wind_axes ? g : LatLonGrid{-20.5, 1.0, 6, 169.5, 1.0, 8};
+    // Waves: Hs and a direction 10..100 degrees; one Hs missing.
+    std::vector<float> wv;
+    for (size_t t = 0; t < times.size(); ++t)
+      for (int c = 0; c < 2; ++c)
+        for (int r = 0; r < wave_grid.nlat; ++r)
+          for (int k = 0; k < wave_grid.nlon; ++k)
+            wv.push_back(c == 0 ? float(0.5 + 0.1 * r + 0.05 * k + 0.01 * t)
+                                : float(10 + 10 * ((r + k + t) % 10)));
+    wv[size_t(2) * wave_grid.nlon + 3] = std::nanf("");  // Hs at step 0, row 2, column 3
+    const GriddedField wind = LinearField(g, times);
+    const GriddedField current = LinearField(g, times);
+    const GriddedField waves = *GriddedField::Create("waves", wave_grid, times, 2, wv);
+    auto w = GriddedWeather::Create("test", wind, waves, current);
+    ASSERT_TRUE(w.ok()) << w.status();
+    int samples = 0, missing = 0;
+    for (double t : {0.0, 3.0, 6.0, 12.0}) {
+      for (double lat = -19.9; lat <= -16.1; lat += 0.29) {
+        for (double lon = 170.1; lon <= 174.9; lon += 0.31) {
+          WeatherSample with_dir, without;
+          const bool a = w->Sample(lat, lon, t, TimeInterpolation::kLinear, {}, &with_dir);
+          const bool b =
+              w->Sample(lat, lon, t, TimeInterpolation::kLinear,
+                        {.waves = true, .currents = true, .wave_direction = false}, &without);
+          double wind_uv[2], hs_dir[2], cur_uv[2];
+          const bool own = wind.Sample(lat, lon, t, TimeInterpolation::kLinear, wind_uv) &&
+                           waves.Sample(lat, lon, t, TimeInterpolation::kLinear, hs_dir) &&
+                           current.Sample(lat, lon, t, TimeInterpolation::kLinear, cur_uv);
+          ASSERT_EQ(a, own);
+          ASSERT_EQ(b, own);
+          if (!own) {
+            ++missing;
+            continue;
+          }
+          ++samples;
+          EXPECT_EQ(with_dir.wind_u_mps, wind_uv[0]);
+          EXPECT_EQ(with_dir.wind_v_mps, wind_uv[1]);
+          EXPECT_EQ(with_dir.hs_m, std::max(0.0, hs_dir[0]));
+          EXPECT_EQ(without.hs_m, with_dir.hs_m);
+          EXPECT_EQ(with_dir.current_u_mps, cur_uv[0]);
+          EXPECT_EQ(without.current_v_mps, cur_uv[1]);
+          EXPECT_TRUE(std::isfinite(with_dir.wave_from_deg));
+          EXPECT_TRUE(std::isnan(without.wave_from_deg));
+        }
+      }
+    }
+    EXPECT_GT(samples, 500);
+    EXPECT_GT(missing, 0);  // around the missing Hs
+  }
+}
+
 TEST(GriddedField, RejectsBadShapes) {
   EXPECT_FALSE(GriddedField::Create("x", {0, 1, 1, 0, 1, 3}, {0.0}, 1, std::vector<float>(3)).ok());
   EXPECT_FALSE(

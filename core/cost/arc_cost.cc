@@ -127,10 +127,11 @@ inline int64_t UpdateLabels(const double* cost, const double* ok, double f_i, in
 }
 
 // Hull speeds from a node's blend of two hull tables for twa[0..len) in [0, 180] (linear between
-// the steps), and the slope there (knots per degree of TWA). Each step's value is
+// the steps), and with kSlope the slope there (knots per degree of TWA). Each step's value is
 // wa x a[i] + wb x b[i], the entry PolarHull::TableAtTws would have stored, bit for bit.
-WXROUTE_INLINE void TableSpeeds(const PolarHull::Blend& blend, const double* twa, int len,
-                                double* speed, double* slope) {
+template <bool kSlope>
+WXROUTE_INLINE void HullTableSpeeds(const PolarHull::Blend& blend, const double* twa, int len,
+                                    double* speed, double* slope) {
   constexpr double kPerStep = 1.0 / PolarHull::kStepDeg;
   const double* a = blend.a;
   const double* b = blend.b;
@@ -140,8 +141,17 @@ WXROUTE_INLINE void TableSpeeds(const PolarHull::Blend& blend, const double* twa
     const int i = std::clamp(int(x), 0, PolarHull::kSteps);
     const double lo = wa * a[i] + wb * b[i], hi = wa * a[i + 1] + wb * b[i + 1];
     speed[t] = lo + (x - double(i)) * (hi - lo);
-    slope[t] = (hi - lo) * kPerStep;
+    if constexpr (kSlope) slope[t] = (hi - lo) * kPerStep;
   }
+}
+WXROUTE_INLINE void TableSpeeds(const PolarHull::Blend& blend, const double* twa, int len,
+                                double* speed, double* slope) {
+  HullTableSpeeds<true>(blend, twa, len, speed, slope);
+}
+// Without the slope (what the arcs without a current need).
+WXROUTE_INLINE void TableSpeedsOnly(const PolarHull::Blend& blend, const double* twa, int len,
+                                    double* speed) {
+  HullTableSpeeds<false>(blend, twa, len, speed, nullptr);
 }
 
 // sin and cos for |x| <= pi/2 by their Taylor series, without branches or library calls so that
@@ -256,11 +266,44 @@ WXROUTE_INLINE void HullOverGround(const PolarHull::Blend& table, const double* 
 // (ok > 0: feasible), for each arc model with and without a current.
 WXROUTE_INLINE void HullNoCurrentBlock(const NodeCost& node, const double* brg, const double* d,
                                        int len, double* cost, double* ok) {
-  alignas(64) double twa[kBlock], slope[kBlock];
+  alignas(64) double twa[kBlock];
   const double psi = node.wind_from_frame_deg;
   for (int t = 0; t < len; ++t) twa[t] = AbsWrap180(brg[t] - psi);
-  TableSpeeds(node.hull, twa, len, ok, slope);
+  TableSpeedsOnly(node.hull, twa, len, ok);
   for (int t = 0; t < len; ++t) cost[t] = ok[t] > 0 ? d[t] / ok[t] : kInf;
+}
+
+// ArcHoursPair without a current: both sets' TWAs side by side in one block of 2 len lanes.
+WXROUTE_KERNEL
+void HullNoCurrentPair(const NodeCost& node, const double* distance_nm, const double* brg_a,
+                       double* hours_a, const double* brg_b, double* hours_b, int m,
+                       int64_t no_speed[2]) {
+  alignas(64) double twa[2 * kBlock], d[2 * kBlock], speed[2 * kBlock], cost[2 * kBlock];
+  const double psi = node.wind_from_frame_deg;
+  int64_t none_a = 0, none_b = 0;
+  for (int j0 = 0; j0 < m; j0 += kBlock) {
+    const int len = std::min(kBlock, m - j0);
+    for (int t = 0; t < len; ++t) {
+      twa[t] = AbsWrap180(brg_a[j0 + t] - psi);
+      d[t] = distance_nm[j0 + t];
+    }
+    for (int t = 0; t < len; ++t) {
+      twa[len + t] = AbsWrap180(brg_b[j0 + t] - psi);
+      d[len + t] = distance_nm[j0 + t];
+    }
+    TableSpeedsOnly(node.hull, twa, 2 * len, speed);
+    for (int t = 0; t < 2 * len; ++t) cost[t] = speed[t] > 0 ? d[t] / speed[t] : kInf;
+    for (int t = 0; t < len; ++t) {
+      hours_a[j0 + t] = cost[t];
+      none_a += speed[t] > 0 ? 0 : 1;
+    }
+    for (int t = 0; t < len; ++t) {
+      hours_b[j0 + t] = cost[len + t];
+      none_b += speed[len + t] > 0 ? 0 : 1;
+    }
+  }
+  no_speed[0] = none_a;
+  no_speed[1] = none_b;
 }
 
 WXROUTE_INLINE void HullWithCurrentBlock(const NodeCost& node, const double* brg, const double* d,
@@ -588,6 +631,20 @@ int64_t RelaxArcs(const NodeCost& node, double f_i, int64_t i, const double* dis
                   const double* frame_bearing_cos, int m, double* f_next, int64_t* pred_next) {
   return DispatchArcs(node, f_i, i, distance_nm, frame_bearing_deg, frame_bearing_sin,
                       frame_bearing_cos, m, f_next, pred_next, nullptr);
+}
+
+void ArcHoursPair(const NodeCost& node, const double* distance_nm, const double* sin_ab,
+                  const double* bearing_a, const double* cos_a, double* hours_a,
+                  const double* bearing_b, const double* cos_b, double* hours_b, int m,
+                  int64_t no_speed[2]) {
+  if (node.model == ArcModel::kHull && !node.has_current) {
+    HullNoCurrentPair(node, distance_nm, bearing_a, hours_a, bearing_b, hours_b, m, no_speed);
+    return;
+  }
+  no_speed[0] = DispatchArcs(node, 0.0, 0, distance_nm, bearing_a, sin_ab, cos_a, m, nullptr,
+                             nullptr, hours_a);
+  no_speed[1] = DispatchArcs(node, 0.0, 0, distance_nm, bearing_b, sin_ab, cos_b, m, nullptr,
+                             nullptr, hours_b);
 }
 
 int64_t ArcHours(const NodeCost& node, const double* distance_nm, const double* frame_bearing_deg,

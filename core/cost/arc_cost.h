@@ -107,4 +107,14 @@ int64_t ArcHours(const NodeCost& node, const double* distance_nm, const double* 
                  const double* frame_bearing_sin, const double* frame_bearing_cos, int m,
                  double* hours);
 
+// ArcHours for two sets of m arcs from one node that share their distances and the sines of
+// their bearings (a lattice node's arcs out and, mirrored, its arcs in:
+// core/solver/earliest_arrival.cc): set a (bearing_a, cos_a) into hours_a and set b into
+// hours_b in one pass, bit for bit what two ArcHours calls give. no_speed[0] and no_speed[1]
+// get the infinite entries of each. sin/cos may be null when the node has no current.
+void ArcHoursPair(const NodeCost& node, const double* distance_nm, const double* sin_ab,
+                  const double* bearing_a, const double* cos_a, double* hours_a,
+                  const double* bearing_b, const double* cos_b, double* hours_b, int m,
+                  int64_t no_speed[2]);
+
 }  // namespace wxroute

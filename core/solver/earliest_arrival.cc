@@ -51,6 +51,57 @@ int64_t RelaxMasked(const NodeCost& node, double f_i, int64_t i, const double* d
   return no_speed;
 }
 
+// min over s of x[s] + y[s] (+inf when len = 0), in four running minima so that the loop is
+// not one chain of dependent comparisons. The same answer in any order: the entries are times
+// or +inf, never NaN.
+inline double MinOfSums(const double* x, const double* y, int len) {
+  double m0 = kInf, m1 = kInf, m2 = kInf, m3 = kInf;
+  int s = 0;
+  for (; s + 4 <= len; s += 4) {
+    m0 = std::min(m0, x[s] + y[s]);
+    m1 = std::min(m1, x[s + 1] + y[s + 1]);
+    m2 = std::min(m2, x[s + 2] + y[s + 2]);
+    m3 = std::min(m3, x[s + 3] + y[s + 3]);
+  }
+  for (; s < len; ++s) m0 = std::min(m0, x[s] + y[s]);
+  return std::min(std::min(m0, m1), std::min(m2, m3));
+}
+
+// The trapezoid's corrector over the sources of a node: the earliest f[s] + (a[s] + b[s]) / 2
+// into *best and the first s that gives it (-1 and +inf when none is finite), as one loop with
+// a strict < would find it, but in four interleaved running minima (each keeps its first
+// minimum; ties between them go to the lower index). Counts into *no_speed the sources with
+// start-node hours and no end-node hours.
+inline int EarliestThrough(const double* f, const double* a, const double* b, int len, double* best,
+                           int64_t* no_speed) {
+  double m[4] = {kInf, kInf, kInf, kInf};
+  int at[4] = {-1, -1, -1, -1};
+  int64_t none = 0;
+  auto step = [&](int q, int s) {
+    none += a[s] < kInf && !(b[s] < kInf) ? 1 : 0;
+    const double t = f[s] + 0.5 * (a[s] + b[s]);
+    if (t < m[q]) {
+      m[q] = t;
+      at[q] = s;
+    }
+  };
+  int s = 0;
+  for (; s + 4 <= len; s += 4) {
+    step(0, s);
+    step(1, s + 1);
+    step(2, s + 2);
+    step(3, s + 3);
+  }
+  for (; s < len; ++s) step(0, s);
+  int q_best = 0;
+  for (int q = 1; q < 4; ++q) {
+    if (m[q] < m[q_best] || (m[q] == m[q_best] && at[q] >= 0 && at[q] < at[q_best])) q_best = q;
+  }
+  *no_speed += none;
+  *best = m[q_best];
+  return at[q_best];
+}
+
 // Samples the weather at a node and time and prepares the node's arc cost; false = no data.
 class NodeCostMaker {
  public:
@@ -319,8 +370,7 @@ class Trapezoid {
       }
     }
     // Predictor.
-    double predicted = kInf;
-    for (int s = 0; s < len; ++s) predicted = std::min(predicted, f_src[s] + a[s]);
+    const double predicted = MinOfSums(f_src, a, len);
     if (!(predicted < kInf) || (land_ && land_->NodeOnLand(k, j))) {
       unreached();
       return;
@@ -331,25 +381,27 @@ class Trapezoid {
       unreached();
       return;
     }
-    // Corrector: the end-node hours of every arc into j.
+    // Corrector: the end-node hours of every arc into j (b), and with them, in one pass, the
+    // start-node hours of the arcs out of j for the next rank (out): the arcs into j, mirrored,
+    // share row j's distances and sines, and row j is as wide as the arcs into j.
+    const RouteGrid::ArcRow row = grid_.row(j);
+    int64_t out_no_speed = -1;  // -1: the arcs out of j are still to be costed
     if (k == 0) {
       ArcHours(node, &buf_.start_into[0][j], &buf_.start_into[1][j], &buf_.start_into[2][j],
                &buf_.start_into[3][j], 1, b);
+    } else if (out) {
+      const size_t e = size_t(j) * stride_;
+      int64_t none[2];
+      ArcHoursPair(node, row.distance_nm, row.frame_bearing_sin, &buf_.into[0][e], &buf_.into[1][e],
+                   b, row.frame_bearing_deg, row.frame_bearing_cos, out, len, none);
+      out_no_speed = none[1];
     } else {
       const size_t e = size_t(j) * stride_;
-      ArcHours(node, grid_.arc_distance_nm(j), &buf_.into[0][e], grid_.arc_frame_bearing_sin(j),
-               &buf_.into[1][e], len, b);
+      ArcHours(node, row.distance_nm, &buf_.into[0][e], row.frame_bearing_sin, &buf_.into[1][e],
+               len, b);
     }
     double best = kInf;
-    int best_s = -1;
-    for (int s = 0; s < len; ++s) {
-      c->no_speed += a[s] < kInf && !(b[s] < kInf) ? 1 : 0;
-      const double t = f_src[s] + 0.5 * (a[s] + b[s]);
-      if (t < best) {
-        best = t;
-        best_s = s;
-      }
-    }
+    const int best_s = EarliestThrough(f_src, a, b, len, &best, &c->no_speed);
     if (!(best < kInf)) {
       unreached();
       return;
@@ -359,10 +411,12 @@ class Trapezoid {
     buf_.predicted[size_t(k) * m_ + j] = predicted;
     // The start-node hours of the arcs out of j, for the next rank (or F).
     if (out) {
-      const RouteGrid::ArcRow row = grid_.row(j);
       c->arcs += row.len;
-      c->no_speed += ArcHours(node, row.distance_nm, row.frame_bearing_deg, row.frame_bearing_sin,
-                              row.frame_bearing_cos, row.len, out);
+      if (out_no_speed < 0) {
+        out_no_speed = ArcHours(node, row.distance_nm, row.frame_bearing_deg, row.frame_bearing_sin,
+                                row.frame_bearing_cos, row.len, out);
+      }
+      c->no_speed += out_no_speed;
       if (land_) Block(land_->BlockedArcs(k, j), row.len, out, c);
     } else {
       ++c->arcs;
