@@ -8,12 +8,17 @@
 // cached solve time must not grow by more than 25 % with the passage code (issue 12): run this
 // program on main and on the branch and compare the last lines.
 //
+// Each pair is also solved at d_n 2.5 without error bars (or at 5 when 2.5 finds no route): the
+// finer answer. The coverage lines count how often it lies inside the d_n 10 and d_n 20 bars
+// (|V_fine - V_t| <= U), over all pair-grids with a finite bar and over those through a spine.
+//
 //   harbour_bench [PAIR_ID ...]     (default: every pair)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -59,14 +64,47 @@ std::string Ladder(const RouteResult& res) {
   return out;
 }
 
+// The finer answer a pair-grid's bar is checked against: the pair at d_n 2.5 without error bars,
+// or at 5 when 2.5 finds no route (d_n 0 and NaN hours when neither routes).
+struct Fine {
+  double dn_nm = 0;
+  double hours = std::nan("");
+  size_t spine = 0;
+};
+
+Fine FineAnswer(const Pair& p, const Polar& polar, const WeatherSource& wind) {
+  for (double dn : {2.5, 5.0}) {
+    RouteRequest r;
+    r.start = p.from;
+    r.finish = p.to;
+    r.dn_nm = dn;
+    r.error_bars = false;
+    r.land = CoastResolution::kIntermediate;
+    Router router;
+    auto res = router.Solve(r, polar, wind);
+    if (res.ok() && res->route.reachable)
+      return {dn, res->route.voyage_hours, res->passage.spine.size()};
+  }
+  return {};
+}
+
+// How often the finer answer lies inside the bars of one d_n.
+struct Coverage {
+  int inside = 0, barred = 0, zero = 0;
+  int spine_inside = 0, spine_barred = 0, spine_zero = 0;
+};
+
 void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
-  std::printf("%-26s %5s %10s %10s %10s %18s %8s  %s\n", "pair", "d_n", "first ms", "cached ms",
-              "cached cpu", "V_t +- U, h", "nm", "legs / why no route; ladder");
+  std::printf("%-26s %5s %10s %10s %10s %18s %8s %14s  %s\n", "pair", "d_n", "first ms",
+              "cached ms", "cached cpu", "V_t +- U, h", "nm", "fine (d_n) h",
+              "legs / why no route; ladder");
   int routed = 0, barred = 0, total = 0;
   double cpu_sum = 0;
+  std::map<double, Coverage> coverage;
   for (const Pair& p : pairs) {
     const UniformWeather wind(12, Wrap360(InitialBearingDeg(p.from, p.to) + 90), std::nullopt, 0,
                               0);
+    const Fine fine = FineAnswer(p, polar, wind);
     for (double dn : {10.0, 20.0}) {
       ++total;
       RouteRequest r;
@@ -98,6 +136,21 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
         ++routed;
         barred += std::isfinite(u);
         std::snprintf(vt, sizeof vt, "%.2f +- %.2f", res.route.voyage_hours, u);
+        if (std::isfinite(u) && std::isfinite(fine.hours)) {
+          Coverage& c = coverage[dn];
+          const bool spine = !res.passage.spine.empty();
+          const bool inside = std::abs(fine.hours - res.route.voyage_hours) <= u;
+          c.barred += 1;
+          c.inside += inside;
+          c.zero += u == 0;
+          c.spine_barred += spine;
+          c.spine_inside += spine && inside;
+          c.spine_zero += spine && u == 0;
+        }
+      }
+      char fine_text[48] = "none";
+      if (std::isfinite(fine.hours)) {
+        std::snprintf(fine_text, sizeof fine_text, "%.2f (%.3g)", fine.hours, fine.dn_nm);
       }
       std::string note;
       if (!res.route.reachable && res.no_route) {
@@ -111,16 +164,23 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
                                pa.arrival_leg ? pa.arrival_leg->hours : 0.0,
                                static_cast<int>(pa.spine.size()));
       }
-      std::printf("%-26s %5.0f %10.1f %10.1f %10.1f %18s %8.1f  %s; %s\n", p.id.c_str(), dn,
+      std::printf("%-26s %5.0f %10.1f %10.1f %10.1f %18s %8.1f %14s  %s; %s\n", p.id.c_str(), dn,
                   first_ms, times.empty() ? std::nan("") : Median(times),
-                  cpu.empty() ? std::nan("") : Median(cpu), vt, res.route.distance_nm, note.c_str(),
-                  Ladder(res).c_str());
+                  cpu.empty() ? std::nan("") : Median(cpu), vt, res.route.distance_nm, fine_text,
+                  note.c_str(), Ladder(res).c_str());
     }
   }
   std::printf(
       "routed %d of %d pair-grids, %d with a finite error bar; cached solves' CPU time (sum of "
-      "the medians) %.0f ms\n\n",
+      "the medians) %.0f ms\n",
       routed, total, barred, cpu_sum);
+  for (const auto& [dn, c] : coverage) {
+    std::printf(
+        "coverage at d_n %.0f: the finer answer lies inside the bar in %d of %d pair-grids (%d "
+        "bars of 0); through a spine %d of %d (%d bars of 0)\n",
+        dn, c.inside, c.barred, c.zero, c.spine_inside, c.spine_barred, c.spine_zero);
+  }
+  std::printf("\n");
 }
 
 void OpenOcean(const Polar& polar) {
