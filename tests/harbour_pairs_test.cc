@@ -9,7 +9,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -191,6 +193,79 @@ TEST_P(HarbourPairs, RoutesAtDn10And20WithAnErrorBarAndNoPointOnLand) {
         route.distance_nm, route.waypoints.size(), leg_waypoints, legs.size(),
         result->passage.spine.size(), found.samples);
   }
+}
+
+// A route through a spine whose segments are short (Road Town -> San Juan at d_n 20: the spine
+// round the east end of Puerto Rico, legs of 20-30 nm that left every grid of the ladder one
+// rank, so the five grids agreed to the last digit and the bar was 0). Its short segments are
+// now solved at a spacing scaled to the segment, the grids' times differ, and the bar is
+// nonzero and of the size of their spread; the verdict says what the bar covers and which
+// segments were scaled; every point is at sea.
+TEST(HarbourSpine, ShortSegmentsGiveTheLadderSomethingToRefine) {
+  if (!FindGshhgFile(CoastResolution::kIntermediate).ok()) {
+    GTEST_SKIP() << "GSHHG i not installed (Debian package gmt-gshhg-low, scripts/setup.sh)";
+  }
+  const HarbourPair* pair = nullptr;
+  for (const HarbourPair& p : Pairs()) {
+    if (p.id == "roadtown-sanjuan") pair = &p;
+  }
+  ASSERT_NE(pair, nullptr) << "roadtown-sanjuan is not in " << kPairsFile;
+  auto polar = LoadPolar("boeck-v2", kData);
+  ASSERT_TRUE(polar.ok()) << polar.status();
+  const UniformWeather wind(12, Wrap360(InitialBearingDeg(pair->from, pair->to) + 90), std::nullopt,
+                            0, 0);
+  RouteRequest r;
+  r.start = pair->from;
+  r.finish = pair->to;
+  r.dn_nm = 20;
+  r.land = CoastResolution::kIntermediate;
+  Router router;
+  auto result = router.Solve(r, *polar, wind);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_TRUE(result->route.reachable);
+  ASSERT_FALSE(result->passage.spine.empty());
+  ASSERT_FALSE(result->passage.scaled_segments.empty());
+  ASSERT_TRUE(result->error_bar.has_value());
+  const ErrorBar& bar = *result->error_bar;
+  ASSERT_EQ(bar.grids.size(), 5u);
+  double lo = bar.grids[0].voyage_hours, hi = lo;
+  for (const GridRun& g : bar.grids) {
+    ASSERT_TRUE(g.reachable) << g.dn_nm;
+    lo = std::min(lo, g.voyage_hours);
+    hi = std::max(hi, g.voyage_hours);
+  }
+  const double spread = hi - lo;
+  EXPECT_GT(spread, 1e-9 * hi) << "the ladder's grids agree: " << bar.verdict;
+  // A bound of the size the ladder's times show: at least the data range over the grids
+  // (spread / (n - 1), E&H's Delta) and not orders of magnitude beyond the spread.
+  ASSERT_TRUE(std::isfinite(bar.half_width_hours)) << bar.verdict;
+  EXPECT_GE(bar.half_width_hours, spread / 4) << bar.verdict;
+  EXPECT_LE(bar.half_width_hours, 100 * spread) << bar.verdict;
+  EXPECT_NE(bar.verdict.find("turning points the router fixed"), std::string::npos) << bar.verdict;
+  EXPECT_NE(bar.verdict.find("not of the optimum route"), std::string::npos) << bar.verdict;
+  EXPECT_NE(bar.verdict.find("scaled to the segment"), std::string::npos) << bar.verdict;
+  for (const ScaledSegment& seg : result->passage.scaled_segments) {
+    EXPECT_LT(seg.scale, 1);
+    EXPECT_GE(seg.ranks, 2 * kMinSegmentRanks - 1) << "segment " << seg.segment;
+    EXPECT_NEAR(seg.dn_nm, r.dn_nm * seg.scale, 1e-12);
+  }
+  // Every point at sea, legs included.
+  std::vector<LatLon> all = RoutePoints(*result);
+  const auto legs = LegPaths(*result);
+  for (const auto& leg : legs) all.insert(all.end(), leg.begin(), leg.end());
+  all.push_back(pair->sea);
+  auto coast = Coastline::Load(CoastResolution::kIntermediate, BoxAround(all, 0.5));
+  ASSERT_TRUE(coast.ok()) << coast.status();
+  const testing_coast::PathLandCheck check(**coast);
+  auto found = check.Check(pair->sea, RoutePoints(*result), kSampleNm);
+  for (const auto& leg : legs) {
+    const auto on_leg = check.Check(pair->sea, leg, kSampleNm);
+    found.on_land.insert(found.on_land.end(), on_leg.on_land.begin(), on_leg.on_land.end());
+  }
+  EXPECT_TRUE(found.on_land.empty()) << found.on_land.size() << " samples on land";
+  std::printf("roadtown-sanjuan d_n 20: %.4f h +- %.4f h, grids %.6f..%.6f h, %zu scaled; %s\n",
+              result->route.voyage_hours, bar.half_width_hours, lo, hi,
+              result->passage.scaled_segments.size(), bar.verdict.c_str());
 }
 
 std::string PairName(const ::testing::TestParamInfo<HarbourPair>& info) {

@@ -428,5 +428,49 @@ TEST(ViaPoints, BadInputIsRefused) {
   }
 }
 
+// A via segment too short for the ladder's coarsest grid to have kMinSegmentRanks ranks on it is
+// planned (and solved) at every grid's d_n times one factor that gives the coarsest grid that
+// many: the ladder's ratios stay, and the plan counts the scaled lattice's arcs.
+TEST(ViaPoints, AShortSegmentIsPlannedAtAScaledSpacing) {
+  RouteRequest r;
+  r.start = {-17.3, -149.9};
+  r.via = {{-17.3, -149.8}};  // 5.7 nm on
+  r.finish = {-16.0, -148.0};
+  r.departure_hours = *ParseUtcHours("2000-07-01T00:00Z");
+  r.dn_nm = 10;  // ladder 10, 12.5, 15, 17.5, 20 nm
+  auto plan = Router::Plan(r);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  ASSERT_EQ(plan->grids.size(), 5u);
+  auto segment = [&](const LatLon& a, const LatLon& b, double dn) {
+    GridSpec s;
+    s.start = a;
+    s.finish = b;
+    s.dn_nm = dn;
+    auto p = RouteGrid::Plan(s);
+    EXPECT_TRUE(p.ok()) << p.status();
+    return p.ok() ? *p : GridPlan{};
+  };
+  const double length = segment(r.start, r.via[0], 10).route_nm;
+  ASSERT_LT(length, 3.5 * 20);
+  const double scale = length / kMinSegmentRanks / 20;  // the coarsest grid gets 4 ranks
+  std::vector<int> ranks;
+  for (size_t g = 0; g < plan->grids.size(); ++g) {
+    const double dn = plan->grids_nm[g];
+    const GridPlan first = segment(r.start, r.via[0], dn * scale);
+    const GridPlan second = segment(r.via[0], r.finish, dn);  // long: not scaled
+    EXPECT_EQ(plan->grids[g].arcs, first.arcs + second.arcs) << "d_n " << dn;
+    EXPECT_EQ(plan->grids[g].ranks, first.ranks + second.ranks) << "d_n " << dn;
+    ranks.push_back(first.ranks);
+  }
+  EXPECT_EQ(ranks.back(), kMinSegmentRanks);
+  EXPECT_EQ(ranks.front(), 2 * kMinSegmentRanks);
+  // Without a chain nothing is scaled: the plain route's plan is the lattice's at d_n.
+  RouteRequest plain = r;
+  plain.via.clear();
+  auto one = Router::Plan(plain);
+  ASSERT_TRUE(one.ok()) << one.status();
+  EXPECT_EQ(one->grids[0].arcs, segment(r.start, r.finish, 10).arcs);
+}
+
 }  // namespace
 }  // namespace wxroute

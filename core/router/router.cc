@@ -601,6 +601,47 @@ StatusOr<BoundingBox> Router::Region(const RouteRequest& request) {
   return box;
 }
 
+namespace {
+// The scaled coarsest spacing on a short segment is at least this (nm): a segment between via
+// points 0.1 nm apart gets no lattice finer than the land raster can tell apart.
+constexpr double kMinScaledCoarsestNm = 0.25;
+
+// A chain segment's lattice at a ladder grid's d_n.
+struct SegmentLattice {
+  double dn_nm = 0;
+  double scale = 1;  // dn_nm over the grid's d_n
+  GridPlan plan;
+};
+
+// The lattice of a chain segment a -> b on the ladder grid of spacing dn_nm: when the ladder's
+// coarsest grid (coarsest_nm) would have fewer than kMinSegmentRanks ranks on the segment, every
+// grid's d_n is multiplied by one factor, the same for the whole ladder (so the ladder's ratios
+// stay and the grids stay distinct), that gives the coarsest grid kMinSegmentRanks ranks. A
+// scaled lattice over the arc budget is not taken (the d_n as given is). A route with no chain
+// (one segment) is never scaled.
+StatusOr<SegmentLattice> PlanSegment(const RouteRequest& request, const LatLon& a, const LatLon& b,
+                                     double dn_nm, double coarsest_nm, bool chain) {
+  SegmentLattice out;
+  out.dn_nm = dn_nm;
+  auto plan = RouteGrid::Plan(SpecFor(request, a, b, dn_nm));
+  if (!plan.ok()) return plan.status();
+  out.plan = *plan;
+  if (!chain || !(coarsest_nm >= dn_nm)) return out;
+  const GridDimensions coarsest =
+      RouteGrid::Dimensions(plan->route_nm, coarsest_nm, request.half_width_nm, request.lattice);
+  if (coarsest.ranks >= kMinSegmentRanks) return out;
+  const double scale =
+      std::max(plan->route_nm / kMinSegmentRanks, kMinScaledCoarsestNm) / coarsest_nm;
+  if (!(scale < 1)) return out;
+  auto scaled = RouteGrid::Plan(SpecFor(request, a, b, dn_nm * scale));
+  if (!scaled.ok()) return out;
+  out.dn_nm = dn_nm * scale;
+  out.scale = scale;
+  out.plan = *scaled;
+  return out;
+}
+}  // namespace
+
 StatusOr<RoutePlan> Router::Plan(const RouteRequest& request) {
   if (request.solve.performance_scale > 10) {
     return InvalidArgument(
@@ -638,7 +679,9 @@ StatusOr<RoutePlan> Router::Plan(const RouteRequest& request) {
     // One grid per segment; a ladder grid is the chain of them, its budget counts them all.
     GridPlan chain;
     for (size_t i = 0; i + 1 < points.size(); ++i) {
-      auto grid = RouteGrid::Plan(SpecFor(request, points[i], points[i + 1], dn));
+      auto segment =
+          PlanSegment(request, points[i], points[i + 1], dn, ladder->back(), points.size() > 2);
+      auto grid = segment.ok() ? StatusOr<GridPlan>(segment->plan) : segment.status();
       if (!grid.ok()) {
         if (points.size() == 2) return grid.status();
         return absl::Status(grid.status().code(),
@@ -682,6 +725,7 @@ struct Router::Chain {
   SolveOptions options;
   double leg_search_nm = 0;  // how far the water searches for legs reach
   double grid_land_ms = 0;
+  double coarsest_nm = 0;  // the ladder's coarsest grid (PlanSegment scales short segments)
 };
 
 struct Router::ChainRun {
@@ -691,6 +735,7 @@ struct Router::ChainRun {
   bool land_blocked = false;  // and land refused some of its arcs
   std::optional<Leg> departure_leg, arrival_leg;
   int64_t land_nodes = 0, blocked_arcs = 0;  // of the segments' lattices as sailed
+  std::vector<ScaledSegment> scaled;         // segments solved at a scaled spacing
 };
 
 namespace {
@@ -711,6 +756,26 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
   total.arc_weather = chain.options.arc_weather;
   total.voyage_hours = std::numeric_limits<double>::infinity();
   const size_t segments = chain.points.size() - 1;
+  // Each segment's lattice (short segments of a chain scaled, PlanSegment), and the grid's arc
+  // budget over all of them before anything is solved.
+  std::vector<SegmentLattice> lattices;
+  int64_t arcs = 0;
+  for (size_t s = 0; s < segments; ++s) {
+    auto lattice = PlanSegment(request, chain.points[s], chain.points[s + 1], dn_nm,
+                               std::max(chain.coarsest_nm, dn_nm), segments > 1);
+    if (!lattice.ok()) return lattice.status();
+    arcs = lattice->plan.arcs > std::numeric_limits<int64_t>::max() - arcs
+               ? std::numeric_limits<int64_t>::max()
+               : arcs + lattice->plan.arcs;
+    lattices.push_back(*lattice);
+  }
+  if (segments > 1 && arcs > request.max_arcs) {
+    return absl::ResourceExhaustedError(absl::StrFormat(
+        "the %d segments of the route (through its via points and the via points added round "
+        "land) at d_n = %g nm have %d arcs together, over the budget of %d arcs per grid; "
+        "choose a larger d_n or fewer via points",
+        segments, dn_nm, arcs, request.max_arcs));
+  }
   double t = request.departure_hours;
   std::vector<Waypoint> waypoints;
   // The water path out of point i to clearance r, towards `toward` (nullopt: none).
@@ -722,8 +787,12 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
   };
   for (size_t s = 0; s < segments; ++s) {
     const LatLon a = chain.points[s], b = chain.points[s + 1];
-    auto plan = RouteGrid::Plan(SpecFor(request, a, b, dn_nm));
-    if (!plan.ok()) return plan.status();
+    const GridPlan* plan = &lattices[s].plan;
+    const double seg_dn = lattices[s].dn_nm;
+    if (lattices[s].scale < 1) {
+      run.scaled.push_back(
+          {static_cast<int>(s), a, b, plan->route_nm, lattices[s].scale, seg_dn, plan->ranks});
+    }
     const double rank_spacing = plan->route_nm / (plan->ranks + 1);
     bool routed = false;
     std::optional<NoRoute> failure;
@@ -751,7 +820,7 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
         if (dep_points.empty() && arr_points.empty()) continue;
         if (HaversineNm(a2, b2) < 2 * rank_spacing) continue;  // the legs meet: no lattice
       }
-      const double piece_nm = 0.5 * std::min(dn_nm, rank_spacing);
+      const double piece_nm = 0.5 * std::min(seg_dn, rank_spacing);
       SailedLeg dep, arr;
       double t1 = t;
       if (!dep_points.empty()) {
@@ -760,7 +829,7 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
         if (!dep.feasible) continue;
         t1 += dep.hours;
       }
-      const GridSpec spec = SpecFor(request, a2, b2, dn_nm);
+      const GridSpec spec = SpecFor(request, a2, b2, seg_dn);
       auto grid = Grid(spec);
       if (!grid.ok()) return grid.status();
       std::shared_ptr<const GridLand> land;
@@ -957,6 +1026,51 @@ std::shared_ptr<const Router::WaterPath> Router::Spine(const LandMask& mask, con
   return out;
 }
 
+namespace {
+// What the bar of a route solved as a chain covers, added to its verdict (docs/error-bars.md,
+// "Routes through fixed points"): the spine's turning points are fixed, so the bar is the
+// numerical uncertainty of the route through them, not of the optimum; the segments solved at a
+// scaled spacing; and, when every grid gives the same time although their lattices differ, that
+// this is no sign of a certain answer.
+void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, ErrorBar* bar) {
+  std::string note;
+  if (!passage.spine.empty()) {
+    absl::StrAppendFormat(
+        &note,
+        "; the route goes round land through %d turning points the router fixed (the spine): "
+        "this bar is the numerical uncertainty of the route through them on every grid, not of "
+        "the optimum route, which may pass elsewhere and be faster or slower",
+        passage.spine.size());
+  }
+  if (!passage.scaled_segments.empty()) {
+    absl::StrAppendFormat(&note,
+                          "; %d short segment%s solved at a spacing scaled to the segment so "
+                          "that every grid has at least %d ranks on it:",
+                          passage.scaled_segments.size(),
+                          passage.scaled_segments.size() == 1 ? "" : "s", kMinSegmentRanks);
+    for (const ScaledSegment& seg : passage.scaled_segments) {
+      absl::StrAppendFormat(&note, " segment %d (%.1f nm) at d_n x %.3g = %.3g nm, %d ranks,",
+                            seg.segment + 1, seg.length_nm, seg.scale, seg.dn_nm, seg.ranks);
+    }
+    note.pop_back();
+  }
+  const bool chain = !passage.spine.empty() || !passage.via.empty();
+  bool lattices_differ = false, agree = true;
+  for (const GridRun& r : runs) {
+    lattices_differ |= r.stats.ranks != runs[0].stats.ranks;
+    agree &= r.reachable && r.voyage_hours == runs[0].voyage_hours;
+  }
+  if (chain && agree && lattices_differ) {
+    absl::StrAppend(
+        &note,
+        "; every grid gives the same time to the last digit although their lattices differ: "
+        "U = 0 says only that the ladder saw no change, not that the answer is certain (the "
+        "points the chain passes through are not refined by the ladder)");
+  }
+  bar->verdict += note;
+}
+}  // namespace
+
 StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& polar,
                                     const WeatherSource& weather, const CancelToken* cancel) {
   const auto started = Clock::now();
@@ -1140,6 +1254,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
                 0};
     // Legs reach out to twice the coarsest grid's rank spacing (about its d_n) from land.
     chain.leg_search_nm = std::min(kMaxLegSearchNm, 4 * ladder->back() + 30);
+    chain.coarsest_nm = ladder->back();
     std::vector<bool> is_spine(chain.points.size(), false);
     std::vector<std::optional<ChainRun>> chain_runs(n_grids);
     auto solve_all = [&](bool plain_done) -> Status {
@@ -1181,6 +1296,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
         if (run.no_route || run.route.reachable) result.no_route = run.no_route;
         result.passage.departure_leg = run.departure_leg;
         result.passage.arrival_leg = run.arrival_leg;
+        result.passage.scaled_segments = run.scaled;
         if (result.land) {
           result.land->land_nodes = run.land_nodes;
           result.land->blocked_arcs = run.blocked_arcs;
@@ -1200,6 +1316,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& p
     auto bar = EstimateErrorBar(runs, request.estimator);
     if (!bar.ok()) return bar.status();
     result.error_bar = std::move(*bar);
+    if (result.route.reachable) AddChainVerdict(result.passage, runs, &*result.error_bar);
   }
   result.timings.solve_ms = MsSince(phase);
   result.total_ms = MsSince(started);

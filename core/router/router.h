@@ -174,10 +174,26 @@ struct Leg {
   double hours = 0;
 };
 
+// A chain must give every grid of the ladder ranks to refine: a segment of a chain (between
+// via or spine points) on which the ladder's coarsest grid would have fewer than this many
+// ranks is solved at every grid's d_n times one factor (docs/land.md, "Short segments").
+inline constexpr int kMinSegmentRanks = 4;
+
+// A chain segment solved at a spacing scaled to its length.
+struct ScaledSegment {
+  int segment = 0;  // 0-based, in the chain as sailed (start, via and spine points, finish)
+  LatLon from, to;
+  double length_nm = 0;
+  double scale = 1;  // every grid's d_n times this (< 1) on the segment
+  double dn_nm = 0;  // the fine grid's spacing on it
+  int ranks = 0;     // the fine grid's ranks on it
+};
+
 struct Passage {
   std::vector<LatLon> via;    // the request's via points as sailed (after snapping)
   std::vector<LatLon> spine;  // via points the router added to go around land
   std::optional<Leg> departure_leg, arrival_leg;  // of the fine grid's route, when needed
+  std::vector<ScaledSegment> scaled_segments;     // the fine grid's chain, in order
 };
 
 struct RouteResult {
