@@ -246,7 +246,16 @@ TEST(HarbourSpine, ShortSegmentsGiveTheLadderSomethingToRefine) {
   EXPECT_NE(bar.verdict.find("scaled to the segment"), std::string::npos) << bar.verdict;
   for (const ScaledSegment& seg : result->passage.scaled_segments) {
     EXPECT_LT(seg.scale, 1);
-    EXPECT_GE(seg.ranks, 2 * kMinSegmentRanks - 1) << "segment " << seg.segment;
+    // The coarsest grid (ratio 2) gets L / kMinSegmentRanks, at least kMinScaledCoarsestNm:
+    // the fine grid then has 8 ranks on the segment, or fewer on one shorter than 4 nm.
+    const double coarsest = seg.dn_nm * 2;
+    EXPECT_NEAR(coarsest, std::max(seg.length_nm / kMinSegmentRanks, kMinScaledCoarsestNm), 1e-9)
+        << "segment " << seg.segment;
+    if (seg.length_nm >= kMinSegmentRanks * kMinScaledCoarsestNm) {
+      EXPECT_EQ(seg.ranks, 2 * kMinSegmentRanks) << "segment " << seg.segment;
+    } else {
+      EXPECT_GE(seg.ranks, 2) << "segment " << seg.segment << ", " << seg.length_nm << " nm";
+    }
     EXPECT_NEAR(seg.dn_nm, r.dn_nm * seg.scale, 1e-12);
   }
   // Every point at sea, legs included.
@@ -263,7 +272,7 @@ TEST(HarbourSpine, ShortSegmentsGiveTheLadderSomethingToRefine) {
     found.on_land.insert(found.on_land.end(), on_leg.on_land.begin(), on_leg.on_land.end());
   }
   EXPECT_TRUE(found.on_land.empty()) << found.on_land.size() << " samples on land";
-  std::printf("roadtown-sanjuan d_n 20: %.4f h +- %.4f h, grids %.6f..%.6f h, %zu scaled; %s\n",
+  std::printf("roadtown-sanjuan d_n 20: %.4f h +- %.3g h, grids %.7f..%.7f h, %zu scaled; %s\n",
               result->route.voyage_hours, bar.half_width_hours, lo, hi,
               result->passage.scaled_segments.size(), bar.verdict.c_str());
 }

@@ -602,10 +602,6 @@ StatusOr<BoundingBox> Router::Region(const RouteRequest& request) {
 }
 
 namespace {
-// The scaled coarsest spacing on a short segment is at least this (nm): a segment between via
-// points 0.1 nm apart gets no lattice finer than the land raster can tell apart.
-constexpr double kMinScaledCoarsestNm = 0.25;
-
 // A chain segment's lattice at a ladder grid's d_n.
 struct SegmentLattice {
   double dn_nm = 0;
@@ -616,9 +612,10 @@ struct SegmentLattice {
 // The lattice of a chain segment a -> b on the ladder grid of spacing dn_nm: when the ladder's
 // coarsest grid (coarsest_nm) would have fewer than kMinSegmentRanks ranks on the segment, every
 // grid's d_n is multiplied by one factor, the same for the whole ladder (so the ladder's ratios
-// stay and the grids stay distinct), that gives the coarsest grid kMinSegmentRanks ranks. A
-// scaled lattice over the arc budget is not taken (the d_n as given is). A route with no chain
-// (one segment) is never scaled.
+// stay and the grids stay distinct), that gives the coarsest grid kMinSegmentRanks ranks (a
+// spacing of at least kMinScaledCoarsestNm: fewer ranks on a segment under 4 nm). A scaled
+// lattice over the arc budget is not taken (the d_n as given is). A route with no chain (one
+// segment) is never scaled.
 StatusOr<SegmentLattice> PlanSegment(const RouteRequest& request, const LatLon& a, const LatLon& b,
                                      double dn_nm, double coarsest_nm, bool chain) {
   SegmentLattice out;
@@ -1043,11 +1040,13 @@ void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, E
         passage.spine.size());
   }
   if (!passage.scaled_segments.empty()) {
-    absl::StrAppendFormat(&note,
-                          "; %d short segment%s solved at a spacing scaled to the segment so "
-                          "that every grid has at least %d ranks on it:",
-                          passage.scaled_segments.size(),
-                          passage.scaled_segments.size() == 1 ? "" : "s", kMinSegmentRanks);
+    absl::StrAppendFormat(
+        &note,
+        "; %d short segment%s solved at a spacing scaled to the segment (every grid's d_n times "
+        "one factor, so that the coarsest grid has %d ranks on it, or fewer on a segment under "
+        "%g nm), the fine grid's:",
+        passage.scaled_segments.size(), passage.scaled_segments.size() == 1 ? "" : "s",
+        kMinSegmentRanks, kMinSegmentRanks * kMinScaledCoarsestNm);
     for (const ScaledSegment& seg : passage.scaled_segments) {
       absl::StrAppendFormat(&note, " segment %d (%.1f nm) at d_n x %.3g = %.3g nm, %d ranks,",
                             seg.segment + 1, seg.length_nm, seg.scale, seg.dn_nm, seg.ranks);

@@ -178,6 +178,10 @@ struct Leg {
 // via or spine points) on which the ladder's coarsest grid would have fewer than this many
 // ranks is solved at every grid's d_n times one factor (docs/land.md, "Short segments").
 inline constexpr int kMinSegmentRanks = 4;
+// The scaled coarsest spacing is at least this (nm): the fine lattices of segments of a few nm
+// (a harbour's approach) cost more than they tell (measured: 1 nm against 0.25 nm gave the
+// same bars at a third to a fifth of the CPU time).
+inline constexpr double kMinScaledCoarsestNm = 1.0;
 
 // A chain segment solved at a spacing scaled to its length.
 struct ScaledSegment {
