@@ -10,9 +10,11 @@
 //
 // Each pair is also solved at d_n 2.5 without error bars (or at 5 when 2.5 finds no route): the
 // finer answer. The coverage lines count how often it lies inside the d_n 10 and d_n 20 bars
-// (|V_fine - V_t| <= U), over all pair-grids with a finite bar and over those through a spine.
+// (|V_fine - V_t| <= U), over all pair-grids with a finite bar and over those through a spine
+// ("s" after the finer answer's d_n: it goes through a spine too).
 //
 //   harbour_bench [PAIR_ID ...]     (default: every pair)
+//   harbour_bench --open-ocean      the open-ocean case only
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -135,22 +137,24 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
       if (res.route.reachable) {
         ++routed;
         barred += std::isfinite(u);
-        std::snprintf(vt, sizeof vt, "%.2f +- %.2f", res.route.voyage_hours, u);
+        std::snprintf(vt, sizeof vt, "%.2f +- %.3g", res.route.voyage_hours, u);
         if (std::isfinite(u) && std::isfinite(fine.hours)) {
           Coverage& c = coverage[dn];
           const bool spine = !res.passage.spine.empty();
           const bool inside = std::abs(fine.hours - res.route.voyage_hours) <= u;
           c.barred += 1;
           c.inside += inside;
-          c.zero += u == 0;
+          const bool tiny = u < 1e-4 * res.route.voyage_hours;
+          c.zero += tiny;
           c.spine_barred += spine;
           c.spine_inside += spine && inside;
-          c.spine_zero += spine && u == 0;
+          c.spine_zero += spine && tiny;
         }
       }
       char fine_text[48] = "none";
       if (std::isfinite(fine.hours)) {
-        std::snprintf(fine_text, sizeof fine_text, "%.2f (%.3g)", fine.hours, fine.dn_nm);
+        std::snprintf(fine_text, sizeof fine_text, "%.2f (%.3g%s)", fine.hours, fine.dn_nm,
+                      fine.spine > 0 ? " s" : "");
       }
       std::string note;
       if (!res.route.reachable && res.no_route) {
@@ -177,7 +181,7 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
   for (const auto& [dn, c] : coverage) {
     std::printf(
         "coverage at d_n %.0f: the finer answer lies inside the bar in %d of %d pair-grids (%d "
-        "bars of 0); through a spine %d of %d (%d bars of 0)\n",
+        "bars under 0.01 %% of V_t); through a spine %d of %d (%d under 0.01 %%)\n",
         dn, c.inside, c.barred, c.zero, c.spine_inside, c.spine_barred, c.spine_zero);
   }
   std::printf("\n");
@@ -212,7 +216,7 @@ void OpenOcean(const Polar& polar) {
       "open ocean: Upolu -> Moorea, d_n 10 with error bars, synthetic seed 1985, GSHHG i\n"
       "  first solve, geometry built too : %8.2f ms\n"
       "  solve, geometry cached (median of 21): %8.2f ms (min %.2f ms), CPU %.2f ms\n"
-      "  V_t %.2f h +- %.2f h\n",
+      "  V_t %.17g h +- %.17g h\n",
       first_ms, Median(times), *std::min_element(times.begin(), times.end()), Median(cpu),
       last.route.voyage_hours, last.error_bar ? last.error_bar->half_width_hours : std::nan(""));
 }
@@ -239,6 +243,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: no pairs\n", file.c_str());
     return 1;
   }
+  const Polar polar = LoadBoeck();
+  if (argc == 2 && std::string(argv[1]) == "--open-ocean") {
+    OpenOcean(polar);
+    return 0;
+  }
   if (argc > 1) {
     std::vector<Pair> chosen;
     for (int i = 1; i < argc; ++i) {
@@ -252,7 +261,6 @@ int main(int argc, char** argv) {
     }
     pairs = chosen;
   }
-  const Polar polar = LoadBoeck();
   std::printf(
       "wxroute harbour_bench: %zu harbour pairs, GSHHG i, Boeck canoe, 12 kn on the beam\n\n",
       pairs.size());
