@@ -11,7 +11,8 @@
 // Each pair is also solved at d_n 2.5 without error bars (or at 5 when 2.5 finds no route): the
 // finer answer. The coverage lines count how often it lies inside the d_n 10 and d_n 20 bars
 // (|V_fine - V_t| <= U), over all pair-grids with a finite bar and over those through a spine
-// ("s" after the finer answer's d_n: it goes through a spine too).
+// ("s" after the finer answer's d_n: it goes through a spine too; "in" or "out": inside the
+// bar or not).
 //
 //   harbour_bench [PAIR_ID ...]     (default: every pair)
 //   harbour_bench --open-ocean      the open-ocean case only
@@ -97,7 +98,7 @@ struct Coverage {
 };
 
 void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
-  std::printf("%-26s %5s %10s %10s %10s %18s %8s %14s  %s\n", "pair", "d_n", "first ms",
+  std::printf("%-26s %5s %10s %10s %10s %18s %8s %18s  %s\n", "pair", "d_n", "first ms",
               "cached ms", "cached cpu", "V_t +- U, h", "nm", "fine (d_n) h",
               "legs / why no route; ladder");
   int routed = 0, barred = 0, total = 0;
@@ -134,6 +135,7 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
       const RouteResult& res = *first;
       char vt[64] = "no route";
       const double u = res.error_bar ? res.error_bar->half_width_hours : std::nan("");
+      const char* covers = "";  // whether the bar covers the finer answer
       if (res.route.reachable) {
         ++routed;
         barred += std::isfinite(u);
@@ -144,6 +146,7 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
           const bool inside = std::abs(fine.hours - res.route.voyage_hours) <= u;
           c.barred += 1;
           c.inside += inside;
+          covers = inside ? " in" : " out";
           const bool tiny = u < 1e-4 * res.route.voyage_hours;
           c.zero += tiny;
           c.spine_barred += spine;
@@ -153,8 +156,8 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
       }
       char fine_text[48] = "none";
       if (std::isfinite(fine.hours)) {
-        std::snprintf(fine_text, sizeof fine_text, "%.2f (%.3g%s)", fine.hours, fine.dn_nm,
-                      fine.spine > 0 ? " s" : "");
+        std::snprintf(fine_text, sizeof fine_text, "%.2f (%.3g%s)%s", fine.hours, fine.dn_nm,
+                      fine.spine > 0 ? " s" : "", covers);
       }
       std::string note;
       if (!res.route.reachable && res.no_route) {
@@ -168,7 +171,7 @@ void Pairs(const std::vector<Pair>& pairs, const Polar& polar) {
                                pa.arrival_leg ? pa.arrival_leg->hours : 0.0,
                                static_cast<int>(pa.spine.size()));
       }
-      std::printf("%-26s %5.0f %10.1f %10.1f %10.1f %18s %8.1f %14s  %s; %s\n", p.id.c_str(), dn,
+      std::printf("%-26s %5.0f %10.1f %10.1f %10.1f %18s %8.1f %18s  %s; %s\n", p.id.c_str(), dn,
                   first_ms, times.empty() ? std::nan("") : Median(times),
                   cpu.empty() ? std::nan("") : Median(cpu), vt, res.route.distance_nm, fine_text,
                   note.c_str(), Ladder(res).c_str());
