@@ -80,9 +80,9 @@ struct RouteRequest {
   // Points sailed through in order, 0..kMaxVia of them (docs/land.md, "Via points"): each finite,
   // latitude within +-90 and longitude within +-540 degrees, not within 0.1 nm of the point
   // before it (the start for via[0]), and the finish not within 0.1 nm of the last. The route
-  // is solved segment by segment, each its own lattice at the request's d_n departing at the
-  // previous segment's arrival; with land on, a via point on land or in enclosed water is moved
-  // like the ends.
+  // is solved segment by segment, each its own lattice at the request's d_n (a short one at a
+  // scaled spacing, kMinSegmentRanks) departing at the previous segment's arrival; with land on,
+  // a via point on land or in enclosed water is moved like the ends.
   std::vector<LatLon> via;
   // With land on, departure and arrival legs and a spine of via points around land where the
   // lattice alone finds no route (docs/land.md). false: the lattice alone.
