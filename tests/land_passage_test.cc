@@ -21,6 +21,7 @@ namespace wxroute {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 const std::string kData = WXROUTE_DATA_DIR;
 
@@ -470,6 +471,51 @@ TEST(ViaPoints, AShortSegmentIsPlannedAtAScaledSpacing) {
   auto one = Router::Plan(plain);
   ASSERT_TRUE(one.ok()) << one.status();
   EXPECT_EQ(one->grids[0].arcs, segment(r.start, r.finish, 10).arcs);
+}
+
+// What the verdict of a chain says: a spine's bar is of the route through its fixed turning
+// points; scaled segments are named; five grids that agree exactly although their lattices
+// differ are not called certain. A route with no chain keeps the estimator's verdict.
+TEST(ChainVerdict, SaysWhatTheBarCovers) {
+  std::vector<GridRun> same, varied;
+  for (double dn : {10.0, 12.5, 15.0, 17.5, 20.0}) {
+    GridRun run{dn, true, 12.5, {}};
+    run.stats.ranks = static_cast<int>(100 / dn);
+    varied.push_back(run);
+    run.stats.ranks = 7;
+    same.push_back(run);
+  }
+  auto bar = EstimateErrorBar(varied, ErrorEstimator::kLeastSquares);
+  ASSERT_TRUE(bar.ok()) << bar.status();
+  EXPECT_EQ(bar->half_width_hours, 0);
+  const std::string plain = bar->verdict;
+  wxroute::Passage none;
+  ErrorBar b = *bar;
+  AddChainVerdict(none, varied, &b);
+  EXPECT_EQ(b.verdict, plain);  // no chain
+
+  wxroute::Passage spine;
+  spine.spine = {{18.3, -65.2}, {18.2, -65.6}};
+  spine.scaled_segments = {{0, {18.4, -64.6}, {18.3, -65.2}, 7.1, 0.0442, 0.885, 8}};
+  b = *bar;
+  AddChainVerdict(spine, varied, &b);
+  EXPECT_THAT(b.verdict, HasSubstr(plain));
+  EXPECT_THAT(b.verdict, HasSubstr("through 2 turning points the router fixed"));
+  EXPECT_THAT(b.verdict, HasSubstr("not of the optimum route"));
+  EXPECT_THAT(b.verdict, HasSubstr("1 short segment solved at a spacing scaled to the segment"));
+  EXPECT_THAT(b.verdict, HasSubstr("segment 1 (7.1 nm) at d_n x 0.0442 = 0.885 nm, 8 ranks"));
+  EXPECT_THAT(b.verdict, HasSubstr("not that the answer is certain"));
+
+  // The same agreement on lattices with the same ranks on every grid: nothing more to say.
+  b = *EstimateErrorBar(same, ErrorEstimator::kLeastSquares);
+  AddChainVerdict(spine, same, &b);
+  EXPECT_THAT(b.verdict, Not(HasSubstr("not that the answer is certain")));
+  // Grids that differ: a bar, and no word of agreement.
+  varied[2].voyage_hours = 12.6;
+  b = *EstimateErrorBar(varied, ErrorEstimator::kLeastSquares);
+  EXPECT_GT(b.half_width_hours, 0);
+  AddChainVerdict(spine, varied, &b);
+  EXPECT_THAT(b.verdict, Not(HasSubstr("not that the answer is certain")));
 }
 
 }  // namespace

@@ -1023,12 +1023,6 @@ std::shared_ptr<const Router::WaterPath> Router::Spine(const LandMask& mask, con
   return out;
 }
 
-namespace {
-// What the bar of a route solved as a chain covers, added to its verdict (docs/error-bars.md,
-// "Routes through fixed points"): the spine's turning points are fixed, so the bar is the
-// numerical uncertainty of the route through them, not of the optimum; the segments solved at a
-// scaled spacing; and, when every grid gives the same time although their lattices differ, that
-// this is no sign of a certain answer.
 void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, ErrorBar* bar) {
   std::string note;
   if (!passage.spine.empty()) {
@@ -1068,7 +1062,6 @@ void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, E
   }
   bar->verdict += note;
 }
-}  // namespace
 
 StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& polar,
                                     const WeatherSource& weather, const CancelToken* cancel) {

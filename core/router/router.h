@@ -222,6 +222,13 @@ struct RoutePlan {
 // for and there are 4 or more grids, Celik's GCI of the three finest otherwise.
 StatusOr<ErrorBar> EstimateErrorBar(const std::vector<GridRun>& runs, ErrorEstimator estimator);
 
+// Adds to the verdict of a route solved as a chain (via points or a spine) what its bar covers
+// (docs/error-bars.md, "Routes through fixed points"): that a spine's turning points are fixed,
+// which segments were solved at a scaled spacing, and, when every grid gives the same time
+// although their lattices differ (their ranks), that this is no sign of a certain answer.
+// A route with no chain keeps its verdict.
+void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, ErrorBar* bar);
+
 class Router {
  public:
   // Every check of Solve that needs neither data nor allocation: the ladder, the solve options
