@@ -80,9 +80,9 @@ struct RouteRequest {
   // Points sailed through in order, 0..kMaxVia of them (docs/land.md, "Via points"): each finite,
   // latitude within +-90 and longitude within +-540 degrees, not within 0.1 nm of the point
   // before it (the start for via[0]), and the finish not within 0.1 nm of the last. The route
-  // is solved segment by segment, each its own lattice at the request's d_n departing at the
-  // previous segment's arrival; with land on, a via point on land or in enclosed water is moved
-  // like the ends.
+  // is solved segment by segment, each its own lattice at the request's d_n (a short one at a
+  // scaled spacing, kMinSegmentRanks) departing at the previous segment's arrival; with land on,
+  // a via point on land or in enclosed water is moved like the ends.
   std::vector<LatLon> via;
   // With land on, departure and arrival legs and a spine of via points around land where the
   // lattice alone finds no route (docs/land.md). false: the lattice alone.
@@ -182,10 +182,30 @@ struct Leg {
   double hours = 0;
 };
 
+// A chain must give every grid of the ladder ranks to refine: a segment of a chain (between
+// via or spine points) on which the ladder's coarsest grid would have fewer than this many
+// ranks is solved at every grid's d_n times one factor (docs/land.md, "Short segments").
+inline constexpr int kMinSegmentRanks = 4;
+// The scaled coarsest spacing is at least this (nm): the fine lattices of segments of a few nm
+// (a harbour's approach) cost more than they tell (measured: 1 nm against 0.25 nm gave the
+// same bars at a third to a fifth of the CPU time).
+inline constexpr double kMinScaledCoarsestNm = 1.0;
+
+// A chain segment solved at a spacing scaled to its length.
+struct ScaledSegment {
+  int segment = 0;  // 0-based, in the chain as sailed (start, via and spine points, finish)
+  LatLon from, to;
+  double length_nm = 0;
+  double scale = 1;  // every grid's d_n times this (< 1) on the segment
+  double dn_nm = 0;  // the fine grid's spacing on it
+  int ranks = 0;     // the fine grid's ranks on it
+};
+
 struct Passage {
   std::vector<LatLon> via;    // the request's via points as sailed (after snapping)
   std::vector<LatLon> spine;  // via points the router added to go around land
   std::optional<Leg> departure_leg, arrival_leg;  // of the fine grid's route, when needed
+  std::vector<ScaledSegment> scaled_segments;     // the fine grid's chain, in order
 };
 
 // The true wind angles the route sails (docs/polars.md, "The TWA range sailed").
@@ -229,6 +249,13 @@ struct RoutePlan {
 // The error bar of a ladder's runs (finest first, at least 3): the least squares when asked
 // for and there are 4 or more grids, Celik's GCI of the three finest otherwise.
 StatusOr<ErrorBar> EstimateErrorBar(const std::vector<GridRun>& runs, ErrorEstimator estimator);
+
+// Adds to the verdict of a route solved as a chain (via points or a spine) what its bar covers
+// (docs/error-bars.md, "Routes through fixed points"): that a spine's turning points are fixed,
+// which segments were solved at a scaled spacing, and, when every grid gives the same time
+// although their lattices differ (their ranks), that this is no sign of a certain answer.
+// A route with no chain keeps its verdict.
+void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, ErrorBar* bar);
 
 class Router {
  public:
