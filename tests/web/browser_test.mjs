@@ -17,7 +17,16 @@
 // figures loaded, their CSV links, the per-factor table and the GCI summary against the server's
 // numbers; checks that impossible study input is refused next to the field with nothing sent, that
 // a study over the server's solve limit shows the server's message, and starts a long study, sees
-// its progress polled and cancels it with the button. Saves a screenshot to WXROUTE_SCREENSHOT and
+// its progress polled and cancels it with the button. On the ensemble dataset named by
+// WXROUTE_WEB_TEST_ENSEMBLE (run_browser_test.sh adds the three-member GRIB ensemble
+// ens3-caribbean; unset: skipped) it checks that the ensemble is offered only there, refuses a bad
+// fraction and an empty selection with nothing sent, and solves every member (all arriving),
+// every member on a passage the slowest member's wind does not cover (one not arriving, P90 not
+// reached) and a selection; each time the test asks the server itself with the page's request
+// and checks the page against that answer: one member path per arrived member, the control
+// highlighted, the corridor ring, the histogram's bar counts summing to the arrived members,
+// P10/P50/P90 at the answer's hours, the members that did not arrive with the reason, the budget
+// cells and verdict (screenshot: WXROUTE_ENSEMBLE_SCREENSHOT). Saves a screenshot to WXROUTE_SCREENSHOT and
 // one of the studies page to WXROUTE_STUDY_SCREENSHOT (default: files in a temporary directory of
 // its own, removed at the end unless a check failed or KEEP_TMP=1). Prints one line per check and
 // "N passed, N failed" at the end; exits non-zero on any failure.
@@ -43,6 +52,12 @@ if (!base) {
 const executablePath = process.env.WXROUTE_CHROMIUM || '/usr/bin/chromium';
 const shotsDir = mkdtempSync(path.join(tmpdir(), 'wxroute-web-shots-'));
 const screenshot = process.env.WXROUTE_SCREENSHOT || path.join(shotsDir, 'planner.png');
+const ensembleShot = process.env.WXROUTE_ENSEMBLE_SCREENSHOT || path.join(shotsDir, 'ensemble.png');
+// The ensemble dataset to solve on (run_browser_test.sh adds one and sets this); unset: skipped.
+const ensembleDataset = process.env.WXROUTE_WEB_TEST_ENSEMBLE ?? '';
+// The far passage's finish: long enough that the slowest member (wind x 0.9) runs out of the 24 h
+// of wind (measured 2026-12-17: members 0 and 1 arrive in 21.7 and 19.5 h, member 2 does not).
+const ensembleFar = { lat: 27.5, lon: -70.0 };
 const skip = new Set((process.env.WXROUTE_WEB_TEST_SKIP ?? '').split(',').map((s) => s.trim()).filter(Boolean));
 
 let passed = 0;
@@ -123,8 +138,13 @@ async function solve({ dn, departure = '2000-07-01T00:00' }) {
   await page.fill('#dn', String(dn));
   await page.fill('#scale', '1');
   await page.setChecked('#iso-on', !skip.has('isochrones'));
+  return clickSolve('/v1/routes:solve');
+}
+
+/** Clicks Solve and waits for the answer at `endpoint` and the page's state after it. */
+async function clickSolve(endpoint) {
   const [response] = await Promise.all([
-    page.waitForResponse((r) => r.url().includes('/v1/routes:solve'), { timeout: 150_000 }),
+    page.waitForResponse((r) => r.url().includes(endpoint), { timeout: 150_000 }),
     page.click('#solve'),
   ]);
   const body = await response.json().catch(() => ({}));
@@ -279,6 +299,197 @@ async function checkSolved(label, r) {
       `server sent ${sent} isochrones; page drew ${got}, labels [${labels.join(', ')}]`);
   }
   return b;
+}
+
+/** POSTs a JSON body to the server from here (not through the page): the test's own answer. */
+async function postJson(pathname, body) {
+  const res = await fetch(`${base}${pathname}`, {
+    method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(body),
+    signal: AbortSignal.timeout(120_000),
+  });
+  return { status: res.status, body: await res.json().catch(() => ({})) };
+}
+
+/** Fills the form for the Caribbean ensemble (26 N 72 W to the finish, 2017-09-06 18Z, land off). */
+async function fillEnsemble(dataset, finish) {
+  await page.selectOption('#dataset', dataset);
+  await page.fill('#start-lat', '26');
+  await page.fill('#start-lon', '-72');
+  await page.fill('#finish-lat', String(finish.lat));
+  await page.fill('#finish-lon', String(finish.lon));
+  await page.fill('#departure', '2017-09-06T18:00');
+  await page.selectOption('#polar', 'boeck-v2');
+  await page.fill('#dn', '10');
+  await page.fill('#scale', '1');
+  await page.evaluate(() => { const d = document.querySelector('#land-res')?.closest('details'); if (d) d.open = true; });
+  await page.selectOption('#land-res', 'off');
+  await page.setChecked('#hold-weather', false);
+}
+
+/** Clicks Solve in ensemble mode; the page's request, the answer's status and body. */
+const solveEnsembleOnPage = () => clickSolve('/v1/routes:solveEnsemble');
+
+/**
+ * What the page shows of an ensemble answer, against the answer the test asks for itself with the
+ * page's request: the member routes (one path per arrived member), the control highlighted, the
+ * corridor ring, the histogram (bar counts summing to the arrived members, P10/P50/P90 lines at
+ * the answer's hours), the members that did not arrive with their reasons, and the budget cells.
+ */
+async function checkEnsemble(label, r) {
+  if (!check(`${label}: the page's ensemble request answered 200`, r.status === 200 && Array.isArray(r.body.members),
+    `${r.body.members?.length} members`, `HTTP ${r.status} ${JSON.stringify(r.body).slice(0, 300)}`)) return null;
+  const own = await postJson('/v1/routes:solveEnsemble', r.request);
+  if (!check(`${label}: the test's own request (the page's body) answered 200`, own.status === 200, '',
+    `HTTP ${own.status} ${JSON.stringify(own.body).slice(0, 300)}`)) return null;
+  const e = own.body;
+  const a = e.arrival ?? {};
+  const b = e.budget ?? {};
+  const arrived = (e.members ?? []).filter((m) => m.reachable).map((m) => m.number ?? 0);
+  check(`${label}: the answer's arrived count is its members that arrived`, (a.arrived ?? 0) === arrived.length,
+    `${arrived.length} of ${a.members}`, `arrival.arrived ${a.arrived}, reachable members ${arrived.length}`);
+  const drawn = await page.locator('path.wx-member').evaluateAll((ps) => ps.map((p) => Number(p.getAttribute('data-member'))));
+  check(`${label}: one thin route per arrived member is drawn`,
+    drawn.length === arrived.length && [...drawn].sort((x, y) => x - y).join() === arrived.join(),
+    `${drawn.length} paths: members ${drawn.join(', ')}`, `paths for members [${drawn.join(', ')}], arrived [${arrived.join(', ')}]`);
+  const pointsOk = await page.locator('path.wx-member').evaluateAll((ps) => ps.map((p) => ({
+    member: Number(p.getAttribute('data-member')), n: (p.getAttribute('d')?.match(/[ML]/g) ?? []).length })));
+  check(`${label}: each member's path has every one of its waypoints`,
+    pointsOk.every(({ member, n }) => n === (e.members.find((m) => (m.number ?? 0) === member)?.waypoints ?? []).length),
+    JSON.stringify(pointsOk));
+  const control = await page.getAttribute('path.wx-member-control', 'data-member').catch(() => null);
+  const wantControl = arrived.includes(b.performanceMember ?? 0) ? String(b.performanceMember ?? 0) : null;
+  check(`${label}: the control member is highlighted`, control === wantControl, `member ${control}`,
+    `highlighted ${control}, control ${wantControl}`);
+  const corridor = await page.locator('path.wx-corridor').count();
+  const ring = e.corridor ?? [];
+  const ringDrawn = corridor ? (((await page.getAttribute('path.wx-corridor', 'd')) ?? '').match(/[ML]/g) ?? []).length : 0;
+  check(`${label}: the corridor polygon is drawn from the answer's ring`,
+    ring.length >= 4 ? corridor === 1 && Number(await page.getAttribute('path.wx-corridor', 'data-points')) === ring.length &&
+      ringDrawn >= ring.length - 1 : corridor === 0,
+    `${ring.length} ring points, ${ringDrawn} drawn`, `${corridor} corridor paths, ${ringDrawn} points drawn for a ring of ${ring.length}`);
+  check(`${label}: the ensemble legend is shown`, await page.isVisible('#ensemble-legend'),
+    (await text('#ensemble-legend')).slice(0, 120));
+  // The histogram.
+  const counts = await page.locator('#ens-hist rect.hist-bar').evaluateAll((rs) => rs.map((x) => Number(x.getAttribute('data-count'))));
+  const total = counts.reduce((x, y) => x + y, 0);
+  check(`${label}: the histogram's bars hold every arrived member once`, total === arrived.length && counts.length >= 1,
+    `bars ${counts.join(', ')}`, `bars ${counts.join(', ')} (total ${total}), arrived ${arrived.length}`);
+  const marks = await page.locator('#ens-hist line.hist-pct').evaluateAll((ls) =>
+    Object.fromEntries(ls.map((l) => [l.getAttribute('data-p'), l.getAttribute('data-hours')])));
+  const wantMarks = Object.fromEntries([['P10', a.p10Hours], ['P50', a.p50Hours], ['P90', a.p90Hours]]
+    .filter(([, v]) => v !== undefined).map(([k, v]) => [k, String(v)]));
+  check(`${label}: P10/P50/P90 are marked at the answer's hours (absent ones named not reached)`,
+    JSON.stringify(marks) === JSON.stringify(wantMarks) &&
+      (Object.keys(wantMarks).length === 3 || /not reached/.test(await text('#hist-caption'))),
+    JSON.stringify(marks), `page ${JSON.stringify(marks)}, answer ${JSON.stringify(wantMarks)}`);
+  const fmtH = (v, d) => (v === undefined ? 'not reached' : `${v.toFixed(d)} h`);
+  const pcts = await text('#ens-pcts');
+  const wantPcts = `${fmtH(a.p10Hours, 1)} / ${fmtH(a.p50Hours, 1)} / ${fmtH(a.p90Hours, 1)}`;
+  check(`${label}: the P10 / P50 / P90 card`, pcts === wantPcts, pcts, `page "${pcts}", expected "${wantPcts}"`);
+  const arrivedCard = await text('#ens-arrived');
+  check(`${label}: the arrived count card`, arrivedCard === `${a.arrived ?? 0} of ${a.members ?? 0}`, arrivedCard);
+  // The members that did not arrive, with the reason.
+  const missing = await page.locator('#ens-not-arrived li[data-member]').evaluateAll((ls) =>
+    ls.map((l) => ({ number: Number(l.getAttribute('data-member')), text: l.textContent ?? '' })));
+  const want = a.notArrived ?? [];
+  check(`${label}: the members that did not arrive are listed with the reason`,
+    missing.length === want.length && want.every((m, i) => missing[i].number === (m.number ?? 0) && missing[i].text.endsWith(`: ${m.reason}`)),
+    missing.length ? missing.map((m) => m.text).join(' | ') : 'none (every member arrived)',
+    `page ${JSON.stringify(missing)}, answer ${JSON.stringify(want)}`);
+  // The budget: each cell is the answer's number (text to 2 decimals, the exact value in data-hours).
+  for (const [term, key] of [['numerical', 'numericalHours'], ['performance', 'performanceHours'], ['weather', 'weatherHours']]) {
+    const cell = page.locator(`#budget-table td.num[data-term="${term}"]`);
+    const shownText = ((await cell.textContent()) ?? '').trim();
+    const exact = await cell.getAttribute('data-hours');
+    const v = b[key];
+    check(`${label}: the budget's ${term} cell is the answer's`,
+      v === undefined ? exact === null && shownText === 'not computed' : exact === String(v) && shownText === v.toFixed(2),
+      `${shownText} (${exact})`, `page "${shownText}" data-hours ${exact}, answer ${v}`);
+  }
+  const dominant = await page.getAttribute('#budget-dominant', 'data-dominant');
+  const verdict = await text('#budget-verdict');
+  check(`${label}: the budget names the dominant term and gives the verdict as the answer does`,
+    dominant === (b.dominant ?? '') && verdict === (b.verdict ?? '') &&
+      (!b.dominant || (await page.getAttribute(`#budget-table tr[data-term="${b.dominant}"]`, 'class')) === 'dominant'),
+    `${dominant}: "${verdict}"`, `page ${dominant} "${verdict}", answer ${b.dominant} "${b.verdict}"`);
+  check(`${label}: the member table lists every member`,
+    (await page.locator('#ens-member-table tbody tr').count()) === (e.members ?? []).length, `${(e.members ?? []).length} rows`);
+  return e;
+}
+
+/** The ensemble part of the planner: offered only for an ensemble dataset, refused input, solves. */
+async function ensembles(dataset) {
+  await page.selectOption('#dataset', 'tahiti-2000-07');
+  check('a deterministic dataset offers no ensemble', !(await page.isVisible('#ensemble-fieldset')) &&
+    (await text('#solve')) === 'Solve route');
+  const info = await (await fetch(`${base}/v1/datasets`, { signal: AbortSignal.timeout(30_000) })).json();
+  const ds = (info.datasets ?? []).find((d) => d.id === dataset);
+  if (!check(`the server lists ${dataset} with its members`, (ds?.members ?? []).length >= 2, JSON.stringify(ds?.members),
+    `datasets ${JSON.stringify((info.datasets ?? []).map((d) => d.id))}`)) return;
+  await fillEnsemble(dataset, { lat: 27, lon: -71 });
+  const boxes = await page.locator('#ens-members input[data-member]').evaluateAll((is) => is.map((i) => [Number(i.dataset.member), i.checked]));
+  check(`choosing ${dataset} offers the ensemble: every member, all chosen`,
+    (await page.isVisible('#ensemble-fieldset')) && (await page.isChecked('#ens-on')) && (await text('#solve')) === 'Solve ensemble' &&
+      boxes.map(([n]) => n).join() === ds.members.join() && boxes.every(([, c]) => c),
+    JSON.stringify(boxes));
+  // Refused before sending.
+  const before = solveRequests;
+  await page.fill('#ens-frac', '0.7');
+  await page.click('#solve');
+  const fracErr = await text('#ens-frac-err');
+  check('a performance fraction of 0.7 is refused next to the field', /0 to 0\.5/.test(fracErr), fracErr);
+  await page.fill('#ens-frac', '0.05');
+  await page.click('#ens-none');
+  await page.click('#solve');
+  const memErr = await text('#ens-members-err');
+  check('no member chosen is refused next to the members', /at least one member/.test(memErr), memErr);
+  check('nothing was sent for the refused ensemble input', solveRequests === before, `${solveRequests - before} requests`);
+  await page.click('#ens-all');
+
+  // Every member, 75 nm inside the members' 24 h of wind.
+  const all = await solveEnsembleOnPage();
+  check('the ensemble request carries the route, f = 0.05 and no member list (all)',
+    all.request?.route?.datasetId === dataset && all.request?.performanceFraction === 0.05 && !('members' in (all.request ?? {})) &&
+      all.request?.route?.options?.landResolution === 'off',
+    JSON.stringify({ ...all.request, route: undefined }));
+  const e1 = await checkEnsemble(`${dataset}, every member`, all);
+  if (e1) {
+    check(`${dataset}, every member: all ${ds.members.length} arrive on this short passage`, e1.arrival?.arrived === ds.members.length,
+      `P50 ${e1.arrival?.p50Hours} h`);
+  }
+  await page.evaluate(() => document.querySelector('#page-planner .main')?.scrollTo(0, 0));
+  await page.waitForTimeout(300);
+  await page.screenshot({ path: ensembleShot, fullPage: false });
+  ok('ensemble screenshot saved', ensembleShot);
+
+  // Every member on a passage longer than the slowest member's wind: the member that runs out of
+  // weather is listed with the reason, the others drawn, P90 not reached.
+  await fillEnsemble(dataset, ensembleFar);
+  const far = await solveEnsembleOnPage();
+  const e2 = await checkEnsemble(`${dataset}, every member, ${ensembleFar.lat} N ${-ensembleFar.lon} W`, far);
+  if (e2) {
+    check(`${dataset}, the far passage: a member does not arrive, and P90 is not reached`,
+      (e2.arrival?.notArrived ?? []).length >= 1 && (e2.arrival?.arrived ?? 0) >= 1 && e2.arrival?.p90Hours === undefined &&
+        (await text('#ens-pcts')).endsWith('/ not reached'),
+      `${e2.arrival?.arrived} arrived; ${(await text('#ens-pcts'))}`, `arrival ${JSON.stringify(e2.arrival).slice(0, 300)}`);
+  }
+
+  // A selection (the control and the last member), sent as `members`.
+  await fillEnsemble(dataset, { lat: 27, lon: -71 });
+  const last = ds.members[ds.members.length - 1];
+  await page.click('#ens-none');
+  await page.check('#ens-members input[data-member="0"]');
+  await page.check(`#ens-members input[data-member="${last}"]`);
+  const sel = await solveEnsembleOnPage();
+  check('a selection is sent as `members`', JSON.stringify(sel.request?.members) === JSON.stringify([0, last]),
+    JSON.stringify(sel.request?.members));
+  const e3 = await checkEnsemble(`${dataset}, members 0 and ${last}`, sel);
+  if (e3) {
+    check(`${dataset}, members 0 and ${last}: the answer holds those two`,
+      (e3.members ?? []).map((m) => m.number ?? 0).join() === `0,${last}`, (e3.members ?? []).map((m) => m.number ?? 0).join());
+  }
+  await page.click('#ens-all');
+  await page.selectOption('#land-res', '');
 }
 
 /** Fills the study form (Moorea -> Hiva Oa, ERA-Interim July 2000, Boeck canoe). */
@@ -691,6 +902,10 @@ try {
     }
     await page.setChecked('#hold-weather', false);
   }
+
+  // ---- An ensemble dataset (run_browser_test.sh adds one): member routes, corridor, histogram, budget.
+  if (skip.has('ensemble') || !ensembleDataset) skipped_('ensemble (no WXROUTE_WEB_TEST_ENSEMBLE)');
+  else await ensembles(ensembleDataset);
 
   // ---- The runs page shows this run.
   await page.click('nav a[data-tab=runs]');

@@ -5,7 +5,9 @@
 #
 # With WXROUTE_BASE_URL set (e.g. nginx in front of a server), runs the test against that URL
 # only. Otherwise starts SERVER_BINARY on loopback port 0 with a temp run log and
-# --web-dir client/web/dist, waits for /healthz, runs the test and stops the server on exit.
+# --web-dir client/web/dist and a data directory of its own (the shipped data and the three-member
+# GRIB ensemble ens3-caribbean, WXROUTE_WEB_TEST_ENSEMBLE), waits for /healthz, runs the test and
+# stops the server on exit.
 # Needs the built web (`make web`: npm ci + vite build in client/web) and /usr/bin/chromium
 # (scripts/setup.sh). WXROUTE_SCREENSHOT: where to save the screenshot (default a temp file);
 # WXROUTE_STUDY_SCREENSHOT: the studies page with a finished study (default a temp file).
@@ -47,10 +49,21 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT TERM
 
+# The shipped data plus an ensemble dataset (three members keyed in one GRIB file made from the
+# real GFS forecast, tests/data/weather/ensemble/README.md) for the page's ensemble solve.
+cp -r "$root/data" "$tmp/data"
+cp "$root/tests/data/weather/ensemble/gfs_ens3_caribbean.grib2" "$tmp/data/weather/"
+cat >"$tmp/data/weather/ens3-caribbean.json" <<'JSON'
+{"id": "ens3-caribbean", "description": "three members made from the GFS forecast of 2017-09-06 18Z",
+ "licence": "public domain (NOAA/NCEP)", "attribution": "NOAA/NCEP GFS (members perturbed for tests)",
+ "files": [{"path": "gfs_ens3_caribbean.grib2"}]}
+JSON
+export WXROUTE_WEB_TEST_ENSEMBLE=ens3-caribbean
+
 # The server gets a bound on its life of its own, in case this script is killed hard.
 timeout -k 5 290 "$server" --grpc-listen 127.0.0.1:0 --http-listen 127.0.0.1:0 \
   --port-file "$tmp/ports" --db "$tmp/runs.db" --study-db "$tmp/studies.db" --web-dir "$web/dist" \
-  --drain-ms 2000 \
+  --data-dir "$tmp/data" --drain-ms 2000 \
   >"$tmp/server.log" 2>&1 &
 pid=$!
 

@@ -90,6 +90,8 @@ export interface FieldInfo {
 export interface DatasetInfo {
   id: string; description?: string; licence?: string; attribution?: string;
   fields?: FieldInfo[]; sha256?: string[];
+  /** An ensemble's member numbers, control (0) first; absent for a deterministic dataset. */
+  members?: number[]; memberLabels?: string[];
 }
 export interface PolarInfo {
   id: string; twaCount?: number; twsCount?: number; maxSpeedKn?: number; sha256?: string; user?: boolean;
@@ -210,4 +212,37 @@ export interface StudyStatistics {
 export interface Study {
   id: string; spec?: StudySpec; progress?: StudyProgress; created?: string; updated?: string;
   error?: string; statistics?: StudyStatistics; figures?: string[];
+}
+
+// ---- Ensembles (docs/ensembles.md): POST v1/routes:solveEnsemble.
+
+export interface SolveEnsembleRequest {
+  route: SolveRouteRequest;
+  /** Member numbers to solve (absent: every member), at most 100. */
+  members?: number[];
+  /** The budget's performance term: P (1 - f) and P (1 + f), f in [0, 0.5]. */
+  performanceFraction?: number;
+}
+export interface NoRoute { cause?: string; message?: string }
+export interface EnsembleMemberRoute {
+  number?: number; label?: string; reachable?: boolean; voyageHours?: number; eta?: string;
+  halfWidthHours?: number; barVerdict?: string; waypoints?: Waypoint[]; noRoute?: NoRoute;
+  error?: string; arcsEvaluated?: string;
+}
+export interface MemberNotArrived { number?: number; reason?: string }
+export interface ArrivalDistribution {
+  members?: number; arrived?: number; meanHours?: number; sdHours?: number;
+  p10Hours?: number; p50Hours?: number; p90Hours?: number; earliestHours?: number; latestHours?: number;
+  p50Eta?: string; notArrived?: MemberNotArrived[];
+}
+export interface UncertaintyBudget {
+  numericalHours?: number; performanceHours?: number; performanceFraction?: number; weatherHours?: number;
+  /** "numerical", "performance", "weather"; absent when no term could be computed. */
+  dominant?: string; verdict?: string; performanceLowHours?: number; performanceHighHours?: number;
+  performanceMember?: number;
+}
+export interface SolveEnsembleResponse {
+  datasetId?: string; departure?: string; dnNm?: number; performanceScale?: number;
+  members?: EnsembleMemberRoute[]; arrival?: ArrivalDistribution; corridor?: LatLon[];
+  corridorGeojson?: string; budget?: UncertaintyBudget; provenance?: Provenance; runId?: string; totalMs?: number;
 }

@@ -2,9 +2,10 @@
 // colour, land is the server's GSHHG polygons for the visible box (GET v1/land), and on top the
 // isochrones, the wind arrows, the route coloured by boat speed (its departure and arrival legs
 // dashed in violet), the via points (the user's, numbered; as sailed; the router's own turning
-// points) and the two ends.
+// points) and the two ends. For an ensemble: every member's route (thin, coloured by its voyage
+// time), the control and the median member drawn over them, and the corridor polygon.
 import L from 'leaflet';
-import { api, ApiError, type Isochrone, type LandReport, type LatLon, type Passage, type WindField, type Waypoint } from './api';
+import { api, ApiError, type EnsembleMemberRoute, type Isochrone, type LandReport, type LatLon, type Passage, type WindField, type Waypoint } from './api';
 import { fmtLatLon, num, ramp, utc } from './util';
 
 type Feature = {
@@ -39,6 +40,8 @@ export class WxMap {
   private ends = L.layerGroup();
   private vias = L.layerGroup();
   private passage = L.layerGroup();
+  private ensemble = L.layerGroup();
+  private ensembleLegend: HTMLDivElement;
   private notice: HTMLDivElement;
   private legend: HTMLDivElement;
   private windLegend: HTMLDivElement;
@@ -76,6 +79,7 @@ export class WxMap {
     this.ends.addTo(this.map);
     this.vias.addTo(this.map);
     this.passage.addTo(this.map);
+    this.ensemble.addTo(this.map);
     L.control.scale({ imperial: true, metric: false, position: 'bottomleft' }).addTo(this.map);
 
     const info = new L.Control({ position: 'topright' });
@@ -95,6 +99,12 @@ export class WxMap {
     this.windLegend.id = 'wind-legend';
     wleg.onAdd = () => this.windLegend;
     wleg.addTo(this.map);
+
+    const eleg = new L.Control({ position: 'bottomright' });
+    this.ensembleLegend = L.DomUtil.create('div', 'map-legend hidden') as HTMLDivElement;
+    this.ensembleLegend.id = 'ensemble-legend';
+    eleg.onAdd = () => this.ensembleLegend;
+    eleg.addTo(this.map);
 
     const cursor = new L.Control({ position: 'bottomleft' });
     const pos = L.DomUtil.create('div', 'map-cursor hidden');
@@ -442,6 +452,100 @@ export class WxMap {
     this.iso.clearLayers();
     this.passage.clearLayers();
     this.legend.classList.add('hidden');
+    this.clearEnsemble();
+  }
+
+  clearEnsemble(): void {
+    this.ensemble.clearLayers();
+    this.ensembleLegend.classList.add('hidden');
+    const c = this.map.getContainer().dataset;
+    delete c.ensembleMembers;
+    delete c.corridorPoints;
+  }
+
+  /**
+   * An ensemble's answer: the corridor (the answer's closed ring) under every arrived member's
+   * route, thin and coloured by the member's voyage time on one scale, then the control and the
+   * median member (the arrived member nearest P50) drawn thicker over them; a legend says which.
+   * Returns the number of member routes drawn.
+   */
+  showEnsemble(members: EnsembleMemberRoute[], corridor: LatLon[], control: number | undefined,
+    median: number | undefined, ref: number): number {
+    this.clearEnsemble();
+    const ll = (lat: number, lon: number, prev: number): L.LatLngTuple => [lat, near(lon, prev)];
+    if (corridor.length >= 4) {
+      let prev = ref;
+      const ring = corridor.map((q) => {
+        const p = ll(q.lat ?? 0, q.lon ?? 0, prev);
+        prev = p[1];
+        return p;
+      });
+      const poly = L.polygon(ring, {
+        pane: 'iso', color: '#6a3d9a', weight: 1.2, opacity: 0.9, fillColor: '#cab2d6', fillOpacity: 0.35,
+        className: 'wx-corridor', interactive: false, smoothFactor: 0, noClip: true,
+      }).addTo(this.ensemble);
+      poly.getElement()?.setAttribute('data-points', String(ring.length));
+    }
+    const drawn = members.filter((m) => m.reachable && (m.waypoints ?? []).length >= 2 && m.voyageHours !== undefined);
+    const hours = drawn.map((m) => m.voyageHours!);
+    const lo = hours.length ? Math.min(...hours) : 0;
+    const hi = hours.length ? Math.max(...hours) : 1;
+    const colour = (h: number) => ramp(hi > lo ? (h - lo) / (hi - lo) : 0.5);
+    const line = (m: EnsembleMemberRoute) => {
+      let prev = ref;
+      return (m.waypoints ?? []).map((w) => {
+        const p = ll(w.lat, w.lon, prev);
+        prev = p[1];
+        return p;
+      });
+    };
+    const tip = (m: EnsembleMemberRoute, role: string) =>
+      `<b>${m.label ?? `member ${m.number ?? 0}`}</b>${role} · ${num(m.voyageHours, 2)} h` +
+      (m.halfWidthHours !== undefined ? ` ± ${num(m.halfWidthHours, 2)} h` : '') + `<br>ETA ${utc(m.eta)}`;
+    for (const m of drawn) {
+      const pl = L.polyline(line(m), {
+        pane: 'route', color: colour(m.voyageHours!), weight: 2, opacity: 0.9, smoothFactor: 0, className: 'wx-member',
+      })
+        .bindTooltip(tip(m, ''), { sticky: true })
+        .addTo(this.ensemble);
+      pl.getElement()?.setAttribute('data-member', String(m.number ?? 0));
+      pl.getElement()?.setAttribute('data-points', String(m.waypoints?.length ?? 0));
+    }
+    const highlight = (n: number | undefined, cls: string, role: string, dash?: string) => {
+      const m = drawn.find((x) => (x.number ?? 0) === n);
+      if (!m) return;
+      const pl = L.polyline(line(m), {
+        pane: 'route', color: '#14202b', weight: 4.5, opacity: 0.95, smoothFactor: 0, className: cls, dashArray: dash,
+      })
+        .bindTooltip(tip(m, role), { sticky: true })
+        .addTo(this.ensemble);
+      pl.getElement()?.setAttribute('data-member', String(m.number ?? 0));
+    };
+    highlight(control, 'wx-member-control', ' (control)');
+    if (median !== control) highlight(median, 'wx-member-median', ' (median)', '8 6');
+    const c = this.map.getContainer().dataset;
+    c.ensembleMembers = String(drawn.length);
+    c.corridorPoints = String(corridor.length);
+    const stops = Array.from({ length: 6 }, (_, i) => ramp(i / 5)).join(',');
+    this.ensembleLegend.innerHTML =
+      `<div class="legend-title">Ensemble: ${drawn.length} member route${drawn.length === 1 ? '' : 's'}, coloured by voyage time, h</div>` +
+      `<div class="legend-bar" style="background:linear-gradient(to right,${stops})"></div>` +
+      `<div class="legend-scale"><span>${num(lo, 1)}</span><span>${num((lo + hi) / 2, 1)}</span><span>${num(hi, 1)}</span></div>` +
+      `<div class="legend-note"><span class="legend-line control"></span> control (member ${control ?? '–'})</div>` +
+      (median !== undefined && median !== control
+        ? `<div class="legend-note"><span class="legend-line median"></span> median member (${median}, nearest P50)</div>`
+        : median !== undefined ? '<div class="legend-note">the control is also the median member</div>' : '') +
+      (corridor.length >= 4 ? '<div class="legend-note"><span class="legend-swatch corridor"></span> corridor of the arrived routes</div>' : '');
+    this.ensembleLegend.classList.remove('hidden');
+    return drawn.length;
+  }
+
+  fitEnsemble(): void {
+    const layers: L.Layer[] = [];
+    this.ensemble.eachLayer((l) => layers.push(l));
+    this.ends.eachLayer((l) => layers.push(l));
+    const b = L.featureGroup(layers).getBounds();
+    if (b.isValid()) this.map.fitBounds(b, { padding: [40, 40], maxZoom: 9 });
   }
 
   invalidate(): void {

@@ -4,19 +4,27 @@
 // Via points (up to 16, sailed in order) are added by clicking the chart in "via" mode or with
 // Shift held, listed with a remove button each, and sent as `via`; the answer's departure and
 // arrival legs, via points as sailed and the router's own turning points are drawn and listed.
+// When the dataset is an ensemble (DatasetInfo.members) the form offers to route its members
+// (all or a selection, and the performance fraction) with v1/routes:solveEnsemble; the answer
+// shows every member's route and the corridor on the chart, the arrival histogram with
+// P10/P50/P90, the members that did not arrive and why, and the uncertainty budget.
 import {
   api, ApiError,
-  type DatasetInfo, type LatLon, type Leg, type MovedPoint, type PolarInfo, type SolveRouteRequest, type SolveRouteResponse, type WindField,
+  type DatasetInfo, type EnsembleMemberRoute, type LatLon, type Leg, type MovedPoint, type PolarInfo, type SolveEnsembleRequest, type SolveEnsembleResponse,
+  type SolveRouteRequest, type SolveRouteResponse, type WindField,
 } from './api';
 import { WxMap, type SpeedKey } from './map';
 import { PLACES, placeAt, placeById } from './places';
-import { alongRoutePlot, clearPlot, convergencePlot } from './plots';
+import { alongRoutePlot, arrivalHistogram, clearPlot, convergencePlot } from './plots';
 import { el, fmtLatLon, int, isoToLocalInput, localInputToIso, num, pct, utc } from './util';
 
 const $ = <T extends HTMLElement = HTMLElement>(root: ParentNode, sel: string) => root.querySelector(sel) as T;
 
 /** The most via points a request may carry (the server's limit too). */
 const MAX_VIA = 16;
+/** The most members an ensemble request may list, and the performance fraction's range (the server's). */
+const MAX_MEMBERS = 100;
+const MAX_FRACTION = 0.5;
 
 const TEMPLATE = `
 <div class="planner">
@@ -64,6 +72,18 @@ const TEMPLATE = `
       <label class="block">Weather dataset <select id="dataset"></select></label>
       <div class="hint" id="dataset-hint"></div>
       <div class="field-error" id="dataset-err" role="alert"></div>
+      <fieldset id="ensemble-fieldset" class="ensemble-box hidden">
+        <legend>Ensemble <span class="muted" id="ens-count"></span></legend>
+        <label class="check"><input id="ens-on" type="checkbox"> Route the members (an ensemble solve)</label>
+        <div class="members" id="ens-members"></div>
+        <div class="hint">Members to route: <button type="button" id="ens-all" class="link">all</button> ·
+          <button type="button" id="ens-none" class="link">none</button> (up to ${MAX_MEMBERS}).</div>
+        <div class="field-error" id="ens-members-err" role="alert"></div>
+        <label class="block">Performance fraction f (0 to ${MAX_FRACTION}; 0 leaves the term out)
+          <input id="ens-frac" type="number" step="any" min="0" max="${MAX_FRACTION}" value="0.05"></label>
+        <div class="hint">The budget's performance term: the control solved at P (1 − f) and P (1 + f).</div>
+        <div class="field-error" id="ens-frac-err" role="alert"></div>
+      </fieldset>
       <label class="block">Polar <select id="polar"></select></label>
       <div class="field-error" id="polar-err" role="alert"></div>
       <div class="row2">
@@ -128,6 +148,25 @@ const TEMPLATE = `
       <div class="panel"><h3>Waypoints <span class="muted" id="wp-count"></span></h3>
         <div class="table-scroll"><table id="waypoints" class="data"></table></div></div>
     </div>
+    <div id="ensemble-results" class="results hidden">
+      <div class="summary">
+        <div class="card"><div class="k">P50 ETA</div><div class="v" id="ens-eta"></div><div class="s" id="ens-departed"></div></div>
+        <div class="card"><div class="k">Members arrived</div><div class="v" id="ens-arrived"></div><div class="s" id="ens-spread"></div></div>
+        <div class="card wide"><div class="k">Voyage time P10 / P50 / P90</div><div class="v small" id="ens-pcts"></div>
+          <div class="s" id="ens-range"></div></div>
+        <div class="card verdict-card"><div class="k">Dominant uncertainty</div><div class="v small" id="ens-dominant"></div>
+          <div class="s" id="ens-verdict"></div></div>
+      </div>
+      <div class="panels">
+        <div class="panel"><h3>Arrival: members by voyage time</h3><div id="ens-hist" class="plot hist"></div>
+          <h4>Did not arrive <span class="muted" id="ens-not-arrived-count"></span></h4>
+          <ul id="ens-not-arrived" class="not-arrived"></ul></div>
+        <div class="panel"><h3>Uncertainty budget (hours, ±)</h3>
+          <table id="budget-table" class="data budget"></table></div>
+      </div>
+      <div class="panel"><h3>Members <span class="muted" id="ens-member-count"></span></h3>
+        <div class="table-scroll"><table id="ens-member-table" class="data"></table></div></div>
+    </div>
   </section>
 </div>`;
 
@@ -142,6 +181,8 @@ export class Planner {
   private solving: AbortController | null = null;
   private ready: Promise<void> = Promise.resolve();
   private via: Point[] = [];
+  /** The dataset whose members the ensemble box lists. */
+  private membersOf: string | null = null;
 
   constructor(root: HTMLElement) {
     this.root = root;
@@ -188,6 +229,12 @@ export class Planner {
       void this.solve();
     });
     $(this.root, '#dataset').addEventListener('change', () => this.datasetChanged(true));
+    $(this.root, '#ens-on').addEventListener('change', () => this.ensembleModeChanged());
+    for (const [id, on] of [['#ens-all', true], ['#ens-none', false]] as const) {
+      $(this.root, id).addEventListener('click', () => {
+        this.root.querySelectorAll<HTMLInputElement>('#ens-members input').forEach((i) => (i.checked = on));
+      });
+    }
     $(this.root, '#departure').addEventListener('input', () => this.datasetChanged(false));
     $(this.root, '#speed-key').addEventListener('change', () => {
       this.map.recolour(this.speedKey(), this.last?.land);
@@ -266,8 +313,10 @@ export class Planner {
     if (!d) {
       hint.textContent = '';
       dhint.textContent = '';
+      this.showMembers(undefined);
       return;
     }
+    this.showMembers(d);
     const wind = d.fields?.find((f) => f.kind === 'wind');
     hint.replaceChildren(
       el('span', { text: d.description ?? '' }),
@@ -279,6 +328,58 @@ export class Planner {
     const sent = dep.value ? localInputToIso(dep.value) : null;
     dhint.textContent = (sent ? `Sent as ${sent}. ` : '') +
       (wind?.begin ? `Wind data ${utc(wind.begin)} to ${utc(wind.end)}${wind.stepHours ? `, every ${wind.stepHours} h` : ''}.` : '');
+  }
+
+  /** The ensemble box: shown for a dataset with members, one checkbox each (all checked). */
+  private showMembers(d: DatasetInfo | undefined): void {
+    const members = d?.members ?? [];
+    const box = $(this.root, '#ensemble-fieldset');
+    if ((d?.id ?? null) === this.membersOf) return;
+    this.membersOf = d?.id ?? null;
+    box.classList.toggle('hidden', members.length === 0);
+    const on = $<HTMLInputElement>(this.root, '#ens-on');
+    on.checked = members.length > 0;
+    $(this.root, '#ens-count').textContent = members.length ? `(${members.length} members)` : '';
+    $(this.root, '#ens-members').replaceChildren(
+      ...members.map((n, i) =>
+        el('label', { class: 'check', title: d?.memberLabels?.[i] ?? '' },
+          el('input', { type: 'checkbox', 'data-member': String(n), checked: true }),
+          ` ${n}${n === 0 ? ' (control)' : ''}`)),
+    );
+    this.fieldError('ens-members', '');
+    this.fieldError('ens-frac', '');
+    this.ensembleModeChanged();
+  }
+
+  private ensembleOn(): boolean {
+    return !$(this.root, '#ensemble-fieldset').classList.contains('hidden') && $<HTMLInputElement>(this.root, '#ens-on').checked;
+  }
+
+  private ensembleModeChanged(): void {
+    const on = this.ensembleOn();
+    $(this.root, '#solve').textContent = on ? 'Solve ensemble' : 'Solve route';
+    this.root.querySelectorAll<HTMLInputElement>('#ens-members input, #ens-frac').forEach((i) => (i.disabled = !on));
+    this.root.dataset.ensemble = on ? 'true' : 'false';
+  }
+
+  /** The members asked for (absent: all) and the fraction, checked here; null with messages. */
+  private buildEnsemble(route: SolveRouteRequest): SolveEnsembleRequest | null {
+    const all = [...this.root.querySelectorAll<HTMLInputElement>('#ens-members input')];
+    const chosen = all.filter((i) => i.checked).map((i) => Number(i.dataset.member));
+    let membersErr = '';
+    if (!chosen.length) membersErr = 'Choose at least one member to route.';
+    else if (chosen.length > MAX_MEMBERS) membersErr = `At most ${MAX_MEMBERS} members per ensemble solve (${chosen.length} chosen).`;
+    const fs = $<HTMLInputElement>(this.root, '#ens-frac').value.trim();
+    const f = Number(fs);
+    const fracErr = fs === '' || !Number.isFinite(f) || f < 0 || f > MAX_FRACTION
+      ? `The performance fraction must be a number from 0 to ${MAX_FRACTION}${fs === '' ? '' : ` (got ${fs})`}.` : '';
+    this.fieldError('ens-members', membersErr);
+    this.fieldError('ens-frac', fracErr);
+    if (membersErr || fracErr) return null;
+    const req: SolveEnsembleRequest = { route: { ...route }, performanceFraction: f };
+    delete req.route.isochrones; // not drawn for an ensemble
+    if (chosen.length < all.length) req.members = chosen;
+    return req;
   }
 
   private setPoint(which: 'start' | 'finish', lat: number, lon: number): void {
@@ -445,7 +546,9 @@ export class Planner {
     const errBox = $(this.root, '#solve-error');
     errBox.classList.add('hidden');
     errBox.replaceChildren();
-    const req = this.buildRequest();
+    const route = this.buildRequest();
+    const ensemble = route && this.ensembleOn() ? this.buildEnsemble(route) : null;
+    const req = route && (!this.ensembleOn() || ensemble) ? route : null;
     if (!req) {
       this.status('#solve-status', 'Not sent: correct the fields marked in red.', 'error');
       this.root.dataset.solveState = 'refused';
@@ -457,10 +560,23 @@ export class Planner {
     const button = $<HTMLButtonElement>(this.root, '#solve');
     button.disabled = true;
     this.root.dataset.solveState = 'solving';
-    this.status('#solve-status', 'Solving on three grids…', 'busy');
     const t0 = performance.now();
+    const path = ensemble ? 'v1/routes:solveEnsemble' : 'v1/routes:solve';
+    this.status('#solve-status', ensemble ? `Solving ${ensemble.members?.length ?? 'every'} member${ensemble.members?.length === 1 ? '' : 's'}…` : 'Solving on three grids…', 'busy');
     try {
-      const res = await api<SolveRouteResponse>('v1/routes:solve', { method: 'POST', json: req, signal: ctl.signal });
+      if (ensemble) {
+        const res = await api<SolveEnsembleResponse>(path, { method: 'POST', json: ensemble, signal: ctl.signal });
+        if (ctl.signal.aborted) return;
+        this.last = null;
+        this.showEnsemble(res);
+        const secs = ((performance.now() - t0) / 1000).toFixed(1);
+        const a = res.arrival;
+        this.status('#solve-status', `Solved ${a?.members ?? 0} members in ${secs} s: ${a?.arrived ?? 0} arrived (run ${res.runId?.slice(0, 8) ?? '?'}).`,
+          a?.arrived ? 'ok' : 'error');
+        this.root.dataset.solveState = a?.arrived ? 'solved' : 'unreachable';
+        return;
+      }
+      const res = await api<SolveRouteResponse>(path, { method: 'POST', json: req, signal: ctl.signal });
       if (ctl.signal.aborted) return;
       this.last = res;
       this.show(res);
@@ -472,7 +588,7 @@ export class Planner {
       if (ctl.signal.aborted) return;
       this.root.dataset.solveState = 'error';
       this.status('#solve-status', 'The server refused the request.', 'error');
-      const err = e instanceof ApiError ? e : new ApiError(0, 'UNKNOWN', String(e), 'v1/routes:solve');
+      const err = e instanceof ApiError ? e : new ApiError(0, 'UNKNOWN', String(e), path);
       errBox.replaceChildren(
         el('div', { class: 'error-code', text: `${err.code}${err.status ? ` · HTTP ${err.status}` : ''}` }),
         el('div', { class: 'error-message', id: 'solve-error-message', text: err.message }),
@@ -489,6 +605,7 @@ export class Planner {
     const eb = r.errorBar;
     $(this.root, '#result-summary').classList.remove('hidden');
     $(this.root, '#results').classList.remove('hidden');
+    $(this.root, '#ensemble-results').classList.add('hidden');
     const eta = $(this.root, '#eta');
     if (r.reachable && r.eta) eta.replaceChildren(utc(r.eta).replace(' UTC', ' '), el('span', { class: 'unit', text: 'UTC' }));
     else eta.textContent = 'no route';
@@ -538,6 +655,116 @@ export class Planner {
     hours.disabled = !v;
     $(this.root, '#wind-hours-label').textContent = v ? '+0 h' : '';
     $<HTMLInputElement>(this.root, '#wind-time').value = isoToLocalInput(r.departure);
+  }
+
+  /**
+   * An ensemble's answer, every number as the answer gives it (rounded for display; the exact
+   * value in data-hours): the member routes and the corridor, the P50 ETA and the spread, the
+   * histogram, the members that did not arrive, the budget and the member table.
+   */
+  private showEnsemble(r: SolveEnsembleResponse): void {
+    $(this.root, '#result-summary').classList.add('hidden');
+    $(this.root, '#results').classList.add('hidden');
+    $(this.root, '#ensemble-results').classList.remove('hidden');
+    const members = r.members ?? [];
+    const a = r.arrival ?? {};
+    const b = r.budget ?? {};
+    const h = (v: number | undefined, d = 2) => (v === undefined ? 'not reached' : `${v.toFixed(d)} h`);
+    // The median member: the arrived member nearest P50 (the lowest number on a tie).
+    let median: EnsembleMemberRoute | undefined;
+    if (a.p50Hours !== undefined) {
+      for (const m of members) {
+        if (!m.reachable || m.voyageHours === undefined) continue;
+        if (!median || Math.abs(m.voyageHours - a.p50Hours) < Math.abs(median.voyageHours! - a.p50Hours)) median = m;
+      }
+    }
+    const control = b.performanceMember ?? members[0]?.number;
+
+    this.map.clearResult();
+    this.map.clearWind();
+    this.status('#wind-status', '');
+    const ref = this.readPoint('start')?.lon ?? 0;
+    this.map.showEnsemble(members, r.corridor ?? [], control, median?.number ?? undefined, ref);
+    this.map.setVia([]);
+    this.map.fitEnsemble();
+
+    const eta = $(this.root, '#ens-eta');
+    if (a.p50Eta) eta.replaceChildren(utc(a.p50Eta).replace(' UTC', ' '), el('span', { class: 'unit', text: 'UTC' }));
+    else eta.textContent = 'not reached';
+    $(this.root, '#ens-departed').textContent = `departing ${utc(r.departure)} · d_n ${num(r.dnNm, 1)} nm`;
+    $(this.root, '#ens-arrived').textContent = `${a.arrived ?? 0} of ${a.members ?? 0}`;
+    $(this.root, '#ens-spread').textContent = a.meanHours !== undefined
+      ? `mean ${a.meanHours.toFixed(2)} h${a.sdHours !== undefined ? `, sd ${a.sdHours.toFixed(2)} h` : ''}` : 'no member arrived';
+    $(this.root, '#ens-pcts').textContent = `${h(a.p10Hours, 1)} / ${h(a.p50Hours, 1)} / ${h(a.p90Hours, 1)}`;
+    $(this.root, '#ens-range').textContent = a.earliestHours !== undefined
+      ? `earliest ${a.earliestHours.toFixed(2)} h, latest ${a.latestHours?.toFixed(2) ?? '–'} h` : '';
+    $(this.root, '#ens-dominant').textContent = b.dominant ? `${b.dominant} dominates` : 'no term could be computed';
+    $(this.root, '#ens-verdict').textContent = b.verdict ?? '';
+
+    const hours = members.filter((m) => m.reachable && m.voyageHours !== undefined).map((m) => m.voyageHours!);
+    arrivalHistogram($(this.root, '#ens-hist'), hours, { p10: a.p10Hours, p50: a.p50Hours, p90: a.p90Hours });
+    const missing = a.notArrived ?? [];
+    $(this.root, '#ens-not-arrived-count').textContent = `(${missing.length})`;
+    const labelOf = (n: number | undefined) => members.find((m) => (m.number ?? 0) === (n ?? 0))?.label ?? `member ${n ?? 0}`;
+    $(this.root, '#ens-not-arrived').replaceChildren(
+      ...(missing.length
+        ? missing.map((m) => el('li', { 'data-member': String(m.number ?? 0) },
+          el('b', { text: `${m.number ?? 0} (${labelOf(m.number)})` }), `: ${m.reason ?? 'no reason given'}`))
+        : [el('li', { class: 'muted', text: 'every member arrived' })]),
+    );
+    this.budgetTable(r);
+    this.memberTable(members, control, median?.number);
+  }
+
+  private budgetTable(r: SolveEnsembleResponse): void {
+    const b = r.budget ?? {};
+    const f = b.performanceFraction ?? 0;
+    const perf = b.performanceLowHours !== undefined || b.performanceHighHours !== undefined
+      ? `P ± ${(f * 100).toFixed(1)} % on member ${b.performanceMember ?? 0} (${num(b.performanceLowHours, 2)} h at P × ${(1 - f).toFixed(3)}, ` +
+        `${num(b.performanceHighHours, 2)} h at P × ${(1 + f).toFixed(3)})`
+      : f > 0 ? `P ± ${(f * 100).toFixed(1)} %: the control did not arrive at both` : 'not asked for (f = 0)';
+    const rows: [string, number | undefined, string][] = [
+      ['numerical', b.numericalHours, "median of the arrived members' error bars"],
+      ['performance', b.performanceHours, perf],
+      ['weather', b.weatherHours, "half the members' P10–P90 range"],
+    ];
+    const t = $<HTMLTableElement>(this.root, '#budget-table');
+    t.replaceChildren(
+      el('thead', {}, el('tr', {}, el('th', { text: 'term' }), el('th', { text: '± h' }), el('th', { text: 'from' }))),
+      el('tbody', {},
+        ...rows.map(([term, v, what]) =>
+          el('tr', { 'data-term': term, class: b.dominant === term ? 'dominant' : undefined },
+            el('td', { text: term }),
+            el('td', { class: 'num', 'data-term': term, 'data-hours': v === undefined ? undefined : String(v), title: v === undefined ? undefined : `${v} h`,
+              text: v === undefined ? 'not computed' : v.toFixed(2) }),
+            el('td', { text: what }))),
+        el('tr', { class: 'verdict-row' },
+          el('td', { text: 'dominant' }),
+          el('td', { id: 'budget-dominant', 'data-dominant': b.dominant ?? '', text: b.dominant || 'none' }),
+          el('td', { text: b.dominant ? 'the largest of the three' : 'no term could be computed' })),
+        el('tr', {}, el('td', { id: 'budget-verdict', colspan: 3, class: 'muted', text: b.verdict ?? '' }))),
+    );
+  }
+
+  private memberTable(members: EnsembleMemberRoute[], control: number | undefined, median: number | undefined): void {
+    $(this.root, '#ens-member-count').textContent = `(${members.length})`;
+    const t = $<HTMLTableElement>(this.root, '#ens-member-table');
+    t.replaceChildren(
+      el('thead', {}, el('tr', {}, ...['member', 'label', 'voyage h', 'error bar ± h', 'ETA (UTC)', 'arcs', 'status']
+        .map((x) => el('th', { text: x })))),
+      el('tbody', {}, ...members.map((m) => {
+        const n = m.number ?? 0;
+        const role = [n === control ? 'control' : '', n === median ? 'median' : ''].filter(Boolean).join(', ');
+        return el('tr', { 'data-member': String(n), class: m.reachable ? undefined : 'bad' },
+          el('td', { text: `${n}${role ? ` (${role})` : ''}` }),
+          el('td', { text: m.label ?? '' }),
+          el('td', { text: num(m.voyageHours, 2) }),
+          el('td', { text: m.halfWidthHours !== undefined ? m.halfWidthHours.toFixed(2) : m.barVerdict || '–' }),
+          el('td', { text: m.eta ? utc(m.eta).replace(' UTC', '') : '–' }),
+          el('td', { text: int(m.arcsEvaluated).toLocaleString('en') }),
+          el('td', { text: m.reachable ? 'arrived' : m.error || m.noRoute?.message || 'no route' }));
+      })),
+    );
   }
 
   /** The TWA range the route sails against the polar's, and whether the weather was held. */

@@ -175,3 +175,90 @@ export function resizePlots(): void {
     u.setSize({ width: widthOf(target), height: u.height });
   }
 }
+
+/**
+ * The arrival histogram of an ensemble: the arrived members' voyage times in bins (SVG bars, each
+ * with its count in data-count) and the answer's P10, P50 and P90 as vertical lines (a percentile
+ * the answer does not give, because it needs a member that did not arrive, is named as not
+ * reached). Returns the total count in the bars.
+ */
+export function arrivalHistogram(target: HTMLElement, hours: number[],
+  pcts: { p10?: number; p50?: number; p90?: number }): number {
+  plots.get(target)?.destroy();
+  plots.delete(target);
+  target.replaceChildren();
+  if (!hours.length) {
+    clearPlot(target, 'No member arrived: nothing to plot.');
+    target.dataset.total = '0';
+    return 0;
+  }
+  const marks: [string, number][] = [];
+  for (const [n, v] of [['P10', pcts.p10], ['P50', pcts.p50], ['P90', pcts.p90]] as [string, number | undefined][]) {
+    if (v !== undefined) marks.push([n, v]);
+  }
+  const values = [...hours, ...marks.map((m) => m[1])];
+  let lo = Math.min(...values);
+  let hi = Math.max(...values);
+  if (hi - lo < 1e-9) {
+    lo -= 0.5;
+    hi += 0.5;
+  }
+  // Sturges' rule, at most 20 bins; the last bin holds its right edge.
+  const bins = Math.min(20, Math.max(1, Math.ceil(Math.log2(hours.length)) + 1));
+  const width = (hi - lo) / bins;
+  const counts = new Array<number>(bins).fill(0);
+  for (const h of hours) counts[Math.min(bins - 1, Math.max(0, Math.floor((h - lo) / width)))]++;
+  const W = 480;
+  const H = 200;
+  const left = 34;
+  const right = 12;
+  const top = 36;
+  const bottom = 34;
+  const x = (h: number) => left + ((h - lo) / (hi - lo)) * (W - left - right);
+  const maxC = Math.max(...counts);
+  const y = (c: number) => H - bottom - (c / maxC) * (H - top - bottom);
+  const ns = 'http://www.w3.org/2000/svg';
+  const svg = document.createElementNS(ns, 'svg');
+  svg.setAttribute('viewBox', `0 0 ${W} ${H}`);
+  svg.setAttribute('role', 'img');
+  svg.setAttribute('aria-label', 'Arrival histogram: members by voyage time, hours');
+  const add = (tag: string, attrs: Record<string, string | number>, text?: string) => {
+    const e = document.createElementNS(ns, tag);
+    for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, String(v));
+    if (text !== undefined) e.textContent = text;
+    svg.append(e);
+    return e;
+  };
+  add('line', { x1: left, y1: H - bottom, x2: W - right, y2: H - bottom, stroke: '#888' });
+  counts.forEach((c, i) => {
+    const a = lo + i * width;
+    const r = add('rect', {
+      class: 'hist-bar', x: x(a) + 1, y: y(c), width: Math.max(1, x(a + width) - x(a) - 2), height: H - bottom - y(c),
+      'data-count': c, 'data-from': a.toFixed(4), 'data-to': (a + width).toFixed(4),
+    });
+    const t = document.createElementNS(ns, 'title');
+    t.textContent = `${c} member${c === 1 ? '' : 's'}: ${a.toFixed(2)} to ${(a + width).toFixed(2)} h`;
+    r.append(t);
+    if (c) add('text', { x: (x(a) + x(a + width)) / 2, y: y(c) - 3, 'text-anchor': 'middle' }, String(c));
+  });
+  for (const [name, v] of marks) {
+    add('line', { class: 'hist-pct', 'data-p': name, 'data-hours': String(v), x1: x(v), x2: x(v), y1: name === 'P50' ? 14 : 25, y2: H - bottom });
+    add('text', { x: x(v), y: name === 'P50' ? 11 : 22, 'text-anchor': 'middle' }, name);
+  }
+  for (const v of [lo, (lo + hi) / 2, hi]) add('text', { x: x(v), y: H - bottom + 14, 'text-anchor': 'middle' }, v.toFixed(1));
+  add('text', { x: (left + W - right) / 2, y: H - 4, 'text-anchor': 'middle' }, 'voyage time, h');
+  add('text', { x: 4, y: 11 }, 'members');
+  target.append(svg);
+  const missing = (['P10', 'P50', 'P90'] as const).filter((n) => !marks.some((m) => m[0] === n));
+  const cap = document.createElement('p');
+  cap.className = 'muted small plot-caption';
+  cap.id = 'hist-caption';
+  cap.textContent = `${hours.length} arrived member${hours.length === 1 ? '' : 's'} in ${bins} bin${bins === 1 ? '' : 's'} of ${width.toFixed(2)} h` +
+    marks.map(([n, v]) => ` · ${n} ${v.toFixed(2)} h`).join('') +
+    (missing.length ? ` · ${missing.join(', ')} not reached (they need a member that did not arrive)` : '');
+  target.append(cap);
+  const total = counts.reduce((a, b) => a + b, 0);
+  target.dataset.total = String(total);
+  target.dataset.bins = String(bins);
+  return total;
+}
