@@ -360,6 +360,19 @@ async function checkEnsemble(label, r) {
   const wantControl = arrived.includes(b.performanceMember ?? 0) ? String(b.performanceMember ?? 0) : null;
   check(`${label}: the control member is highlighted`, control === wantControl, `member ${control}`,
     `highlighted ${control}, control ${wantControl}`);
+  // The median member: the arrived one nearest P50 (the lowest number on a tie), dashed over the
+  // others unless it is the control.
+  let median = null;
+  if (a.p50Hours !== undefined) {
+    for (const m of e.members ?? []) {
+      if (m.reachable && (median === null || Math.abs(m.voyageHours - a.p50Hours) < Math.abs(median.voyageHours - a.p50Hours))) median = m;
+    }
+  }
+  const medianDrawn = await page.locator('path.wx-member-median').evaluateAll((ps) => ps.map((p) => p.getAttribute('data-member')));
+  const wantMedian = median && String(median.number ?? 0) !== wantControl ? [String(median.number ?? 0)] : [];
+  check(`${label}: the median member is highlighted (unless it is the control)`, JSON.stringify(medianDrawn) === JSON.stringify(wantMedian),
+    median ? `member ${median.number ?? 0}${wantMedian.length ? '' : ' (the control)'}` : 'no P50',
+    `drawn ${JSON.stringify(medianDrawn)}, expected ${JSON.stringify(wantMedian)}`);
   const corridor = await page.locator('path.wx-corridor').count();
   const ring = e.corridor ?? [];
   const ringDrawn = corridor ? (((await page.getAttribute('path.wx-corridor', 'd')) ?? '').match(/[ML]/g) ?? []).length : 0;
@@ -920,6 +933,26 @@ try {
   }
   const refused = await page.locator('#runs-table .badge.bad').count();
   check('the refused request is in the run log too', refused >= 1, `${refused} non-OK rows`);
+  if (ensembleDataset && !skip.has('ensemble')) {
+    // The newest ensemble run (the selection of members 0 and the last) opens in the planner as
+    // an ensemble request with that selection.
+    const row = page.locator('#runs-table tbody tr[data-id]', { hasText: 'SolveEnsemble' }).first();
+    if (check('the runs page lists the ensemble solves', (await row.count()) === 1, await row.getAttribute('data-id').catch(() => ''))) {
+      const id = await row.getAttribute('data-id');
+      await row.click();
+      await page.waitForFunction((rid) => (document.getElementById('run-detail')?.textContent ?? '').includes(rid) &&
+        !!document.querySelector('#run-detail pre.json'), id, { timeout: 15_000 });
+      await page.click('#run-detail button.primary');
+      await page.waitForFunction(() => !document.getElementById('page-planner')?.classList.contains('hidden'), null, { timeout: 10_000 });
+      await page.waitForFunction((d) => (document.getElementById('dataset'))?.value === d, ensembleDataset, { timeout: 10_000 }).catch(() => {});
+      const boxes = await page.locator('#ens-members input[data-member]').evaluateAll((is) => is.filter((i) => i.checked).map((i) => Number(i.dataset.member)));
+      check('an ensemble run opens in the planner as an ensemble with its members',
+        (await page.inputValue('#dataset')) === ensembleDataset && (await page.isChecked('#ens-on')) &&
+          (await page.inputValue('#ens-frac')) === '0.05' && boxes.length === 2 && boxes[0] === 0 && (await text('#solve')) === 'Solve ensemble',
+        `members ${boxes.join(', ')}`, `dataset ${await page.inputValue('#dataset')}, members ${boxes.join(', ')}, f ${await page.inputValue('#ens-frac')}`);
+      await page.click('nav a[data-tab=runs]');
+    }
+  }
 
   // ---- The studies page.
   if (skip.has('studies')) skipped_('studies page');

@@ -504,7 +504,7 @@ export class WxMap {
       (m.halfWidthHours !== undefined ? ` ± ${num(m.halfWidthHours, 2)} h` : '') + `<br>ETA ${utc(m.eta)}`;
     for (const m of drawn) {
       const pl = L.polyline(line(m), {
-        pane: 'route', color: colour(m.voyageHours!), weight: 2, opacity: 0.9, smoothFactor: 0, className: 'wx-member',
+        pane: 'route', color: colour(m.voyageHours!), weight: 2, opacity: 0.9, smoothFactor: 0, noClip: true, className: 'wx-member',
       })
         .bindTooltip(tip(m, ''), { sticky: true })
         .addTo(this.ensemble);
@@ -515,7 +515,7 @@ export class WxMap {
       const m = drawn.find((x) => (x.number ?? 0) === n);
       if (!m) return;
       const pl = L.polyline(line(m), {
-        pane: 'route', color: '#14202b', weight: 4.5, opacity: 0.95, smoothFactor: 0, className: cls, dashArray: dash,
+        pane: 'route', color: '#14202b', weight: 4.5, opacity: 0.95, smoothFactor: 0, noClip: true, className: cls, dashArray: dash,
       })
         .bindTooltip(tip(m, role), { sticky: true })
         .addTo(this.ensemble);

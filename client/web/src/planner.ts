@@ -529,8 +529,11 @@ export class Planner {
   }
 
   /** Fills the form from a logged request (the runs page's "open in planner"). */
-  async loadRequest(r: Partial<SolveRouteRequest> & Record<string, unknown>): Promise<void> {
+  async loadRequest(req: Partial<SolveRouteRequest> & Record<string, unknown>): Promise<void> {
     await this.ready;
+    // A logged SolveEnsemble request holds the route in `route`, with its members and fraction.
+    const ens = req.route && typeof req.route === 'object' ? (req as unknown as Partial<SolveEnsembleRequest>) : null;
+    const r = (ens ? ens.route : req) as Partial<SolveRouteRequest> & Record<string, unknown>;
     if (r.start?.lat !== undefined) this.setPoint('start', r.start.lat, r.start.lon ?? 0);
     if (r.finish?.lat !== undefined) this.setPoint('finish', r.finish.lat, r.finish.lon ?? 0);
     this.setVia((Array.isArray(r.via) ? r.via : []).map((p) => ({ lat: p.lat ?? 0, lon: p.lon ?? 0 })));
@@ -540,6 +543,17 @@ export class Planner {
     if (r.datasetId && this.datasets.some((d) => d.id === r.datasetId)) $<HTMLSelectElement>(this.root, '#dataset').value = r.datasetId;
     if (r.polarId && this.polars.some((p) => p.id === r.polarId)) $<HTMLSelectElement>(this.root, '#polar').value = r.polarId;
     this.datasetChanged(false);
+    if (!$(this.root, '#ensemble-fieldset').classList.contains('hidden')) {
+      $<HTMLInputElement>(this.root, '#ens-on').checked = !!ens;
+      if (ens) {
+        const chosen = Array.isArray(ens.members) && ens.members.length ? new Set(ens.members.map(Number)) : null;
+        this.root.querySelectorAll<HTMLInputElement>('#ens-members input').forEach((i) => {
+          i.checked = !chosen || chosen.has(Number(i.dataset.member));
+        });
+        $<HTMLInputElement>(this.root, '#ens-frac').value = String(ens.performanceFraction ?? 0.05);
+      }
+      this.ensembleModeChanged();
+    }
   }
 
   async solve(): Promise<void> {

@@ -155,7 +155,7 @@ export class RunsPage {
         /* kept as received */
       }
       children.push(el('h4', { text: 'Request as received' }), el('pre', { class: 'json', text: pretty }));
-      if (parsed && r.method === 'SolveRoute') {
+      if (parsed && (r.method === 'SolveRoute' || r.method === 'SolveEnsemble')) {
         const b = el('button', { type: 'button', class: 'primary', text: 'Open in the planner' });
         b.addEventListener('click', () => this.onOpenInPlanner(parsed!));
         children.push(b);
