@@ -387,5 +387,20 @@ TEST_F(ServerPostgresTest, ACancelThroughOneReplicaStopsTheOthersWork) {
             "cancelled");
 }
 
+// The lease period is bounded: a server given one outside 1 s to 1 h does not start, and says
+// which setting and what is allowed (checked before any database is reached).
+TEST(ServerStudyLease, OutOfRangeIsRefusedNamingIt) {
+  testing_support::ScopedTempDir tmp("lease");
+  const std::string password_file = tmp.File("pw");
+  std::ofstream(password_file) << "unused\n";
+  for (const char* bad : {"999", "3600001", "-5"}) {
+    PgServer server("postgresql://wxroute@127.0.0.1:1/none", password_file,
+                    {"--study-lease-ms", bad});
+    EXPECT_FALSE(server.running()) << bad;
+    EXPECT_THAT(server.log(), HasSubstr("study_lease_ms")) << bad;
+    EXPECT_THAT(server.log(), HasSubstr("allowed 1000-3600000")) << bad;
+  }
+}
+
 }  // namespace
 }  // namespace wxroute::server
