@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "core/common/units.h"
@@ -148,10 +149,54 @@ WXROUTE_INLINE void TableSpeeds(const PolarHull::Blend& blend, const double* twa
                                 double* speed, double* slope) {
   HullTableSpeeds<true>(blend, twa, len, speed, slope);
 }
-// Without the slope (what the arcs without a current need).
+// Without the slope (what the arcs without a current need), len <= 2 kBlock: the same
+// arithmetic as HullTableSpeeds, bit for bit, but each arc's four table values read as one
+// contiguous load from the interleaved tables (blend.pair + 2 i: a[i], b[i], a[i + 1],
+// b[i + 1]) instead of four gathers, which the vectoriser did one lane at a time; four arcs'
+// values are then transposed into lanes. The indices and fractions are vector loops.
 WXROUTE_INLINE void TableSpeedsOnly(const PolarHull::Blend& blend, const double* twa, int len,
                                     double* speed) {
-  HullTableSpeeds<false>(blend, twa, len, speed, nullptr);
+  typedef double V4 __attribute__((vector_size(32)));
+  typedef int64_t I4 __attribute__((vector_size(32)));
+  constexpr double kPerStep = 1.0 / PolarHull::kStepDeg;
+  alignas(64) int offset[2 * kBlock];
+  alignas(64) double frac[2 * kBlock];
+  for (int t = 0; t < len; ++t) {
+    const double x = twa[t] * kPerStep;
+    const int i = std::clamp(int(x), 0, PolarHull::kSteps);
+    offset[t] = 2 * i;
+    frac[t] = x - double(i);
+  }
+  const double* pair = blend.pair;
+  const double wa = blend.weight_a, wb = blend.weight_b;
+  const V4 w = {wa, wb, wa, wb};
+  int t = 0;
+  for (; t + 4 <= len; t += 4) {
+    V4 p0, p1, p2, p3, f;
+    std::memcpy(&p0, pair + offset[t], sizeof(V4));
+    std::memcpy(&p1, pair + offset[t + 1], sizeof(V4));
+    std::memcpy(&p2, pair + offset[t + 2], sizeof(V4));
+    std::memcpy(&p3, pair + offset[t + 3], sizeof(V4));
+    p0 *= w;
+    p1 *= w;
+    p2 *= w;
+    p3 *= w;
+    // {lo0, lo1, hi0, hi1} and {lo2, lo3, hi2, hi3}: wa a + wb b, as HullTableSpeeds adds them.
+    const V4 s01 =
+        __builtin_shuffle(p0, p1, I4{0, 4, 2, 6}) + __builtin_shuffle(p0, p1, I4{1, 5, 3, 7});
+    const V4 s23 =
+        __builtin_shuffle(p2, p3, I4{0, 4, 2, 6}) + __builtin_shuffle(p2, p3, I4{1, 5, 3, 7});
+    const V4 lo = __builtin_shuffle(s01, s23, I4{0, 1, 4, 5});
+    const V4 hi = __builtin_shuffle(s01, s23, I4{2, 3, 6, 7});
+    std::memcpy(&f, frac + t, sizeof(V4));
+    const V4 s = lo + f * (hi - lo);
+    std::memcpy(speed + t, &s, sizeof(V4));
+  }
+  for (; t < len; ++t) {
+    const double* p = pair + offset[t];
+    const double lo = wa * p[0] + wb * p[1], hi = wa * p[2] + wb * p[3];
+    speed[t] = lo + frac[t] * (hi - lo);
+  }
 }
 
 // sin and cos for |x| <= pi/2 by their Taylor series, without branches or library calls so that

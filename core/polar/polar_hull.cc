@@ -234,6 +234,16 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
     }
     r[kSteps + 1] = r[kSteps];
   }
+  h.pair_.resize((h.tws_.size() - 1) * kTableSize * 2);
+  for (size_t k = 0; k + 1 < h.tws_.size(); ++k) {
+    const double* a = h.table(k);
+    const double* b = h.table(k + 1);
+    double* p = &h.pair_[k * kTableSize * 2];
+    for (int i = 0; i < kTableSize; ++i) {
+      p[2 * i] = a[i];
+      p[2 * i + 1] = b[i];
+    }
+  }
   return hull;
 }
 
@@ -255,7 +265,7 @@ PolarHull::Blend PolarHull::BlendAtTws(double tws_kn, double scale) const {
   size_t k;
   double w;
   Bracket(tws_kn, &k, &w);
-  return {table(k), table(k + 1), scale * (1 - w), scale * w};
+  return {table(k), table(k + 1), &pair_[k * kTableSize * 2], scale * (1 - w), scale * w};
 }
 
 void PolarHull::TableAtTws(double tws_kn, double scale, double* out) const {

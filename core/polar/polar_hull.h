@@ -52,9 +52,13 @@ class PolarHull {
 
   // The blend at tws_kn without filling a table: entry i of TableAtTws(tws_kn, scale) is
   // weight_a * a[i] + weight_b * b[i], bit for bit (what the arc kernels read per arc).
+  // `pair` holds the same two tables interleaved, {a[i], b[i]} at pair[2 i], so that the four
+  // values of one arc (entries i and i + 1 of both) are 4 contiguous doubles at pair + 2 i: one
+  // load per arc instead of four gathers.
   struct Blend {
     const double* a;
     const double* b;
+    const double* pair;
     double weight_a, weight_b;
   };
   Blend BlendAtTws(double tws_kn, double scale) const;
@@ -81,7 +85,9 @@ class PolarHull {
 
   std::vector<double> tws_;
   std::vector<double> speed_;  // [tws][angle], kTableSize per TWS
-  std::vector<float> twa1_;    // [tws][angle]: the edge's headings; NaN where single
+  // [tws k][angle i][2]: {speed_[k][i], speed_[k + 1][i]}, for k below the last TWS (Blend::pair)
+  std::vector<double> pair_;
+  std::vector<float> twa1_;  // [tws][angle]: the edge's headings; NaN where single
   std::vector<float> twa2_;
 };
 
