@@ -208,5 +208,47 @@ TEST(PolarHull, VectorLoopMatchesTheScalarArc) {
   }
 }
 
+// The paired kernel (a node's arcs out and, mirrored, in: one pass over 2 m lanes) against two
+// ArcHours calls and the scalar arc, bit for bit, for every width up to past two blocks (the
+// four-arc groups of the table lookup and their tails).
+TEST(PolarHull, PairedLoopMatchesTheScalarArc) {
+  const Polar polar = Shipped("boeck-v2");
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u01(0, 1);
+  for (int m = 1; m <= 140; m += (m < 12 ? 1 : 7)) {
+    std::vector<double> d(m), sb(m), brg_a(m), cb_a(m), brg_b(m), cb_b(m);
+    for (int j = 0; j < m; ++j) {
+      d[j] = 5 + 20 * u01(rng);
+      brg_a[j] = 360 * u01(rng);
+      brg_b[j] = 360 * u01(rng);
+      sb[j] = std::sin(DegToRad(brg_a[j]));
+      cb_a[j] = std::cos(DegToRad(brg_a[j]));
+      cb_b[j] = std::cos(DegToRad(brg_b[j]));
+    }
+    if (m > 2) brg_a[1] = 0, brg_b[2] = 180;  // both ends of the table
+    NodeConditions c;
+    c.tws_kn = 25 * u01(rng);
+    c.twd_deg = 360 * u01(rng);
+    NodeCost node;
+    MakeNodeCost(c, polar, 0.5 + u01(rng), 360 * u01(rng), ArcModel::kHull, &node);
+    std::vector<double> ha(m), hb(m), ra(m), rb(m);
+    int64_t none[2] = {-1, -1};
+    ArcHoursPair(node, d.data(), sb.data(), brg_a.data(), cb_a.data(), ha.data(), brg_b.data(),
+                 cb_b.data(), hb.data(), m, none);
+    EXPECT_EQ(none[0],
+              ArcHours(node, d.data(), brg_a.data(), sb.data(), cb_a.data(), m, ra.data()));
+    EXPECT_EQ(none[1],
+              ArcHours(node, d.data(), brg_b.data(), sb.data(), cb_b.data(), m, rb.data()));
+    for (int j = 0; j < m; ++j) {
+      const ArcSailing sa = SailArc(node, d[j], brg_a[j], sb[j], cb_a[j]);
+      const ArcSailing sbb = SailArc(node, d[j], brg_b[j], sb[j], cb_b[j]);
+      EXPECT_EQ(ha[j], ra[j]) << m << " " << j;
+      EXPECT_EQ(hb[j], rb[j]) << m << " " << j;
+      EXPECT_EQ(ha[j], sa.hours) << m << " " << j;
+      EXPECT_EQ(hb[j], sbb.hours) << m << " " << j;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace wxroute
