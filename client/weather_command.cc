@@ -188,9 +188,9 @@ void Describe(const Dataset& d) {
   if (!d.members().empty()) {
     std::vector<int> numbers;
     std::vector<std::string> labels;
-    for (const DatasetMember& m : d.members()) {
-      numbers.push_back(m.number);
-      labels.push_back(m.label);
+    for (const DatasetMember& member : d.members()) {
+      numbers.push_back(member.number);
+      labels.push_back(member.label);
     }
     std::cout << "  ensemble: " << MembersText(numbers, labels) << "\n";
   }
