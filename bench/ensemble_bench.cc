@@ -4,16 +4,25 @@
 // 0.5 deg, 6 h, waves; no currents), standing in for perturbed forecasts: each member's solve
 // costs what a real member's would. Prints the wall time with 1 and 2 threads, the per-member
 // mean, the peak memory, and the budget of the last run.
+//
+// `ensemble_bench load` measures loading instead: a 31-member manifest of per-member files (31
+// copies of the 128 KB GFS forecast in data/weather, in a fresh temporary folder), loaded 5 times
+// through Dataset::FromManifest; prints the median wall and CPU time of a load.
+#include <stdlib.h>
 #include <sys/resource.h>
+#include <time.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
 #include "bench/bench_fixture.h"
 #include "core/ensemble/ensemble.h"
+#include "core/weather/dataset.h"
 
 namespace wxroute::bench {
 namespace {
@@ -51,6 +60,51 @@ double Run(Router& router, const RouteRequest& request, const Polar& polar,
   }
   *out = *result;
   return ms;
+}
+
+double CpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) / 1e6;
+}
+
+int Load() {
+  namespace fs = std::filesystem;
+  std::string tmpl = (fs::temp_directory_path() / "ensemble_bench_XXXXXX").string();
+  if (mkdtemp(tmpl.data()) == nullptr) {
+    std::fprintf(stderr, "cannot make a temporary folder\n");
+    return 1;
+  }
+  const fs::path dir(tmpl);
+  const std::string gfs =
+      std::string(WXROUTE_DATA_DIR) + "/weather/gfs_1p00_2017090618_f000-f144_caribbean.grib2";
+  std::string members;
+  for (int k = 0; k < 31; ++k) {
+    const std::string name = "gep" + std::to_string(k) + ".grib2";
+    fs::copy_file(gfs, dir / name);
+    members += (k ? ", " : "") + std::string("{\"number\": ") + std::to_string(k) +
+               ", \"files\": [{\"path\": \"" + name + "\"}]}";
+  }
+  std::ofstream(dir / "ens.json") << R"({"id": "ens31", "description": "31 copies", )"
+                                  << R"("licence": "l", "members": [)" << members << "]}";
+  std::vector<double> wall, cpu;
+  for (int i = 0; i < 5; ++i) {
+    const double c0 = CpuMs();
+    const auto t0 = Clock::now();
+    auto d = Dataset::FromManifest((dir / "ens.json").string());
+    wall.push_back(Ms(t0, Clock::now()));
+    cpu.push_back(CpuMs() - c0);
+    if (!d.ok() || (*d)->members().size() != 31) {
+      std::fprintf(stderr, "load failed: %s\n", std::string(d.status().message()).c_str());
+      return 1;
+    }
+  }
+  std::printf("31 per-member files (128 KB GFS GRIB2 each), Dataset::FromManifest, 5 loads\n");
+  std::printf("  first load: %8.1f ms wall, %8.1f ms CPU (ecCodes start-up included)\n", wall[0],
+              cpu[0]);
+  std::printf("  median    : %8.1f ms wall, %8.1f ms CPU\n", Median(wall), Median(cpu));
+  fs::remove_all(dir);
+  return 0;
 }
 
 int Main() {
@@ -92,4 +146,7 @@ int Main() {
 }  // namespace
 }  // namespace wxroute::bench
 
-int main() { return wxroute::bench::Main(); }
+int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "load") return wxroute::bench::Load();
+  return wxroute::bench::Main();
+}

@@ -107,34 +107,6 @@ Status AddField(const std::string& kind, const std::string& path, GriddedField f
   return absl::OkStatus();
 }
 
-bool IsGribFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char magic[4] = {};
-  in.read(magic, sizeof(magic));
-  return in.gcount() == 4 && std::string(magic, 4) == "GRIB";
-}
-
-// The member numbers a GRIB file's messages carry (sorted, unique); empty for other files and
-// for GRIB files without member keys.
-StatusOr<std::vector<int>> GribMembers(const std::string& path) {
-  if (!IsGribFile(path)) return std::vector<int>{};
-  auto vars = ListGribVariables(path);
-  if (!vars.ok()) return vars.status();
-  std::set<int> numbers;
-  for (const GribVariable& v : *vars) numbers.insert(v.members.begin(), v.members.end());
-  return std::vector<int>(numbers.begin(), numbers.end());
-}
-
-// Whether any of the files is a GRIB file of more than one member.
-StatusOr<bool> AnyMemberKeyedFile(const std::vector<std::string>& paths) {
-  for (const std::string& p : paths) {
-    auto m = GribMembers(p);
-    if (!m.ok()) return m.status();
-    if (m->size() > 1) return true;
-  }
-  return false;
-}
-
 // One {"path": ..., "sha256": ...} entry of a file list.
 StatusOr<DatasetFileEntry> ParseFileEntry(const nlohmann::json& f, std::string_view source) {
   if (!f.is_object()) {
@@ -354,160 +326,177 @@ StatusOr<GriddedField> MergeAlongTime(const GriddedField& a, const GriddedField&
   return GriddedField::Create(a.name(), g, std::move(times), a.components(), std::move(values));
 }
 
-StatusOr<std::shared_ptr<const Dataset>> Dataset::Load(DatasetManifest manifest,
-                                                       std::vector<std::string> resolved) {
-  auto ds = std::shared_ptr<Dataset>(new Dataset());
-  WeatherFields fields;
-  std::map<std::string, std::string> origin;
-  for (size_t i = 0; i < resolved.size(); ++i) {
-    const std::string& path = resolved[i];
-    auto sha = Sha256OfFile(path);
-    if (!sha.ok()) {
-      return absl::NotFoundError(
-          absl::StrFormat("dataset %s: file \"%s\" (from the manifest) "
-                          "cannot be read",
-                          manifest.id, path));
-    }
-    if (!manifest.files[i].sha256.empty() && manifest.files[i].sha256 != *sha) {
-      return InvalidArgument(
-          "dataset %s: file \"%s\" has SHA-256 %s but the manifest says %s; "
-          "the file changed or the manifest is wrong",
-          manifest.id, path, *sha, manifest.files[i].sha256);
-    }
-    auto contents = ReadWeatherFile(path);
-    if (!contents.ok()) return contents.status();
-    DatasetFile file{path, *sha, contents->format, {}, contents->notes, contents->choices};
-    struct Slot {
-      const char* kind;
-      std::optional<GriddedField>* from;
-      std::optional<GriddedField>* to;
-    };
-    for (const Slot& slot : {Slot{"wind", &contents->fields.wind, &fields.wind},
-                             Slot{"waves", &contents->fields.waves, &fields.waves},
-                             Slot{"currents", &contents->fields.currents, &fields.currents}}) {
-      if (!slot.from->has_value()) continue;
-      file.fields.push_back(slot.kind);
-      if (Status s = AddField(slot.kind, path, std::move(**slot.from), slot.to, &origin); !s.ok()) {
-        return s;
-      }
-    }
-    if (file.fields.empty()) {
-      return InvalidArgument("dataset %s: file \"%s\" holds no wind, waves or currents",
-                             manifest.id, path);
-    }
-    ds->files_.push_back(std::move(file));
+namespace {
+
+enum class FileFormat { kGrib, kNetcdf, kOther };
+
+// The format from the first bytes, as ReadWeatherFile sniffs it.
+FileFormat SniffFormat(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[8] = {};
+  in.read(magic, sizeof(magic));
+  const std::string head(magic, size_t(in.gcount()));
+  if (head.rfind("GRIB", 0) == 0) return FileFormat::kGrib;
+  if (head.rfind("CDF\x01", 0) == 0 || head.rfind("CDF\x02", 0) == 0 ||
+      head.rfind("CDF\x05", 0) == 0 || head.rfind("\x89HDF", 0) == 0) {
+    return FileFormat::kNetcdf;
   }
-  if (!fields.wind) {
-    return InvalidArgument(
-        "dataset %s has no wind field (10 m u and v) in any of its %d files; "
-        "wind is required",
-        manifest.id, resolved.size());
-  }
-  auto add_summary = [&](const char* kind, const std::optional<GriddedField>& f) {
-    if (!f) return;
-    ds->summaries_.push_back(Summarise(kind, *f));
-    ds->bytes_ += f->times_hours().size() * size_t(f->components()) * f->grid().nlat *
-                  f->grid().nlon * sizeof(float);
-  };
-  add_summary("wind", fields.wind);
-  add_summary("waves", fields.waves);
-  add_summary("currents", fields.currents);
-  const std::string description = manifest.id + ": " + manifest.description;
-  auto weather = GriddedWeather::Create(description, std::move(fields));
-  if (!weather.ok()) return weather.status();
-  ds->weather_ = std::make_shared<const GriddedWeather>(std::move(*weather));
-  ds->manifest_ = std::move(manifest);
-  return std::shared_ptr<const Dataset>(std::move(ds));
+  return FileFormat::kOther;
 }
 
-std::vector<FieldSummary> Dataset::Summaries() const { return summaries_; }
+// One file of a dataset, looked at once however many members use it.
+struct SourceFile {
+  std::string path;
+  std::string sha256;
+  FileFormat format = FileFormat::kOther;
+  // The member numbers its GRIB messages or NetCDF member dimension carry (sorted); more than
+  // one makes it member-keyed: each member reads its own part.
+  std::vector<int> members;
+  // A GRIB file, read in one pass when first looked at: each member's part, by number.
+  std::vector<GribMember> grib;
+  // The whole file, read once, for other files that are not member-keyed.
+  std::optional<WeatherFileContents> whole;
+};
 
-StatusOr<std::shared_ptr<const Dataset>> Dataset::LoadEnsemble(
-    DatasetManifest manifest, std::vector<std::string> shared,
-    std::vector<std::vector<std::string>> member_paths) {
-  auto ds = std::shared_ptr<Dataset>(new Dataset());
-  // Every file once: its hash (checked against the manifest) and its member numbers.
-  struct FileInfo {
-    std::string path, expected_sha256;
-    std::vector<int> members;
-  };
-  std::vector<FileInfo> files;
-  for (size_t i = 0; i < shared.size(); ++i) {
-    files.push_back({shared[i], manifest.files[i].sha256, {}});
-  }
-  for (size_t k = 0; k < member_paths.size(); ++k) {
-    for (size_t i = 0; i < member_paths[k].size(); ++i) {
-      files.push_back({member_paths[k][i], manifest.members[k].files[i].sha256, {}});
+// Reads a GRIB file's members at once, or lists a NetCDF file's (each is read when used);
+// other files have none (ReadWeatherFile names the problem when they are read).
+Status LookInside(SourceFile* f) {
+  if (f->format == FileFormat::kNetcdf) {
+    auto numbers = ListNetcdfMembers(f->path);
+    if (!numbers.ok()) return numbers.status();
+    f->members = std::move(*numbers);
+  } else if (f->format == FileFormat::kGrib) {
+    auto parts = ReadGribMembers(f->path);
+    if (!parts.ok()) return parts.status();
+    f->grib = std::move(*parts);
+    for (const GribMember& m : f->grib) {
+      if (m.number) f->members.push_back(*m.number);
     }
   }
-  std::map<std::string, std::string> hashes;
-  for (FileInfo& f : files) {
-    if (hashes.count(f.path) == 0) {
-      auto sha = Sha256OfFile(f.path);
+  return absl::OkStatus();
+}
+
+// Hashes each distinct file once (checked against the manifest's sha256 when it gives one) and
+// lists its members once. `files` holds (path, expected sha256) in manifest order.
+StatusOr<std::map<std::string, SourceFile>> LookAtFiles(
+    const std::string& id, const std::vector<std::pair<std::string, std::string>>& files) {
+  std::map<std::string, SourceFile> out;
+  for (const auto& [path, expected] : files) {
+    auto it = out.find(path);
+    if (it == out.end()) {
+      auto sha = Sha256OfFile(path);
       if (!sha.ok()) {
         return absl::NotFoundError(absl::StrFormat(
-            "dataset %s: file \"%s\" (from the manifest) cannot be read", manifest.id, f.path));
+            "dataset %s: file \"%s\" (from the manifest) cannot be read", id, path));
       }
-      hashes[f.path] = *sha;
+      SourceFile f;
+      f.path = path;
+      f.sha256 = *sha;
+      f.format = SniffFormat(path);
+      if (Status s = LookInside(&f); !s.ok()) {
+        return Status(s.code(), absl::StrFormat("dataset %s: %s", id, std::string(s.message())));
+      }
+      it = out.emplace(path, std::move(f)).first;
     }
-    if (!f.expected_sha256.empty() && f.expected_sha256 != hashes[f.path]) {
+    if (!expected.empty() && expected != it->second.sha256) {
       return InvalidArgument(
           "dataset %s: file \"%s\" has SHA-256 %s but the manifest says %s; the file changed or "
           "the manifest is wrong",
-          manifest.id, f.path, hashes[f.path], f.expected_sha256);
+          id, path, it->second.sha256, expected);
     }
-    auto numbers = GribMembers(f.path);
-    if (!numbers.ok()) return numbers.status();
-    f.members = *numbers;
   }
-  // The members: as the manifest lists them, or every number the shared GRIB files carry.
+  return out;
+}
+
+// Reads `f` for member `number` (nullopt: a deterministic dataset): its own part of a
+// member-keyed file (used by that member only), the whole file otherwise (read once, shared by
+// the members).
+StatusOr<WeatherFileContents> ReadFor(SourceFile& f, std::optional<int> number) {
+  const bool keyed = number.has_value() && f.members.size() > 1;
+  if (f.format == FileFormat::kGrib) {
+    if (!keyed) return f.grib.front().contents;
+    for (GribMember& m : f.grib) {
+      if (m.number == number) return std::move(m.contents);
+    }
+    return InvalidArgument("GRIB file '%s' has no ensemble member %d; it holds members %s", f.path,
+                           *number, absl::StrJoin(f.members, ", "));
+  }
+  if (keyed) {
+    NetcdfReadOptions options;
+    options.member = *number;
+    return ReadNetcdfFile(f.path, options);
+  }
+  if (!f.whole) {
+    auto contents = ReadWeatherFile(f.path);
+    if (!contents.ok()) return contents.status();
+    f.whole = std::move(*contents);
+  }
+  return *f.whole;
+}
+
+size_t FieldBytes(const std::optional<GriddedField>& f) {
+  if (!f) return 0;
+  return f->times_hours().size() * size_t(f->components()) * f->grid().nlat * f->grid().nlon *
+         sizeof(float);
+}
+
+}  // namespace
+
+StatusOr<std::shared_ptr<const Dataset>> Dataset::Load(
+    DatasetManifest manifest, std::vector<std::string> shared,
+    std::vector<std::vector<std::string>> member_paths) {
+  auto ds = std::shared_ptr<Dataset>(new Dataset());
+  std::vector<std::pair<std::string, std::string>> listed;
+  for (size_t i = 0; i < shared.size(); ++i)
+    listed.push_back({shared[i], manifest.files[i].sha256});
+  for (size_t k = 0; k < member_paths.size(); ++k) {
+    for (size_t i = 0; i < member_paths[k].size(); ++i) {
+      listed.push_back({member_paths[k][i], manifest.members[k].files[i].sha256});
+    }
+  }
+  auto looked = LookAtFiles(manifest.id, listed);
+  if (!looked.ok()) return looked.status();
+  std::map<std::string, SourceFile>& files = *looked;
+  // An ensemble when the manifest lists members or a shared file is member-keyed; its members
+  // are then the manifest's, or every number the shared files carry.
+  std::set<int> numbers;
+  for (const std::string& p : shared) {
+    numbers.insert(files[p].members.begin(), files[p].members.end());
+  }
+  const bool ensemble = !manifest.members.empty() ||
+                        std::any_of(shared.begin(), shared.end(), [&](const std::string& p) {
+                          return files[p].members.size() > 1;
+                        });
   std::vector<DatasetMemberEntry> entries = manifest.members;
-  if (entries.empty()) {
-    std::set<int> numbers;
-    for (const FileInfo& f : files) numbers.insert(f.members.begin(), f.members.end());
+  if (ensemble && entries.empty()) {
     if (numbers.size() > size_t(kMaxDatasetMembers)) {
       return InvalidArgument("dataset %s holds %d members; at most %d are allowed", manifest.id,
                              numbers.size(), kMaxDatasetMembers);
     }
     for (int n : numbers) entries.push_back({n, DefaultMemberLabel(n), {}});
-    member_paths.assign(entries.size(), {});
   }
-  // Reads a file for a member: its own messages from a member-keyed GRIB file, the whole file
-  // otherwise (read once and shared by the members).
-  std::map<std::string, WeatherFileContents> whole;
-  auto read = [&](const FileInfo& f, int number) -> StatusOr<WeatherFileContents> {
-    if (f.members.size() > 1) {
-      GribReadOptions options;
-      options.member = number;
-      return ReadGribFile(f.path, options);
-    }
-    auto it = whole.find(f.path);
-    if (it == whole.end()) {
-      auto contents = ReadWeatherFile(f.path);
-      if (!contents.ok()) return contents.status();
-      it = whole.emplace(f.path, std::move(*contents)).first;
-    }
-    return it->second;
-  };
-  std::set<std::string> listed;
-  for (size_t k = 0; k < entries.size(); ++k) {
-    const DatasetMemberEntry& entry = entries[k];
-    std::vector<const FileInfo*> mine;
-    for (size_t i = 0; i < shared.size(); ++i) mine.push_back(&files[i]);
-    size_t offset = shared.size();
-    for (size_t j = 0; j < k; ++j) offset += member_paths[j].size();
-    for (size_t i = 0; i < member_paths[k].size(); ++i) mine.push_back(&files[offset + i]);
+  member_paths.resize(entries.size());
+  // A deterministic dataset is read as one member without a number.
+  const size_t count = ensemble ? entries.size() : 1;
+  std::set<std::string> seen;
+  for (size_t k = 0; k < count; ++k) {
+    const std::optional<int> number =
+        ensemble ? std::optional<int>(entries[k].number) : std::nullopt;
+    const std::string who = ensemble
+                                ? absl::StrFormat("dataset %s, member %d", manifest.id, *number)
+                                : absl::StrFormat("dataset %s", manifest.id);
+    std::vector<std::string> mine = shared;
+    if (ensemble) mine.insert(mine.end(), member_paths[k].begin(), member_paths[k].end());
     WeatherFields fields;
     std::map<std::string, std::string> origin;
-    for (const FileInfo* f : mine) {
-      auto contents = read(*f, entry.number);
+    for (const std::string& path : mine) {
+      SourceFile& f = files[path];
+      auto contents = ReadFor(f, number);
       if (!contents.ok()) {
         return Status(contents.status().code(),
-                      absl::StrFormat("dataset %s, member %d: %s", manifest.id, entry.number,
-                                      std::string(contents.status().message())));
+                      absl::StrFormat("%s: %s", who, std::string(contents.status().message())));
       }
-      DatasetFile file{f->path, hashes[f->path], contents->format,
-                       {},      contents->notes, contents->choices};
+      DatasetFile file{path, f.sha256, contents->format, {}, contents->notes, contents->choices};
       struct Slot {
         const char* kind;
         std::optional<GriddedField>* from;
@@ -518,42 +507,42 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::LoadEnsemble(
                                Slot{"currents", &contents->fields.currents, &fields.currents}}) {
         if (!slot.from->has_value()) continue;
         file.fields.push_back(slot.kind);
-        if (Status s = AddField(slot.kind, f->path, std::move(**slot.from), slot.to, &origin);
+        if (Status s = AddField(slot.kind, path, std::move(**slot.from), slot.to, &origin);
             !s.ok()) {
           return s;
         }
       }
-      if (listed.insert(f->path).second) ds->files_.push_back(std::move(file));
+      if (file.fields.empty()) {
+        return InvalidArgument("%s: file \"%s\" holds no wind, waves or currents", who, path);
+      }
+      if (seen.insert(path).second) ds->files_.push_back(std::move(file));
     }
     if (!fields.wind) {
       return InvalidArgument(
-          "dataset %s: member %d has no wind field (10 m u and v) in any of its %d files; wind "
-          "is required",
-          manifest.id, entry.number, mine.size());
+          "%s has no wind field (10 m u and v) in any of its %d files; wind is required", who,
+          mine.size());
     }
-    for (const std::optional<GriddedField>* f : {&fields.wind, &fields.waves, &fields.currents}) {
-      if (*f) {
-        ds->bytes_ += (*f)->times_hours().size() * size_t((*f)->components()) * (*f)->grid().nlat *
-                      (*f)->grid().nlon * sizeof(float);
-      }
-    }
+    ds->bytes_ += FieldBytes(fields.wind) + FieldBytes(fields.waves) + FieldBytes(fields.currents);
     if (k == 0) {
       if (fields.wind) ds->summaries_.push_back(Summarise("wind", *fields.wind));
       if (fields.waves) ds->summaries_.push_back(Summarise("waves", *fields.waves));
       if (fields.currents) ds->summaries_.push_back(Summarise("currents", *fields.currents));
     }
-    auto weather = GriddedWeather::Create(
-        absl::StrFormat("%s %s: %s", manifest.id, entry.label, manifest.description),
-        std::move(fields));
+    const std::string description =
+        ensemble ? absl::StrFormat("%s %s: %s", manifest.id, entries[k].label, manifest.description)
+                 : manifest.id + ": " + manifest.description;
+    auto weather = GriddedWeather::Create(description, std::move(fields));
     if (!weather.ok()) return weather.status();
-    ds->members_.push_back(
-        {entry.number, entry.label, std::make_shared<const GriddedWeather>(std::move(*weather))});
+    auto shared_weather = std::make_shared<const GriddedWeather>(std::move(*weather));
+    if (ensemble) ds->members_.push_back({entries[k].number, entries[k].label, shared_weather});
+    if (k == 0) ds->weather_ = shared_weather;
   }
-  ds->weather_ = ds->members_.front().weather;
-  manifest.members = std::move(entries);
+  if (ensemble) manifest.members = std::move(entries);
   ds->manifest_ = std::move(manifest);
   return std::shared_ptr<const Dataset>(std::move(ds));
 }
+
+std::vector<FieldSummary> Dataset::Summaries() const { return summaries_; }
 
 StatusOr<std::shared_ptr<const Dataset>> Dataset::FromManifest(const std::string& manifest_path) {
   std::ifstream in(manifest_path, std::ios::binary);
@@ -589,12 +578,7 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::FromManifest(const std::string
   for (const DatasetMemberEntry& m : manifest->members) {
     if (Status s = resolve(m.files, &member_paths.emplace_back()); !s.ok()) return s;
   }
-  auto keyed = AnyMemberKeyedFile(resolved);
-  if (!keyed.ok()) return keyed.status();
-  if (!manifest->members.empty() || *keyed) {
-    return LoadEnsemble(std::move(*manifest), std::move(resolved), std::move(member_paths));
-  }
-  return Load(std::move(*manifest), std::move(resolved));
+  return Load(std::move(*manifest), std::move(resolved), std::move(member_paths));
 }
 
 StatusOr<std::shared_ptr<const Dataset>> Dataset::FromFiles(const std::vector<std::string>& paths) {
@@ -604,10 +588,7 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::FromFiles(const std::vector<st
   m.description = absl::StrJoin(paths, ", ");
   m.licence = "as the files' own terms";
   for (const std::string& p : paths) m.files.push_back({p, ""});
-  auto keyed = AnyMemberKeyedFile(paths);
-  if (!keyed.ok()) return keyed.status();
-  if (*keyed) return LoadEnsemble(std::move(m), paths, {});
-  return Load(std::move(m), paths);
+  return Load(std::move(m), paths, {});
 }
 
 StatusOr<std::vector<std::pair<DatasetManifest, std::string>>> ListDatasetManifests(

@@ -116,10 +116,10 @@ class Dataset {
   size_t MemoryBytes() const { return bytes_; }
 
  private:
-  static StatusOr<std::shared_ptr<const Dataset>> Load(DatasetManifest manifest,
-                                                       std::vector<std::string> resolved_paths);
-  static StatusOr<std::shared_ptr<const Dataset>> LoadEnsemble(
-      DatasetManifest manifest, std::vector<std::string> resolved_paths,
+  // Every file hashed, sniffed and its members listed once; a deterministic dataset is read as
+  // one member without a number.
+  static StatusOr<std::shared_ptr<const Dataset>> Load(
+      DatasetManifest manifest, std::vector<std::string> shared_paths,
       std::vector<std::vector<std::string>> member_paths);
   DatasetManifest manifest_;
   std::vector<DatasetFile> files_;

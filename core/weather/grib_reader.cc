@@ -819,40 +819,47 @@ StatusOr<std::vector<GribVariable>> ListGribVariables(const std::string& path) {
   return out;
 }
 
-StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
-                                           const GribReadOptions& options) {
-  const auto wind_level_or = NormalizeWindLevel(options.wind_level);
-  if (!wind_level_or.ok()) return wind_level_or.status();
-  const std::string& wind_level = *wind_level_or;
-  const std::lock_guard<std::mutex> lock(GribLibraryMutex());
+namespace {
 
-  std::string member_note;
-  // One pass over the file: every field's header is read and classified, and the fields that
-  // may be used (wind at the level asked for, waves, currents, of the member asked for) are
-  // decoded at once, so that no message is parsed twice. Which of them are used (the member,
-  // the levels) is decided once all headers are known; a field decoded but not used is dropped,
-  // and its decoding error, if any, is reported only if it is used.
+// One pass over a GRIB file: every field's header, and the fields that may be used decoded.
+struct FilePass {
   std::vector<FieldInfo> infos;
   std::vector<std::optional<StatusOr<Decoded>>> decoded;  // by field, for the candidates
-  const Status read = ForEachField(path, [&](codes_handle* h, int index) -> Status {
+};
+
+// One pass over the file: every field's header is read and classified, and the fields that may
+// be used (wind at the level asked for, waves, currents, of `member` when given) are decoded at
+// once, so that no message is parsed twice. Which of them are used (the member, the levels) is
+// decided once all headers are known (Assemble); a field decoded but not used is dropped, and its
+// decoding error, if any, is reported only if it is used. The caller holds GribLibraryMutex().
+Status ReadPass(const std::string& path, const std::string& wind_level, std::optional<int> member,
+                FilePass* pass) {
+  return ForEachField(path, [&](codes_handle* h, int index) -> Status {
     auto info = ReadInfo(h, index, path);
     if (!info.ok()) return info.status();
     info->role = Classify(*info, wind_level);
     const bool candidate = info->role != Role::kNone && info->role != Role::kOtherWindU &&
-                           info->role != Role::kOtherWindV &&
-                           (!options.member || info->member == options.member);
-    decoded.emplace_back();
-    if (candidate) decoded.back() = DecodeField(h, *info, path);
-    infos.push_back(*std::move(info));
+                           info->role != Role::kOtherWindV && (!member || info->member == member);
+    pass->decoded.emplace_back();
+    if (candidate) pass->decoded.back() = DecodeField(h, *info, path);
+    pass->infos.push_back(*std::move(info));
     return absl::OkStatus();
   });
-  if (!read.ok()) return read;
+}
+
+// The contents of member `wanted` (unset: the file must hold at most one) from a pass; the
+// fields it uses are moved out of pass->decoded.
+StatusOr<WeatherFileContents> Assemble(const std::string& path, const std::string& wind_level,
+                                       std::optional<int> wanted, FilePass* pass) {
+  const std::vector<FieldInfo>& infos = pass->infos;
+  auto& decoded = pass->decoded;
   std::set<long> editions;
   for (const FieldInfo& m : infos) editions.insert(m.edition);
   const bool has_mean_dir = std::any_of(
       infos.begin(), infos.end(), [](const FieldInfo& m) { return m.role == Role::kMeanDir; });
   const Role dir_role = has_mean_dir ? Role::kMeanDir : Role::kWindWaveDir;
-  auto member_ok = MemberFilter(infos, options.member, path, &member_note);
+  std::string member_note;
+  auto member_ok = MemberFilter(infos, wanted, path, &member_note);
   if (!member_ok.ok()) return member_ok.status();
   const std::optional<long> member = *member_ok;
   const std::string hs_level = PickLevel(infos, Role::kHs);
@@ -901,7 +908,6 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
     s.steps.emplace(m.time_hours, *std::move(d));
     decoded[i].reset();
   }
-  decoded.clear();
 
   WeatherFileContents out;
   out.path = path;
@@ -983,6 +989,55 @@ StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
   const std::string ignored = Inventory(infos, [&](const FieldInfo& m) { return !used(m); });
   if (!ignored.empty()) out.notes.push_back("ignored: " + ignored);
   return out;
+}
+
+// ReadGribFile (all false: options.member, or the file's only member) and ReadGribMembers (all
+// true: every member) in one pass over the file.
+StatusOr<std::vector<GribMember>> ReadParts(const std::string& path, const GribReadOptions& options,
+                                            bool all) {
+  const auto wind_level_or = NormalizeWindLevel(options.wind_level);
+  if (!wind_level_or.ok()) return wind_level_or.status();
+  const std::string& wind_level = *wind_level_or;
+  const std::lock_guard<std::mutex> lock(GribLibraryMutex());
+  FilePass pass;
+  const std::optional<int> member = all ? std::nullopt : options.member;
+  if (Status s = ReadPass(path, wind_level, member, &pass); !s.ok()) return s;
+  std::set<int> numbers;
+  for (const FieldInfo& m : pass.infos) {
+    // As MemberFilter counts them: the fields that may be used.
+    const bool counts =
+        m.role != Role::kNone && m.role != Role::kOtherWindU && m.role != Role::kOtherWindV;
+    if (counts && m.member) numbers.insert(int(*m.member));
+  }
+  std::vector<GribMember> out;
+  if (!all || numbers.size() <= 1) {
+    auto contents = Assemble(path, wind_level, member, &pass);
+    if (!contents.ok()) return contents.status();
+    std::optional<int> number = member;
+    if (!number && numbers.size() == 1) number = *numbers.begin();
+    out.push_back({number, *std::move(contents)});
+    return out;
+  }
+  for (int n : numbers) {
+    auto contents = Assemble(path, wind_level, n, &pass);
+    if (!contents.ok()) return contents.status();
+    out.push_back({n, *std::move(contents)});
+  }
+  return out;
+}
+
+}  // namespace
+
+StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
+                                           const GribReadOptions& options) {
+  auto parts = ReadParts(path, options, /*all=*/false);
+  if (!parts.ok()) return parts.status();
+  return std::move(parts->front().contents);
+}
+
+StatusOr<std::vector<GribMember>> ReadGribMembers(const std::string& path,
+                                                  const GribReadOptions& options) {
+  return ReadParts(path, options, /*all=*/true);
 }
 
 }  // namespace wxroute

@@ -95,6 +95,20 @@ StatusOr<std::vector<GribVariable>> ListGribVariables(const std::string& path);
 StatusOr<WeatherFileContents> ReadGribFile(const std::string& path,
                                            const GribReadOptions& options = {});
 
+// One member's part of a GRIB file.
+struct GribMember {
+  std::optional<int> number;  // unset for a file without member numbers
+  WeatherFileContents contents;
+};
+
+// Reads every member of the GRIB file at `path` in one pass over it (ReadGribFile would take a
+// pass per member): one entry per member number the wind, wave and current messages carry, by
+// number, each as ReadGribFile with options.member would read it; one entry (the file's only
+// member, or no number) for a file of at most one member; options.member is not used. Errors as
+// ReadGribFile's.
+StatusOr<std::vector<GribMember>> ReadGribMembers(const std::string& path,
+                                                  const GribReadOptions& options = {});
+
 // Pays ecCodes' one-time start-up now instead of in the first read (~0.1 s CPU for GRIB2 from
 // NCEP, as much again for each further edition or centre: ecCodes parses its definition files
 // and each centre's parameter tables on first use, and keeps them for the life of the process):

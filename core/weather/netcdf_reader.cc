@@ -20,6 +20,7 @@
 #include "absl/strings/str_split.h"
 #include "core/common/time_utc.h"
 #include "core/common/units.h"
+#include "core/weather/dataset.h"
 
 namespace wxroute {
 
@@ -330,6 +331,8 @@ struct VarInfo {
   // A wave direction given towards (standard_name sea_surface_wave_to_direction), turned to
   // "from" (+180, mod 360) when read.
   bool towards = false;
+  // The position in dims of its ensemble member dimension (docs/ensembles.md), or -1.
+  int member_dim = -1;
 };
 
 struct FileInfo {
@@ -471,6 +474,29 @@ void AssignRoles(FileInfo* info) {
   }
 }
 
+// Whether the dimension `name` holds ensemble members: named number (ERA5, ECMWF), realization
+// or ensemble, or with a coordinate variable of CF standard_name realization.
+bool IsMemberDimension(const FileInfo& info, const std::string& name) {
+  if (name == "number" || name == "realization" || name == "ensemble") return true;
+  for (const VarInfo& c : info.vars) {
+    if (c.coordinate && c.name == name && c.standard_name == "realization") return true;
+  }
+  return false;
+}
+
+// Marks each data variable's member dimension (any but the last two, latitude and longitude).
+void FindMemberDimensions(FileInfo* info) {
+  for (VarInfo& v : info->vars) {
+    if (v.coordinate || v.dims.size() < 3) continue;
+    for (size_t i = 0; i + 2 < v.dims.size(); ++i) {
+      if (IsMemberDimension(*info, v.dim_names[i])) {
+        v.member_dim = int(i);
+        break;
+      }
+    }
+  }
+}
+
 Status Open(const std::string& path, NcFile* file, FileInfo* info) {
   StatusOr<uint64_t> size = CheckFile(path);
   if (!size.ok()) return size.status();
@@ -559,6 +585,7 @@ Status Open(const std::string& path, NcFile* file, FileInfo* info) {
     v.coordinate = ndims == 1 && v.dim_names[0] == v.name;
     info->vars.push_back(std::move(v));
   }
+  FindMemberDimensions(info);
   AssignRoles(info);
   return absl::OkStatus();
 }
@@ -871,8 +898,15 @@ struct LevelChoice {
   size_t index = 0;
 };
 
-StatusOr<Component> ReadComponent(int ncid, const FileInfo& info, const VarInfo& v, Quantity q,
-                                  bool is_wind, std::vector<std::string>* notes) {
+// `full` without its member dimension, whose index `member` is read.
+StatusOr<Component> ReadComponent(int ncid, const FileInfo& info, const VarInfo& full, Quantity q,
+                                  bool is_wind, size_t member, std::vector<std::string>* notes) {
+  VarInfo v = full;
+  if (full.member_dim >= 0) {
+    v.dims.erase(v.dims.begin() + full.member_dim);
+    v.shape.erase(v.shape.begin() + full.member_dim);
+    v.dim_names.erase(v.dim_names.begin() + full.member_dim);
+  }
   const std::string& path = info.path;
   const size_t nd = v.dims.size();
   const std::string dims = absl::StrJoin(v.dim_names, ", ");
@@ -1105,7 +1139,19 @@ StatusOr<Component> ReadComponent(int ncid, const FileInfo& info, const VarInfo&
     if (nd == 4) start[level.dim] = level.index;
     count[nd - 2] = nlat;
     count[nd - 1] = nlon_file;
-    if (int s = nc_get_vara_double(ncid, v.id, start, count, buf.data()); s != NC_NOERR) {
+    // With the member dimension put back in its place.
+    size_t fstart[5] = {}, fcount[5] = {};
+    for (size_t i = 0, j = 0; i < full.dims.size(); ++i) {
+      if (int(i) == full.member_dim) {
+        fstart[i] = member;
+        fcount[i] = 1;
+      } else {
+        fstart[i] = start[j];
+        fcount[i] = count[j];
+        ++j;
+      }
+    }
+    if (int s = nc_get_vara_double(ncid, v.id, fstart, fcount, buf.data()); s != NC_NOERR) {
       return InvalidArgument("cannot read variable %s (time step %d) from NetCDF file '%s': %s",
                              v.name, ti, path, nc_strerror(s));
     }
@@ -1157,10 +1203,10 @@ bool SameGrid(const LatLonGrid& a, const LatLonGrid& b) {
 
 // One field from one or two variables that must share grid and times.
 StatusOr<GriddedField> ReadField(int ncid, const FileInfo& info, const char* what, const VarInfo& a,
-                                 Quantity qa, const VarInfo* b, Quantity qb,
+                                 Quantity qa, const VarInfo* b, Quantity qb, size_t member,
                                  std::vector<std::string>* notes) {
   const bool wind = std::string(what) == "wind";
-  StatusOr<Component> ca = ReadComponent(ncid, info, a, qa, wind, notes);
+  StatusOr<Component> ca = ReadComponent(ncid, info, a, qa, wind, member, notes);
   if (!ca.ok()) return ca.status();
   std::string name = absl::StrCat(BaseName(info.path), " ", a.name);
   if (b == nullptr) {
@@ -1169,7 +1215,7 @@ StatusOr<GriddedField> ReadField(int ncid, const FileInfo& info, const char* wha
     if (!f.ok()) return InvalidArgument("%s: %s", info.path, f.status().message());
     return f;
   }
-  StatusOr<Component> cb = ReadComponent(ncid, info, *b, qb, wind, notes);
+  StatusOr<Component> cb = ReadComponent(ncid, info, *b, qb, wind, member, notes);
   if (!cb.ok()) return cb.status();
   if (b->towards) {
     // Towards -> from: +180, mod 360 (missing values stay NaN).
@@ -1213,7 +1259,84 @@ const VarInfo* WithRole(const FileInfo& info, const char* role) {
   return nullptr;
 }
 
+// The member dimension the used variables share: its name and member numbers (its coordinate's
+// values, or 0..n-1 without one). Empty when no used variable has one.
+struct MemberAxis {
+  std::string dimension;
+  std::vector<int> numbers;
+};
+
+StatusOr<MemberAxis> MemberAxisOf(int ncid, const FileInfo& info) {
+  std::vector<std::string> with, without;
+  const VarInfo* first = nullptr;
+  for (const VarInfo& v : info.vars) {
+    if (v.role.empty()) continue;
+    if (v.member_dim < 0) {
+      without.push_back(v.name);
+      continue;
+    }
+    with.push_back(absl::StrCat(v.name, " ('", v.dim_names[size_t(v.member_dim)], "')"));
+    if (first == nullptr) first = &v;
+    if (v.dims[size_t(v.member_dim)] != first->dims[size_t(first->member_dim)]) {
+      return InvalidArgument(
+          "NetCDF file '%s': variables %s and %s have different member dimensions ('%s' and "
+          "'%s'); all must share one",
+          info.path, first->name, v.name, first->dim_names[size_t(first->member_dim)],
+          v.dim_names[size_t(v.member_dim)]);
+    }
+  }
+  MemberAxis axis;
+  if (first == nullptr) return axis;
+  if (!without.empty()) {
+    return InvalidArgument(
+        "NetCDF file '%s': %s %s a member dimension but %s %s not; every wind, wave and current "
+        "variable of an ensemble file must have the member dimension (put deterministic fields "
+        "in a file of their own)",
+        info.path, absl::StrJoin(with, ", "), with.size() == 1 ? "has" : "have",
+        absl::StrJoin(without, ", "), without.size() == 1 ? "does" : "do");
+  }
+  axis.dimension = first->dim_names[size_t(first->member_dim)];
+  const size_t n = first->shape[size_t(first->member_dim)];
+  if (n == 0 || n > size_t(kMaxDatasetMembers)) {
+    return InvalidArgument(
+        "NetCDF file '%s': member dimension '%s' has %d members; 1 to %d are allowed", info.path,
+        axis.dimension, n, kMaxDatasetMembers);
+  }
+  const VarInfo* c = FindCoordinate(info, axis.dimension);
+  std::vector<double> values;
+  if (c != nullptr) {
+    auto read = ReadCoordinateValues(ncid, *c, info.path);
+    if (!read.ok()) return read.status();
+    values = std::move(*read);
+  } else {
+    for (size_t i = 0; i < n; ++i) values.push_back(double(i));
+  }
+  for (double x : values) {
+    if (x != std::floor(x) || x < 0 || x > 999 ||
+        std::find(axis.numbers.begin(), axis.numbers.end(), int(x)) != axis.numbers.end()) {
+      return InvalidArgument(
+          "NetCDF file '%s': member coordinate '%s' holds %g; member numbers must be whole, "
+          "unique and 0 to 999",
+          info.path, axis.dimension, x);
+    }
+    axis.numbers.push_back(int(x));
+  }
+  return axis;
+}
+
 }  // namespace
+
+StatusOr<std::vector<int>> ListNetcdfMembers(const std::string& path) {
+  std::lock_guard<std::mutex> lock(NetcdfMutex());
+  NcFile file;
+  FileInfo info;
+  if (Status s = Open(path, &file, &info); !s.ok()) return s;
+  auto axis = MemberAxisOf(file.id(), info);
+  if (!axis.ok()) return axis.status();
+  std::vector<int> numbers = axis->numbers;
+  std::sort(numbers.begin(), numbers.end());
+  return numbers;
+}
 
 StatusOr<std::vector<NetcdfVariable>> ListNetcdfVariables(const std::string& path) {
   std::lock_guard<std::mutex> lock(NetcdfMutex());
@@ -1227,7 +1350,8 @@ StatusOr<std::vector<NetcdfVariable>> ListNetcdfVariables(const std::string& pat
   return out;
 }
 
-StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path) {
+StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path,
+                                             const NetcdfReadOptions& options) {
   std::lock_guard<std::mutex> lock(NetcdfMutex());
   NcFile file;
   FileInfo info;
@@ -1236,6 +1360,29 @@ StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path) {
   out.path = path;
   out.format = info.format;
   const int ncid = file.id();
+  auto axis = MemberAxisOf(ncid, info);
+  if (!axis.ok()) return axis.status();
+  size_t member = 0;
+  if (options.member.has_value()) {
+    const auto it = std::find(axis->numbers.begin(), axis->numbers.end(), *options.member);
+    if (it == axis->numbers.end()) {
+      return InvalidArgument("NetCDF file '%s' has no member %d%s", path, *options.member,
+                             axis->numbers.empty()
+                                 ? std::string(" (it has no member dimension)")
+                                 : absl::StrCat("; its members ('", axis->dimension,
+                                                "'): ", absl::StrJoin(axis->numbers, ", ")));
+    }
+    member = size_t(it - axis->numbers.begin());
+  } else if (axis->numbers.size() > 1) {
+    return InvalidArgument(
+        "NetCDF file '%s' holds %d ensemble members (dimension '%s': %s); choose one, or load it "
+        "as an ensemble dataset",
+        path, axis->numbers.size(), axis->dimension, absl::StrJoin(axis->numbers, ", "));
+  }
+  if (!axis->numbers.empty()) {
+    out.notes.push_back(absl::StrFormat("member %d (index %d of dimension '%s') is read",
+                                        axis->numbers[member], member, axis->dimension));
+  }
 
   const VarInfo* wu = WithRole(info, "wind_u");
   const VarInfo* wv = WithRole(info, "wind_v");
@@ -1274,19 +1421,19 @@ StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path) {
   for (const std::string& n : info.notes) out.notes.push_back(n);
   if (wu) {
     auto f = ReadField(ncid, info, "wind", *wu, Quantity::kVelocity, wv, Quantity::kVelocity,
-                       &out.notes);
+                       member, &out.notes);
     if (!f.ok()) return f.status();
     out.fields.wind = std::move(*f);
   }
   if (hs) {
-    auto f =
-        ReadField(ncid, info, "wave", *hs, Quantity::kHeight, wd, Quantity::kDirection, &out.notes);
+    auto f = ReadField(ncid, info, "wave", *hs, Quantity::kHeight, wd, Quantity::kDirection, member,
+                       &out.notes);
     if (!f.ok()) return f.status();
     out.fields.waves = std::move(*f);
   }
   if (cu) {
     auto f = ReadField(ncid, info, "current", *cu, Quantity::kVelocity, cv, Quantity::kVelocity,
-                       &out.notes);
+                       member, &out.notes);
     if (!f.ok()) return f.status();
     out.fields.currents = std::move(*f);
   }

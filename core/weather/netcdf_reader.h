@@ -30,7 +30,13 @@
 //  * units from the variables' own attributes: velocities in m s-1 (m/s, m s**-1, ...), knots or
 //    cm s-1; heights in m; directions in degree(s) / degree_true; anything else is refused;
 //  * the two wind (and the two current) components must share grid and time axis; wave height
-//    and direction likewise. Different groups may have different grids.
+//    and direction likewise. Different groups may have different grids;
+//  * ensemble members (docs/ensembles.md): a dimension named number, realization or ensemble, or
+//    whose coordinate has CF standard_name realization, anywhere before latitude and longitude
+//    (number, time, lat, lon as ERA5 writes it; time, number, lat, lon; with a level too). Its
+//    coordinate's values are the member numbers (whole, unique, 0..999; 0..n-1 without a
+//    coordinate); 1 to kMaxDatasetMembers members. Every variable used must have the same
+//    member dimension, or none has: a file where only some do is refused.
 //
 // Thread safety: netCDF-C is not thread-safe. Every netCDF-C call in this project is made while
 // holding NetcdfMutex(); the functions here take it themselves (do not hold it when calling them).
@@ -38,6 +44,7 @@
 
 #include <cstddef>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -65,6 +72,17 @@ struct NetcdfVariable {
 // is empty, truncated or not NetCDF. Takes NetcdfMutex().
 StatusOr<std::vector<NetcdfVariable>> ListNetcdfVariables(const std::string& path);
 
+// The ensemble member numbers of the file's member dimension (see above), sorted; empty when
+// the variables used have none. Errors as ReadNetcdfFile's for the file and the member
+// dimension. Takes NetcdfMutex().
+StatusOr<std::vector<int>> ListNetcdfMembers(const std::string& path);
+
+struct NetcdfReadOptions {
+  // The member to read (its number, as ListNetcdfMembers gives it). Unset: the file must have at
+  // most one member; several are refused with the list to choose from.
+  std::optional<int> member;
+};
+
 // Reads the wind, waves and currents of a NetCDF file into the core's units (u/v in m/s towards
 // east/north, Hs in m, wave direction "from" in degrees 0..360, times in epoch hours). Fields
 // keep the file's row order (dlat < 0 for north-to-south files) and longitude convention.
@@ -72,6 +90,7 @@ StatusOr<std::vector<NetcdfVariable>> ListNetcdfVariables(const std::string& pat
 // file does not exist; InvalidArgument for anything the file holds that cannot be used (see
 // above), and when it has none of the variables (the message lists those it has).
 // Takes NetcdfMutex() for the whole read.
-StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path);
+StatusOr<WeatherFileContents> ReadNetcdfFile(const std::string& path,
+                                             const NetcdfReadOptions& options = {});
 
 }  // namespace wxroute
