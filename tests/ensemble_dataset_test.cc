@@ -11,6 +11,7 @@
 
 #include "core/common/time_utc.h"
 #include "core/weather/dataset.h"
+#include "core/weather/grib_reader.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute {
@@ -155,6 +156,49 @@ TEST_F(EnsembleDatasetTest, AWrongHashIsRefused) {
       "gfs.grib2", "sha256": "0000000000000000000000000000000000000000000000000000000000000000"}]}]})");
   ASSERT_FALSE(d.ok());
   EXPECT_THAT(d.status().message(), HasSubstr("but the manifest says"));
+}
+
+// Every member from one pass over the file (what Dataset reads) equals a read of that member.
+TEST(GribMembers, OnePassGivesWhatAReadPerMemberGives) {
+  auto parts = ReadGribMembers(kEns3);
+  ASSERT_TRUE(parts.ok()) << parts.status();
+  ASSERT_EQ(parts->size(), 3u);
+  for (int n = 0; n < 3; ++n) {
+    const GribMember& part = (*parts)[size_t(n)];
+    ASSERT_EQ(part.number, n);
+    GribReadOptions options;
+    options.member = n;
+    auto alone = ReadGribFile(kEns3, options);
+    ASSERT_TRUE(alone.ok()) << alone.status();
+    ASSERT_TRUE(part.contents.fields.wind && alone->fields.wind);
+    const GriddedField& a = *part.contents.fields.wind;
+    const GriddedField& b = *alone->fields.wind;
+    EXPECT_EQ(a.times_hours(), b.times_hours());
+    ASSERT_EQ(a.grid().nlat, b.grid().nlat);
+    ASSERT_EQ(a.grid().nlon, b.grid().nlon);
+    for (size_t t = 0; t < a.times_hours().size(); ++t)
+      for (int c = 0; c < 2; ++c)
+        for (int r = 0; r < a.grid().nlat; ++r)
+          for (int k = 0; k < a.grid().nlon; ++k)
+            ASSERT_EQ(a.value(t, c, r, k), b.value(t, c, r, k));
+    EXPECT_EQ(part.contents.notes, alone->notes);
+    EXPECT_EQ(part.contents.format, "grib2");
+  }
+  // The members differ (the values compared with in the tests above).
+  EXPECT_NE((*parts)[0].contents.fields.wind->value(1, 0, 5, 5),
+            (*parts)[1].contents.fields.wind->value(1, 0, 5, 5));
+  // A deterministic file: one part without a number, as ReadGribFile reads it.
+  auto one = ReadGribMembers(kGfs);
+  ASSERT_TRUE(one.ok()) << one.status();
+  ASSERT_EQ(one->size(), 1u);
+  EXPECT_FALSE(one->front().number.has_value());
+  auto whole = ReadGribFile(kGfs);
+  ASSERT_TRUE(whole.ok()) << whole.status();
+  EXPECT_EQ(one->front().contents.fields.wind->times_hours(), whole->fields.wind->times_hours());
+  EXPECT_EQ(one->front().contents.notes, whole->notes);
+  // Errors as ReadGribFile's.
+  EXPECT_EQ(ReadGribMembers("/nonexistent/x.grib2").status().code(),
+            ReadGribFile("/nonexistent/x.grib2").status().code());
 }
 
 }  // namespace

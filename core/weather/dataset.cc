@@ -409,14 +409,14 @@ StatusOr<std::map<std::string, SourceFile>> LookAtFiles(
 }
 
 // Reads `f` for member `number` (nullopt: a deterministic dataset): its own part of a
-// member-keyed file (used by that member only), the whole file otherwise (read once, shared by
-// the members).
+// member-keyed file, the whole file otherwise (GRIB files were read when first looked at, others
+// are read once here and shared by the members).
 StatusOr<WeatherFileContents> ReadFor(SourceFile& f, std::optional<int> number) {
   const bool keyed = number.has_value() && f.members.size() > 1;
   if (f.format == FileFormat::kGrib) {
     if (!keyed) return f.grib.front().contents;
-    for (GribMember& m : f.grib) {
-      if (m.number == number) return std::move(m.contents);
+    for (const GribMember& m : f.grib) {
+      if (m.number == number) return m.contents;
     }
     return InvalidArgument("GRIB file '%s' has no ensemble member %d; it holds members %s", f.path,
                            *number, absl::StrJoin(f.members, ", "));
