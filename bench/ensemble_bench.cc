@@ -7,7 +7,9 @@
 //
 // `ensemble_bench load` measures loading instead: a 31-member manifest of per-member files (31
 // copies of the 128 KB GFS forecast in data/weather, in a fresh temporary folder), loaded 5 times
-// through Dataset::FromManifest; prints the median wall and CPU time of a load.
+// through Dataset::FromManifest, and the 3-member GRIB file of tests/data (members keyed by
+// number in one file) 5 times through Dataset::FromFiles; prints the median wall and CPU time of
+// a load.
 #include <stdlib.h>
 #include <sys/resource.h>
 #include <time.h>
@@ -102,6 +104,24 @@ int Load() {
   std::printf("31 per-member files (128 KB GFS GRIB2 each), Dataset::FromManifest, 5 loads\n");
   std::printf("  first load: %8.1f ms wall, %8.1f ms CPU (ecCodes start-up included)\n", wall[0],
               cpu[0]);
+  std::printf("  median    : %8.1f ms wall, %8.1f ms CPU\n", Median(wall), Median(cpu));
+  // One GRIB file whose messages carry 3 member numbers (tests/data/weather/ensemble).
+  const std::string ens3 =
+      std::string(WXROUTE_DATA_DIR) + "/../tests/data/weather/ensemble/gfs_ens3_caribbean.grib2";
+  wall.clear();
+  cpu.clear();
+  for (int i = 0; i < 5; ++i) {
+    const double c0 = CpuMs();
+    const auto t0 = Clock::now();
+    auto d = Dataset::FromFiles({ens3});
+    wall.push_back(Ms(t0, Clock::now()));
+    cpu.push_back(CpuMs() - c0);
+    if (!d.ok() || (*d)->members().size() != 3) {
+      std::fprintf(stderr, "load failed: %s\n", std::string(d.status().message()).c_str());
+      return 1;
+    }
+  }
+  std::printf("1 GRIB2 file of 3 members (gfs_ens3_caribbean), Dataset::FromFiles, 5 loads\n");
   std::printf("  median    : %8.1f ms wall, %8.1f ms CPU\n", Median(wall), Median(cpu));
   fs::remove_all(dir);
   return 0;
