@@ -21,6 +21,22 @@ namespace wxroute {
 namespace fs = std::filesystem;
 namespace {
 
+enum class FileFormat { kGrib, kNetcdf, kOther };
+
+// The format from the first bytes, as ReadWeatherFile sniffs it.
+FileFormat SniffFormat(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[8] = {};
+  in.read(magic, sizeof(magic));
+  const std::string head(magic, size_t(in.gcount()));
+  if (head.rfind("GRIB", 0) == 0) return FileFormat::kGrib;
+  if (head.rfind("CDF\x01", 0) == 0 || head.rfind("CDF\x02", 0) == 0 ||
+      head.rfind("CDF\x05", 0) == 0 || head.rfind("\x89HDF", 0) == 0) {
+    return FileFormat::kNetcdf;
+  }
+  return FileFormat::kOther;
+}
+
 bool IsId(const std::string& s) {
   if (s.empty() || s.size() > 64) return false;
   return std::all_of(s.begin(), s.end(), [](char c) {
@@ -278,16 +294,16 @@ StatusOr<WeatherFileContents> ReadWeatherFile(const std::string& path) {
   if (!fs::is_regular_file(path, ec)) {
     return InvalidArgument("weather file \"%s\" is not a regular file", path);
   }
-  std::ifstream in(path, std::ios::binary);
-  char magic[8] = {};
-  in.read(magic, sizeof(magic));
-  const auto got = in.gcount();
-  if (got == 0) return InvalidArgument("weather file \"%s\" is empty", path);
-  const std::string head(magic, size_t(got));
-  if (head.rfind("GRIB", 0) == 0) return ReadGribFile(path);
-  if (head.rfind("CDF\x01", 0) == 0 || head.rfind("CDF\x02", 0) == 0 ||
-      head.rfind("CDF\x05", 0) == 0 || head.rfind("\x89HDF", 0) == 0) {
-    return ReadNetcdfFile(path);
+  if (fs::file_size(path, ec) == 0 && !ec) {
+    return InvalidArgument("weather file \"%s\" is empty", path);
+  }
+  switch (SniffFormat(path)) {
+    case FileFormat::kGrib:
+      return ReadGribFile(path);
+    case FileFormat::kNetcdf:
+      return ReadNetcdfFile(path);
+    case FileFormat::kOther:
+      break;
   }
   return InvalidArgument(
       "weather file \"%s\" is neither GRIB (starts with \"GRIB\") nor NetCDF "
@@ -327,22 +343,6 @@ StatusOr<GriddedField> MergeAlongTime(const GriddedField& a, const GriddedField&
 }
 
 namespace {
-
-enum class FileFormat { kGrib, kNetcdf, kOther };
-
-// The format from the first bytes, as ReadWeatherFile sniffs it.
-FileFormat SniffFormat(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char magic[8] = {};
-  in.read(magic, sizeof(magic));
-  const std::string head(magic, size_t(in.gcount()));
-  if (head.rfind("GRIB", 0) == 0) return FileFormat::kGrib;
-  if (head.rfind("CDF\x01", 0) == 0 || head.rfind("CDF\x02", 0) == 0 ||
-      head.rfind("CDF\x05", 0) == 0 || head.rfind("\x89HDF", 0) == 0) {
-    return FileFormat::kNetcdf;
-  }
-  return FileFormat::kOther;
-}
 
 // One file of a dataset, looked at once however many members use it.
 struct SourceFile {
@@ -617,9 +617,7 @@ std::vector<std::string> GribFilesToWarm(const std::string& data_dir) {
     const fs::path base = fs::path(manifest_path).parent_path();
     for (const DatasetFileEntry& e : m.files) {
       const std::string path = (base / e.path).string();
-      std::ifstream in(path, std::ios::binary);
-      char magic[4] = {};
-      if (in.read(magic, sizeof(magic)) && std::string_view(magic, 4) == "GRIB") {
+      if (SniffFormat(path) == FileFormat::kGrib) {
         out.push_back(path);
         break;
       }
