@@ -8,17 +8,18 @@
 //     "files": [ {"path": "erainterim_wind_2000-07_tahiti.nc", "sha256": "9f2c..."}, ... ]
 //   }
 //
-// An ensemble (docs/ensembles.md, "Ensemble datasets") is either a GRIB file whose messages carry
-// member numbers (`number` / `perturbationNumber`: every member found becomes one), or a
-// manifest with "members": one entry per member, each with its own files (per-member files),
-// or with none to read that member from the top-level files' member-keyed messages:
+// An ensemble (docs/ensembles.md, "Ensemble datasets") is a GRIB file whose messages carry
+// member numbers (`number` / `perturbationNumber`: every member found becomes one), a NetCDF file
+// with a member dimension (`number`, `realization`, `ensemble`: core/weather/netcdf_reader.h), or
+// a manifest with "members": one entry per member, each with its own files (per-member files),
+// or with none to read that member from the top-level files' member-keyed parts:
 //
 //     "members": [ {"number": 0, "label": "control", "files": [{"path": "gec00.grib2"}]},
 //                  {"number": 1, "files": [{"path": "gep01.grib2"}]}, ... ]
 //
 // The top-level "files" (may then be empty) are shared by every member: a file without member
-// keys (waves, currents, a deterministic wind) serves them all, a member-keyed GRIB file gives
-// each member its own messages.
+// keys (waves, currents, a deterministic wind) serves them all, a member-keyed GRIB or NetCDF
+// file gives each member its own part.
 //
 // File paths are relative to the manifest's folder and may not leave it (no absolute paths, no
 // "..", no links out). A "sha256" given in the manifest is checked; every file's SHA-256 is kept
