@@ -9,6 +9,7 @@
 #include <fstream>
 #include <string>
 
+#include "absl/strings/str_cat.h"
 #include "core/common/time_utc.h"
 #include "core/weather/dataset.h"
 #include "core/weather/grib_reader.h"
@@ -96,7 +97,8 @@ TEST(EnsembleManifest, BadMembersAreRefusedNamingTheProblem) {
   }
   std::string many = head + R"("files": [{"path": "a"}], "members": [)";
   for (int i = 0; i <= kMaxDatasetMembers; ++i) {
-    many += (i ? "," : "") + std::string(R"({"number": )") + std::to_string(i) + "}";
+    if (i > 0) many += ",";
+    absl::StrAppend(&many, R"({"number": )", i, "}");
   }
   EXPECT_THAT(ParseDatasetManifest(many + "]}", "t").status().message(),
               HasSubstr("1 to 200 objects"));
