@@ -45,6 +45,11 @@ int main(int argc, char** argv) {
       app.add_option("--study-db", flags.study_db_path,
                      "Study store, SQLite or PostgreSQL like --db (default <db dir>/studies.db, or "
                      "the --db database when that is PostgreSQL)");
+  auto* study_lease =
+      app.add_option("--study-lease-ms", flags.study_lease_ms,
+                     "How long a replica's claim on a chunk of a study lasts unrenewed, ms "
+                     "(1000-3600000); a dead replica's chunks are taken over after it")
+          ->capture_default_str();
   auto* web = app.add_option("--web-dir", flags.web_dir,
                              "Web front end served at / (default the built client/web/dist)");
   auto* http_threads =
@@ -95,6 +100,7 @@ int main(int argc, char** argv) {
   if (token->count()) config.bearer_token = flags.bearer_token;
   if (drain->count()) config.drain_ms = flags.drain_ms;
   if (study_db->count()) config.study_db_path = flags.study_db_path;
+  if (study_lease->count()) config.study_lease_ms = flags.study_lease_ms;
   if (web->count()) config.web_dir = flags.web_dir;
   if (http_threads->count()) config.http_threads = flags.http_threads;
   if (http_max->count()) config.http_max_connections = flags.http_max_connections;

@@ -73,6 +73,8 @@ Status LoadServerConfigFile(const std::string& path, ServerConfig* c) {
       s = SetString(v, key, &c->study_db_path);
     else if (key == "max_study_solves")
       s = SetInt(v, key, &c->max_study_solves);
+    else if (key == "study_lease_ms")
+      s = SetInt(v, key, &c->study_lease_ms);
     else if (key == "web_dir")
       s = SetString(v, key, &c->web_dir);
     else if (key == "http_threads")
@@ -122,6 +124,10 @@ Status ValidateServerConfig(const ServerConfig& c) {
     }
   }
   if (c.max_study_solves < 1) return InvalidArgument("max_study_solves must be >= 1");
+  if (c.study_lease_ms < 1000 || c.study_lease_ms > 3'600'000) {
+    return InvalidArgument("study_lease_ms = %d; allowed 1000-3600000 (1 s to 1 h)",
+                           c.study_lease_ms);
+  }
   if (c.http_threads < 1 || c.http_threads > 1024) {
     return InvalidArgument("http_threads = %d; allowed 1-1024", c.http_threads);
   }
@@ -146,7 +152,7 @@ std::string DescribeServerConfig(const ServerConfig& c) {
       "workers=%d "
       "queue_capacity=%d cache_bytes=%d max_request_bytes=%d max_arcs_per_grid=%d "
       "http_timeout_ms=%d drain_ms=%d bearer_token=%s study_db_path=%s max_study_solves=%d "
-      "web_dir=%s http_threads=%d http_max_connections=%d http_keep_alive_ms=%d "
+      "study_lease_ms=%d web_dir=%s http_threads=%d http_max_connections=%d http_keep_alive_ms=%d "
       "http_header_timeout_ms=%d http_read_timeout_ms=%d",
       c.grpc_listen, c.http_listen, RedactUrl(c.db_path),
       c.db_password_file.empty() ? "(none)" : c.db_password_file,
@@ -155,8 +161,9 @@ std::string DescribeServerConfig(const ServerConfig& c) {
       c.queue_capacity, c.cache_bytes, c.max_request_bytes, c.max_arcs_per_grid, c.http_timeout_ms,
       c.drain_ms, c.bearer_token.empty() ? "unset" : "set",
       c.study_db_path.empty() ? "(default)" : RedactUrl(c.study_db_path), c.max_study_solves,
-      c.web_dir.empty() ? "(built-in)" : c.web_dir, c.http_threads, c.http_max_connections,
-      c.http_keep_alive_ms, c.http_header_timeout_ms, c.http_read_timeout_ms);
+      c.study_lease_ms, c.web_dir.empty() ? "(built-in)" : c.web_dir, c.http_threads,
+      c.http_max_connections, c.http_keep_alive_ms, c.http_header_timeout_ms,
+      c.http_read_timeout_ms);
 }
 
 }  // namespace wxroute::server

@@ -30,6 +30,9 @@ struct ServerConfig {
   // SQLite run log, the run log's own database when that is PostgreSQL.
   std::string study_db_path;
   int64_t max_study_solves = 200'000;  // a study asking for more is refused
+  // How long a replica's claim on a chunk of a study lasts without renewal (renewed every third
+  // of it): a replica that dies has its chunks taken over after this; 1 s to 1 h.
+  int64_t study_lease_ms = 30'000;
   std::string web_dir;  // the web front end served at /; empty: the built-in client/web/dist
   // REST connections (server/http_front.h): workers running requests, open connections (idle
   // included; one more is answered 503), how long a connection may wait before sending a

@@ -1,11 +1,13 @@
 #include "server/study_service.h"
 
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <deque>
 #include <map>
+#include <random>
 #include <set>
 
 #include "absl/strings/numbers.h"
@@ -25,6 +27,19 @@ bool Terminal(const std::string& state) {
   return state == "done" || state == "failed" || state == "cancelled";
 }
 
+// Departures per lease chunk: at least 8, at most 32 chunks a study. A function of the schedule
+// only; the first claim stores the chunks, so replicas agree whatever they compute.
+int32_t ChunkDepartures(int64_t departures) {
+  return int32_t(std::max<int64_t>(8, (departures + 31) / 32));
+}
+
+std::string MakeOwner() {
+  char host[256] = {};
+  if (gethostname(host, sizeof(host) - 1) != 0) host[0] = 0;
+  std::random_device rd;
+  return absl::StrFormat("%s:%d:%08x%08x", host, int(getpid()), rd(), rd());
+}
+
 }  // namespace
 
 // A study running in the background, and who follows it.
@@ -39,12 +54,14 @@ struct StudyService::Background {
 };
 
 StudyService::StudyService(RoutingService* routing, StudyStore* store, WorkerPool* pool,
-                           int workers, StudyLimits limits)
+                           int workers, StudyLimits limits, int64_t lease_ms)
     : routing_(routing),
       store_(store),
       pool_(pool),
       workers_(std::max(1, workers)),
-      limits_(limits) {}
+      limits_(limits),
+      lease_ms_(std::clamp<int64_t>(lease_ms, 1000, 3'600'000)),
+      owner_(MakeOwner()) {}
 
 StudyService::~StudyService() { Shutdown(); }
 
@@ -359,25 +376,28 @@ void StudyService::FillStudy(const StudySpec& spec, const StudyRow& row, v1::Stu
       live = true;
     }
   }
-  if (!live) {
-    v1::StudyProgress* p = out->mutable_progress();
-    const int64_t departures = DepartureCount(spec.schedule);
-    p->set_total(PlannedSolves(spec));  // saturated: a stored spec may be one that fails checks
-    p->set_departures_total(departures);
-    if (auto n = store_->CountSolves(row.id, int64_t(spec.ladder_nm.size())); n.ok()) {
-      p->set_done(*n);
-      p->set_total(std::max(p->total(), *n));
-    }
-    if (auto c = store_->CompleteDepartures(row.id, int(spec.factors.size())); c.ok()) {
-      p->set_departures_done(int64_t(c->size()));
-    }
-    p->set_state(row.origin == "shard" ? (p->departures_done() == departures ? "done" : "partial")
-                                       : row.state);
-  }
+  if (!live) *out->mutable_progress() = StoredProgress(spec, row);
   for (const char* name :
        {"vt_vs_factor", "nondim_vs_factor", "nondim_sd_vs_factor", "gci_vs_vt", "vt_vs_dn"}) {
     out->add_figures(name);
   }
+}
+
+v1::StudyProgress StudyService::StoredProgress(const StudySpec& spec, const StudyRow& row) {
+  v1::StudyProgress p;
+  const int64_t departures = DepartureCount(spec.schedule);
+  p.set_total(PlannedSolves(spec));  // saturated: a stored spec may be one that fails checks
+  p.set_departures_total(departures);
+  if (auto n = store_->CountSolves(row.id, int64_t(spec.ladder_nm.size())); n.ok()) {
+    p.set_done(*n);
+    p.set_total(std::max(p.total(), *n));
+  }
+  if (auto c = store_->CompleteDepartures(row.id, int(spec.factors.size())); c.ok()) {
+    p.set_departures_done(int64_t(c->size()));
+  }
+  p.set_state(row.origin == "shard" ? (p.departures_done() == departures ? "done" : "partial")
+                                    : row.state);
+  return p;
 }
 
 StatusOr<v1::Study> StudyService::Start(const v1::StudySpec& request) {
@@ -413,7 +433,19 @@ void StudyService::StartBackground(const StudySpec& spec, const std::string& id)
     background_[id] = bg;
   }
   Spawn([this, spec, id, bg] {
-    auto fanout = [bg](const v1::StudyEvent& e) {
+    StudyRow row;
+    row.id = id;
+    row.origin = "server";
+    row.state = "running";
+    // Results go to the followers as they come; progress is the study's, from the store (so it
+    // counts every replica's chunks), in state "running" until the last chunk is finished.
+    auto fanout = [this, bg, &spec, &row](const v1::StudyEvent& in) {
+      v1::StudyEvent e = in;
+      if (e.has_progress()) {
+        const double rate = e.progress().rate_per_second();
+        *e.mutable_progress() = StoredProgress(spec, row);
+        e.mutable_progress()->set_rate_per_second(rate);
+      }
       std::lock_guard lock(bg->mu);
       if (e.has_progress()) bg->progress = e.progress();
       for (auto it = bg->followers.begin(); it != bg->followers.end();) {
@@ -421,9 +453,26 @@ void StudyService::StartBackground(const StudySpec& spec, const std::string& id)
       }
       return true;  // a background run goes on without followers
     };
+    const int64_t departures = DepartureCount(spec.schedule);
     absl::Status s;
+    bool done = false;
     try {
-      s = Execute(spec, id, {}, false, &bg->token, fanout);
+      while (!bg->token.IsCancelled()) {
+        auto chunk = store_->ClaimChunk(id, int32_t(departures), ChunkDepartures(departures),
+                                        owner_, lease_ms_);
+        if (!chunk.ok()) {
+          s = chunk.status();
+          break;
+        }
+        if (!chunk->has_value()) {  // every chunk finished, or held by live replicas
+          auto complete = store_->MarkDoneIfComplete(id);
+          if (!complete.ok()) s = complete.status();
+          done = complete.ok() && *complete;
+          break;
+        }
+        s = RunChunk(spec, id, **chunk, bg.get(), fanout);
+        if (!s.ok()) break;
+      }
     } catch (const std::exception& e) {
       // Marked failed below: a study that throws must not resume (and throw) at every start.
       s = absl::InternalError(
@@ -434,19 +483,86 @@ void StudyService::StartBackground(const StudySpec& spec, const std::string& id)
       std::lock_guard lock(mu_);
       stop = stopping_;
     }
-    if (s.ok()) {
-      (void)store_->SetState(id, "done");
-    } else if (absl::IsCancelled(s)) {
-      (void)store_->SetState(id, "cancelled");
-    } else if (!stop) {
+    if (done) {
+      row.state = "done";
+      v1::StudyEvent e;
+      e.set_study_id(id);
+      e.mutable_progress()->set_state("done");
+      fanout(e);
+    } else if (absl::IsCancelled(s) || absl::IsUnavailable(s) || stop || s.ok()) {
+      // Cancelled (here or through another replica, whose Cancel set the state), the lease
+      // lost, the database unreachable or the server stopping: the state stays as it is, and a
+      // running study is taken again (here by the poll, or by another replica).
+      if (!s.ok() && !absl::IsCancelled(s)) {
+        spdlog::warn("study {}: {}", id, std::string(s.message()));
+      }
+    } else {
       spdlog::error("study {}: {}", id, std::string(s.message()));
       (void)store_->SetState(id, "failed", std::string(s.message()));
-    }  // stopping: stays "running" and resumes at the next start
+    }
     std::lock_guard lock(bg->mu);
     bg->finished = true;
     bg->followers.clear();
     bg->cv.notify_all();
   });
+}
+
+absl::Status StudyService::RunChunk(const StudySpec& spec, const std::string& id,
+                                    const StudyChunk& chunk, Background* bg, const Sink& sink) {
+  CancelToken token;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool finished = false;
+  // The keeper: passes a cancel of the study on at once, and renews the lease every third of
+  // its period; a lease lost (taken by another replica after an expiry) or a study no longer
+  // running (cancelled through any replica) stops the chunk.
+  std::thread keeper([&] {
+    const auto renew_every = std::chrono::milliseconds(lease_ms_ / 3);
+    auto next = Clock::now() + renew_every;
+    std::unique_lock lock(mu);
+    while (!finished) {
+      cv.wait_for(lock, std::chrono::milliseconds(50));
+      if (finished) break;
+      if (bg->token.IsCancelled()) token.Cancel();
+      if (Clock::now() < next) continue;
+      next = Clock::now() + renew_every;
+      lock.unlock();
+      auto kept = store_->RenewChunk(id, chunk.chunk, owner_, lease_ms_);
+      lock.lock();
+      if (!kept.ok()) {
+        spdlog::warn("study {}: renewing the lease of chunk {}: {}", id, chunk.chunk,
+                     std::string(kept.status().message()));
+      } else if (!*kept) {
+        spdlog::info("study {}: chunk {} is no longer ours (cancelled or taken over); stopping", id,
+                     chunk.chunk);
+        token.Cancel();
+      }
+    }
+  });
+  std::vector<int32_t> departures;
+  for (int32_t d = chunk.begin; d < chunk.end; ++d) departures.push_back(d);
+  absl::Status s = absl::InternalError("not run");
+  try {
+    s = departures.empty() ? absl::OkStatus() : Execute(spec, id, departures, false, &token, sink);
+  } catch (...) {
+    {
+      std::lock_guard lock(mu);
+      finished = true;
+    }
+    cv.notify_all();
+    keeper.join();
+    throw;
+  }
+  {
+    std::lock_guard lock(mu);
+    finished = true;
+  }
+  cv.notify_all();
+  keeper.join();
+  if (s.ok()) return store_->FinishChunk(id, chunk.chunk, owner_);
+  // Not finished: another replica (or this one, later) may claim it at once.
+  (void)store_->ReleaseChunk(id, chunk.chunk, owner_);
+  return s;
 }
 
 absl::Status StudyService::Follow(const v1::RunStudyRequest& request, const CancelToken* cancel,
@@ -488,6 +604,21 @@ absl::Status StudyService::Follow(const v1::RunStudyRequest& request, const Canc
   lock.unlock();
   if (!finished) return absl::CancelledError("stopped following; the study goes on");
   auto row = store_->Get(id);
+  // Finished here while other replicas hold the study's last chunks: follow it in the store.
+  while (row.ok() && row->state == "running" && !(cancel && cancel->IsCancelled())) {
+    {
+      std::unique_lock wait(mu_);
+      if (cv_.wait_for(wait, std::chrono::milliseconds(250), [&] { return stopping_; })) break;
+    }
+    row = store_->Get(id);
+    if (!row.ok()) break;
+    auto spec = StudySpecFromStoredJson(row->spec_json);
+    if (!spec.ok()) break;
+    v1::StudyEvent e;
+    e.set_study_id(id);
+    *e.mutable_progress() = StoredProgress(*spec, *row);
+    if (!sink(e)) return absl::CancelledError("stopped following; the study goes on");
+  }
   if (row.ok() && row->state == "failed") return absl::InternalError(row->error);
   if (row.ok() && row->state == "cancelled") return absl::CancelledError("the study was cancelled");
   if (row.ok() && row->state == "running") {
@@ -631,7 +762,38 @@ void StudyService::ResumeAll() {
       continue;
     }
     spdlog::info("study {}: resuming", row.id);
+    if (row.state != "running") (void)store_->SetState(row.id, "running");
     StartBackground(loaded->spec, row.id);
+  }
+  Spawn([this] { Poll(); });
+}
+
+void StudyService::Poll() {
+  const auto every = std::chrono::milliseconds(std::clamp<int64_t>(lease_ms_ / 2, 100, 10'000));
+  while (true) {
+    {
+      std::unique_lock lock(mu_);
+      if (cv_.wait_for(lock, every, [&] { return stopping_; })) return;
+    }
+    auto ids = store_->StudiesToTake();
+    if (!ids.ok()) {
+      spdlog::warn("studies: looking for work: {}", std::string(ids.status().message()));
+      continue;
+    }
+    for (const std::string& id : *ids) {
+      {
+        std::lock_guard lock(mu_);
+        auto it = background_.find(id);
+        if (it != background_.end()) {
+          std::lock_guard bl(it->second->mu);
+          if (!it->second->finished) continue;  // running here
+        }
+      }
+      auto loaded = Load(id);
+      if (!loaded.ok() || !CheckStoredStudySpec(loaded->spec).ok()) continue;
+      spdlog::info("study {}: taking over its unclaimed chunks", id);
+      StartBackground(loaded->spec, id);
+    }
   }
 }
 

@@ -31,8 +31,12 @@ class StudyService {
   // it is a background run, which goes on without it).
   using Sink = std::function<bool(const v1::StudyEvent&)>;
 
+  // Background studies are run in chunks of departures claimed under leases of `lease_ms` in the
+  // store (docs/storage.md, "Studies across replicas"), so that any replica on the same store
+  // takes over the chunks of one that died.
+  static constexpr int64_t kDefaultLeaseMs = 30'000;
   StudyService(RoutingService* routing, StudyStore* store, WorkerPool* pool, int workers,
-               StudyLimits limits);
+               StudyLimits limits, int64_t lease_ms = kDefaultLeaseMs);
   ~StudyService();
 
   // Validates a spec (InvalidArgument naming the field) into its normalised core form and id.
@@ -64,7 +68,9 @@ class StudyService {
   StatusOr<std::string> Figure(const std::string& id, const std::string& name,
                                const std::string& ext);
 
-  // Restarts the background studies that were queued or running when the server stopped.
+  // Restarts the background studies that were queued or running when the server stopped, then
+  // polls the store (every half lease) for running studies with a chunk to take: unclaimed, or
+  // whose replica stopped renewing its lease.
   void ResumeAll();
   // Stops every run (stored results stay; background studies keep state "running" and resume
   // at the next start) and joins the threads. Idempotent.
@@ -101,6 +107,13 @@ class StudyService {
                        std::vector<int32_t> departures, bool progress_only,
                        const CancelToken* cancel, const Sink& sink);
   void StartBackground(const StudySpec& spec, const std::string& id);
+  // Runs one claimed chunk, renewing its lease; Cancelled when the lease is lost or the study is
+  // no longer running in the store.
+  absl::Status RunChunk(const StudySpec& spec, const std::string& id, const StudyChunk& chunk,
+                        Background* bg, const Sink& sink);
+  // The study's progress from the store (every replica's results).
+  v1::StudyProgress StoredProgress(const StudySpec& spec, const StudyRow& row);
+  void Poll();
   void FillStudy(const StudySpec& spec, const StudyRow& row, v1::Study* out);
 
   RoutingService* routing_;
@@ -108,6 +121,8 @@ class StudyService {
   WorkerPool* pool_;
   int workers_;
   StudyLimits limits_;
+  int64_t lease_ms_;
+  std::string owner_;  // this replica's name on its leases: host, pid and a random part
 
   mutable std::mutex mu_;
   std::condition_variable cv_;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <limits>
 #include <thread>
+#include <variant>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -43,13 +44,38 @@ CREATE TABLE study_results (
   error        TEXT NOT NULL,
   PRIMARY KEY (study_id, departure, factor, grid)
 ) WITHOUT ROWID;
-PRAGMA user_version = 2;
+CREATE TABLE study_leases (
+  study_id        TEXT NOT NULL,
+  chunk           INTEGER NOT NULL,
+  first_departure INTEGER NOT NULL,
+  end_departure   INTEGER NOT NULL,
+  owner           TEXT NOT NULL DEFAULT '',
+  expires_unix_ms INTEGER NOT NULL DEFAULT 0,
+  done            INTEGER NOT NULL DEFAULT 0,
+  PRIMARY KEY (study_id, chunk)
+) WITHOUT ROWID;
+PRAGMA user_version = 3;
 )sql";
 
 // Schema 1 to 2: the dataset versions a study solved on.
 constexpr const char* kSqliteTo2 = R"sql(
 ALTER TABLE studies ADD COLUMN dataset_version TEXT NOT NULL DEFAULT '';
 PRAGMA user_version = 2;
+)sql";
+
+// Schema 2 to 3: chunk leases (one process on a SQLite file: they only matter for a restart).
+constexpr const char* kSqliteTo3 = R"sql(
+CREATE TABLE study_leases (
+  study_id        TEXT NOT NULL,
+  chunk           INTEGER NOT NULL,
+  first_departure INTEGER NOT NULL,
+  end_departure   INTEGER NOT NULL,
+  owner           TEXT NOT NULL DEFAULT '',
+  expires_unix_ms INTEGER NOT NULL DEFAULT 0,
+  done            INTEGER NOT NULL DEFAULT 0,
+  PRIMARY KEY (study_id, chunk)
+) WITHOUT ROWID;
+PRAGMA user_version = 3;
 )sql";
 
 int64_t NowMs() {
@@ -141,6 +167,15 @@ class SqliteStudyStore final : public StudyStore {
   StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples) override;
   StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id, int factors) const override;
   StatusOr<int64_t> CountSolves(const std::string& id, int64_t per_failed_sample) const override;
+  StatusOr<std::optional<StudyChunk>> ClaimChunk(const std::string& id, int32_t departures,
+                                                 int32_t per_chunk, const std::string& owner,
+                                                 int64_t lease_ms) override;
+  StatusOr<bool> RenewChunk(const std::string& id, int32_t chunk, const std::string& owner,
+                            int64_t lease_ms) override;
+  Status FinishChunk(const std::string& id, int32_t chunk, const std::string& owner) override;
+  Status ReleaseChunk(const std::string& id, int32_t chunk, const std::string& owner) override;
+  StatusOr<bool> MarkDoneIfComplete(const std::string& id) override;
+  StatusOr<std::vector<std::string>> StudiesToTake() const override;
   const char* backend() const override { return "sqlite"; }
 
  protected:
@@ -148,6 +183,10 @@ class SqliteStudyStore final : public StudyStore {
                                                int32_t end) const override;
 
  private:
+  // One statement with text and integer parameters (std::string or int64_t), run to the end;
+  // the rows it changed, or -1 on error. Called with mu_ held.
+  int64_t Run(const char* sql, const std::vector<std::variant<std::string, int64_t>>& params);
+
   mutable std::mutex mu_;
   sqlite3* db_;
 };
@@ -289,29 +328,41 @@ StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& 
     }
     if (version > kSchemaVersion) return newer(version);
   }
-  if (version == 1) {
-    // Schema 1 to 2 under the write lock, looking again once it is held.
+  // One upgrade step, `from` to `from + 1`, under the write lock, looking again once it is held
+  // (another process may have run it since).
+  auto upgrade = [&](int64_t from, const char* sql) -> Status {
     if (sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
       return SqlError(db, "lock " + path + " to upgrade the schema");
     }
     char* err = nullptr;
-    if (read_int("PRAGMA user_version", &version) && version == 1 &&
-        sqlite3_exec(db, kSqliteTo2, nullptr, nullptr, &err) != SQLITE_OK) {
+    if (read_int("PRAGMA user_version", &version) && version == from &&
+        sqlite3_exec(db, sql, nullptr, nullptr, &err) != SQLITE_OK) {
       const std::string msg = err ? err : "";
       sqlite3_free(err);
       sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
-      return absl::InternalError("study store: upgrade the schema to version 2: " + msg);
+      return absl::InternalError(
+          absl::StrFormat("study store: upgrade the schema to version %d: %s", from + 1, msg));
     }
     if (sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
       Status s = SqlError(db, "upgrade the schema");
       sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
       return s;
     }
+    return absl::OkStatus();
+  };
+  const std::pair<int64_t, const char*> steps[] = {{1, kSqliteTo2}, {2, kSqliteTo3}};
+  for (const auto& [from, sql] : steps) {
+    if (!read_int("PRAGMA user_version", &version)) {
+      return SqlError(db, "read the schema version");
+    }
+    if (version != from) continue;
+    if (Status s = upgrade(from, sql); !s.ok()) return s;
   }
   int64_t known = 0;
-  if (!read_int("SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results')",
+  if (!read_int("SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results',"
+                "'study_leases')",
                 &known) ||
-      known != 2) {
+      known != 3) {
     return absl::FailedPreconditionError(
         absl::StrFormat("study store: %s is not a study store", path));
   }
@@ -548,6 +599,149 @@ StatusOr<int64_t> SqliteStudyStore::CountSolves(const std::string& id,
   q.Text(2, id);
   if (q.Step() != SQLITE_ROW) return SqlError(db_, "count results of study " + id);
   return q.ColInt(0);
+}
+
+int64_t SqliteStudyStore::Run(const char* sql,
+                              const std::vector<std::variant<std::string, int64_t>>& params) {
+  Stmt q(db_, sql);
+  if (!q.ok()) return -1;
+  for (size_t i = 0; i < params.size(); ++i) {
+    if (const auto* t = std::get_if<std::string>(&params[i])) {
+      q.Text(int(i + 1), *t);
+    } else {
+      q.Int(int(i + 1), std::get<int64_t>(params[i]));
+    }
+  }
+  int rc;
+  while ((rc = q.Step()) == SQLITE_ROW) {
+  }
+  if (rc != SQLITE_DONE) return -1;
+  return sqlite3_changes(db_);
+}
+
+StatusOr<std::optional<StudyChunk>> SqliteStudyStore::ClaimChunk(const std::string& id,
+                                                                 int32_t departures,
+                                                                 int32_t per_chunk,
+                                                                 const std::string& owner,
+                                                                 int64_t lease_ms) {
+  if (departures < 1 || per_chunk < 1) {
+    return absl::InvalidArgumentError("study chunks need at least one departure");
+  }
+  std::lock_guard lock(mu_);
+  // One transaction under the write lock: the check and the claim are one step.
+  if (sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
+    return SqlError(db_, "begin");
+  }
+  auto fail = [&](const std::string& what) {
+    Status s = SqlError(db_, what + " of study " + id);
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    return s;
+  };
+  int64_t chunks = 0;
+  {
+    Stmt q(db_, "SELECT count(*) FROM study_leases WHERE study_id = ?");
+    if (!q.ok()) return fail("count chunks");
+    q.Text(1, id);
+    if (q.Step() != SQLITE_ROW) return fail("count chunks");
+    chunks = q.ColInt(0);
+  }
+  if (chunks == 0) {
+    for (int32_t c = 0; int64_t(c) * per_chunk < departures; ++c) {
+      const int64_t begin = int64_t(c) * per_chunk;
+      const int64_t end = std::min<int64_t>(begin + per_chunk, departures);
+      if (Run("INSERT INTO study_leases (study_id, chunk, first_departure, end_departure) VALUES "
+              "(?, ?, ?, ?)",
+              {id, int64_t(c), begin, end}) < 0) {
+        return fail("make chunks");
+      }
+    }
+  }
+  const int64_t now = NowMs();
+  std::optional<StudyChunk> claimed;
+  {
+    Stmt q(db_,
+           "SELECT l.chunk, l.first_departure, l.end_departure FROM study_leases l JOIN studies s "
+           "ON s.id = l.study_id WHERE l.study_id = ? AND NOT l.done AND l.expires_unix_ms < ? "
+           "AND s.state = 'running' ORDER BY l.chunk LIMIT 1");
+    if (!q.ok()) return fail("find a chunk");
+    q.Text(1, id);
+    q.Int(2, now);
+    const int rc = q.Step();
+    if (rc == SQLITE_ROW) {
+      claimed = StudyChunk{int32_t(q.ColInt(0)), int32_t(q.ColInt(1)), int32_t(q.ColInt(2))};
+    } else if (rc != SQLITE_DONE) {
+      return fail("find a chunk");
+    }
+  }
+  if (claimed && Run("UPDATE study_leases SET owner = ?, expires_unix_ms = ? WHERE study_id = ? "
+                     "AND chunk = ?",
+                     {owner, now + lease_ms, id, int64_t(claimed->chunk)}) < 0) {
+    return fail("claim a chunk");
+  }
+  if (sqlite3_exec(db_, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) return fail("commit");
+  return claimed;
+}
+
+StatusOr<bool> SqliteStudyStore::RenewChunk(const std::string& id, int32_t chunk,
+                                            const std::string& owner, int64_t lease_ms) {
+  std::lock_guard lock(mu_);
+  const int64_t n = Run(
+      "UPDATE study_leases SET expires_unix_ms = ? WHERE study_id = ? AND chunk = ? AND owner = ? "
+      "AND NOT done AND EXISTS (SELECT 1 FROM studies WHERE id = ? AND state = 'running')",
+      {NowMs() + lease_ms, id, int64_t(chunk), owner, id});
+  if (n < 0) return SqlError(db_, "renew the lease of study " + id);
+  return n > 0;
+}
+
+Status SqliteStudyStore::FinishChunk(const std::string& id, int32_t chunk, const std::string&) {
+  std::lock_guard lock(mu_);
+  if (Run("UPDATE study_leases SET done = 1 WHERE study_id = ? AND chunk = ?",
+          {id, int64_t(chunk)}) < 0) {
+    return SqlError(db_, "finish a chunk of study " + id);
+  }
+  return absl::OkStatus();
+}
+
+Status SqliteStudyStore::ReleaseChunk(const std::string& id, int32_t chunk,
+                                      const std::string& owner) {
+  std::lock_guard lock(mu_);
+  if (Run("UPDATE study_leases SET expires_unix_ms = 0 WHERE study_id = ? AND chunk = ? AND "
+          "owner = ?",
+          {id, int64_t(chunk), owner}) < 0) {
+    return SqlError(db_, "release a chunk of study " + id);
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<bool> SqliteStudyStore::MarkDoneIfComplete(const std::string& id) {
+  std::lock_guard lock(mu_);
+  const int64_t n = Run(
+      "UPDATE studies SET state = 'done', error = '', updated_unix_ms = max(?, updated_unix_ms + "
+      "1) WHERE id = ? AND state = 'running' AND EXISTS (SELECT 1 FROM study_leases WHERE "
+      "study_id = ?) AND NOT EXISTS (SELECT 1 FROM study_leases WHERE study_id = ? AND NOT done)",
+      {NowMs(), id, id, id});
+  if (n < 0) return SqlError(db_, "finish study " + id);
+  if (n > 0) return true;
+  Stmt q(db_, "SELECT state FROM studies WHERE id = ?");
+  if (!q.ok()) return SqlError(db_, "prepare get");
+  q.Text(1, id);
+  return q.Step() == SQLITE_ROW && q.ColText(0) == "done";
+}
+
+StatusOr<std::vector<std::string>> SqliteStudyStore::StudiesToTake() const {
+  std::lock_guard lock(mu_);
+  Stmt q(db_,
+         "SELECT s.id FROM studies s WHERE s.state = 'running' AND s.origin = 'server' AND (EXISTS "
+         "(SELECT 1 FROM study_leases l WHERE l.study_id = s.id AND NOT l.done AND "
+         "l.expires_unix_ms < ?) OR NOT EXISTS (SELECT 1 FROM study_leases l WHERE l.study_id = "
+         "s.id AND NOT l.done)) ORDER BY s.created_unix_ms, s.id");
+  if (!q.ok()) return SqlError(db_, "prepare studies to take");
+  q.Int(1, NowMs());
+  std::vector<std::string> ids;
+  int rc;
+  while ((rc = q.Step()) == SQLITE_ROW) ids.push_back(q.ColText(0));
+  if (rc != SQLITE_DONE) return SqlError(db_, "studies to take");
+  return ids;
 }
 
 }  // namespace wxroute::server

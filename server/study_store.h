@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -34,6 +35,14 @@ struct StudyRow {
   std::string dataset_version;
 };
 
+// A chunk of a study's departures, [begin, end), claimed by one replica at a time under a lease
+// (docs/storage.md, "Studies across replicas").
+struct StudyChunk {
+  int32_t chunk = 0;
+  int32_t begin = 0;
+  int32_t end = 0;
+};
+
 namespace study_store_internal {
 // `stored` with `version` appended (after a ',') unless it is already one of them.
 std::string MergeDatasetVersions(const std::string& stored, const std::string& version);
@@ -41,7 +50,7 @@ std::string MergeDatasetVersions(const std::string& stored, const std::string& v
 
 class StudyStore {
  public:
-  static constexpr int kSchemaVersion = 2;  // 2: studies.dataset_version
+  static constexpr int kSchemaVersion = 3;  // 2: studies.dataset_version, 3: study_leases
 
   // Opens (creating when absent) the store at `location`: a SQLite file (a path or sqlite:PATH)
   // or a PostgreSQL database (postgresql://USER@HOST:PORT/DB; `password`, when not empty,
@@ -80,6 +89,29 @@ class StudyStore {
   // failed without any grid (progress counts those as attempted: the ladder's size).
   virtual StatusOr<int64_t> CountSolves(const std::string& id,
                                         int64_t per_failed_sample = 0) const = 0;
+
+  // Leases. A running study's departures are split in chunks of `per_chunk` (the rows are made
+  // by the first claim, so every replica sees the same chunks); a replica claims one chunk whose
+  // lease is absent or expired, in one atomic statement, for `lease_ms` from the database's
+  // clock, while the study's state is "running". Returns nullopt when there is none to claim.
+  virtual StatusOr<std::optional<StudyChunk>> ClaimChunk(const std::string& id, int32_t departures,
+                                                         int32_t per_chunk,
+                                                         const std::string& owner,
+                                                         int64_t lease_ms) = 0;
+  // Extends the lease by `lease_ms`; false when it is no longer this owner's or the study is no
+  // longer running (cancelled through any replica): the owner then stops.
+  virtual StatusOr<bool> RenewChunk(const std::string& id, int32_t chunk, const std::string& owner,
+                                    int64_t lease_ms) = 0;
+  // The chunk's departures are all stored: it is never claimed again.
+  virtual Status FinishChunk(const std::string& id, int32_t chunk, const std::string& owner) = 0;
+  // Gives the lease up at once (a replica stopping): another replica may claim it now.
+  virtual Status ReleaseChunk(const std::string& id, int32_t chunk, const std::string& owner) = 0;
+  // Sets a running study "done" when it has chunks and every one is finished; true when the
+  // study is done (now or before).
+  virtual StatusOr<bool> MarkDoneIfComplete(const std::string& id) = 0;
+  // Server studies in state "running" with work for another replica: a chunk to claim (absent
+  // or expired lease), or every chunk finished but the state not yet "done".
+  virtual StatusOr<std::vector<std::string>> StudiesToTake() const = 0;
 
   // "sqlite" or "postgresql".
   virtual const char* backend() const = 0;

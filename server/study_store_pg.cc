@@ -49,6 +49,23 @@ constexpr const char* kPgTo2 = R"sql(
 ALTER TABLE studies ADD COLUMN dataset_version TEXT NOT NULL DEFAULT '';
 )sql";
 
+// Version 3: chunk leases (StudyStore::ClaimChunk); expiry in ms of the database's clock.
+constexpr const char* kPgTo3 = R"sql(
+CREATE TABLE study_leases (
+  study_id        TEXT COLLATE "C" NOT NULL,
+  chunk           INTEGER NOT NULL,
+  first_departure INTEGER NOT NULL,
+  end_departure   INTEGER NOT NULL,
+  owner           TEXT NOT NULL DEFAULT '',
+  expires_unix_ms BIGINT NOT NULL DEFAULT 0,
+  done            BOOLEAN NOT NULL DEFAULT false,
+  PRIMARY KEY (study_id, chunk)
+);
+)sql";
+
+// The database's clock in ms: every replica's leases are measured on one clock.
+constexpr const char* kDbNowMs = "(extract(epoch from clock_timestamp()) * 1000)::bigint";
+
 constexpr const char* kStudyColumns =
     "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms, "
     "dataset_version";
@@ -259,6 +276,105 @@ class PgStudyStore final : public StudyStore {
     return r->Int(0, 0);
   }
 
+  StatusOr<std::optional<StudyChunk>> ClaimChunk(const std::string& id, int32_t departures,
+                                                 int32_t per_chunk, const std::string& owner,
+                                                 int64_t lease_ms) override {
+    if (departures < 1 || per_chunk < 1) {
+      return absl::InvalidArgumentError("study chunks need at least one departure");
+    }
+    auto lock = conn_->Lock();
+    // The chunks, made once by whichever replica claims first (a concurrent maker's rows
+    // conflict and are skipped).
+    auto made =
+        conn_->Exec("make chunks of study " + id,
+                    "INSERT INTO study_leases (study_id, chunk, first_departure, end_departure) "
+                    "SELECT $1, c, c * $3::int, LEAST((c + 1) * $3::int, $2::int) "
+                    "FROM generate_series(0, ($2::int + $3::int - 1) / $3::int - 1) AS c "
+                    "WHERE NOT EXISTS (SELECT 1 FROM study_leases WHERE study_id = $1) "
+                    "ON CONFLICT DO NOTHING",
+                    {NoNul(id), absl::StrCat(departures), absl::StrCat(per_chunk)});
+    if (!made.ok()) return made.status();
+    auto r = conn_->Exec(
+        "claim a chunk of study " + id,
+        absl::StrCat("UPDATE study_leases SET owner = $2, expires_unix_ms = ", kDbNowMs,
+                     " + $3::bigint WHERE (study_id, chunk) IN (SELECT study_id, chunk FROM "
+                     "study_leases WHERE study_id = $1 AND NOT done AND expires_unix_ms < ",
+                     kDbNowMs,
+                     " ORDER BY chunk LIMIT 1 FOR UPDATE SKIP LOCKED) AND EXISTS (SELECT 1 FROM "
+                     "studies WHERE id = $1 AND state = 'running') "
+                     "RETURNING chunk, first_departure, end_departure"),
+        {NoNul(id), NoNul(owner), absl::StrCat(lease_ms)});
+    if (!r.ok()) return r.status();
+    if (r->rows() == 0) return std::optional<StudyChunk>();
+    return std::optional<StudyChunk>(
+        StudyChunk{int32_t(r->Int(0, 0)), int32_t(r->Int(0, 1)), int32_t(r->Int(0, 2))});
+  }
+
+  StatusOr<bool> RenewChunk(const std::string& id, int32_t chunk, const std::string& owner,
+                            int64_t lease_ms) override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Exec(
+        "renew the lease of study " + id,
+        absl::StrCat("UPDATE study_leases SET expires_unix_ms = ", kDbNowMs,
+                     " + $4::bigint WHERE study_id = $1 AND chunk = $2 AND owner = $3 AND NOT "
+                     "done AND EXISTS (SELECT 1 FROM studies WHERE id = $1 AND state = "
+                     "'running')"),
+        {NoNul(id), absl::StrCat(chunk), NoNul(owner), absl::StrCat(lease_ms)});
+    if (!r.ok()) return r.status();
+    return r->Affected() > 0;
+  }
+
+  Status FinishChunk(const std::string& id, int32_t chunk, const std::string&) override {
+    auto lock = conn_->Lock();
+    return conn_
+        ->Exec("finish a chunk of study " + id,
+               "UPDATE study_leases SET done = true WHERE study_id = $1 AND chunk = $2",
+               {NoNul(id), absl::StrCat(chunk)})
+        .status();
+  }
+
+  Status ReleaseChunk(const std::string& id, int32_t chunk, const std::string& owner) override {
+    auto lock = conn_->Lock();
+    return conn_
+        ->Exec("release a chunk of study " + id,
+               "UPDATE study_leases SET expires_unix_ms = 0 WHERE study_id = $1 AND chunk = $2 "
+               "AND owner = $3",
+               {NoNul(id), absl::StrCat(chunk), NoNul(owner)})
+        .status();
+  }
+
+  StatusOr<bool> MarkDoneIfComplete(const std::string& id) override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Exec(
+        "finish study " + id,
+        "UPDATE studies SET state = 'done', error = '', updated_unix_ms = GREATEST($2, "
+        "updated_unix_ms + 1) WHERE id = $1 AND state = 'running' AND EXISTS (SELECT 1 FROM "
+        "study_leases WHERE study_id = $1) AND NOT EXISTS (SELECT 1 FROM study_leases WHERE "
+        "study_id = $1 AND NOT done)",
+        {NoNul(id), absl::StrCat(NowMs())});
+    if (!r.ok()) return r.status();
+    if (r->Affected() > 0) return true;
+    auto s = conn_->Read("get study " + id, "SELECT state FROM studies WHERE id = $1", {NoNul(id)});
+    if (!s.ok()) return s.status();
+    return s->rows() > 0 && s->Text(0, 0) == "done";
+  }
+
+  StatusOr<std::vector<std::string>> StudiesToTake() const override {
+    auto lock = conn_->Lock();
+    auto r = conn_->Read(
+        "studies to take",
+        absl::StrCat("SELECT s.id FROM studies s WHERE s.state = 'running' AND s.origin = "
+                     "'server' AND (EXISTS (SELECT 1 FROM study_leases l WHERE l.study_id = s.id "
+                     "AND NOT l.done AND l.expires_unix_ms < ",
+                     kDbNowMs,
+                     ") OR NOT EXISTS (SELECT 1 FROM study_leases l WHERE l.study_id = s.id AND "
+                     "NOT l.done)) ORDER BY s.created_unix_ms, s.id"));
+    if (!r.ok()) return r.status();
+    std::vector<std::string> ids;
+    for (int i = 0; i < r->rows(); ++i) ids.push_back(r->Text(i, 0));
+    return ids;
+  }
+
   const char* backend() const override { return "postgresql"; }
 
  protected:
@@ -306,7 +422,7 @@ StatusOr<std::unique_ptr<StudyStore>> OpenPostgres(const std::string& url,
                                                    const std::string& password) {
   auto conn = PgConnection::Connect(url, password, absl::StrCat("study store ", redacted));
   if (!conn.ok()) return conn.status();
-  StatusOr<int> version = (*conn)->Migrate("study_store", {kPgTo1, kPgTo2}, "studies");
+  StatusOr<int> version = (*conn)->Migrate("study_store", {kPgTo1, kPgTo2, kPgTo3}, "studies");
   if (!version.ok()) return version.status();
   return std::unique_ptr<StudyStore>(new PgStudyStore(*std::move(conn)));
 }

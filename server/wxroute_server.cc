@@ -1374,7 +1374,8 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   // check before storing may not allow more than that.
   study_limits.max_arcs_per_grid = std::min<int64_t>(config.max_arcs_per_grid, kDefaultMaxArcs);
   impl->studies = std::make_unique<StudyService>(impl->service.get(), impl->studies_store.get(),
-                                                 impl->pool.get(), config.workers, study_limits);
+                                                 impl->pool.get(), config.workers, study_limits,
+                                                 config.study_lease_ms);
 
   grpc::EnableDefaultHealthCheckService(true);
   impl->grpc_service = std::make_unique<GrpcRouting>(impl.get());

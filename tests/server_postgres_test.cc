@@ -2,7 +2,9 @@
 // loopback port 0 sharing a real PostgreSQL server. A run written through one is read through
 // the other; the database restarted under load makes solves fail cleanly with UNAVAILABLE, loses
 // nothing acknowledged, and the servers reconnect by themselves; the password (from
-// --db-password-file) never reaches a log.
+// --db-password-file) never reaches a log. Studies across replicas (leases on chunks of
+// departures): a study whose replica is killed with -9 is finished by the other with every result
+// stored once, and a cancel through one replica stops the other's work.
 #include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -17,10 +19,12 @@
 #include <map>
 #include <mutex>
 #include <set>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "google/protobuf/util/time_util.h"
 #include "nlohmann/json.hpp"
 #include "tests/pg_fixture.h"
 #include "tests/process_support.h"
@@ -42,7 +46,8 @@ std::string HopJson() {
 // run log and study store in PostgreSQL, the password read from a file.
 class PgServer {
  public:
-  PgServer(const std::string& url, const std::string& password_file)
+  PgServer(const std::string& url, const std::string& password_file,
+           const std::vector<std::string>& extra = {})
       : tmp_("pgserver"), dir_(tmp_.path()) {
     std::string binary = WXROUTE_CLI_PATH;
     binary.replace(binary.rfind("client/wxroute"), std::string("client/wxroute").size(),
@@ -52,6 +57,7 @@ class PgServer {
         binary, "--grpc-listen",      "127.0.0.1:0", "--http-listen", "127.0.0.1:0", "--db",
         url,    "--db-password-file", password_file, "--port-file",   port_file,     "--workers",
         "2",    "--drain-ms",         "1000"};
+    args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
     for (std::string& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -92,6 +98,17 @@ class PgServer {
     c->set_connection_timeout(10);
     return c;
   }
+  // The value of a metric line starting with `prefix` (then a space), -1 when absent.
+  double Metric(const std::string& prefix) const {
+    auto r = Http()->Get("/metrics");
+    if (!r) return -1;
+    std::istringstream in(r->body);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (line.rfind(prefix + " ", 0) == 0) return std::stod(line.substr(prefix.size()));
+    }
+    return -1;
+  }
   void Kill(int signal) {
     if (pid_ <= 0) return;
     kill(pid_, signal);
@@ -124,8 +141,8 @@ class ServerPostgresTest : public ::testing::Test {
     std::ofstream(password_file_) << PostgresServer::kPassword << "\n";
     chmod(password_file_.c_str(), 0600);
   }
-  std::unique_ptr<PgServer> StartServer() {
-    auto s = std::make_unique<PgServer>(pg_->Url(database_), password_file_);
+  std::unique_ptr<PgServer> StartServer(const std::vector<std::string>& extra = {}) {
+    auto s = std::make_unique<PgServer>(pg_->Url(database_), password_file_, extra);
     EXPECT_TRUE(s->running()) << s->log();
     return s;
   }
@@ -233,6 +250,156 @@ TEST_F(ServerPostgresTest, DatabaseRestartedMidLoadFailsCleanlyAndLosesNothing) 
   EXPECT_EQ(std::set<std::string>(acknowledged.begin(), acknowledged.end()).size(),
             acknowledged.size());
   EXPECT_THAT(a->log(), Not(HasSubstr(PostgresServer::kPassword)));
+}
+
+// Moorea to Hiva Oa over ERA-Interim July 2000, 3 factors on the default ladder of 5 grids: a
+// departure takes a few tenths of a second.
+std::string TahitiStudyJson(int departures) {
+  using google::protobuf::util::TimeUtil;
+  v1::StudySpec s;
+  s.mutable_start()->set_lat(-17.53);
+  s.mutable_start()->set_lon(-149.83);
+  s.mutable_finish()->set_lat(-9.80);
+  s.mutable_finish()->set_lon(-139.03);
+  TimeUtil::FromString("2000-07-01T00:00:00Z", s.mutable_depart_from());
+  *s.mutable_depart_to() = TimeUtil::MillisecondsToTimestamp(
+      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(departures - 1) * 6 * 3600000);
+  s.set_every_hours(6);
+  for (double f : {0.9, 1.0, 1.1}) s.add_factors(f);
+  s.set_dataset_id("tahiti-2000-07");
+  return ToJson(s);
+}
+
+// A short lease, so that a dead replica's chunks are taken over within seconds.
+const std::vector<std::string> kShortLease{"--study-lease-ms", "2000"};
+constexpr const char* kSolved = "wxroute_study_departures_total{source=\"solved\"}";
+
+// Polls `done` every 50 ms until it holds or `seconds` pass.
+bool WaitUntil(const std::function<bool()>& done, int seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
+  while (std::chrono::steady_clock::now() < until) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return done();
+}
+
+nlohmann::json GetStudy(const PgServer& server, const std::string& id) {
+  auto r = server.Http()->Get("/v1/studies/" + id);
+  if (!r || r->status != 200) return nlohmann::json::object();
+  return nlohmann::json::parse(r->body, nullptr, false);
+}
+
+std::string StudyState(const PgServer& server, const std::string& id) {
+  const nlohmann::json j = GetStudy(server, id);
+  if (!j.is_object() || !j.contains("progress")) return "";
+  return j["progress"].value("state", "");
+}
+
+TEST_F(ServerPostgresTest, AStudyWhoseReplicaIsKilledIsFinishedByAnotherWithEachResultOnce) {
+  const int kDepartures = 40;  // 5 chunks of 8
+  auto a = StartServer(kShortLease);
+  ASSERT_TRUE(a->running());
+  auto posted = a->Http()->Post("/v1/studies", TahitiStudyJson(kDepartures), "application/json");
+  ASSERT_TRUE(posted);
+  ASSERT_EQ(posted->status, 202) << posted->body;
+  const std::string id = nlohmann::json::parse(posted->body).value("id", "");
+  ASSERT_EQ(id.size(), 32u) << posted->body;
+  const std::string rows_sql =
+      absl::StrCat("SELECT count(*) FROM study_results WHERE study_id = '", id, "'");
+  // Some results stored by A, then A killed midway.
+  ASSERT_TRUE(WaitUntil([&] { return a->Metric(kSolved) >= 3; }, 120)) << a->log();
+  a->Kill(SIGKILL);
+  const int64_t rows_at_kill = std::stoll(pg_->Query(database_, rows_sql));
+  const std::string complete_sql =
+      absl::StrCat("SELECT count(*) FROM (SELECT departure FROM study_results WHERE study_id = '",
+                   id, "' GROUP BY departure HAVING count(DISTINCT factor) = 3) AS c");
+  const int64_t complete_at_kill = std::stoll(pg_->Query(database_, complete_sql));
+  ASSERT_GE(complete_at_kill, 3);
+  ASSERT_LT(complete_at_kill, kDepartures) << "the study finished before A was killed";
+  // A's chunk is still leased to it (until the lease runs out), the study still running.
+  EXPECT_EQ(pg_->Query(database_, absl::StrCat("SELECT state FROM studies WHERE id = '", id, "'")),
+            "running");
+
+  // B finishes it: its unclaimed chunks at once, A's once A's lease has expired.
+  auto b = StartServer(kShortLease);
+  ASSERT_TRUE(b->running());
+  ASSERT_TRUE(WaitUntil([&] { return StudyState(*b, id) == "done"; }, 240))
+      << GetStudy(*b, id).dump() << "\n"
+      << b->log();
+  const nlohmann::json done = GetStudy(*b, id);
+  EXPECT_EQ(done["progress"].value("departuresDone", ""), std::to_string(kDepartures));
+  // Every (departure, factor, grid) once: 40 x 3 x 5 rows, none twice, and B solved exactly the
+  // departures A had not stored.
+  EXPECT_EQ(pg_->Query(database_, rows_sql), std::to_string(kDepartures * 3 * 5));
+  EXPECT_EQ(
+      pg_->Query(database_, absl::StrCat("SELECT count(*) FROM (SELECT DISTINCT departure, factor, "
+                                         "grid FROM study_results WHERE study_id = '",
+                                         id, "') AS d")),
+      std::to_string(kDepartures * 3 * 5));
+  EXPECT_EQ(b->Metric(kSolved), kDepartures - complete_at_kill);
+  EXPECT_GT(rows_at_kill, 0);
+  // Every chunk finished, and the state "done" in the database too.
+  EXPECT_EQ(pg_->Query(database_, absl::StrCat("SELECT count(*) FROM study_leases WHERE "
+                                               "study_id = '",
+                                               id, "' AND NOT done")),
+            "0");
+  EXPECT_EQ(pg_->Query(database_, absl::StrCat("SELECT state FROM studies WHERE id = '", id, "'")),
+            "done");
+}
+
+TEST_F(ServerPostgresTest, ACancelThroughOneReplicaStopsTheOthersWork) {
+  auto a = StartServer(kShortLease);
+  auto b = StartServer(kShortLease);
+  ASSERT_TRUE(a->running() && b->running());
+  auto posted = a->Http()->Post("/v1/studies", TahitiStudyJson(400), "application/json");
+  ASSERT_TRUE(posted);
+  ASSERT_EQ(posted->status, 202) << posted->body;
+  const std::string id = nlohmann::json::parse(posted->body).value("id", "");
+  // Visible through B as running, with A's results counted.
+  ASSERT_TRUE(WaitUntil([&] { return a->Metric(kSolved) >= 2; }, 120)) << a->log();
+  EXPECT_EQ(StudyState(*b, id), "running");
+  auto cancelled = b->Http()->Post("/v1/studies/" + id + ":cancel", "", "application/json");
+  ASSERT_TRUE(cancelled);
+  EXPECT_EQ(cancelled->status, 200) << cancelled->body;
+  EXPECT_EQ(nlohmann::json::parse(cancelled->body)["progress"].value("state", ""), "cancelled");
+  // A stops within a lease period (2 s; generous deadline): its background run ends (it then
+  // reports the stored state) and it holds no live lease on the study.
+  ASSERT_TRUE(WaitUntil([&] { return StudyState(*a, id) == "cancelled"; }, 60)) << a->log();
+  const std::string live_sql =
+      absl::StrCat("SELECT count(*) FROM study_leases WHERE study_id = '", id,
+                   "' AND NOT done AND expires_unix_ms > (extract(epoch from clock_timestamp()) * "
+                   "1000)::bigint");
+  ASSERT_TRUE(WaitUntil([&] { return pg_->Query(database_, live_sql) == "0"; }, 60));
+  const double a_solved = a->Metric(kSolved);
+  const std::string rows_sql =
+      absl::StrCat("SELECT count(*) FROM study_results WHERE study_id = '", id, "'");
+  const std::string rows = pg_->Query(database_, rows_sql);
+  EXPECT_LT(std::stoll(rows), 400 * 3 * 5) << "the study finished before the cancel";
+  // Nothing more is solved by either replica once the leases are gone: another study, solved
+  // through A, completes while the cancelled one's results stay as they were.
+  auto hop = a->Http()->Post("/v1/routes:solve", HopJson(), "application/json");
+  ASSERT_TRUE(hop);
+  EXPECT_EQ(hop->status, 200);
+  EXPECT_EQ(a->Metric(kSolved), a_solved);
+  EXPECT_EQ(pg_->Query(database_, rows_sql), rows);
+  EXPECT_EQ(pg_->Query(database_, absl::StrCat("SELECT state FROM studies WHERE id = '", id, "'")),
+            "cancelled");
+}
+
+// The lease period is bounded: a server given one outside 1 s to 1 h does not start, and says
+// which setting and what is allowed (checked before any database is reached).
+TEST(ServerStudyLease, OutOfRangeIsRefusedNamingIt) {
+  testing_support::ScopedTempDir tmp("lease");
+  const std::string password_file = tmp.File("pw");
+  std::ofstream(password_file) << "unused\n";
+  for (const char* bad : {"999", "3600001", "-5"}) {
+    PgServer server("postgresql://wxroute@127.0.0.1:1/none", password_file,
+                    {"--study-lease-ms", bad});
+    EXPECT_FALSE(server.running()) << bad;
+    EXPECT_THAT(server.log(), HasSubstr("study_lease_ms")) << bad;
+    EXPECT_THAT(server.log(), HasSubstr("allowed 1000-3600000")) << bad;
+  }
 }
 
 }  // namespace

@@ -5,8 +5,10 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
@@ -25,8 +27,10 @@ class StudyStoreTest : public testing_support::StoreBackendTest {
  protected:
   // A new, empty store location (the password passed apart for PostgreSQL).
   std::string NewLocation() {
-    if (sqlite()) return testing_support::ProcessTempDir().File(absl::StrCat("s", ++files_, ".db"));
-    return pg_->Url(NewDatabase());
+    last_location_ =
+        sqlite() ? testing_support::ProcessTempDir().File(absl::StrCat("s", ++files_, ".db"))
+                 : pg_->Url(NewDatabase());
+    return last_location_;
   }
   std::unique_ptr<StudyStore> OpenOrDie(const std::string& location) {
     auto store =
@@ -35,6 +39,7 @@ class StudyStoreTest : public testing_support::StoreBackendTest {
     return store.ok() ? *std::move(store) : nullptr;
   }
 
+  std::string last_location_;    // the latest NewLocation()
   static inline int files_ = 0;  // one file per store in the process's directory
 };
 
@@ -179,24 +184,120 @@ TEST_P(StudyStoreTest, ConcurrentPutsStoreEachRowOnce) {
   EXPECT_EQ(*b->CountSolves("s"), 60);
 }
 
+// Chunk leases: the first claim makes the chunks; a chunk leased to one owner is not claimed by
+// another until its lease expires; a renewal fails once the lease is taken over or the study is
+// no longer running; a released chunk is claimable at once; finishing every chunk makes the study
+// done. Concurrent claimers never get the same chunk.
+TEST_P(StudyStoreTest, ChunksAreLeasedToOneOwnerAtATime) {
+  auto store = OpenOrDie(NewLocation());
+  ASSERT_NE(store, nullptr);
+  StudyRow row = Row("s1", 1);
+  row.state = "running";
+  ASSERT_TRUE(store->CreateIfAbsent(row).ok());
+  EXPECT_THAT(store->StudiesToTake().value(), testing::ElementsAre("s1"));  // not yet chunked
+  // 20 departures in chunks of 8: [0,8) [8,16) [16,20).
+  auto a0 = store->ClaimChunk("s1", 20, 8, "a", 60'000);
+  ASSERT_TRUE(a0.ok()) << a0.status();
+  ASSERT_TRUE(a0->has_value());
+  EXPECT_EQ((*a0)->chunk, 0);
+  EXPECT_EQ((*a0)->begin, 0);
+  EXPECT_EQ((*a0)->end, 8);
+  auto b1 = store->ClaimChunk("s1", 20, 8, "b", 60'000);
+  ASSERT_TRUE(b1.ok() && b1->has_value());
+  EXPECT_EQ((*b1)->chunk, 1);
+  // A short lease, expired at once: taken over, and the first owner's renewal then fails.
+  auto c2 = store->ClaimChunk("s1", 20, 8, "c", -1);
+  ASSERT_TRUE(c2.ok() && c2->has_value());
+  EXPECT_EQ((*c2)->chunk, 2);
+  EXPECT_EQ((*c2)->end, 20);
+  EXPECT_THAT(store->StudiesToTake().value(), testing::ElementsAre("s1"));  // chunk 2 expired
+  auto a2 = store->ClaimChunk("s1", 20, 8, "a", 60'000);
+  ASSERT_TRUE(a2.ok() && a2->has_value());
+  EXPECT_EQ((*a2)->chunk, 2);
+  EXPECT_FALSE(store->RenewChunk("s1", 2, "c", 60'000).value());
+  EXPECT_TRUE(store->RenewChunk("s1", 2, "a", 60'000).value());
+  EXPECT_TRUE(store->StudiesToTake().value().empty());  // every chunk held
+  auto none = store->ClaimChunk("s1", 20, 8, "d", 60'000);
+  ASSERT_TRUE(none.ok());
+  EXPECT_FALSE(none->has_value());
+  // Released: claimable at once.
+  ASSERT_TRUE(store->ReleaseChunk("s1", 1, "b").ok());
+  auto d1 = store->ClaimChunk("s1", 20, 8, "d", 60'000);
+  ASSERT_TRUE(d1.ok() && d1->has_value());
+  EXPECT_EQ((*d1)->chunk, 1);
+  // Not done until every chunk is finished.
+  ASSERT_TRUE(store->FinishChunk("s1", 0, "a").ok());
+  ASSERT_TRUE(store->FinishChunk("s1", 1, "d").ok());
+  EXPECT_FALSE(store->MarkDoneIfComplete("s1").value());
+  EXPECT_EQ(store->Get("s1")->state, "running");
+  ASSERT_TRUE(store->FinishChunk("s1", 2, "a").ok());
+  EXPECT_FALSE(store->RenewChunk("s1", 2, "a", 60'000).value());            // finished
+  EXPECT_THAT(store->StudiesToTake().value(), testing::ElementsAre("s1"));  // to mark done
+  EXPECT_TRUE(store->MarkDoneIfComplete("s1").value());
+  EXPECT_EQ(store->Get("s1")->state, "done");
+  EXPECT_TRUE(store->StudiesToTake().value().empty());
+
+  // Cancelled: renewals fail and nothing is claimed.
+  StudyRow other = Row("s2", 2);
+  other.state = "running";
+  ASSERT_TRUE(store->CreateIfAbsent(other).ok());
+  ASSERT_TRUE(store->ClaimChunk("s2", 3, 8, "a", 60'000).value().has_value());
+  EXPECT_TRUE(store->RenewChunk("s2", 0, "a", 60'000).value());
+  ASSERT_TRUE(store->SetState("s2", "cancelled").ok());
+  EXPECT_FALSE(store->RenewChunk("s2", 0, "a", 60'000).value());
+  ASSERT_TRUE(store->ReleaseChunk("s2", 0, "a").ok());
+  EXPECT_FALSE(store->ClaimChunk("s2", 3, 8, "b", 60'000).value().has_value());
+  EXPECT_TRUE(store->StudiesToTake().value().empty());
+  EXPECT_EQ(store->ClaimChunk("s2", 0, 8, "b", 60'000).status().code(),
+            absl::StatusCode::kInvalidArgument);
+
+  // Concurrent claimers, each with a connection of its own: 32 chunks, each claimed once.
+  StudyRow many = Row("s3", 3);
+  many.state = "running";
+  ASSERT_TRUE(store->CreateIfAbsent(many).ok());
+  std::vector<std::unique_ptr<StudyStore>> stores;
+  for (int i = 0; i < 4; ++i) {
+    stores.push_back(OpenOrDie(last_location_));
+    ASSERT_NE(stores.back(), nullptr);
+  }
+  std::mutex mu;
+  std::vector<int32_t> claimed;
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 4; ++i) {
+    threads.emplace_back([&, i] {
+      StudyStore* s = stores[size_t(i)].get();
+      while (true) {
+        auto c = s->ClaimChunk("s3", 256, 8, absl::StrCat("t", i), 60'000);
+        if (!c.ok() || !c->has_value()) break;
+        std::lock_guard lock(mu);
+        claimed.push_back((*c)->chunk);
+      }
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  std::sort(claimed.begin(), claimed.end());
+  ASSERT_EQ(claimed.size(), 32u);
+  for (int i = 0; i < 32; ++i) EXPECT_EQ(claimed[size_t(i)], i);
+}
+
 TEST_P(StudyStoreTest, RefusesNewerSchemas) {
   const std::string location = NewLocation();
   ASSERT_NE(OpenOrDie(location), nullptr);
   if (sqlite()) {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(location.c_str(), &db), SQLITE_OK);
-    EXPECT_EQ(sqlite3_exec(db, "PRAGMA user_version = 3", nullptr, nullptr, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db, "PRAGMA user_version = 4", nullptr, nullptr, nullptr), SQLITE_OK);
     sqlite3_close(db);
   } else {
     std::string error;
     ASSERT_TRUE(pg_->Sql(
-        database_, "UPDATE schema_version SET version = 3 WHERE component = 'study_store'", &error))
+        database_, "UPDATE schema_version SET version = 4 WHERE component = 'study_store'", &error))
         << error;
   }
   auto store =
       StudyStore::Open(location, sqlite() ? "" : testing_support::PostgresServer::kPassword);
   EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_THAT(store.status().message(), HasSubstr("schema version 3"));
+  EXPECT_THAT(store.status().message(), HasSubstr("schema version 4"));
 }
 
 // The dataset versions a study solved on: recorded once each, in the order first used.
@@ -225,7 +326,7 @@ TEST_P(StudyStoreTest, RecordsTheDatasetVersionsSolvedOn) {
   EXPECT_THAT(missing.message(), HasSubstr("nope"));
 }
 
-// A schema 1 store (made by taking version 2's column off again) migrates to 2 on open, keeping
+// A schema 1 store (made by taking versions 2 and 3 off again) migrates on open, keeping
 // its studies, on both backends (the next test upgrades a hand-made schema 1 SQLite file).
 TEST_P(StudyStoreTest, SchemaOneMigratesKeepingItsStudies) {
   const std::string location = NewLocation();
@@ -237,7 +338,9 @@ TEST_P(StudyStoreTest, SchemaOneMigratesKeepingItsStudies) {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(location.c_str(), &db), SQLITE_OK);
     const std::string sql = absl::StrCat(
-        "ALTER TABLE studies DROP COLUMN dataset_version; PRAGMA user_version = 1; ", insert);
+        "ALTER TABLE studies DROP COLUMN dataset_version; DROP TABLE study_leases; "
+        "PRAGMA user_version = 1; ",
+        insert);
     EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK)
         << sqlite3_errmsg(db);
     sqlite3_close(db);
@@ -245,6 +348,7 @@ TEST_P(StudyStoreTest, SchemaOneMigratesKeepingItsStudies) {
     std::string error;
     ASSERT_TRUE(pg_->Sql(database_,
                          absl::StrCat("ALTER TABLE studies DROP COLUMN dataset_version; "
+                                      "DROP TABLE study_leases; "
                                       "UPDATE schema_version SET version = 1 WHERE component = "
                                       "'study_store'; ",
                                       insert),
@@ -293,12 +397,12 @@ PRAGMA user_version = 1;
   ASSERT_TRUE((*store)->AddDatasetVersion("old", "tahiti-2000-07").ok());
   EXPECT_EQ((*store)->Get("old")->dataset_version, "tahiti-2000-07");
   store->reset();
-  // Opened again: version 2, nothing redone.
+  // Opened again: the current version, nothing redone.
   ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
   sqlite3_stmt* q = nullptr;
   ASSERT_EQ(sqlite3_prepare_v2(db, "PRAGMA user_version", -1, &q, nullptr), SQLITE_OK);
   ASSERT_EQ(sqlite3_step(q), SQLITE_ROW);
-  EXPECT_EQ(sqlite3_column_int(q, 0), 2);
+  EXPECT_EQ(sqlite3_column_int(q, 0), StudyStore::kSchemaVersion);
   sqlite3_finalize(q);
   sqlite3_close(db);
   auto again = StudyStore::Open(path);
