@@ -222,7 +222,7 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
   auto dataset = LoadDataset("tahiti-2000-07", WXROUTE_DATA_DIR);
   ASSERT_TRUE(polar.ok() && dataset.ok());
   Router router;
-  const StudyContext ctx{&*polar, (*dataset)->weather().get(), &router, 1};
+  const StudyContext ctx{&*polar, (*dataset)->weather().get(), &router, 1, {}};
   for (int d : {0, 2}) {
     auto local = SolveStudyDeparture(*spec, d, ctx);
     ASSERT_TRUE(local.ok()) << local.status();

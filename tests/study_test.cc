@@ -187,7 +187,7 @@ TEST(StudySolve, SampleErrorBarIsTheRoutesErrorBar) {
       MakeWeatherFromSpec(spec.weather, {-25, -15, -155, -145}, spec.schedule.from_hours);
   ASSERT_TRUE(weather.ok()) << weather.status();
   Router router;
-  const StudyContext ctx{&*polar, weather->get(), &router, 1};
+  const StudyContext ctx{&*polar, weather->get(), &router, 1, {}};
   auto samples = SolveStudyDeparture(spec, 0, ctx);
   ASSERT_TRUE(samples.ok()) << samples.status();
   ASSERT_EQ(samples->size(), 1u);
@@ -233,7 +233,7 @@ TEST(StudySolve, UniformWindGivesVoyageTimesInverseToTheFactor) {
   auto weather = MakeWeatherFromSpec(spec.weather, {-25, -15, -155, -145}, 0);
   ASSERT_TRUE(weather.ok()) << weather.status();
   Router router;
-  const StudyContext ctx{&*polar, weather->get(), &router, 1};
+  const StudyContext ctx{&*polar, weather->get(), &router, 1, {}};
   std::vector<StudySample> all;
   for (int32_t d = 0; d < DepartureCount(spec.schedule); ++d) {
     auto samples = SolveStudyDeparture(spec, d, ctx);
@@ -272,7 +272,7 @@ TEST(StudySolve, CancelStops) {
   auto polar = LoadPolar("boeck-v2", WXROUTE_DATA_DIR);
   auto weather = MakeWeatherFromSpec(spec.weather, {-25, -15, -155, -145}, 0);
   Router router;
-  const StudyContext ctx{&*polar, weather->get(), &router, 1};
+  const StudyContext ctx{&*polar, weather->get(), &router, 1, {}};
   CancelToken token;
   token.Cancel();
   EXPECT_EQ(SolveStudyDeparture(spec, 0, ctx, &token).status().code(),
@@ -300,7 +300,7 @@ class AdaptiveTest : public ::testing::Test {
     weather_ = *MakeWeatherFromSpec(spec_.weather, *region, spec_.schedule.from_hours);
   }
   StudySample Solve() {
-    const StudyContext ctx{polar_.get(), weather_.get(), &router_, 1};
+    const StudyContext ctx{polar_.get(), weather_.get(), &router_, 1, {}};
     auto s = SolveStudyDeparture(spec_, 0, ctx);
     EXPECT_TRUE(s.ok()) << s.status();
     return s.ok() ? (*s)[0] : StudySample{};

@@ -221,16 +221,7 @@ UncertaintyBudget MakeBudget(const std::vector<double>& member_half_widths_hours
   b.weather_hours = arrival.p10_hours && arrival.p90_hours
                         ? 0.5 * (*arrival.p90_hours - *arrival.p10_hours)
                         : kNaN;
-  const std::pair<const char*, double> terms[] = {{"numerical", b.numerical_hours},
-                                                  {"performance", b.performance_hours},
-                                                  {"weather", b.weather_hours}};
-  double best = -1;
-  for (const auto& [name, hours] : terms) {
-    if (std::isfinite(hours) && hours > best) {
-      best = hours;
-      b.dominant = name;
-    }
-  }
+  ChooseDominant(&b);
   auto figure = [](double h) {
     return std::isfinite(h) ? absl::StrFormat("+-%.2f h", h) : std::string("none");
   };
@@ -242,6 +233,20 @@ UncertaintyBudget MakeBudget(const std::vector<double>& member_half_widths_hours
   b.verdict = b.dominant.empty() ? "no source could be quantified: " + figures
                                  : b.dominant + " dominates: " + figures;
   return b;
+}
+
+void ChooseDominant(UncertaintyBudget* b) {
+  const std::pair<const char*, double> terms[] = {{"numerical", b->numerical_hours},
+                                                  {"performance", b->performance_hours},
+                                                  {"weather", b->weather_hours}};
+  double best = -1;
+  b->dominant.clear();
+  for (const auto& [name, hours] : terms) {
+    if (std::isfinite(hours) && hours > best) {
+      best = hours;
+      b->dominant = name;
+    }
+  }
 }
 
 std::vector<LatLon> RouteCorridor(const LatLon& start, const LatLon& finish,

@@ -118,6 +118,10 @@ UncertaintyBudget MakeBudget(const std::vector<double>& member_half_widths_hours
                              double performance_low_hours, double performance_high_hours,
                              double performance_fraction, const ArrivalDistribution& arrival);
 
+// Sets b->dominant to the largest finite of the three terms (the first of equals, in the order
+// numerical, performance, weather), or "" when none is finite.
+void ChooseDominant(UncertaintyBudget* b);
+
 // The corridor ring of a set of routes between start and finish (see EnsembleResult).
 std::vector<LatLon> RouteCorridor(const LatLon& start, const LatLon& finish,
                                   const std::vector<std::vector<LatLon>>& routes, int bins = 48);

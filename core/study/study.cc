@@ -77,7 +77,32 @@ StudySpec NormalizedStudySpec(StudySpec spec) {
   }
   spec.start.lon_deg = NormalizeLonDeg(spec.start.lon_deg);
   spec.finish.lon_deg = NormalizeLonDeg(spec.finish.lon_deg);
+  std::sort(spec.members.begin(), spec.members.end());
   return spec;
+}
+
+int64_t MemberCount(const StudySpec& spec) {
+  return spec.members.empty() ? 1 : int64_t(spec.members.size());
+}
+
+int64_t SamplesPerDeparture(const StudySpec& raw) {
+  const StudySpec spec = NormalizedStudySpec(raw);
+  return int64_t(spec.factors.size()) * MemberCount(spec);
+}
+
+namespace {
+bool HasFactor(const std::vector<double>& factors, double p) {
+  for (double f : factors) {
+    if (std::fabs(f - p) < 1e-9) return true;
+  }
+  return false;
+}
+}  // namespace
+
+double StudyPerformanceFraction(const StudySpec& raw) {
+  const StudySpec spec = NormalizedStudySpec(raw);
+  if (spec.performance_fraction) return *spec.performance_fraction;
+  return HasFactor(spec.factors, 0.95) && HasFactor(spec.factors, 1.05) ? 0.05 : 0.0;
 }
 
 int64_t DepartureCount(const DepartureSchedule& s) {
@@ -101,6 +126,7 @@ int64_t PlannedSolves(const StudySpec& raw) {
   int64_t solves = 0;
   if (__builtin_mul_overflow(DepartureCount(spec.schedule),
                              static_cast<int64_t>(spec.factors.size()), &solves) ||
+      __builtin_mul_overflow(solves, MemberCount(spec), &solves) ||
       __builtin_mul_overflow(solves, static_cast<int64_t>(spec.ladder_nm.size()), &solves)) {
     return kSaturatedCount;
   }
@@ -128,8 +154,61 @@ Status CheckLadderFits(const StudySpec& spec, const StudyLimits& limits) {
 
 }  // namespace
 
+namespace {
+
+// The members axis, checked first: nothing else is looked at for a list over the bound.
+Status CheckMembers(const StudySpec& spec) {
+  if (spec.members.empty()) {
+    if (spec.performance_fraction) {
+      return InvalidArgument(
+          "performance_fraction is for ensemble studies; give members (or --ensemble) too");
+    }
+    return absl::OkStatus();
+  }
+  if (spec.members.size() > size_t(kMaxStudyMembers)) {
+    return InvalidArgument("members lists %d member numbers; at most %d are allowed in one study",
+                           spec.members.size(), kMaxStudyMembers);
+  }
+  for (size_t i = 0; i < spec.members.size(); ++i) {
+    const int m = spec.members[i];
+    if (m < 0 || m > 999) {
+      return InvalidArgument("members: %d is not a member number; use 0 (the control) to 999", m);
+    }
+    if (i > 0 && spec.members[i - 1] == m) {
+      return InvalidArgument("members: %d appears twice; list each member once", m);
+    }
+  }
+  if (!HasFactor(spec.factors, 1.0)) {
+    return InvalidArgument(
+        "an ensemble study ranks departures at P = 1, so its factors must include 1 (they are "
+        "%s)",
+        absl::StrJoin(spec.factors, ",", [](std::string* out, double f) {
+          absl::StrAppend(out, absl::StrFormat("%g", f));
+        }));
+  }
+  if (spec.performance_fraction) {
+    const double f = *spec.performance_fraction;
+    if (!std::isfinite(f) || f < 0 || f > 0.5) {
+      return InvalidArgument(
+          "performance_fraction = %g is not allowed; use 0 to 0.5 (0.05 = P +-5 %%; 0 leaves the "
+          "performance term out)",
+          f);
+    }
+    if (f > 0 && (!HasFactor(spec.factors, 1 - f) || !HasFactor(spec.factors, 1 + f))) {
+      return InvalidArgument(
+          "performance_fraction = %g needs the factors %g and %g among the study's factors; add "
+          "them or state another fraction",
+          f, 1 - f, 1 + f);
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 Status ValidateStudySpec(const StudySpec& raw, const StudyLimits& limits) {
   const StudySpec spec = NormalizedStudySpec(raw);
+  if (Status st = CheckMembers(spec); !st.ok()) return st;
   auto point_ok = [](const LatLon& p) {
     return std::isfinite(p.lat_deg) && std::isfinite(p.lon_deg) && p.lat_deg >= -90 &&
            p.lat_deg <= 90;
@@ -233,9 +312,11 @@ Status ValidateStudySpec(const StudySpec& raw, const StudyLimits& limits) {
   const int64_t solves = PlannedSolves(spec);
   if (solves > limits.max_solves) {
     return InvalidArgument(
-        "the study asks for %d solves (%d departures x %d factors x %d grids), more than the "
-        "limit of %d; shorten the schedule, widen 'every' or use fewer factors",
-        solves, departures, spec.factors.size(), spec.ladder_nm.size(), limits.max_solves);
+        "the study asks for %d solves (%d departures x %d members x %d factors x %d grids), more "
+        "than the limit of %d; shorten the schedule, widen 'every' or use fewer members or "
+        "factors",
+        solves, departures, MemberCount(spec), spec.factors.size(), spec.ladder_nm.size(),
+        limits.max_solves);
   }
   return absl::OkStatus();
 }
@@ -265,7 +346,10 @@ std::string StudySpecCanonical(const StudySpec& raw) {
              s.adaptive.enabled ? s.adaptive.max_refinements : 0) +
          (s.arc_model ? absl::StrCat("|arcs=", ArcModelName(*s.arc_model)) : "") +
          (s.estimator ? absl::StrCat("|estimator=", std::string(ErrorEstimatorName(*s.estimator)))
-                      : "");
+                      : "") +
+         (s.members.empty() ? ""
+                            : absl::StrCat("|members=", absl::StrJoin(s.members, ","),
+                                           "|pf=", Num(StudyPerformanceFraction(s))));
 }
 
 std::string StudyId(const StudySpec& spec) {
@@ -457,40 +541,52 @@ StatusOr<std::vector<StudySample>> SolveStudyDeparture(const StudySpec& raw, int
                                                        const StudyContext& context,
                                                        const CancelToken* cancel) {
   const StudySpec spec = NormalizedStudySpec(raw);
-  if (!context.polar || !context.weather || !context.router) {
+  if (!context.polar || (!context.weather && spec.members.empty()) || !context.router) {
     return absl::InvalidArgumentError("study context needs a polar, weather and a router");
   }
   if (departure < 0 || departure >= DepartureCount(spec.schedule)) {
     return InvalidArgument("departure index %d is outside the schedule (0 to %d)", departure,
                            DepartureCount(spec.schedule) - 1);
   }
+  const bool ensemble = !spec.members.empty();
+  if (ensemble && context.member_weather.size() != spec.members.size()) {
+    return InvalidArgument("study context has weather for %d members, the spec names %d",
+                           context.member_weather.size(), spec.members.size());
+  }
   std::vector<StudySample> samples;
-  for (size_t f = 0; f < spec.factors.size(); ++f) {
-    if (cancel && (cancel->IsCancelled())) {
-      return absl::CancelledError("study cancelled");
-    }
-    StudySample sample;
-    sample.departure = departure;
-    sample.factor = static_cast<int32_t>(f);
-    RouteRequest request = StudyRouteRequest(spec, departure, sample.factor);
-    request.solve.threads = std::max(1, context.threads);
-    auto result = context.router->Solve(request, *context.polar, *context.weather, cancel);
-    if (!result.ok()) {
-      if (absl::IsCancelled(result.status()) || absl::IsDeadlineExceeded(result.status())) {
-        return result.status();
+  for (int64_t m = 0; m < MemberCount(spec); ++m) {
+    const WeatherSource* weather = ensemble ? context.member_weather[size_t(m)] : context.weather;
+    if (!weather) return absl::InvalidArgumentError("study context: a member has no weather");
+    StudyContext member_context = context;
+    member_context.weather = weather;
+    for (size_t f = 0; f < spec.factors.size(); ++f) {
+      if (cancel && (cancel->IsCancelled())) {
+        return absl::CancelledError("study cancelled");
       }
-      sample.error = std::string(result.status().message());
-      sample.stop = spec.adaptive.enabled ? RefineStop::kError : RefineStop::kNone;
+      StudySample sample;
+      sample.departure = departure;
+      sample.factor = static_cast<int32_t>(f);
+      sample.member = static_cast<int32_t>(m);
+      RouteRequest request = StudyRouteRequest(spec, departure, sample.factor);
+      request.solve.threads = std::max(1, context.threads);
+      auto result = context.router->Solve(request, *context.polar, *weather, cancel);
+      if (!result.ok()) {
+        if (absl::IsCancelled(result.status()) || absl::IsDeadlineExceeded(result.status())) {
+          return result.status();
+        }
+        sample.error = std::string(result.status().message());
+        sample.stop = spec.adaptive.enabled ? RefineStop::kError : RefineStop::kNone;
+        samples.push_back(std::move(sample));
+        continue;
+      }
+      for (const GridRun& run : result->error_bar->grids) sample.grids.push_back(FromRun(run));
+      if (spec.adaptive.enabled) {
+        Status cancelled = absl::OkStatus();
+        Refine(spec, request, member_context, cancel, &sample, &cancelled);
+        if (!cancelled.ok()) return cancelled;
+      }
       samples.push_back(std::move(sample));
-      continue;
     }
-    for (const GridRun& run : result->error_bar->grids) sample.grids.push_back(FromRun(run));
-    if (spec.adaptive.enabled) {
-      Status cancelled = absl::OkStatus();
-      Refine(spec, request, context, cancel, &sample, &cancelled);
-      if (!cancelled.ok()) return cancelled;
-    }
-    samples.push_back(std::move(sample));
   }
   return samples;
 }

@@ -66,7 +66,25 @@ struct StudySpec {
   // the defaults, which give the solves they were stored with.
   std::optional<ErrorEstimator> estimator;
   AdaptiveOptions adaptive;
+  // Departure planning under forecast uncertainty (docs/ensembles.md, "Departure planning"):
+  // the ensemble members to solve every departure and factor on, by member number (0 the
+  // control), each once; NormalizedStudySpec sorts them. Empty: a deterministic study on the
+  // dataset's weather (its canonical text and id are those it had before members existed).
+  std::vector<int> members;
+  // The budget's performance term: V_t at P = 1 - f and 1 + f, both among the factors. nullopt:
+  // 0.05 when the factors hold 0.95 and 1.05, else 0 (the term is left out). Members only.
+  std::optional<double> performance_fraction;
 };
+
+// Members one study may solve on (as one ensemble request).
+inline constexpr int kMaxStudyMembers = 100;
+
+// The samples a departure is complete with: factors x members (members 1 when deterministic).
+int64_t SamplesPerDeparture(const StudySpec& spec);
+// The members axis: spec.members.size(), or 1 for a deterministic study.
+int64_t MemberCount(const StudySpec& spec);
+// The performance fraction an ensemble study's budget uses (see StudySpec).
+double StudyPerformanceFraction(const StudySpec& spec);
 
 // The arc cost a study solves with: spec.arc_model, or hull on the converging lattice and the
 // paper's single heading on the paper's.
@@ -95,24 +113,26 @@ struct StudyLimits {
   int64_t max_arcs_per_grid = kDefaultMaxArcs;  // every grid of the ladder must fit
 };
 
-// Every check made before any work: at least one departure (from <= to, every > 0), at most
-// 100000 departures, factors > 0 and finite with no repeats, a ladder of >= 3 spacings, strictly
-// increasing with every ratio >= 1.1, start != finish, weather and polar named, adaptive target
-// in (0, 1), and no more solves than `limits.max_solves`. InvalidArgument naming the field, the
-// value and what is allowed.
+// Every check made before any work (members: 1 to kMaxStudyMembers numbers, each 0..999 and once;
+// the factors include P = 1, and 1 +- f when a fraction f in [0, 0.5] is stated); at least one
+// departure (from <= to, every > 0), at most 100000 departures, factors > 0 and finite with no
+// repeats, a ladder of >= 3 spacings, strictly increasing with every ratio >= 1.1, start != finish,
+// weather and polar named, adaptive target in (0, 1), and no more solves than `limits.max_solves`.
+// InvalidArgument naming the field, the value and what is allowed.
 Status ValidateStudySpec(const StudySpec& spec, const StudyLimits& limits = {});
 
 // Number of departures (>= 1 for a valid schedule) and the i-th departure time.
 int64_t DepartureCount(const DepartureSchedule& schedule);
 double DepartureHours(const DepartureSchedule& schedule, int64_t index);
-// Solves the spec asks for: departures x factors x ladder grids (adaptive refinements extra).
+// Solves the spec asks for: departures x members x factors x ladder grids (adaptive refinements
+// extra).
 int64_t PlannedSolves(const StudySpec& spec);
 
 // A stable identifier of the normalised spec: 32 hex digits of the SHA-256 of its canonical
 // text (StudySpecCanonical). The same spec gives the same id on every machine, so replicas
 // and restarts agree on which results belong together. A spec with the default arc model and
 // estimator has the canonical text (and id) it had before those fields existed; a non-default
-// one appends "|arcs=NAME" and "|estimator=NAME".
+// one appends "|arcs=NAME" and "|estimator=NAME"; an ensemble study "|members=0,1,..|pf=F".
 std::string StudyId(const StudySpec& spec);
 std::string StudySpecCanonical(const StudySpec& spec);
 
@@ -133,6 +153,7 @@ struct StudyGridResult {
 struct StudySample {
   int32_t departure = 0;  // index into the schedule
   int32_t factor = 0;     // index into spec.factors
+  int32_t member = 0;     // index into spec.members (0 for a deterministic study)
   // In the order solved: the ladder finest first, then adaptive refinements (each finer).
   std::vector<StudyGridResult> grids;
   RefineStop stop = RefineStop::kNone;
@@ -159,11 +180,14 @@ struct StudyContext {
   const WeatherSource* weather = nullptr;
   Router* router = nullptr;
   int threads = 1;  // threads inside each solve
+  // An ensemble study's weather, one per spec.members entry (in its normalised order); `weather`
+  // is then not used.
+  std::vector<const WeatherSource*> member_weather;
 };
 
-// Solves one departure for every factor of the spec (the unit of work that is stored, streamed
-// and spread over replicas). A failed solve is recorded in the sample's `error`, not returned;
-// the status is an error only for a bad spec or index, or Cancelled.
+// Solves one departure for every member and factor of the spec (the unit of work that is stored,
+// streamed and spread over replicas). A failed solve is recorded in the sample's `error`, not
+// returned; the status is an error only for a bad spec or index, or Cancelled.
 StatusOr<std::vector<StudySample>> SolveStudyDeparture(const StudySpec& spec, int32_t departure,
                                                        const StudyContext& context,
                                                        const CancelToken* cancel = nullptr);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <tuple>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -10,6 +11,7 @@
 #include "absl/strings/str_join.h"
 #include "core/common/svg.h"
 #include "core/common/time_utc.h"
+#include "core/study/study_ensemble.h"
 
 namespace wxroute {
 namespace {
@@ -672,28 +674,45 @@ std::string StudyResultsCsv(const StudySpec& spec, const std::vector<StudySample
   sorted.reserve(samples.size());
   for (const StudySample& s : samples) sorted.push_back(&s);
   std::stable_sort(sorted.begin(), sorted.end(), [](const StudySample* a, const StudySample* b) {
-    return std::pair(a->departure, a->factor) < std::pair(b->departure, b->factor);
+    return std::tuple(a->departure, a->member, a->factor) <
+           std::tuple(b->departure, b->member, b->factor);
   });
-  std::string csv = Row({"departure", "departure_utc", "factor", "grid", "dn_nm", "reachable",
-                         "voyage_hours", "arcs", "solve_ms", "stop", "error"});
+  // An ensemble study's rows name the member (index and number) after the departure.
+  const bool ensemble = !spec.members.empty();
+  std::string csv =
+      ensemble ? Row({"departure", "departure_utc", "member", "number", "factor", "grid", "dn_nm",
+                      "reachable", "voyage_hours", "arcs", "solve_ms", "stop", "error"})
+               : Row({"departure", "departure_utc", "factor", "grid", "dn_nm", "reachable",
+                      "voyage_hours", "arcs", "solve_ms", "stop", "error"});
   for (const StudySample* s : sorted) {
     const std::string departure = Count(s->departure);
     const std::string utc = FormatUtcHours(DepartureHours(spec.schedule, s->departure));
+    std::vector<std::string> head = {departure, utc};
+    if (ensemble) {
+      const bool known = s->member >= 0 && size_t(s->member) < spec.members.size();
+      head.push_back(Count(s->member));
+      head.push_back(known ? Count(spec.members[size_t(s->member)]) : std::string());
+    }
+    auto row = [&head](std::vector<std::string> rest) {
+      std::vector<std::string> all = head;
+      all.insert(all.end(), rest.begin(), rest.end());
+      return Row(all);
+    };
     const std::string factor =
         s->factor >= 0 && static_cast<size_t>(s->factor) < spec.factors.size()
             ? FactorText(spec.factors[static_cast<size_t>(s->factor)])
             : "";
     const std::string stop = RefineStopName(s->stop);
     if (s->grids.empty()) {
-      csv += Row({departure, utc, factor, "", "", "", "", "", "", stop, s->error});
+      csv += row({factor, "", "", "", "", "", "", stop, s->error});
       continue;
     }
     for (size_t i = 0; i < s->grids.size(); ++i) {
       const StudyGridResult& g = s->grids[i];
       const bool ok = g.reachable && std::isfinite(g.voyage_hours);
-      csv += Row({departure, utc, factor, Count(static_cast<int64_t>(i)), Num(g.dn_nm, 3),
-                  ok ? "1" : "0", ok ? Hours(g.voyage_hours) : "", Count(g.arcs),
-                  Num(g.solve_ms, 1), stop, s->error});
+      csv +=
+          row({factor, Count(static_cast<int64_t>(i)), Num(g.dn_nm, 3), ok ? "1" : "0",
+               ok ? Hours(g.voyage_hours) : "", Count(g.arcs), Num(g.solve_ms, 1), stop, s->error});
     }
   }
   return csv;
@@ -817,6 +836,159 @@ std::string StudySummaryCsv(const StudyStatistics& stats) {
         Count(s.samples_no_bar[static_cast<size_t>(r)]));
   }
   return csv;
+}
+
+// ---- Departure planning (study_ensemble.h) ----
+
+namespace {
+
+std::string Opt(const std::optional<double>& v) { return v ? Hours(*v) : std::string(); }
+std::string UtcOrEmpty(double hours) {
+  return std::isfinite(hours) ? FormatUtcHours(hours) : std::string();
+}
+
+}  // namespace
+
+std::string EnsembleRankingCsv(const EnsembleStudyStatistics& stats) {
+  std::string csv = Row({"rank_p50", "rank_p90", "departure", "departure_utc", "members", "arrived",
+                         "mean_hours", "sd_hours", "p10_hours", "p50_hours", "p90_hours",
+                         "p50_arrival_utc", "p90_arrival_utc"});
+  std::vector<size_t> order = stats.by_p50;
+  for (size_t i = 0; i < stats.departures.size(); ++i) {
+    if (stats.departures[i].rank_p50 == 0) order.push_back(i);
+  }
+  for (size_t i : order) {
+    const EnsembleDepartureStatistics& d = stats.departures[i];
+    const ArrivalDistribution& a = d.arrival;
+    csv +=
+        Row({d.rank_p50 ? Count(d.rank_p50) : "", d.rank_p90 ? Count(d.rank_p90) : "",
+             Count(d.index), FormatUtcHours(d.departure_hours), Count(a.members), Count(a.arrived),
+             Hours(a.mean_hours), Hours(a.sd_hours), Opt(a.p10_hours), Opt(a.p50_hours),
+             Opt(a.p90_hours), UtcOrEmpty(d.p50_arrival_hours), UtcOrEmpty(d.p90_arrival_hours)});
+  }
+  return csv;
+}
+
+std::string EnsembleMembersCsv(const EnsembleStudyStatistics& stats) {
+  std::string csv = Row({"departure", "departure_utc", "member", "number", "arrived",
+                         "voyage_hours", "half_width_hours", "why"});
+  for (const EnsembleDepartureStatistics& d : stats.departures) {
+    for (const MemberArrival& m : d.members) {
+      csv += Row({Count(d.index), FormatUtcHours(d.departure_hours), Count(m.member),
+                  Count(m.number), m.arrived ? "1" : "0", m.arrived ? Hours(m.voyage_hours) : "",
+                  Hours(m.half_width_hours), m.why});
+    }
+  }
+  return csv;
+}
+
+std::string EnsembleBudgetCsv(const EnsembleStudyStatistics& stats) {
+  std::string csv =
+      Row({"departure", "departure_utc", "numerical_hours", "performance_hours", "weather_hours",
+           "dominant", "performance_fraction", "performance_low_hours", "performance_high_hours"});
+  for (const EnsembleDepartureStatistics& d : stats.departures) {
+    const UncertaintyBudget& b = d.budget;
+    csv += Row({Count(d.index), FormatUtcHours(d.departure_hours), Hours(b.numerical_hours),
+                Hours(b.performance_hours), Hours(b.weather_hours), b.dominant,
+                Fraction(b.performance_fraction), Hours(d.performance_low_hours),
+                Hours(d.performance_high_hours)});
+  }
+  const UncertaintyBudget& b = stats.summary;
+  csv += Row({"summary", "", Hours(b.numerical_hours), Hours(b.performance_hours),
+              Hours(b.weather_hours), b.dominant, Fraction(b.performance_fraction), "", ""});
+  return csv;
+}
+
+std::string EnsembleReportText(const EnsembleStudyStatistics& stats, int top) {
+  std::string out;
+  auto ranking = [&](const char* name, const std::vector<size_t>& order, bool p90) {
+    absl::StrAppend(&out, absl::StrFormat("Departures by %s arrival (%d ranked of %d):\n", name,
+                                          order.size(), stats.departures.size()));
+    for (size_t k = 0; k < order.size() && int(k) < top; ++k) {
+      const EnsembleDepartureStatistics& d = stats.departures[order[k]];
+      const double voyage = p90 ? *d.arrival.p90_hours : *d.arrival.p50_hours;
+      absl::StrAppend(
+          &out, absl::StrFormat("  %2d. depart %s  arrive %s  (%s %.2f h, %d of %d arrived)\n",
+                                int(k + 1), FormatUtcHours(d.departure_hours),
+                                FormatUtcHours(p90 ? d.p90_arrival_hours : d.p50_arrival_hours),
+                                name, voyage, d.arrival.arrived, d.arrival.members));
+    }
+  };
+  ranking("P50", stats.by_p50, false);
+  ranking("P90", stats.by_p90, true);
+  int missing = 0;
+  for (const EnsembleDepartureStatistics& d : stats.departures) {
+    for (const MemberArrival& m : d.members) {
+      if (!m.present || m.arrived) continue;
+      if (missing++ == 0) absl::StrAppend(&out, "Members that do not arrive:\n");
+      if (missing <= 50) {
+        absl::StrAppend(&out, absl::StrFormat("  depart %s, member %d: %s\n",
+                                              FormatUtcHours(d.departure_hours), m.number, m.why));
+      }
+    }
+  }
+  if (missing > 50) absl::StrAppend(&out, absl::StrFormat("  ... %d in all\n", missing));
+  if (missing == 0) absl::StrAppend(&out, "Every member solved arrives.\n");
+  absl::StrAppend(&out, "Uncertainty budget: ", stats.summary.verdict, "\n");
+  return out;
+}
+
+StudyFigure EnsembleArrivalFigure(const StudySpec& spec, const EnsembleStudyStatistics& stats,
+                                  const FigureOptions& options) {
+  StudyFigure fig;
+  fig.name = "arrival_by_departure";
+  fig.title = "Arrival distribution per departure";
+  fig.csv = Row({"departure", "departure_utc", "hours_from_first", "member", "number",
+                 "voyage_hours", "p10_hours", "p50_hours", "p90_hours"});
+  std::string subtitle = absl::StrFormat(
+      "%.2f,%.2f to %.2f,%.2f; %s; %d members; P = 1; %d of %d departures", spec.start.lat_deg,
+      spec.start.lon_deg, spec.finish.lat_deg, spec.finish.lon_deg, spec.weather,
+      static_cast<int64_t>(stats.member_numbers.size()),
+      static_cast<int64_t>(stats.departures.size()), DepartureCount(spec.schedule));
+  Plot plot(options, fig.title + " (members, P10 to P90, P50)", subtitle,
+            "departure (hours after the first)", "voyage time V_t (h)");
+  const double first = spec.schedule.from_hours;
+  for (const EnsembleDepartureStatistics& d : stats.departures) {
+    const double x = d.departure_hours - first;
+    for (const MemberArrival& m : d.members) {
+      if (!m.present) continue;
+      fig.csv +=
+          Row({Count(d.index), FormatUtcHours(d.departure_hours), Hours(x), Count(m.member),
+               Count(m.number), m.arrived ? Hours(m.voyage_hours) : "", Opt(d.arrival.p10_hours),
+               Opt(d.arrival.p50_hours), Opt(d.arrival.p90_hours)});
+      if (m.arrived) {
+        plot.x().Include(x);
+        plot.y().Include(m.voyage_hours);
+      }
+    }
+  }
+  if (!plot.HasData()) {
+    fig.svg = plot.NoData();
+    return fig;
+  }
+  // Room either side of the first and last departure for the markers.
+  const double span = std::max(1.0, plot.x().hi - plot.x().lo);
+  plot.x().Include(plot.x().lo - 0.03 * span);
+  plot.x().Include(plot.x().hi + 0.03 * span);
+  plot.DrawAxes();
+  std::vector<std::pair<double, double>> medians;
+  for (const EnsembleDepartureStatistics& d : stats.departures) {
+    const double x = d.departure_hours - first;
+    for (const MemberArrival& m : d.members) {
+      if (m.arrived) plot.Marker(x, m.voyage_hours, kGrey, false);
+    }
+    if (d.arrival.p10_hours && d.arrival.p90_hours) {
+      plot.ErrorBar(x, *d.arrival.p10_hours, *d.arrival.p90_hours, kBlue);
+    }
+    if (d.arrival.p50_hours) medians.emplace_back(x, *d.arrival.p50_hours);
+  }
+  plot.Curve(medians, kOrange, 1.2, "4,3");
+  for (const auto& [x, y] : medians) plot.Diamond(x, y, kOrange);
+  plot.Legend({{kGrey, "member", false, false, true},
+               {kBlue, "P10 to P90"},
+               {kOrange, "P50", false, true}});
+  fig.svg = plot.str();
+  return fig;
 }
 
 }  // namespace wxroute
