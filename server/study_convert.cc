@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -48,6 +49,18 @@ namespace {
 // The conversion alone: field presence and what cannot be represented, no study checks.
 StatusOr<StudySpec> ConvertStudySpec(const v1::StudySpec& in) {
   StudySpec s;
+  // The member count first: nothing else is looked at for a list over the bound.
+  if (in.members_size() > kMaxStudyMembers) {
+    return InvalidArgument("members lists %d member numbers; at most %d are allowed in one study",
+                           in.members_size(), kMaxStudyMembers);
+  }
+  if (in.ensemble() && in.members_size() == 0) {
+    return absl::InvalidArgumentError(
+        "ensemble asks for every member of dataset_id, but none were filled in; give the member "
+        "numbers (members) or a dataset with members");
+  }
+  s.members.assign(in.members().begin(), in.members().end());
+  if (in.has_performance_fraction()) s.performance_fraction = in.performance_fraction();
   if (Status st = PointFrom("start", in.has_start(), in.start(), &s.start); !st.ok()) return st;
   if (Status st = PointFrom("finish", in.has_finish(), in.finish(), &s.finish); !st.ok()) {
     return st;
@@ -185,6 +198,8 @@ void StudySpecToProto(const StudySpec& s, v1::StudySpec* out) {
     o->set_arc_model(*s.arc_model == ArcModel::kPaper ? v1::ARC_MODEL_PAPER : v1::ARC_MODEL_HULL);
   }
   if (s.estimator) out->set_estimator(std::string(ErrorEstimatorName(*s.estimator)));
+  for (int m : s.members) out->add_members(m);
+  if (s.performance_fraction) out->set_performance_fraction(*s.performance_fraction);
   if (s.adaptive.enabled) {
     v1::AdaptiveRefinement* a = out->mutable_adaptive();
     a->set_enabled(true);
@@ -201,6 +216,12 @@ void StudySampleToProto(const StudySpec& spec, const StudySample& s, v1::StudySa
   out->set_bar_class(BarClassName(bar.bar_class));
   out->set_no_bar(NoBarReasonName(bar.no_bar));
   if (bar.fit != ErrorFit::kNone) out->set_fit(std::string(ErrorFitName(bar.fit)));
+  if (!spec.members.empty()) {
+    out->set_member_index(s.member);
+    if (s.member >= 0 && size_t(s.member) < spec.members.size()) {
+      out->set_member(spec.members[size_t(s.member)]);
+    }
+  }
   out->set_departure(s.departure);
   *out->mutable_departure_time() = Stamp(DepartureHours(spec.schedule, s.departure));
   out->set_factor_index(s.factor);
@@ -227,6 +248,7 @@ StudySample StudySampleFromProto(const v1::StudySample& in) {
   StudySample s;
   s.departure = in.departure();
   s.factor = in.factor_index();
+  s.member = in.member_index();
   for (const v1::StudyGrid& g : in.grids()) {
     StudyGridResult r;
     r.dn_nm = g.dn_nm();
@@ -341,6 +363,79 @@ void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStati
   out->set_samples_expected(s.samples_expected);
   out->set_samples_present(s.samples_present);
   out->set_samples_failed(s.samples_failed);
+}
+
+namespace {
+
+void ArrivalToProto(const ArrivalDistribution& a, double departure_hours,
+                    v1::ArrivalDistribution* p) {
+  p->set_members(a.members);
+  p->set_arrived(a.arrived);
+  IfFinite(a.mean_hours, [&](double v) { p->set_mean_hours(v); });
+  IfFinite(a.sd_hours, [&](double v) { p->set_sd_hours(v); });
+  if (a.p10_hours) p->set_p10_hours(*a.p10_hours);
+  if (a.p50_hours) {
+    p->set_p50_hours(*a.p50_hours);
+    *p->mutable_p50_eta() = Stamp(departure_hours + *a.p50_hours);
+  }
+  if (a.p90_hours) p->set_p90_hours(*a.p90_hours);
+  IfFinite(a.earliest_hours, [&](double v) { p->set_earliest_hours(v); });
+  IfFinite(a.latest_hours, [&](double v) { p->set_latest_hours(v); });
+}
+
+void BudgetToProto(const UncertaintyBudget& b, double low, double high, int member,
+                   v1::UncertaintyBudget* p) {
+  IfFinite(b.numerical_hours, [&](double v) { p->set_numerical_hours(v); });
+  IfFinite(b.performance_hours, [&](double v) { p->set_performance_hours(v); });
+  p->set_performance_fraction(b.performance_fraction);
+  IfFinite(b.weather_hours, [&](double v) { p->set_weather_hours(v); });
+  p->set_dominant(b.dominant);
+  p->set_verdict(b.verdict);
+  IfFinite(low, [&](double v) { p->set_performance_low_hours(v); });
+  IfFinite(high, [&](double v) { p->set_performance_high_hours(v); });
+  p->set_performance_member(member);
+}
+
+}  // namespace
+
+void EnsembleStatisticsToProto(const EnsembleStudyStatistics& st, bool full,
+                               v1::EnsembleStudyStatistics* out) {
+  for (int m : st.member_numbers) out->add_members(m);
+  out->set_performance_fraction(st.performance_fraction);
+  const size_t shown = full ? std::numeric_limits<size_t>::max() : 20;
+  std::set<size_t> rows;
+  for (size_t k = 0; k < st.by_p50.size() && k < shown; ++k) {
+    out->add_by_p50(int32_t(st.departures[st.by_p50[k]].index));
+    rows.insert(st.by_p50[k]);
+  }
+  for (size_t k = 0; k < st.by_p90.size() && k < shown; ++k) {
+    out->add_by_p90(int32_t(st.departures[st.by_p90[k]].index));
+    rows.insert(st.by_p90[k]);
+  }
+  if (full) {
+    for (size_t i = 0; i < st.departures.size(); ++i) rows.insert(i);
+  }
+  const int control = st.member_numbers.empty() ? 0 : st.member_numbers[size_t(st.control_member)];
+  for (size_t i : rows) {
+    const EnsembleDepartureStatistics& d = st.departures[i];
+    v1::EnsembleDepartureStatistics* p = out->add_departures();
+    p->set_departure(int32_t(d.index));
+    *p->mutable_departure_time() = Stamp(d.departure_hours);
+    ArrivalToProto(d.arrival, d.departure_hours, p->mutable_arrival());
+    for (const MemberArrival& m : d.members) {
+      if (!m.present || m.arrived) continue;
+      v1::MemberNotArrived* n = p->mutable_arrival()->add_not_arrived();
+      n->set_number(m.number);
+      n->set_reason(m.why);
+    }
+    IfFinite(d.p90_arrival_hours, [&](double v) { *p->mutable_p90_eta() = Stamp(v); });
+    p->set_rank_p50(d.rank_p50);
+    p->set_rank_p90(d.rank_p90);
+    BudgetToProto(d.budget, d.performance_low_hours, d.performance_high_hours, control,
+                  p->mutable_budget());
+  }
+  BudgetToProto(st.summary, std::numeric_limits<double>::quiet_NaN(),
+                std::numeric_limits<double>::quiet_NaN(), control, out->mutable_summary());
 }
 
 std::string ProtoToJson(const google::protobuf::Message& m) {

@@ -6,6 +6,7 @@
 
 #include "core/common/status.h"
 #include "core/study/study.h"
+#include "core/study/study_ensemble.h"
 #include "core/study/study_stats.h"
 #include "wxroute/v1/routing.pb.h"
 
@@ -27,6 +28,11 @@ StudySample StudySampleFromProto(const v1::StudySample& in);
 
 // `full`: also the per-departure table.
 void StudyStatisticsToProto(const StudyStatistics& stats, bool full, v1::StudyStatistics* out);
+
+// An ensemble study's statistics; `full`: every departure's row, else the first 20 of each
+// ranking and their rows.
+void EnsembleStatisticsToProto(const EnsembleStudyStatistics& stats, bool full,
+                               v1::EnsembleStudyStatistics* out);
 
 std::string ProtoToJson(const google::protobuf::Message& m);
 Status JsonToProto(const std::string& json, google::protobuf::Message* m);

@@ -12,8 +12,11 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "core/ensemble/ensemble.h"
+#include "core/study/study_ensemble.h"
 #include "core/study/study_figures.h"
 #include "core/study/study_stats.h"
+#include "core/weather/weather_spec.h"
 #include "google/protobuf/util/time_util.h"
 #include "server/study_convert.h"
 
@@ -65,8 +68,48 @@ StudyService::StudyService(RoutingService* routing, StudyStore* store, WorkerPoo
 
 StudyService::~StudyService() { Shutdown(); }
 
-StatusOr<StudySpec> StudyService::ParseSpec(const v1::StudySpec& spec) const {
-  return StudySpecFromProto(spec, limits_);
+StatusOr<StudySpec> StudyService::ParseSpec(const v1::StudySpec& in) const {
+  // The member count first: nothing else is looked at (nor loaded) for a list over the bound.
+  if (in.members_size() > kMaxStudyMembers) return StudySpecFromProto(in, limits_);
+  if (!in.ensemble() && in.members_size() == 0) return StudySpecFromProto(in, limits_);
+  // An ensemble study: its members must be in its dataset, checked (and, for `ensemble` without
+  // numbers, filled in) before the study is stored, so that its id names them.
+  if (in.dataset_id().empty() || IsGeneratedWeatherSpec(in.dataset_id())) {
+    return InvalidArgument(
+        "dataset_id \"%s\" is not an ensemble dataset; an ensemble study needs a dataset with "
+        "members (ListDatasets lists them; docs/ensembles.md)",
+        in.dataset_id());
+  }
+  auto dataset = routing_->cache()->GetDataset(in.dataset_id());
+  if (!dataset.ok()) {
+    return absl::Status(dataset.status().code(),
+                        "dataset_id: " + std::string(dataset.status().message()));
+  }
+  v1::StudySpec resolved = in;
+  const std::vector<DatasetMember>& all = (*dataset)->members();
+  if (resolved.members_size() == 0) {
+    for (const DatasetMember& m : all) resolved.add_members(m.number);
+  }
+  auto chosen =
+      ChooseMembers(in.dataset_id(), all, {resolved.members().begin(), resolved.members().end()});
+  if (!chosen.ok()) return chosen.status();
+  return StudySpecFromProto(resolved, limits_);
+}
+
+StatusOr<std::vector<std::shared_ptr<const WeatherSource>>> StudyService::MemberWeather(
+    const StudySpec& spec) const {
+  std::vector<std::shared_ptr<const WeatherSource>> out;
+  if (spec.members.empty()) return out;
+  auto dataset = routing_->cache()->GetDataset(spec.weather);
+  if (!dataset.ok()) {
+    return absl::Status(dataset.status().code(),
+                        "dataset_id: " + std::string(dataset.status().message()));
+  }
+  auto chosen = ChooseMembers(spec.weather, (*dataset)->members(), spec.members);
+  if (!chosen.ok()) return chosen.status();
+  // ChooseMembers keeps the numbers' order: the spec's (sorted), so index i is spec.members[i].
+  for (const EnsembleMember& m : *chosen) out.push_back(m.weather);
+  return out;
 }
 
 void StudyService::Spawn(std::function<void()> fn) {
@@ -93,7 +136,8 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
                                    std::vector<int32_t> departures, bool progress_only,
                                    const CancelToken* cancel, const Sink& sink) {
   const int64_t nd = DepartureCount(spec.schedule);
-  const int nf = int(spec.factors.size());
+  // The samples of one departure: every member's factors.
+  const int nf = int(SamplesPerDeparture(spec));
   if (departures.empty()) {
     for (int64_t d = 0; d < nd; ++d) departures.push_back(int32_t(d));
   }
@@ -135,6 +179,9 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
   if (Status s = store_->AddDatasetVersion(id, dataset_version); !s.ok()) return s;
   std::shared_ptr<const Polar> polar_ptr = polar->polar;
   std::shared_ptr<const WeatherSource> weather_ptr = *weather;
+  auto members = MemberWeather(spec);
+  if (!members.ok()) return members.status();
+  std::vector<std::shared_ptr<const WeatherSource>> member_ptrs = std::move(*members);
 
   v1::StudyEvent progress_event;
   progress_event.set_study_id(id);
@@ -211,8 +258,9 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
     while (!local.IsCancelled() && failure.ok() && in_flight < workers_ && !pending.empty()) {
       const int32_t d = pending.front();
       WorkerPool::Job job;
-      StudyContext ctx{polar_ptr.get(), weather_ptr.get(), &routing_->router(), 1};
-      job.run = [pipe, spec, d, ctx, polar_ptr, weather_ptr, token = &local] {
+      StudyContext ctx{polar_ptr.get(), weather_ptr.get(), &routing_->router(), 1, {}};
+      for (const auto& m : member_ptrs) ctx.member_weather.push_back(m.get());
+      job.run = [pipe, spec, d, ctx, polar_ptr, weather_ptr, member_ptrs, token = &local] {
         // Every job reports back, whatever it throws: the loop below waits for each one.
         StatusOr<std::vector<StudySample>> result = absl::InternalError("not solved");
         try {
@@ -381,6 +429,7 @@ void StudyService::FillStudy(const StudySpec& spec, const StudyRow& row, v1::Stu
        {"vt_vs_factor", "nondim_vs_factor", "nondim_sd_vs_factor", "gci_vs_vt", "vt_vs_dn"}) {
     out->add_figures(name);
   }
+  if (!spec.members.empty()) out->add_figures("arrival_by_departure");
 }
 
 v1::StudyProgress StudyService::StoredProgress(const StudySpec& spec, const StudyRow& row) {
@@ -392,7 +441,7 @@ v1::StudyProgress StudyService::StoredProgress(const StudySpec& spec, const Stud
     p.set_done(*n);
     p.set_total(std::max(p.total(), *n));
   }
-  if (auto c = store_->CompleteDepartures(row.id, int(spec.factors.size())); c.ok()) {
+  if (auto c = store_->CompleteDepartures(row.id, int(SamplesPerDeparture(spec))); c.ok()) {
     p.set_departures_done(int64_t(c->size()));
   }
   p.set_state(row.origin == "shard" ? (p.departures_done() == departures ? "done" : "partial")
@@ -658,7 +707,13 @@ StatusOr<std::shared_ptr<const StudyService::Computed>> StudyService::Results(
   if (!samples.ok()) return samples.status();
   auto computed = std::make_shared<Computed>();
   computed->updated_unix_ms = loaded.row.updated_unix_ms;
-  computed->stats = ComputeStudyStatistics(loaded.spec, *samples);
+  if (loaded.spec.members.empty()) {
+    computed->stats = ComputeStudyStatistics(loaded.spec, *samples);
+  } else {
+    // The deterministic statistics are the control member's (index 0: the lowest number).
+    computed->stats = ComputeStudyStatistics(loaded.spec, MemberSamples(*samples, 0));
+    computed->ensemble = ComputeEnsembleStudyStatistics(loaded.spec, *samples);
+  }
   computed->samples = std::move(*samples);
   std::lock_guard lock(mu_);
   computed_[id] = computed;
@@ -676,6 +731,10 @@ StatusOr<v1::Study> StudyService::Get(const std::string& id, const std::string& 
   auto results = Results(id, *loaded);
   if (!results.ok()) return results.status();
   StudyStatisticsToProto((*results)->stats, view == "full", out.mutable_statistics());
+  if (!loaded->spec.members.empty()) {
+    EnsembleStatisticsToProto((*results)->ensemble, view == "full",
+                              out.mutable_statistics()->mutable_ensemble());
+  }
   return out;
 }
 
@@ -735,13 +794,28 @@ StatusOr<std::string> StudyService::Figure(const std::string& id, const std::str
     if (name == "factors") return StudyFactorsCsv(stats);
     if (name == "summary") return StudySummaryCsv(stats);
   }
-  for (StudyFigure& f : MakeStudyFigures(loaded->spec, stats, samples)) {
+  const bool ensemble = !loaded->spec.members.empty();
+  if (ensemble) {
+    const EnsembleStudyStatistics& e = (*results)->ensemble;
+    if (ext == "csv" && name == "ranking") return EnsembleRankingCsv(e);
+    if (ext == "csv" && name == "members") return EnsembleMembersCsv(e);
+    if (ext == "csv" && name == "budget") return EnsembleBudgetCsv(e);
+    if (name == "arrival_by_departure") {
+      StudyFigure f = EnsembleArrivalFigure(loaded->spec, e);
+      return ext == "svg" ? std::move(f.svg) : std::move(f.csv);
+    }
+  }
+  // An ensemble study's deterministic figures are the control member's.
+  const std::vector<StudySample> control = ensemble ? MemberSamples(samples, 0) : samples;
+  for (StudyFigure& f : MakeStudyFigures(loaded->spec, stats, control)) {
     if (f.name == name) return ext == "svg" ? std::move(f.svg) : std::move(f.csv);
   }
   return absl::NotFoundError(absl::StrFormat(
       "there is no figure '%s'; figures: vt_vs_factor, nondim_vs_factor, nondim_sd_vs_factor, "
-      "gci_vs_vt, vt_vs_dn (.svg or .csv), tables: results, departures, factors, summary (.csv)",
-      name));
+      "gci_vs_vt, vt_vs_dn%s (.svg or .csv), tables: results, departures, factors, summary%s "
+      "(.csv)",
+      name, ensemble ? ", arrival_by_departure" : "",
+      ensemble ? ", ranking, members, budget" : ""));
 }
 
 void StudyService::ResumeAll() {

@@ -17,6 +17,7 @@
 #include "absl/status/status.h"
 #include "core/solver/cancel.h"
 #include "core/study/study.h"
+#include "core/study/study_ensemble.h"
 #include "core/study/study_stats.h"
 #include "server/routing_service.h"
 #include "server/study_store.h"
@@ -98,7 +99,11 @@ class StudyService {
     int64_t updated_unix_ms = 0;
     std::vector<StudySample> samples;
     StudyStatistics stats;
+    EnsembleStudyStatistics ensemble;  // an ensemble study's
   };
+  // An ensemble study's weather, one per spec.members entry; empty for a deterministic study.
+  StatusOr<std::vector<std::shared_ptr<const WeatherSource>>> MemberWeather(
+      const StudySpec& spec) const;
   StatusOr<std::shared_ptr<const Computed>> Results(const std::string& id, const Loaded& loaded);
   // Stores the study's row unless it exists.
   Status Create(const StudySpec& spec, const std::string& id, const std::string& origin,

@@ -33,6 +33,7 @@ CREATE TABLE studies (
 CREATE TABLE study_results (
   study_id     TEXT NOT NULL,
   departure    INTEGER NOT NULL,
+  member       INTEGER NOT NULL DEFAULT 0,  -- index into the spec's members (0: deterministic)
   factor       INTEGER NOT NULL,
   grid         INTEGER NOT NULL,  -- -1: a failed sample without grids
   dn_nm        REAL NOT NULL,
@@ -42,7 +43,7 @@ CREATE TABLE study_results (
   solve_ms     REAL NOT NULL,
   stop         TEXT NOT NULL,
   error        TEXT NOT NULL,
-  PRIMARY KEY (study_id, departure, factor, grid)
+  PRIMARY KEY (study_id, departure, member, factor, grid)
 ) WITHOUT ROWID;
 CREATE TABLE study_leases (
   study_id        TEXT NOT NULL,
@@ -54,7 +55,7 @@ CREATE TABLE study_leases (
   done            INTEGER NOT NULL DEFAULT 0,
   PRIMARY KEY (study_id, chunk)
 ) WITHOUT ROWID;
-PRAGMA user_version = 3;
+PRAGMA user_version = 4;
 )sql";
 
 // Schema 1 to 2: the dataset versions a study solved on.
@@ -76,6 +77,33 @@ CREATE TABLE study_leases (
   PRIMARY KEY (study_id, chunk)
 ) WITHOUT ROWID;
 PRAGMA user_version = 3;
+)sql";
+
+// Schema 3 to 4: the ensemble member of each result, in the primary key (a WITHOUT ROWID table's
+// key cannot be altered: the table is rebuilt, every stored row kept as member 0).
+constexpr const char* kSqliteTo4 = R"sql(
+CREATE TABLE study_results_4 (
+  study_id     TEXT NOT NULL,
+  departure    INTEGER NOT NULL,
+  member       INTEGER NOT NULL DEFAULT 0,
+  factor       INTEGER NOT NULL,
+  grid         INTEGER NOT NULL,
+  dn_nm        REAL NOT NULL,
+  reachable    INTEGER NOT NULL,
+  voyage_hours REAL,
+  arcs         INTEGER NOT NULL,
+  solve_ms     REAL NOT NULL,
+  stop         TEXT NOT NULL,
+  error        TEXT NOT NULL,
+  PRIMARY KEY (study_id, departure, member, factor, grid)
+) WITHOUT ROWID;
+INSERT INTO study_results_4 (study_id, departure, member, factor, grid, dn_nm, reachable,
+  voyage_hours, arcs, solve_ms, stop, error)
+  SELECT study_id, departure, 0, factor, grid, dn_nm, reachable, voyage_hours, arcs, solve_ms,
+    stop, error FROM study_results;
+DROP TABLE study_results;
+ALTER TABLE study_results_4 RENAME TO study_results;
+PRAGMA user_version = 4;
 )sql";
 
 int64_t NowMs() {
@@ -350,7 +378,8 @@ StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& 
     }
     return absl::OkStatus();
   };
-  const std::pair<int64_t, const char*> steps[] = {{1, kSqliteTo2}, {2, kSqliteTo3}};
+  const std::pair<int64_t, const char*> steps[] = {
+      {1, kSqliteTo2}, {2, kSqliteTo3}, {3, kSqliteTo4}};
   for (const auto& [from, sql] : steps) {
     if (!read_int("PRAGMA user_version", &version)) {
       return SqlError(db, "read the schema version");
@@ -490,7 +519,8 @@ StatusOr<int64_t> SqliteStudyStore::Put(const std::string& id,
   }
   Stmt q(db_,
          "INSERT OR IGNORE INTO study_results (study_id, departure, factor, grid, dn_nm, "
-         "reachable, voyage_hours, arcs, solve_ms, stop, error) VALUES (?,?,?,?,?,?,?,?,?,?,?)");
+         "reachable, voyage_hours, arcs, solve_ms, stop, error, member) VALUES "
+         "(?,?,?,?,?,?,?,?,?,?,?,?)");
   if (!q.ok()) {
     sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
     return SqlError(db_, "prepare insert");
@@ -513,6 +543,7 @@ StatusOr<int64_t> SqliteStudyStore::Put(const std::string& id,
       q.Real(9, grid.solve_ms);
       q.Text(10, RefineStopName(s.stop));
       q.Text(11, s.error);
+      q.Int(12, s.member);
       if (q.Step() != SQLITE_DONE) {
         Status st = SqlError(db_, "insert results of study " + id);
         sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
@@ -541,8 +572,8 @@ StatusOr<std::vector<StudySample>> SqliteStudyStore::LoadWhere(const std::string
   std::lock_guard lock(mu_);
   Stmt q(db_,
          "SELECT departure, factor, grid, dn_nm, reachable, voyage_hours, arcs, solve_ms, stop, "
-         "error FROM study_results WHERE study_id = ? AND departure >= ? AND departure < ? "
-         "ORDER BY departure, factor, grid");
+         "error, member FROM study_results WHERE study_id = ? AND departure >= ? AND departure "
+         "< ? ORDER BY departure, member, factor, grid");
   if (!q.ok()) return SqlError(db_, "prepare load");
   q.Text(1, id);
   q.Int(2, begin);
@@ -550,11 +581,13 @@ StatusOr<std::vector<StudySample>> SqliteStudyStore::LoadWhere(const std::string
   std::vector<StudySample> out;
   int rc;
   while ((rc = q.Step()) == SQLITE_ROW) {
-    const int32_t d = int32_t(q.ColInt(0)), f = int32_t(q.ColInt(1));
-    if (out.empty() || out.back().departure != d || out.back().factor != f) {
+    const int32_t d = int32_t(q.ColInt(0)), f = int32_t(q.ColInt(1)), m = int32_t(q.ColInt(10));
+    if (out.empty() || out.back().departure != d || out.back().factor != f ||
+        out.back().member != m) {
       StudySample s;
       s.departure = d;
       s.factor = f;
+      s.member = m;
       s.stop = StopFromName(q.ColText(8));
       s.error = q.ColText(9);
       out.push_back(std::move(s));
@@ -576,8 +609,8 @@ StatusOr<std::set<int32_t>> SqliteStudyStore::CompleteDepartures(const std::stri
                                                                  int factors) const {
   std::lock_guard lock(mu_);
   Stmt q(db_,
-         "SELECT departure FROM (SELECT departure, count(DISTINCT factor) AS n FROM study_results "
-         "WHERE study_id = ? GROUP BY departure) WHERE n >= ?");
+         "SELECT departure FROM (SELECT departure, count(*) AS n FROM (SELECT DISTINCT departure, "
+         "member, factor FROM study_results WHERE study_id = ?) GROUP BY departure) WHERE n >= ?");
   if (!q.ok()) return SqlError(db_, "prepare complete");
   q.Text(1, id);
   q.Int(2, factors);

@@ -1,6 +1,6 @@
-// The store of studies and their results (one row per departure, factor and grid), so a study
-// survives a restart and resumes with nothing solved twice. Used by the server for the studies
-// it runs and by the CLI for the studies it spreads over replicas. Two backends
+// The store of studies and their results (one row per departure, member, factor and grid), so a
+// study survives a restart and resumes with nothing solved twice. Used by the server for the
+// studies it runs and by the CLI for the studies it spreads over replicas. Two backends
 // (docs/storage.md): a SQLite file of its own (schema version in PRAGMA user_version, WAL,
 // synchronous=FULL), or a PostgreSQL database (the schema_version table; it may be the run
 // log's database: the tables differ).
@@ -50,7 +50,8 @@ std::string MergeDatasetVersions(const std::string& stored, const std::string& v
 
 class StudyStore {
  public:
-  static constexpr int kSchemaVersion = 3;  // 2: studies.dataset_version, 3: study_leases
+  // 2: studies.dataset_version, 3: study_leases, 4: study_results.member (ensemble studies)
+  static constexpr int kSchemaVersion = 4;
 
   // Opens (creating when absent) the store at `location`: a SQLite file (a path or sqlite:PATH)
   // or a PostgreSQL database (postgresql://USER@HOST:PORT/DB; `password`, when not empty,
@@ -79,10 +80,11 @@ class StudyStore {
   // Stores samples in one transaction; rows already stored are kept as they are (never twice).
   // Returns the number of grid rows that were new.
   virtual StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples) = 0;
-  // Every stored sample, by departure then factor; or those of departures [begin, end).
+  // Every stored sample, by departure, member then factor; or those of departures [begin, end).
   StatusOr<std::vector<StudySample>> Load(const std::string& id) const;
   StatusOr<std::vector<StudySample>> Load(const std::string& id, int32_t begin, int32_t end) const;
-  // Departures with a stored sample for each of `factors` factors.
+  // Departures with `factors` stored samples, each (member, factor) counted once: pass
+  // SamplesPerDeparture(spec) (factors x members).
   virtual StatusOr<std::set<int32_t>> CompleteDepartures(const std::string& id,
                                                          int factors) const = 0;
   // Stored grid rows (solves) of the study, plus `per_failed_sample` for each sample stored as

@@ -63,13 +63,21 @@ CREATE TABLE study_leases (
 );
 )sql";
 
+// Version 4: the ensemble member of each result (index into the spec's members; 0 for the rows
+// of deterministic studies), in the primary key.
+constexpr const char* kPgTo4 = R"sql(
+ALTER TABLE study_results ADD COLUMN IF NOT EXISTS member INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE study_results DROP CONSTRAINT IF EXISTS study_results_pkey;
+ALTER TABLE study_results ADD PRIMARY KEY (study_id, departure, member, factor, grid);
+)sql";
+
 // The database's clock in ms: every replica's leases are measured on one clock.
 constexpr const char* kDbNowMs = "(extract(epoch from clock_timestamp()) * 1000)::bigint";
 
 constexpr const char* kStudyColumns =
     "id, spec_json, origin, state, error, servers, out_dir, created_unix_ms, updated_unix_ms, "
     "dataset_version";
-constexpr size_t kResultRowsPerStatement = 1000;  // 11 parameters each, well below 65535
+constexpr size_t kResultRowsPerStatement = 1000;  // 12 parameters each, well below 65535
 
 int64_t NowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(
@@ -200,7 +208,7 @@ class PgStudyStore final : public StudyStore {
   }
 
   StatusOr<int64_t> Put(const std::string& id, const std::vector<StudySample>& samples) override {
-    // Every grid row as its 11 parameters.
+    // Every grid row as its 12 parameters.
     std::vector<std::vector<PgParam>> rows;
     for (const StudySample& s : samples) {
       const size_t n = std::max<size_t>(1, s.grids.size());
@@ -212,7 +220,7 @@ class PgStudyStore final : public StudyStore {
                         grid.reachable ? "true" : "false",
                         grid.reachable ? Real(grid.voyage_hours) : std::nullopt,
                         absl::StrCat(grid.arcs), Real(grid.solve_ms), RefineStopName(s.stop),
-                        NoNul(s.error)});
+                        NoNul(s.error), absl::StrCat(s.member)});
       }
     }
     auto lock = conn_->Lock();
@@ -222,7 +230,7 @@ class PgStudyStore final : public StudyStore {
       const size_t last = std::min(rows.size(), first + kResultRowsPerStatement);
       std::string sql =
           "INSERT INTO study_results (study_id, departure, factor, grid, dn_nm, reachable, "
-          "voyage_hours, arcs, solve_ms, stop, error) VALUES ";
+          "voyage_hours, arcs, solve_ms, stop, error, member) VALUES ";
       std::vector<PgParam> params;
       for (size_t r = first; r < last; ++r) {
         absl::StrAppend(&sql, r == first ? "(" : ", (");
@@ -257,8 +265,9 @@ class PgStudyStore final : public StudyStore {
                                                  int factors) const override {
     auto lock = conn_->Lock();
     auto r = conn_->Read("complete departures of study " + id,
-                         "SELECT departure FROM study_results WHERE study_id = $1 GROUP BY "
-                         "departure HAVING count(DISTINCT factor) >= $2",
+                         "SELECT departure FROM (SELECT DISTINCT departure, member, factor FROM "
+                         "study_results WHERE study_id = $1) AS samples GROUP BY departure "
+                         "HAVING count(*) >= $2",
                          {NoNul(id), absl::StrCat(factors)});
     if (!r.ok()) return r.status();
     std::set<int32_t> out;
@@ -384,17 +393,20 @@ class PgStudyStore final : public StudyStore {
     auto r = conn_->Read(
         "load results of study " + id,
         "SELECT departure, factor, grid, dn_nm, reachable, voyage_hours, arcs, solve_ms, stop, "
-        "error FROM study_results WHERE study_id = $1 AND departure >= $2 AND departure < $3 "
-        "ORDER BY departure, factor, grid",
+        "error, member FROM study_results WHERE study_id = $1 AND departure >= $2 AND departure "
+        "< $3 ORDER BY departure, member, factor, grid",
         {NoNul(id), absl::StrCat(begin), absl::StrCat(end)});
     if (!r.ok()) return r.status();
     std::vector<StudySample> out;
     for (int i = 0; i < r->rows(); ++i) {
-      const int32_t d = int32_t(r->Int(i, 0)), f = int32_t(r->Int(i, 1));
-      if (out.empty() || out.back().departure != d || out.back().factor != f) {
+      const int32_t d = int32_t(r->Int(i, 0)), f = int32_t(r->Int(i, 1)),
+                    m = int32_t(r->Int(i, 10));
+      if (out.empty() || out.back().departure != d || out.back().factor != f ||
+          out.back().member != m) {
         StudySample s;
         s.departure = d;
         s.factor = f;
+        s.member = m;
         s.stop = StopFromName(r->Text(i, 8));
         s.error = r->Text(i, 9);
         out.push_back(std::move(s));
@@ -422,7 +434,8 @@ StatusOr<std::unique_ptr<StudyStore>> OpenPostgres(const std::string& url,
                                                    const std::string& password) {
   auto conn = PgConnection::Connect(url, password, absl::StrCat("study store ", redacted));
   if (!conn.ok()) return conn.status();
-  StatusOr<int> version = (*conn)->Migrate("study_store", {kPgTo1, kPgTo2, kPgTo3}, "studies");
+  StatusOr<int> version =
+      (*conn)->Migrate("study_store", {kPgTo1, kPgTo2, kPgTo3, kPgTo4}, "studies");
   if (!version.ok()) return version.status();
   return std::unique_ptr<StudyStore>(new PgStudyStore(*std::move(conn)));
 }

@@ -286,18 +286,18 @@ TEST_P(StudyStoreTest, RefusesNewerSchemas) {
   if (sqlite()) {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(location.c_str(), &db), SQLITE_OK);
-    EXPECT_EQ(sqlite3_exec(db, "PRAGMA user_version = 4", nullptr, nullptr, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db, "PRAGMA user_version = 5", nullptr, nullptr, nullptr), SQLITE_OK);
     sqlite3_close(db);
   } else {
     std::string error;
     ASSERT_TRUE(pg_->Sql(
-        database_, "UPDATE schema_version SET version = 4 WHERE component = 'study_store'", &error))
+        database_, "UPDATE schema_version SET version = 5 WHERE component = 'study_store'", &error))
         << error;
   }
   auto store =
       StudyStore::Open(location, sqlite() ? "" : testing_support::PostgresServer::kPassword);
   EXPECT_EQ(store.status().code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_THAT(store.status().message(), HasSubstr("schema version 4"));
+  EXPECT_THAT(store.status().message(), HasSubstr("schema version 5"));
 }
 
 // The dataset versions a study solved on: recorded once each, in the order first used.
@@ -363,6 +363,78 @@ TEST_P(StudyStoreTest, SchemaOneMigratesKeepingItsStudies) {
   EXPECT_EQ(old->dataset_version, "");
   ASSERT_TRUE(store->AddDatasetVersion("old", "tahiti-2000-07").ok());
   EXPECT_EQ(store->Get("old")->dataset_version, "tahiti-2000-07");
+}
+
+// A schema 3 store (before ensemble members: study_results without the member column, keyed by
+// departure, factor and grid) migrates once on open on both backends: its rows load as member 0,
+// and rows of other members of the same departure, factor and grid are then stored beside them.
+TEST_P(StudyStoreTest, SchemaThreeGainsTheMemberColumnOnce) {
+  const std::string location = NewLocation();
+  {
+    auto store = OpenOrDie(location);
+    ASSERT_NE(store, nullptr);
+    ASSERT_TRUE(*store->CreateIfAbsent(Row("old", 1000)));
+    ASSERT_EQ(*store->Put("old", {Sample(0, 0, 3), Sample(0, 1, 3), Sample(1, 0, 2)}), 8);
+  }
+  if (sqlite()) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(location.c_str(), &db), SQLITE_OK);
+    const char* sql = R"sql(
+CREATE TABLE r3 (
+  study_id TEXT NOT NULL, departure INTEGER NOT NULL, factor INTEGER NOT NULL,
+  grid INTEGER NOT NULL, dn_nm REAL NOT NULL, reachable INTEGER NOT NULL, voyage_hours REAL,
+  arcs INTEGER NOT NULL, solve_ms REAL NOT NULL, stop TEXT NOT NULL, error TEXT NOT NULL,
+  PRIMARY KEY (study_id, departure, factor, grid)) WITHOUT ROWID;
+INSERT INTO r3 SELECT study_id, departure, factor, grid, dn_nm, reachable, voyage_hours, arcs,
+  solve_ms, stop, error FROM study_results;
+DROP TABLE study_results;
+ALTER TABLE r3 RENAME TO study_results;
+PRAGMA user_version = 3;
+)sql";
+    EXPECT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+    sqlite3_close(db);
+  } else {
+    std::string error;
+    ASSERT_TRUE(pg_->Sql(database_,
+                         "ALTER TABLE study_results DROP COLUMN member; ALTER TABLE study_results "
+                         "ADD PRIMARY KEY (study_id, departure, factor, grid); UPDATE "
+                         "schema_version SET version = 3 WHERE component = 'study_store'",
+                         &error))
+        << error;
+  }
+  for (int open = 0; open < 2; ++open) {  // the second open finds version 4: nothing redone
+    auto store = OpenOrDie(location);
+    ASSERT_NE(store, nullptr);
+    auto rows = store->Load("old");
+    ASSERT_TRUE(rows.ok()) << rows.status();
+    ASSERT_EQ(rows->size(), open == 0 ? 3u : 5u);
+    for (const StudySample& s : *rows) {
+      if (s.departure == 0 && s.factor == 0 && s.member == 0) {
+        ASSERT_EQ(s.grids.size(), 3u);
+        EXPECT_EQ(s.grids[0].voyage_hours, 100.125);
+        EXPECT_EQ(s.grids[2].arcs, int64_t{1} << 35);
+      }
+    }
+    EXPECT_EQ(*store->CompleteDepartures("old", 2), (std::set<int32_t>{0}));
+    if (open == 0) {
+      // Members 1 and 2 of departure 0, factor 0: new rows beside member 0's.
+      StudySample m1 = Sample(0, 0, 3), m2 = Sample(0, 0, 3);
+      m1.member = 1;
+      m2.member = 2;
+      m2.grids[0].voyage_hours = 7.5;
+      ASSERT_EQ(*store->Put("old", {m1, m2, Sample(0, 0, 3)}), 6);
+    } else {
+      // By departure, member, then factor.
+      EXPECT_EQ((*rows)[1].member, 0);
+      EXPECT_EQ((*rows)[1].factor, 1);
+      EXPECT_EQ((*rows)[2].member, 1);
+      EXPECT_EQ((*rows)[3].member, 2);
+      EXPECT_EQ((*rows)[3].grids[0].voyage_hours, 7.5);
+      // Departure 0 has 4 samples (members 0-2 at factor 0, member 0 at factor 1).
+      EXPECT_EQ(*store->CompleteDepartures("old", 4), (std::set<int32_t>{0}));
+      EXPECT_EQ(*store->CompleteDepartures("old", 5), (std::set<int32_t>{}));
+    }
+  }
 }
 
 // A schema 1 SQLite store (before dataset versions) is upgraded in place: its studies keep
