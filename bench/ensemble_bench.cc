@@ -10,6 +10,14 @@
 // through Dataset::FromManifest, and the 3-member GRIB file of tests/data (members keyed by
 // number in one file) 5 times through Dataset::FromFiles; prints the median wall and CPU time of
 // a load.
+//
+// `ensemble_bench memory` measures the issue's memory bound: a 31-member 0.5 deg 10-day ensemble
+// over 40 x 30 deg (35 S - 5 S, 175 W - 135 W; 3-hourly wind and waves, as GEFS 0.5 deg to
+// 240 h), written as 31 CF NetCDF files (`wxroute weather synth`'s writer, seeds 1985..2015) with
+// a per-member manifest in a fresh temporary folder, loaded as one ensemble dataset
+// (Dataset::FromManifest) and all 31 members solved in this process (SolveEnsemble, 2 threads,
+// Upolu -> Moorea, d_n 10 with error bars). Prints the peak resident set after the load and after
+// the solves (getrusage ru_maxrss).
 #include <stdlib.h>
 #include <sys/resource.h>
 #include <time.h>
@@ -25,6 +33,8 @@
 #include "bench/bench_fixture.h"
 #include "core/ensemble/ensemble.h"
 #include "core/weather/dataset.h"
+#include "core/weather/netcdf_writer.h"
+#include "core/weather/synthetic_weather.h"
 
 namespace wxroute::bench {
 namespace {
@@ -127,6 +137,102 @@ int Load() {
   return 0;
 }
 
+double PeakRssMb() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return double(usage.ru_maxrss) / 1024.0;
+}
+
+int Memory() {
+  namespace fs = std::filesystem;
+  std::string tmpl = (fs::temp_directory_path() / "ensemble_memory_XXXXXX").string();
+  if (mkdtemp(tmpl.data()) == nullptr) {
+    std::fprintf(stderr, "cannot make a temporary folder\n");
+    return 1;
+  }
+  const fs::path dir(tmpl);
+  constexpr int kMembers = 31;
+  SyntheticWeatherSpec spec;
+  spec.region = {-35, -5, -175, -135};  // 30 deg of latitude x 40 deg of longitude
+  spec.begin_hours = kDeparture1985 - 6;
+  spec.end_hours = spec.begin_hours + 240;  // 10 days
+  spec.step_hours = 3;
+  spec.resolution_deg = 0.5;
+  spec.waves = true;
+  spec.currents = false;
+  std::string members;
+  int64_t bytes = 0;
+  const auto w0 = Clock::now();
+  for (int k = 0; k < kMembers; ++k) {
+    spec.seed = uint64_t(1985 + k);
+    auto fields = MakeSyntheticFields(spec);
+    if (!fields.ok()) {
+      std::fprintf(stderr, "synth failed: %s\n", std::string(fields.status().message()).c_str());
+      return 1;
+    }
+    const std::string name = "gep" + std::to_string(k) + ".nc";
+    if (Status st = WriteNetcdfWeather((dir / name).string(), *fields, DescribeSyntheticSpec(spec),
+                                       "ensemble_bench memory");
+        !st.ok()) {
+      std::fprintf(stderr, "write failed: %s\n", std::string(st.message()).c_str());
+      return 1;
+    }
+    bytes += int64_t(fs::file_size(dir / name));
+    members += (k ? ", " : "") + std::string("{\"number\": ") + std::to_string(k) +
+               ", \"files\": [{\"path\": \"" + name + "\"}]}";
+  }
+  std::ofstream(dir / "ens.json") << R"({"id": "ens31", "description": "31 synthetic members", )"
+                                  << R"("licence": "l", "members": [)" << members << "]}";
+  const double written_rss = PeakRssMb();
+  std::printf(
+      "31 members, 0.5 deg, 40 x 30 deg (81 x 61 points), 10 days 3-hourly (81 steps), "
+      "wind and waves: %.1f MB of NetCDF written in %.1f s (peak RSS while writing one "
+      "member at a time %.1f MB)\n",
+      double(bytes) / 1e6, Ms(w0, Clock::now()) / 1e3, written_rss);
+  const auto l0 = Clock::now();
+  auto dataset = Dataset::FromManifest((dir / "ens.json").string());
+  if (!dataset.ok() || (*dataset)->members().size() != size_t(kMembers)) {
+    std::fprintf(stderr, "load failed: %s\n", std::string(dataset.status().message()).c_str());
+    return 1;
+  }
+  std::printf("  loaded as one ensemble dataset in %.1f s; held by the fields: %.1f MB\n",
+              Ms(l0, Clock::now()) / 1e3, double((*dataset)->MemoryBytes()) / 1e6);
+  std::printf("  peak RSS after the load  : %8.1f MB\n", PeakRssMb());
+  auto chosen = ChooseMembers("ens31", (*dataset)->members(), {});
+  if (!chosen.ok()) {
+    std::fprintf(stderr, "members: %s\n", std::string(chosen.status().message()).c_str());
+    return 1;
+  }
+  const Polar polar = LoadBoeck();
+  Router router;
+  RouteRequest request;
+  // Upolu to open sea NNW of Aitutaki (about 720 nm): the canoe arrives inside the 10 days
+  // (Upolu -> Moorea takes it longer than the forecast lasts).
+  request.start = kUpolu;
+  request.finish = {-16.2, -159.5};
+  request.departure_hours = kDeparture1985;
+  request.dn_nm = 10;
+  EnsembleResult result;
+  const double ms = Run(router, request, polar, *chosen, 2, &result);
+  std::printf(
+      "  31 members solved (Upolu to 16.2 S 159.5 W, %.0f nm; d_n 10, error bars, land i, "
+      "P +-5 %%, 2 threads) in %.1f s\n",
+      HaversineNm(request.start, request.finish), ms / 1e3);
+  for (const MemberRoute& m : result.members) {
+    if (!m.reachable) {
+      std::printf("  member %d did not arrive: %s\n", m.number,
+                  m.error.empty() ? "no route" : m.error.c_str());
+      break;
+    }
+  }
+  std::printf("  arrived %d of %d; P50 %.2f h; budget: %s\n", result.arrival.arrived,
+              result.arrival.members, result.arrival.p50_hours.value_or(-1),
+              result.budget.verdict.c_str());
+  std::printf("  peak RSS after the solves: %8.1f MB (the issue's bound: 2048 MB)\n", PeakRssMb());
+  fs::remove_all(dir);
+  return PeakRssMb() <= 2048 ? 0 : 2;
+}
+
 int Main() {
   const Polar polar = LoadBoeck();
   Router router;
@@ -168,5 +274,6 @@ int Main() {
 
 int main(int argc, char** argv) {
   if (argc > 1 && std::string(argv[1]) == "load") return wxroute::bench::Load();
+  if (argc > 1 && std::string(argv[1]) == "memory") return wxroute::bench::Memory();
   return wxroute::bench::Main();
 }
