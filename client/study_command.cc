@@ -26,10 +26,13 @@
 #include "absl/strings/str_split.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
+#include "client/server_client.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
+#include "core/ensemble/ensemble.h"
 #include "core/polar/polar_catalog.h"
 #include "core/study/study.h"
+#include "core/study/study_ensemble.h"
 #include "core/study/study_figures.h"
 #include "core/study/study_stats.h"
 #include "core/weather/weather_spec.h"
@@ -65,6 +68,10 @@ struct StudyArgs {
   std::string data_dir;
   std::string id;
   bool quiet = false;
+  // Departure planning: solve every departure on the dataset's members (all, or --members).
+  bool ensemble = false;
+  std::string members;
+  double perf_fraction = -1;  // < 0: the default (StudyPerformanceFraction)
 };
 
 namespace {
@@ -261,8 +268,26 @@ std::string StudyBarSummaryText(const StudyStatistics& stats) {
 
 // Writes the figures (SVG + CSV) and tables into `dir` and prints the statistics.
 Status WriteOutputs(const StudySpec& spec, const std::string& id,
-                    const std::vector<StudySample>& samples, const std::string& dir, bool quiet) {
+                    const std::vector<StudySample>& all, const std::string& dir, bool quiet) {
+  // An ensemble study's deterministic tables and figures are its control member's (index 0).
+  const bool ensemble = !spec.members.empty();
+  const std::vector<StudySample> samples = ensemble ? MemberSamples(all, 0) : all;
   const StudyStatistics stats = ComputeStudyStatistics(spec, samples);
+  EnsembleStudyStatistics planning;
+  if (ensemble) planning = ComputeEnsembleStudyStatistics(spec, all);
+  if (!quiet && ensemble) {
+    std::cout << absl::StrFormat(
+        "ensemble study %s: %d members (%s); the tables below are the control member's (%d)\n", id,
+        spec.members.size(), absl::StrJoin(spec.members, ","), spec.members.front());
+    std::cout << EnsembleReportText(planning);
+    std::cout << "  departure              numerical h  performance h  weather h  dominant\n";
+    for (const EnsembleDepartureStatistics& d : planning.departures) {
+      std::cout << absl::StrFormat("  %-22s %11.3f %14.3f %10.3f  %s\n",
+                                   FormatUtcHours(d.departure_hours), d.budget.numerical_hours,
+                                   d.budget.performance_hours, d.budget.weather_hours,
+                                   d.budget.dominant.empty() ? "-" : d.budget.dominant);
+    }
+  }
   if (!quiet) {
     std::cout << absl::StrFormat("study %s: %d of %d samples (%d failed)\n", id,
                                  stats.summary.samples_present, stats.summary.samples_expected,
@@ -332,11 +357,21 @@ Status WriteOutputs(const StudySpec& spec, const std::string& id,
     if (Status s = write(fig.name + ".csv", fig.csv); !s.ok()) return s;
     files += 2;
   }
-  for (const auto& [name, text] : std::vector<std::pair<std::string, std::string>>{
-           {"results.csv", StudyResultsCsv(spec, samples)},
-           {"departures.csv", StudyDeparturesCsv(stats)},
-           {"factors.csv", StudyFactorsCsv(stats)},
-           {"summary.csv", StudySummaryCsv(stats)}}) {
+  std::vector<std::pair<std::string, std::string>> tables = {
+      {"results.csv", StudyResultsCsv(spec, all)},
+      {"departures.csv", StudyDeparturesCsv(stats)},
+      {"factors.csv", StudyFactorsCsv(stats)},
+      {"summary.csv", StudySummaryCsv(stats)}};
+  if (ensemble) {
+    const StudyFigure fig = EnsembleArrivalFigure(spec, planning);
+    tables.push_back({fig.name + ".svg", fig.svg});
+    tables.push_back({fig.name + ".csv", fig.csv});
+    tables.push_back({"ranking.csv", EnsembleRankingCsv(planning)});
+    tables.push_back({"members.csv", EnsembleMembersCsv(planning)});
+    tables.push_back({"budget.csv", EnsembleBudgetCsv(planning)});
+    tables.push_back({"report.txt", EnsembleReportText(planning, 1000000)});
+  }
+  for (const auto& [name, text] : tables) {
     if (Status s = write(name, text); !s.ok()) return s;
     ++files;
   }
@@ -393,7 +428,7 @@ StatusOr<Plan> PlanStudy(const StudySpec& spec, StudyStore& store, const std::st
       return InvalidArgument("--shard '%s' is not INDEX/COUNT with 0 <= INDEX < COUNT", shard);
     }
   }
-  auto complete = store.CompleteDepartures(plan.id, int(spec.factors.size()));
+  auto complete = store.CompleteDepartures(plan.id, int(SamplesPerDeparture(spec)));
   if (!complete.ok()) return complete.status();
   const int64_t n = DepartureCount(spec.schedule);
   for (int64_t d = 0; d < n; ++d) {
@@ -417,11 +452,20 @@ Status RunLocal(const Plan& plan, StudyStore& store, const std::string& data_dir
   if (!region.ok()) return region.status();
   auto weather = OpenWeather(spec.weather, data_dir, *region, spec.schedule.from_hours);
   if (!weather.ok()) return weather.status();
-  const StudyContext context{&*polar, weather->get(), &router, 1};
+  StudyContext context{&*polar, weather->get(), &router, 1, {}};
+  std::vector<EnsembleMember> members;
+  if (!spec.members.empty()) {
+    auto dataset = LoadDataset(spec.weather, data_dir);
+    if (!dataset.ok()) return dataset.status();
+    auto chosen = ChooseMembers(spec.weather, (*dataset)->members(), spec.members);
+    if (!chosen.ok()) return chosen.status();
+    members = std::move(*chosen);
+    for (const EnsembleMember& m : members) context.member_weather.push_back(m.weather.get());
+  }
   std::atomic<size_t> next{0};
   std::mutex mu;
   Status failure = absl::OkStatus();
-  const int64_t planned_per_departure = int64_t(spec.factors.size() * spec.ladder_nm.size());
+  const int64_t planned_per_departure = SamplesPerDeparture(spec) * int64_t(spec.ladder_nm.size());
   auto work = [&] {
     while (true) {
       {
@@ -469,7 +513,7 @@ Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progre
   Status failure = absl::OkStatus();
   int active = 0;
   const int64_t planned_per_departure =
-      int64_t(plan.spec.factors.size() * plan.spec.ladder_nm.size());
+      SamplesPerDeparture(plan.spec) * int64_t(plan.spec.ladder_nm.size());
   std::condition_variable cv;
 
   auto worker = [&] {
@@ -570,6 +614,76 @@ Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progre
   return failure;
 }
 
+// --ensemble / --members / --perf-fraction: the members, checked against the dataset (read here
+// with --local, listed by the server otherwise) before any work.
+Status MembersFromArgs(const StudyArgs& a, StudySpec* spec) {
+  if (!a.ensemble && a.members.empty()) {
+    if (a.perf_fraction >= 0) {
+      return InvalidArgument("--perf-fraction is for ensemble studies; add --ensemble");
+    }
+    return absl::OkStatus();
+  }
+  if (a.perf_fraction >= 0) spec->performance_fraction = a.perf_fraction;
+  if (!a.members.empty()) {
+    auto list = ParseNumberList(a.members, "--members");
+    if (!list.ok()) return list.status();
+    if (list->size() > size_t(kMaxStudyMembers)) {
+      return InvalidArgument("--members lists %d members; at most %d are allowed in one study",
+                             list->size(), kMaxStudyMembers);
+    }
+    for (double v : *list) {
+      if (v != std::floor(v) || v < 0 || v > 999) {
+        return InvalidArgument(
+            "--members %s: %g is not a member number; use whole numbers 0 (the control) to 999",
+            a.members, v);
+      }
+      spec->members.push_back(int(v));
+    }
+  }
+  if (IsGeneratedWeatherSpec(a.weather)) {
+    return InvalidArgument(
+        "--weather %s is generated weather, not an ensemble; give an ensemble dataset or manifest",
+        a.weather);
+  }
+  // The dataset's members: every one when none were named, and each named one checked.
+  std::vector<int> numbers;
+  if (a.local) {
+    auto dataset = LoadDataset(a.weather, a.data_dir.empty() ? DefaultDataDir() : a.data_dir);
+    if (!dataset.ok()) return dataset.status();
+    for (const DatasetMember& m : (*dataset)->members()) numbers.push_back(m.number);
+  } else {
+    ServerClient client(a.servers.empty() ? std::string("localhost:50051") : a.servers.front(),
+                        a.token);
+    auto datasets = client.ListDatasets();
+    if (!datasets.ok()) return datasets.status();
+    bool found = false;
+    for (const v1::DatasetInfo& d : datasets->datasets()) {
+      if (d.id() != a.weather) continue;
+      found = true;
+      numbers.assign(d.members().begin(), d.members().end());
+    }
+    if (!found) {
+      return absl::NotFoundError(absl::StrFormat(
+          "the server has no dataset '%s' (wxroute datasets lists them)", a.weather));
+    }
+  }
+  if (numbers.empty()) {
+    return InvalidArgument(
+        "dataset %s has no members, so it is not an ensemble (docs/ensembles.md)", a.weather);
+  }
+  if (spec->members.empty()) {
+    spec->members = numbers;
+    return absl::OkStatus();
+  }
+  for (int m : spec->members) {
+    if (std::find(numbers.begin(), numbers.end(), m) == numbers.end()) {
+      return InvalidArgument("--members: dataset %s has no member %d; its members are %s",
+                             a.weather, m, absl::StrJoin(numbers, ","));
+    }
+  }
+  return absl::OkStatus();
+}
+
 StatusOr<StudySpec> SpecFromArgs(const StudyArgs& a) {
   StudySpec spec;
   auto from = ParseLatLon(a.from, "--from");
@@ -626,6 +740,7 @@ StatusOr<StudySpec> SpecFromArgs(const StudyArgs& a) {
     if (a.adaptive_gci != 0) spec.adaptive.target_gci = a.adaptive_gci;
     if (a.adaptive_max_arcs != 0) spec.adaptive.max_arcs = a.adaptive_max_arcs;
   }
+  if (Status s = MembersFromArgs(a, &spec); !s.ok()) return s;
   spec = NormalizedStudySpec(spec);
   if (Status s = ValidateStudySpec(spec); !s.ok()) return s;
   return spec;
@@ -664,14 +779,18 @@ int Execute(const std::string& cmd, const StudySpec& spec, StudyStore& store, St
   const std::string servers = a.local ? "local" : absl::StrJoin(a.servers, ",");
   if (Status s = store.SetClient(plan->id, servers, out_dir); !s.ok()) return ReportError(cmd, s);
   if (!a.quiet) {
+    // The members axis is named for an ensemble study only.
+    const std::string members =
+        spec.members.empty() ? "" : absl::StrFormat(" x %d members", spec.members.size());
     std::cerr << absl::StrFormat(
-        "study %s: %d departures x %d factors x %d grids; %d departures to solve%s\n", plan->id,
-        DepartureCount(spec.schedule), spec.factors.size(), spec.ladder_nm.size(),
+        "study %s: %d departures%s x %d factors x %d grids; %d departures to solve%s\n", plan->id,
+        DepartureCount(spec.schedule), members, spec.factors.size(), spec.ladder_nm.size(),
         plan->todo.size(),
         a.local ? " in process" : " on " + (servers.empty() ? "localhost:50051" : servers));
   }
-  const int64_t total = plan->stored_solves +
-                        int64_t(plan->todo.size() * spec.factors.size() * spec.ladder_nm.size());
+  const int64_t total = plan->stored_solves + int64_t(plan->todo.size()) *
+                                                  SamplesPerDeparture(spec) *
+                                                  int64_t(spec.ladder_nm.size());
   Progress progress(total, plan->stored_solves, a.quiet);
   const auto t0 = Clock::now();
   Status s = absl::OkStatus();
@@ -758,6 +877,14 @@ std::shared_ptr<StudyArgs> AddStudyCommands(CLI::App& app) {
       "Refine (d_n <- 0.75 d_n) until the error bar over the voyage time (GCI_fine with 3 "
       "grids) is below this fraction (e.g. 0.005)");
   c->add_option("--adaptive-max-arcs", a->adaptive_max_arcs, "Arc budget per grid when refining");
+  c->add_flag("--ensemble", a->ensemble,
+              "Departure planning: solve every departure on each member of the --weather "
+              "ensemble (all, or --members); rank departures by P50 and P90 arrival");
+  c->add_option("--members", a->members,
+                "Ensemble member numbers N,M,... (implies --ensemble; default all)");
+  c->add_option("--perf-fraction", a->perf_fraction,
+                "The budget's performance term: V_t at P = 1 -+ F, both among --factors (default "
+                "0.05 when 0.95 and 1.05 are)");
   c->add_option("--shard", a->shard, "Only departures with index % COUNT == INDEX (INDEX/COUNT)");
   c->add_option("--out", a->out, "Write the CSV tables and SVG figures here");
   AddExecutionOptions(c, a.get());

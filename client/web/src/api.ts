@@ -208,6 +208,16 @@ export interface GciSummary {
 export interface StudyStatistics {
   referenceFactor?: number; factors?: FactorStatistics[]; gci?: GciSummary; errorBars?: ErrorBarSummary;
   samplesExpected?: string | number; samplesPresent?: string | number; samplesFailed?: string | number;
+  /** An ensemble study's departure planning (docs/ensembles.md, "Departure planning"). */
+  ensemble?: EnsembleStudyStatistics;
+}
+export interface EnsembleDepartureStatistics {
+  departure?: number; departureTime?: string; arrival?: ArrivalDistribution; p90Eta?: string;
+  rankP50?: number; rankP90?: number; budget?: UncertaintyBudget;
+}
+export interface EnsembleStudyStatistics {
+  members?: number[]; performanceFraction?: number; byP50?: number[]; byP90?: number[];
+  departures?: EnsembleDepartureStatistics[]; summary?: UncertaintyBudget;
 }
 export interface Study {
   id: string; spec?: StudySpec; progress?: StudyProgress; created?: string; updated?: string;

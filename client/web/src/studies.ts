@@ -14,6 +14,7 @@ const FIGURE_TITLES: Record<string, string> = {
   nondim_sd_vs_factor: 'Spread of the non-dimensional voyage time',
   gci_vs_vt: 'GCI against voyage time',
   vt_vs_dn: 'Voyage time against d_n',
+  arrival_by_departure: 'Arrival distribution per departure (ensemble members)',
 };
 
 /** The server's own bounds (core/study ValidateStudySpec), checked here before sending. */
@@ -287,6 +288,30 @@ export class StudiesPage {
       const none = Object.entries(e.samplesNoBar ?? {}).filter(([k, v]) => k !== 'none' && v > 0);
       add('Samples without a bar', none.length ? none.map(([k, v]) => `${k.replace(/_/g, ' ')} ${v}`).join(', ') : 'none', 'samplesNoBar');
       children.push(el('h4', { text: running ? 'Error bars over departures (so far)' : 'Error bars over departures' }), dl);
+    }
+    const ens = st?.ensemble;
+    if (ens && (ens.departures ?? []).length) {
+      // Departure planning: the ranking by P50 arrival and the budget, side by side.
+      const byDeparture = new Map((ens.departures ?? []).map((d) => [d.departure ?? 0, d]));
+      const h = (v: number | undefined) => num(v, 2);
+      const rows = (ens.byP50 ?? []).slice(0, 10).map((index) => {
+        const d = byDeparture.get(index);
+        const a = d?.arrival;
+        const b = d?.budget;
+        return el('tr', { 'data-departure': index },
+          el('td', { text: String(d?.rankP50 ?? '') }), el('td', { text: String(d?.rankP90 || '–') }),
+          el('td', { text: utc(d?.departureTime) }), el('td', { text: `${a?.arrived ?? 0} of ${a?.members ?? 0}` }),
+          el('td', { text: utc(a?.p50Eta) }), el('td', { text: utc(d?.p90Eta) }),
+          el('td', { text: h(b?.numericalHours) }), el('td', { text: h(b?.performanceHours) }),
+          el('td', { text: h(b?.weatherHours) }), el('td', { text: b?.dominant || '–' }));
+      });
+      const head = ['P50 rank', 'P90 rank', 'departure', 'arrived', 'P50 arrival', 'P90 arrival',
+        'numerical ±h', 'performance ±h', 'weather ±h', 'dominant'];
+      const sum = ens.summary;
+      children.push(el('h4', { text: `Departure planning over ${(ens.members ?? []).length} members` }),
+        el('p', { id: 'study-budget-verdict', text: sum?.verdict ?? '' }),
+        el('div', { class: 'table-scroll' }, el('table', { class: 'data', id: 'study-ranking' },
+          el('thead', {}, el('tr', {}, ...head.map((t) => el('th', { text: t })))), el('tbody', {}, ...rows))));
     }
     const factors = (st?.factors ?? []).filter((f) => (f.n ?? 0) > 0);
     if (factors.length) {
