@@ -6,25 +6,35 @@
 // stop a running solve, how long the worker pool takes to refuse a job, and durable run-log
 // inserts per second.
 #include <grpcpp/grpcpp.h>
+#include <spawn.h>
 #include <stdlib.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <latch>
 #include <memory>
 #include <optional>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
 #include "core/polar/polar_catalog.h"
 #include "core/router/router.h"
 #include "core/weather/dataset.h"
 #include "google/protobuf/util/time_util.h"
+#include "server/routing_service.h"
 #include "server/run_log.h"
 #include "server/worker_pool.h"
 #include "server/wxroute_server.h"
@@ -41,8 +51,12 @@ double Percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, size_t(p * double(v.size())))];
 }
 
+// The request's lattice ("" = the default), from --lattice.
+std::string g_lattice;
+
 wxroute::v1::SolveRouteRequest Request() {
   wxroute::v1::SolveRouteRequest r;
+  if (!g_lattice.empty()) r.mutable_options()->set_lattice(g_lattice);
   r.mutable_start()->set_lat(-17.53);
   r.mutable_start()->set_lon(-149.83);
   r.mutable_finish()->set_lat(-9.80);
@@ -220,10 +234,262 @@ void InsertRateFigure(const std::string& dir) {
               kRows, seconds, kRows / seconds, dir.c_str());
 }
 
+// ---- Throughput -----------------------------------------------------------------------------
+
+struct DriveResult {
+  int requests = 0;
+  int errors = 0;
+  int mismatches = 0;  // answers whose voyage_hours differ from the first one's
+  double wall_s = 0;
+  double p50_ms = 0, p99_ms = 0;
+};
+
+// `clients` concurrent clients, `total` requests in all (each client sends its share one after
+// the other), on one channel per client. The sync client is one thread per client blocked in
+// SolveRoute; the async client keeps `clients` calls in flight from gRPC's callback threads
+// (no thread per client). Every answer's voyage_hours is checked against `expect_hours`.
+DriveResult Drive(const std::string& address, int clients, int total, bool async_client,
+                  double expect_hours) {
+  using namespace wxroute;
+  const v1::SolveRouteRequest request = Request();
+  std::vector<std::unique_ptr<v1::Routing::Stub>> stubs;
+  for (int c = 0; c < clients; ++c) {
+    grpc::ChannelArguments args;
+    args.SetInt("wxroute_bench_channel", c);  // one connection per client, not a shared one
+    stubs.push_back(v1::Routing::NewStub(
+        grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args)));
+  }
+  std::vector<std::vector<double>> lat(clients);
+  std::atomic<int> errors{0}, mismatches{0};
+  auto check = [&](const grpc::Status& st, const v1::SolveRouteResponse& r) {
+    if (!st.ok()) {
+      if (errors.fetch_add(1) == 0)
+        std::fprintf(stderr, "SolveRoute: %s\n", st.error_message().c_str());
+    } else if (r.voyage_hours() != expect_hours) {
+      mismatches.fetch_add(1);
+    }
+  };
+  const auto t0 = Clock::now();
+  if (!async_client) {
+    std::vector<std::thread> threads;
+    for (int c = 0; c < clients; ++c) {
+      threads.emplace_back([&, c] {
+        for (int i = c; i < total; i += clients) {
+          const auto t = Clock::now();
+          grpc::ClientContext ctx;
+          ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+          v1::SolveRouteResponse response;
+          check(stubs[c]->SolveRoute(&ctx, request, &response), response);
+          lat[c].push_back(MsSince(t));
+        }
+      });
+    }
+    for (auto& t : threads) t.join();
+  } else {
+    // Each client is a chain of calls: the callback of one starts the next.
+    struct Chain {
+      v1::Routing::Stub* stub;
+      int left;
+      std::vector<double>* lat;
+      std::unique_ptr<grpc::ClientContext> ctx;
+      v1::SolveRouteResponse response;
+      Clock::time_point t;
+    };
+    std::latch done(clients);
+    std::vector<Chain> chains(clients);
+    std::function<void(Chain&)> start = [&](Chain& ch) {
+      ch.ctx = std::make_unique<grpc::ClientContext>();
+      ch.ctx->set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+      ch.response.Clear();
+      ch.t = Clock::now();
+      ch.stub->async()->SolveRoute(ch.ctx.get(), &request, &ch.response,
+                                   [&, &ch = ch](grpc::Status st) {
+                                     ch.lat->push_back(MsSince(ch.t));
+                                     check(st, ch.response);
+                                     if (--ch.left > 0) {
+                                       start(ch);
+                                     } else {
+                                       done.count_down();
+                                     }
+                                   });
+    };
+    for (int c = 0; c < clients; ++c) {
+      chains[c].stub = stubs[c].get();
+      chains[c].left = total / clients + (c < total % clients ? 1 : 0);
+      chains[c].lat = &lat[c];
+      if (chains[c].left == 0) {
+        done.count_down();
+        continue;
+      }
+    }
+    for (int c = 0; c < clients; ++c) {
+      if (chains[c].left > 0) start(chains[c]);
+    }
+    done.wait();
+  }
+  DriveResult out;
+  out.wall_s = MsSince(t0) / 1000.0;
+  std::vector<double> all;
+  for (auto& v : lat) all.insert(all.end(), v.begin(), v.end());
+  out.requests = static_cast<int>(all.size());
+  out.errors = errors.load();
+  out.mismatches = mismatches.load();
+  out.p50_ms = Percentile(all, 0.5);
+  out.p99_ms = Percentile(all, 0.99);
+  return out;
+}
+
+double ProcessCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) / 1e6;
+}
+
+// Runs Drive in a child process (this binary again, with --drive), so that the server's CPU
+// (this process) and the clients' (the child's) are measured apart: both share the machine's
+// cores, as a client on the same host would. Returns the child's result and CPU time.
+bool DriveInChild(const char* self, const std::string& address, int clients, int total,
+                  bool async_client, double expect_hours, DriveResult* result,
+                  double* child_cpu_ms) {
+  int fds[2];
+  if (pipe(fds) != 0) return false;
+  const std::string c = std::to_string(clients), n = std::to_string(total);
+  const std::string h = absl::StrFormat("%.17g", expect_hours);
+  std::vector<std::string> argv_s = {self,
+                                     "--drive",
+                                     address,
+                                     "--clients",
+                                     c,
+                                     "--requests",
+                                     n,
+                                     "--expect",
+                                     h,
+                                     "--client",
+                                     async_client ? "async" : "sync"};
+  if (!g_lattice.empty()) {
+    argv_s.push_back("--lattice");
+    argv_s.push_back(g_lattice);
+  }
+  std::vector<char*> argv;
+  for (auto& a : argv_s) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, fds[1], 1);
+  posix_spawn_file_actions_addclose(&actions, fds[0]);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, "/proc/self/exe", &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  close(fds[1]);
+  if (rc != 0) {
+    close(fds[0]);
+    return false;
+  }
+  std::string text;
+  char buf[512];
+  for (ssize_t k; (k = read(fds[0], buf, sizeof buf)) > 0;) text.append(buf, size_t(k));
+  close(fds[0]);
+  int status = 0;
+  rusage ru{};
+  if (wait4(pid, &status, 0, &ru) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    return false;
+  }
+  *child_cpu_ms = double(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 +
+                  double(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
+  return std::sscanf(text.c_str(), "%d %d %d %lf %lf %lf", &result->requests, &result->errors,
+                     &result->mismatches, &result->wall_s, &result->p50_ms, &result->p99_ms) == 6;
+}
+
+void Usage() {
+  std::printf(
+      "usage: serve_bench [--clients LIST] [--requests N] [--client sync|async] [--rounds R]\n"
+      "                   [--lattice NAME] [--throughput-only]\n"
+      "  An in-process wxroute-server (2 workers, queue 64, SQLite run log in a temporary\n"
+      "  directory) on loopback; Moorea -> Hiva Oa, tahiti-2000-07, d_n 20 with error bars.\n"
+      "  --clients LIST     concurrent clients, comma-separated (default 1,4,16)\n"
+      "  --requests N       requests per throughput run (default 2000)\n"
+      "  --client KIND      sync: a thread per client blocked in SolveRoute (default);\n"
+      "                     async: the callback stub, the calls in flight without threads\n"
+      "  --rounds R         throughput runs per client count (default 1)\n"
+      "  --lattice NAME     the request's options.lattice (default: the server's, converging)\n"
+      "  --throughput-only  skip the stop, drain, rejection and insert figures\n"
+      "  The clients run in a child process: the server's CPU (this process) and the clients'\n"
+      "  are reported apart, per request, with the rate that CPU allows on 2 idle cores.\n");
+}
+
 }  // namespace
 
-int main() {
+int main(int argc, char** argv) {
   using namespace wxroute;
+  std::vector<int> client_counts = {1, 4, 16};
+  int requests = 2000, rounds = 1;
+  bool async_client = false, throughput_only = false;
+  std::string drive;
+  double expect = 0;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value (see --help)\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    auto number = [&](int lo, int hi) {
+      const std::string v = value();
+      int n = 0;
+      if (!absl::SimpleAtoi(v, &n) || n < lo || n > hi) {
+        std::fprintf(stderr, "%s must be a whole number from %d to %d, not \"%s\"\n", a.c_str(), lo,
+                     hi, v.c_str());
+        std::exit(2);
+      }
+      return n;
+    };
+    if (a == "--help" || a == "-h") {
+      Usage();
+      return 0;
+    } else if (a == "--clients") {
+      client_counts.clear();
+      const std::string v = value();
+      for (absl::string_view part : absl::StrSplit(v, ',')) {
+        int n = 0;
+        if (!absl::SimpleAtoi(part, &n) || n < 1 || n > 256) {
+          std::fprintf(stderr, "--clients takes numbers from 1 to 256, not \"%s\"\n", v.c_str());
+          return 2;
+        }
+        client_counts.push_back(n);
+      }
+    } else if (a == "--requests") {
+      requests = number(1, 1'000'000);
+    } else if (a == "--rounds") {
+      rounds = number(1, 100);
+    } else if (a == "--client") {
+      const std::string v = value();
+      if (v != "sync" && v != "async") {
+        std::fprintf(stderr, "--client is sync or async, not \"%s\"\n", v.c_str());
+        return 2;
+      }
+      async_client = v == "async";
+    } else if (a == "--lattice") {
+      g_lattice = value();
+    } else if (a == "--throughput-only") {
+      throughput_only = true;
+    } else if (a == "--drive") {
+      drive = value();
+    } else if (a == "--expect") {
+      if (!absl::SimpleAtod(value(), &expect)) return 2;
+    } else {
+      std::fprintf(stderr, "unknown argument \"%s\" (see --help)\n", a.c_str());
+      return 2;
+    }
+  }
+  if (!drive.empty()) {  // the child: drive the server, print one line of figures
+    const DriveResult r = Drive(drive, client_counts.front(), requests, async_client, expect);
+    std::printf("%d %d %d %.6f %.6f %.6f\n", r.requests, r.errors, r.mismatches, r.wall_s, r.p50_ms,
+                r.p99_ms);
+    return 0;
+  }
+
   // A directory of its own (mkdtemp), removed at the end.
   const char* tmp = std::getenv("TMPDIR");
   std::string pattern =
@@ -260,17 +526,21 @@ int main() {
   auto dataset = *LoadDataset("tahiti-2000-07", DefaultDataDir());
   auto polar = *LoadPolar("boeck-v2", DefaultDataDir());
   Router router;
-  RouteRequest local;
-  local.start = {-17.53, -149.83};
-  local.finish = {-9.80, -139.03};
-  local.departure_hours = *ParseUtcHours("2000-07-01T00:00Z");
-  local.dn_nm = 20;
+  // The server's own conversion of the request, so that the same solve is timed.
+  auto converted = server::RoutingService::ToRouteRequest(request, server::ServiceLimits{});
+  if (!converted.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(converted.status().message()).c_str());
+    return 1;
+  }
+  RouteRequest local = *converted;
   (void)router.Solve(local, polar, *dataset->weather());
-  std::vector<double> solo_local, solo_served;
+  std::vector<double> solo_local, solo_served, cpu_local;
   for (int i = 0; i < 41; ++i) {
     auto t0 = Clock::now();
+    double c0 = ProcessCpuMs();
     (void)router.Solve(local, polar, *dataset->weather());
     solo_local.push_back(MsSince(t0));
+    cpu_local.push_back(ProcessCpuMs() - c0);
     t0 = Clock::now();
     (void)call(*stub);
     solo_served.push_back(MsSince(t0));
@@ -278,48 +548,49 @@ int main() {
   const double p50_local = Percentile(solo_local, 0.5), p50_served = Percentile(solo_served, 0.5);
   std::printf(
       "wxroute serve_bench: Moorea -> Hiva Oa, tahiti-2000-07, d_n 20 nm with error bars "
-      "(%.2f h), 2 workers\n\n",
-      first.voyage_hours());
+      "(%.2f h), 2 workers, %s client\n\n",
+      first.voyage_hours(), async_client ? "async" : "sync");
+  std::printf("the answer: %zu bytes, %d waypoints, %d grids, %d isochrones, %lld arcs\n",
+              first.ByteSizeLong(), first.waypoints_size(), first.error_bar().grids_size(),
+              first.isochrones_size(), static_cast<long long>(first.stats().arcs_evaluated()));
   std::printf(
-      "one client, median of 41: in-process solve %.2f ms, through gRPC %.2f ms: serving "
-      "overhead %.2f ms\n",
-      p50_local, p50_served, p50_served - p50_local);
+      "one client, median of 41: in-process solve %.2f ms (CPU %.2f ms), through gRPC %.2f ms: "
+      "serving overhead %.2f ms\n",
+      p50_local, Percentile(cpu_local, 0.5), p50_served, p50_served - p50_local);
 
-  for (int clients : {1, 4, 16}) {
-    const int per_client = clients == 16 ? 25 : 50;
-    std::vector<std::vector<double>> lat(clients);
-    std::atomic<int> errors{0};
-    const auto t0 = Clock::now();
-    std::vector<std::thread> threads;
-    for (int c = 0; c < clients; ++c) {
-      threads.emplace_back([&, c] {
-        auto s =
-            v1::Routing::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
-        for (int i = 0; i < per_client; ++i) {
-          const auto t = Clock::now();
-          grpc::ClientContext ctx;
-          ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
-          v1::SolveRouteResponse response;
-          if (!s->SolveRoute(&ctx, request, &response).ok()) ++errors;
-          lat[c].push_back(MsSince(t));
-        }
-      });
+  double load[3] = {0, 0, 0};
+  for (int clients : client_counts) {
+    for (int round = 0; round < rounds; ++round) {
+      DriveResult r;
+      double client_cpu = 0;
+      const double c0 = ProcessCpuMs();
+      if (!DriveInChild(argv[0], address, clients, requests, async_client, first.voyage_hours(), &r,
+                        &client_cpu)) {
+        std::fprintf(stderr, "the client process failed\n");
+        return 1;
+      }
+      const double server_cpu = (ProcessCpuMs() - c0) / r.requests;
+      client_cpu /= r.requests;
+      getloadavg(load, 3);
+      std::printf(
+          "%2d clients: %5d requests in %.2f s = %6.1f requests/s; p50 %.1f ms, p99 %.1f ms; "
+          "%d errors, %d answers differing; CPU per request: server %.3f ms, clients %.3f ms "
+          "(2 idle cores: %.0f requests/s, %.0f with the clients elsewhere); load %.1f\n",
+          clients, r.requests, r.wall_s, double(r.requests) / r.wall_s, r.p50_ms, r.p99_ms,
+          r.errors, r.mismatches, server_cpu, client_cpu, 2000.0 / (server_cpu + client_cpu),
+          2000.0 / server_cpu, load[0]);
+      std::fflush(stdout);
     }
-    for (auto& t : threads) t.join();
-    const double wall = MsSince(t0) / 1000.0;
-    std::vector<double> all;
-    for (auto& v : lat) all.insert(all.end(), v.begin(), v.end());
-    std::printf(
-        "%2d concurrent clients: %4zu requests in %.2f s = %6.1f requests/s; latency p50 "
-        "%.1f ms, p99 %.1f ms; %d errors\n",
-        clients, all.size(), wall, double(all.size()) / wall, Percentile(all, 0.5),
-        Percentile(all, 0.99), errors.load());
   }
-  StopFigures(address, config.db_path);
-  srv->Shutdown();
-  DrainFigure(dir);
-  RejectionFigure();
-  InsertRateFigure(dir);
+  if (!throughput_only) {
+    StopFigures(address, config.db_path);
+    srv->Shutdown();
+    DrainFigure(dir);
+    RejectionFigure();
+    InsertRateFigure(dir);
+  } else {
+    srv->Shutdown();
+  }
   std::filesystem::remove_all(dir);
   return 0;
 }

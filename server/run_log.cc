@@ -246,17 +246,32 @@ std::string MakeRouteKey(double start_lat, double start_lon, double finish_lat, 
 // ---- RunLog ---------------------------------------------------------------------------------
 
 struct RunLog::Pending {
-  const RunRecord* record;
-  Status status;
+  const RunRecord* record = nullptr;
+  Status status = absl::OkStatus();
   bool done = false;
+  // InsertAsync's: the row it owns and the callback (none for Insert's, which waits on `done`).
+  RunRecord owned;
+  InsertDone on_done;
 };
 
 RunLog::RunLog(std::string location, bool text_holds_nul, int writer_slots)
     : location_(std::move(location)), text_holds_nul_(text_holds_nul) {
-  for (int slot = std::max(1, writer_slots) - 1; slot >= 0; --slot) free_slots_.push_back(slot);
+  writer_slots_ = std::max(1, writer_slots);
+  for (int slot = writer_slots_ - 1; slot >= 0; --slot) free_slots_.push_back(slot);
 }
 
-RunLog::~RunLog() = default;
+RunLog::~RunLog() { StopWriters(); }
+
+void RunLog::StopWriters() {
+  std::vector<std::thread> writers;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    stop_writers_ = true;
+    writers.swap(writer_threads_);
+  }
+  writer_cv_.notify_all();
+  for (std::thread& t : writers) t.join();
+}
 
 StatusOr<std::unique_ptr<RunLog>> RunLog::Open(const std::string& location,
                                                const std::string& password) {
@@ -294,7 +309,7 @@ int64_t RunLog::StoredRequestLimit(const RunRecord& record) {
   return kMaxStoredRequestJsonBytes;
 }
 
-StatusOr<std::string> RunLog::Insert(RunRecord record) {
+Status RunLog::Normalise(RunRecord& record) {
   if (record.id.size() > kMaxIdBytes) {
     return InvalidArgument("run id is %d bytes, at most %d allowed", record.id.size(), kMaxIdBytes);
   }
@@ -339,10 +354,16 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
   }
   if (record.id.empty()) record.id = NewId();
 
+  return absl::OkStatus();
+}
+
+StatusOr<std::string> RunLog::Insert(RunRecord record) {
+  if (Status s = Normalise(record); !s.ok()) return s;
   // Group commit: queue this row; whoever finds a writer slot free (SQLite has one) takes
   // everything queued (up to kMaxBatchRows) into one transaction, then wakes the others. Each
   // Insert returns once the batch holding its row has committed.
-  Pending me{&record, absl::OkStatus()};
+  Pending me;
+  me.record = &record;
   std::unique_lock<std::mutex> lock(queue_mutex_);
   queue_.push_back(&me);
   while (!me.done) {
@@ -350,35 +371,101 @@ StatusOr<std::string> RunLog::Insert(RunRecord record) {
       queue_cv_.wait(lock);
       continue;
     }
-    const int slot = free_slots_.back();
-    free_slots_.pop_back();
-    // At most kMaxBatchRows rows and, past the first, kMaxBatchBytes of requests.
-    size_t n = 0;
-    for (size_t bytes = 0; n < std::min(queue_.size(), kMaxBatchRows); ++n) {
-      bytes += queue_[n]->record->request_json.size();
-      if (n > 0 && bytes > kMaxBatchBytes) break;
-    }
-    std::vector<Pending*> batch(queue_.begin(), queue_.begin() + static_cast<ptrdiff_t>(n));
-    queue_.erase(queue_.begin(), queue_.begin() + static_cast<ptrdiff_t>(n));
-    lock.unlock();
-    std::vector<const RunRecord*> rows;
-    rows.reserve(n);
-    for (Pending* p : batch) rows.push_back(p->record);
-    std::vector<Status> statuses = WriteBatch(slot, rows);
-    statuses.resize(n, absl::InternalError("run log: the batch returned too few statuses"));
-    lock.lock();
-    for (size_t i = 0; i < n; ++i) {
-      batch[i]->status = std::move(statuses[i]);
-      batch[i]->done = true;
-    }
-    ++stats_.batches;
-    stats_.rows += static_cast<int64_t>(n);
-    free_slots_.push_back(slot);
-    queue_cv_.notify_all();
+    WriteQueued(lock);
   }
   lock.unlock();
   if (!me.status.ok()) return me.status;
   return record.id;
+}
+
+void RunLog::InsertAsync(RunRecord record, InsertDone done) {
+  if (Status s = Normalise(record); !s.ok()) {
+    done(s);
+    return;
+  }
+  auto* p = new Pending;
+  p->owned = std::move(record);
+  p->record = &p->owned;
+  p->on_done = std::move(done);
+  bool wake = false;
+  {
+    std::unique_lock<std::mutex> lock(queue_mutex_);
+    if (stop_writers_) {
+      lock.unlock();
+      InsertDone on_done = std::move(p->on_done);
+      delete p;
+      on_done(absl::UnavailableError("the run log is closing: the row was not stored"));
+      return;
+    }
+    if (writer_threads_.empty()) {
+      for (int i = 0; i < writer_slots_; ++i)
+        writer_threads_.emplace_back([this] { WriterLoop(); });
+    }
+    queue_.push_back(p);
+    wake = writers_waiting_ > 0 && !free_slots_.empty();
+  }
+  if (wake) writer_cv_.notify_one();
+}
+
+void RunLog::WriterLoop() {
+  std::unique_lock<std::mutex> lock(queue_mutex_);
+  for (;;) {
+    if (!queue_.empty() && !free_slots_.empty()) {
+      WriteQueued(lock);
+      continue;
+    }
+    if (stop_writers_ && queue_.empty()) return;
+    ++writers_waiting_;
+    writer_cv_.wait(lock);
+    --writers_waiting_;
+  }
+}
+
+void RunLog::WriteQueued(std::unique_lock<std::mutex>& lock) {
+  const int slot = free_slots_.back();
+  free_slots_.pop_back();
+  // At most kMaxBatchRows rows and, past the first, kMaxBatchBytes of requests.
+  size_t n = 0;
+  for (size_t bytes = 0; n < std::min(queue_.size(), kMaxBatchRows); ++n) {
+    bytes += queue_[n]->record->request_json.size();
+    if (n > 0 && bytes > kMaxBatchBytes) break;
+  }
+  std::vector<Pending*> batch(queue_.begin(), queue_.begin() + static_cast<ptrdiff_t>(n));
+  queue_.erase(queue_.begin(), queue_.begin() + static_cast<ptrdiff_t>(n));
+  lock.unlock();
+  std::vector<const RunRecord*> rows;
+  rows.reserve(n);
+  for (Pending* p : batch) rows.push_back(p->record);
+  std::vector<Status> statuses = WriteBatch(slot, rows);
+  statuses.resize(n, absl::InternalError("run log: the batch returned too few statuses"));
+  // InsertAsync's rows are answered here, before the lock is taken again (their callbacks may
+  // take a while); Insert's waiters below.
+  bool waiters = false;
+  for (size_t i = 0; i < n; ++i) {
+    Pending* p = batch[i];
+    if (!p->on_done) {
+      waiters = true;
+      continue;
+    }
+    if (statuses[i].ok()) {
+      p->on_done(std::move(p->owned.id));
+    } else {
+      p->on_done(std::move(statuses[i]));
+    }
+    delete p;
+    batch[i] = nullptr;
+  }
+  lock.lock();
+  for (size_t i = 0; i < n; ++i) {
+    if (batch[i] == nullptr) continue;
+    batch[i]->status = std::move(statuses[i]);
+    batch[i]->done = true;
+  }
+  ++stats_.batches;
+  stats_.rows += static_cast<int64_t>(n);
+  free_slots_.push_back(slot);
+  if (waiters || !queue_.empty()) queue_cv_.notify_all();  // Insert's waiters: done, or write
+  if (writers_waiting_ > 0 && !queue_.empty()) writer_cv_.notify_one();
 }
 
 StatusOr<RunPage> RunLog::List(const RunQuery& query) const {

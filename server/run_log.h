@@ -7,6 +7,9 @@
 // synchronous=FULL; PostgreSQL: its commit, fsync'd WAL) and survives a process crash, a restart
 // or a power cut. Group commit: concurrent Inserts queue, and one of them writes the whole queue
 // in one transaction with one sync; each Insert returns once its own batch committed.
+// InsertAsync queues a row without waiting: a writer thread of the log's own writes it with
+// the others queued and then calls the row's callback, so a server answers a request once its
+// row is durable without holding a thread meanwhile.
 // Concurrency: every method is safe to call from any thread. Several processes may open the same
 // SQLite file (busy_timeout 5 s) or PostgreSQL database.
 // Schema: version kSchemaVersion = 6 on both backends, the same columns (SQLite: PRAGMA
@@ -17,12 +20,14 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/common/status.h"
@@ -134,6 +139,15 @@ class RunLog {
   // not be stored: it was not acknowledged). Thread-safe; concurrent calls share a commit.
   StatusOr<std::string> Insert(RunRecord record);
 
+  // The same as Insert, without waiting: `done` is called exactly once with what Insert would
+  // have returned, after the row's batch committed (or failed), on one of the log's writer
+  // threads (started by the first InsertAsync, one per writer slot), or at once on this thread
+  // for a record Insert would refuse before queueing it. `done` must not call Insert or
+  // InsertAsync and should be quick: the writer writes the next batch once it returns. Rows
+  // still queued when the log is destroyed are written first.
+  using InsertDone = std::function<void(StatusOr<std::string>)>;
+  void InsertAsync(RunRecord record, InsertDone done);
+
   // How much of a request Insert keeps, by outcome: nothing for UNAUTHENTICATED or
   // PERMISSION_DENIED (anyone can send those: size and digest only), kMaxStoredRejectedBytes
   // for a request refused before it started (another failure with started_unix_ms == 0), and
@@ -194,9 +208,19 @@ class RunLog {
 
   int schema_version_ = 0;
 
+  // Writes what is queued and stops the writer threads. A backend calls it first in its
+  // destructor (they call WriteBatch); the base destructor calls it again (then a no-op).
+  void StopWriters();
+
  private:
   struct Pending;
   std::string NewId();
+  // Checks and normalises `record` as Insert documents (an error refuses it before queueing).
+  Status Normalise(RunRecord& record);
+  // Takes up to kMaxBatchRows queued rows (and a free slot, which the caller checked) with
+  // `lock` held, writes them unlocked and completes them; returns with `lock` held.
+  void WriteQueued(std::unique_lock<std::mutex>& lock);
+  void WriterLoop();
 
   std::string location_;
   bool text_holds_nul_;
@@ -204,9 +228,14 @@ class RunLog {
   std::random_device random_;  // guarded by id_mutex_
   // The group commit queue: Inserts waiting for a writer, and the writer slots not in use.
   mutable std::mutex queue_mutex_;
-  std::condition_variable queue_cv_;
+  std::condition_variable queue_cv_;   // a batch committed (Insert's waiters)
+  std::condition_variable writer_cv_;  // an InsertAsync row was queued, or a slot freed
   std::vector<Pending*> queue_;
   std::vector<int> free_slots_;
+  int writer_slots_ = 1;
+  int writers_waiting_ = 0;
+  bool stop_writers_ = false;
+  std::vector<std::thread> writer_threads_;  // InsertAsync's writer threads, once started
   CommitStats stats_;
 };
 

@@ -124,6 +124,7 @@ class PgRunLog final : public RunLog {
       : RunLog(std::move(redacted), false, static_cast<int>(writers.size())),
         writers_(std::move(writers)),
         reader_(std::move(reader)) {}
+  ~PgRunLog() override { StopWriters(); }  // before the connections they use close
 
   static StatusOr<std::unique_ptr<RunLog>> Open(const std::string& url, const std::string& redacted,
                                                 const std::string& password);

@@ -265,6 +265,7 @@ class SqliteRunLog final : public RunLog {
 };
 
 SqliteRunLog::~SqliteRunLog() {
+  StopWriters();  // before the statements they use are finalised
   sqlite3_finalize(insert_stmt_);
   sqlite3_finalize(get_stmt_);
   sqlite3_finalize(count_stmt_);

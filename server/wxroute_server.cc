@@ -323,6 +323,17 @@ class WxrouteServer::Impl {
   // acknowledged as done: its row is not stored).
   std::string Record(const Call& call, RunRecord record, const absl::Status& status,
                      absl::Status* log_error = nullptr) {
+    auto id = log->Insert(RowFor(call, std::move(record), status));
+    if (!id.ok()) {
+      spdlog::error("run log: {}", std::string(id.status().message()));
+      if (log_error != nullptr) *log_error = id.status();
+      return "";
+    }
+    return *id;
+  }
+
+  // Record's row for a request, and its count, without writing it.
+  RunRecord RowFor(const Call& call, RunRecord record, const absl::Status& status) {
     record.method = call.method;
     record.transport = call.transport;
     record.peer = call.peer;
@@ -333,36 +344,38 @@ class WxrouteServer::Impl {
     record.status_message = std::string(status.message());
     record.server_version = WXROUTE_VERSION;
     metrics->requests.Labels({call.method, record.status_code, call.transport}).Increment();
-    auto id = log->Insert(std::move(record));
-    if (!id.ok()) {
-      spdlog::error("run log: {}", std::string(id.status().message()));
-      if (log_error != nullptr) *log_error = id.status();
-      return "";
-    }
-    return *id;
+    return record;
   }
 
   // The one way a pooled request is answered: whatever happens (a solve that throws, a drop at
   // shutdown, a full queue), the run is logged and `reply` called exactly once, with the run id
-  // in the response (cleared on failure).
+  // in the response (cleared on failure). The row is handed to the run log's writer
+  // (InsertAsync) and `reply` called by it once the row is durable, so the worker goes on to
+  // the next solve while the batch syncs (docs/storage.md).
   template <typename Response>
   std::function<void(absl::Status, RunRecord)> Answerer(
-      const Call& call, std::function<void(absl::Status, const Response&)> reply,
+      const Call& call, std::function<void(absl::Status, Response&)> reply,
       std::shared_ptr<Response> response) {
     auto answered = std::make_shared<std::atomic<bool>>(false);
-    return [this, call, reply, response, answered](absl::Status s, RunRecord record) {
+    return [this, call, reply = std::move(reply), response, answered](absl::Status s,
+                                                                      RunRecord record) {
       if (answered->exchange(true)) return;
-      absl::Status logged;
-      const std::string id = Record(call, std::move(record), s, &logged);
-      if (s.ok() && !logged.ok()) {
-        // Nothing acknowledged is lost: a solve whose row is not stored is not answered OK.
-        s = absl::UnavailableError(
-            "the run log cannot record this request now (its database is unavailable), so it is "
-            "not acknowledged: try again");
-      }
-      if (!s.ok()) response->Clear();
-      response->set_run_id(id);
-      reply(s, *response);
+      log->InsertAsync(RowFor(call, std::move(record), s),
+                       [reply, response, s](StatusOr<std::string> id) mutable {
+                         if (!id.ok()) {
+                           spdlog::error("run log: {}", std::string(id.status().message()));
+                           // Nothing acknowledged is lost: a solve whose row is not stored is
+                           // not answered OK.
+                           if (s.ok()) {
+                             s = absl::UnavailableError(
+                                 "the run log cannot record this request now (its database is "
+                                 "unavailable), so it is not acknowledged: try again");
+                           }
+                         }
+                         if (!s.ok()) response->Clear();
+                         response->set_run_id(id.ok() ? *std::move(id) : std::string());
+                         reply(s, *response);
+                       });
     };
   }
 
@@ -370,7 +383,7 @@ class WxrouteServer::Impl {
   // worker, or at once when the queue is full or the server is stopping).
   void SubmitSolve(Call call, std::shared_ptr<v1::SolveRouteRequest> request,
                    std::shared_ptr<CancelToken> token,
-                   std::function<void(absl::Status, const v1::SolveRouteResponse&)> reply) {
+                   std::function<void(absl::Status, v1::SolveRouteResponse&)> reply) {
     auto response = std::make_shared<v1::SolveRouteResponse>();
     auto answer = Answerer(call, reply, response);
     if (stopping.load()) return answer(absl::UnavailableError("the server is shutting down"), {});
@@ -428,7 +441,7 @@ class WxrouteServer::Impl {
 
   void SubmitEnsemble(Call call, std::shared_ptr<v1::SolveEnsembleRequest> request,
                       std::shared_ptr<CancelToken> token,
-                      std::function<void(absl::Status, const v1::SolveEnsembleResponse&)> reply) {
+                      std::function<void(absl::Status, v1::SolveEnsembleResponse&)> reply) {
     auto response = std::make_shared<v1::SolveEnsembleResponse>();
     auto answer = Answerer(call, reply, response);
     if (stopping.load()) return answer(absl::UnavailableError("the server is shutting down"), {});
@@ -863,8 +876,8 @@ class GrpcRouting final : public v1::Routing::CallbackService {
       return reactor;
     }
     auto copy = std::make_shared<Request>(*request);
-    submit(std::move(call), copy, token, [reactor, response](absl::Status st, const Response& r) {
-      if (st.ok()) *response = r;
+    submit(std::move(call), copy, token, [reactor, response](absl::Status st, Response& r) {
+      if (st.ok()) response->Swap(&r);  // the answer is not used after this
       reactor->Finish(ToGrpc(st));
     });
     return reactor;
@@ -1061,14 +1074,17 @@ void WxrouteServer::Impl::StartHttp() {
     auto token = std::make_shared<CancelToken>();
     token->SetDeadline(std::chrono::steady_clock::now() +
                        std::chrono::milliseconds(config.http_timeout_ms));
-    std::promise<std::pair<absl::Status, std::string>> promise;
+    // The answer is moved here and serialised on this thread, not on the run log's writer.
+    std::promise<std::pair<absl::Status, Response>> promise;
     auto future = promise.get_future();
-    submit(std::move(call), request, token, [&promise](absl::Status s, const Response& r) {
-      promise.set_value({s, s.ok() ? ToJson(r) : std::string()});
+    submit(std::move(call), request, token, [&promise](absl::Status s, Response& r) {
+      std::pair<absl::Status, Response> out{s, Response()};
+      if (s.ok()) out.second.Swap(&r);
+      promise.set_value(std::move(out));
     });
-    auto [status, body] = future.get();
+    auto [status, answer] = future.get();
     if (!status.ok()) return reply_error(res, status);
-    res.set_content(body, "application/json");
+    res.set_content(ToJson(answer), "application/json");
   };
   RouteRecorder routes(http, &rest_routes);
   routes.Post("/v1/routes:solve", [this, solve](const httplib::Request& req,

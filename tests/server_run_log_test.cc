@@ -934,6 +934,52 @@ TEST_P(RunLogBackendTest, ConcurrentInsertsShareCommits) {
   EXPECT_EQ(*log->Count(), kThreads * kPerThread + 4);
 }
 
+// InsertAsync: every row's callback is called exactly once, after the row is committed (a
+// second handle finds it from inside the callback), with Insert's outcome; rows share commits
+// with each other and with Insert's; a refused record is answered at once; rows still queued
+// when the log is destroyed are written first.
+TEST_P(RunLogBackendTest, InsertAsyncAnswersOnceAfterTheCommit) {
+  const std::string store = NewStore();
+  auto log = OpenOrDie(store);
+  auto other = OpenOrDie(store);
+  ASSERT_NE(log, nullptr);
+  ASSERT_NE(other, nullptr);
+  constexpr int kRows = 400;
+  std::mutex mu;
+  std::map<std::string, int> answered;  // id -> callbacks
+  std::atomic<int> calls{0}, missing{0}, exists{0};
+  for (int i = 0; i < kRows; ++i) {
+    log->InsertAsync(FullRecord(i), [&](StatusOr<std::string> id) {
+      ++calls;
+      if (!id.ok()) return;
+      if (!other->Get(*id).ok()) ++missing;  // answered before it was durable
+      std::lock_guard lock(mu);
+      ++answered[*id];
+    });
+    if (i % 50 == 0) ASSERT_TRUE(log->Insert(FullRecord(kRows + i)).ok());  // mixed with Insert
+  }
+  // A taken id fails that row only, through its callback.
+  RunRecord taken = FullRecord(1);
+  taken.id = "taken-by-insert";
+  ASSERT_TRUE(log->Insert(taken).ok());
+  log->InsertAsync(taken, [&](StatusOr<std::string> id) {
+    if (id.status().code() == absl::StatusCode::kAlreadyExists) ++exists;
+  });
+  // A record Insert refuses is answered at once, on this thread.
+  RunRecord nan_solve = FullRecord(2);
+  nan_solve.solve_ms = std::numeric_limits<double>::quiet_NaN();
+  absl::Status refused;
+  log->InsertAsync(nan_solve, [&](StatusOr<std::string> id) { refused = id.status(); });
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  log.reset();  // writes what is still queued, then stops its writers
+  EXPECT_EQ(calls.load(), kRows);
+  EXPECT_EQ(missing.load(), 0);
+  EXPECT_EQ(exists.load(), 1);
+  ASSERT_EQ(answered.size(), static_cast<size_t>(kRows));
+  for (const auto& [id, n] : answered) EXPECT_EQ(n, 1) << id;
+  EXPECT_EQ(*other->Count(), kRows + kRows / 50 + 1);
+}
+
 TEST(RunLogTest, LocationsAreCheckedAndPasswordsHidden) {
   StatusOr<std::unique_ptr<RunLog>> log = RunLog::Open("mysql://u@127.0.0.1/db");
   EXPECT_EQ(log.status().code(), absl::StatusCode::kInvalidArgument);
