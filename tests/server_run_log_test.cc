@@ -956,7 +956,9 @@ TEST_P(RunLogBackendTest, InsertAsyncAnswersOnceAfterTheCommit) {
       std::lock_guard lock(mu);
       ++answered[*id];
     });
-    if (i % 50 == 0) ASSERT_TRUE(log->Insert(FullRecord(kRows + i)).ok());  // mixed with Insert
+    if (i % 50 == 0) {
+      ASSERT_TRUE(log->Insert(FullRecord(kRows + i)).ok());  // mixed with Insert
+    }
   }
   // A taken id fails that row only, through its callback.
   RunRecord taken = FullRecord(1);
