@@ -23,6 +23,10 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using google::protobuf::util::TimeUtil;
 
+// How often a background run's progress is read from the store (between reads, the departures
+// it solved are added): the page polls every 2 s.
+constexpr auto kStoredProgressEvery = std::chrono::milliseconds(500);
+
 bool Terminal(const std::string& state) {
   return state == "done" || state == "failed" || state == "cancelled";
 }
@@ -438,13 +442,46 @@ void StudyService::StartBackground(const StudySpec& spec, const std::string& id)
     row.origin = "server";
     row.state = "running";
     // Results go to the followers as they come; progress is the study's, from the store (so it
-    // counts every replica's chunks), in state "running" until the last chunk is finished.
-    auto fanout = [this, bg, &spec, &row](const v1::StudyEvent& in) {
+    // counts every replica's chunks), in state "running" until the last chunk is finished. The
+    // store is asked at most every kStoredProgressEvery (its counts scan the study's rows); in
+    // between, the departures solved here since are added to its answer. Rate and ETA are this
+    // run's, over every chunk it solved.
+    struct View {
+      bool valid = false;
+      Clock::time_point at;
+      v1::StudyProgress stored;
+      int64_t solves = 0, departures = 0;  // solved here when `stored` was read
+    };
+    View view;
+    int64_t solves_here = 0, departures_here = 0;
+    const auto run_started = Clock::now();
+    const int64_t ladder = int64_t(spec.ladder_nm.size());
+    auto fanout = [&](const v1::StudyEvent& in) {
       v1::StudyEvent e = in;
+      if (e.has_result() && !e.result().stored()) {  // stored just before it was sent
+        ++departures_here;
+        for (const v1::StudySample& sample : e.result().samples()) {
+          solves_here += sample.grids_size() > 0 ? sample.grids_size() : ladder;
+        }
+      }
       if (e.has_progress()) {
-        const double rate = e.progress().rate_per_second();
-        *e.mutable_progress() = StoredProgress(spec, row);
-        e.mutable_progress()->set_rate_per_second(rate);
+        const auto now = Clock::now();
+        if (!view.valid || row.state != "running" || now - view.at >= kStoredProgressEvery) {
+          view = View{true, now, StoredProgress(spec, row), solves_here, departures_here};
+        }
+        v1::StudyProgress p = view.stored;
+        p.set_done(p.done() + solves_here - view.solves);
+        p.set_departures_done(std::min(p.departures_total(),
+                                       p.departures_done() + departures_here - view.departures));
+        p.set_total(std::max(p.total(), p.done()));
+        const double seconds = std::chrono::duration<double>(now - run_started).count();
+        if (solves_here > 0 && seconds > 0) {
+          p.set_rate_per_second(double(solves_here) / seconds);
+          if (p.state() == "running") {
+            p.set_eta_seconds(double(p.total() - p.done()) / p.rate_per_second());
+          }
+        }
+        *e.mutable_progress() = p;
       }
       std::lock_guard lock(bg->mu);
       if (e.has_progress()) bg->progress = e.progress();
@@ -745,6 +782,13 @@ StatusOr<std::string> StudyService::Figure(const std::string& id, const std::str
 }
 
 void StudyService::ResumeAll() {
+  // A SQLite store is this process's alone: the leases in it are those of the process before,
+  // which may have been killed before it could give them up.
+  if (std::string(store_->backend()) == "sqlite") {
+    if (Status s = store_->ReleaseAllLeases(); !s.ok()) {
+      spdlog::warn("studies: {}", std::string(s.message()));
+    }
+  }
   auto rows = store_->List();
   if (!rows.ok()) {
     spdlog::error("studies: {}", std::string(rows.status().message()));

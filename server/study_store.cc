@@ -174,6 +174,7 @@ class SqliteStudyStore final : public StudyStore {
                             int64_t lease_ms) override;
   Status FinishChunk(const std::string& id, int32_t chunk, const std::string& owner) override;
   Status ReleaseChunk(const std::string& id, int32_t chunk, const std::string& owner) override;
+  Status ReleaseAllLeases() override;
   StatusOr<bool> MarkDoneIfComplete(const std::string& id) override;
   StatusOr<std::vector<std::string>> StudiesToTake() const override;
   const char* backend() const override { return "sqlite"; }
@@ -709,6 +710,15 @@ Status SqliteStudyStore::ReleaseChunk(const std::string& id, int32_t chunk,
           "owner = ?",
           {id, int64_t(chunk), owner}) < 0) {
     return SqlError(db_, "release a chunk of study " + id);
+  }
+  return absl::OkStatus();
+}
+
+Status SqliteStudyStore::ReleaseAllLeases() {
+  std::lock_guard lock(mu_);
+  if (Run("UPDATE study_leases SET expires_unix_ms = 0 WHERE NOT done AND expires_unix_ms > 0",
+          {}) < 0) {
+    return SqlError(db_, "release the leases");
   }
   return absl::OkStatus();
 }

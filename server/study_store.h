@@ -106,6 +106,11 @@ class StudyStore {
   virtual Status FinishChunk(const std::string& id, int32_t chunk, const std::string& owner) = 0;
   // Gives the lease up at once (a replica stopping): another replica may claim it now.
   virtual Status ReleaseChunk(const std::string& id, int32_t chunk, const std::string& owner) = 0;
+  // Gives up every unfinished chunk's lease, whoever holds it, so that they can be claimed at
+  // once. Only for a store one process uses (SQLite, docs/storage.md), when that process starts:
+  // the leases its predecessor could not give up (killed with -9) would otherwise hold the
+  // study back until they expire.
+  virtual Status ReleaseAllLeases() = 0;
   // Sets a running study "done" when it has chunks and every one is finished; true when the
   // study is done (now or before).
   virtual StatusOr<bool> MarkDoneIfComplete(const std::string& id) = 0;

@@ -343,6 +343,15 @@ class PgStudyStore final : public StudyStore {
         .status();
   }
 
+  Status ReleaseAllLeases() override {
+    auto lock = conn_->Lock();
+    return conn_
+        ->Exec("release the leases",
+               "UPDATE study_leases SET expires_unix_ms = 0 WHERE NOT done AND expires_unix_ms > 0",
+               {})
+        .status();
+  }
+
   StatusOr<bool> MarkDoneIfComplete(const std::string& id) override {
     auto lock = conn_->Lock();
     auto r = conn_->Exec(

@@ -280,6 +280,31 @@ TEST_P(StudyStoreTest, ChunksAreLeasedToOneOwnerAtATime) {
   for (int i = 0; i < 32; ++i) EXPECT_EQ(claimed[size_t(i)], i);
 }
 
+TEST_P(StudyStoreTest, ReleasingAllLeasesMakesEveryUnfinishedChunkClaimable) {
+  auto store = OpenOrDie(NewLocation());
+  ASSERT_NE(store, nullptr);
+  StudyRow row = Row("s1", 1);
+  row.state = "running";
+  ASSERT_TRUE(store->CreateIfAbsent(row).ok());
+  // 24 departures: chunks 0-2; chunk 0 finished, 1 and 2 held for an hour by a process gone.
+  ASSERT_TRUE(store->ClaimChunk("s1", 24, 8, "gone", 3'600'000).value().has_value());
+  ASSERT_TRUE(store->FinishChunk("s1", 0, "gone").ok());
+  ASSERT_TRUE(store->ClaimChunk("s1", 24, 8, "gone", 3'600'000).value().has_value());
+  ASSERT_TRUE(store->ClaimChunk("s1", 24, 8, "gone", 3'600'000).value().has_value());
+  EXPECT_FALSE(store->ClaimChunk("s1", 24, 8, "new", 60'000).value().has_value());
+  ASSERT_TRUE(store->ReleaseAllLeases().ok());
+  std::vector<int32_t> claimed;
+  while (true) {
+    auto c = store->ClaimChunk("s1", 24, 8, "new", 60'000);
+    ASSERT_TRUE(c.ok()) << c.status();
+    if (!c->has_value()) break;
+    claimed.push_back((*c)->chunk);
+  }
+  EXPECT_THAT(claimed, testing::ElementsAre(1, 2));  // the finished one stays finished
+  EXPECT_FALSE(store->RenewChunk("s1", 1, "gone", 60'000).value());
+  EXPECT_TRUE(store->RenewChunk("s1", 1, "new", 60'000).value());
+}
+
 TEST_P(StudyStoreTest, RefusesNewerSchemas) {
   const std::string location = NewLocation();
   ASSERT_NE(OpenOrDie(location), nullptr);
