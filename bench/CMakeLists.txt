@@ -57,3 +57,12 @@ target_compile_definitions(forecast_load_bench PRIVATE WXROUTE_DATA_DIR="${PROJE
 add_executable(cold_bench cold_bench.cc)
 target_link_libraries(cold_bench PRIVATE wxroute::core)
 target_compile_definitions(cold_bench PRIVATE WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+# Nothing acknowledged lost in rounds of kill -9 under load, on each backend (issue 15): the real
+# wxroute-server killed and restarted on the same SQLite file or PostgreSQL database (a server
+# started as the tests start it: tests/pg_fixture.h).
+add_executable(kill_bench kill_bench.cc)
+target_link_libraries(kill_bench PRIVATE wxroute_server_lib GTest::gtest nlohmann_json::nlohmann_json)
+add_dependencies(kill_bench wxroute-server)
+target_compile_definitions(kill_bench PRIVATE WXROUTE_SERVER_PATH="$<TARGET_FILE:wxroute-server>"
+                                              WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
