@@ -450,7 +450,8 @@ void StudyService::StartBackground(const StudySpec& spec, const std::string& id)
       bool valid = false;
       Clock::time_point at;
       v1::StudyProgress stored;
-      int64_t solves = 0, departures = 0;  // solved here when `stored` was read
+      int64_t solves = 0, departures = 0;               // solved here when `stored` was read
+      int64_t last_done = 0, last_departures_done = 0;  // the last progress sent
     };
     View view;
     int64_t solves_here = 0, departures_here = 0;
@@ -467,12 +468,21 @@ void StudyService::StartBackground(const StudySpec& spec, const std::string& id)
       if (e.has_progress()) {
         const auto now = Clock::now();
         if (!view.valid || row.state != "running" || now - view.at >= kStoredProgressEvery) {
-          view = View{true, now, StoredProgress(spec, row), solves_here, departures_here};
+          view.valid = true;
+          view.at = now;
+          view.stored = StoredProgress(spec, row);
+          view.solves = solves_here;
+          view.departures = departures_here;
         }
         v1::StudyProgress p = view.stored;
         p.set_done(p.done() + solves_here - view.solves);
         p.set_departures_done(std::min(p.departures_total(),
                                        p.departures_done() + departures_here - view.departures));
+        // Never backwards, even when a read of the store fails (its counts are then absent).
+        p.set_done(std::max(p.done(), view.last_done));
+        p.set_departures_done(std::max(p.departures_done(), view.last_departures_done));
+        view.last_done = p.done();
+        view.last_departures_done = p.departures_done();
         p.set_total(std::max(p.total(), p.done()));
         const double seconds = std::chrono::duration<double>(now - run_started).count();
         if (solves_here > 0 && seconds > 0) {
