@@ -2,6 +2,7 @@
 #
 #   docker build -t wxroute .                  # the server (and the CLI): the last stage, `runtime`
 #   docker build --target web -t wxroute-web . # nginx front end: the web page, /v1/ and gRPC
+#   behind a TLS-inspecting proxy, add: --secret id=ca_bundle,src=/etc/ssl/certs/ca-certificates.crt
 #
 # The build stage installs the build dependencies with scripts/setup.sh and runs the commands
 # `make build` runs (cmake --preset release; cmake --build build/release) and `make web`;
@@ -10,13 +11,20 @@
 
 # ---- build: toolchain and -dev packages, the C++ build, the web build
 FROM debian:bookworm AS build
-ENV DEBIAN_FRONTEND=noninteractive
+# WXROUTE_SETUP=build: setup.sh (and `make web`, which runs it) installs the build dependencies
+# only, not the test, browser and container tools.
+ENV DEBIAN_FRONTEND=noninteractive WXROUTE_SETUP=build
 WORKDIR /src
 COPY scripts/setup.sh scripts/setup.sh
 RUN bash scripts/setup.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN cmake --preset release && cmake --build build/release -j "$(nproc)" --target wxroute-server wxroute
-RUN make web
+# Behind a TLS-inspecting proxy npm needs the proxy's CA: pass the trust store as the build secret
+# ca_bundle (`--secret id=ca_bundle,src=/etc/ssl/certs/ca-certificates.crt`). Used only when given
+# (node then trusts it besides its own CAs); never stored in a layer.
+RUN --mount=type=secret,id=ca_bundle \
+    if [ -s /run/secrets/ca_bundle ]; then export NODE_EXTRA_CA_CERTS=/run/secrets/ca_bundle; fi \
+ && make web
 
 # ---- web: Debian's nginx (1.22, the one tests/deploy/nginx_test.sh runs) with the built page and
 # deploy/nginx/wxroute.conf.template, rendered from the environment at start; runs as www-data.
@@ -26,8 +34,8 @@ RUN apt-get update -qq \
  && rm -rf /var/lib/apt/lists/* /etc/nginx/sites-enabled/default
 COPY deploy/nginx/ /etc/wxroute-nginx/
 COPY --from=build /src/client/web/dist /usr/share/wxroute/web
-ENV WXROUTE_REST_UPSTREAM=wxroute-server:8080 \
-    WXROUTE_GRPC_UPSTREAM=wxroute-server:50051 \
+ENV WXROUTE_REST_UPSTREAM=wxroute-server-1:8080,wxroute-server-2:8080 \
+    WXROUTE_GRPC_UPSTREAM=wxroute-server-1:50051,wxroute-server-2:50051 \
     NGINX_HTTP_LISTEN=8080 \
     NGINX_GRPC_LISTEN=50051 \
     WXROUTE_WEB_ROOT=/usr/share/wxroute/web
@@ -49,7 +57,8 @@ RUN apt-get update -qq \
  && useradd --system --uid 10001 --gid wxroute --home-dir /var/lib/wxroute \
       --shell /usr/sbin/nologin wxroute \
  && install -d -o wxroute -g wxroute /var/lib/wxroute /var/lib/wxroute/runs \
-      /var/lib/wxroute/data /var/lib/wxroute/studies
+      /var/lib/wxroute/data /var/lib/wxroute/studies \
+      /var/lib/wxroute/polars
 COPY --from=build /src/build/release/server/wxroute-server /src/build/release/client/wxroute \
      /usr/local/bin/
 COPY --from=build /src/data /opt/wxroute/data

@@ -1,7 +1,8 @@
 #!/bin/sh
 # Renders deploy/nginx/wxroute.conf.template: substitutes exactly the five ${...} placeholders
 # from the environment (nginx's own $variables are untouched) and refuses to write a file with
-# a placeholder left or a value missing.
+# a placeholder left or a value missing. The two upstreams may list several HOST:PORTs separated
+# by commas (replicas): each becomes a `server` line of the upstream block.
 #   usage: WXROUTE_REST_UPSTREAM=... WXROUTE_GRPC_UPSTREAM=... NGINX_HTTP_LISTEN=... \
 #          NGINX_GRPC_LISTEN=... WXROUTE_WEB_ROOT=... render.sh TEMPLATE OUT
 set -eu
@@ -17,8 +18,16 @@ for v in WXROUTE_REST_UPSTREAM WXROUTE_GRPC_UPSTREAM NGINX_HTTP_LISTEN NGINX_GRP
     exit 2
   fi
 done
-sed -e "s|\${WXROUTE_REST_UPSTREAM}|$WXROUTE_REST_UPSTREAM|g" \
-    -e "s|\${WXROUTE_GRPC_UPSTREAM}|$WXROUTE_GRPC_UPSTREAM|g" \
+for v in WXROUTE_REST_UPSTREAM WXROUTE_GRPC_UPSTREAM; do
+  eval "val=\${$v}"
+  case ",$val," in
+    *,,*) echo "render.sh: $v='$val' has an empty HOST:PORT in its list" >&2; exit 2 ;;
+  esac
+done
+rest=$(printf '%s' "$WXROUTE_REST_UPSTREAM" | sed 's/,/; server /g')
+grpc=$(printf '%s' "$WXROUTE_GRPC_UPSTREAM" | sed 's/,/; server /g')
+sed -e "s|\${WXROUTE_REST_UPSTREAM}|$rest|g" \
+    -e "s|\${WXROUTE_GRPC_UPSTREAM}|$grpc|g" \
     -e "s|\${NGINX_HTTP_LISTEN}|$NGINX_HTTP_LISTEN|g" \
     -e "s|\${NGINX_GRPC_LISTEN}|$NGINX_GRPC_LISTEN|g" \
     -e "s|\${WXROUTE_WEB_ROOT}|$WXROUTE_WEB_ROOT|g" \

@@ -10,8 +10,11 @@
   whose program is installed in that stage; the runtime stage EXPOSEs 50051 and 8080.
 - The runtime stage installs a package for every shared library the real binaries need (readelf
   NEEDED -> dpkg -S), and copies the binaries from the build directory make uses.
-- The runtime CMD and compose's server command are accepted by the real wxroute-server: it starts
-  with them (addresses moved to 127.0.0.1:0, paths to a temporary directory) and drains on SIGTERM.
+- The runtime CMD and each compose file's server commands are accepted by the real wxroute-server:
+  it starts with them (addresses moved to 127.0.0.1:0, paths to a temporary directory, PostgreSQL
+  URLs to SQLite files) and drains on SIGTERM. compose.yaml: two or more replicas on one
+  PostgreSQL database (the official image), the password from a declared secret file, never in the
+  URL, nginx's upstreams all of them; compose.sqlite.yaml: one server on SQLite.
 - The web image's nginx.conf with the rendered template passes `nginx -t`.
 - .dockerignore keeps build trees and node_modules out of the context.
 """
@@ -23,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
+import urllib.parse
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(os.path.dirname(HERE))
@@ -174,6 +178,75 @@ def localise(args, work, repo_data):
     return out
 
 
+def compose_default(value):
+    """${VAR:-default} -> default, as compose does with VAR unset."""
+    return re.sub(r"\$\{\w+:-([^}]*)\}", r"\1", str(value))
+
+
+def check_compose(name, server, work, data, stages, replicated):
+    """deploy/NAME: the wxroute services' commands start the real server; builds, volumes, and
+    (replicated) PostgreSQL shared by two replicas with the password from a secret, nginx in front
+    of both; (not replicated) one SQLite server."""
+    import yaml  # python3-yaml (scripts/setup.sh)
+    doc = yaml.safe_load(open(os.path.join(REPO, "deploy", name)))
+    services = doc.get("services") or fail(f"{name}: no services")
+    for svc in services.values():
+        target = (svc.get("build") or {}).get("target")
+        if target and target not in stages:
+            fail(f"{name} builds target {target}, which the Dockerfile has not")
+    servers = {n: s for n, s in services.items()
+               if str(s.get("image", "")).startswith("wxroute:") and s.get("command")}
+    web = services.get("web") or fail(f"{name}: no web service")
+    upstream = web["environment"]["WXROUTE_REST_UPSTREAM"].split(",")
+    grpc_upstream = web["environment"]["WXROUTE_GRPC_UPSTREAM"].split(",")
+    if sorted(u.split(":")[0] for u in upstream) != sorted(servers) or \
+            sorted(u.split(":")[0] for u in grpc_upstream) != sorted(servers):
+        fail(f"{name}: nginx's upstreams {upstream} {grpc_upstream} are not the servers {sorted(servers)}")
+    dbs = set()
+    for sname, svc in servers.items():
+        args = [compose_default(a) for a in svc["command"]]
+        opts = dict(a[2:].split("=", 1) for a in args if a.startswith("--") and "=" in a)
+        db, study_db = opts.get("db", ""), opts.get("study-db", "")
+        dbs.add((db, study_db))
+        if replicated:
+            if not db.startswith("postgresql://") or not study_db.startswith("postgresql://"):
+                fail(f"{name} {sname}: --db/--study-db are not PostgreSQL URLs: {db} {study_db}")
+            if re.match(r"postgresql://[^@/]*:[^@/]*@", db):
+                fail(f"{name} {sname}: a password in the --db URL")
+            secret_files = [f"/run/secrets/{s if isinstance(s, str) else s['source']}"
+                            for s in svc.get("secrets", [])]
+            if opts.get("db-password-file") not in secret_files:
+                fail(f"{name} {sname}: --db-password-file {opts.get('db-password-file')} is not one"
+                     f" of its secrets {secret_files}")
+            for s in svc.get("secrets", []):
+                if (s if isinstance(s, str) else s["source"]) not in (doc.get("secrets") or {}):
+                    fail(f"{name}: secret {s} is not declared")
+            pg = services.get(urllib.parse.urlsplit(db).hostname) or \
+                fail(f"{name}: no service {urllib.parse.urlsplit(db).hostname} (the --db host)")
+            if not re.match(r"(docker\.io/library/)?postgres:", compose_default(pg["image"])):
+                fail(f"{name}: the database runs {pg['image']}, not the official postgres image")
+            # The real server with this command, on SQLite files instead (no PostgreSQL here:
+            # tests/deploy/podman_compose_test.sh runs the very file with one).
+            args = [a for a in args if not a.startswith(("--db=", "--study-db=",
+                                                         "--db-password-file="))]
+            args += [f"--db={work}/runs/{sname}.db", f"--study-db={work}/runs/{sname}.studies.db"]
+        run_server(server, localise(args, work, data), f"{name} {sname}", work)
+        ok(f"{name}: wxroute-server starts with {sname}'s command ({' '.join(args)})")
+    if replicated:
+        if len(servers) < 2 or len(dbs) != 1:
+            fail(f"{name}: expected at least two replicas on one database, got {sorted(servers)} on {dbs}")
+        ok(f"{name}: {len(servers)} replicas ({', '.join(sorted(servers))}) on one PostgreSQL database,"
+           " the password from a secret file, nginx in front of them all")
+    else:
+        if len(servers) != 1 or not next(iter(dbs))[0].startswith("/var/lib/wxroute/runs/"):
+            fail(f"{name}: expected one server on a SQLite run log in the runs volume, got {dbs}")
+        if "runs" not in (doc.get("volumes") or {}):
+            fail(f"{name}: declares no volume runs")
+        ok(f"{name}: one server on SQLite (the runs volume), nginx in front")
+    if "datasets" not in (doc.get("volumes") or {}):
+        fail(f"{name}: declares no volume datasets")
+
+
 def main():
     if len(sys.argv) != 3:
         print("usage: dockerfile_test.py WXROUTE_SERVER WXROUTE_CLI", file=sys.stderr)
@@ -288,22 +361,8 @@ def main():
         run_server(server, localise(cmd_args, work, data), "Dockerfile CMD", work)
         ok(f"wxroute-server starts with the image's CMD ({' '.join(cmd_args)}) and drains on SIGTERM")
 
-        compose = open(os.path.join(REPO, "deploy", "compose.yaml")).read()
-        block = re.search(r"^  wxroute-server:\n(.*?)(?=^  \S)", compose, re.M | re.S)
-        block or fail("compose.yaml has no wxroute-server service")
-        cm = re.search(r"^    command:\n((?:      - .*\n)+)", block.group(1), re.M)
-        cm or fail("compose.yaml's wxroute-server has no command list")
-        compose_args = [re.sub(r"\$\{\w+:-([^}]*)\}", r"\1", l.strip()[2:])
-                        for l in cm.group(1).splitlines()]
-        run_server(server, localise(compose_args, work, data), "compose command", work)
-        ok(f"wxroute-server starts with compose's command ({' '.join(compose_args)})")
-        for target in re.findall(r"^\s+target: (\S+)", compose, re.M):
-            if target not in by_name:
-                fail(f"compose.yaml builds target {target}, which the Dockerfile has not")
-        for vol in ("runs", "datasets"):
-            if not re.search(rf"^  {vol}:", compose, re.M):
-                fail(f"compose.yaml declares no volume {vol}")
-        ok("compose.yaml builds existing Dockerfile targets and declares the runs and datasets volumes")
+        check_compose("compose.yaml", server, work, data, by_name, replicated=True)
+        check_compose("compose.sqlite.yaml", server, work, data, by_name, replicated=False)
 
         # ---- the web image's nginx.conf + the rendered template: nginx -t
         nginx = shutil.which("nginx") or "/usr/sbin/nginx"
