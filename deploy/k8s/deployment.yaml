@@ -65,22 +65,26 @@ spec:
         - name: wxroute-server
           image: wxroute:latest
           imagePullPolicy: IfNotPresent
-          # The image's entrypoint is wxroute-server. The file sets everything; the run log is
-          # one SQLite file per pod (SQLite has one writer), on the shared volume.
+          # The image's entrypoint is wxroute-server. The file sets everything but the stores:
+          # the run log and the study store are the PostgreSQL database the Secret
+          # wxroute-postgres names (key `url`, e.g. postgresql://wxroute@wxroute-postgres:5432/wxroute,
+          # no password in it), shared by every replica; the password is the Secret's key
+          # `password`, read from the file.
           args:
             - --config
             - /etc/wxroute/server.json
             - --db
-            - /var/lib/wxroute/runs/$(POD_NAME).db
-            # Its own study store too (the default, <db dir>/studies.db, would be one SQLite file
-            # written by every replica over the shared volume).
+            - $(WXROUTE_DB_URL)
             - --study-db
-            - /var/lib/wxroute/runs/$(POD_NAME).studies.db
+            - $(WXROUTE_DB_URL)
+            - --db-password-file
+            - /etc/wxroute-db/password
           env:
-            - name: POD_NAME
+            - name: WXROUTE_DB_URL
               valueFrom:
-                fieldRef:
-                  fieldPath: metadata.name
+                secretKeyRef:
+                  name: wxroute-postgres
+                  key: url
           ports:
             - name: grpc
               containerPort: 50051
@@ -131,9 +135,13 @@ spec:
             - name: state
               mountPath: /var/lib/wxroute/data
               subPath: data
+            # user polars: the working directory's polars/ when the run log is PostgreSQL
             - name: state
-              mountPath: /var/lib/wxroute/runs
-              subPath: runs
+              mountPath: /var/lib/wxroute/polars
+              subPath: polars
+            - name: db-secret
+              mountPath: /etc/wxroute-db
+              readOnly: true
             - name: tmp
               mountPath: /tmp
       volumes:
@@ -143,6 +151,12 @@ spec:
         - name: state
           persistentVolumeClaim:
             claimName: wxroute-state
+        - name: db-secret
+          secret:
+            secretName: wxroute-postgres
+            items:
+              - key: password
+                path: password
         - name: tmp
           emptyDir:
             sizeLimit: 256Mi

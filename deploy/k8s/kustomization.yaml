@@ -1,12 +1,13 @@
 # kubectl apply -k deploy/k8s   (the study Job separately: kubectl apply -f deploy/k8s/study-job.yaml)
+# Two wxroute-server replicas on one PostgreSQL database: the StatefulSet in postgres.yaml, or an
+# external database (the Secret wxroute-postgres names it; see deploy/README.md). One replica on
+# SQLite instead: deploy/k8s/sqlite.
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 namespace: wxroute
 resources:
-  - namespace.yaml
-  - configmap.yaml
-  - pvc.yaml
-  - service.yaml
+  - base
+  - postgres.yaml
   - deployment.yaml
 images:
   - name: wxroute

@@ -1,6 +1,7 @@
 // Offline validation of the Kubernetes manifests in deploy/k8s (no cluster, no network).
 //
-//   node validate_k8s.mjs DIR        validate every *.yaml in DIR (kustomization.yaml included)
+//   node validate_k8s.mjs DIR        validate DIR's kustomization (its resources, directories
+//                                    followed) and every other *.yaml in DIR
 //   node validate_k8s.mjs --self-test DIR
 //                                    also check that deliberately broken copies are rejected
 //
@@ -11,7 +12,9 @@
 //     a misspelt `readinessProbes` is otherwise silently dropped), from the same package's typed
 //     definitions;
 //  3. the deployment's own rules: non-root, read-only root file system, no privilege escalation,
-//     requests and limits on every container, gRPC startup and liveness probes, an HTTP /readyz
+//     requests and limits on every container, a Deployment on a SQLite run log (not PostgreSQL,
+//     nor $(VAR) from a Secret) with one replica and strategy Recreate, gRPC startup and liveness
+//     probes, an HTTP /readyz
 //     readiness probe (it checks both transports), a headless
 //     Service, an Indexed Job whose --shard COUNT is its completions and whose --store and --out
 //     are on a writable volume, and references (Services' selectors and target ports,
@@ -112,8 +115,27 @@ function strictErrors(obj) {
 
 // ---- 3. this deployment's rules
 function podSpecOf(obj) {
-  if (obj.kind === "Deployment" || obj.kind === "Job") return obj.spec?.template?.spec;
+  if (["Deployment", "StatefulSet", "Job"].includes(obj.kind)) return obj.spec?.template?.spec;
   return undefined;
+}
+// The server's run log: --db's value (or the ConfigMap's db_path) and whether it is PostgreSQL:
+// a postgresql:// URL, or $(VAR) with VAR from a Secret (the URL kept there).
+function runLogOf(server, all) {
+  const args = (server.args || []).map(String);
+  let db = args.find((a) => a.startsWith("--db="))?.slice(5);
+  const i = args.indexOf("--db");
+  if (db === undefined && i >= 0) db = args[i + 1];
+  if (db === undefined) {
+    for (const cm of all.filter((o) => o.kind === "ConfigMap")) {
+      for (const v of Object.values(cm.data || {})) {
+        try { db = JSON.parse(v).db_path ?? db; } catch { /* not JSON */ }
+      }
+    }
+  }
+  db = db ?? "";
+  const m = db.match(/^\$\((\w+)\)$/);
+  const fromSecret = m && (server.env || []).some((e) => e.name === m[1] && e.valueFrom?.secretKeyRef);
+  return { db, postgres: /^postgres(ql)?:\/\//.test(db) || !!fromSecret };
 }
 function ruleErrors(obj, all) {
   const errors = [];
@@ -132,7 +154,10 @@ function ruleErrors(obj, all) {
         if (!r.cpu || !r.memory) errors.push(`${c.name}: resources.${k} needs cpu and memory`);
       }
       for (const vm of c.volumeMounts || []) {
-        if (!(pod.volumes || []).some((v) => v.name === vm.name)) errors.push(`${c.name}: volumeMount ${vm.name} has no volume`);
+        const claims = (obj.spec?.volumeClaimTemplates || []).map((t) => t.metadata?.name);
+        if (!(pod.volumes || []).some((v) => v.name === vm.name) && !claims.includes(vm.name)) {
+          errors.push(`${c.name}: volumeMount ${vm.name} has no volume`);
+        }
       }
     }
     for (const v of pod.volumes || []) {
@@ -147,6 +172,12 @@ function ruleErrors(obj, all) {
   }
   if (obj.kind === "Deployment") {
     const server = (pod?.containers || [])[0] || {};
+    // SQLite: one writer per file, WAL shared memory on one host: one pod, never two at once.
+    const log = runLogOf(server, all);
+    if (!log.postgres) {
+      if ((obj.spec?.replicas ?? 1) !== 1) errors.push(`run log ${log.db} is SQLite: replicas must be 1 (PostgreSQL for more)`);
+      if (obj.spec?.strategy?.type !== "Recreate") errors.push(`run log ${log.db} is SQLite: strategy must be Recreate (a rolling update runs two pods on it)`);
+    }
     for (const p of ["startupProbe", "livenessProbe"]) {
       const port = server[p]?.grpc?.port;
       if (!port) errors.push(`${server.name}: ${p} must be a gRPC probe`);
@@ -158,11 +189,11 @@ function ruleErrors(obj, all) {
     else if (!(server.ports || []).some((x) => x.containerPort === ready.port || x.name === ready.port)) errors.push(`readinessProbe: port ${ready.port} is not a container port`);
   }
   if (obj.kind === "Service") {
-    const deployments = all.filter((o) => o.kind === "Deployment");
+    const deployments = all.filter((o) => o.kind === "Deployment" || o.kind === "StatefulSet");
     const sel = obj.spec?.selector || {};
     const target = deployments.find((d) =>
       Object.entries(sel).every(([k, v]) => d.spec?.template?.metadata?.labels?.[k] === v));
-    if (!Object.keys(sel).length || !target) errors.push("selector matches no Deployment's pods");
+    if (!Object.keys(sel).length || !target) errors.push("selector matches no Deployment's or StatefulSet's pods");
     else {
       const ports = (target.spec.template.spec.containers || []).flatMap((c) => c.ports || []);
       for (const p of obj.spec.ports || []) {
@@ -208,30 +239,47 @@ function headlessErrors(all) {
   return [];
 }
 
-// ---- reading the files
+// ---- reading the files: DIR's kustomization.yaml and the resources it names (files, or
+// directories with their own kustomization.yaml, recursively), and DIR's other *.yaml (the Job)
 function readManifests(dir) {
   const objects = [];
   const problems = [];
-  const files = fs.readdirSync(dir).filter((f) => /\.ya?ml$/.test(f)).sort();
-  let kustomization = null;
-  for (const f of files) {
-    const text = fs.readFileSync(path.join(dir, f), "utf8");
+  const seen = new Set();
+  const readFile = (file, label) => {
+    const real = fs.realpathSync(file);
+    if (seen.has(real)) return null;
+    seen.add(real);
+    let kustomization = null;
+    const text = fs.readFileSync(file, "utf8");
     for (const doc of parseAllDocuments(text, { uniqueKeys: true, prettyErrors: true })) {
       if (doc.errors.length) {
-        problems.push(`${f}: YAML: ${doc.errors.map((e) => e.message).join("; ")}`);
+        problems.push(`${label}: YAML: ${doc.errors.map((e) => e.message).join("; ")}`);
         continue;
       }
       const obj = doc.toJS();
       if (obj === null) continue;
-      if (f === "kustomization.yaml") kustomization = obj;
-      else objects.push({ file: f, obj });
+      if (path.basename(file) === "kustomization.yaml") kustomization = obj;
+      else objects.push({ file: label, obj });
     }
-  }
-  if (kustomization) {
-    for (const r of kustomization.resources || []) {
-      if (!files.includes(r)) problems.push(`kustomization.yaml: resource ${r} does not exist`);
+    return kustomization;
+  };
+  const readDir = (d, prefix) => {
+    const k = path.join(d, "kustomization.yaml");
+    if (!fs.existsSync(k)) {
+      problems.push(`${prefix || "."}: no kustomization.yaml`);
+      return;
     }
-  }
+    const kustomization = readFile(k, `${prefix}kustomization.yaml`);
+    for (const r of kustomization?.resources || []) {
+      const p = path.join(d, r);
+      if (!fs.existsSync(p)) problems.push(`${prefix}kustomization.yaml: resource ${r} does not exist`);
+      else if (fs.statSync(p).isDirectory()) readDir(p, path.join(prefix, r) + "/");
+      else readFile(p, path.join(prefix, r));
+    }
+  };
+  readDir(dir, "");
+  const files = fs.readdirSync(dir).filter((f) => /\.ya?ml$/.test(f)).sort();
+  for (const f of files) readFile(path.join(dir, f), f);
   return { objects, problems, files };
 }
 
@@ -294,6 +342,17 @@ function brokenCopies(entries) {
     a.splice(a.indexOf("--store"), 2);
   });
   mutate("Service selecting no pods", "Service", "rule:", (s) => { s.spec.selector = { app: "nothing" }; });
+  mutate("two replicas on a SQLite run log", "Deployment", "rule:", (d) => {
+    const a = d.spec.template.spec.containers[0].args;
+    a[a.indexOf("--db") + 1] = "/var/lib/wxroute/runs/runs.db";
+  });
+  mutate("PostgreSQL StatefulSet whose pods may run as root", "StatefulSet", "rule:", (t) => {
+    t.spec.template.spec.securityContext.runAsNonRoot = false;
+  });
+  mutate("PostgreSQL StatefulSet with a misspelt volumeClaimTemplate", "StatefulSet", "strict:", (t) => {
+    t.spec.volumeClaimTemplate = t.spec.volumeClaimTemplates;
+    delete t.spec.volumeClaimTemplates;
+  });
   mutate("unknown kind", "ConfigMap", "schema:", (c) => { c.kind = "ConfigMapp"; });
   return cases;
 }

@@ -1,6 +1,7 @@
 # wxroute-server's configuration file (--config): JSON whose keys are the long flag names'
 # fields in server/server_config.cc; unknown keys or wrong types stop the server at start.
-# tests/deploy/k8s_validate_test.sh starts the real server with this file.
+# tests/deploy/k8s_validate_test.sh starts the real server with this file. Both Deployments set
+# the stores with flags (--db, --study-db), which override db_path here.
 apiVersion: v1
 kind: ConfigMap
 metadata:
