@@ -44,8 +44,9 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
 endforeach()
 
 # Deployment tests (deploy/)
-# No container engine runs here: the nginx front end runs for real in front of the real server,
-# the Kubernetes manifests validate offline, the Dockerfile is checked against the Makefile.
+# The nginx front end runs for real in front of the real server, the Kubernetes manifests
+# validate offline, the Dockerfile is checked against the Makefile, and the images are built and
+# compose is run with podman (deploy_podman_compose).
 add_test(NAME deploy_nginx
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/nginx_test.sh $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>
           # the browser test again, through nginx (WXROUTE_BASE_URL is the front end)
@@ -58,6 +59,14 @@ add_test(NAME deploy_dockerfile
 set_tests_properties(deploy_nginx PROPERTIES TIMEOUT 420 LABELS deploy)
 set_tests_properties(deploy_k8s_manifests PROPERTIES TIMEOUT 420 LABELS deploy)
 set_tests_properties(deploy_dockerfile PROPERTIES TIMEOUT 120 LABELS deploy)
+# The deployment for real: base images by debootstrap, the Dockerfile's images and a PostgreSQL
+# image built with podman, deploy/compose.yaml run with podman-compose (PostgreSQL, two servers,
+# nginx), a solve, a replica killed, the run read through the other. Root only (skipped, exit 77,
+# otherwise). Long (see deploy/README.md for measured phases: mostly the image build, which uses
+# every core), so it runs alone: no other test's time limit is eaten by it.
+add_test(NAME deploy_podman_compose COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/podman_compose_test.sh)
+set_tests_properties(deploy_podman_compose PROPERTIES TIMEOUT 5400 LABELS deploy RUN_SERIAL TRUE
+                     SKIP_RETURN_CODE 77)
 
 # Browser tests (client/web)
 # Headless Debian Chromium driven by playwright-core loads the page from wxroute-server

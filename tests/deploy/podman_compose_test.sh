@@ -29,7 +29,10 @@ repo=$(cd "$here/../.." && pwd)
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 ok() { echo "ok   $*"; }
-[ "$(id -u)" -eq 0 ] || fail "needs root (podman with its own storage, debootstrap)"
+if [ "$(id -u)" -ne 0 ]; then
+  echo "SKIP: needs root (podman with its own storage, debootstrap); CI runs as root" >&2
+  exit 77
+fi
 for c in podman runc podman-compose debootstrap curl python3; do
   command -v "$c" >/dev/null || fail "$c is not installed (scripts/setup.sh installs it)"
 done
@@ -257,11 +260,11 @@ pm exec "$(cname "$other")" curl -sS --max-time 10 "http://127.0.0.1:8080/v1/run
 python3 -c '
 import json, sys
 r = json.load(open(sys.argv[1]))
-assert r["id"] == sys.argv[2], r
-assert "SolveRoute" in r.get("method", ""), r
-print("    run", r["id"], r.get("method"), r.get("code", r.get("status", "")))' "$tmp/run.json" "$run_id" ||
+assert r["id"] == sys.argv[2] and r["method"] == "SolveRoute" and r["statusCode"] == "OK", r
+assert "%.2f" % r["voyageHours"] == sys.argv[3], (r["voyageHours"], sys.argv[3])' \
+  "$tmp/run.json" "$run_id" "$hours" ||
   fail "GET /v1/runs/$run_id on $other: $(head -c 300 "$tmp/run.json")"
-ok "GET /v1/runs/$run_id on $other (written by $served, now killed) -> 200, the same run"
+ok "GET /v1/runs/$run_id on $other (written by $served, now killed) -> 200: SolveRoute OK, $hours h"
 for i in 1 2; do
   code=$(curl -sS --max-time 20 -o "$tmp/run-nginx.json" -w '%{http_code}' "$front/v1/runs/$run_id") || code=000
   [ "$code" = 200 ] && grep -q "$run_id" "$tmp/run-nginx.json" ||
