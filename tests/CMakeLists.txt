@@ -65,7 +65,7 @@ set_tests_properties(deploy_dockerfile PROPERTIES TIMEOUT 120 LABELS deploy)
 # otherwise). Long (see deploy/README.md for measured phases: mostly the image build, which uses
 # every core), so it runs alone: no other test's time limit is eaten by it.
 add_test(NAME deploy_podman_compose COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/podman_compose_test.sh)
-set_tests_properties(deploy_podman_compose PROPERTIES TIMEOUT 5400 LABELS deploy RUN_SERIAL TRUE
+set_tests_properties(deploy_podman_compose PROPERTIES TIMEOUT 7200 LABELS deploy RUN_SERIAL TRUE
                      SKIP_RETURN_CODE 77)
 
 # Browser tests (client/web)

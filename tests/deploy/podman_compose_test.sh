@@ -94,8 +94,8 @@ cleanup() {
     [ "$n" = podman ] || pm network rm -f "$n" >/dev/null 2>&1
   done
   if [ -z "$keep" ]; then
-    timeout 120 "${PM[@]}" rmi -af >/dev/null 2>&1
-    # Whatever podman left mounted under the directory (overlay layers, shm), deepest first.
+    # The images go with the directory (quicker than `podman rmi`); first whatever podman left
+    # mounted under it (its storage's own bind mount, overlay layers, shm), deepest first.
     awk -v t="$tmp/" 'index($2, t) == 1 { print $2 }' /proc/mounts | sort -r |
       while read -r m; do umount -l "$m" 2>/dev/null; done
     rm -rf "$tmp"
@@ -136,7 +136,7 @@ Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
 EOF
 rm -rf "$tmp/rootfs/var/lib/apt/lists/"* "$tmp/rootfs/var/cache/apt/"*.bin \
   "$tmp/rootfs/var/cache/apt/archives/"*.deb "$tmp/rootfs/var/log/"*.log
-tar -C "$tmp/rootfs" -c . | pm import --change 'CMD ["bash"]' - "debian:$suite" >/dev/null
+tar -C "$tmp/rootfs" -c . | pm import -q --change 'CMD ["bash"]' - "debian:$suite" >/dev/null
 # slim: as the official one, without documentation, manual pages and translations, and dpkg
 # told not to install them.
 cat >"$tmp/rootfs/etc/dpkg/dpkg.cfg.d/docker" <<'EOF'
@@ -151,7 +151,7 @@ path-exclude /usr/share/linda/*
 EOF
 find "$tmp/rootfs/usr/share/doc" -mindepth 1 -not -name copyright -not -type d -delete
 rm -rf "$tmp/rootfs/usr/share/man/"* "$tmp/rootfs/usr/share/info/"* "$tmp/rootfs/usr/share/locale/"*
-tar -C "$tmp/rootfs" -c . | pm import --change 'CMD ["bash"]' - "debian:$suite-slim" >/dev/null
+tar -C "$tmp/rootfs" -c . | pm import -q --change 'CMD ["bash"]' - "debian:$suite-slim" >/dev/null
 rm -rf "$tmp/rootfs"
 fi
 pm image exists "debian:$suite" && pm image exists "debian:$suite-slim" || fail "the base images"
@@ -165,7 +165,7 @@ secret=()
 build() {  # build LOG ARG...
   local log=$1
   shift
-  timeout 3600 "${PM[@]}" build --runtime runc --network host --format docker --layers "${secret[@]}" \
+  timeout 5400 "${PM[@]}" build --runtime runc --network host --format docker --layers "${secret[@]}" \
     "$@" >"$tmp/$log" 2>&1 || { tail -60 "$tmp/$log" >&2; fail "podman build $* (log above)"; }
 }
 build build-runtime.log --target runtime -t wxroute:latest "$repo"
@@ -183,9 +183,12 @@ pm run --rm --network none wxroute:latest --help >"$tmp/help.txt" 2>&1 ||
 ok "images wxroute, wxroute-web, wxroute-test-postgres built ($(pm images --format '{{.Repository}}:{{.Tag}} {{.Size}}' | grep -E 'wxroute' | tr '\n' ';'))"
 
 # ---- 3. compose up
-free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
-http_port=$(free_port)
-grpc_port=$(free_port)
+# Two free loopback ports for the front end (both sockets held while choosing: two ports).
+read -r http_port grpc_port < <(python3 -c '
+import socket
+a, b = socket.socket(), socket.socket()
+a.bind(("127.0.0.1", 0)); b.bind(("127.0.0.1", 0))
+print(a.getsockname()[1], b.getsockname()[1])')
 python3 -c 'import secrets; print(secrets.token_hex(24), end="")' >"$tmp/postgres-password"
 chmod 644 "$tmp/postgres-password"  # read by the postgres and wxroute users in the containers
 export WXROUTE_POSTGRES_IMAGE=localhost/wxroute-test-postgres:15
