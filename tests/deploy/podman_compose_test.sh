@@ -168,15 +168,20 @@ build() {  # build LOG ARG...
   timeout 5400 "${PM[@]}" build --runtime runc --network host --format docker --layers "${secret[@]}" \
     "$@" >"$tmp/$log" 2>&1 || { tail -60 "$tmp/$log" >&2; fail "podman build $* (log above)"; }
 }
-build build-runtime.log --target runtime -t wxroute:latest "$repo"
+build_image() {  # build_image IMAGE LOG ARG...: built, or (WXROUTE_PODMAN_KEEP) reused if there
+  local image=$1 log=$2
+  shift 2
+  if [ -n "$keep" ] && pm image exists "$image"; then
+    echo "NOTE reusing $image from $keep"
+  else
+    build "$log" -t "$image" "$@"
+  fi
+}
+build_image localhost/wxroute:latest build-runtime.log --target runtime "$repo"
 phase image-runtime
-build build-web.log --target web -t wxroute-web:latest "$repo"
+build_image localhost/wxroute-web:latest build-web.log --target web "$repo"
 phase image-web
-if [ -n "$keep" ] && pm image exists localhost/wxroute-test-postgres:15; then
-  echo "NOTE reusing localhost/wxroute-test-postgres:15 from $keep"
-else
-  build build-postgres.log -t localhost/wxroute-test-postgres:15 "$here/postgres"
-fi
+build_image localhost/wxroute-test-postgres:15 build-postgres.log "$here/postgres"
 phase image-postgres
 pm run --rm --network none wxroute:latest --help >"$tmp/help.txt" 2>&1 ||
   { cat "$tmp/help.txt" >&2; fail "wxroute-server --help in the image"; }
@@ -268,12 +273,14 @@ assert "%.2f" % r["voyageHours"] == sys.argv[3], (r["voyageHours"], sys.argv[3])
   "$tmp/run.json" "$run_id" "$hours" ||
   fail "GET /v1/runs/$run_id on $other: $(head -c 300 "$tmp/run.json")"
 ok "GET /v1/runs/$run_id on $other (written by $served, now killed) -> 200: SolveRoute OK, $hours h"
-for i in 1 2; do
+for i in 1 2 3; do
+  rm -f "$tmp/run-nginx.json"
   code=$(curl -sS --max-time 20 -o "$tmp/run-nginx.json" -w '%{http_code}' "$front/v1/runs/$run_id") || code=000
   [ "$code" = 200 ] && grep -q "$run_id" "$tmp/run-nginx.json" ||
     fail "GET /v1/runs/$run_id through nginx (call $i) with $served down -> $code $(head -c 300 "$tmp/run-nginx.json")"
 done
-ok "GET /v1/runs/$run_id through nginx, twice, with $served down -> 200"
+ok "GET /v1/runs/$run_id through nginx, three times (each replica's turn), with $served down -> 200"
+rm -f "$tmp/solve2.json"
 code=$(curl -sS --max-time 180 -o "$tmp/solve2.json" -w '%{http_code}' -H 'Content-Type: application/json' \
   --data "$solve" "$front/v1/routes:solve") || code=000
 [ "$code" = 200 ] || fail "a second solve through nginx with $served down -> $code $(head -c 300 "$tmp/solve2.json")"
