@@ -91,7 +91,11 @@ cleanup() {
   timeout 60 "${PM[@]}" pod rm -af >/dev/null 2>&1
   timeout 60 "${PM[@]}" volume rm -af >/dev/null 2>&1
   for n in $(pm network ls --format '{{.Name}}' 2>/dev/null); do
-    [ "$n" = podman ] || pm network rm -f "$n" >/dev/null 2>&1
+    [ "$n" = podman ] && continue
+    br=$(pm network inspect -f '{{.NetworkInterface}}' "$n" 2>/dev/null)
+    pm network rm -f "$n" >/dev/null 2>&1
+    # The dnsname plugin's rule letting the network's containers ask its dnsmasq stays behind.
+    [ -n "$br" ] && iptables -D INPUT -i "$br" -p udp -m udp --dport 53 -j ACCEPT 2>/dev/null
   done
   if [ -z "$keep" ]; then
     # The images go with the directory (quicker than `podman rmi`); first whatever podman left
