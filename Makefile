@@ -7,7 +7,7 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 FUZZ_SECONDS ?= 30
 
-.PHONY: all setup configure build test test-quick demo demo-forecast bench fuzz format clean web
+.PHONY: all setup configure build test test-quick test-podman demo demo-forecast bench fuzz format clean web
 
 all: build
 
@@ -35,6 +35,11 @@ $(WEB_DIR)/dist/index.html: $(WEB_DIR)/node_modules/.package-lock.json $(WEB_SOU
 
 test: build
 	@ctest --preset $(PRESET) -j $(JOBS)
+
+# The deployment built and run for real with podman (root; long: deploy/README.md). Not yet part of
+# `make test`.
+test-podman:
+	@tests/deploy/podman_compose_test.sh
 
 # The unit tests alone (CTest label unit: no servers, browser or nginx; no web build needed).
 # The other labels: integration, browser, deploy (ctest --preset $(PRESET) -L LABEL).

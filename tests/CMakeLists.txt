@@ -44,8 +44,8 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
 endforeach()
 
 # Deployment tests (deploy/)
-# No container engine runs here: the nginx front end runs for real in front of the real server,
-# the Kubernetes manifests validate offline, the Dockerfile is checked against the Makefile.
+# The nginx front end runs for real in front of the real server, the Kubernetes manifests
+# validate offline, the Dockerfile is checked against the Makefile.
 add_test(NAME deploy_nginx
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy/nginx_test.sh $<TARGET_FILE:wxroute-server> $<TARGET_FILE:wxroute>
           # the browser test again, through nginx (WXROUTE_BASE_URL is the front end)
@@ -58,6 +58,12 @@ add_test(NAME deploy_dockerfile
 set_tests_properties(deploy_nginx PROPERTIES TIMEOUT 420 LABELS deploy)
 set_tests_properties(deploy_k8s_manifests PROPERTIES TIMEOUT 420 LABELS deploy)
 set_tests_properties(deploy_dockerfile PROPERTIES TIMEOUT 120 LABELS deploy)
+# The deployment for real (tests/deploy/podman_compose_test.sh: base images by debootstrap, the
+# Dockerfile's images and a PostgreSQL image built with podman, deploy/compose.yaml run with
+# podman-compose, a solve, a replica killed, the run read through the other) is run by
+# `make test-podman`, not yet by `make test`: a clean run builds the server image from nothing
+# (about 70 min on 2 loaded cores, deploy/README.md) and has not yet passed end to end from a clean
+# state, so it is kept out of the default run until it has.
 
 # Browser tests (client/web)
 # Headless Debian Chromium driven by playwright-core loads the page from wxroute-server
