@@ -7,17 +7,13 @@
 #include <memory>
 #include <vector>
 
+#include "core/weather/eccodes_handle.h"
+
 namespace wxroute::bench {
 namespace {
 
-struct HandleDeleter {
-  void operator()(codes_handle* h) const { codes_handle_delete(h); }
-};
-using Handle = std::unique_ptr<codes_handle, HandleDeleter>;
-struct FileCloser {
-  void operator()(std::FILE* f) const { std::fclose(f); }
-};
-using File = std::unique_ptr<std::FILE, FileCloser>;
+using Handle = EccodesHandle;
+using File = CFile;
 
 // One real source field on its global regular grid.
 struct Source {

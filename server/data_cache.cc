@@ -298,15 +298,7 @@ CacheStats DataCache::PolarStats() const {
 // Datasets.
 
 std::vector<std::pair<DatasetManifest, std::string>> DataCache::ScanManifests() {
-  std::vector<std::string> paths;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(fs::path(data_dir_) / "weather", ec)) {
-    std::error_code type_ec;
-    if (entry.path().extension() == ".json" && entry.is_regular_file(type_ec)) {
-      paths.push_back(entry.path().string());
-    }
-  }
-  std::sort(paths.begin(), paths.end());
+  const std::vector<std::string> paths = DatasetManifestPaths(data_dir_);
 
   std::vector<std::pair<DatasetManifest, std::string>> out;
   std::lock_guard<std::mutex> lock(manifest_mu_);

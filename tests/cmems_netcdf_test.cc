@@ -24,6 +24,7 @@
 #include "core/weather/gridded_weather.h"
 #include "core/weather/netcdf_reader.h"
 #include "tests/temp_dir.h"
+#include "tests/weather_test_support.h"
 
 namespace wxroute {
 namespace {
@@ -33,11 +34,7 @@ using ::testing::HasSubstr;
 const std::string kFile =
     std::string(WXROUTE_TEST_DATA_DIR) + "/weather/cmems_gfs_baltic_2023-07-20_reduced.nc";
 
-double Hours(const char* iso) {
-  auto h = ParseUtcHours(iso);
-  EXPECT_TRUE(h.ok()) << h.status();
-  return h.ok() ? *h : 0;
-}
+using testing_support::Hours;
 
 // The values are doubles in the file, floats in the reader.
 constexpr double kTol = 1e-6;

@@ -22,6 +22,7 @@
 #include "core/polar/polar_io.h"
 #include "core/router/router.h"
 #include "core/weather/dataset.h"
+#include "tests/weather_test_support.h"
 
 namespace wxroute {
 namespace {
@@ -31,11 +32,7 @@ using ::testing::HasSubstr;
 const std::string kData = WXROUTE_DATA_DIR;
 constexpr const char* kId = "gfs-2017-09-06-caribbean";
 
-double Hours(const char* iso) {
-  auto h = ParseUtcHours(iso);
-  EXPECT_TRUE(h.ok()) << h.status();
-  return h.ok() ? *h : 0;
-}
+using testing_support::Hours;
 
 // Float storage: values agree with the tools to about 1e-6 relative.
 constexpr double kTol = 1e-5;

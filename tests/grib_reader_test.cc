@@ -21,7 +21,9 @@
 #include <vector>
 
 #include "core/common/time_utc.h"
+#include "core/weather/weather_units.h"
 #include "tests/temp_dir.h"
+#include "tests/weather_test_support.h"
 
 namespace wxroute {
 namespace {
@@ -32,7 +34,7 @@ std::string Data(const std::string& name) {
   return std::string(WXROUTE_TEST_DATA_DIR) + "/weather/" + name;
 }
 
-double Hours(const char* iso) { return *ParseUtcHours(iso); }
+using testing_support::Hours;
 
 // Samples a field at a time; fails the test when there is no data.
 std::vector<double> At(const GriddedField& f, double lat, double lon, double t) {
@@ -543,23 +545,23 @@ TEST(GribReader, NoUsableVariablesListsWhatTheFileHolds) {
 }
 
 TEST(GribUnits, KnownUnitsConvertUnknownOnesAreRefused) {
-  using grib_internal::Quantity;
-  using grib_internal::UnitFactor;
-  EXPECT_DOUBLE_EQ(*UnitFactor(Quantity::kSpeed, "m s**-1"), 1.0);
-  EXPECT_DOUBLE_EQ(*UnitFactor(Quantity::kSpeed, "m/s"), 1.0);
-  EXPECT_NEAR(*UnitFactor(Quantity::kSpeed, "knots"), 0.514444, 1e-6);
-  EXPECT_NEAR(*UnitFactor(Quantity::kSpeed, " kt "), 0.514444, 1e-6);
-  EXPECT_DOUBLE_EQ(*UnitFactor(Quantity::kLength, "m"), 1.0);
-  EXPECT_DOUBLE_EQ(*UnitFactor(Quantity::kLength, "cm"), 0.01);
-  EXPECT_DOUBLE_EQ(*UnitFactor(Quantity::kDirection, "Degree true"), 1.0);
-  EXPECT_DOUBLE_EQ(*UnitFactor(Quantity::kDirection, "degree true"), 1.0);
-  EXPECT_NEAR(*UnitFactor(Quantity::kDirection, "radians"), 57.29578, 1e-4);
-  auto bad = UnitFactor(Quantity::kSpeed, "furlongs per fortnight");
+  // The table both readers use (core/weather/weather_units.h), with GRIB's own spellings.
+  using Q = WeatherQuantity;
+  EXPECT_DOUBLE_EQ(*WeatherUnitFactorOrError(Q::kSpeed, "m s**-1"), 1.0);
+  EXPECT_DOUBLE_EQ(*WeatherUnitFactorOrError(Q::kSpeed, "m/s"), 1.0);
+  EXPECT_NEAR(*WeatherUnitFactorOrError(Q::kSpeed, "knots"), 0.514444, 1e-6);
+  EXPECT_NEAR(*WeatherUnitFactorOrError(Q::kSpeed, " kt "), 0.514444, 1e-6);
+  EXPECT_DOUBLE_EQ(*WeatherUnitFactorOrError(Q::kLength, "m"), 1.0);
+  EXPECT_DOUBLE_EQ(*WeatherUnitFactorOrError(Q::kLength, "cm"), 0.01);
+  EXPECT_DOUBLE_EQ(*WeatherUnitFactorOrError(Q::kDirection, "Degree true"), 1.0);
+  EXPECT_DOUBLE_EQ(*WeatherUnitFactorOrError(Q::kDirection, "degree true"), 1.0);
+  EXPECT_NEAR(*WeatherUnitFactorOrError(Q::kDirection, "radians"), 57.29578, 1e-4);
+  auto bad = WeatherUnitFactorOrError(Q::kSpeed, "furlongs per fortnight");
   ASSERT_FALSE(bad.ok());
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(bad.status().message(), HasSubstr("furlongs per fortnight"));
-  EXPECT_FALSE(UnitFactor(Quantity::kLength, "m s**-1").ok());  // a speed is not a height
-  EXPECT_FALSE(UnitFactor(Quantity::kDirection, "m").ok());
+  EXPECT_FALSE(WeatherUnitFactorOrError(Q::kLength, "m s**-1").ok());  // a speed is not a height
+  EXPECT_FALSE(WeatherUnitFactorOrError(Q::kDirection, "m").ok());
 }
 
 TEST(GribRegrid, ReducedRowInterpolatesLinearlyAndNeverThroughMissing) {

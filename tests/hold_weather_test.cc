@@ -18,6 +18,7 @@
 #include "core/weather/gridded_weather.h"
 #include "core/weather/held_weather.h"
 #include "tests/exact_reference.h"
+#include "tests/weather_test_support.h"
 
 namespace wxroute {
 namespace {
@@ -26,11 +27,7 @@ using ::testing::HasSubstr;
 
 const std::string kData = WXROUTE_DATA_DIR;
 
-double Hours(const char* iso) {
-  auto h = ParseUtcHours(iso);
-  EXPECT_TRUE(h.ok()) << h.status();
-  return h.ok() ? *h : 0;
-}
+using testing_support::Hours;
 
 Polar LoadShipped(const std::string& name) {
   auto p = ReadPolarFile(kData + "/polars/" + name + ".csv");

@@ -22,10 +22,13 @@
 #include "core/weather/netcdf_reader.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/netcdf_test_files.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute {
 namespace {
+
+using testing_support::NcCheck;
 
 namespace fs = std::filesystem;
 using ::testing::ElementsAre;
@@ -50,54 +53,50 @@ struct Layout {
   int members_without_coordinate = 3;
 };
 
-void Check(int status, const std::string& what) {
-  ASSERT_EQ(status, NC_NOERR) << what << ": " << nc_strerror(status);
-}
-
 void Write(const std::string& path, const Layout& l) {
   const int members = l.numbers.empty() ? l.members_without_coordinate : int(l.numbers.size());
   int nc = 0, dm = 0, dt = 0, dy = 0, dx = 0;
-  Check(nc_create(path.c_str(), NC_CLOBBER | NC_NETCDF4, &nc), path);
-  Check(nc_def_dim(nc, l.member_dim.c_str(), size_t(members), &dm), "member dim");
-  Check(nc_def_dim(nc, "time", kTimes, &dt), "time");
-  Check(nc_def_dim(nc, "latitude", kLats, &dy), "lat");
-  Check(nc_def_dim(nc, "longitude", kLons, &dx), "lon");
+  NcCheck(nc_create(path.c_str(), NC_CLOBBER | NC_NETCDF4, &nc), path);
+  NcCheck(nc_def_dim(nc, l.member_dim.c_str(), size_t(members), &dm), "member dim");
+  NcCheck(nc_def_dim(nc, "time", kTimes, &dt), "time");
+  NcCheck(nc_def_dim(nc, "latitude", kLats, &dy), "lat");
+  NcCheck(nc_def_dim(nc, "longitude", kLons, &dx), "lon");
   auto text = [&](int var, const char* name, const std::string& value) {
-    Check(nc_put_att_text(nc, var, name, value.size(), value.c_str()), name);
+    NcCheck(nc_put_att_text(nc, var, name, value.size(), value.c_str()), name);
   };
   int vm = -1, vt = 0, vy = 0, vx = 0;
   if (!l.numbers.empty()) {
-    Check(nc_def_var(nc, l.member_dim.c_str(), NC_INT, 1, &dm, &vm), "member var");
+    NcCheck(nc_def_var(nc, l.member_dim.c_str(), NC_INT, 1, &dm, &vm), "member var");
     if (!l.member_standard_name.empty()) text(vm, "standard_name", l.member_standard_name);
   }
-  Check(nc_def_var(nc, "time", NC_DOUBLE, 1, &dt, &vt), "time var");
+  NcCheck(nc_def_var(nc, "time", NC_DOUBLE, 1, &dt, &vt), "time var");
   text(vt, "units", "hours since 2020-01-01 00:00:00");
-  Check(nc_def_var(nc, "latitude", NC_DOUBLE, 1, &dy, &vy), "lat var");
+  NcCheck(nc_def_var(nc, "latitude", NC_DOUBLE, 1, &dy, &vy), "lat var");
   text(vy, "units", "degrees_north");
-  Check(nc_def_var(nc, "longitude", NC_DOUBLE, 1, &dx, &vx), "lon var");
+  NcCheck(nc_def_var(nc, "longitude", NC_DOUBLE, 1, &dx, &vx), "lon var");
   text(vx, "units", "degrees_east");
   const int with[4] = {l.member_first ? dm : dt, l.member_first ? dt : dm, dy, dx};
   const int without[3] = {dt, dy, dx};
   int vu = 0, vv = 0, vh = 0, vd = 0;
-  Check(nc_def_var(nc, "u10", NC_FLOAT, 4, with, &vu), "u10");
+  NcCheck(nc_def_var(nc, "u10", NC_FLOAT, 4, with, &vu), "u10");
   text(vu, "units", "m s-1");
-  Check(nc_def_var(nc, "v10", NC_FLOAT, l.v_without ? 3 : 4, l.v_without ? without : with, &vv),
-        "v10");
+  NcCheck(nc_def_var(nc, "v10", NC_FLOAT, l.v_without ? 3 : 4, l.v_without ? without : with, &vv),
+          "v10");
   text(vv, "units", "m s-1");
   if (l.waves_without) {
-    Check(nc_def_var(nc, "swh", NC_FLOAT, 3, without, &vh), "swh");
+    NcCheck(nc_def_var(nc, "swh", NC_FLOAT, 3, without, &vh), "swh");
     text(vh, "units", "m");
-    Check(nc_def_var(nc, "mwd", NC_FLOAT, 3, without, &vd), "mwd");
+    NcCheck(nc_def_var(nc, "mwd", NC_FLOAT, 3, without, &vd), "mwd");
     text(vd, "units", "degree");
   }
-  Check(nc_enddef(nc), "enddef");
+  NcCheck(nc_enddef(nc), "enddef");
   if (vm >= 0) {
     std::vector<int> n(l.numbers.begin(), l.numbers.end());
-    Check(nc_put_var_int(nc, vm, n.data()), "members");
+    NcCheck(nc_put_var_int(nc, vm, n.data()), "members");
   }
-  Check(nc_put_var_double(nc, vt, kHours), "times");
-  Check(nc_put_var_double(nc, vy, kLat), "lats");
-  Check(nc_put_var_double(nc, vx, kLon), "lons");
+  NcCheck(nc_put_var_double(nc, vt, kHours), "times");
+  NcCheck(nc_put_var_double(nc, vy, kLat), "lats");
+  NcCheck(nc_put_var_double(nc, vx, kLon), "lons");
   std::vector<float> u, v;  // in the file's dimension order
   const int outer = l.member_first ? members : kTimes, inner = l.member_first ? kTimes : members;
   for (int a = 0; a < outer; ++a)
@@ -108,15 +107,15 @@ void Write(const std::string& path, const Layout& l) {
           u.push_back(U(m, t, r, k));
           v.push_back(-U(m, t, r, k) / 2);
         }
-  Check(nc_put_var_float(nc, vu, u.data()), "u");
+  NcCheck(nc_put_var_float(nc, vu, u.data()), "u");
   if (l.v_without) v.resize(size_t(kTimes) * kLats * kLons);
-  Check(nc_put_var_float(nc, vv, v.data()), "v");
+  NcCheck(nc_put_var_float(nc, vv, v.data()), "v");
   if (l.waves_without) {
     std::vector<float> h(size_t(kTimes) * kLats * kLons, 1.5f), d(h.size(), 90.f);
-    Check(nc_put_var_float(nc, vh, h.data()), "swh");
-    Check(nc_put_var_float(nc, vd, d.data()), "mwd");
+    NcCheck(nc_put_var_float(nc, vh, h.data()), "swh");
+    NcCheck(nc_put_var_float(nc, vd, d.data()), "mwd");
   }
-  Check(nc_close(nc), "close");
+  NcCheck(nc_close(nc), "close");
 }
 
 // The values of `var` as `ncdump -v var` prints them, in file order.

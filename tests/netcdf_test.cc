@@ -25,10 +25,23 @@
 #include "core/weather/synthetic_weather.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "tests/netcdf_test_files.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute {
 namespace {
+
+using testing_support::Constant;
+using testing_support::Coord;
+using testing_support::Field;
+using testing_support::Lat;
+using testing_support::Lon;
+using testing_support::NcCheck;
+using testing_support::NumAtt;
+using testing_support::SmallCoords;
+using testing_support::Time;
+using testing_support::Var;
+using testing_support::WriteFile;
 
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
@@ -66,106 +79,6 @@ void CopyPrefix(const std::string& from, const std::string& to, size_t bytes) {
 }
 
 std::string Notes(const WeatherFileContents& c) { return absl::StrJoin(c.notes, "\n"); }
-
-// ---------------------------------------------------------------------------------------------
-// A small NetCDF file builder on the netCDF-C API.
-
-struct NumAtt {
-  std::string name;
-  nc_type type;
-  std::vector<double> values;
-};
-
-struct Coord {
-  std::string name;
-  std::vector<double> values;
-  std::vector<std::pair<std::string, std::string>> text;
-};
-
-struct Var {
-  std::string name;
-  std::vector<std::string> dims;
-  nc_type type = NC_FLOAT;
-  std::vector<double> values;  // row-major, stored as `type`
-  std::vector<std::pair<std::string, std::string>> text;
-  std::vector<NumAtt> num;
-};
-
-Coord Lat(std::vector<double> v, std::string name = "latitude") {
-  return {std::move(name), std::move(v), {{"units", "degrees_north"}}};
-}
-Coord Lon(std::vector<double> v, std::string name = "longitude") {
-  return {std::move(name), std::move(v), {{"units", "degrees_east"}}};
-}
-Coord Time(std::vector<double> v, std::string units, std::string name = "time") {
-  return {std::move(name), std::move(v), {{"units", std::move(units)}, {"calendar", "standard"}}};
-}
-
-// A (time, latitude, longitude) float variable with the given units and values.
-Var Field(std::string name, std::string units, std::vector<double> values,
-          std::vector<std::string> dims = {"time", "latitude", "longitude"}) {
-  Var v;
-  v.name = std::move(name);
-  v.dims = std::move(dims);
-  v.values = std::move(values);
-  v.text = {{"units", std::move(units)}};
-  return v;
-}
-
-void Check(int status, const std::string& what) {
-  ASSERT_EQ(status, NC_NOERR) << what << ": " << nc_strerror(status);
-}
-
-void WriteFile(const std::string& path, const std::vector<Coord>& coords,
-               const std::vector<Var>& vars, int mode = NC_CLOBBER | NC_NETCDF4) {
-  std::lock_guard<std::mutex> lock(NetcdfMutex());
-  int ncid = -1;
-  Check(nc_create(path.c_str(), mode, &ncid), "create " + path);
-  std::map<std::string, int> dimids;
-  std::vector<int> coord_ids;
-  for (const Coord& c : coords) {
-    int dimid = -1, varid = -1;
-    Check(nc_def_dim(ncid, c.name.c_str(), c.values.size(), &dimid), c.name);
-    dimids[c.name] = dimid;
-    Check(nc_def_var(ncid, c.name.c_str(), NC_DOUBLE, 1, &dimid, &varid), c.name);
-    for (const auto& [k, t] : c.text) {
-      Check(nc_put_att_text(ncid, varid, k.c_str(), t.size(), t.data()), k);
-    }
-    coord_ids.push_back(varid);
-  }
-  std::vector<int> var_ids;
-  for (const Var& v : vars) {
-    std::vector<int> d;
-    for (const std::string& n : v.dims) d.push_back(dimids.at(n));
-    int varid = -1;
-    Check(nc_def_var(ncid, v.name.c_str(), v.type, int(d.size()), d.data(), &varid), v.name);
-    for (const auto& [k, t] : v.text) {
-      Check(nc_put_att_text(ncid, varid, k.c_str(), t.size(), t.data()), k);
-    }
-    for (const NumAtt& a : v.num) {
-      Check(
-          nc_put_att_double(ncid, varid, a.name.c_str(), a.type, a.values.size(), a.values.data()),
-          a.name);
-    }
-    var_ids.push_back(varid);
-  }
-  Check(nc_enddef(ncid), "enddef");
-  for (size_t i = 0; i < coords.size(); ++i) {
-    Check(nc_put_var_double(ncid, coord_ids[i], coords[i].values.data()), coords[i].name);
-  }
-  for (size_t i = 0; i < vars.size(); ++i) {
-    Check(nc_put_var_double(ncid, var_ids[i], vars[i].values.data()), vars[i].name);
-  }
-  Check(nc_close(ncid), "close");
-}
-
-// 2 times x 3 latitudes x 4 longitudes of the same value.
-std::vector<double> Constant(double x, size_t n = 24) { return std::vector<double>(n, x); }
-
-// The (time, latitude, longitude) coordinates most error cases use.
-std::vector<Coord> SmallCoords() {
-  return {Time({0, 6}, "hours since 2020-01-01 00:00:00"), Lat({-10, 0, 10}), Lon({0, 10, 20, 30})};
-}
 
 Status ReadStatus(const std::string& path) { return ReadNetcdfFile(path).status(); }
 

@@ -80,15 +80,6 @@ std::string GetString(const nlohmann::json& j, const char* key, bool required,
   return j[key].get<std::string>();
 }
 
-bool SameGrid(const LatLonGrid& a, const LatLonGrid& b) {
-  auto close = [](double x, double y) {
-    return std::fabs(x - y) <= 1e-9 * std::max(1.0, std::fabs(x));
-  };
-  return a.nlat == b.nlat && a.nlon == b.nlon && close(a.lat0_deg, b.lat0_deg) &&
-         close(a.dlat_deg, b.dlat_deg) &&
-         close(std::remainder(a.lon0_deg - b.lon0_deg, 360.0), 0) && close(a.dlon_deg, b.dlon_deg);
-}
-
 FieldSummary Summarise(const std::string& kind, const GriddedField& f) {
   FieldSummary s;
   s.kind = kind;
@@ -591,18 +582,28 @@ StatusOr<std::shared_ptr<const Dataset>> Dataset::FromFiles(const std::vector<st
   return Load(std::move(m), paths, {});
 }
 
+std::vector<std::string> DatasetManifestPaths(const std::string& data_dir) {
+  std::vector<std::string> paths;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(fs::path(data_dir) / "weather", ec)) {
+    std::error_code type_ec;
+    if (entry.path().extension() == ".json" && entry.is_regular_file(type_ec)) {
+      paths.push_back(entry.path().string());
+    }
+  }
+  std::sort(paths.begin(), paths.end());
+  return paths;
+}
+
 StatusOr<std::vector<std::pair<DatasetManifest, std::string>>> ListDatasetManifests(
     const std::string& data_dir) {
   std::vector<std::pair<DatasetManifest, std::string>> out;
-  std::error_code ec;
-  const fs::path dir = fs::path(data_dir) / "weather";
-  for (const auto& entry : fs::directory_iterator(dir, ec)) {
-    if (entry.path().extension() != ".json") continue;
-    std::ifstream in(entry.path(), std::ios::binary);
+  for (const std::string& path : DatasetManifestPaths(data_dir)) {
+    std::ifstream in(path, std::ios::binary);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    auto m = ParseDatasetManifest(text, entry.path().string());
+    auto m = ParseDatasetManifest(text, path);
     if (!m.ok()) return m.status();
-    out.push_back({std::move(*m), entry.path().string()});
+    out.push_back({std::move(*m), path});
   }
   std::sort(out.begin(), out.end(),
             [](const auto& a, const auto& b) { return a.first.id < b.first.id; });

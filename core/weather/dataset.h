@@ -130,7 +130,12 @@ class Dataset {
   size_t bytes_ = 0;
 };
 
-// The manifests in <data_dir>/weather/*.json, by id (not loaded).
+// The paths of the manifests in <data_dir>/weather: its regular files named *.json, sorted by
+// path; empty when the folder cannot be read. The one scan of the folder, used by
+// ListDatasetManifests and by the server's dataset cache.
+std::vector<std::string> DatasetManifestPaths(const std::string& data_dir);
+
+// The manifests in <data_dir>/weather/*.json (DatasetManifestPaths), by id (not loaded).
 StatusOr<std::vector<std::pair<DatasetManifest, std::string>>> ListDatasetManifests(
     const std::string& data_dir);
 

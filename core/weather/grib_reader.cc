@@ -24,6 +24,9 @@
 #include "absl/strings/str_join.h"
 #include "core/common/time_utc.h"
 #include "core/common/units.h"
+#include "core/weather/cf_time.h"
+#include "core/weather/eccodes_handle.h"
+#include "core/weather/weather_units.h"
 
 namespace wxroute {
 
@@ -33,45 +36,6 @@ std::mutex& GribLibraryMutex() {
 }
 
 namespace grib_internal {
-
-StatusOr<double> UnitFactor(Quantity quantity, const std::string& units) {
-  std::string u;
-  for (char c : units) u.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(c))));
-  const size_t b = u.find_first_not_of(" \t");
-  const size_t e = u.find_last_not_of(" \t");
-  u = b == std::string::npos ? std::string() : u.substr(b, e - b + 1);
-  auto is = [&u](std::initializer_list<const char*> names) {
-    for (const char* n : names)
-      if (u == n) return true;
-    return false;
-  };
-  switch (quantity) {
-    case Quantity::kSpeed:
-      if (is({"m s**-1", "m/s", "m s-1", "ms-1", "m s^-1", "m.s-1", "m s**(-1)", "meter/second",
-              "meters/second", "metre/second", "metres/second"}))
-        return 1.0;
-      if (is({"knots", "knot", "kt", "kts", "kn"})) return 1852.0 / 3600.0;
-      if (is({"km h**-1", "km/h", "km h-1", "kph"})) return 1.0 / 3.6;
-      if (is({"cm s**-1", "cm/s", "cm s-1"})) return 0.01;
-      return InvalidArgument(
-          "unit '%s' is not a speed the reader knows (m s**-1, m/s, knots, km/h, "
-          "cm/s)",
-          units);
-    case Quantity::kLength:
-      if (is({"m", "meter", "meters", "metre", "metres"})) return 1.0;
-      if (is({"cm"})) return 0.01;
-      if (is({"ft", "feet", "foot"})) return 0.3048;
-      return InvalidArgument("unit '%s' is not a length the reader knows (m, cm, ft)", units);
-    case Quantity::kDirection:
-      if (is({"degree true", "degrees true", "deg true", "degree", "degrees", "deg", "degree_true",
-              "degrees_true", "\xc2\xb0"}))
-        return 1.0;
-      if (is({"radian", "radians", "rad"})) return kDegPerRad;
-      return InvalidArgument(
-          "unit '%s' is not a direction the reader knows (Degree true, degrees, radians)", units);
-  }
-  return InvalidArgument("unknown quantity");
-}
 
 void RegridReducedRow(const double* lons, const float* vals, int n, bool global, double lon0,
                       double dlon, int nout, float* out) {
@@ -119,18 +83,12 @@ void RegridReducedRow(const double* lons, const float* vals, int n, bool global,
 
 namespace {
 
-using grib_internal::Quantity;
+using Quantity = WeatherQuantity;
 
 constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
 
-struct HandleDeleter {
-  void operator()(codes_handle* h) const { codes_handle_delete(h); }
-};
-using Handle = std::unique_ptr<codes_handle, HandleDeleter>;
-struct FileCloser {
-  void operator()(std::FILE* f) const { std::fclose(f); }
-};
-using File = std::unique_ptr<std::FILE, FileCloser>;
+using Handle = EccodesHandle;
+using File = CFile;
 
 // Multi-field support (several fields in one GRIB2 message, e.g. 10u and 10v sharing sections
 // 1-3) for the default context while one file is read; process-global, hence the mutex the
@@ -188,16 +146,6 @@ std::vector<long> GetLongArray(codes_handle* h, const char* key) {
   if (codes_get_long_array(h, key, v.data(), &n) != CODES_SUCCESS) return {};
   v.resize(n);
   return v;
-}
-
-// Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's days_from_civil).
-int64_t DaysFromCivil(int64_t y, int64_t m, int64_t d) {
-  y -= m <= 2;
-  const int64_t era = (y >= 0 ? y : y - 399) / 400;
-  const int64_t yoe = y - era * 400;
-  const int64_t doy = (153 * (m + (m > 2 ? -3 : 9)) + 2) / 5 + d - 1;
-  const int64_t doe = yoe * 365 + yoe / 4 - yoe / 100 + doy;
-  return era * 146097 + doe - 719468;
 }
 
 // Validity time (analysis date/time plus forecast step, end of a statistical range) in epoch
@@ -583,7 +531,7 @@ StatusOr<Decoded> DecodeField(codes_handle* h, const FieldInfo& m, const std::st
                   "need a real interpolation: regrid the file to a regular lat/lon grid first, "
                   "e.g. with the CDS/MARS 'grid' option or cdo remapbil)");
   }
-  auto factor = grib_internal::UnitFactor(QuantityOf(m.role), m.units);
+  auto factor = WeatherUnitFactorOrError(QuantityOf(m.role), m.units);
   if (!factor.ok()) {
     return InvalidArgument(
         "GRIB file '%s': variable %s has units '%s', which the reader cannot "
@@ -595,15 +543,6 @@ StatusOr<Decoded> DecodeField(codes_handle* h, const FieldInfo& m, const std::st
   if (!vals.ok()) return vals.status();
   if (m.grid_type == "regular_ll") return DecodeRegular(h, m, path, *std::move(vals));
   return DecodeReducedLatLon(h, m, path, *std::move(vals));
-}
-
-bool SameGrid(const LatLonGrid& a, const LatLonGrid& b) {
-  auto near = [](double x, double y) {
-    return std::fabs(x - y) <= 1e-6 * std::max(1.0, std::fabs(x));
-  };
-  return a.nlat == b.nlat && a.nlon == b.nlon && near(a.lat0_deg, b.lat0_deg) &&
-         near(a.dlat_deg, b.dlat_deg) && near(Wrap360(a.lon0_deg), Wrap360(b.lon0_deg)) &&
-         near(a.dlon_deg, b.dlon_deg);
 }
 
 std::string GridText(const LatLonGrid& g) {
@@ -847,25 +786,15 @@ Status ReadPass(const std::string& path, const std::string& wind_level, std::opt
   });
 }
 
-// The contents of member `wanted` (unset: the file must hold at most one) from a pass; the
-// fields it uses are moved out of pass->decoded.
-StatusOr<WeatherFileContents> Assemble(const std::string& path, const std::string& wind_level,
-                                       std::optional<int> wanted, FilePass* pass) {
-  const std::vector<FieldInfo>& infos = pass->infos;
-  auto& decoded = pass->decoded;
-  std::set<long> editions;
-  for (const FieldInfo& m : infos) editions.insert(m.edition);
-  const bool has_mean_dir = std::any_of(
-      infos.begin(), infos.end(), [](const FieldInfo& m) { return m.role == Role::kMeanDir; });
-  const Role dir_role = has_mean_dir ? Role::kMeanDir : Role::kWindWaveDir;
-  std::string member_note;
-  auto member_ok = MemberFilter(infos, wanted, path, &member_note);
-  if (!member_ok.ok()) return member_ok.status();
-  const std::optional<long> member = *member_ok;
-  const std::string hs_level = PickLevel(infos, Role::kHs);
-  const std::string dir_level = PickLevel(infos, dir_role);
-  const std::string cur_level = PickLevel(infos, Role::kCurrentU);
-  auto used = [&](const FieldInfo& m) {
+// Which fields of a pass Assemble uses: those of the member, the wind at the level asked for,
+// the waves and currents at the level nearest the surface, and as wave direction the mean wave
+// direction, else the direction of wind waves (with wave heights only).
+struct Selection {
+  std::optional<long> member;
+  Role dir_role = Role::kMeanDir;
+  std::string hs_level, dir_level, cur_level;
+
+  bool Uses(const FieldInfo& m) const {
     if (member && m.member != member) return false;
     switch (m.role) {
       case Role::kWindU:
@@ -882,11 +811,32 @@ StatusOr<WeatherFileContents> Assemble(const std::string& path, const std::strin
       default:
         return false;
     }
-  };
-  // Repeated times are an error before any decoding error is reported.
+  }
+};
+
+StatusOr<Selection> Select(const std::vector<FieldInfo>& infos, std::optional<int> wanted,
+                           const std::string& path, std::string* member_note) {
+  Selection sel;
+  const bool has_mean_dir = std::any_of(
+      infos.begin(), infos.end(), [](const FieldInfo& m) { return m.role == Role::kMeanDir; });
+  sel.dir_role = has_mean_dir ? Role::kMeanDir : Role::kWindWaveDir;
+  auto member_ok = MemberFilter(infos, wanted, path, member_note);
+  if (!member_ok.ok()) return member_ok.status();
+  sel.member = *member_ok;
+  sel.hs_level = PickLevel(infos, Role::kHs);
+  sel.dir_level = PickLevel(infos, sel.dir_role);
+  sel.cur_level = PickLevel(infos, Role::kCurrentU);
+  return sel;
+}
+
+// The used fields' decoded steps by role, moved out of pass->decoded. Repeated times are an
+// error before any decoding error is reported.
+StatusOr<std::map<Role, Series>> CollectSeries(const std::string& path, const Selection& sel,
+                                               FilePass* pass) {
+  const std::vector<FieldInfo>& infos = pass->infos;
   std::map<std::pair<Role, double>, const FieldInfo*> seen;
   for (const FieldInfo& m : infos) {
-    if (!used(m)) continue;
+    if (!sel.Uses(m)) continue;
     auto [it, inserted] = seen.insert({{m.role, m.time_hours}, &m});
     if (!inserted) {
       return InvalidArgument(
@@ -895,72 +845,80 @@ StatusOr<WeatherFileContents> Assemble(const std::string& path, const std::strin
           path, m.Label(), FormatUtcHours(m.time_hours), it->second->index, m.index);
     }
   }
-
   std::map<Role, Series> series;
   for (size_t i = 0; i < infos.size(); ++i) {
     const FieldInfo& m = infos[i];
-    if (!used(m)) continue;
-    if (!decoded[i]) return absl::InternalError("GRIB reader: a used field was not decoded");
-    StatusOr<Decoded>& d = *decoded[i];
+    if (!sel.Uses(m)) continue;
+    if (!pass->decoded[i]) return absl::InternalError("GRIB reader: a used field was not decoded");
+    StatusOr<Decoded>& d = *pass->decoded[i];
     if (!d.ok()) return d.status();
     Series& s = series[m.role];
     s.label = m.Label();
     s.steps.emplace(m.time_hours, *std::move(d));
-    decoded[i].reset();
+    pass->decoded[i].reset();
   }
+  return series;
+}
 
-  WeatherFileContents out;
-  out.path = path;
-  out.format = editions.size() > 1 ? "grib1+grib2" : absl::StrCat("grib", *editions.begin());
-  if (!member_note.empty()) out.notes.push_back(member_note);
+// The wind, waves and currents fields from the series, each pair complete (u with v), into
+// out->fields, with notes on the wave direction used.
+Status CombineSeries(const std::string& path, const std::string& wind_level, const Selection& sel,
+                     std::map<Role, Series>& series, WeatherFileContents* out) {
   const std::string base = BaseName(path);
+  const Role dir_role = sel.dir_role;
   auto has = [&](Role r) { return series.count(r) > 0; };
   auto pair_error = [&](Role have, const std::string& lack_name) {
     return InvalidArgument("GRIB file '%s' has %s but no %s to go with it", path,
                            series[have].label, lack_name);
   };
-
   if (has(Role::kWindU) != has(Role::kWindV)) {
     return has(Role::kWindU) ? pair_error(Role::kWindU, "v wind at that level")
                              : pair_error(Role::kWindV, "u wind at that level");
   }
   if (has(Role::kWindU)) {
     auto f = Combine(absl::StrCat(base, " wind ", wind_level),
-                     {&series[Role::kWindU], &series[Role::kWindV]}, path, &out.notes);
+                     {&series[Role::kWindU], &series[Role::kWindV]}, path, &out->notes);
     if (!f.ok()) return f.status();
-    out.fields.wind = *std::move(f);
+    out->fields.wind = *std::move(f);
   }
   if (has(Role::kHs)) {
     std::vector<const Series*> comps = {&series[Role::kHs]};
     if (has(dir_role)) {
       comps.push_back(&series[dir_role]);
       if (dir_role == Role::kWindWaveDir) {
-        out.notes.push_back(absl::StrFormat(
+        out->notes.push_back(absl::StrFormat(
             "wave direction from %s (direction of wind waves): the file has no mean wave "
             "direction",
             series[dir_role].label));
       }
     } else {
-      out.notes.push_back(absl::StrFormat(
+      out->notes.push_back(absl::StrFormat(
           "waves: %s has no wave direction in the file; the wave field holds Hs only",
           series[Role::kHs].label));
     }
-    auto f = Combine(absl::StrCat(base, " waves"), comps, path, &out.notes);
+    auto f = Combine(absl::StrCat(base, " waves"), comps, path, &out->notes);
     if (!f.ok()) return f.status();
-    out.fields.waves = *std::move(f);
+    out->fields.waves = *std::move(f);
   }
   if (has(Role::kCurrentU) != has(Role::kCurrentV)) {
     return has(Role::kCurrentU)
-               ? pair_error(Role::kCurrentU, absl::StrCat("v current at level ", cur_level))
+               ? pair_error(Role::kCurrentU, absl::StrCat("v current at level ", sel.cur_level))
                : pair_error(Role::kCurrentV, "u current");
   }
   if (has(Role::kCurrentU)) {
     auto f = Combine(absl::StrCat(base, " currents"),
-                     {&series[Role::kCurrentU], &series[Role::kCurrentV]}, path, &out.notes);
+                     {&series[Role::kCurrentU], &series[Role::kCurrentV]}, path, &out->notes);
     if (!f.ok()) return f.status();
-    out.fields.currents = *std::move(f);
+    out->fields.currents = *std::move(f);
   }
+  return absl::OkStatus();
+}
 
+// Refuses a file with nothing usable, listing what it holds (and the wind levels it has, when
+// the wind asked for is not there); else notes what was not used.
+Status ExplainUnused(const std::string& path, const std::string& wind_level,
+                     const std::vector<FieldInfo>& infos, const Selection& sel,
+                     WeatherFileContents* out) {
   std::vector<std::string> levels_elsewhere;  // in file order
   for (const FieldInfo& m : infos) {
     if (m.role == Role::kOtherWindU && std::find(levels_elsewhere.begin(), levels_elsewhere.end(),
@@ -975,7 +933,7 @@ StatusOr<WeatherFileContents> Assemble(const std::string& path, const std::strin
                 "; u/v wind is in the file on %s: choose one as the wind level "
                 "(e.g. \"%s\")",
                 absl::StrJoin(levels_elsewhere, ", "), levels_elsewhere.front());
-  if (!out.fields.wind && !out.fields.waves && !out.fields.currents) {
+  if (!out->fields.wind && !out->fields.waves && !out->fields.currents) {
     return InvalidArgument(
         "GRIB file '%s' holds nothing usable: no %s wind (%s), no waves (swh/HTSGW), no "
         "currents (ocu/ocv, UOGRD/VOGRD); it holds %s%s",
@@ -983,11 +941,31 @@ StatusOr<WeatherFileContents> Assemble(const std::string& path, const std::strin
         wind_level == "10m" ? "10u/10v" : "u/v at " + wind_level,
         Inventory(infos, [](const FieldInfo&) { return true; }), wind_hint);
   }
-  if (!out.fields.wind) {
-    out.notes.push_back(absl::StrFormat("no wind at %s in the file%s", wind_level, wind_hint));
+  if (!out->fields.wind) {
+    out->notes.push_back(absl::StrFormat("no wind at %s in the file%s", wind_level, wind_hint));
   }
-  const std::string ignored = Inventory(infos, [&](const FieldInfo& m) { return !used(m); });
-  if (!ignored.empty()) out.notes.push_back("ignored: " + ignored);
+  const std::string ignored = Inventory(infos, [&](const FieldInfo& m) { return !sel.Uses(m); });
+  if (!ignored.empty()) out->notes.push_back("ignored: " + ignored);
+  return absl::OkStatus();
+}
+
+// The contents of member `wanted` (unset: the file must hold at most one) from a pass; the
+// fields it uses are moved out of pass->decoded.
+StatusOr<WeatherFileContents> Assemble(const std::string& path, const std::string& wind_level,
+                                       std::optional<int> wanted, FilePass* pass) {
+  std::string member_note;
+  StatusOr<Selection> sel = Select(pass->infos, wanted, path, &member_note);
+  if (!sel.ok()) return sel.status();
+  StatusOr<std::map<Role, Series>> series = CollectSeries(path, *sel, pass);
+  if (!series.ok()) return series.status();
+  std::set<long> editions;
+  for (const FieldInfo& m : pass->infos) editions.insert(m.edition);
+  WeatherFileContents out;
+  out.path = path;
+  out.format = editions.size() > 1 ? "grib1+grib2" : absl::StrCat("grib", *editions.begin());
+  if (!member_note.empty()) out.notes.push_back(member_note);
+  if (Status s = CombineSeries(path, wind_level, *sel, *series, &out); !s.ok()) return s;
+  if (Status s = ExplainUnused(path, wind_level, pass->infos, *sel, &out); !s.ok()) return s;
   return out;
 }
 

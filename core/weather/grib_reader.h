@@ -27,7 +27,8 @@
 // Missing values (bitmap, or missing-value management in complex packing) become NaN and are
 // never interpolated as numbers. Times are validity times (validityDate/validityTime, UTC) in
 // epoch hours, sorted; one variable twice at the same time is an error. Units come from the
-// message ("units" key) and are converted to the core's (m/s, m, degrees); a unit the reader
+// message ("units" key) and are converted to the core's (m/s, m, degrees) by the table the
+// NetCDF reader uses too (core/weather/weather_units.h); a unit the reader
 // does not know is InvalidArgument naming variable, unit and file.
 //
 // Cost: ReadGribFile parses each message once (headers and values in one pass over the file,
@@ -124,14 +125,6 @@ std::mutex& GribLibraryMutex();
 
 // Building blocks of the reader, exposed for tests.
 namespace grib_internal {
-
-enum class Quantity { kSpeed, kLength, kDirection };
-
-// The factor that turns a value in `units` (a GRIB "units" string, compared without regard to
-// case and surrounding blanks: "m s**-1", "m/s", "knots", "m", "cm", "ft", "Degree true",
-// "degrees", "radians", ...) into the core's unit for `quantity` (m/s, m, degrees).
-// InvalidArgument naming the unit when it is not known for that quantity. Pure.
-StatusOr<double> UnitFactor(Quantity quantity, const std::string& units);
 
 // Interpolates one row of a reduced grid, `n` points at longitudes `lons` (degrees, increasing
 // from lons[0] within 360 degrees) with values `vals` (NaN = missing), linearly in longitude

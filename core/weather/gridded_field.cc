@@ -9,6 +9,16 @@ namespace wxroute {
 
 bool LatLonGrid::IsGlobal() const { return std::fabs(nlon * dlon_deg - 360.0) < 1e-6 * 360.0; }
 
+bool SameGrid(const LatLonGrid& a, const LatLonGrid& b) {
+  auto within = [](double difference, double x) {
+    return std::fabs(difference) <= kSameGridTolerance * std::max(1.0, std::fabs(x));
+  };
+  return a.nlat == b.nlat && a.nlon == b.nlon && within(a.lat0_deg - b.lat0_deg, a.lat0_deg) &&
+         within(a.dlat_deg - b.dlat_deg, a.dlat_deg) &&
+         within(std::remainder(a.lon0_deg - b.lon0_deg, 360.0), a.lon0_deg) &&
+         within(a.dlon_deg - b.dlon_deg, a.dlon_deg);
+}
+
 StatusOr<GriddedField> GriddedField::Create(std::string name, LatLonGrid grid,
                                             std::vector<double> times_hours, int components,
                                             std::vector<float> values) {

@@ -23,6 +23,18 @@ struct LatLonGrid {
   bool IsGlobal() const;
 };
 
+// The tolerance of SameGrid, relative to the value compared (and at least this many degrees):
+// GRIB2 stores coordinates in micro-degrees and NetCDF files often in single precision (about
+// 7 digits), so the same grid written by two encoders differs by up to about 1e-6 of a value;
+// grids meant to differ (steps of 0.01 degree or more) differ by far more.
+inline constexpr double kSameGridTolerance = 1e-6;
+
+// Whether two grids are one: the same numbers of rows and columns, and origin and steps within
+// kSameGridTolerance * max(1, |value|) degrees of each other, the longitudes of the origin
+// compared modulo 360 (-180 and 180 are the same column). The readers (GRIB, NetCDF) use it
+// for the components of one field and the dataset loader for files joined along time. Pure.
+bool SameGrid(const LatLonGrid& a, const LatLonGrid& b);
+
 // A point and time located on a field's grid and time axis (GriddedField::Find): the four
 // corners of the bilinear interpolation and their weights, and the one or two time steps with
 // the weight of the later one. Fields with the same grid and time axis (SameAxes) share it, so

@@ -27,8 +27,10 @@
 //    points, which become NaN (never interpolated over);
 //  * time units "<seconds|minutes|hours|days> since <date>[ <time>][ <zone>]" in the standard,
 //    gregorian or proleptic_gregorian calendars (others are refused);
-//  * units from the variables' own attributes: velocities in m s-1 (m/s, m s**-1, ...), knots or
-//    cm s-1; heights in m; directions in degree(s) / degree_true; anything else is refused;
+//  * units from the variables' own attributes, the same the GRIB reader accepts
+//    (core/weather/weather_units.h): velocities in m s-1 (m/s, m s**-1, ...), knots, km/h or
+//    cm s-1; heights in m, cm or ft; directions in degree(s) / degree_true or radians; anything
+//    else is refused;
 //  * the two wind (and the two current) components must share grid and time axis; wave height
 //    and direction likewise. Different groups may have different grids;
 //  * ensemble members (docs/ensembles.md): a dimension named number, realization or ensemble, or
