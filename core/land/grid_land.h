@@ -72,6 +72,9 @@ class GridLand {
 
  private:
   GridLand() = default;
+  // Build's phases: what the strips share, and the flags of one strip's arcs (grid_land.cc).
+  struct BuildState;
+  Status FlagStrip(int r, BuildState& st);
 
   int n_ = 0, m_ = 0, w_ = 0;
   std::vector<uint8_t> node_land_;
