@@ -16,6 +16,7 @@
 #include "core/polar/polar_io.h"
 #include "core/router/router.h"
 #include "core/weather/dataset.h"
+#include "core/weather/open_weather.h"
 #include "core/weather/weather_spec.h"
 #include "google/protobuf/util/time_util.h"
 #include "server/routing_service.h"

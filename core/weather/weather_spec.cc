@@ -6,7 +6,6 @@
 #include <set>
 
 #include "core/common/units.h"
-#include "core/weather/dataset.h"
 #include "core/weather/gridded_weather.h"
 #include "core/weather/synthetic_weather.h"
 
@@ -116,16 +115,6 @@ StatusOr<std::shared_ptr<const WeatherSource>> MakeWeatherFromSpec(std::string_v
     return std::shared_ptr<const WeatherSource>(*w);
   }
   return InvalidArgument("weather '%s' is not recognised; %s", std::string(spec), kSpecHelp);
-}
-
-StatusOr<std::shared_ptr<const WeatherSource>> OpenWeather(const std::string& text,
-                                                           const std::string& data_dir,
-                                                           const BoundingBox& region,
-                                                           double departure_hours) {
-  if (IsGeneratedWeatherSpec(text)) return MakeWeatherFromSpec(text, region, departure_hours);
-  auto dataset = LoadDataset(text, data_dir);
-  if (!dataset.ok()) return dataset.status();
-  return std::shared_ptr<const WeatherSource>((*dataset)->weather());
 }
 
 }  // namespace wxroute

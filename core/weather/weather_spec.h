@@ -17,14 +17,8 @@
 
 namespace wxroute {
 
-// Builds the weather a spec names. `region` and `departure_hours` place synthetic fields.
-// The weather a CLI-style text names: a generated spec (MakeWeatherFromSpec over `region` from
-// `departure_hours`), otherwise a dataset id, manifest or weather files (LoadDataset).
-StatusOr<std::shared_ptr<const WeatherSource>> OpenWeather(const std::string& text,
-                                                           const std::string& data_dir,
-                                                           const BoundingBox& region,
-                                                           double departure_hours);
-
+// The weather a generated spec (above) names, placed over `region` from `departure_hours`.
+// To open any weather text, a dataset included, see OpenWeather (core/weather/open_weather.h).
 StatusOr<std::shared_ptr<const WeatherSource>> MakeWeatherFromSpec(std::string_view spec,
                                                                    const BoundingBox& region,
                                                                    double departure_hours);
