@@ -5,10 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "core/common/units.h"
 #include "core/cost/arc_cost.h"
@@ -246,6 +248,43 @@ TEST(PolarHull, PairedLoopMatchesTheScalarArc) {
       EXPECT_EQ(hb[j], rb[j]) << m << " " << j;
       EXPECT_EQ(ha[j], sa.hours) << m << " " << j;
       EXPECT_EQ(hb[j], sbb.hours) << m << " " << j;
+    }
+  }
+}
+
+// BlendAtTws finds the two tables around a TWS from a bucket index: the same tables and weights
+// as a binary search over the TWS list, at every table's TWS, just beside it, between tables,
+// below 0 and above the last, for the shipped polars and one with uneven TWS columns.
+TEST(PolarHull, BlendAtTwsFindsTheTablesABinarySearchFinds) {
+  std::vector<Polar> polars;
+  for (const char* name : kShipped) polars.push_back(Shipped(name));
+  polars.push_back(*Polar::Create("uneven", {40, 90, 180}, {0.5, 0.75, 9, 40},
+                                  {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12}));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u01(0, 1);
+  for (const Polar& polar : polars) {
+    const PolarHull& hull = polar.hull();
+    const std::vector<double>& tws = hull.tws_kn();
+    std::vector<double> probes = {-1, 0, 1e-300, tws.back(), tws.back() + 1, 1e6};
+    for (double t : tws) {
+      probes.insert(probes.end(), {t, std::nextafter(t, -1.0), std::nextafter(t, 1e9)});
+    }
+    for (int i = 0; i < 2000; ++i) probes.push_back(1.1 * tws.back() * u01(rng));
+    for (double t : probes) {
+      // The bracket by binary search (what Bracket did before the index).
+      const double c = t > 0 ? t : 0.0;
+      size_t k = tws.size() - 2;
+      double w = 1.0;
+      if (c < tws.back()) {
+        const size_t hi = size_t(std::upper_bound(tws.begin(), tws.end(), c) - tws.begin());
+        k = hi - 1;
+        w = (c - tws[hi - 1]) / (tws[hi] - tws[hi - 1]);
+      }
+      const PolarHull::Blend blend = hull.BlendAtTws(t, 0.7);
+      EXPECT_EQ(blend.a, hull.table(k)) << polar.name() << " " << t;
+      EXPECT_EQ(blend.b, hull.table(k + 1)) << polar.name() << " " << t;
+      EXPECT_EQ(blend.weight_a, 0.7 * (1 - w)) << polar.name() << " " << t;
+      EXPECT_EQ(blend.weight_b, 0.7 * w) << polar.name() << " " << t;
     }
   }
 }

@@ -244,6 +244,21 @@ std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
       p[2 * i + 1] = b[i];
     }
   }
+  // Buckets about one TWS step wide (at most kMaxBuckets), each with the first table index whose
+  // TWS is at least the start of the bucket before it, where Bracket starts its scan.
+  constexpr size_t kMaxBuckets = 4096;
+  double step = h.tws_.back();
+  for (size_t k = 0; k + 1 < h.tws_.size(); ++k) step = std::min(step, h.tws_[k + 1] - h.tws_[k]);
+  const double top = h.tws_.back();
+  const size_t buckets =
+      step > 0 && top > 0 ? std::clamp(size_t(std::ceil(top / step)), size_t(1), kMaxBuckets) : 1;
+  h.buckets_per_kn_ = top > 0 ? double(buckets) / top : 0.0;
+  h.bucket_start_.resize(buckets + 1);
+  for (size_t b = 0; b <= buckets; ++b) {
+    const double from = b == 0 ? 0.0 : double(b - 1) / h.buckets_per_kn_;
+    h.bucket_start_[b] =
+        uint32_t(std::lower_bound(h.tws_.begin(), h.tws_.end(), from) - h.tws_.begin());
+  }
   return hull;
 }
 
@@ -255,8 +270,12 @@ void PolarHull::Bracket(double tws_kn, size_t* k, double* w) const {
     *w = 1.0;
     return;
   }
-  const size_t hi =
-      size_t(std::upper_bound(tws_.begin(), tws_.end(), tws_kn) - tws_.begin());  // >= 1
+  // The first TWS above tws_kn (what upper_bound finds; >= 1 as tws_[0] <= 0 < tws_kn or both
+  // 0), scanned from its bucket's start: every TWS before that start lies a bucket or more
+  // below tws_kn, and a bucket holds about one TWS step, so the scan takes 1-3 steps.
+  const size_t bucket = std::min(size_t(tws_kn * buckets_per_kn_), bucket_start_.size() - 1);
+  size_t hi = std::max<size_t>(bucket_start_[bucket], 1);
+  while (tws_[hi] <= tws_kn) ++hi;  // stops at last at the latest: tws_kn < tws_[last]
   *k = hi - 1;
   *w = (tws_kn - tws_[hi - 1]) / (tws_[hi] - tws_[hi - 1]);
 }

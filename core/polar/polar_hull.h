@@ -26,6 +26,7 @@
 // Immutable after Build and safe to share between threads.
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <vector>
 
@@ -87,6 +88,10 @@ class PolarHull {
   std::vector<double> speed_;  // [tws][angle], kTableSize per TWS
   // [tws k][angle i][2]: {speed_[k][i], speed_[k + 1][i]}, for k below the last TWS (Blend::pair)
   std::vector<double> pair_;
+  // Bracket's index: bucket b (TWS from b / buckets_per_kn_) starts its scan at table
+  // bucket_start_[b].
+  double buckets_per_kn_ = 0;
+  std::vector<uint32_t> bucket_start_;
   std::vector<float> twa1_;  // [tws][angle]: the edge's headings; NaN where single
   std::vector<float> twa2_;
 };
