@@ -114,8 +114,8 @@ int Quick(bool currents) {
     std::printf("%s, d_n 10, %s, %s: this thread's CPU time median %.2f ms, min %.2f ms\n",
                 ArcWeatherName(g_arc_weather), fields, what, Median(cpu),
                 *std::min_element(cpu.begin(), cpu.end()));
-    // V_t to 10 decimals, so that a change to the arithmetic shows.
-    std::printf("%s, d_n 10, %s, %s: median %.2f ms, min %.2f ms, V_t %.10f h\n",
+    // V_t to 17 digits, so that any change to the arithmetic shows.
+    std::printf("%s, d_n 10, %s, %s: median %.2f ms, min %.2f ms, V_t %.17g h\n",
                 ArcWeatherName(g_arc_weather), fields, what, Median(times),
                 *std::min_element(times.begin(), times.end()), last.route.voyage_hours);
   }

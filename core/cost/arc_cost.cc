@@ -6,28 +6,9 @@
 #include <limits>
 
 #include "core/common/units.h"
+#include "core/cost/kernel_target.h"
 #include "core/cost/wave_factor.h"
 #include "core/weather/gridded_weather.h"
-
-// Function multi-versioning: the arc loops are compiled for AVX-512, AVX2+FMA and the baseline,
-// and the best the CPU supports is picked at load time, so one binary is both portable and
-// fast. (FMA contraction stays off under -std=c++20, so every version gives the same bits.)
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
-    !defined(WXROUTE_NO_MULTIVERSION)
-#define WXROUTE_KERNEL __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define WXROUTE_KERNEL
-#endif
-
-// The hull's helpers are large enough that GCC would keep one out-of-line (baseline) copy for
-// every clone; forced inline, each clone gets its own vectorised code.
-#if defined(__GNUC__)
-#define WXROUTE_INLINE inline __attribute__((always_inline))
-#define WXROUTE_LAMBDA_INLINE __attribute__((always_inline))
-#else
-#define WXROUTE_INLINE inline
-#define WXROUTE_LAMBDA_INLINE
-#endif
 
 namespace wxroute {
 namespace {
@@ -536,12 +517,12 @@ StatusOr<ArcWeather> ParseArcWeather(std::string_view name) {
 }
 
 void MakeNodeCost(const NodeConditions& conditions, const Polar& polar, double performance_scale,
-                  double north_offset_deg, ArcModel model, NodeCost* out) {
+                  double north_offset_deg, ArcModel model, NodeCost* out, const PolarHull* hull) {
   out->model = model;
   out->scale = performance_scale * conditions.wave_factor;
   out->tws_kn = conditions.tws_kn;
   if (model == ArcModel::kHull) {
-    out->hull = polar.hull().BlendAtTws(conditions.tws_kn, out->scale);
+    out->hull = (hull ? *hull : polar.hull()).BlendAtTws(conditions.tws_kn, out->scale);
     out->polar = &polar;
   } else {
     polar.CurveAtTws(conditions.tws_kn, out->scale, &out->curve);

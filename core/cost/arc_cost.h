@@ -68,8 +68,10 @@ struct NodeCost {
   double current_y_kn;  // current towards frame north (c cos theta')
 };
 
+// `hull`, when given, is polar.hull() (looked up once by a caller that makes many NodeCosts).
 void MakeNodeCost(const NodeConditions& conditions, const Polar& polar, double performance_scale,
-                  double north_offset_deg, ArcModel model, NodeCost* out);
+                  double north_offset_deg, ArcModel model, NodeCost* out,
+                  const PolarHull* hull = nullptr);
 
 // What sailing one arc looks like (scalar path, for waypoints and as the kernels' reference).
 // With kHull an arc may be sailed on two headings: `share1` of the time on the first, the rest on

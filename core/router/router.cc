@@ -1322,8 +1322,10 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& g
     if (failed) return absl::OkStatus();  // an earlier grid's error is the answer
     const auto t0 = Clock::now();
     SolverScratch& buf = scratch[by_grid ? size_t(g) : 0];
+    // The coarser grids give the error bar their voyage times only: their routes are not
+    // described.
     auto solution = SolveOnGrid(*grids[g], polar, weather, request.departure_hours, options, cancel,
-                                &buf, lands[g].get());
+                                &buf, lands[g].get(), /*describe=*/g == 0);
     if (!solution.ok()) {
       failed = true;
       return solution.status();

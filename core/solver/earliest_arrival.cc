@@ -10,6 +10,7 @@
 #include "core/common/time_utc.h"
 #include "core/common/units.h"
 #include "core/cost/arc_cost.h"
+#include "core/cost/kernel_target.h"
 #include "core/solver/spin_barrier.h"
 #include "core/weather/held_weather.h"
 
@@ -51,75 +52,97 @@ int64_t RelaxMasked(const NodeCost& node, double f_i, int64_t i, const double* d
   return no_speed;
 }
 
-// min over s of x[s] + y[s] (+inf when len = 0), in four running minima so that the loop is
-// not one chain of dependent comparisons. The same answer in any order: the entries are times
-// or +inf, never NaN.
-inline double MinOfSums(const double* x, const double* y, int len) {
-  double m0 = kInf, m1 = kInf, m2 = kInf, m3 = kInf;
+// The predictor: min over s of f[s] + a[s] (+inf when len = 0). The same in any order (the
+// entries are times or +inf, never NaN), so it is kept in eight running minima, which
+// vectorise.
+WXROUTE_KERNEL
+double MinOfSums(const double* f, const double* a, int len) {
+  double m[8] = {kInf, kInf, kInf, kInf, kInf, kInf, kInf, kInf};
   int s = 0;
-  for (; s + 4 <= len; s += 4) {
-    m0 = std::min(m0, x[s] + y[s]);
-    m1 = std::min(m1, x[s + 1] + y[s + 1]);
-    m2 = std::min(m2, x[s + 2] + y[s + 2]);
-    m3 = std::min(m3, x[s + 3] + y[s + 3]);
+  for (; s + 8 <= len; s += 8) {
+    for (int q = 0; q < 8; ++q) m[q] = std::min(m[q], f[s + q] + a[s + q]);
   }
-  for (; s < len; ++s) m0 = std::min(m0, x[s] + y[s]);
-  return std::min(std::min(m0, m1), std::min(m2, m3));
+  for (; s < len; ++s) m[0] = std::min(m[0], f[s] + a[s]);
+  for (int q = 1; q < 8; ++q) m[0] = std::min(m[0], m[q]);
+  return m[0];
+}
+
+// Stores the start-node hours of node i's arcs out (hours[t]: to node arc_lo(i) + t of the next
+// rank, len of them) where each destination j reads them, among its arcs in: entry
+// i - arc_lo(j) of its row in `into` (rows `stride` apart), with arc_lo(j) = max(0, j - w).
+// So a node's arcs in are one contiguous row for the predictor and the corrector, and these
+// strided stores, which do not wait, replace strided loads, which did.
+inline void ScatterInto(const double* hours, int i, int lo, int len, int stride, int w,
+                        double* into) {
+  const int below = std::clamp(w - lo, 0, len);  // destinations j = lo + t < w
+  for (int t = 0; t < below; ++t) into[int64_t(lo + t) * stride + i] = hours[t];
+  double* from = into + int64_t(i) + w;
+  for (int t = below; t < len; ++t) from[int64_t(lo + t) * (stride - 1)] = hours[t];
 }
 
 // The trapezoid's corrector over the sources of a node: the earliest f[s] + (a[s] + b[s]) / 2
 // into *best and the first s that gives it (-1 and +inf when none is finite), as one loop with
-// a strict < would find it, but in four interleaved running minima (each keeps its first
-// minimum; ties between them go to the lower index). Counts into *no_speed the sources with
-// start-node hours and no end-node hours.
-inline int EarliestThrough(const double* f, const double* a, const double* b, int len, double* best,
-                           int64_t* no_speed) {
-  double m[4] = {kInf, kInf, kInf, kInf};
-  int at[4] = {-1, -1, -1, -1};
+// a strict < would find it: per block of sources the times, their minimum (eight running
+// minima, which vectorise; the same in any order, as the times are never NaN), and the first
+// source at it in a block whose minimum beats the earlier blocks'. Counts into *no_speed the
+// sources with start-node hours and no end-node hours.
+WXROUTE_KERNEL
+int EarliestThrough(const double* f, const double* a, const double* b, int len, double* best,
+                    int64_t* no_speed) {
+  constexpr int kChunk = 64;
+  alignas(64) double t[kChunk];
+  double best_t = kInf;
+  int best_s = -1;
   int64_t none = 0;
-  auto step = [&](int q, int s) {
-    none += a[s] < kInf && !(b[s] < kInf) ? 1 : 0;
-    const double t = f[s] + 0.5 * (a[s] + b[s]);
-    if (t < m[q]) {
-      m[q] = t;
-      at[q] = s;
+  for (int s0 = 0; s0 < len; s0 += kChunk) {
+    const int n = std::min(kChunk, len - s0);
+    for (int s = 0; s < n; ++s) {
+      const int e = s0 + s;
+      none += a[e] < kInf && !(b[e] < kInf) ? 1 : 0;
+      t[s] = f[e] + 0.5 * (a[e] + b[e]);
     }
-  };
-  int s = 0;
-  for (; s + 4 <= len; s += 4) {
-    step(0, s);
-    step(1, s + 1);
-    step(2, s + 2);
-    step(3, s + 3);
-  }
-  for (; s < len; ++s) step(0, s);
-  int q_best = 0;
-  for (int q = 1; q < 4; ++q) {
-    if (m[q] < m[q_best] || (m[q] == m[q_best] && at[q] >= 0 && at[q] < at[q_best])) q_best = q;
+    double m[8] = {kInf, kInf, kInf, kInf, kInf, kInf, kInf, kInf};
+    int s = 0;
+    for (; s + 8 <= n; s += 8) {
+      for (int q = 0; q < 8; ++q) m[q] = std::min(m[q], t[s + q]);
+    }
+    for (; s < n; ++s) m[0] = std::min(m[0], t[s]);
+    for (int q = 1; q < 8; ++q) m[0] = std::min(m[0], m[q]);
+    if (m[0] < best_t) {
+      best_t = m[0];
+      int at = 0;
+      while (t[at] != best_t) ++at;
+      best_s = s0 + at;
+    }
   }
   *no_speed += none;
-  *best = m[q_best];
-  return at[q_best];
+  *best = best_t;
+  return best_s;
 }
 
 // Samples the weather at a node and time and prepares the node's arc cost; false = no data.
 class NodeCostMaker {
  public:
   NodeCostMaker(const Polar& polar, const WeatherSource& weather, const SolveOptions& options)
-      : polar_(polar), weather_(weather), options_(options) {}
+      : polar_(polar),
+        weather_(weather),
+        options_(options),
+        fields_{
+            .waves = options.use_waves, .currents = options.use_currents, .wave_direction = false},
+        hull_(options.arc_model == ArcModel::kHull ? &polar.hull() : nullptr) {}
 
   bool Make(const LatLon& p, double t_hours, double north_offset_deg, NodeCost* out,
             NodeConditions* conditions = nullptr) const {
     WeatherSample sample;
-    if (!weather_.Sample(p.lat_deg, p.lon_deg, t_hours, options_.time_interpolation,
-                         {.waves = options_.use_waves,
-                          .currents = options_.use_currents,
-                          .wave_direction = false},
+    // The selection is built once: built here, its three bytes were stored and reloaded as one
+    // word for every node, a store-forwarding stall.
+    if (!weather_.Sample(p.lat_deg, p.lon_deg, t_hours, options_.time_interpolation, fields_,
                          &sample)) {
       return false;
     }
     const NodeConditions c = ConditionsFromSample(sample);
-    MakeNodeCost(c, polar_, options_.performance_scale, north_offset_deg, options_.arc_model, out);
+    MakeNodeCost(c, polar_, options_.performance_scale, north_offset_deg, options_.arc_model, out,
+                 hull_);
     if (conditions) *conditions = c;
     return true;
   }
@@ -128,6 +151,8 @@ class NodeCostMaker {
   const Polar& polar_;
   const WeatherSource& weather_;
   const SolveOptions& options_;
+  const FieldSelection fields_;
+  const PolarHull* const hull_;  // the polar's, looked up once (kHull)
 };
 
 // Relaxes one row of arcs (from a node with label f_i, `index` as its predecessor id) into the
@@ -337,40 +362,43 @@ class Trapezoid {
     }
   }
 
-  // Node j of rank k: `work` holds 2 x row_stride() doubles (the start-node and end-node hours
-  // of the arcs into j).
+  // Node j of rank k: `work` holds 2 x row_stride() doubles (the end-node hours of the arcs
+  // into j, the start-node hours of the arcs out of j).
   void Node(int k, int j, double* work, NodeCost* node_cost, Counters* c) const {
     double* f = &buf_.earliest[size_t(k) * m_];
     int64_t* pred = &buf_.pred[size_t(k) * m_];
-    double* out = k + 1 < n_ ? &buf_.rank_hours[k & 1][size_t(j) * stride_] : nullptr;
-    const int out_len = grid_.arc_width(j);
+    // The start-node hours of the arcs out of j (work space), stored among the next rank's arcs
+    // in (ScatterInto).
+    double* out = k + 1 < n_ ? work + stride_ : nullptr;
+    const int out_lo = grid_.arc_lo(j), out_len = grid_.arc_width(j);
+    const int w = grid_.cone_half_nodes();
+    double* next_into = out ? buf_.rank_hours[k & 1].data() : nullptr;
     auto unreached = [&] {
       f[j] = kInf;
-      if (out) std::fill(out, out + out_len, kInf);
+      if (out) {
+        std::fill(out, out + out_len, kInf);
+        ScatterInto(out, j, out_lo, out_len, stride_, w, next_into);
+      }
       if (!out) buf_.finish_hours[j] = kInf;
     };
     // The sources (S for rank 0), their labels and their start-node hours into j.
-    double* a = work;
-    double* b = work + stride_;
+    const double* a;
+    double* b = work;
     const double* f_src;
     int lo, len;
     if (k == 0) {
       lo = 0;
       len = 1;
       f_src = &departure_;
-      a[0] = buf_.start_hours[j];
+      a = &buf_.start_hours[j];
     } else {
       lo = grid_.arc_lo(j);
       len = grid_.arc_width(j);
       f_src = &buf_.earliest[size_t(k - 1) * m_ + lo];
-      const double* hours = buf_.rank_hours[(k - 1) & 1].data();
-      for (int s = 0; s < len; ++s) {
-        const int i = lo + s;
-        a[s] = hours[size_t(i) * stride_ + size_t(j - grid_.arc_lo(i))];
-      }
+      a = &buf_.rank_hours[(k - 1) & 1][size_t(j) * stride_];
     }
     // Predictor.
-    const double predicted = MinOfSums(f_src, a, len);
+    const double predicted = k == 0 ? departure_ + a[0] : MinOfSums(f_src, a, len);
     if (!(predicted < kInf) || (land_ && land_->NodeOnLand(k, j))) {
       unreached();
       return;
@@ -418,6 +446,7 @@ class Trapezoid {
       }
       c->no_speed += out_no_speed;
       if (land_) Block(land_->BlockedArcs(k, j), row.len, out, c);
+      ScatterInto(out, j, out_lo, out_len, stride_, w, next_into);
     } else {
       ++c->arcs;
       double h = kInf;
@@ -562,7 +591,7 @@ Status ValidateSolveOptions(const SolveOptions& options) {
 StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
                                     const WeatherSource& data, double departure_hours,
                                     const SolveOptions& options, const CancelToken* cancel,
-                                    SolverScratch* scratch, const GridLand* land) {
+                                    SolverScratch* scratch, const GridLand* land, bool describe) {
   const auto started = std::chrono::steady_clock::now();
   if (Status s = ValidateSolveOptions(options); !s.ok()) return s;
   // Every weather lookup of the solve goes through `weather`: the data, or the data with their
@@ -741,7 +770,7 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   result.stats.infeasible.land = total.land;
   result.reachable = best_i >= 0;
   result.voyage_hours = result.reachable ? best_finish - departure_hours : kInf;
-  if (result.reachable) {
+  if (result.reachable && describe) {
     // Read the path back through the predecessors.
     std::vector<int> path(n);
     path[n - 1] = best_i;

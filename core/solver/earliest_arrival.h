@@ -115,8 +115,8 @@ struct SolverScratch {
   std::vector<int64_t> thread_pred;
   std::vector<double> masked_f;  // per thread m labels for arcs near land
   std::vector<int64_t> masked_pred;
-  // ArcWeather::kTrapezoid: each node's predicted time (where its weather was sampled), the
-  // start-node hours of the arcs out of two ranks (row layout), the arcs into each node (row j
+  // ArcWeather::kTrapezoid: each node's predicted time, the start-node hours of the arcs into
+  // two ranks' nodes (row j: from sources arc_lo(j)..arc_hi(j)), the arcs into each node (row j
   // holds the arcs from sources arc_lo(j)..arc_hi(j) as seen at j: frame bearing and its cosine;
   // the distance and the sine are row j's own), S's arcs as seen at rank 1 (distance, bearing,
   // sine, cosine), F's start-node hours, and per thread two rows of work space.
@@ -131,7 +131,9 @@ struct SolverScratch {
 // dropped and arcs that cross land are infeasible (reason `land`). Errors: InvalidArgument
 // (P <= 0 or not finite, threads out of range, a GridLand of another grid), OutOfRange
 // (departure outside the wind's time coverage), Cancelled. "No route" is a successful result
-// with reachable == false and the reasons counted in stats.infeasible.
+// with reachable == false and the reasons counted in stats.infeasible. With `describe` false a
+// reachable route's waypoints are left empty and its distance 0 (the voyage time and counts
+// only: what the coarser grids of an error bar need).
 // Thread safety: the grid, land, polar and weather are shared read-only; scratch must not be
 // shared.
 // P finite and > 0, threads 1..64, a known arc model and arc weather; InvalidArgument naming
@@ -142,6 +144,6 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
                                     const WeatherSource& weather, double departure_hours,
                                     const SolveOptions& options, const CancelToken* cancel,
                                     SolverScratch* scratch = nullptr,
-                                    const GridLand* land = nullptr);
+                                    const GridLand* land = nullptr, bool describe = true);
 
 }  // namespace wxroute
