@@ -36,6 +36,7 @@
 #include "core/study/study_figures.h"
 #include "core/study/study_stats.h"
 #include "core/weather/open_weather.h"
+#include "core/weather/weather_spec.h"
 #include "server/study_convert.h"
 #include "server/study_store.h"
 #include "wxroute/v1/routing.grpc.pb.h"
