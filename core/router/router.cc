@@ -8,6 +8,7 @@
 #include <system_error>
 #include <thread>
 
+#include "absl/functional/function_ref.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
@@ -190,7 +191,10 @@ BoundingBox Union(const BoundingBox& a, const BoundingBox& b) {
 // Moves the ends that are on land or in enclosed water to the nearest water connected to the
 // open sea or to the other end (LandMask::SnapToConnectedSea), and records where from, where to,
 // how far and why in the report (unset for an end that stays).
-Status SnapEnds(const LandMask& mask, double max_nm, RouteRequest* request, LandReport* report) {
+// `snap` is LandMask::SnapToConnectedSea at the request's limit (Router::SnapToSea, cached).
+Status SnapEnds(const LandMask& mask,
+                absl::FunctionRef<StatusOr<SeaSnap>(const LatLon&, int32_t)> snap_to_sea,
+                RouteRequest* request, LandReport* report) {
   // The other end's component (-1 when it is in open sea for certain: open water is allowed
   // anyway, and the water graph's coast cells need not be built).
   auto component = [&](const LatLon& p) {
@@ -199,7 +203,7 @@ Status SnapEnds(const LandMask& mask, double max_nm, RouteRequest* request, Land
   };
   auto snap = [&](LatLon* p, int32_t other, const char* what,
                   std::optional<MovedPoint>* moved) -> Status {
-    auto s = mask.SnapToConnectedSea(*p, max_nm, other);
+    auto s = snap_to_sea(*p, other);
     if (!s.ok()) {
       return absl::Status(s.status().code(),
                           absl::StrCat("the ", what, ": ", s.status().message()));
@@ -473,6 +477,7 @@ Router::Router(size_t grid_cache_capacity)
       grid_lands_(std::max<size_t>(1, grid_cache_capacity)),
       boxes_(std::max<size_t>(1, grid_cache_capacity)),
       water_paths_(16 * std::max<size_t>(1, grid_cache_capacity)),
+      snaps_(kSnapCacheCapacity),
       polars_(16) {}
 
 size_t Router::cached_grids() const {
@@ -1088,6 +1093,23 @@ std::shared_ptr<const Router::WaterPath> Router::LegPath(const LandMask& mask, c
   return out;
 }
 
+StatusOr<SeaSnap> Router::SnapToSea(const LandMask& mask, const LatLon& p, double max_nm,
+                                    int32_t also_connected) {
+  // The point's exact bits (%.17g round-trips a double), the limit and the other end's
+  // component, on this raster.
+  const std::string key = WaterPathKey(
+      "snap", mask, {p.lat_deg, p.lon_deg, max_nm, static_cast<double>(also_connected)});
+  {
+    std::lock_guard lock(mu_);
+    if (auto cached = snaps_.Get(key)) return *cached;
+  }
+  auto snap = mask.SnapToConnectedSea(p, max_nm, also_connected);
+  if (!snap.ok()) return snap.status();  // errors are not cached (bad input is rare and cheap)
+  std::lock_guard lock(mu_);
+  snaps_.Put(key, std::make_shared<const SeaSnap>(*snap));
+  return *snap;
+}
+
 // A shortest water path from a to b on a coarse lattice kept `margin` off the coast, smoothed
 // to a few turning points: the spine's via points between them (empty when a straight arc is
 // clear; none when there is no water path within reach).
@@ -1223,7 +1245,10 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& g
     if (!m.ok()) return m.status();
     mask = *m;
     const double water_before = mask->water_build_ms();
-    if (Status s = SnapEnds(*mask, request.max_snap_nm, &request, &report); !s.ok()) return s;
+    auto snap_to_sea = [&](const LatLon& p, int32_t other) {
+      return SnapToSea(*mask, p, request.max_snap_nm, other);
+    };
+    if (Status s = SnapEnds(*mask, snap_to_sea, &request, &report); !s.ok()) return s;
     // Via points on land or in enclosed water move like the ends (to water connected to the
     // open sea or to the start's).
     const int32_t start_component =
@@ -1231,7 +1256,7 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& g
             ? -1
             : mask->WaterComponent(request.start);
     for (size_t i = 0; i < request.via.size(); ++i) {
-      auto v = mask->SnapToConnectedSea(request.via[i], request.max_snap_nm, start_component);
+      auto v = snap_to_sea(request.via[i], start_component);
       if (!v.ok()) {
         return absl::Status(v.status().code(),
                             absl::StrFormat("via[%d]: %s", i, v.status().message()));

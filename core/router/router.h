@@ -325,12 +325,20 @@ class Router {
   // The spine's via points from a to b round the land (docs/land.md, "Routes around land").
   std::shared_ptr<const WaterPath> Spine(const LandMask& mask, const LatLon& a, const LatLon& b);
 
+  // LandMask::SnapToConnectedSea(p, max_nm, also_connected), cached per land raster, point
+  // (exact bits), limit and other end's component, so that a repeated request's ends and via
+  // points are not searched for again (errors are not cached).
+  StatusOr<SeaSnap> SnapToSea(const LandMask& mask, const LatLon& p, double max_nm,
+                              int32_t also_connected);
+  static constexpr size_t kSnapCacheCapacity = 1024;
+
   mutable std::mutex mu_;
   Cache<RouteGrid> grids_;
   Cache<LandMask> masks_;
   Cache<GridLand> grid_lands_;
   Cache<BoundingBox> boxes_;
   Cache<WaterPath> water_paths_;
+  Cache<SeaSnap> snaps_;
   // Polars with a request's beat and run angles (WithRequestAngles), by the polar's content
   // and the angles, so their hulls are built once.
   Cache<Polar> polars_;
