@@ -115,14 +115,15 @@ size_t DataCache::PolarBytes(const Polar& polar) {
 // ---------------------------------------------------------------------------------------------
 // File signatures and remembered hashes.
 
-StatusOr<DataCache::FileSig> DataCache::Stat(const std::string& path) {
+StatusOr<DataCache::FileSig> DataCache::Stat(const std::string& path, bool dir) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
     const int err = errno;
     return absl::NotFoundError(absl::StrFormat("cannot stat \"%s\": %s", path, ErrnoText(err)));
   }
-  if (!S_ISREG(st.st_mode)) {
-    return absl::InvalidArgumentError(absl::StrFormat("\"%s\" is not a regular file", path));
+  if (dir ? !S_ISDIR(st.st_mode) : !S_ISREG(st.st_mode)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("\"%s\" is not a %s", path, dir ? "folder" : "regular file"));
   }
   FileSig sig;
   sig.dev = static_cast<uint64_t>(st.st_dev);
@@ -273,6 +274,7 @@ CacheStats DataCache::StatsLocked(int kind) const {
     s.misses += counters_[k].misses;
     s.evictions += counters_[k].evictions;
     s.files_hashed += counters_[k].files_hashed;
+    s.scans += counters_[k].scans;
     s.bytes += counters_[k].bytes;
     s.entries += counters_[k].entries;
   }
@@ -298,6 +300,10 @@ CacheStats DataCache::PolarStats() const {
 // Datasets.
 
 std::vector<std::pair<DatasetManifest, std::string>> DataCache::ScanManifests() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++counters_[kDataset].scans;
+  }
   std::vector<std::string> paths;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(fs::path(data_dir_) / "weather", ec)) {
@@ -357,44 +363,115 @@ std::vector<DatasetInfo> DataCache::ListDatasets() {
 
 StatusOr<std::shared_ptr<const Dataset>> DataCache::GetDataset(const std::string& id) {
   if (!IsId(id)) return BadId("dataset", id);
-  const auto manifests = ScanManifests();
-  const DatasetManifest* manifest = nullptr;
-  std::string manifest_path;
-  std::vector<std::string> ids;
-  for (const auto& [m, path] : manifests) {
-    ids.push_back(m.id);
-    if (m.id == id) {
-      manifest = &m;
-      manifest_path = path;
+  const std::string weather_dir = (fs::path(data_dir_) / "weather").string();
+  const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                          std::chrono::steady_clock::now().time_since_epoch())
+                          .count();
+
+  // The quick check: the folder, the manifest and the files as they were at the last full
+  // lookup of this id (a probe is only kept for files older than the racy window).
+  std::shared_ptr<const DatasetProbe> probe;
+  {
+    std::lock_guard<std::mutex> lock(probe_mu_);
+    if (auto it = probes_.find(id);
+        it != probes_.end() && now - it->second->scanned_ns < rescan_ns_.load()) {
+      probe = it->second;  // shared: no copy of the manifest per request
     }
   }
-  if (manifest == nullptr) {
-    return absl::NotFoundError(
-        absl::StrFormat("dataset '%s' is not known; known datasets (in %s/weather): %s", id,
-                        data_dir_, ids.empty() ? std::string("none") : absl::StrJoin(ids, ", ")));
+  if (probe) {
+    auto same = [](const std::string& path, const FileSig& sig, bool dir) {
+      StatusOr<FileSig> now_sig = Stat(path, dir);
+      return now_sig.ok() && *now_sig == sig;
+    };
+    bool fresh = same(weather_dir, probe->dir, true) &&
+                 same(probe->manifest_path, probe->manifest_sig, false);
+    for (size_t i = 0; fresh && i < probe->resolved.size(); ++i) {
+      fresh = same(probe->resolved[i], probe->file_sigs[i], false);
+    }
+    if (!fresh) probe.reset();
   }
 
-  // The content key: id, manifest hash, file hashes (remembered by stat signature).
-  FileSig sig;
-  StatusOr<std::string> manifest_sha = FileSha256(manifest_path, kDataset, &sig);
-  const std::vector<std::string> resolved = ResolveFiles(manifest_path, *manifest);
-  bool keyed = manifest_sha.ok();
-  std::string key;
-  if (keyed) key = absl::StrCat("dataset:", id, "|", *manifest_sha);
-  for (size_t i = 0; keyed && i < resolved.size(); ++i) {
-    StatusOr<std::string> sha = FileSha256(resolved[i], kDataset, &sig);
-    keyed = sha.ok();
-    if (keyed) absl::StrAppend(&key, "|", *sha);
-  }
-  if (!keyed) {
-    // A file is missing or unreadable: let the loader say so (nothing is cached).
+  if (!probe) {
+    // The full lookup: the folder's signature first (a change after it shows next time), then
+    // the listing, the manifest's files resolved, and every file's hash.
+    auto made = std::make_shared<DatasetProbe>();
+    DatasetProbe& full = *made;
+    full.scanned_ns = now;
+    StatusOr<FileSig> dir_sig = Stat(weather_dir, true);
+    const auto manifests = ScanManifests();
+    const DatasetManifest* manifest = nullptr;
+    std::vector<std::string> ids;
+    for (const auto& [m, path] : manifests) {
+      ids.push_back(m.id);
+      if (m.id == id) {
+        manifest = &m;
+        full.manifest_path = path;
+      }
+    }
+    if (manifest == nullptr) {
+      std::lock_guard<std::mutex> lock(probe_mu_);
+      probes_.erase(id);
+      return absl::NotFoundError(
+          absl::StrFormat("dataset '%s' is not known; known datasets (in %s/weather): %s", id,
+                          data_dir_, ids.empty() ? std::string("none") : absl::StrJoin(ids, ", ")));
+    }
+    full.manifest = *manifest;
+
+    // The content key: id, manifest hash, file hashes (remembered by stat signature).
+    StatusOr<std::string> manifest_sha =
+        FileSha256(full.manifest_path, kDataset, &full.manifest_sig);
+    full.resolved = ResolveFiles(full.manifest_path, *manifest);
+    bool keyed = manifest_sha.ok();
+    if (keyed) {
+      full.manifest_sha = *manifest_sha;
+      full.key = absl::StrCat("dataset:", id, "|", *manifest_sha);
+    }
+    for (size_t i = 0; keyed && i < full.resolved.size(); ++i) {
+      FileSig sig;
+      StatusOr<std::string> sha = FileSha256(full.resolved[i], kDataset, &sig);
+      keyed = sha.ok();
+      if (keyed) {
+        absl::StrAppend(&full.key, "|", *sha);
+        full.file_sigs.push_back(sig);
+      }
+    }
+    if (!keyed) {
+      {
+        std::lock_guard<std::mutex> lock(probe_mu_);
+        probes_.erase(id);
+      }
+      // A file is missing or unreadable: let the loader say so (nothing is cached).
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        ++counters_[kDataset].misses;
+      }
+      return Dataset::FromManifest(full.manifest_path);
+    }
+    // Remembered only when nothing is within the racy window (a change in the same timestamp
+    // tick would otherwise keep the signatures).
+    const int64_t racy_after = NowNs() - kRacyWindowNs;
+    auto quiet = [&](const FileSig& sig) {
+      return std::max(sig.mtime_ns, sig.ctime_ns) <= racy_after;
+    };
+    bool keep = dir_sig.ok() && quiet(*dir_sig) && quiet(full.manifest_sig);
+    for (const FileSig& sig : full.file_sigs) keep = keep && quiet(sig);
     {
-      std::lock_guard<std::mutex> lock(mu_);
-      ++counters_[kDataset].misses;
+      std::lock_guard<std::mutex> lock(probe_mu_);
+      if (keep) {
+        full.dir = *dir_sig;
+        probes_[id] = made;
+      } else {
+        probes_.erase(id);
+      }
     }
-    return Dataset::FromManifest(manifest_path);
+    probe = std::move(made);
   }
 
+  const std::string& manifest_path = probe->manifest_path;
+  const std::vector<std::string>& resolved = probe->resolved;
+  const std::string& key = probe->key;
+  const std::string* manifest_sha = &probe->manifest_sha;
+  const DatasetManifest* manifest = &probe->manifest;
   const DatasetManifest expected = *manifest;
   auto load = [&]() -> StatusOr<Loaded> {
     StatusOr<std::shared_ptr<const Dataset>> d = Dataset::FromManifest(manifest_path);

@@ -15,6 +15,15 @@
 // rewrite inside one timestamp tick would otherwise go unseen): such a file is re-hashed on
 // each lookup until it has been quiet for 2 s.
 //
+// GetDataset lists <data_dir>/weather and canonicalises the manifest's paths only when it must:
+// it remembers, per id, the stat signatures of the weather folder, the manifest and the
+// dataset's files (once all of them are older than the 2 s window) and the key they gave, and
+// while all of these are unchanged, and the last full scan for that id is less than
+// kDefaultRescanMs old, it stats only those few files. A file replaced, edited or touched, or a
+// manifest added to or removed from the folder, changes a signature and takes the full path;
+// any other change (another manifest edited in place to claim the id) shows within
+// kDefaultRescanMs (set_dataset_rescan_ms).
+//
 // The memory cap counts Dataset::MemoryBytes() (plus the object) for datasets and the table's
 // size for polars. When an insertion takes the total over the cap, least recently used entries
 // are evicted (the new entry too, last, if it alone is over the cap: it is still returned).
@@ -26,6 +35,7 @@
 // std::shared_future) and share its result, success or error. Failed loads are not cached.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
@@ -74,11 +84,14 @@ struct CacheStats {
   size_t bytes = 0;           // held now
   size_t entries = 0;         // held now
   uint64_t files_hashed = 0;  // SHA-256s computed to key lookups (remembered ones not counted)
+  uint64_t scans = 0;         // listings of <data_dir>/weather (ListDatasets, GetDataset)
 };
 
 class DataCache {
  public:
   static constexpr size_t kDefaultMaxPolarBytes = 256 * 1024;
+  // How long GetDataset's quick check of an id is used before its next full scan.
+  static constexpr int64_t kDefaultRescanMs = 1000;
 
   // `data_dir` holds the shipped weather/ and polars/; `user_polar_dir` is where PutPolar
   // stores polars (created on first use; empty: PutPolar is refused); `memory_cap_bytes` bounds
@@ -121,6 +134,11 @@ class DataCache {
   // What a polar counts against the memory cap, bytes.
   static size_t PolarBytes(const Polar& polar);
 
+  // The full scan's interval (see the file comment); 0: every GetDataset scans (0 to 1 day).
+  void set_dataset_rescan_ms(int64_t ms) {
+    rescan_ns_.store(std::clamp<int64_t>(ms, 0, 86'400'000) * 1'000'000);
+  }
+
   const std::string& data_dir() const { return data_dir_; }
   const std::string& user_polar_dir() const { return user_polar_dir_; }
   size_t memory_cap_bytes() const { return memory_cap_; }
@@ -153,7 +171,7 @@ class DataCache {
     Value value;
   };
   struct Counters {
-    uint64_t hits = 0, misses = 0, evictions = 0, files_hashed = 0;
+    uint64_t hits = 0, misses = 0, evictions = 0, files_hashed = 0, scans = 0;
     size_t bytes = 0, entries = 0;
   };
   struct HashMemo {
@@ -167,7 +185,20 @@ class DataCache {
     StatusOr<DatasetManifest> manifest;
   };
 
-  static StatusOr<FileSig> Stat(const std::string& path);
+  // What GetDataset remembers of an id's last full lookup (see the file comment).
+  struct DatasetProbe {
+    int64_t scanned_ns = 0;  // steady clock
+    FileSig dir, manifest_sig;
+    std::vector<FileSig> file_sigs;
+    std::string manifest_path;
+    DatasetManifest manifest;
+    std::vector<std::string> resolved;
+    std::string manifest_sha;
+    std::string key;
+  };
+
+  // The signature of a file (a regular file unless `dir`).
+  static StatusOr<FileSig> Stat(const std::string& path, bool dir = false);
   // The SHA-256 of a file, remembered by stat signature; `sig` gets the signature it is for.
   // A computed hash counts in `kind`'s files_hashed.
   StatusOr<std::string> FileSha256(const std::string& path, Kind kind, FileSig* sig);
@@ -203,6 +234,11 @@ class DataCache {
 
   std::mutex manifest_mu_;
   std::map<std::string, ManifestMemo> manifests_;  // by path
+
+  std::mutex probe_mu_;
+  std::map<std::string, std::shared_ptr<const DatasetProbe>> probes_;  // by dataset id
+
+  std::atomic<int64_t> rescan_ns_{kDefaultRescanMs * 1'000'000};
 
   std::atomic<uint64_t> put_serial_{0};  // makes PutPolar's temporary file names unique
 };

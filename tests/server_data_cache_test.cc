@@ -1,10 +1,13 @@
 // The server's data cache: hits and misses, the memory cap's LRU eviction, reloading changed
 // files, PutPolar's checks and atomic write, listings, and one load for concurrent first
 // requests.
+#include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <latch>
@@ -53,6 +56,15 @@ std::string ReadFile(const std::string& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// Prefixes the manifest's description with "EDITED " in place.
+void EditDescription(const std::string& manifest_path) {
+  std::string text = ReadFile(manifest_path);
+  const std::string from = "\"description\": \"";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), from + "EDITED ");
+  WriteFile(manifest_path, text);
 }
 
 class DataCacheTest : public ::testing::Test {
@@ -254,11 +266,7 @@ TEST_F(DataCacheTest, AModifiedDatasetManifestIsReloaded) {
   auto first = cache.GetDataset("gfs-2023-06-01");
   ASSERT_TRUE(first.ok()) << first.status();
   const std::string manifest_path = data + "/weather/gfs-2023-06-01.json";
-  std::string text = ReadFile(manifest_path);
-  const std::string from = "\"description\": \"";
-  ASSERT_NE(text.find(from), std::string::npos);
-  text.replace(text.find(from), from.size(), from + "EDITED ");
-  WriteFile(manifest_path, text);
+  ASSERT_NO_FATAL_FAILURE(EditDescription(manifest_path));
 
   auto second = cache.GetDataset("gfs-2023-06-01");
   ASSERT_TRUE(second.ok()) << second.status();
@@ -268,6 +276,92 @@ TEST_F(DataCacheTest, AModifiedDatasetManifestIsReloaded) {
   const CacheStats s = cache.DatasetStats();
   EXPECT_EQ(s.misses, 2u);
   EXPECT_EQ(s.entries, 1u);
+}
+
+// Until every file in `paths` is older than the cache's 2 s racy window (by mtime and
+// ctime), so that the cache may trust their signatures.
+void WaitUntilQuiet(const std::vector<std::string>& paths) {
+  for (;;) {
+    int64_t newest = 0;
+    for (const std::string& p : paths) {
+      struct stat st {};
+      ASSERT_EQ(::stat(p.c_str(), &st), 0) << p;
+      newest = std::max({newest, int64_t(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec,
+                         int64_t(st.st_ctim.tv_sec) * 1'000'000'000 + st.st_ctim.tv_nsec});
+    }
+    timespec now{};
+    ::clock_gettime(CLOCK_REALTIME, &now);
+    const int64_t now_ns = int64_t(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
+    if (now_ns - newest > 2'100'000'000) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+}
+
+TEST_F(DataCacheTest, AQuickCheckStatsTheDatasetsFilesAndAFullScanFollowsAtTheInterval) {
+  DataCache cache(kDataDir, user_dir_, kBigCap);
+  cache.set_dataset_rescan_ms(3'600'000);
+  // Shipped files are old: one listing of weather/, then only the dataset's own files.
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(cache.GetDataset("gfs-2023-06-01").ok());
+  EXPECT_EQ(cache.DatasetStats().scans, 1u);
+  EXPECT_EQ(cache.DatasetStats().hits, 2u);
+  // Another id has its own full lookup; an unknown id always lists the folder.
+  ASSERT_TRUE(cache.GetDataset("tahiti-2000-07").ok());
+  EXPECT_EQ(cache.DatasetStats().scans, 2u);
+  EXPECT_FALSE(cache.GetDataset("no-such-set").ok());
+  EXPECT_FALSE(cache.GetDataset("no-such-set").ok());
+  EXPECT_EQ(cache.DatasetStats().scans, 4u);
+  // Interval 0: every lookup scans (and still hits).
+  cache.set_dataset_rescan_ms(0);
+  for (int i = 0; i < 2; ++i) ASSERT_TRUE(cache.GetDataset("gfs-2023-06-01").ok());
+  EXPECT_EQ(cache.DatasetStats().scans, 6u);
+  EXPECT_EQ(cache.DatasetStats().hits, 4u);
+}
+
+TEST_F(DataCacheTest, AnEditedOrReplacedDatasetFileIsSeenPastTheQuickCheck) {
+  const std::string data = CopyOfDataDir();
+  const std::string manifest_path = data + "/weather/gfs-2023-06-01.json";
+  const std::string grib_path = data + "/weather/gfs_1p00_2023060112_f000.grib2";
+  ASSERT_NO_FATAL_FAILURE(WaitUntilQuiet({data + "/weather", manifest_path, grib_path}));
+  DataCache cache(data, user_dir_, kBigCap);
+  cache.set_dataset_rescan_ms(3'600'000);  // only the quick check between these lookups
+  auto first = cache.GetDataset("gfs-2023-06-01");
+  ASSERT_TRUE(first.ok()) << first.status();
+  auto again = cache.GetDataset("gfs-2023-06-01");
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->get(), first->get());
+  EXPECT_EQ(cache.DatasetStats().scans, 1u);  // the second lookup stat'ed the files only
+
+  // The data file edited in place (one byte appended): noticed, and the loader refuses it (its
+  // checksum no longer matches the manifest's) rather than the old version being served.
+  const std::string grib = ReadFile(grib_path);
+  WriteFile(grib_path, grib + "x");
+  auto edited = cache.GetDataset("gfs-2023-06-01");
+  ASSERT_FALSE(edited.ok());
+  EXPECT_THAT(std::string(edited.status().message()), HasSubstr("gfs_1p00_2023060112_f000"));
+  EXPECT_EQ(cache.DatasetStats().scans, 2u);
+
+  // Replaced by a file of the original content (a rename over it): the same content key, so
+  // the cached version is served again.
+  WriteFile(grib_path + ".new", grib);
+  fs::rename(grib_path + ".new", grib_path);
+  auto restored = cache.GetDataset("gfs-2023-06-01");
+  ASSERT_TRUE(restored.ok()) << restored.status();
+  EXPECT_EQ(restored->get(), first->get());
+  EXPECT_EQ(cache.DatasetStats().scans, 3u);
+
+  // The manifest edited once the files are quiet again (a remembered quick check): the new
+  // version is loaded.
+  ASSERT_NO_FATAL_FAILURE(WaitUntilQuiet({data + "/weather", manifest_path, grib_path}));
+  ASSERT_TRUE(cache.GetDataset("gfs-2023-06-01").ok());
+  auto quick = cache.GetDataset("gfs-2023-06-01");
+  ASSERT_TRUE(quick.ok());
+  EXPECT_EQ(cache.DatasetStats().scans, 4u);  // the quick check is in use again
+  ASSERT_NO_FATAL_FAILURE(EditDescription(manifest_path));
+  auto second = cache.GetDataset("gfs-2023-06-01");
+  ASSERT_TRUE(second.ok()) << second.status();
+  EXPECT_NE(second->get(), first->get());
+  EXPECT_THAT((*second)->manifest().description, HasSubstr("EDITED "));
+  EXPECT_EQ(cache.DatasetStats().scans, 5u);
 }
 
 TEST_F(DataCacheTest, PutPolarStoresAValidPolarAtomically) {
