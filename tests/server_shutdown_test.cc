@@ -429,12 +429,21 @@ TEST_F(ServerShutdownTest, DrainBoundStopsALongSolve) {
     Prepare(&ctx, 50);
     v1::SolveRouteResponse r;
     EXPECT_EQ(stub->SolveRoute(&ctx, slow, &r).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+    // The client's deadline can pass before the server's job has even started, so "no busy
+    // worker" alone proves nothing: wait until the server has answered that job (its count in
+    // wxroute_requests_total, taken when the job ends), then until the worker is free again.
     const auto t0 = Clock::now();
-    for (;;) {  // until the worker is free again
+    bool answered = false;
+    for (;;) {
       auto res = http->Get("/metrics");
       ASSERT_TRUE(res);
-      if (res->body.find("wxroute_busy_workers 0\n") != std::string::npos) break;
-      ASSERT_LT(MsSince(t0), 20000.0);
+      const bool answered_before = answered;  // busy 0 counts only in a later scrape
+      answered = answered ||
+                 res->body.find(
+                     "wxroute_requests_total{method=\"SolveRoute\","
+                     "code=\"DEADLINE_EXCEEDED\",transport=\"grpc\"} 1\n") != std::string::npos;
+      if (answered_before && res->body.find("wxroute_busy_workers 0\n") != std::string::npos) break;
+      ASSERT_LT(MsSince(t0), 20000.0) << "the first solve was never answered: " << res->body;
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
