@@ -54,6 +54,7 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(proto)
+add_subdirectory(api)
 add_subdirectory(server)
 add_subdirectory(client)
 

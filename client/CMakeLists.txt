@@ -22,7 +22,7 @@ add_library(wxroute_cli STATIC
   server_client.cc)
 target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
 # The study store (SQLite) and the study message conversions are shared with the server.
-target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto wxroute_server_lib gRPC::grpc++
+target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto wxroute_api wxroute_server_lib gRPC::grpc++
                                           nlohmann_json::nlohmann_json CLI11::CLI11
                                           wxroute_fetch)
 

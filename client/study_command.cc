@@ -24,6 +24,7 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "api/study_convert.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/server_client.h"
@@ -37,7 +38,6 @@
 #include "core/study/study_stats.h"
 #include "core/weather/open_weather.h"
 #include "core/weather/weather_spec.h"
-#include "server/study_convert.h"
 #include "server/study_store.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
@@ -505,7 +505,7 @@ Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progre
   auto channel = grpc::CreateCustomChannel(*target, grpc::InsecureChannelCredentials(), args);
   auto stub = v1::Routing::NewStub(channel);
   v1::StudySpec spec_proto;
-  server::StudySpecToProto(plan.spec, &spec_proto);
+  api::StudySpecToProto(plan.spec, &spec_proto);
 
   std::mutex mu;
   std::deque<int32_t> queue(plan.todo.begin(), plan.todo.end());
@@ -544,7 +544,7 @@ Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progre
         const v1::StudyDepartureResult& r = event.result();
         std::vector<StudySample> samples;
         for (const v1::StudySample& s : r.samples()) {
-          samples.push_back(server::StudySampleFromProto(s));
+          samples.push_back(api::StudySampleFromProto(s));
         }
         auto put = store.Put(plan.id, samples);
         if (!put.ok()) {
@@ -769,10 +769,10 @@ int Execute(const std::string& cmd, const StudySpec& spec, StudyStore& store, St
   auto plan = PlanStudy(spec, store, a.shard);
   if (!plan.ok()) return ReportError(cmd, plan.status());
   v1::StudySpec proto;
-  server::StudySpecToProto(spec, &proto);
+  api::StudySpecToProto(spec, &proto);
   StudyRow row;
   row.id = plan->id;
-  row.spec_json = server::ProtoToJson(proto);
+  row.spec_json = api::ProtoToJson(proto);
   row.origin = "client";
   row.state = "running";
   auto created = store.CreateIfAbsent(row);
@@ -834,9 +834,9 @@ int Execute(const std::string& cmd, const StudySpec& spec, StudyStore& store, St
 StatusOr<std::pair<StudySpec, StudyRow>> LoadStored(StudyStore& store, const std::string& id) {
   auto row = store.Get(id);
   if (!row.ok()) return row.status();
-  auto spec = server::StudySpecFromStoredJson(row->spec_json);
+  auto spec = api::StudySpecFromStoredJson(row->spec_json);
   if (!spec.ok()) return spec.status();
-  if (Status s = server::CheckStoredStudySpec(*spec); !s.ok()) return s;
+  if (Status s = api::CheckStoredStudySpec(*spec); !s.ok()) return s;
   return std::make_pair(*spec, *row);
 }
 

@@ -9,7 +9,7 @@ pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 add_library(wxroute_server_lib STATIC ${WXROUTE_SERVER_SOURCES})
 target_include_directories(wxroute_server_lib PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(wxroute_server_lib
-  PUBLIC wxroute::core wxroute_proto gRPC::grpc++ gRPC::grpc++_reflection SQLite::SQLite3
+  PUBLIC wxroute::core wxroute_proto wxroute_api gRPC::grpc++ gRPC::grpc++_reflection SQLite::SQLite3
          spdlog::spdlog nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads
          OpenSSL::Crypto PkgConfig::LIBPQ wxroute_fetch)  # wxroute_fetch: the forecast refresh
 

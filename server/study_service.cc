@@ -12,13 +12,13 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
+#include "api/study_convert.h"
 #include "core/ensemble/ensemble.h"
 #include "core/study/study_ensemble.h"
 #include "core/study/study_figures.h"
 #include "core/study/study_stats.h"
 #include "core/weather/weather_spec.h"
 #include "google/protobuf/util/time_util.h"
-#include "server/study_convert.h"
 
 namespace wxroute::server {
 namespace {
@@ -74,8 +74,8 @@ StudyService::~StudyService() { Shutdown(); }
 
 StatusOr<StudySpec> StudyService::ParseSpec(const v1::StudySpec& in) const {
   // The member count first: nothing else is looked at (nor loaded) for a list over the bound.
-  if (in.members_size() > kMaxStudyMembers) return StudySpecFromProto(in, limits_);
-  if (!in.ensemble() && in.members_size() == 0) return StudySpecFromProto(in, limits_);
+  if (in.members_size() > kMaxStudyMembers) return api::StudySpecFromProto(in, limits_);
+  if (!in.ensemble() && in.members_size() == 0) return api::StudySpecFromProto(in, limits_);
   // An ensemble study: its members must be in its dataset, checked (and, for `ensemble` without
   // numbers, filled in) before the study is stored, so that its id names them.
   if (in.dataset_id().empty() || IsGeneratedWeatherSpec(in.dataset_id())) {
@@ -97,7 +97,7 @@ StatusOr<StudySpec> StudyService::ParseSpec(const v1::StudySpec& in) const {
   auto chosen =
       ChooseMembers(in.dataset_id(), all, {resolved.members().begin(), resolved.members().end()});
   if (!chosen.ok()) return chosen.status();
-  return StudySpecFromProto(resolved, limits_);
+  return api::StudySpecFromProto(resolved, limits_);
 }
 
 StatusOr<std::vector<std::shared_ptr<const WeatherSource>>> StudyService::MemberWeather(
@@ -239,7 +239,7 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
         v1::StudyDepartureResult* r = e.mutable_result();
         r->set_departure(d);
         r->set_stored(true);
-        for (const StudySample& s : list) StudySampleToProto(spec, s, r->add_samples());
+        for (const StudySample& s : list) api::StudySampleToProto(spec, s, r->add_samples());
         send(e);
       }
     }
@@ -336,7 +336,7 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
         e.set_study_id(id);
         v1::StudyDepartureResult* r = e.mutable_result();
         r->set_departure(d);
-        for (const StudySample& s : *result) StudySampleToProto(spec, s, r->add_samples());
+        for (const StudySample& s : *result) api::StudySampleToProto(spec, s, r->add_samples());
         send(e);
       }
       send(progress_event);
@@ -370,10 +370,10 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
 Status StudyService::Create(const StudySpec& spec, const std::string& id, const std::string& origin,
                             const std::string& state) {
   v1::StudySpec normalised;
-  StudySpecToProto(spec, &normalised);
+  api::StudySpecToProto(spec, &normalised);
   StudyRow row;
   row.id = id;
-  row.spec_json = ProtoToJson(normalised);
+  row.spec_json = api::ProtoToJson(normalised);
   row.origin = origin;
   row.state = state;
   return store_->CreateIfAbsent(row).status();
@@ -402,14 +402,14 @@ StatusOr<StudyService::Loaded> StudyService::Load(const std::string& id) const {
   }
   auto row = store_->Get(id);
   if (!row.ok()) return row.status();
-  auto spec = StudySpecFromStoredJson(row->spec_json);
+  auto spec = api::StudySpecFromStoredJson(row->spec_json);
   if (!spec.ok()) return spec.status();
   return Loaded{*spec, *row};
 }
 
 void StudyService::FillStudy(const StudySpec& spec, const StudyRow& row, v1::Study* out) {
   out->set_id(row.id);
-  StudySpecToProto(spec, out->mutable_spec());
+  api::StudySpecToProto(spec, out->mutable_spec());
   *out->mutable_created() = TimeUtil::MillisecondsToTimestamp(row.created_unix_ms);
   *out->mutable_updated() = TimeUtil::MillisecondsToTimestamp(row.updated_unix_ms);
   out->set_error(row.error);
@@ -708,7 +708,7 @@ absl::Status StudyService::Follow(const v1::RunStudyRequest& request, const Canc
     }
     row = store_->Get(id);
     if (!row.ok()) break;
-    auto spec = StudySpecFromStoredJson(row->spec_json);
+    auto spec = api::StudySpecFromStoredJson(row->spec_json);
     if (!spec.ok()) break;
     v1::StudyEvent e;
     e.set_study_id(id);
@@ -777,10 +777,10 @@ StatusOr<v1::Study> StudyService::Get(const std::string& id, const std::string& 
   FillStudy(loaded->spec, loaded->row, &out);
   auto results = Results(id, *loaded);
   if (!results.ok()) return results.status();
-  StudyStatisticsToProto((*results)->stats, view == "full", out.mutable_statistics());
+  api::StudyStatisticsToProto((*results)->stats, view == "full", out.mutable_statistics());
   if (!loaded->spec.members.empty()) {
-    EnsembleStatisticsToProto((*results)->ensemble, view == "full",
-                              out.mutable_statistics()->mutable_ensemble());
+    api::EnsembleStatisticsToProto((*results)->ensemble, view == "full",
+                                   out.mutable_statistics()->mutable_ensemble());
   }
   return out;
 }
@@ -789,7 +789,7 @@ absl::Status StudyService::List(v1::ListStudiesResponse* out) {
   auto rows = store_->List();
   if (!rows.ok()) return rows.status();
   for (const StudyRow& row : *rows) {
-    auto spec = StudySpecFromStoredJson(row.spec_json);
+    auto spec = api::StudySpecFromStoredJson(row.spec_json);
     if (!spec.ok()) continue;
     FillStudy(*spec, row, out->add_studies());
   }
@@ -818,7 +818,7 @@ absl::Status StudyService::ListResults(const v1::ListStudyResultsRequest& in,
       r->set_departure(s.departure);
       r->set_stored(true);
     }
-    StudySampleToProto(loaded->spec, s, out->mutable_results()->rbegin()->add_samples());
+    api::StudySampleToProto(loaded->spec, s, out->mutable_results()->rbegin()->add_samples());
   }
   if (end < nd) out->set_next_page_token(std::to_string(end));
   return absl::OkStatus();
@@ -881,7 +881,7 @@ void StudyService::ResumeAll() {
   for (const StudyRow& row : *rows) {
     if (row.origin != "server" || Terminal(row.state)) continue;
     auto loaded = Load(row.id);
-    Status check = loaded.ok() ? CheckStoredStudySpec(loaded->spec) : loaded.status();
+    Status check = loaded.ok() ? api::CheckStoredStudySpec(loaded->spec) : loaded.status();
     if (!check.ok()) {
       // Marked failed, not resumed: a spec that an older version accepted may not be safe to
       // run, and resuming it at every start could crash-loop the server.
@@ -918,7 +918,7 @@ void StudyService::Poll() {
         }
       }
       auto loaded = Load(id);
-      if (!loaded.ok() || !CheckStoredStudySpec(loaded->spec).ok()) continue;
+      if (!loaded.ok() || !api::CheckStoredStudySpec(loaded->spec).ok()) continue;
       spdlog::info("study {}: taking over its unclaimed chunks", id);
       StartBackground(loaded->spec, id);
     }

@@ -28,6 +28,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "api/study_convert.h"
 #include "core/common/data_dir.h"
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/time_util.h"
@@ -40,7 +41,6 @@
 #include "server/run_log.h"
 #include "server/status_map.h"
 #include "server/store_url.h"
-#include "server/study_convert.h"
 #include "server/study_service.h"
 #include "server/study_store.h"
 #include "server/text_bytes.h"
@@ -82,7 +82,7 @@ RunRecord StudyRunRecord(const v1::StudySpec& proto) {
   record.polar_id = proto.polar_id();
   StudyLimits limits;
   limits.max_solves = std::numeric_limits<int64_t>::max();  // the study's own checks say more
-  auto spec = StudySpecFromProto(proto, limits);
+  auto spec = api::StudySpecFromProto(proto, limits);
   if (!spec.ok()) return record;
   record.lattice = LatticeName(spec->lattice);
   record.arc_model = ArcModelName(StudyArcModel(*spec));
@@ -1218,7 +1218,7 @@ void WxrouteServer::Impl::StartHttp() {
           *m = &out;
           v1::StudySpec spec;
           if (Status u = CheckUtf8(req.body, "the body (a StudySpec in JSON)"); !u.ok()) return u;
-          if (Status s = JsonToProto(req.body, &spec); !s.ok()) return s;
+          if (Status s = api::JsonToProto(req.body, &spec); !s.ok()) return s;
           record = StudyRunRecord(spec);
           return Assign(studies->Start(spec), &out);
         },

@@ -14,10 +14,10 @@
 #include <thread>
 #include <vector>
 
+#include "api/study_convert.h"
 #include "google/protobuf/util/time_util.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
-#include "server/study_convert.h"
 #include "server/study_store.h"
 #include "server/wxroute_server.h"
 #include "tests/server_test_support.h"

@@ -15,6 +15,7 @@
 #include <string>
 #include <thread>
 
+#include "api/study_convert.h"
 #include "core/common/time_utc.h"
 #include "core/land/coastline.h"
 #include "core/polar/polar_catalog.h"
@@ -26,7 +27,6 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "server/run_log.h"
-#include "server/study_convert.h"
 #include "server/study_store.h"
 #include "server/wxroute_server.h"
 #include "tests/server_test_support.h"
@@ -148,7 +148,7 @@ TEST(StoredStudySpec, OldRowsKeepTheirMeaningAndId) {
       "{" + common +
       R"("ladderNm":[10,12.5,15,17.5,20],"options":{"landResolution":"i","maxSnapNm":10,)"
       R"("lattice":"converging"}})";
-  auto spec = StudySpecFromStoredJson(converging);
+  auto spec = api::StudySpecFromStoredJson(converging);
   ASSERT_TRUE(spec.ok()) << spec.status();
   EXPECT_FALSE(spec->arc_model.has_value());
   EXPECT_FALSE(spec->estimator.has_value());
@@ -159,17 +159,17 @@ TEST(StoredStudySpec, OldRowsKeepTheirMeaningAndId) {
   EXPECT_THAT(StudySpecCanonical(*spec), ::testing::EndsWith("|adaptive=0,-,0,0"));
   // Written again, it is the same text: defaults are not written.
   v1::StudySpec again;
-  StudySpecToProto(*spec, &again);
+  api::StudySpecToProto(*spec, &again);
   EXPECT_TRUE(again.estimator().empty());
   EXPECT_EQ(again.options().arc_model(), v1::ARC_MODEL_UNSPECIFIED);
-  auto reread = StudySpecFromStoredJson(ProtoToJson(again));
+  auto reread = api::StudySpecFromStoredJson(api::ProtoToJson(again));
   ASSERT_TRUE(reread.ok());
   EXPECT_EQ(StudyId(*reread), StudyId(*spec));
 
   const std::string before_lattice = "{" + common +
                                      R"("ladderNm":[10,15,20],"options":{"landResolution":"i",)"
                                      R"("maxSnapNm":10}})";
-  auto paper = StudySpecFromStoredJson(before_lattice);
+  auto paper = api::StudySpecFromStoredJson(before_lattice);
   ASSERT_TRUE(paper.ok()) << paper.status();
   EXPECT_EQ(paper->lattice, Lattice::kPaper);
   EXPECT_EQ(StudyArcModel(*paper), ArcModel::kPaper);
@@ -180,19 +180,19 @@ TEST(StoredStudySpec, OldRowsKeepTheirMeaningAndId) {
   v1::StudySpec named = again;
   named.set_estimator("gci3");
   named.mutable_options()->set_arc_model(v1::ARC_MODEL_PAPER);
-  auto with = StudySpecFromStoredJson(ProtoToJson(named));
+  auto with = api::StudySpecFromStoredJson(api::ProtoToJson(named));
   ASSERT_TRUE(with.ok()) << with.status();
   EXPECT_EQ(with->estimator, ErrorEstimator::kCelikGci);
   EXPECT_EQ(with->arc_model, ArcModel::kPaper);
   EXPECT_NE(StudyId(*with), StudyId(*spec));
   // And bad values are refused with the allowed ones named.
   named.set_estimator("gci9");
-  auto bad = StudySpecFromProto(named, StudyLimits{});
+  auto bad = api::StudySpecFromProto(named, StudyLimits{});
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(bad.status().message(), HasSubstr("least_squares"));
   named.set_estimator("");
   named.mutable_options()->set_arc_model(static_cast<v1::ArcModel>(7));
-  bad = StudySpecFromProto(named, StudyLimits{});
+  bad = api::StudySpecFromProto(named, StudyLimits{});
   EXPECT_THAT(bad.status().message(), HasSubstr("ARC_MODEL_HULL"));
 }
 
@@ -216,7 +216,7 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
 
   // The same departures solved by the core here agree to the bit.
   StudyLimits limits;
-  auto spec = StudySpecFromProto(request.spec(), limits);
+  auto spec = api::StudySpecFromProto(request.spec(), limits);
   ASSERT_TRUE(spec.ok()) << spec.status();
   auto polar = LoadPolar("boeck-v2", WXROUTE_DATA_DIR);
   auto dataset = LoadDataset("tahiti-2000-07", WXROUTE_DATA_DIR);
@@ -230,7 +230,7 @@ TEST_F(ServerStudyTest, ShardStreamEqualsTheCoreAndIsNeverSolvedTwice) {
     EXPECT_FALSE(served.stored());
     ASSERT_EQ(served.samples_size(), 3);
     for (int f = 0; f < 3; ++f) {
-      const StudySample s = StudySampleFromProto(served.samples(f));
+      const StudySample s = api::StudySampleFromProto(served.samples(f));
       ASSERT_EQ(s.grids.size(), 5u);
       for (size_t g = 0; g < 5; ++g) {
         EXPECT_EQ(s.grids[g].voyage_hours, (*local)[size_t(f)].grids[g].voyage_hours);

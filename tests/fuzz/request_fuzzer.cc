@@ -11,11 +11,11 @@
 #include <cstdlib>
 #include <string>
 
+#include "api/study_convert.h"
 #include "core/router/router.h"
 #include "core/study/study.h"
 #include "google/protobuf/util/json_util.h"
 #include "server/routing_service.h"
-#include "server/study_convert.h"
 #include "wxroute/v1/routing.pb.h"
 
 namespace {
@@ -67,7 +67,7 @@ void FuzzStudy(const std::string& json) {
   wxroute::v1::StudySpec in;
   if (!ParseJson(json, &in)) return;
   wxroute::StudyLimits limits;  // the server's defaults
-  auto spec = wxroute::server::StudySpecFromProto(in, limits);
+  auto spec = wxroute::api::StudySpecFromProto(in, limits);
   if (!spec.ok()) {
     if (spec.status().message().empty()) std::abort();
     return;

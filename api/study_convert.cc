@@ -1,4 +1,4 @@
-#include "server/study_convert.h"
+#include "api/study_convert.h"
 
 #include <cmath>
 #include <limits>
@@ -9,7 +9,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/time_util.h"
 
-namespace wxroute::server {
+namespace wxroute::api {
 namespace {
 
 using google::protobuf::util::TimeUtil;
@@ -455,4 +455,4 @@ Status JsonToProto(const std::string& json, google::protobuf::Message* m) {
   return absl::OkStatus();
 }
 
-}  // namespace wxroute::server
+}  // namespace wxroute::api

@@ -10,7 +10,7 @@
 #include "core/study/study_stats.h"
 #include "wxroute/v1/routing.pb.h"
 
-namespace wxroute::server {
+namespace wxroute::api {
 
 // The core spec of a request's spec, normalised; InvalidArgument naming the field (then
 // ValidateStudySpec's checks with `limits`).
@@ -37,4 +37,4 @@ void EnsembleStatisticsToProto(const EnsembleStudyStatistics& stats, bool full,
 std::string ProtoToJson(const google::protobuf::Message& m);
 Status JsonToProto(const std::string& json, google::protobuf::Message* m);
 
-}  // namespace wxroute::server
+}  // namespace wxroute::api
