@@ -55,6 +55,7 @@ endif()
 add_subdirectory(core)
 add_subdirectory(proto)
 add_subdirectory(api)
+add_subdirectory(store)
 add_subdirectory(server)
 add_subdirectory(client)
 

@@ -35,7 +35,7 @@
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/time_util.h"
 #include "nlohmann/json.hpp"
-#include "server/study_store.h"
+#include "store/study_store.h"
 #include "tests/pg_fixture.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.pb.h"
@@ -44,7 +44,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 using google::protobuf::util::TimeUtil;
-using wxroute::server::StudyStore;
+using wxroute::store::StudyStore;
 using wxroute::testing_support::PostgresServer;
 using wxroute::testing_support::ScopedTempDir;
 

@@ -19,10 +19,14 @@ add_library(wxroute_cli STATIC
   ensemble_output.cc
   runs_command.cc
   study_command.cc
+  study_remote.cc
   server_client.cc)
 target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
-# The study store (SQLite) and the study message conversions are shared with the server.
-target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto wxroute_api wxroute_server_lib gRPC::grpc++
+# The study store (store/) and the message conversions (api/) are shared with the server.
+# wxroute_server_lib: only route_command.cc still reaches into server/ (the API layer's work
+# removes it); the study command needs none of it.
+target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto wxroute_api wxroute_store
+                                          wxroute_server_lib gRPC::grpc++
                                           nlohmann_json::nlohmann_json CLI11::CLI11
                                           wxroute_fetch)
 

@@ -3,21 +3,16 @@
 // merges the results into a local SQLite study store (nothing stored twice), shows progress,
 // and writes the statistics, CSV tables and SVG figures. `study resume ID` runs what is missing;
 // `study show ID` prints the statistics and rewrites the files.
-#include <grpcpp/grpcpp.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
-#include <condition_variable>
 #include <cstdlib>
-#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <mutex>
-#include <set>
 #include <thread>
 
 #include "absl/strings/numbers.h"
@@ -28,6 +23,7 @@
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/server_client.h"
+#include "client/study_remote.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
 #include "core/ensemble/ensemble.h"
@@ -35,11 +31,12 @@
 #include "core/study/study.h"
 #include "core/study/study_ensemble.h"
 #include "core/study/study_figures.h"
+#include "core/study/study_runner.h"
 #include "core/study/study_stats.h"
 #include "core/weather/open_weather.h"
 #include "core/weather/weather_spec.h"
-#include "server/study_store.h"
-#include "wxroute/v1/routing.grpc.pb.h"
+#include "store/study_store.h"
+#include "wxroute/v1/routing.pb.h"
 
 namespace wxroute::cli {
 
@@ -77,8 +74,8 @@ struct StudyArgs {
 
 namespace {
 
-using server::StudyRow;
-using server::StudyStore;
+using store::StudyRow;
+using store::StudyStore;
 using Clock = std::chrono::steady_clock;
 
 std::string DefaultStorePath() {
@@ -168,10 +165,11 @@ class Progress {
         quiet_(quiet),
         tty_(isatty(STDERR_FILENO) != 0),
         started_(Clock::now()) {}
-  void Add(int64_t solves, int64_t extra_total) {
+  // Solves done and planned now (refinements beyond the ladder add to the total).
+  void Update(int64_t done, int64_t total) {
     std::lock_guard lock(mu_);
-    done_ += solves;
-    total_ += extra_total;
+    done_ = done;
+    total_ = total;
     Print(false);
   }
   void Finish() {
@@ -380,35 +378,6 @@ Status WriteOutputs(const StudySpec& spec, const std::string& id,
   return absl::OkStatus();
 }
 
-// The gRPC target for the --server list: one address as given (dns:///name:port and other
-// schemes included), several as an ipv4:/ipv6: list (names resolved here).
-StatusOr<std::string> ChannelTarget(const std::vector<std::string>& servers) {
-  if (servers.empty()) return std::string("localhost:50051");
-  if (servers.size() == 1) return servers[0];
-  std::vector<std::string> v4, v6;
-  for (const std::string& s : servers) {
-    const size_t colon = s.rfind(':');
-    if (colon == std::string::npos || s.find("://") != std::string::npos) {
-      return InvalidArgument(
-          "--server %s: with several servers each must be HOST:PORT (for DNS give one "
-          "dns:///NAME:PORT)",
-          s);
-    }
-    std::string host = s.substr(0, colon);
-    const std::string port = s.substr(colon + 1);
-    if (host == "localhost") host = "127.0.0.1";
-    if (host.size() > 2 && host.front() == '[') {
-      v6.push_back(host + ":" + port);
-    } else {
-      v4.push_back(host + ":" + port);
-    }
-  }
-  if (!v4.empty() && !v6.empty()) {
-    return InvalidArgument("--server: give either IPv4 or IPv6 addresses, not both");
-  }
-  return (v4.empty() ? "ipv6:" + absl::StrJoin(v6, ",") : "ipv4:" + absl::StrJoin(v4, ","));
-}
-
 struct Plan {
   StudySpec spec;
   std::string id;
@@ -442,9 +411,50 @@ StatusOr<Plan> PlanStudy(const StudySpec& spec, StudyStore& store, const std::st
   return plan;
 }
 
+// Where the CLI's solved departures go: into the local store, and into the progress bar. In
+// process every solved departure counts; from servers, one whose rows were all stored already
+// does not.
+class StoreSink : public StudyRunSink {
+ public:
+  StoreSink(StudyStore& store, const std::string& id, Progress& progress, bool count_every)
+      : store_(store), id_(id), progress_(progress), count_every_(count_every) {}
+  StatusOr<bool> Put(int32_t /*departure*/, const std::vector<StudySample>& samples) override {
+    auto put = store_.Put(id_, samples);
+    if (!put.ok()) return put.status();
+    return count_every_ || *put > 0;
+  }
+  bool Solved(int32_t /*departure*/, const std::vector<StudySample>& /*samples*/, bool counted,
+              const StudyRunProgress& progress) override {
+    if (counted) progress_.Update(progress.done, progress.total);
+    return true;
+  }
+
+ private:
+  StudyStore& store_;
+  const std::string& id_;
+  Progress& progress_;
+  bool count_every_;
+};
+
+// The runner's plan for the CLI's: nothing replayed (the stored solves are counted as done).
+StudyRunPlan RunPlanOf(const Plan& plan, int64_t total) {
+  StudyRunPlan run;
+  run.todo = plan.todo;
+  run.ladder_size = plan.spec.ladder_nm.size();
+  run.planned_per_departure = SamplesPerDeparture(plan.spec) * int64_t(plan.spec.ladder_nm.size());
+  run.start.done = plan.stored_solves;
+  run.start.total = total;
+  return run;
+}
+
+Status Outcome(const StudyRunOutcome& outcome) {
+  if (!outcome.failure.ok() || outcome.complete) return outcome.failure;
+  return absl::InternalError("the study run stopped before every departure was solved");
+}
+
 // Solves the plan in process on `threads` threads.
 Status RunLocal(const Plan& plan, StudyStore& store, const std::string& data_dir, int threads,
-                Progress& progress) {
+                Progress& progress, int64_t total) {
   const StudySpec& spec = plan.spec;
   auto polar = LoadPolar(spec.polar, data_dir);
   if (!polar.ok()) return polar.status();
@@ -463,156 +473,30 @@ Status RunLocal(const Plan& plan, StudyStore& store, const std::string& data_dir
     members = std::move(*chosen);
     for (const EnsembleMember& m : members) context.member_weather.push_back(m.weather.get());
   }
-  std::atomic<size_t> next{0};
-  std::mutex mu;
-  Status failure = absl::OkStatus();
-  const int64_t planned_per_departure = SamplesPerDeparture(spec) * int64_t(spec.ladder_nm.size());
-  auto work = [&] {
-    while (true) {
-      {
-        std::lock_guard lock(mu);
-        if (!failure.ok()) return;
-      }
-      const size_t i = next.fetch_add(1);
-      if (i >= plan.todo.size()) return;
-      auto samples = SolveStudyDeparture(spec, plan.todo[i], context);
-      Status s = samples.status();
-      if (samples.ok()) s = store.Put(plan.id, *samples).status();
-      if (!s.ok()) {
-        std::lock_guard lock(mu);
-        if (failure.ok()) failure = s;
-        return;
-      }
-      const int64_t n = AttemptedSolves(*samples, plan.spec.ladder_nm.size());
-      progress.Add(n, std::max<int64_t>(0, n - planned_per_departure));
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < std::max(1, threads); ++t) pool.emplace_back(work);
-  for (auto& t : pool) t.join();
-  return failure;
+  StudyThreadsExecutor executor(threads, SolveDepartureIn(spec, context));
+  StoreSink sink(store, plan.id, progress, true);
+  return Outcome(RunStudyPlan(RunPlanOf(plan, total), executor, sink));
 }
 
-// Spreads the plan over the servers: `parallel` streams at once, each a RunStudy shard of
-// `chunk` departures; a failed stream's unfinished departures go back in the queue (up to
-// `max_retries` times each) and round_robin sends them to another server.
-Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progress& progress) {
-  auto target = ChannelTarget(a.servers);
-  if (!target.ok()) return target.status();
-  grpc::ChannelArguments args;
-  args.SetLoadBalancingPolicyName("round_robin");
-  args.SetMaxReceiveMessageSize(64 << 20);
-  auto channel = grpc::CreateCustomChannel(*target, grpc::InsecureChannelCredentials(), args);
-  auto stub = v1::Routing::NewStub(channel);
-  v1::StudySpec spec_proto;
-  api::StudySpecToProto(plan.spec, &spec_proto);
-
-  std::mutex mu;
-  std::deque<int32_t> queue(plan.todo.begin(), plan.todo.end());
-  std::map<int32_t, int> attempts;
-  std::map<std::string, int64_t> by_peer;  // departures solved per server
-  Status failure = absl::OkStatus();
-  int active = 0;
-  const int64_t planned_per_departure =
-      SamplesPerDeparture(plan.spec) * int64_t(plan.spec.ladder_nm.size());
-  std::condition_variable cv;
-
-  auto worker = [&] {
-    while (true) {
-      std::vector<int32_t> chunk;
-      {
-        std::unique_lock lock(mu);
-        cv.wait(lock, [&] { return !queue.empty() || active == 0 || !failure.ok(); });
-        if (!failure.ok() || queue.empty()) return;
-        while (!queue.empty() && int(chunk.size()) < std::max(1, a.chunk)) {
-          chunk.push_back(queue.front());
-          queue.pop_front();
-        }
-        ++active;
-      }
-      v1::RunStudyRequest request;
-      *request.mutable_spec() = spec_proto;
-      for (int32_t d : chunk) request.add_departures(d);
-      grpc::ClientContext ctx;
-      if (!a.token.empty()) ctx.AddMetadata("authorization", "Bearer " + a.token);
-      auto reader = stub->RunStudy(&ctx, request);
-      std::set<int32_t> got;
-      v1::StudyEvent event;
-      Status local = absl::OkStatus();
-      while (reader->Read(&event)) {
-        if (!event.has_result()) continue;
-        const v1::StudyDepartureResult& r = event.result();
-        std::vector<StudySample> samples;
-        for (const v1::StudySample& s : r.samples()) {
-          samples.push_back(api::StudySampleFromProto(s));
-        }
-        auto put = store.Put(plan.id, samples);
-        if (!put.ok()) {
-          local = put.status();
-          ctx.TryCancel();
-          break;
-        }
-        if (got.insert(r.departure()).second && *put > 0) {
-          const int64_t n = AttemptedSolves(samples, plan.spec.ladder_nm.size());
-          progress.Add(n, std::max<int64_t>(0, n - planned_per_departure));
-        }
-      }
-      const grpc::Status status = reader->Finish();
-      const std::string peer = ctx.peer();
-      std::lock_guard lock(mu);
-      --active;
-      by_peer[peer] += int64_t(got.size());
-      if (!local.ok()) {
-        if (failure.ok()) failure = local;
-      } else if (!status.ok()) {
-        const auto code = status.error_code();
-        const bool retry = code == grpc::StatusCode::UNAVAILABLE ||
-                           code == grpc::StatusCode::CANCELLED ||
-                           code == grpc::StatusCode::DEADLINE_EXCEEDED ||
-                           code == grpc::StatusCode::RESOURCE_EXHAUSTED ||
-                           code == grpc::StatusCode::INTERNAL || code == grpc::StatusCode::UNKNOWN;
-        for (int32_t d : chunk) {
-          if (got.count(d)) continue;
-          if (!retry || ++attempts[d] > a.max_retries) {
-            if (failure.ok()) {
-              failure = absl::Status(
-                  static_cast<absl::StatusCode>(code),
-                  absl::StrFormat("departure %d on %s: %s", d, peer.empty() ? *target : peer,
-                                  status.error_message()));
-            }
-            break;
-          }
-          queue.push_back(d);
-        }
-        if (retry && failure.ok()) {
-          // Give round_robin a moment to notice a server that went away.
-          mu.unlock();
-          std::this_thread::sleep_for(std::chrono::milliseconds(100));
-          mu.lock();
-        }
-      }
-      cv.notify_all();
-    }
-  };
-  const int parallel = a.parallel > 0 ? a.parallel : int(std::max<size_t>(2, 2 * a.servers.size()));
-  std::vector<std::thread> threads;
-  for (int i = 0; i < parallel; ++i) threads.emplace_back(worker);
-  for (auto& t : threads) t.join();
-  if (!a.quiet && !by_peer.empty()) {
+// Spreads the plan over the servers (client/study_remote.h) and prints the departures each
+// solved.
+Status RunRemote(const Plan& plan, StudyStore& store, const StudyArgs& a, Progress& progress,
+                 int64_t total) {
+  auto executor = RemoteStudyExecutor::Create(
+      plan.spec, {a.servers, a.token, a.parallel, a.chunk, a.max_retries});
+  if (!executor.ok()) return executor.status();
+  StoreSink sink(store, plan.id, progress, false);
+  const Status s = Outcome(RunStudyPlan(RunPlanOf(plan, total), **executor, sink));
+  if (!a.quiet) {
     std::vector<std::string> parts;
-    for (const auto& [peer, n] : by_peer) {
-      if (n > 0) parts.push_back(absl::StrFormat("%s: %d", peer, n));
+    for (const auto& [peer, n] : (*executor)->SolvedPerServer()) {
+      parts.push_back(absl::StrFormat("%s: %d", peer, n));
     }
     if (!parts.empty()) {
       std::cerr << "departures solved per server: " << absl::StrJoin(parts, ", ") << "\n";
     }
   }
-  if (!failure.ok() && failure.code() == absl::StatusCode::kUnavailable) {
-    return absl::UnavailableError(
-        absl::StrFormat("no server at %s answers (%s); start one, give --server, or use --local",
-                        *target, std::string(failure.message())));
-  }
-  return failure;
+  return (*executor)->Explain(s);
 }
 
 // --ensemble / --members / --perf-fraction: the members, checked against the dataset (read here
@@ -800,9 +684,9 @@ int Execute(const std::string& cmd, const StudySpec& spec, StudyStore& store, St
       const std::string data_dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
       const int threads =
           a.parallel > 0 ? a.parallel : int(std::max(1u, std::thread::hardware_concurrency()));
-      s = RunLocal(*plan, store, data_dir, threads, progress);
+      s = RunLocal(*plan, store, data_dir, threads, progress, total);
     } else {
-      s = RunRemote(*plan, store, a, progress);
+      s = RunRemote(*plan, store, a, progress, total);
     }
   }
   progress.Finish();

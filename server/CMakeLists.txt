@@ -1,17 +1,14 @@
-# wxroute-server: gRPC and REST adapters over the core, caches, worker pool, run log and
-# study store (SQLite or PostgreSQL).
+# wxroute-server: gRPC and REST adapters over the core, caches, worker pool, run log (SQLite or
+# PostgreSQL, through store/pg_conn.h) and the studies (their store is store/: wxroute_store).
 # Every server/*.cc but main.cc goes into wxroute_server_lib, which the tests link too.
 file(GLOB WXROUTE_SERVER_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cc")
 list(REMOVE_ITEM WXROUTE_SERVER_SOURCES "${CMAKE_CURRENT_SOURCE_DIR}/main.cc")
-# PostgreSQL stores (server/pg_conn.h): Debian's libpq-dev.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(LIBPQ REQUIRED IMPORTED_TARGET libpq)
 add_library(wxroute_server_lib STATIC ${WXROUTE_SERVER_SOURCES})
 target_include_directories(wxroute_server_lib PUBLIC "${PROJECT_SOURCE_DIR}")
 target_link_libraries(wxroute_server_lib
-  PUBLIC wxroute::core wxroute_proto wxroute_api gRPC::grpc++ gRPC::grpc++_reflection SQLite::SQLite3
+  PUBLIC wxroute::core wxroute_proto wxroute_api wxroute_store gRPC::grpc++ gRPC::grpc++_reflection SQLite::SQLite3
          spdlog::spdlog nlohmann_json::nlohmann_json PkgConfig::HTTPLIB Threads::Threads
-         OpenSSL::Crypto PkgConfig::LIBPQ wxroute_fetch)  # wxroute_fetch: the forecast refresh
+         OpenSSL::Crypto wxroute_fetch)  # wxroute_fetch: the forecast refresh
 
 target_compile_definitions(wxroute_server_lib
   PRIVATE WXROUTE_BUILT_IN_WEB_DIR="${PROJECT_SOURCE_DIR}/client/web/dist")

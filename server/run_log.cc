@@ -12,8 +12,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "server/run_log_columns.h"
-#include "server/store_url.h"
 #include "server/text_bytes.h"
+#include "store/store_url.h"
 
 namespace wxroute::server {
 namespace run_log_internal {
@@ -276,10 +276,10 @@ void RunLog::StopWriters() {
 StatusOr<std::unique_ptr<RunLog>> RunLog::Open(const std::string& location,
                                                const std::string& password) {
   if (location.empty()) return absl::InvalidArgumentError("run log path is empty");
-  StatusOr<StoreLocation> where = ParseStoreLocation(location);
+  StatusOr<store::StoreLocation> where = store::ParseStoreLocation(location);
   if (!where.ok())
     return absl::InvalidArgumentError(absl::StrCat("run log: ", where.status().message()));
-  if (where->kind == StoreLocation::Kind::kPostgres) {
+  if (where->kind == store::StoreLocation::Kind::kPostgres) {
     return run_log_internal::OpenPostgres(where->target, where->redacted, password);
   }
   return run_log_internal::OpenSqlite(where->target);

@@ -7,12 +7,17 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "server/pg_conn.h"
 #include "server/run_log.h"
 #include "server/run_log_columns.h"
+#include "store/pg_conn.h"
 
 namespace wxroute::server::run_log_internal {
 namespace {
+
+using store::PgConnection;
+using store::PgDouble;
+using store::PgParam;
+using store::PgResult;
 
 // ---- Schema ---------------------------------------------------------------------------------
 //

@@ -4,7 +4,7 @@
 
 #include "absl/strings/str_format.h"
 #include "nlohmann/json.hpp"
-#include "server/store_url.h"
+#include "store/store_url.h"
 
 namespace wxroute::server {
 namespace {
@@ -115,11 +115,11 @@ Status ValidateServerConfig(const ServerConfig& c) {
     return InvalidArgument("http_timeout_ms must be > 0 and drain_ms >= 0");
   }
   if (c.db_path.empty()) return InvalidArgument("db_path must not be empty");
-  if (auto where = ParseStoreLocation(c.db_path); !where.ok()) {
+  if (auto where = store::ParseStoreLocation(c.db_path); !where.ok()) {
     return InvalidArgument("db_path: %s", std::string(where.status().message()));
   }
   if (!c.study_db_path.empty()) {
-    if (auto where = ParseStoreLocation(c.study_db_path); !where.ok()) {
+    if (auto where = store::ParseStoreLocation(c.study_db_path); !where.ok()) {
       return InvalidArgument("study_db_path: %s", std::string(where.status().message()));
     }
   }
@@ -154,13 +154,13 @@ std::string DescribeServerConfig(const ServerConfig& c) {
       "http_timeout_ms=%d drain_ms=%d bearer_token=%s study_db_path=%s max_study_solves=%d "
       "study_lease_ms=%d web_dir=%s http_threads=%d http_max_connections=%d http_keep_alive_ms=%d "
       "http_header_timeout_ms=%d http_read_timeout_ms=%d",
-      c.grpc_listen, c.http_listen, RedactUrl(c.db_path),
+      c.grpc_listen, c.http_listen, store::RedactUrl(c.db_path),
       c.db_password_file.empty() ? "(none)" : c.db_password_file,
       c.data_dir.empty() ? "(built-in)" : c.data_dir,
       c.user_polar_dir.empty() ? "(<db dir>/polars)" : c.user_polar_dir, c.workers,
       c.queue_capacity, c.cache_bytes, c.max_request_bytes, c.max_arcs_per_grid, c.http_timeout_ms,
       c.drain_ms, c.bearer_token.empty() ? "unset" : "set",
-      c.study_db_path.empty() ? "(default)" : RedactUrl(c.study_db_path), c.max_study_solves,
+      c.study_db_path.empty() ? "(default)" : store::RedactUrl(c.study_db_path), c.max_study_solves,
       c.study_lease_ms, c.web_dir.empty() ? "(built-in)" : c.web_dir, c.http_threads,
       c.http_max_connections, c.http_keep_alive_ms, c.http_header_timeout_ms,
       c.http_read_timeout_ms);

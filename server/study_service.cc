@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <deque>
 #include <map>
 #include <random>
 #include <set>
@@ -16,9 +15,11 @@
 #include "core/ensemble/ensemble.h"
 #include "core/study/study_ensemble.h"
 #include "core/study/study_figures.h"
+#include "core/study/study_runner.h"
 #include "core/study/study_stats.h"
 #include "core/weather/weather_spec.h"
 #include "google/protobuf/util/time_util.h"
+#include "server/study_pool_executor.h"
 
 namespace wxroute::server {
 namespace {
@@ -136,12 +137,143 @@ void StudyService::Shutdown() {
   }
 }
 
+namespace {
+
+// A run's progress as the wire has it.
+void ProgressToProto(const StudyRunProgress& in, v1::StudyProgress* out) {
+  out->set_done(in.done);
+  out->set_total(in.total);
+  out->set_departures_done(in.departures_done);
+  out->set_departures_total(in.departures_total);
+  out->set_rate_per_second(in.rate_per_second);
+  out->set_eta_seconds(in.eta_seconds);
+}
+
+}  // namespace
+
+// Where a server run's departures go: each solved one into the store, then (like the stored
+// ones, replayed first) to the receiver as a result event and a progress event.
+class StudyService::StreamSink : public StudyRunSink {
+ public:
+  StreamSink(StudyService* service, const StudySpec& spec, const std::string& id,
+             const std::set<int32_t>& complete, bool progress_only, const Sink& sink)
+      : service_(service),
+        spec_(spec),
+        id_(id),
+        complete_(complete),
+        progress_only_(progress_only),
+        sink_(sink) {
+    event_.set_study_id(id);
+    event_.mutable_progress()->set_state("running");
+  }
+
+  StatusOr<std::map<int32_t, std::vector<StudySample>>> LoadStored(
+      const std::vector<int32_t>& stored) override {
+    auto samples = service_->store_->Load(id_, stored.front(), stored.back() + 1);
+    if (!samples.ok()) {
+      load_failed_ = true;
+      return samples.status();
+    }
+    std::map<int32_t, std::vector<StudySample>> by_departure;
+    for (StudySample& s : *samples) {
+      if (complete_.count(s.departure)) by_departure[s.departure].push_back(std::move(s));
+    }
+    return by_departure;
+  }
+  bool Replayed(int32_t d, const std::vector<StudySample>& samples,
+                const StudyRunProgress& progress) override {
+    ProgressToProto(progress, event_.mutable_progress());
+    service_->departures_from_store_.fetch_add(1);
+    if (!progress_only_) SendResult(d, samples, true);
+    return receiver_;
+  }
+  bool Started(const StudyRunProgress& progress) override { return SendProgress(progress); }
+  StatusOr<bool> Put(int32_t /*d*/, const std::vector<StudySample>& samples) override {
+    auto put = service_->store_->Put(id_, samples);
+    if (!put.ok()) return put.status();
+    return true;
+  }
+  bool Solved(int32_t d, const std::vector<StudySample>& samples, bool /*counted*/,
+              const StudyRunProgress& progress) override {
+    service_->departures_solved_.fetch_add(1);
+    service_->solves_.fetch_add(AttemptedSolves(samples, spec_.ladder_nm.size()));
+    if (!progress_only_) SendResult(d, samples, false);
+    return SendProgress(progress);
+  }
+
+  // The last progress event, in `state`.
+  void Finish(const StudyRunProgress& progress, const char* state) {
+    event_.mutable_progress()->set_state(state);
+    SendProgress(progress);
+  }
+  // LoadStored failed (the run then ends without a last event).
+  bool load_failed() const { return load_failed_; }
+
+ private:
+  bool SendResult(int32_t d, const std::vector<StudySample>& samples, bool stored) {
+    v1::StudyEvent e;
+    e.set_study_id(id_);
+    v1::StudyDepartureResult* r = e.mutable_result();
+    r->set_departure(d);
+    if (stored) r->set_stored(true);
+    for (const StudySample& s : samples) api::StudySampleToProto(spec_, s, r->add_samples());
+    return Send(e);
+  }
+  bool SendProgress(const StudyRunProgress& progress) {
+    ProgressToProto(progress, event_.mutable_progress());
+    return Send(event_);
+  }
+  bool Send(const v1::StudyEvent& e) {
+    if (receiver_ && !sink_(e)) receiver_ = false;
+    return receiver_;
+  }
+
+  StudyService* service_;
+  const StudySpec& spec_;
+  const std::string& id_;
+  const std::set<int32_t>& complete_;
+  bool progress_only_;
+  const Sink& sink_;
+  v1::StudyEvent event_;  // the progress event, kept between sends
+  bool receiver_ = true;
+  bool load_failed_ = false;
+};
+
+StatusOr<StudyDepartureSolver> StudyService::DepartureSolver(const StudySpec& spec,
+                                                             const std::string& id) {
+  // What every solve shares.
+  auto polar = routing_->cache()->GetPolar(spec.polar);
+  if (!polar.ok()) {
+    return absl::Status(polar.status().code(),
+                        "polar_id: " + std::string(polar.status().message()));
+  }
+  auto region = routing_->router().Region(StudyRouteRequest(spec, 0, 0));
+  if (!region.ok()) return region.status();
+  std::string dataset_version;
+  auto weather =
+      routing_->Weather(spec.weather, *region, spec.schedule.from_hours, &dataset_version);
+  if (!weather.ok()) return weather.status();
+  // The version solved on, recorded before any result (a refreshed alias may name another one
+  // on a later run: both are kept).
+  if (Status s = store_->AddDatasetVersion(id, dataset_version); !s.ok()) return s;
+  std::shared_ptr<const Polar> polar_ptr = polar->polar;
+  std::shared_ptr<const WeatherSource> weather_ptr = *weather;
+  auto members = MemberWeather(spec);
+  if (!members.ok()) return members.status();
+  StudyContext ctx{polar_ptr.get(), weather_ptr.get(), &routing_->router(), 1, {}};
+  for (const auto& m : *members) ctx.member_weather.push_back(m.get());
+  // The solver keeps the polar and weather alive while any job holds it.
+  return StudyDepartureSolver(
+      [spec, ctx, polar_ptr, weather_ptr, member_ptrs = std::move(*members)](
+          int32_t d, const CancelToken& cancel) {
+        return SolveStudyDeparture(spec, d, ctx, &cancel);
+      });
+}
+
 absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
                                    std::vector<int32_t> departures, bool progress_only,
                                    const CancelToken* cancel, const Sink& sink) {
   const int64_t nd = DepartureCount(spec.schedule);
-  // The samples of one departure: every member's factors.
-  const int nf = int(SamplesPerDeparture(spec));
   if (departures.empty()) {
     for (int64_t d = 0; d < nd; ++d) departures.push_back(int32_t(d));
   }
@@ -166,204 +298,38 @@ absl::Status StudyService::Execute(const StudySpec& spec, const std::string& id,
     }
   } unregister{this, &local};
 
-  // What every solve shares.
-  auto polar = routing_->cache()->GetPolar(spec.polar);
-  if (!polar.ok()) {
-    return absl::Status(polar.status().code(),
-                        "polar_id: " + std::string(polar.status().message()));
-  }
-  auto region = routing_->router().Region(StudyRouteRequest(spec, 0, 0));
-  if (!region.ok()) return region.status();
-  std::string dataset_version;
-  auto weather =
-      routing_->Weather(spec.weather, *region, spec.schedule.from_hours, &dataset_version);
-  if (!weather.ok()) return weather.status();
-  // The version solved on, recorded before any result (a refreshed alias may name another one
-  // on a later run: both are kept).
-  if (Status s = store_->AddDatasetVersion(id, dataset_version); !s.ok()) return s;
-  std::shared_ptr<const Polar> polar_ptr = polar->polar;
-  std::shared_ptr<const WeatherSource> weather_ptr = *weather;
-  auto members = MemberWeather(spec);
-  if (!members.ok()) return members.status();
-  std::vector<std::shared_ptr<const WeatherSource>> member_ptrs = std::move(*members);
-
-  v1::StudyEvent progress_event;
-  progress_event.set_study_id(id);
-  v1::StudyProgress& progress = *progress_event.mutable_progress();
-  progress.set_total(int64_t(departures.size()) * nf * int64_t(spec.ladder_nm.size()));
-  progress.set_departures_total(int64_t(departures.size()));
-  progress.set_state("running");
-  // One departure done: its solves (refinements beyond the ladder add to the total).
-  const int64_t planned_per_departure = nf * int64_t(spec.ladder_nm.size());
-  auto count_departure = [&](const std::vector<StudySample>& samples) {
-    const int64_t n = AttemptedSolves(samples, spec.ladder_nm.size());
-    progress.set_done(progress.done() + n);
-    progress.set_total(progress.total() + std::max<int64_t>(0, n - planned_per_departure));
-    progress.set_departures_done(progress.departures_done() + 1);
-    return n;
-  };
-  bool receiver = true;
-  auto send = [&](const v1::StudyEvent& e) {
-    if (receiver && !sink(e)) {
-      receiver = false;
-      local.Cancel();
-    }
-  };
-
-  // Departures already stored go out first, from the store.
-  auto complete = store_->CompleteDepartures(id, nf);
+  auto solve = DepartureSolver(spec, id);
+  if (!solve.ok()) return solve.status();
+  // Departures already stored go out first, from the store; the rest on the pool, at most
+  // `workers_` departures at a time.
+  auto complete = store_->CompleteDepartures(id, int(SamplesPerDeparture(spec)));
   if (!complete.ok()) return complete.status();
-  std::deque<int32_t> pending;
-  std::vector<int32_t> stored;
-  for (int32_t d : departures) {
-    if (complete->count(d)) {
-      stored.push_back(d);
-    } else {
-      pending.push_back(d);
-    }
+  const StudyRunPlan plan = PlanStudyRun(spec, departures, *complete);
+  StreamSink stream(this, spec, id, *complete, progress_only, sink);
+  StudyPoolExecutor executor(pool_, workers_, std::move(*solve), [this] {
+    std::lock_guard lock(mu_);
+    return stopping_;
+  });
+  // The run stops on the caller's cancel, and on this service's (Shutdown) through `local`.
+  const StudyRunOutcome outcome = RunStudyPlan(plan, executor, stream, {cancel, &local});
+  if (!outcome.failure.ok()) {
+    if (!stream.load_failed()) stream.Finish(outcome.progress, "failed");
+    return outcome.failure;
   }
-  if (!stored.empty()) {
-    auto samples = store_->Load(id, stored.front(), stored.back() + 1);
-    if (!samples.ok()) return samples.status();
-    std::map<int32_t, std::vector<StudySample>> by_departure;
-    for (StudySample& s : *samples) {
-      if (complete->count(s.departure)) by_departure[s.departure].push_back(std::move(s));
-    }
-    for (int32_t d : stored) {
-      const auto& list = by_departure[d];
-      count_departure(list);
-      departures_from_store_.fetch_add(1);
-      if (!progress_only) {
-        v1::StudyEvent e;
-        e.set_study_id(id);
-        v1::StudyDepartureResult* r = e.mutable_result();
-        r->set_departure(d);
-        r->set_stored(true);
-        for (const StudySample& s : list) api::StudySampleToProto(spec, s, r->add_samples());
-        send(e);
-      }
-    }
-  }
-  send(progress_event);
-
-  // The rest on the pool, at most `workers_` departures at a time.
-  struct Pipe {
-    std::mutex mu;
-    std::condition_variable cv;
-    std::deque<std::pair<int32_t, StatusOr<std::vector<StudySample>>>> completed;
-  };
-  auto pipe = std::make_shared<Pipe>();
-  const auto started = Clock::now();
-  int64_t solved_now = 0;
-  int in_flight = 0;
-  absl::Status failure = absl::OkStatus();
-  while (true) {
-    if (cancel && cancel->IsCancelled()) local.Cancel();
-    while (!local.IsCancelled() && failure.ok() && in_flight < workers_ && !pending.empty()) {
-      const int32_t d = pending.front();
-      WorkerPool::Job job;
-      StudyContext ctx{polar_ptr.get(), weather_ptr.get(), &routing_->router(), 1, {}};
-      for (const auto& m : member_ptrs) ctx.member_weather.push_back(m.get());
-      job.run = [pipe, spec, d, ctx, polar_ptr, weather_ptr, member_ptrs, token = &local] {
-        // Every job reports back, whatever it throws: the loop below waits for each one.
-        StatusOr<std::vector<StudySample>> result = absl::InternalError("not solved");
-        try {
-          result = SolveStudyDeparture(spec, d, ctx, token);
-        } catch (const std::bad_alloc&) {
-          result = absl::ResourceExhaustedError(
-              absl::StrFormat("departure %d ran out of memory; use coarser grid spacings", d));
-        } catch (const std::exception& e) {
-          spdlog::error("study departure {} threw: {}", d, e.what());
-          result = absl::InternalError(
-              absl::StrFormat("departure %d failed with an internal error (logged)", d));
-        }
-        std::lock_guard lock(pipe->mu);
-        pipe->completed.emplace_back(d, std::move(result));
-        pipe->cv.notify_all();
-      };
-      job.on_drop = [pipe, d] {
-        std::lock_guard lock(pipe->mu);
-        pipe->completed.emplace_back(d, absl::UnavailableError("the server is shutting down"));
-        pipe->cv.notify_all();
-      };
-      if (!pool_->TrySubmit(std::move(job))) {
-        bool stop;
-        {
-          std::lock_guard lock(mu_);
-          stop = stopping_;
-        }
-        if (stop) {
-          failure = absl::UnavailableError("the server is shutting down");
-          break;
-        }
-        break;  // the queue is full (route requests): try again after a short wait
-      }
-      pending.pop_front();
-      ++in_flight;
-    }
-    if (in_flight == 0 && (pending.empty() || local.IsCancelled() || !failure.ok())) break;
-    std::deque<std::pair<int32_t, StatusOr<std::vector<StudySample>>>> done;
-    {
-      std::unique_lock lock(pipe->mu);
-      pipe->cv.wait_for(lock, std::chrono::milliseconds(50),
-                        [&] { return !pipe->completed.empty(); });
-      done.swap(pipe->completed);
-    }
-    for (auto& [d, result] : done) {
-      --in_flight;
-      if (!result.ok()) {
-        if (!absl::IsCancelled(result.status()) && failure.ok()) failure = result.status();
-        continue;  // not stored: solved again next time
-      }
-      auto put = store_->Put(id, *result);
-      if (!put.ok()) {
-        if (failure.ok()) failure = put.status();
-        local.Cancel();
-        continue;
-      }
-      const int64_t n = count_departure(*result);
-      solved_now += n;
-      departures_solved_.fetch_add(1);
-      solves_.fetch_add(n);
-      const double seconds = std::chrono::duration<double>(Clock::now() - started).count();
-      if (seconds > 0) {
-        progress.set_rate_per_second(double(solved_now) / seconds);
-        progress.set_eta_seconds(double(progress.total() - progress.done()) /
-                                 std::max(1e-9, progress.rate_per_second()));
-      }
-      if (!progress_only) {
-        v1::StudyEvent e;
-        e.set_study_id(id);
-        v1::StudyDepartureResult* r = e.mutable_result();
-        r->set_departure(d);
-        for (const StudySample& s : *result) api::StudySampleToProto(spec, s, r->add_samples());
-        send(e);
-      }
-      send(progress_event);
-    }
-  }
-  if (!failure.ok()) {
-    progress.set_state("failed");
-    send(progress_event);
-    return failure;
-  }
-  if (local.IsCancelled() || !pending.empty()) {
+  if (!outcome.complete) {
     bool stop;
     {
       std::lock_guard lock(mu_);
       stop = stopping_;
     }
-    progress.set_state("cancelled");
-    send(progress_event);
+    stream.Finish(outcome.progress, "cancelled");
     if (stop) return absl::UnavailableError("the server shut down before the study finished");
     if (cancel && cancel->DeadlinePassed()) {
       return absl::DeadlineExceededError("the deadline passed before the study finished");
     }
     return absl::CancelledError("the study run was cancelled; what was solved is stored");
   }
-  progress.set_state("done");
-  progress.set_eta_seconds(0);
-  send(progress_event);
+  stream.Finish(outcome.progress, "done");
   return absl::OkStatus();
 }
 

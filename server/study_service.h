@@ -18,13 +18,18 @@
 #include "core/solver/cancel.h"
 #include "core/study/study.h"
 #include "core/study/study_ensemble.h"
+#include "core/study/study_runner.h"
 #include "core/study/study_stats.h"
 #include "server/routing_service.h"
-#include "server/study_store.h"
 #include "server/worker_pool.h"
+#include "store/study_store.h"
 #include "wxroute/v1/routing.pb.h"
 
 namespace wxroute::server {
+
+using store::StudyChunk;
+using store::StudyRow;
+using store::StudyStore;
 
 class StudyService {
  public:
@@ -108,6 +113,13 @@ class StudyService {
   // Stores the study's row unless it exists.
   Status Create(const StudySpec& spec, const std::string& id, const std::string& origin,
                 const std::string& state);
+  // Where a run's departures go (the store, then the receiver).
+  class StreamSink;
+  // What the solves of a run share (the polar, the weather, an ensemble's members), with the
+  // dataset version recorded in the store: SolveStudyDeparture on them.
+  StatusOr<StudyDepartureSolver> DepartureSolver(const StudySpec& spec, const std::string& id);
+  // Runs `departures` (empty: all) on the pool (core/study/study_runner.h): stored ones
+  // replayed first, then the rest solved; the events go to `sink`.
   absl::Status Execute(const StudySpec& spec, const std::string& id,
                        std::vector<int32_t> departures, bool progress_only,
                        const CancelToken* cancel, const Sink& sink);

@@ -40,11 +40,11 @@
 #include "server/routing_service.h"
 #include "server/run_log.h"
 #include "server/status_map.h"
-#include "server/store_url.h"
 #include "server/study_service.h"
-#include "server/study_store.h"
 #include "server/text_bytes.h"
 #include "server/worker_pool.h"
+#include "store/store_url.h"
+#include "store/study_store.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
 namespace wxroute::server {
@@ -1337,7 +1337,7 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   spdlog::info("wxroute-server {} starting: {}", WXROUTE_VERSION, DescribeServerConfig(config));
   std::string db_password;
   if (!config.db_password_file.empty()) {
-    auto password = ReadPasswordFile(config.db_password_file);
+    auto password = store::ReadPasswordFile(config.db_password_file);
     if (!password.ok()) return password.status();
     db_password = *std::move(password);
   }
@@ -1348,9 +1348,9 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   // Local files (user polars, the default SQLite study store) sit next to a SQLite run log, or in
   // the working directory when the run log is a PostgreSQL database.
   const std::filesystem::path local_dir =
-      IsPostgresUrl(config.db_path)
+      store::IsPostgresUrl(config.db_path)
           ? std::filesystem::current_path()
-          : std::filesystem::absolute(ParseStoreLocation(config.db_path)->target).parent_path();
+          : std::filesystem::absolute(store::ParseStoreLocation(config.db_path)->target).parent_path();
   const std::string data_dir = config.data_dir.empty() ? DefaultDataDir() : config.data_dir;
   std::string polar_dir = config.user_polar_dir;
   if (polar_dir.empty()) polar_dir = (local_dir / "polars").string();
@@ -1379,7 +1379,7 @@ StatusOr<std::unique_ptr<WxrouteServer>> WxrouteServer::Start(const ServerConfig
   // SQLite run log.
   std::string study_db = config.study_db_path;
   if (study_db.empty()) {
-    study_db = IsPostgresUrl(config.db_path) ? config.db_path : (local_dir / "studies.db").string();
+    study_db = store::IsPostgresUrl(config.db_path) ? config.db_path : (local_dir / "studies.db").string();
   }
   auto store = StudyStore::Open(study_db, db_password);
   if (!store.ok()) return store.status();

@@ -13,9 +13,12 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     WXROUTE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     WXROUTE_CLI_PATH="${PROJECT_BINARY_DIR}/client/wxroute")
-  if(test_name MATCHES "^(server_|cli_study|cli_ensemble|fetch_server)")
-    target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_study reads stores;
-    # cli_ensemble starts a server in process
+  if(test_name MATCHES "^(server_|cli_ensemble|fetch_server)")
+    target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_ensemble starts a server
+    # in process
+  endif()
+  if(test_name MATCHES "^(store_|cli_study)")
+    target_link_libraries(${test_name} PRIVATE wxroute_store)  # cli_study reads the stores
   endif()
   if(test_name MATCHES "^fetch_")
     # The download tests run the CLI against tests/fetch_server.py on loopback.
@@ -35,8 +38,8 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
   if(test_name MATCHES "^(cli_|server_postgres)")
     add_dependencies(${test_name} wxroute wxroute-server)  # they run the binaries
   endif()
-  if(test_name MATCHES "^(server_|cli_|fetch_cli|fetch_server)")
-    set(test_label integration)
+  if(test_name MATCHES "^(server_|store_|cli_|fetch_cli|fetch_server)")
+    set(test_label integration)  # store_: the PostgreSQL backend runs a real postgres
   else()
     set(test_label unit)
   endif()

@@ -10,7 +10,7 @@
 #include <regex>
 #include <string>
 
-#include "server/study_store.h"
+#include "store/study_store.h"
 #include "tests/process_support.h"
 
 namespace {
@@ -116,7 +116,7 @@ TEST_F(CliStudyEnsemble, BadMemberListsAreRefusedBeforeAnyWork) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_THAT(r.err, HasSubstr("not an ensemble"));
   // Nothing was stored.
-  auto store = wxroute::server::StudyStore::Open(dir_ + "/s.db");
+  auto store = wxroute::store::StudyStore::Open(dir_ + "/s.db");
   ASSERT_TRUE(store.ok()) << store.status();
   EXPECT_TRUE((*store)->List()->empty());
 }

@@ -16,14 +16,14 @@
 #include <vector>
 
 #include "core/study/study.h"
-#include "server/study_store.h"
+#include "store/study_store.h"
 #include "tests/process_support.h"
 
 namespace {
 
 using testing::HasSubstr;
 using wxroute::StudySample;
-using wxroute::server::StudyStore;
+using wxroute::store::StudyStore;
 using wxroute::testing_support::CliProcess;
 using wxroute::testing_support::CliRun;
 using wxroute::testing_support::ReadFile;

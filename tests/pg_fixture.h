@@ -29,7 +29,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
-#include "server/pg_conn.h"
+#include "store/pg_conn.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute::testing_support {
@@ -119,7 +119,7 @@ class PostgresServer {
 
   // Runs statements as the superuser in `database`; false with `error` on failure.
   bool Sql(const std::string& database, const std::string& sql, std::string* error) {
-    auto conn = server::PgConnection::Connect(Url(database), kPassword, "test");
+    auto conn = store::PgConnection::Connect(Url(database), kPassword, "test");
     if (!conn.ok()) {
       *error = std::string(conn.status().message());
       return false;
@@ -131,7 +131,7 @@ class PostgresServer {
   }
   // The first value of a query, as text ("" on error or no row).
   std::string Query(const std::string& database, const std::string& sql) {
-    auto conn = server::PgConnection::Connect(Url(database), kPassword, "test");
+    auto conn = store::PgConnection::Connect(Url(database), kPassword, "test");
     if (!conn.ok()) return "";
     auto lock = (*conn)->Lock();
     auto r = (*conn)->Exec("test query", sql);

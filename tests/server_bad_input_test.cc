@@ -17,13 +17,16 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
-#include "server/study_store.h"
 #include "server/wxroute_server.h"
+#include "store/study_store.h"
 #include "tests/server_test_support.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
 namespace wxroute::server {
 namespace {
+
+using store::StudyRow;
+using store::StudyStore;
 
 namespace fs = std::filesystem;
 using ::testing::AnyOf;

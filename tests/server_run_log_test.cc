@@ -24,8 +24,8 @@
 #include <vector>
 
 #include "server/run_log.h"
-#include "server/store_url.h"
 #include "server/text_bytes.h"
+#include "store/store_url.h"
 #include "tests/pg_fixture.h"
 #include "tests/temp_dir.h"
 
@@ -995,11 +995,11 @@ TEST(RunLogTest, LocationsAreCheckedAndPasswordsHidden) {
   ASSERT_NE(sqlite_prefixed, nullptr);
   EXPECT_STREQ(sqlite_prefixed->backend(), "sqlite");
 
-  EXPECT_EQ(RedactUrl("postgresql://u:hunter2@h:5432/db"), "postgresql://u:***@h:5432/db");
-  EXPECT_EQ(RedactUrl("postgresql://u@h/db?password=hunter2&sslmode=disable"),
+  EXPECT_EQ(store::RedactUrl("postgresql://u:hunter2@h:5432/db"), "postgresql://u:***@h:5432/db");
+  EXPECT_EQ(store::RedactUrl("postgresql://u@h/db?password=hunter2&sslmode=disable"),
             "postgresql://u@h/db?password=***&sslmode=disable");
-  EXPECT_EQ(RedactUrl("postgres://h/db"), "postgres://h/db");
-  EXPECT_EQ(RedactUrl("/var/lib/runs.db"), "/var/lib/runs.db");
+  EXPECT_EQ(store::RedactUrl("postgres://h/db"), "postgres://h/db");
+  EXPECT_EQ(store::RedactUrl("/var/lib/runs.db"), "/var/lib/runs.db");
 }
 
 // PostgreSQL only: migrations, refusals, credentials, reconnection.

@@ -27,14 +27,16 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "server/run_log.h"
-#include "server/study_store.h"
 #include "server/wxroute_server.h"
+#include "store/study_store.h"
 #include "tests/server_test_support.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
 namespace wxroute::server {
 namespace {
+
+using store::StudyStore;
 
 namespace fs = std::filesystem;
 using ::google::protobuf::util::TimeUtil;

@@ -15,7 +15,7 @@
 struct pg_conn;
 struct pg_result;
 
-namespace wxroute::server {
+namespace wxroute::store {
 
 // A result set; every value arrives as text.
 class PgResult {
@@ -100,4 +100,4 @@ class PgConnection {
 // A double as PostgreSQL float8 text that reads back bit for bit (Infinity, -Infinity, NaN).
 std::string PgDouble(double value);
 
-}  // namespace wxroute::server
+}  // namespace wxroute::store

@@ -1,4 +1,4 @@
-#include "server/store_url.h"
+#include "store/store_url.h"
 
 #include <cerrno>
 #include <cstring>
@@ -7,7 +7,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_format.h"
 
-namespace wxroute::server {
+namespace wxroute::store {
 
 bool IsPostgresUrl(const std::string& text) {
   return absl::StartsWith(text, "postgresql://") || absl::StartsWith(text, "postgres://");
@@ -94,4 +94,4 @@ StatusOr<std::string> ReadPasswordFile(const std::string& path) {
   return line;
 }
 
-}  // namespace wxroute::server
+}  // namespace wxroute::store

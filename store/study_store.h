@@ -17,7 +17,7 @@
 #include "core/common/status.h"
 #include "core/study/study.h"
 
-namespace wxroute::server {
+namespace wxroute::store {
 
 struct StudyRow {
   std::string id;         // StudyId of the spec
@@ -139,4 +139,4 @@ StatusOr<std::unique_ptr<StudyStore>> OpenPostgres(const std::string& url,
                                                    const std::string& password);
 }  // namespace study_store_internal
 
-}  // namespace wxroute::server
+}  // namespace wxroute::store

@@ -9,10 +9,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "server/pg_conn.h"
-#include "server/study_store.h"
+#include "store/pg_conn.h"
+#include "store/study_store.h"
 
-namespace wxroute::server::study_store_internal {
+namespace wxroute::store::study_store_internal {
 namespace {
 
 // Version 1, the SQLite schema's columns. Ids sort bytewise (COLLATE "C") as in SQLite.
@@ -449,4 +449,4 @@ StatusOr<std::unique_ptr<StudyStore>> OpenPostgres(const std::string& url,
   return std::unique_ptr<StudyStore>(new PgStudyStore(*std::move(conn)));
 }
 
-}  // namespace wxroute::server::study_store_internal
+}  // namespace wxroute::store::study_store_internal

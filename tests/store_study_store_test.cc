@@ -14,11 +14,11 @@
 #include <thread>
 #include <vector>
 
-#include "server/study_store.h"
+#include "store/study_store.h"
 #include "tests/pg_fixture.h"
 #include "tests/temp_dir.h"
 
-namespace wxroute::server {
+namespace wxroute::store {
 namespace {
 
 using ::testing::HasSubstr;
@@ -508,4 +508,4 @@ PRAGMA user_version = 1;
 }
 
 }  // namespace
-}  // namespace wxroute::server
+}  // namespace wxroute::store

@@ -1,4 +1,4 @@
-#include "server/study_store.h"
+#include "store/study_store.h"
 
 #include <sqlite3.h>
 
@@ -12,9 +12,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
-#include "server/store_url.h"
+#include "store/store_url.h"
 
-namespace wxroute::server {
+namespace wxroute::store {
 namespace {
 
 constexpr const char* kSchema = R"sql(
@@ -787,4 +787,4 @@ StatusOr<std::vector<std::string>> SqliteStudyStore::StudiesToTake() const {
   return ids;
 }
 
-}  // namespace wxroute::server
+}  // namespace wxroute::store

@@ -1,4 +1,4 @@
-#include "server/pg_conn.h"
+#include "store/pg_conn.h"
 
 #include <libpq-fe.h>
 #include <poll.h>
@@ -13,7 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 
-namespace wxroute::server {
+namespace wxroute::store {
 namespace {
 
 // One advisory lock key for every wxroute migration (run log and study store alike).
@@ -282,4 +282,4 @@ void PgConnection::Rollback() {
   in_transaction_ = false;
 }
 
-}  // namespace wxroute::server
+}  // namespace wxroute::store

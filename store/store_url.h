@@ -6,7 +6,7 @@
 
 #include "core/common/status.h"
 
-namespace wxroute::server {
+namespace wxroute::store {
 
 struct StoreLocation {
   enum class Kind { kSqlite, kPostgres };
@@ -30,4 +30,4 @@ std::string RedactUrl(const std::string& url);
 // the file; InvalidArgument for an empty password.
 StatusOr<std::string> ReadPasswordFile(const std::string& path);
 
-}  // namespace wxroute::server
+}  // namespace wxroute::store
