@@ -438,6 +438,83 @@ StatusOr<v1::Study> StudyService::Start(const v1::StudySpec& request) {
   return Get(id, "");
 }
 
+// A background run's events to its followers. Results go to them as they come; progress is the
+// study's, from the store (so it counts every replica's chunks), in state "running" until the
+// last chunk is finished. The store is asked at most every kStoredProgressEvery (its counts scan
+// the study's rows); in between, the departures solved here since are added to its answer. Rate
+// and ETA are this run's, over every chunk it solved.
+class StudyService::Fanout {
+ public:
+  Fanout(StudyService* service, const StudySpec& spec, const StudyRow* row, Background* bg)
+      : service_(service),
+        spec_(spec),
+        row_(row),
+        bg_(bg),
+        ladder_(int64_t(spec.ladder_nm.size())) {}
+
+  // Always true: a background run goes on without followers.
+  bool Send(const v1::StudyEvent& in) {
+    v1::StudyEvent e = in;
+    if (e.has_result() && !e.result().stored()) {  // stored just before it was sent
+      ++departures_here_;
+      for (const v1::StudySample& sample : e.result().samples()) {
+        solves_here_ += sample.grids_size() > 0 ? sample.grids_size() : ladder_;
+      }
+    }
+    if (e.has_progress()) *e.mutable_progress() = Progress();
+    std::lock_guard lock(bg_->mu);
+    if (e.has_progress()) bg_->progress = e.progress();
+    for (auto it = bg_->followers.begin(); it != bg_->followers.end();) {
+      it = it->second(e) ? std::next(it) : bg_->followers.erase(it);
+    }
+    return true;
+  }
+
+ private:
+  v1::StudyProgress Progress() {
+    const auto now = Clock::now();
+    if (!valid_ || row_->state != "running" || now - at_ >= kStoredProgressEvery) {
+      valid_ = true;
+      at_ = now;
+      stored_ = service_->StoredProgress(spec_, *row_);
+      solves_ = solves_here_;
+      departures_ = departures_here_;
+    }
+    v1::StudyProgress p = stored_;
+    p.set_done(p.done() + solves_here_ - solves_);
+    p.set_departures_done(
+        std::min(p.departures_total(), p.departures_done() + departures_here_ - departures_));
+    // Never backwards, even when a read of the store fails (its counts are then absent).
+    p.set_done(std::max(p.done(), last_done_));
+    p.set_departures_done(std::max(p.departures_done(), last_departures_done_));
+    last_done_ = p.done();
+    last_departures_done_ = p.departures_done();
+    p.set_total(std::max(p.total(), p.done()));
+    const double seconds = std::chrono::duration<double>(now - run_started_).count();
+    if (solves_here_ > 0 && seconds > 0) {
+      p.set_rate_per_second(double(solves_here_) / seconds);
+      if (p.state() == "running") {
+        p.set_eta_seconds(double(p.total() - p.done()) / p.rate_per_second());
+      }
+    }
+    return p;
+  }
+
+  StudyService* service_;
+  const StudySpec& spec_;
+  const StudyRow* row_;
+  Background* bg_;
+  const int64_t ladder_;
+  const Clock::time_point run_started_ = Clock::now();
+  int64_t solves_here_ = 0, departures_here_ = 0;
+  // The view of the store: when it was read, what it said, and what was solved here by then.
+  bool valid_ = false;
+  Clock::time_point at_;
+  v1::StudyProgress stored_;
+  int64_t solves_ = 0, departures_ = 0;
+  int64_t last_done_ = 0, last_departures_done_ = 0;  // the last progress sent
+};
+
 void StudyService::StartBackground(const StudySpec& spec, const std::string& id) {
   std::shared_ptr<Background> bg;
   {
@@ -456,65 +533,8 @@ void StudyService::StartBackground(const StudySpec& spec, const std::string& id)
     row.id = id;
     row.origin = "server";
     row.state = "running";
-    // Results go to the followers as they come; progress is the study's, from the store (so it
-    // counts every replica's chunks), in state "running" until the last chunk is finished. The
-    // store is asked at most every kStoredProgressEvery (its counts scan the study's rows); in
-    // between, the departures solved here since are added to its answer. Rate and ETA are this
-    // run's, over every chunk it solved.
-    struct View {
-      bool valid = false;
-      Clock::time_point at;
-      v1::StudyProgress stored;
-      int64_t solves = 0, departures = 0;               // solved here when `stored` was read
-      int64_t last_done = 0, last_departures_done = 0;  // the last progress sent
-    };
-    View view;
-    int64_t solves_here = 0, departures_here = 0;
-    const auto run_started = Clock::now();
-    const int64_t ladder = int64_t(spec.ladder_nm.size());
-    auto fanout = [&](const v1::StudyEvent& in) {
-      v1::StudyEvent e = in;
-      if (e.has_result() && !e.result().stored()) {  // stored just before it was sent
-        ++departures_here;
-        for (const v1::StudySample& sample : e.result().samples()) {
-          solves_here += sample.grids_size() > 0 ? sample.grids_size() : ladder;
-        }
-      }
-      if (e.has_progress()) {
-        const auto now = Clock::now();
-        if (!view.valid || row.state != "running" || now - view.at >= kStoredProgressEvery) {
-          view.valid = true;
-          view.at = now;
-          view.stored = StoredProgress(spec, row);
-          view.solves = solves_here;
-          view.departures = departures_here;
-        }
-        v1::StudyProgress p = view.stored;
-        p.set_done(p.done() + solves_here - view.solves);
-        p.set_departures_done(std::min(p.departures_total(),
-                                       p.departures_done() + departures_here - view.departures));
-        // Never backwards, even when a read of the store fails (its counts are then absent).
-        p.set_done(std::max(p.done(), view.last_done));
-        p.set_departures_done(std::max(p.departures_done(), view.last_departures_done));
-        view.last_done = p.done();
-        view.last_departures_done = p.departures_done();
-        p.set_total(std::max(p.total(), p.done()));
-        const double seconds = std::chrono::duration<double>(now - run_started).count();
-        if (solves_here > 0 && seconds > 0) {
-          p.set_rate_per_second(double(solves_here) / seconds);
-          if (p.state() == "running") {
-            p.set_eta_seconds(double(p.total() - p.done()) / p.rate_per_second());
-          }
-        }
-        *e.mutable_progress() = p;
-      }
-      std::lock_guard lock(bg->mu);
-      if (e.has_progress()) bg->progress = e.progress();
-      for (auto it = bg->followers.begin(); it != bg->followers.end();) {
-        it = it->second(e) ? std::next(it) : bg->followers.erase(it);
-      }
-      return true;  // a background run goes on without followers
-    };
+    Fanout fanout_to(this, spec, &row, bg.get());
+    auto fanout = [&fanout_to](const v1::StudyEvent& e) { return fanout_to.Send(e); };
     const int64_t departures = DepartureCount(spec.schedule);
     absl::Status s;
     bool done = false;

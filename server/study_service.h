@@ -123,6 +123,8 @@ class StudyService {
   absl::Status Execute(const StudySpec& spec, const std::string& id,
                        std::vector<int32_t> departures, bool progress_only,
                        const CancelToken* cancel, const Sink& sink);
+  // A background run's events to its followers, progress from the store.
+  class Fanout;
   void StartBackground(const StudySpec& spec, const std::string& id);
   // Runs one claimed chunk, renewing its lease; Cancelled when the lease is lost or the study is
   // no longer running in the store.
