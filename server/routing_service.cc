@@ -688,18 +688,7 @@ StatusOr<std::string> RoutingService::LandGeoJson(const BoundingBox& box,
                                                   const std::string& resolution) {
   auto r = ParseCoastResolution(resolution.empty() ? "l" : resolution);
   if (!r.ok()) return FieldError("resolution", r.status());
-  const bool lat_ok = std::isfinite(box.lat_min_deg) && std::isfinite(box.lat_max_deg) &&
-                      box.lat_min_deg >= -90 && box.lat_max_deg <= 90 &&
-                      box.lat_min_deg < box.lat_max_deg;
-  const bool lon_ok = std::isfinite(box.lon_min_deg) && std::isfinite(box.lon_max_deg) &&
-                      box.lon_min_deg >= -360 && box.lon_max_deg <= 360 &&
-                      box.lon_min_deg < box.lon_max_deg && box.lon_max_deg - box.lon_min_deg <= 360;
-  if (!lat_ok || !lon_ok) {
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "bbox %g,%g,%g,%g is not allowed; give WEST,SOUTH,EAST,NORTH in degrees with south < "
-        "north and west < east, longitudes within -360..360, at most 360 degrees wide",
-        box.lon_min_deg, box.lat_min_deg, box.lon_max_deg, box.lat_max_deg));
-  }
+  if (Status s = ValidateBoundingBox(box, "bbox (WEST,SOUTH,EAST,NORTH)"); !s.ok()) return s;
   const double area = (box.lat_max_deg - box.lat_min_deg) * (box.lon_max_deg - box.lon_min_deg);
   const double max_area = *r == CoastResolution::kCrude ? 1e6
                           : *r == CoastResolution::kLow ? 8000

@@ -17,6 +17,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <random>
 #include <string>
@@ -331,6 +332,108 @@ TEST(GshhgFiles, AHandMadeFileDecodesAsDrawn) {
 
 // ---------------------------------------------------------------------------------------------
 // Coastline
+
+// ---------------------------------------------------------------------------------------------
+// Bounding boxes: the one rule (ValidateBoundingBox) of the land mask, the coastline and the
+// REST land layer (tests/server_bad_input_test.cc).
+
+std::string BoxError(const BoundingBox& b) {
+  const Status s = ValidateBoundingBox(b, "the box");
+  return s.ok() ? "" : std::string(s.message());
+}
+
+TEST(BoundingBoxRule, AcceptsBoxesAcrossTheAntimeridianToThePolesAndTheWholeGlobe) {
+  for (const BoundingBox& b : {
+           BoundingBox{-22, -15, 176, 186},    // Fiji, east edge past 180
+           BoundingBox{-22, -15, -184, -174},  // the same, west edge past -180
+           BoundingBox{-40, 0, 170, 230},      // the hand-made coastline's frames
+           BoundingBox{-40, 0, -190, -130},    //
+           BoundingBox{80, 90, -30, 30},       // to the North Pole
+           BoundingBox{-90, -60, 0, 360},      // Antarctica, all the way round
+           BoundingBox{-90, 90, -180, 180},    // the globe
+           BoundingBox{-10, 10, 350, 370},     // across Greenwich in 0..360 longitudes
+           BoundingBox{40, 60, 350, 440},      // a grid unwrapped around a start at 350 E
+           BoundingBox{-10, 10, -360, -300},   // a grid unwrapped 180 west of a start at -180
+           BoundingBox{-10, 10, 360, 720},     // the west edge at its limit, a turn wide
+           BoundingBox{-17.6, -17.5, -149.9, -149.8},  // a small box
+       }) {
+    EXPECT_EQ(BoxError(b), "") << b.lat_min_deg << ".." << b.lat_max_deg << ", " << b.lon_min_deg
+                               << ".." << b.lon_max_deg;
+  }
+}
+
+TEST(BoundingBoxRule, RefusesNanAndInfiniteEdgesNamingTheEdge) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_THAT(BoxError({nan, 10, 0, 10}), HasSubstr("the box south latitude nan is not a number"));
+  EXPECT_THAT(BoxError({0, inf, 0, 10}), HasSubstr("north latitude inf is not a number"));
+  EXPECT_THAT(BoxError({0, 10, -inf, 10}), HasSubstr("west longitude -inf is not a number"));
+  EXPECT_THAT(BoxError({0, 10, 0, nan}), HasSubstr("east longitude nan is not a number"));
+}
+
+TEST(BoundingBoxRule, RefusesDegenerateAndInvertedBoxes) {
+  EXPECT_THAT(BoxError({10, 10, 0, 10}), HasSubstr("south < north is required"));
+  EXPECT_THAT(BoxError({10, 0, 0, 10}), HasSubstr("south latitude 10 is not south of"));
+  EXPECT_THAT(BoxError({90, 90, 0, 10}), HasSubstr("south < north is required"));  // a pole
+  EXPECT_THAT(BoxError({0, 10, 5, 5}), HasSubstr("west < east is required"));
+  // Across the antimeridian written west > east: the message says how to write it.
+  EXPECT_THAT(BoxError({-22, -15, 176, -174}), HasSubstr("give the east edge plus 360"));
+}
+
+TEST(BoundingBoxRule, RefusesLatitudesPastThePolesAndLongitudesPastOneTurn) {
+  EXPECT_THAT(BoxError({-90.5, 0, 0, 10}),
+              HasSubstr("south latitude -90.5 is out of range; allowed: -90..90"));
+  EXPECT_THAT(BoxError({0, 90.01, 0, 10}), HasSubstr("north latitude 90.01 is out of range"));
+  EXPECT_THAT(BoxError({-10, 10, 400, 410}),
+              HasSubstr("west longitude 400 is out of range; allowed: -360..360"));
+  EXPECT_THAT(BoxError({-10, 10, -1000, -900}), HasSubstr("west longitude -1000 is out of range"));
+  EXPECT_THAT(BoxError({-10, 10, -180, 180.5}), HasSubstr("360.5 degrees of longitude wide"));
+  EXPECT_THAT(BoxError({-10, 10, 0, 1e300}), HasSubstr("at most 360 (the whole globe)"));
+}
+
+TEST(BoundingBoxRule, LandMaskAndCoastlineRefuseWhatTheRuleRefusesWithItsMessage) {
+  const testing_support::ScopedTempDir tmp;
+  const std::string path = tmp.File("binned_GSHHS_c.nc");
+  WriteSyntheticGshhg(path);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  // Refused by the old land mask rule too: NaN, inverted, past the poles, over 360 wide.
+  // Accepted by it and now refused: degenerate boxes and west edges past one turn. Accepted by
+  // the old coastline rule and now refused: those and boxes wider than 360 degrees.
+  for (const BoundingBox& b : {BoundingBox{nan, 0, -170, -160}, BoundingBox{-10, -20, -170, -160},
+                               BoundingBox{-95, -10, -170, -160}, BoundingBox{-20, -20, -170, -160},
+                               BoundingBox{-20, -10, -170, -170}, BoundingBox{-20, -10, 500, 510},
+                               BoundingBox{-20, -10, -1000, -990}, BoundingBox{-20, -10, 0, 400}}) {
+    const std::string rule = BoxError(b);
+    ASSERT_NE(rule, "");
+    const std::string edge = rule.substr(std::string("the box").size());
+    auto mask = LandMask::Build(CoastResolution::kCrude, b);
+    ASSERT_FALSE(mask.ok()) << edge;
+    EXPECT_EQ(mask.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_EQ(std::string(mask.status().message()), "land mask region" + edge);
+    auto coast = Coastline::LoadFile(path, CoastResolution::kCrude, b);
+    ASSERT_FALSE(coast.ok()) << edge;
+    EXPECT_EQ(coast.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_EQ(std::string(coast.status().message()), "coastline region" + edge);
+  }
+}
+
+TEST(BoundingBoxRule, AMaskWhosePaddingRunsPastTheWestLimitStillLoadsItsCoastline) {
+  REQUIRE_GSHHG();
+  // A region at the west limit (-360 is 0 E, the Gulf of Guinea): the padded extent starts west
+  // of -360, and the coastline is loaded for the same longitudes a turn east.
+  auto mask = LandMask::Build(CoastResolution::kLow, {0, 10, -360, -350});
+  ASSERT_TRUE(mask.ok()) << mask.status();
+  EXPECT_LT((*mask)->extent().lon_min_deg, -360);
+  auto east = LandMask::Build(CoastResolution::kLow, {0, 10, 0, 10});
+  ASSERT_TRUE(east.ok()) << east.status();
+  const LatLon nigeria{8, 5}, gulf{2, 5};
+  EXPECT_TRUE((*mask)->IsLand(nigeria));
+  EXPECT_FALSE((*mask)->IsLand(gulf));
+  for (const LatLon& p : {nigeria, gulf, LatLon{4.3, 8.9}, LatLon{6.4, 2.4}, LatLon{5, -0.1}}) {
+    EXPECT_EQ((*mask)->IsLand(p), (*east)->IsLand(p)) << p.lat_deg << " " << p.lon_deg;
+    EXPECT_EQ((*mask)->IsLand(p), (*mask)->coastline().IsLand(p)) << p.lat_deg << " " << p.lon_deg;
+  }
+}
 
 TEST(Coastline, KnownIslandsAreLandAtIntermediate) {
   REQUIRE_GSHHG();

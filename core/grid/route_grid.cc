@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "core/common/units.h"
 
@@ -42,6 +43,47 @@ Status ValidatePosition(const LatLon& p, const char* what) {
   if (p.lon_deg < -180 || p.lon_deg > 360) {
     return InvalidArgument("%s longitude %g is out of range; allowed: -180 to 360 degrees", what,
                            p.lon_deg);
+  }
+  return absl::OkStatus();
+}
+
+Status ValidateBoundingBox(const BoundingBox& b, const char* what) {
+  for (auto [name, value] :
+       {std::pair{"south latitude", b.lat_min_deg}, std::pair{"north latitude", b.lat_max_deg},
+        std::pair{"west longitude", b.lon_min_deg}, std::pair{"east longitude", b.lon_max_deg}}) {
+    if (!std::isfinite(value)) {
+      return InvalidArgument("%s %s %g is not a number; give finite degrees", what, name, value);
+    }
+  }
+  if (b.lat_min_deg < -90 || b.lat_min_deg > 90) {
+    return InvalidArgument("%s south latitude %g is out of range; allowed: -90..90 degrees", what,
+                           b.lat_min_deg);
+  }
+  if (b.lat_max_deg < -90 || b.lat_max_deg > 90) {
+    return InvalidArgument("%s north latitude %g is out of range; allowed: -90..90 degrees", what,
+                           b.lat_max_deg);
+  }
+  if (!(b.lat_min_deg < b.lat_max_deg)) {
+    return InvalidArgument(
+        "%s south latitude %g is not south of its north latitude %g; south < north is required",
+        what, b.lat_min_deg, b.lat_max_deg);
+  }
+  if (b.lon_min_deg < -360 || b.lon_min_deg > 360) {
+    return InvalidArgument(
+        "%s west longitude %g is out of range; allowed: -360..360 degrees (a box across the "
+        "antimeridian runs past it, e.g. 170..190)",
+        what, b.lon_min_deg);
+  }
+  if (!(b.lon_min_deg < b.lon_max_deg)) {
+    return InvalidArgument(
+        "%s west longitude %g is not west of its east longitude %g; west < east is required (a "
+        "box across the antimeridian runs past it: give the east edge plus 360, e.g. 170..190)",
+        what, b.lon_min_deg, b.lon_max_deg);
+  }
+  if (b.lon_max_deg - b.lon_min_deg > 360) {
+    return InvalidArgument(
+        "%s is %g degrees of longitude wide (%g..%g); at most 360 (the whole globe) is allowed",
+        what, b.lon_max_deg - b.lon_min_deg, b.lon_min_deg, b.lon_max_deg);
   }
   return absl::OkStatus();
 }

@@ -82,6 +82,22 @@ struct BoundingBox {
   double lat_min_deg = 0, lat_max_deg = 0, lon_min_deg = 0, lon_max_deg = 0;
 };
 
+// The one check of a box given to the core or taken from a request (the land mask's region, the
+// coastline's region, the REST /v1/land bbox). `what` names the box in the message. Accepted:
+// - every edge finite (NaN and infinities are refused);
+// - latitudes: south (lat_min_deg) and north (lat_max_deg) in [-90, 90], south < north (a box
+//   may touch a pole);
+// - longitudes, unwrapped (no wrap at +-180): the west edge (lon_min_deg) in [-360, 360] and the
+//   east edge (lon_max_deg) east of it by more than 0 and at most 360 degrees, west < east <=
+//   west + 360. A box across the antimeridian runs past it: 170..190 or -190..-170 (a grid's box
+//   is unwrapped around its start, which is in [-180, 360], by less than half a turn either way;
+//   so is every box the router builds). 360 wide is the whole globe.
+// Refused, with a message naming the edge and what is allowed: west > east (a box across the
+// antimeridian given as 170..-170: give the east edge plus 360), a zero-height or zero-width box
+// (south == north, west == east: no area), a west edge beyond one turn (400..410, -1000..-900)
+// and boxes wider than 360 degrees.
+Status ValidateBoundingBox(const BoundingBox& box, const char* what);
+
 // What a spec would build, found without building it.
 struct GridPlan {
   double route_nm = 0;

@@ -174,11 +174,6 @@ class GshhgFile {
   std::vector<hid_t> datasets_;
 };
 
-bool Finite(const BoundingBox& b) {
-  return std::isfinite(b.lat_min_deg) && std::isfinite(b.lat_max_deg) &&
-         std::isfinite(b.lon_min_deg) && std::isfinite(b.lon_max_deg);
-}
-
 }  // namespace
 
 bool GreatCircleArcsMeet(const Vec3& p, const Vec3& q, const Vec3& n, const Vec3& c,
@@ -297,14 +292,7 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::Load(CoastResolution r,
 StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string& path,
                                                                CoastResolution r,
                                                                const BoundingBox& region) {
-  if (!Finite(region) || region.lat_min_deg > region.lat_max_deg ||
-      region.lon_min_deg > region.lon_max_deg || region.lat_min_deg < -90 ||
-      region.lat_max_deg > 90) {
-    return InvalidArgument(
-        "coastline region lat %g..%g, lon %g..%g is not valid; latitudes must be in [-90, 90] "
-        "with min <= max, longitudes finite with min <= max",
-        region.lat_min_deg, region.lat_max_deg, region.lon_min_deg, region.lon_max_deg);
-  }
+  if (Status s = ValidateBoundingBox(region, "coastline region"); !s.ok()) return s;
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
     return absl::NotFoundError(absl::StrFormat(

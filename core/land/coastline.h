@@ -88,8 +88,8 @@ bool GreatCircleArcsMeet(const Vec3& p, const Vec3& q, const Vec3& n, const Vec3
 class Coastline {
  public:
   // Loads the bins of the resolution's file (FindGshhgFile) that intersect `region` (degrees;
-  // longitudes unwrapped as in RouteGrid's BoundingBox, lon_max - lon_min <= 360; a region
-  // 360 degrees wide or more loads every column). Errors: NotFound (no file, see
+  // a box ValidateBoundingBox accepts: longitudes unwrapped as in RouteGrid's BoundingBox; a
+  // region 360 degrees wide loads every column). Errors: NotFound (no file, see
   // FindGshhgFile), InvalidArgument (bad region; a file that is not GSHHG binned netCDF or is
   // inconsistent, naming the file and what is wrong). Takes NetcdfMutex() while reading.
   static StatusOr<std::shared_ptr<const Coastline>> Load(CoastResolution r,

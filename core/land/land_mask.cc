@@ -52,18 +52,24 @@ double ChamferKappa(double dx, double dy, double wx, double wy, double wd) {
   return kappa * (1 + 1e-3);  // sampling slack
 }
 
+// The box the coastline is loaded for: the raster's extent as a box ValidateBoundingBox accepts.
+// The padding can take the west edge past -360 (a region at the -360 limit), and whole cells can
+// make the extent a little wider than 360 degrees: the box is moved by whole turns and cut to 360
+// degrees, which covers the same longitudes.
+BoundingBox CoastlineBox(BoundingBox box) {
+  if (box.lon_min_deg < -360) {
+    const double turns = std::ceil((-360 - box.lon_min_deg) / 360);
+    box.lon_min_deg += 360 * turns;
+    box.lon_max_deg += 360 * turns;
+  }
+  box.lon_max_deg = std::min(box.lon_max_deg, box.lon_min_deg + 360);
+  return box;
+}
+
 }  // namespace
 
 Status LandMask::Validate(const BoundingBox& b, const LandMaskOptions& o) {
-  if (!std::isfinite(b.lat_min_deg) || !std::isfinite(b.lat_max_deg) ||
-      !std::isfinite(b.lon_min_deg) || !std::isfinite(b.lon_max_deg) ||
-      b.lat_min_deg > b.lat_max_deg || b.lon_min_deg > b.lon_max_deg || b.lat_min_deg < -90 ||
-      b.lat_max_deg > 90 || b.lon_max_deg - b.lon_min_deg > 360) {
-    return InvalidArgument(
-        "land mask region lat %g..%g, lon %g..%g is not valid; latitudes in [-90, 90], min <= "
-        "max, at most 360 degrees of longitude",
-        b.lat_min_deg, b.lat_max_deg, b.lon_min_deg, b.lon_max_deg);
-  }
+  if (Status s = ValidateBoundingBox(b, "land mask region"); !s.ok()) return s;
   if (!std::isfinite(o.cell_nm) || o.cell_nm < 0 || !std::isfinite(o.pad_nm) || o.pad_nm < 0 ||
       o.max_cells < 1000) {
     return InvalidArgument(
@@ -183,7 +189,7 @@ StatusOr<std::shared_ptr<const LandMask>> LandMask::BuildWith(
       // No thread to be had: everything on this one.
     }
   }
-  StatusOr<std::shared_ptr<const Coastline>> coast = load(ext);
+  StatusOr<std::shared_ptr<const Coastline>> coast = load(CoastlineBox(ext));
   if (!coast.ok()) return coast.status();
   if (*coast == nullptr) return InvalidArgument("land mask needs a coastline");
   const auto t0 = std::chrono::steady_clock::now();
