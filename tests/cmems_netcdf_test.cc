@@ -15,7 +15,9 @@
 #include <netcdf.h>
 
 #include <cmath>
+#include <map>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -176,14 +178,27 @@ TEST(CmemsGfsFile, SampledAsWeatherWithDirectionsRight) {
 TEST(CmemsGfsFile, ListsRolesOfEveryVariable) {
   auto vars = ListNetcdfVariables(kFile);
   ASSERT_TRUE(vars.ok()) << vars.status();
+  // The six the reader uses (the choices of VariablesChosenByStandardNameThenKnownModelName); every
+  // other variable (coordinates, salinity, temperature, the peak period) has none.
+  const std::map<std::string, std::string> roles = {
+      {"u-component_of_wind_height_above_ground", "wind_u"},
+      {"v-component_of_wind_height_above_ground", "wind_v"},
+      {"VHM0", "wave_height"},
+      {"VMDR", "wave_from_direction"},
+      {"utotal", "current_u"},
+      {"vtotal", "current_v"}};
   int used = 0;
+  std::set<std::string> names;
   for (const NetcdfVariable& v : *vars) {
+    names.insert(v.name);
+    const auto it = roles.find(v.name);
+    EXPECT_EQ(v.role, it == roles.end() ? "" : it->second) << v.name;
     if (!v.role.empty()) ++used;
-    if (v.name == "so" || v.name == "thetao" || v.name == "VTPK") {
-      EXPECT_EQ(v.role, "") << v.name;
-    }
   }
   EXPECT_EQ(used, 6);
+  for (const char* name : {"so", "thetao", "VTPK", "latitude", "longitude", "time"}) {
+    EXPECT_TRUE(names.count(name)) << name << " is not listed";
+  }
 }
 
 // A small file written here with netCDF-C: 2 times, a level axis, 2 x 2 points; each data

@@ -323,15 +323,18 @@ TEST(GribReader, SouthToNorthAndEastToWestScanningGiveTheSameValues) {
   v = At(*snew->fields.wind, 45, 330, t);
   EXPECT_NEAR(v[0], -2.219116211, kTol);
   EXPECT_NEAR(v[1], 2.365112305, kTol);
-  // Every grid value agrees with the north-to-south original.
+  // Every grid value of either file agrees with the north-to-south original.
   auto orig = ReadGribFile(Data("ecmwf_uv_5deg_4steps.grib1"), o);
   ASSERT_TRUE(orig.ok());
   const GriddedField& a = *orig->fields.wind;
-  const GriddedField& b = *snew->fields.wind;
-  for (int comp = 0; comp < 2; ++comp)
-    for (int r = 0; r < 37; ++r)
-      for (int k = 0; k < 72; ++k)
-        ASSERT_NEAR(a.value(0, comp, r, k), b.value(0, comp, 36 - r, k), 1e-4) << r << " " << k;
+  for (const GriddedField* b : {&*sn->fields.wind, &*snew->fields.wind}) {
+    for (int comp = 0; comp < 2; ++comp)
+      for (int r = 0; r < 37; ++r)
+        for (int k = 0; k < 72; ++k)
+          ASSERT_NEAR(a.value(0, comp, r, k), b->value(0, comp, 36 - r, k), 1e-4)
+              << (b == &*sn->fields.wind ? "south-north" : "south-north east-west") << " " << r
+              << " " << k;
+  }
 }
 
 TEST(GribReader, WavesWithDirectionAndBitmapOnARegularGrid) {

@@ -11,6 +11,7 @@
 #include "core/common/units.h"
 #include "core/grid/huge_pages.h"
 #include "core/grid/route_grid.h"
+#include "tests/grid_test_support.h"
 
 namespace wxroute {
 namespace {
@@ -18,25 +19,13 @@ namespace {
 const LatLon kUpolu{-13.917, -171.750};
 const LatLon kMoorea{-17.530, -149.830};
 
-std::shared_ptr<const RouteGrid> Build(LatLon a, LatLon b, double dn,
-                                       std::optional<double> half = std::nullopt,
-                                       Lattice lattice = Lattice::kPaper) {
-  GridSpec s;
-  s.start = a;
-  s.finish = b;
-  s.dn_nm = dn;
-  s.half_width_nm = half;
-  s.lattice = lattice;
-  auto g = RouteGrid::Build(s);
-  EXPECT_TRUE(g.ok()) << g.status();
-  return g.ok() ? *g : nullptr;
-}
+using testing_support::BuildGrid;
 
 double AngleDiff(double a, double b) { return std::fabs(Wrap180(a - b)); }
 
 TEST(Grid, DimensionsFollowTheMethod) {
   const double d = HaversineNm(kUpolu, kMoorea);
-  auto g = Build(kUpolu, kMoorea, 10);
+  auto g = BuildGrid(kUpolu, kMoorea, 10);
   const int n = static_cast<int>(std::round(d / 10));
   EXPECT_EQ(g->ranks(), n);
   EXPECT_EQ(g->nodes_per_rank(), n % 2 ? n : n + 1);
@@ -46,12 +35,12 @@ TEST(Grid, DimensionsFollowTheMethod) {
   // About 1285 nm and 2.1 M arcs (docs/paper-method.md §6, issue).
   EXPECT_NEAR(d, 1285, 10);
   EXPECT_NEAR(g->arc_count() / 1e6, 2.1, 0.1);
-  auto narrow = Build(kUpolu, kMoorea, 10, 95.0);
+  auto narrow = BuildGrid(kUpolu, kMoorea, 10, 95.0);
   EXPECT_EQ(narrow->nodes_per_rank(), 19);  // 2 * floor(95 / 10) + 1
 }
 
 TEST(Grid, RankCentresLieOnTheGreatCircle) {
-  auto g = Build(kUpolu, kMoorea, 20);
+  auto g = BuildGrid(kUpolu, kMoorea, 20);
   const double d = g->route_nm();
   const int c = g->centre();
   for (int k = 0; k < g->ranks(); ++k) {
@@ -62,7 +51,7 @@ TEST(Grid, RankCentresLieOnTheGreatCircle) {
 }
 
 TEST(Grid, RanksArePerpendicularToTheTrackWithSpacingDn) {
-  auto g = Build(kUpolu, kMoorea, 20);
+  auto g = BuildGrid(kUpolu, kMoorea, 20);
   const int c = g->centre();
   for (int k : {0, g->ranks() / 2, g->ranks() - 1}) {
     const LatLon centre = g->node(k, c);
@@ -78,7 +67,7 @@ TEST(Grid, RanksArePerpendicularToTheTrackWithSpacingDn) {
 void ExpectTablesMatchDirectComputation(const RouteGrid& g) {
   const int m = g.nodes_per_rank();
   const int c = g.centre();
-  for (int k = 0; k + 1 < g.ranks(); k += std::max(1, g.ranks() / 5)) {
+  for (int k = 0; k + 1 < g.ranks(); ++k) {  // every rank: the tables are shared by all
     for (int i = 0; i < m; i += std::max(1, m / 7)) {
       const int step = std::max(1, g.arc_width(i) / 9);
       for (int j = g.arc_lo(i); j <= g.arc_hi(i); j += step) {
@@ -128,11 +117,11 @@ void ExpectTablesMatchDirectComputation(const RouteGrid& g) {
 }
 
 TEST(Grid, SharedArcTablesMatchEveryRank) {
-  ExpectTablesMatchDirectComputation(*Build(kUpolu, kMoorea, 25));
+  ExpectTablesMatchDirectComputation(*BuildGrid(kUpolu, kMoorea, 25));
   ExpectTablesMatchDirectComputation(
-      *Build(kUpolu, kMoorea, 25, std::nullopt, Lattice::kConverging));
+      *BuildGrid(kUpolu, kMoorea, 25, std::nullopt, Lattice::kConverging));
   // In the paper's lattice the rows are whole: entry j is destination j.
-  auto g = Build(kUpolu, kMoorea, 25);
+  auto g = BuildGrid(kUpolu, kMoorea, 25);
   EXPECT_EQ(g->row_stride(), g->nodes_per_rank());
   for (int i = 0; i < g->nodes_per_rank(); ++i) {
     EXPECT_EQ(g->arc_lo(i), 0);
@@ -143,8 +132,8 @@ TEST(Grid, SharedArcTablesMatchEveryRank) {
 TEST(Grid, AcrossTheAntimeridian) {
   // Fiji (Suva) to Tongatapu: the track crosses 180.
   ExpectTablesMatchDirectComputation(
-      *Build({-18.14, 178.44}, {-21.21, -175.15}, 10, std::nullopt, Lattice::kConverging));
-  auto g = Build({-18.14, 178.44}, {-21.21, -175.15}, 10);
+      *BuildGrid({-18.14, 178.44}, {-21.21, -175.15}, 10, std::nullopt, Lattice::kConverging));
+  auto g = BuildGrid({-18.14, 178.44}, {-21.21, -175.15}, 10);
   ExpectTablesMatchDirectComputation(*g);
   const BoundingBox box = g->bounding_box();
   EXPECT_LT(box.lon_min_deg, 178.44);
@@ -159,14 +148,15 @@ TEST(Grid, AcrossTheAntimeridian) {
 }
 
 TEST(Grid, OverThePole) {
-  ExpectTablesMatchDirectComputation(*Build({80, 0}, {80, 180}, 20, 200.0));
-  ExpectTablesMatchDirectComputation(*Build({80, 0}, {80, 180}, 20, 200.0, Lattice::kConverging));
+  ExpectTablesMatchDirectComputation(*BuildGrid({80, 0}, {80, 180}, 20, 200.0));
+  ExpectTablesMatchDirectComputation(
+      *BuildGrid({80, 0}, {80, 180}, 20, 200.0, Lattice::kConverging));
 }
 
 TEST(ConvergingGrid, NodeSpacingIsDnOverK) {
   const double d = HaversineNm(kUpolu, kMoorea);
   for (double dn : {40.0, 20.0, 15.0, 10.0, 5.0, 2.5}) {
-    auto g = Build(kUpolu, kMoorea, dn, std::nullopt, Lattice::kConverging);
+    auto g = BuildGrid(kUpolu, kMoorea, dn, std::nullopt, Lattice::kConverging);
     ASSERT_TRUE(g);
     EXPECT_EQ(g->lattice(), Lattice::kConverging);
     const double k = kConvergingK0 * std::sqrt(kConvergingRefDnNm / dn);
@@ -192,12 +182,13 @@ TEST(ConvergingGrid, NodeSpacingIsDnOverK) {
     }
   }
   // d_n = 10: K = 4, delta = 2.5 nm, 2 * 256 + 1 nodes; a set half-width is honoured.
-  auto g = Build(kUpolu, kMoorea, 10, std::nullopt, Lattice::kConverging);
+  auto g = BuildGrid(kUpolu, kMoorea, 10, std::nullopt, Lattice::kConverging);
   EXPECT_EQ(g->node_spacing_nm(), 2.5);
   EXPECT_EQ(g->nodes_per_rank(), 513);
-  EXPECT_EQ(Build(kUpolu, kMoorea, 10, 95.0, Lattice::kConverging)->nodes_per_rank(), 2 * 38 + 1);
+  EXPECT_EQ(BuildGrid(kUpolu, kMoorea, 10, 95.0, Lattice::kConverging)->nodes_per_rank(),
+            2 * 38 + 1);
   // The paper's lattice: nodes d_n apart.
-  EXPECT_EQ(Build(kUpolu, kMoorea, 10)->node_spacing_nm(), 10.0);
+  EXPECT_EQ(BuildGrid(kUpolu, kMoorea, 10)->node_spacing_nm(), 10.0);
   EXPECT_EQ(GridSpec{}.lattice, Lattice::kConverging);  // the default
 }
 
@@ -205,7 +196,7 @@ TEST(ConvergingGrid, ConeRangesAndArcCountsMatchABruteForceCount) {
   for (double dn : {40.0, 20.0, 10.0}) {
     for (std::optional<double> half :
          {std::optional<double>(), std::optional<double>(30.0), std::optional<double>(3.0)}) {
-      auto g = Build(kUpolu, kMoorea, dn, half, Lattice::kConverging);
+      auto g = BuildGrid(kUpolu, kMoorea, dn, half, Lattice::kConverging);
       ASSERT_TRUE(g);
       const int m = g->nodes_per_rank(), c = g->centre();
       const double tan_max = std::tan(DegToRad(kConeMaxDeg));
@@ -246,7 +237,7 @@ TEST(ConvergingGrid, ConeRangesAndArcCountsMatchABruteForceCount) {
     }
   }
   // At d_n = 10: w = floor(tan 72 x 9.95 / 2.5) = 12 nodes either side, 25 wide.
-  auto g = Build(kUpolu, kMoorea, 10, std::nullopt, Lattice::kConverging);
+  auto g = BuildGrid(kUpolu, kMoorea, 10, std::nullopt, Lattice::kConverging);
   EXPECT_EQ(g->cone_half_nodes(),
             static_cast<int>(std::tan(DegToRad(kConeMaxDeg)) * g->rank_spacing_nm() / 2.5));
   // Counts saturate instead of overflowing.
@@ -260,8 +251,8 @@ TEST(ConvergingGrid, HeadingsRefineWithDn) {
   // degrees in the paper's lattice, shrinking as sqrt(d_n) in the converging one.
   double previous = 90;
   for (double dn : {20.0, 10.0, 5.0, 2.5}) {
-    auto p = Build(kUpolu, kMoorea, dn);
-    auto g = Build(kUpolu, kMoorea, dn, std::nullopt, Lattice::kConverging);
+    auto p = BuildGrid(kUpolu, kMoorea, dn);
+    auto g = BuildGrid(kUpolu, kMoorea, dn, std::nullopt, Lattice::kConverging);
     const int c = g->centre();
     EXPECT_NEAR(p->arc(p->centre(), p->centre() + 1).frame_bearing_deg -
                     p->arc(p->centre(), p->centre()).frame_bearing_deg,
@@ -417,7 +408,7 @@ TEST(Grid, NorthOffsetsAreTheBearingToTheFramePole) {
       {kUpolu, kMoorea}, {{-18.0, 178.0}, {-21.0, -175.0}}, {{80.0, 0.0}, {80.0, 180.0}}};
   for (const auto& [from, to] : routes) {
     for (Lattice lattice : {Lattice::kConverging, Lattice::kPaper}) {
-      const auto g = Build(from, to, 20, 300.0, lattice);
+      const auto g = BuildGrid(from, to, 20, 300.0, lattice);
       ASSERT_NE(g, nullptr);
       const Vec3 s = VecFromLatLon(from), f = VecFromLatLon(to);
       Vec3 p = {s[1] * f[2] - s[2] * f[1], s[2] * f[0] - s[0] * f[2], s[0] * f[1] - s[1] * f[0]};

@@ -90,7 +90,7 @@ void ExpectBar(const RouteResult& result) {
 }
 
 // The demo's route (Moorea -> Hiva Oa, both given on land) at every d_n of the issue.
-TEST_F(Passage, TheDemoRoutesWithAnErrorBarAtEveryDn) {
+TEST_F(Passage, TheDemoRoutesWithAnErrorBarAtDn10To40) {
   for (double dn : {10.0, 20.0, 30.0, 40.0}) {
     SCOPED_TRACE(dn);
     auto result = Solve(Demo(dn));

@@ -30,6 +30,7 @@
 #include "core/land/grid_land.h"
 #include "core/land/land_mask.h"
 #include "core/weather/netcdf_reader.h"
+#include "tests/grid_test_support.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute {
@@ -71,19 +72,7 @@ std::shared_ptr<const Coastline> Load(CoastResolution r, const BoundingBox& box)
   return c.ok() ? *c : nullptr;
 }
 
-std::shared_ptr<const RouteGrid> Grid(LatLon a, LatLon b, double dn,
-                                      Lattice lattice = Lattice::kPaper,
-                                      std::optional<double> half_width_nm = std::nullopt) {
-  GridSpec s;
-  s.start = a;
-  s.finish = b;
-  s.dn_nm = dn;
-  s.lattice = lattice;
-  s.half_width_nm = half_width_nm;
-  auto g = RouteGrid::Build(s);
-  EXPECT_TRUE(g.ok()) << g.status();
-  return g.ok() ? *g : nullptr;
-}
+using testing_support::BuildGrid;
 
 Vec3 Cross3(const Vec3& a, const Vec3& b) {
   return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
@@ -686,7 +675,7 @@ TEST(Coastline, NearestSeaMovesAHarbourOffTheLand) {
 // LandMask
 
 BoundingBox UpoluMooreaBox() {
-  auto g = Grid(kUpolu, kMoorea, 10);
+  auto g = BuildGrid(kUpolu, kMoorea, 10);
   return g ? g->bounding_box() : BoundingBox{};
 }
 
@@ -898,7 +887,7 @@ GridCase BuildCase(LatLon a, LatLon b, double dn, const char* name,
                    Lattice lattice = Lattice::kPaper,
                    std::optional<double> half_width_nm = std::nullopt) {
   GridCase gc;
-  gc.grid = Grid(a, b, dn, lattice, half_width_nm);
+  gc.grid = BuildGrid(a, b, dn, half_width_nm, lattice);
   if (!gc.grid) return gc;
   const auto t0 = std::chrono::steady_clock::now();
   auto mask = LandMask::Build(CoastResolution::kIntermediate, gc.grid->bounding_box());
@@ -1075,7 +1064,7 @@ TEST(GridLand, UpoluToMooreaTimings) {
 
 TEST(GridLand, TheMaskMustCoverTheGrid) {
   REQUIRE_GSHHG();
-  auto g = Grid(kMoorea, kHivaOa, 20);
+  auto g = BuildGrid(kMoorea, kHivaOa, 20);
   ASSERT_TRUE(g);
   auto mask = LandMask::Build(CoastResolution::kIntermediate, {-18, -17, -150, -149});
   ASSERT_TRUE(mask.ok()) << mask.status();

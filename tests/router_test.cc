@@ -228,6 +228,7 @@ TEST(Router, GeometryBuiltOnTwoThreadsEqualsOneThreadBitForBit) {
   ASSERT_EQ(a->route.waypoints.size(), b->route.waypoints.size());
   for (size_t i = 0; i < a->route.waypoints.size(); ++i) {
     EXPECT_EQ(a->route.waypoints[i].position.lat_deg, b->route.waypoints[i].position.lat_deg);
+    EXPECT_EQ(a->route.waypoints[i].position.lon_deg, b->route.waypoints[i].position.lon_deg);
     EXPECT_EQ(a->route.waypoints[i].time_hours, b->route.waypoints[i].time_hours);
   }
   // The grids themselves, node for node and entry for entry.

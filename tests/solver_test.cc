@@ -13,6 +13,7 @@
 #include "core/solver/earliest_arrival.h"
 #include "core/solver/isochrones.h"
 #include "core/weather/gridded_weather.h"
+#include "tests/grid_test_support.h"
 
 namespace wxroute {
 namespace {
@@ -23,17 +24,7 @@ Polar ConstantPolar(double kn, double first_twa = 0) {
   return *Polar::Create("constant", twa, tws, {kn, kn, kn, kn});
 }
 
-std::shared_ptr<const RouteGrid> Grid(LatLon a, LatLon b, double dn,
-                                      std::optional<double> half = std::nullopt,
-                                      Lattice lattice = Lattice::kPaper) {
-  GridSpec s;
-  s.start = a;
-  s.finish = b;
-  s.dn_nm = dn;
-  s.half_width_nm = half;
-  s.lattice = lattice;
-  return *RouteGrid::Build(s);
-}
+using testing_support::BuildGrid;
 
 constexpr Lattice kBothLattices[] = {Lattice::kPaper, Lattice::kConverging};
 
@@ -56,7 +47,7 @@ TEST(Analytical, ConstantSpeedGivesDistanceOverSpeed) {
         std::tuple{kEq0, kEq10, Lattice::kConverging},
         std::tuple{LatLon{-18.14, 178.44}, LatLon{-21.21, -175.15}, Lattice::kConverging}}) {
     // The straight course is a row of both lattices.
-    auto g = Grid(a, b, 10, std::nullopt, lattice);
+    auto g = BuildGrid(a, b, 10, std::nullopt, lattice);
     const RouteSolution r = Solve(*g, polar, wind);
     ASSERT_TRUE(r.reachable);
     const double d = HaversineNm(a, b);
@@ -70,7 +61,7 @@ TEST(Analytical, ConstantSpeedGivesDistanceOverSpeed) {
 
 TEST(Analytical, PerformanceScaleAndWaveFactorScaleTheSpeed) {
   const Polar polar = ConstantPolar(6);
-  auto g = Grid(kEq0, kEq10, 20);
+  auto g = BuildGrid(kEq0, kEq10, 20);
   const double d = HaversineNm(kEq0, kEq10);
   SolveOptions half;
   half.performance_scale = 0.5;
@@ -92,7 +83,7 @@ TEST(Analytical, PerformanceScaleAndWaveFactorScaleTheSpeed) {
 
 TEST(Analytical, CurrentAlongTheTrack) {
   const Polar polar = ConstantPolar(6);
-  auto g = Grid(kEq0, kEq10, 10);
+  auto g = BuildGrid(kEq0, kEq10, 10);
   const double d = HaversineNm(kEq0, kEq10);
   const double c = 1.5;
   // Towards the east, with the track.
@@ -114,7 +105,7 @@ TEST(Analytical, CurrentAlongTheTrack) {
 TEST(Analytical, CurrentAcrossTheTrack) {
   for (Lattice lattice : kBothLattices) {
     const Polar polar = ConstantPolar(6);
-    auto g = Grid(kEq0, kEq10, 10, std::nullopt, lattice);
+    auto g = BuildGrid(kEq0, kEq10, 10, std::nullopt, lattice);
     const double d = HaversineNm(kEq0, kEq10);
     const double c = 2.0;
     const RouteSolution r =
@@ -137,7 +128,7 @@ TEST(Analytical, WindIsRelativeToTheWater) {
   // 10 kn of wind from the east over 2 kn of current towards the west: the water-relative wind
   // is 8 kn. A polar whose speed is TWS/2 then sails at 4 kn through the water.
   const Polar polar = *Polar::Create("half-tws", {0, 180}, {0, 40}, {0, 20, 0, 20});
-  auto g = Grid(kEq0, kEq10, 20);
+  auto g = BuildGrid(kEq0, kEq10, 20);
   const RouteSolution r =
       Solve(*g, polar, UniformWeather(10, 90, std::nullopt, -2 / kKnotsPerMps, 0));
   ASSERT_TRUE(r.reachable);
@@ -151,7 +142,7 @@ TEST(Analytical, WindIsRelativeToTheWater) {
 TEST(Analytical, AllHeadWindGivesNoRoute) {
   // A vessel that can only sail with the wind abaft the beam (TWA >= 95) against a head wind.
   const Polar polar = ConstantPolar(6, 95);
-  auto g = Grid(kEq0, kEq10, 20);
+  auto g = BuildGrid(kEq0, kEq10, 20);
   const RouteSolution r = Solve(*g, polar, UniformWeather(15, 90, std::nullopt, 0, 0));
   EXPECT_FALSE(r.reachable);
   EXPECT_TRUE(std::isinf(r.voyage_hours));
@@ -177,7 +168,7 @@ TEST(Analytical, WeatherEndingBeforeArrivalGivesNoData) {
   const Polar polar = ConstantPolar(6);
   auto weather = *GriddedWeather::Create("24 h", UniformWindField({0, 24}, {10, 10}, 270),
                                          std::nullopt, std::nullopt);
-  auto g = Grid(kEq0, kEq10, 20);  // 600 nm at 6 kn: 100 h, far beyond 24 h
+  auto g = BuildGrid(kEq0, kEq10, 20);  // 600 nm at 6 kn: 100 h, far beyond 24 h
   const RouteSolution r = Solve(*g, polar, weather);
   EXPECT_FALSE(r.reachable);
   EXPECT_GT(r.stats.infeasible.no_data, 0);
@@ -193,7 +184,7 @@ TEST(Analytical, ChangeOfWindIsFeltAtItsTime) {
   auto weather =
       *GriddedWeather::Create("step", UniformWindField({0, 20, 20.01, 1000}, {10, 10, 20, 20}, 270),
                               std::nullopt, std::nullopt);
-  auto g = Grid(kEq0, kEq10, 10);
+  auto g = BuildGrid(kEq0, kEq10, 10);
   SolveOptions start_node;  // the weather at each arc's start (with the trapezoid see below)
   start_node.arc_weather = ArcWeather::kStartNode;
   const RouteSolution r = Solve(*g, polar, weather, start_node);
@@ -236,7 +227,7 @@ TEST(Analytical, FresheningWindConvergesAtTheSchemesOrder) {
     o.arc_weather = scheme;
     for (double dn : dns) {
       for (Lattice lattice : kBothLattices) {
-        auto g = Grid(kEq0, kEq10, dn, 60.0, lattice);
+        auto g = BuildGrid(kEq0, kEq10, dn, 60.0, lattice);
         const RouteSolution r = Solve(*g, polar, weather, o);
         ASSERT_TRUE(r.reachable);
         const double err = (r.voyage_hours - exact) / exact;
@@ -279,7 +270,7 @@ TEST(Solver, TrapezoidWaypointsMatchTheLabels) {
   auto weather = *GriddedWeather::Create("varying", UniformWindField(times, tws, 200), std::nullopt,
                                          std::nullopt);
   for (Lattice lattice : kBothLattices) {
-    auto g = Grid({0, 0}, {3, 5}, 10, std::nullopt, lattice);
+    auto g = BuildGrid({0, 0}, {3, 5}, 10, std::nullopt, lattice);
     const RouteSolution r = Solve(*g, p2, weather);
     ASSERT_TRUE(r.reachable);
     ASSERT_EQ(r.waypoints.size(), size_t(g->ranks()) + 2);
@@ -297,7 +288,7 @@ TEST(Solver, TrapezoidWaypointsMatchTheLabels) {
 // symmetry) are the great circle's.
 TEST(Solver, ArrivalBearingsFromTheMirrorAreTheGreatCircles) {
   for (Lattice lattice : kBothLattices) {
-    auto g = Grid({-13.917, -171.75}, {-17.53, -149.83}, 20, 200.0, lattice);
+    auto g = BuildGrid({-13.917, -171.75}, {-17.53, -149.83}, 20, 200.0, lattice);
     const int m = g->nodes_per_rank();
     for (int i = 0; i < m; i += 7) {
       for (int j = g->arc_lo(i); j <= g->arc_hi(i); j += 3) {
@@ -328,7 +319,7 @@ TEST(Kernel, VectorLoopMatchesTheScalarArcExactly) {
                       0, 2.9, 3.9, 4.9, 5.8, 6.8, 7.8, 8.7,  0, 2.3, 3.1, 3.9, 4.7, 5.4, 6.2, 7.0});
   // Whole rows (paper) and the cone's rows, which start anywhere and have any length.
   for (Lattice lattice : kBothLattices) {
-    auto g = Grid({-13.917, -171.75}, {-17.53, -149.83}, 20, std::nullopt, lattice);
+    auto g = BuildGrid({-13.917, -171.75}, {-17.53, -149.83}, 20, std::nullopt, lattice);
     const int m = g->nodes_per_rank();
     std::mt19937_64 rng(42);
     std::uniform_real_distribution<double> u01(0, 1);
@@ -380,7 +371,6 @@ TEST(Kernel, VectorLoopMatchesTheScalarArcExactly) {
 }
 
 TEST(Solver, ThreadsGiveTheSameAnswerAsOne) {
-  const Polar polar = ConstantPolar(6);
   std::vector<double> times;
   std::vector<double> tws;
   for (int t = 0; t <= 400; t += 6) {
@@ -393,7 +383,7 @@ TEST(Solver, ThreadsGiveTheSameAnswerAsOne) {
                                          std::nullopt);
   for (Lattice lattice : kBothLattices) {
     for (ArcWeather scheme : {ArcWeather::kTrapezoid, ArcWeather::kStartNode}) {
-      auto g = Grid({0, 0}, {3, 5}, 10, std::nullopt, lattice);
+      auto g = BuildGrid({0, 0}, {3, 5}, 10, std::nullopt, lattice);
       SolveOptions one, two;
       one.arc_weather = two.arc_weather = scheme;
       two.threads = 2;
@@ -404,26 +394,26 @@ TEST(Solver, ThreadsGiveTheSameAnswerAsOne) {
       const RouteSolution b = Solve(*g, p2, weather, two);
       const RouteSolution c = Solve(*g, p2, weather, three);
       ASSERT_TRUE(a.reachable);
-      EXPECT_EQ(a.voyage_hours, b.voyage_hours);
-      EXPECT_EQ(a.voyage_hours, c.voyage_hours);
-      EXPECT_EQ(a.stats.arcs_evaluated, b.stats.arcs_evaluated);
-      EXPECT_EQ(a.stats.infeasible.no_speed, c.stats.infeasible.no_speed);
-      ASSERT_EQ(a.waypoints.size(), b.waypoints.size());
-      for (size_t i = 0; i < a.waypoints.size(); ++i) {
-        EXPECT_EQ(a.waypoints[i].position.lat_deg, b.waypoints[i].position.lat_deg);
-        EXPECT_EQ(a.waypoints[i].position.lon_deg, c.waypoints[i].position.lon_deg);
-        EXPECT_EQ(a.waypoints[i].time_hours, c.waypoints[i].time_hours);
+      for (const RouteSolution* x : {&b, &c}) {  // 2 and 3 threads, each against 1
+        EXPECT_EQ(a.voyage_hours, x->voyage_hours);
+        EXPECT_EQ(a.stats.arcs_evaluated, x->stats.arcs_evaluated);
+        EXPECT_EQ(a.stats.infeasible.no_speed, x->stats.infeasible.no_speed);
+        ASSERT_EQ(a.waypoints.size(), x->waypoints.size());
+        for (size_t i = 0; i < a.waypoints.size(); ++i) {
+          EXPECT_EQ(a.waypoints[i].position.lat_deg, x->waypoints[i].position.lat_deg);
+          EXPECT_EQ(a.waypoints[i].position.lon_deg, x->waypoints[i].position.lon_deg);
+          EXPECT_EQ(a.waypoints[i].time_hours, x->waypoints[i].time_hours);
+        }
       }
     }
   }
-  (void)polar;
 }
 
 TEST(Solver, ConvergingLatticeArcsAndPathFollowTheCone) {
   // Every arc the solver evaluates is a cone arc; every leg of the path is one too.
   const Polar p2 = *Polar::Create("tws", {0, 40, 90, 180}, {0, 20}, {0, 0, 0, 8, 0, 12, 0, 9});
   const UniformWeather wind(12, 80, std::nullopt, 0, 0);  // close-hauled along the track
-  auto g = Grid(kEq0, kEq10, 10, 60.0, Lattice::kConverging);
+  auto g = BuildGrid(kEq0, kEq10, 10, 60.0, Lattice::kConverging);
   const RouteSolution r = Solve(*g, p2, wind);
   ASSERT_TRUE(r.reachable);
   EXPECT_EQ(r.stats.arcs_in_grid, g->arc_count());
@@ -444,7 +434,7 @@ TEST(Solver, ConvergingLatticeArcsAndPathFollowTheCone) {
 
 TEST(Solver, CancellationStopsTheSolve) {
   const Polar polar = ConstantPolar(6);
-  auto g = Grid(kEq0, kEq10, 10);
+  auto g = BuildGrid(kEq0, kEq10, 10);
   CancelToken token;
   token.Cancel();
   const UniformWeather w(12, 45, std::nullopt, 0, 0);
@@ -554,7 +544,7 @@ TEST(Convergence, ZermeloShearConvergesOnTheConvergingLatticeOnly) {
   const std::vector<double> dns = {20, 10, 5, 2.5};
   for (Lattice lattice : kBothLattices) {
     for (double dn : dns) {
-      auto g = Grid(s, f, dn, 80.0, lattice);
+      auto g = BuildGrid(s, f, dn, 80.0, lattice);
       const RouteSolution r = Solve(*g, polar, weather);
       ASSERT_TRUE(r.reachable);
       const double err = (r.voyage_hours - exact.hours) / exact.hours;
@@ -598,7 +588,7 @@ TEST(Convergence, ZermeloTrapezoidAgainstStartNodeWeather) {
     SolveOptions o;
     o.arc_weather = scheme;
     for (double dn : dns) {
-      auto g = Grid(s, f, dn, 80.0, Lattice::kConverging);
+      auto g = BuildGrid(s, f, dn, 80.0, Lattice::kConverging);
       const RouteSolution r = Solve(*g, polar, weather, o);
       ASSERT_TRUE(r.reachable);
       const double err = (r.voyage_hours - exact.hours) / exact.hours;
@@ -633,7 +623,8 @@ TEST(Convergence, BeatingToWindwardNeedsHeadingsTheConvergingLatticeHas) {
   single.arc_model = ArcModel::kPaper;
   for (Lattice lattice : kBothLattices) {
     for (double dn : {10.0, 5.0}) {
-      const RouteSolution r = Solve(*Grid(s, f, dn, std::nullopt, lattice), polar, wind, single);
+      const RouteSolution r =
+          Solve(*BuildGrid(s, f, dn, std::nullopt, lattice), polar, wind, single);
       ASSERT_TRUE(r.reachable);
       const double err = r.voyage_hours / exact - 1;
       std::printf("[ beat ] %-10s d_n %4.1f: %.2f h, %+.2f %%\n", LatticeName(lattice), dn,
@@ -653,7 +644,7 @@ TEST(Solver, IsochronesOnBothLattices) {
   const Polar polar = ConstantPolar(6);
   const UniformWeather wind(12, 45, std::nullopt, 0, 0);
   for (Lattice lattice : kBothLattices) {
-    auto g = Grid(kEq0, kEq10, 10, 100.0, lattice);
+    auto g = BuildGrid(kEq0, kEq10, 10, 100.0, lattice);
     SolverScratch scratch;
     auto r = SolveOnGrid(*g, polar, wind, 0, {}, nullptr, &scratch);
     ASSERT_TRUE(r.ok() && r->reachable);

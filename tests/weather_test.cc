@@ -205,6 +205,21 @@ TEST(UniformWeather, SamplesEverywhereAndAlways) {
   EXPECT_TRUE(s.has_waves);
   EXPECT_EQ(s.hs_m, 1.5);
   EXPECT_TRUE(s.has_current);
+  // The same sample at the poles, on both sides of the antimeridian, in either longitude
+  // convention, long before and long after.
+  for (double lat : {-90.0, -45.5, 0.0, 33.3, 90.0}) {
+    for (double lon : {-180.0, -0.5, 0.0, 179.99, 180.0, 359.9}) {
+      for (double t : {-1e6, 0.0, 12.5, 1e6}) {
+        WeatherSample x;
+        ASSERT_TRUE(w.Sample(lat, lon, t, TimeInterpolation::kLinear, {}, &x))
+            << lat << " " << lon << " " << t;
+        EXPECT_EQ(x.wind_u_mps, s.wind_u_mps) << lat << " " << lon << " " << t;
+        EXPECT_EQ(x.wind_v_mps, s.wind_v_mps) << lat << " " << lon << " " << t;
+        EXPECT_EQ(x.hs_m, s.hs_m);
+        EXPECT_EQ(x.has_current, s.has_current);
+      }
+    }
+  }
   ASSERT_TRUE(w.Sample(0, 0, 0, TimeInterpolation::kLinear, {false, false}, &s));
   EXPECT_FALSE(s.has_waves);
   EXPECT_FALSE(s.has_current);
