@@ -393,8 +393,10 @@ TEST(Cli, TackingLegsInCsvAndGpx) {
 
 TEST(Cli, HelpOnEveryCommand) {
   for (const char* args :
-       {"--help", "route --help", "gci --help", "polar lint --help", "polar show --help",
-        "polars --help", "datasets --help", "weather synth --help"}) {
+       {"--help", "route --help", "gci --help", "polar --help", "polar lint --help",
+        "polar show --help", "polars --help", "datasets --help", "weather --help",
+        "weather synth --help", "weather fetch --help", "runs --help", "runs list --help",
+        "runs show --help", "study --help", "study resume --help", "study show --help"}) {
     const CliRun r = Wxroute(args);
     EXPECT_EQ(r.exit_code, 0) << args;
     EXPECT_THAT(r.out, testing::HasSubstr("Usage")) << args;
