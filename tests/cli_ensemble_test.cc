@@ -15,6 +15,7 @@
 #include "server/server_config.h"
 #include "server/wxroute_server.h"
 #include "tests/process_support.h"
+#include "tests/server_fixture.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute {
@@ -28,9 +29,10 @@ using testing_support::Wxroute;
 const std::string kRoute =
     "route --ensemble --from 26,-72 --to 27,-71 --depart 2017-09-06T18:00Z --land off";
 
-class CliEnsembleTest : public ::testing::Test {
+class CliEnsembleTest : public server::ServerFixture {
  protected:
   void SetUp() override {
+    ServerFixture::SetUp();
     fs::create_directories(dir_ / "weather");
     fs::copy(fs::path(WXROUTE_DATA_DIR) / "polars", dir_ / "polars");
     fs::copy_file(
@@ -40,9 +42,6 @@ class CliEnsembleTest : public ::testing::Test {
         << R"({"id": "ens3", "description": "d", "licence": "l", "files": [{"path": "ens3.grib2"}]})";
   }
   std::string Grib() const { return (dir_ / "weather" / "ens3.grib2").string(); }
-
-  const testing_support::ScopedTempDir tmp_;
-  const fs::path dir_{tmp_.path()};
 };
 
 TEST_F(CliEnsembleTest, LocalAndServedEnsemblesAgree) {
@@ -56,17 +55,11 @@ TEST_F(CliEnsembleTest, LocalAndServedEnsemblesAgree) {
   EXPECT_EQ(l["members"][1]["number"], 2);
   EXPECT_TRUE(l["budget"].contains("weatherHours"));
 
-  spdlog::set_level(spdlog::level::warn);
-  server::ServerConfig c;
-  c.grpc_listen = "127.0.0.1:0";
-  c.http_listen = "127.0.0.1:0";
-  c.db_path = (dir_ / "runs.db").string();
+  server::ServerConfig c = Config();
   c.data_dir = dir_.string();
-  c.user_polar_dir = (dir_ / "user-polars").string();
-  c.workers = 2;
-  auto started = server::WxrouteServer::Start(c);
-  ASSERT_TRUE(started.ok()) << started.status();
-  const std::string server = " --server 127.0.0.1:" + std::to_string((*started)->grpc_port());
+  c.user_polar_dir = Path("user-polars");
+  ASSERT_NO_FATAL_FAILURE(Start(c));
+  const std::string server = " --server " + GrpcAddress();
   const CliRun served = Wxroute(kRoute + server + " --weather ens3 --members 0,2 --format json");
   ASSERT_EQ(served.exit_code, 0) << served.err;
   const auto s = nlohmann::json::parse(served.out);
@@ -92,7 +85,6 @@ TEST_F(CliEnsembleTest, LocalAndServedEnsemblesAgree) {
   const CliRun missing = Wxroute(kRoute + server + " --weather ens3 --members 0,9");
   EXPECT_EQ(missing.exit_code, 2) << missing.err;
   EXPECT_THAT(missing.err, HasSubstr("dataset ens3 has no member 9; its members are 0, 1, 2"));
-  (*started)->Shutdown();
 }
 
 TEST_F(CliEnsembleTest, BadArgumentsExitWithTwo) {

@@ -21,6 +21,7 @@ using wxroute::testing_support::CliRun;
 using wxroute::testing_support::ReadFile;
 using wxroute::testing_support::ScopedTempDir;
 using wxroute::testing_support::ServerProcess;
+using wxroute::testing_support::StudyIdFrom;
 using wxroute::testing_support::WxrouteWithin;
 
 constexpr char kEnsFile[] = "gfs_ens3_caribbean.grib2";
@@ -30,12 +31,6 @@ std::string Study(const std::string& weather) {
   return "study --from 26,-72 --to 27,-71 --weather " + weather +
          " --depart-from 2017-09-06T18:00Z --depart-to 2017-09-07T00:00Z --every 3h --factors "
          "0.95,1,1.05 --ladder 8,10,12,14 --land off";
-}
-
-std::string StudyIdFrom(const std::string& err) {
-  std::smatch m;
-  static const std::regex re("study ([0-9a-f]{32}): ");
-  return std::regex_search(err, m, re) ? m[1].str() : "";
 }
 
 class CliStudyEnsemble : public ::testing::Test {

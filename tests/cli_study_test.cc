@@ -29,6 +29,7 @@ using wxroute::testing_support::CliRun;
 using wxroute::testing_support::ReadFile;
 using wxroute::testing_support::ScopedTempDir;
 using wxroute::testing_support::ServerProcess;
+using wxroute::testing_support::StudyIdFrom;
 using wxroute::testing_support::WxrouteWithin;
 using namespace std::chrono_literals;
 
@@ -36,13 +37,6 @@ using namespace std::chrono_literals;
 const std::string kStudy =
     "study --from -17.53,-149.83 --to -9.8,-139.03 --weather tahiti-2000-07 --polar boeck-v2 "
     "--depart-from 2000-07-01T00:00Z";
-
-// The id the CLI prints on stderr: "study <32 hex>: ...".
-std::string StudyIdFrom(const std::string& err) {
-  std::smatch m;
-  static const std::regex re("study ([0-9a-f]{32}): ");
-  return std::regex_search(err, m, re) ? m[1].str() : "";
-}
 
 std::unique_ptr<StudyStore> OpenStore(const std::string& path) {
   auto store = StudyStore::Open(path);

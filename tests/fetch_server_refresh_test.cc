@@ -10,6 +10,7 @@
 
 #include "nlohmann/json.hpp"
 #include "tests/fetch_test_support.h"
+#include "tests/http_client.h"
 
 namespace wxroute {
 namespace {
@@ -45,11 +46,8 @@ std::string AliasVersion(const std::string& weather) {
 }
 
 bool WaitForVersion(const std::string& weather, const std::string& version) {
-  for (int i = 0; i < 6000; ++i) {  // 120 s
-    if (AliasVersion(weather) == version) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return false;
+  return testing_support::WaitUntil([&] { return AliasVersion(weather) == version; },
+                                    std::chrono::seconds(120));
 }
 
 TEST(ServerRefresh, NewRunsBecomeVersionsRecordedInTheRunLog) {
@@ -97,8 +95,8 @@ TEST(ServerRefresh, NewRunsBecomeVersionsRecordedInTheRunLog) {
   ASSERT_EQ(second.exit_code, 0) << second.out << second.err;
 
   // Every run-log row names the version it solved on.
-  httplib::Client rest("127.0.0.1", server.http_port());
-  auto runs = rest.Get("/v1/runs");
+  const auto rest = testing_support::LoopbackHttpClient(server.http_port());
+  auto runs = rest->Get("/v1/runs");
   ASSERT_TRUE(runs);
   ASSERT_EQ(runs->status, 200) << runs->body;
   const nlohmann::json list = nlohmann::json::parse(runs->body, nullptr, false);
@@ -111,7 +109,7 @@ TEST(ServerRefresh, NewRunsBecomeVersionsRecordedInTheRunLog) {
   }
   std::sort(versions.begin(), versions.end());
   EXPECT_EQ(versions, (std::vector<std::string>{"gfs-latest-2017090618", "gfs-latest-2017090700"}));
-  auto datasets = rest.Get("/v1/datasets");
+  auto datasets = rest->Get("/v1/datasets");
   ASSERT_TRUE(datasets);
   EXPECT_NE(datasets->body.find("\"version\":\"gfs-latest-2017090700\""), std::string::npos)
       << datasets->body;

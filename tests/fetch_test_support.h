@@ -12,16 +12,12 @@
 
 #include "tests/process_support.h"
 #include "tests/temp_dir.h"
+#include "tests/wait_until.h"
 
 namespace wxroute::testing_support {
 
 inline bool WaitForFile(const std::string& path, std::chrono::seconds bound) {
-  const auto end = std::chrono::steady_clock::now() + bound;
-  while (std::chrono::steady_clock::now() < end) {
-    if (std::filesystem::exists(path)) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return false;
+  return WaitUntil([&] { return std::filesystem::exists(path); }, bound);
 }
 
 // tests/fetch_server.py serving `root` (default: tests/data/download/served) on 127.0.0.1 port 0,

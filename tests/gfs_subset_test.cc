@@ -22,7 +22,8 @@
 
 #include "core/weather/dataset.h"
 #include "core/weather/grib_reader.h"
-#include "temp_dir.h"
+#include "tests/process_support.h"
+#include "tests/temp_dir.h"
 
 namespace wxroute {
 namespace {
@@ -36,18 +37,9 @@ constexpr double kPackTol = 0.006;
 
 // The standard output of a command (run with /bin/sh); the test fails when it exits non-zero.
 std::string RunTool(const std::string& command) {
-  std::unique_ptr<FILE, int (*)(FILE*)> p(popen(command.c_str(), "r"), pclose);
-  if (!p) {
-    ADD_FAILURE() << "cannot run " << command;
-    return "";
-  }
-  std::string out;
-  char buf[4096];
-  size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof(buf), p.get())) > 0) out.append(buf, n);
-  const int rc = pclose(p.release());
-  EXPECT_EQ(rc, 0) << command;
-  return out;
+  const testing_support::CliRun r = testing_support::RunCommand(command);
+  EXPECT_EQ(r.exit_code, 0) << command;
+  return r.out;
 }
 
 std::string Quote(const std::string& s) { return "'" + s + "'"; }

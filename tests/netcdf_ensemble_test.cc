@@ -23,6 +23,7 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/netcdf_test_files.h"
+#include "tests/process_support.h"
 #include "tests/temp_dir.h"
 
 namespace wxroute {
@@ -121,13 +122,9 @@ void Write(const std::string& path, const Layout& l) {
 // The values of `var` as `ncdump -v var` prints them, in file order.
 std::vector<double> Ncdump(const std::string& path, const std::string& var) {
   const std::string cmd = "ncdump -v " + var + " '" + path + "'";
-  std::FILE* p = popen(cmd.c_str(), "r");
-  EXPECT_NE(p, nullptr) << cmd;
-  if (p == nullptr) return {};
-  std::string out;
-  char buf[4096];
-  for (size_t n; (n = std::fread(buf, 1, sizeof(buf), p)) > 0;) out.append(buf, n);
-  EXPECT_EQ(pclose(p), 0) << cmd;
+  const testing_support::CliRun run = testing_support::RunCommand(cmd);
+  EXPECT_EQ(run.exit_code, 0) << cmd;
+  const std::string& out = run.out;
   const size_t start = out.find(" " + var + " =", out.find("data:"));
   EXPECT_NE(start, std::string::npos) << out;
   if (start == std::string::npos) return {};

@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -32,9 +33,13 @@ struct CliRun {
   static constexpr int kTimedOut = -2;
 };
 
-inline std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
+// The wxroute-server binary of this build: <build>/server/wxroute-server, next to the CLI's
+// <build>/client/wxroute.
+inline std::string ServerBinary() {
+  std::string binary = WXROUTE_CLI_PATH;
+  binary.replace(binary.rfind("client/wxroute"), std::string("client/wxroute").size(),
+                 "server/wxroute-server");
+  return binary;
 }
 
 // A file name in this test process's own temporary directory, unique in the process.
@@ -43,22 +48,35 @@ inline std::string UniqueTempPath(const std::string& stem) {
   return ProcessTempDir().File(stem + "_" + std::to_string(++calls));
 }
 
-// Runs `wxroute ARGS` through the shell and waits for it to end: stdout, stderr, exit code.
-inline CliRun Wxroute(const std::string& args) {
-  // One file per call and process: CTest runs the test cases in parallel.
-  const std::string err_path = UniqueTempPath("wxroute_stderr") + ".txt";
-  const std::string cmd = std::string(WXROUTE_CLI_PATH) + " " + args + " 2>" + err_path;
+// Runs `command` with /bin/sh and waits for it to end: its stdout and exit code (stderr is the
+// test's own unless the command redirects it; exit_code -1 when it could not run or was killed).
+inline CliRun RunCommand(const std::string& command) {
   CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
+  FILE* p = popen(command.c_str(), "r");
   if (!p) return r;
   std::array<char, 4096> buf;
   size_t n = 0;
   while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
   const int status = pclose(p);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+// Runs `wxroute ARGS` through the shell and waits for it to end: stdout, stderr, exit code.
+inline CliRun Wxroute(const std::string& args) {
+  // One file per call and process: CTest runs the test cases in parallel.
+  const std::string err_path = UniqueTempPath("wxroute_stderr") + ".txt";
+  CliRun r = RunCommand(std::string(WXROUTE_CLI_PATH) + " " + args + " 2>" + err_path);
   r.err = ReadFile(err_path);
   std::remove(err_path.c_str());
   return r;
+}
+
+// The study id the CLI prints on stderr ("study <32 hex>: ..."), or "".
+inline std::string StudyIdFrom(const std::string& err) {
+  std::smatch m;
+  static const std::regex re("study ([0-9a-f]{32}): ");
+  return std::regex_search(err, m, re) ? m[1].str() : "";
 }
 
 // Splits "a b  c" at spaces (the arguments of these tests have no quoting).
@@ -69,23 +87,27 @@ inline std::vector<std::string> SplitArgs(const std::string& text) {
   return out;
 }
 
-// Forks and execs `binary args...` with stdout and stderr to the given files (nothing but
+// Forks and execs `binary args...` with stdout and stderr to the given files (one file when they
+// are the same) and, unless `cwd` is empty, `cwd` as its working directory (nothing but
 // async-signal-safe calls between fork and exec). Returns the pid, or -1.
 inline pid_t Spawn(const std::string& binary, const std::vector<std::string>& args,
-                   const std::string& out_path, const std::string& err_path) {
+                   const std::string& out_path, const std::string& err_path,
+                   const std::string& cwd = "") {
   std::vector<std::string> all{binary};
   all.insert(all.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (std::string& a : all) argv.push_back(a.data());
   argv.push_back(nullptr);
+  const bool one_file = out_path == err_path;
   const pid_t pid = fork();
   if (pid == 0) {
     const int in = open("/dev/null", O_RDONLY);
     const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int err = one_file ? out : open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (in >= 0) dup2(in, STDIN_FILENO);
     if (out >= 0) dup2(out, STDOUT_FILENO);
     if (err >= 0) dup2(err, STDERR_FILENO);
+    if (!cwd.empty() && chdir(cwd.c_str()) != 0) _exit(126);
     execv(binary.c_str(), argv.data());
     _exit(127);
   }
@@ -168,6 +190,25 @@ class CliProcess {
   int exit_code_ = -1;
 };
 
+// Waits at most 30 s for the port file ("<grpc port> <http port>") of the wxroute-server `*pid`
+// started with --port-file. A server that exits first is reaped: *pid becomes -1 and
+// *exit_code its exit code (-1 after a signal). The ports stay 0 unless the file was read.
+inline void WaitForPortFile(const std::string& port_file, pid_t* pid, int* grpc_port,
+                            int* http_port, int* exit_code) {
+  for (int i = 0; i < 600 && *pid > 0; ++i) {  // 30 s
+    std::ifstream in(port_file);
+    if (in >> *grpc_port >> *http_port) return;
+    *grpc_port = *http_port = 0;
+    int status = 0;
+    if (waitpid(*pid, &status, WNOHANG) == *pid) {  // it gave up (a bad flag, ...)
+      *pid = -1;
+      *exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      return;
+    }
+    usleep(50'000);
+  }
+}
+
 // Runs `wxroute ARGS` to the end, at most `timeout`.
 inline CliRun WxrouteWithin(const std::string& args,
                             std::chrono::seconds timeout = std::chrono::seconds(120)) {
@@ -182,26 +223,13 @@ class ServerProcess {
   ServerProcess() : ServerProcess(std::vector<std::string>{}) {}
   explicit ServerProcess(const std::vector<std::string>& extra_args) : dir_(tmp_.path()) {
     const std::string port_file = dir_ + "/ports";
-    std::string binary = WXROUTE_CLI_PATH;
-    binary.replace(binary.rfind("client/wxroute"), std::string("client/wxroute").size(),
-                   "server/wxroute-server");
+    const std::string binary = ServerBinary();
     std::vector<std::string> args{"--grpc-listen", "127.0.0.1:0", "--http-listen",
                                   "127.0.0.1:0",   "--db",        dir_ + "/runs.db",
                                   "--port-file",   port_file};
     args.insert(args.end(), extra_args.begin(), extra_args.end());
     pid_ = Spawn(binary, args, dir_ + "/server.out", log_path());
-    for (int i = 0; i < 600 && pid_ > 0; ++i) {  // 30 s
-      std::ifstream in(port_file);
-      if (in >> grpc_port_ >> http_port_) break;
-      grpc_port_ = http_port_ = 0;
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {  // it gave up (a bad flag, ...)
-        pid_ = -1;
-        exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-        break;
-      }
-      usleep(50'000);
-    }
+    WaitForPortFile(port_file, &pid_, &grpc_port_, &http_port_, &exit_code_);
   }
   ~ServerProcess() { Stop(); }  // before tmp_ goes
   ServerProcess(const ServerProcess&) = delete;

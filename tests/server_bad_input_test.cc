@@ -19,6 +19,7 @@
 #include "nlohmann/json.hpp"
 #include "server/study_store.h"
 #include "server/wxroute_server.h"
+#include "tests/server_fixture.h"
 #include "tests/server_test_support.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
@@ -44,54 +45,13 @@ std::string Solve(const std::string& dn) {
          dn + "}";
 }
 
-class ServerBadInputTest : public ::testing::Test {
+class ServerBadInputTest : public ServerFixture {
  protected:
-  void SetUp() override {
-    spdlog::set_level(spdlog::level::warn);
-    std::string pattern = (fs::temp_directory_path() / "wxroute_bad_input_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override {
-    Stop();
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
-  ServerConfig Config() const {
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
-    c.db_path = (dir_ / "runs.db").string();
-    c.data_dir = WXROUTE_DATA_DIR;
-    c.workers = 2;
-    c.drain_ms = 2000;
-    return c;
-  }
-  void Start(const ServerConfig& c) {
-    auto s = WxrouteServer::Start(c);
-    ASSERT_TRUE(s.ok()) << s.status();
-    server_ = std::move(*s);
-    stub_ = v1::Routing::NewStub(grpc::CreateChannel(
-        "127.0.0.1:" + std::to_string(server_->grpc_port()), grpc::InsecureChannelCredentials()));
-    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    http_->set_read_timeout(60);
-  }
-  void Stop() {
-    if (server_) server_->Shutdown();
-    server_.reset();
-    stub_.reset();
-    http_.reset();
-  }
   int RunCount() {
     auto r = http_->Get("/v1/runs?pageSize=1000");
     if (!r || r->status != 200) return -1;
     return int(nlohmann::json::parse(r->body).value("runs", nlohmann::json::array()).size());
   }
-
-  fs::path dir_;
-  std::unique_ptr<WxrouteServer> server_;
-  std::unique_ptr<v1::Routing::Stub> stub_;
-  std::unique_ptr<httplib::Client> http_;
 };
 
 TEST_F(ServerBadInputTest, StudyNumbersThatOverflowAreRefusedBeforeTheyAreStored) {
@@ -226,6 +186,30 @@ TEST_F(ServerBadInputTest, LandBoxesFarOutsideTheGlobeAreRefused) {
     ASSERT_TRUE(r) << bbox;
     EXPECT_EQ(r->status, 400) << bbox << ": " << r->body;
     EXPECT_THAT(r->body, HasSubstr("-360..360")) << bbox;
+  }
+  // The rule of every box (ValidateBoundingBox): west < east, the antimeridian crossed by
+  // running past it.
+  auto inverted = http_->Get("/v1/land?bbox=170,-20,-170,-10&resolution=c");
+  ASSERT_TRUE(inverted);
+  EXPECT_EQ(inverted->status, 400) << inverted->body;
+  EXPECT_THAT(inverted->body, HasSubstr("give the east edge plus 360"));
+  auto flat = http_->Get("/v1/land?bbox=170,-20,190,-20&resolution=c");
+  ASSERT_TRUE(flat);
+  EXPECT_EQ(flat->status, 400) << flat->body;
+  EXPECT_THAT(flat->body, HasSubstr("south < north is required"));
+}
+
+TEST_F(ServerBadInputTest, LandBoxesAcrossTheAntimeridianOrGreenwichAreServed) {
+  Start(Config());
+  // Fiji (the antimeridian at 180) and the Gulf of Guinea written in 0..360 longitudes (east
+  // edge past 360, refused before the one box rule).
+  for (const std::string bbox : {"176,-22,186,-15", "-184,-22,-174,-15", "350,0,370,10"}) {
+    auto r = http_->Get("/v1/land?bbox=" + bbox + "&resolution=c");
+    ASSERT_TRUE(r) << bbox;
+    EXPECT_EQ(r->status, 200) << bbox << ": " << r->body;
+    const auto j = nlohmann::json::parse(r->body, nullptr, false);
+    ASSERT_TRUE(j.is_object()) << r->body;
+    EXPECT_FALSE(j["features"].empty()) << bbox;
   }
 }
 

@@ -45,18 +45,8 @@ std::string PolarText(const std::string& speed = "5.0") {
          "150;5.5;7.0\n";
 }
 
-void WriteFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-  ASSERT_TRUE(out.good()) << path;
-}
-
-std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing_support::ReadFile;
+using testing_support::WriteTextFile;
 
 // Prefixes the manifest's description with "EDITED " in place.
 void EditDescription(const std::string& manifest_path) {
@@ -64,7 +54,7 @@ void EditDescription(const std::string& manifest_path) {
   const std::string from = "\"description\": \"";
   ASSERT_NE(text.find(from), std::string::npos);
   text.replace(text.find(from), from.size(), from + "EDITED ");
-  WriteFile(manifest_path, text);
+  WriteTextFile(manifest_path, text);
 }
 
 class DataCacheTest : public ::testing::Test {
@@ -225,7 +215,7 @@ TEST_F(DataCacheTest, AnEntryLargerThanTheCapIsServedButNotKept) {
 TEST_F(DataCacheTest, AModifiedPolarFileIsReloaded) {
   fs::create_directories(user_dir_);
   const std::string path = user_dir_ + "/mine.csv";
-  WriteFile(path, PolarText("5.0"));
+  WriteTextFile(path, PolarText("5.0"));
   DataCache cache(kDataDir, user_dir_, kBigCap);
   auto first = cache.GetPolar("mine");
   ASSERT_TRUE(first.ok()) << first.status();
@@ -234,7 +224,7 @@ TEST_F(DataCacheTest, AModifiedPolarFileIsReloaded) {
   EXPECT_EQ(cache.Stats().hits, 1u);
 
   // Rewritten in place with the same size, at once: only the content hash tells.
-  WriteFile(path, PolarText("5.5"));
+  WriteTextFile(path, PolarText("5.5"));
   auto second = cache.GetPolar("mine");
   ASSERT_TRUE(second.ok()) << second.status();
   EXPECT_NE(second->sha256, first->sha256);
@@ -243,7 +233,7 @@ TEST_F(DataCacheTest, AModifiedPolarFileIsReloaded) {
   EXPECT_DOUBLE_EQ(first->polar->SpeedKn(45, 6), 5.0);  // a holder keeps what it had
 
   // A different size.
-  WriteFile(path, PolarText("4.25"));
+  WriteTextFile(path, PolarText("4.25"));
   auto third = cache.GetPolar("mine");
   ASSERT_TRUE(third.ok()) << third.status();
   EXPECT_DOUBLE_EQ(third->polar->SpeedKn(45, 6), 4.25);
@@ -334,7 +324,7 @@ TEST_F(DataCacheTest, AnEditedOrReplacedDatasetFileIsSeenPastTheQuickCheck) {
   // The data file edited in place (one byte appended): noticed, and the loader refuses it (its
   // checksum no longer matches the manifest's) rather than the old version being served.
   const std::string grib = ReadFile(grib_path);
-  WriteFile(grib_path, grib + "x");
+  WriteTextFile(grib_path, grib + "x");
   auto edited = cache.GetDataset("gfs-2023-06-01");
   ASSERT_FALSE(edited.ok());
   EXPECT_THAT(std::string(edited.status().message()), HasSubstr("gfs_1p00_2023060112_f000"));
@@ -342,7 +332,7 @@ TEST_F(DataCacheTest, AnEditedOrReplacedDatasetFileIsSeenPastTheQuickCheck) {
 
   // Replaced by a file of the original content (a rename over it): the same content key, so
   // the cached version is served again.
-  WriteFile(grib_path + ".new", grib);
+  WriteTextFile(grib_path + ".new", grib);
   fs::rename(grib_path + ".new", grib_path);
   auto restored = cache.GetDataset("gfs-2023-06-01");
   ASSERT_TRUE(restored.ok()) << restored.status();
@@ -442,7 +432,7 @@ TEST_F(DataCacheTest, ListsShippedAndUserPolarsAndDatasets) {
   DataCache cache(kDataDir, user_dir_, kBigCap);
   ASSERT_TRUE(cache.PutPolar("zz-user", PolarText()).ok());
   // A user file with a shipped id is hidden by the shipped polar.
-  WriteFile(user_dir_ + "/tongiaki.csv", PolarText("1.0"));
+  WriteTextFile(user_dir_ + "/tongiaki.csv", PolarText("1.0"));
   std::vector<std::string> ids;
   for (const PolarInfo& p : cache.ListPolars()) {
     ids.push_back(p.id + (p.shipped ? "" : "*"));
@@ -465,7 +455,7 @@ TEST_F(DataCacheTest, ListsShippedAndUserPolarsAndDatasets) {
 
 TEST_F(DataCacheTest, ABrokenManifestIsLeftOutOfTheListing) {
   const std::string data = CopyOfDataDir();
-  WriteFile(data + "/weather/broken.json", "{ not json");
+  WriteTextFile(data + "/weather/broken.json", "{ not json");
   DataCache cache(data, user_dir_, kBigCap);
   const std::vector<DatasetInfo> datasets = cache.ListDatasets();
   ASSERT_EQ(datasets.size(), 1u);

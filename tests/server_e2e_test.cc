@@ -34,6 +34,7 @@
 #include "server/run_log.h"
 #include "server/server_config.h"
 #include "server/wxroute_server.h"
+#include "tests/server_fixture.h"
 #include "tests/server_test_support.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.grpc.pb.h"
@@ -89,38 +90,27 @@ RestError ParseError(const std::string& body) {
   return {j.value("code", "<no code>"), j.value("message", "<no message>")};
 }
 
-class ServerE2eTest : public ::testing::Test {
+class ServerE2eTest : public ServerFixture {
  protected:
   void SetUp() override {
-    spdlog::set_level(spdlog::level::warn);
-    db_path_ = (dir_ / "runs.db").string();
+    ServerFixture::SetUp();
+    db_path_ = Path("runs.db");
   }
   void TearDown() override {
     StopServer();  // before tmp_ goes
   }
 
   ServerConfig Config() const {
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
+    ServerConfig c = ServerFixture::Config();
     c.db_path = db_path_;
-    c.data_dir = WXROUTE_DATA_DIR;
-    c.user_polar_dir = (dir_ / "polars").string();
-    c.workers = 2;
+    c.user_polar_dir = Path("polars");
     c.queue_capacity = 16;
     c.drain_ms = 5000;
     return c;
   }
 
   void StartServer(const ServerConfig& config) {
-    auto started = WxrouteServer::Start(config);
-    ASSERT_TRUE(started.ok()) << started.status();
-    server_ = std::move(*started);
-    ASSERT_GT(server_->grpc_port(), 0);
-    ASSERT_GT(server_->http_port(), 0);
-    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->grpc_port()),
-                                   grpc::InsecureChannelCredentials());
-    stub_ = v1::Routing::NewStub(channel_);
+    ASSERT_NO_FATAL_FAILURE(Start(config));
     http_ = NewHttpClient();
     auto log = RunLog::Open(db_path_);  // a second connection, as another process would have
     ASSERT_TRUE(log.ok()) << log.status();
@@ -128,20 +118,12 @@ class ServerE2eTest : public ::testing::Test {
   }
 
   void StopServer() {
-    if (server_) server_->Shutdown();
-    server_.reset();
-    stub_.reset();
-    channel_.reset();
-    http_.reset();
+    Stop();
     log_.reset();
   }
 
   std::unique_ptr<httplib::Client> NewHttpClient() const {
-    auto c = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    c->set_connection_timeout(5);
-    c->set_read_timeout(60);
-    c->set_write_timeout(10);
-    return c;
+    return testing_support::LoopbackHttpClient(server_->http_port(), 60, 5);
   }
 
   static httplib::Headers Auth(const std::string& token) {
@@ -225,13 +207,7 @@ class ServerE2eTest : public ::testing::Test {
     }
   }
 
-  const testing_support::ScopedTempDir tmp_;
-  const fs::path dir_{tmp_.path()};
   std::string db_path_;
-  std::unique_ptr<WxrouteServer> server_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<v1::Routing::Stub> stub_;
-  std::unique_ptr<httplib::Client> http_;
   std::unique_ptr<RunLog> log_;
 };
 

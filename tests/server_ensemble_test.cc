@@ -28,6 +28,8 @@
 #include "server/run_log.h"
 #include "server/server_config.h"
 #include "server/wxroute_server.h"
+#include "tests/ensemble_data_dir.h"
+#include "tests/server_fixture.h"
 #include "tests/server_test_support.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.grpc.pb.h"
@@ -39,9 +41,6 @@ namespace fs = std::filesystem;
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 
-constexpr char kGfsFile[] = "gfs_1p00_2017090618_f000-f144_caribbean.grib2";
-constexpr char kEnsFile[] = "gfs_ens3_caribbean.grib2";
-
 // 26 N 72 W to 27 N 71 W, open sea east of the Bahamas (about 75 nm), leaving 2017-09-06T18Z,
 // inside the members' 24 hours of wind.
 v1::SolveRouteRequest CaribbeanRoute(const std::string& dataset) {
@@ -52,12 +51,6 @@ v1::SolveRouteRequest CaribbeanRoute(const std::string& dataset) {
   return r;
 }
 
-void WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  ASSERT_TRUE(out.good()) << path;
-}
-
 // Type 7 percentile of sorted values.
 double Percentile(const std::vector<double>& sorted, double p) {
   const double h = double(sorted.size() - 1) * p;
@@ -66,57 +59,23 @@ double Percentile(const std::vector<double>& sorted, double p) {
   return sorted[lo] + (h - double(lo)) * (sorted[hi] - sorted[lo]);
 }
 
-class ServerEnsembleTest : public ::testing::Test {
+class ServerEnsembleTest : public ServerFixture {
  protected:
   void SetUp() override {
-    spdlog::set_level(spdlog::level::warn);
-    const fs::path data = dir_ / "data";
-    fs::create_directories(data / "weather");
-    fs::copy(fs::path(WXROUTE_DATA_DIR) / "polars", data / "polars");
-    fs::copy_file(fs::path(WXROUTE_DATA_DIR) / "weather" / kGfsFile, data / "weather" / kGfsFile);
-    fs::copy_file(fs::path(WXROUTE_TEST_DATA_DIR) / "weather" / "ensemble" / kEnsFile,
-                  data / "weather" / kEnsFile);
-    const std::string common =
-        R"("description": "test", "licence": "public domain, NOAA/NCEP", "attribution": "NOAA")";
-    // A GRIB file with member-keyed messages: every member it holds.
-    WriteFile(data / "weather" / "ens3.json",
-              R"({"id": "ens3", )" + common + R"(, "files": [{"path": ")" + kEnsFile + R"("}]})");
-    // Three members given one by one, each the same real forecast file.
-    WriteFile(data / "weather" / "same3.json", R"({"id": "same3", )" + common + R"(, "members": [
-                  {"number": 0, "label": "control", "files": [{"path": ")" +
-                                                   kGfsFile + R"("}]},
-                  {"number": 1, "files": [{"path": ")" +
-                                                   kGfsFile + R"("}]},
-                  {"number": 2, "files": [{"path": ")" +
-                                                   kGfsFile + R"("}]}]})");
-    // The same file as a deterministic dataset.
-    WriteFile(data / "weather" / "det.json",
-              R"({"id": "det", )" + common + R"(, "files": [{"path": ")" + kGfsFile + R"("}]})");
-
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
-    c.db_path = (dir_ / "runs.db").string();
-    c.data_dir = data.string();
-    c.user_polar_dir = (dir_ / "polars").string();
-    c.workers = 2;
+    ServerFixture::SetUp();
+    // Member 0 of same3 labelled "control" in its manifest.
+    testing_support::WriteCaribbeanEnsembleData(dir_ / "data", "control");
+    ASSERT_FALSE(HasFatalFailure());
+    ServerConfig c = Config();
+    c.data_dir = Path("data");
+    c.user_polar_dir = Path("polars");
     c.queue_capacity = 16;
     c.drain_ms = 5000;
-    auto started = WxrouteServer::Start(c);
-    ASSERT_TRUE(started.ok()) << started.status();
-    server_ = std::move(*started);
-    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->grpc_port()),
-                                   grpc::InsecureChannelCredentials());
-    stub_ = v1::Routing::NewStub(channel_);
-    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    http_->set_read_timeout(120);
+    Start(c);
+    ASSERT_FALSE(HasFatalFailure());
     auto log = RunLog::Open(c.db_path);
     ASSERT_TRUE(log.ok()) << log.status();
     log_ = std::move(*log);
-  }
-  void TearDown() override {
-    if (server_) server_->Shutdown();
-    server_.reset();
   }
 
   grpc::Status Ensemble(const v1::SolveEnsembleRequest& request,
@@ -136,12 +95,6 @@ class ServerEnsembleTest : public ::testing::Test {
     return r.ok() ? *r : RunRecord{};
   }
 
-  const testing_support::ScopedTempDir tmp_;
-  const fs::path dir_{tmp_.path()};
-  std::unique_ptr<WxrouteServer> server_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<v1::Routing::Stub> stub_;
-  std::unique_ptr<httplib::Client> http_;
   std::unique_ptr<RunLog> log_;
 };
 

@@ -29,6 +29,7 @@
 #include "server/server_config.h"
 #include "server/text_bytes.h"
 #include "server/wxroute_server.h"
+#include "tests/server_fixture.h"
 #include "tests/server_test_support.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
@@ -108,49 +109,24 @@ int64_t FileBytes(const std::string& path) {
   return total;
 }
 
-class ServerHardeningTest : public ::testing::Test {
+class ServerHardeningTest : public ServerFixture {
  protected:
   void SetUp() override {
-    spdlog::set_level(spdlog::level::warn);
-    std::string tmpl = (fs::path(::testing::TempDir()) / "wxroute_hardening_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(tmpl.data()), nullptr);
-    dir_ = tmpl;
-    db_path_ = (dir_ / "runs.db").string();
-  }
-  void TearDown() override {
-    if (server_) server_->Shutdown();
-    server_.reset();
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
+    ServerFixture::SetUp();
+    db_path_ = Path("runs.db");
   }
 
   ServerConfig Config(const std::string& token = kToken) const {
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
+    ServerConfig c = ServerFixture::Config();
     c.db_path = db_path_;
-    c.data_dir = WXROUTE_DATA_DIR;
-    c.user_polar_dir = (dir_ / "polars").string();
+    c.user_polar_dir = Path("polars");
+    c.workers = ServerConfig{}.workers;  // the server's default
     c.bearer_token = token;
     c.drain_ms = 5000;
     return c;
   }
 
-  void Start(const ServerConfig& config) {
-    auto started = WxrouteServer::Start(config);
-    ASSERT_TRUE(started.ok()) << started.status();
-    server_ = std::move(*started);
-    channel_ = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->grpc_port()),
-                                   grpc::InsecureChannelCredentials());
-    stub_ = v1::Routing::NewStub(channel_);
-  }
-
-  std::unique_ptr<httplib::Client> Http() const {
-    auto c = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    c->set_connection_timeout(10);
-    c->set_read_timeout(120);
-    return c;
-  }
+  std::unique_ptr<httplib::Client> Http() const { return HttpClient(120); }
   static httplib::Headers Auth(const std::string& value = std::string("Bearer ") + kToken) {
     return value.empty() ? httplib::Headers{} : httplib::Headers{{"Authorization", value}};
   }
@@ -173,11 +149,7 @@ class ServerHardeningTest : public ::testing::Test {
     return runs;
   }
 
-  fs::path dir_;
   std::string db_path_;
-  std::unique_ptr<WxrouteServer> server_;
-  std::shared_ptr<grpc::Channel> channel_;
-  std::unique_ptr<v1::Routing::Stub> stub_;
 };
 
 // Defect 4: a binary polar body is a clear 400, and neither it nor its unauthenticated twin

@@ -14,7 +14,7 @@
 
 #include "server/openapi.h"
 #include "server/wxroute_server.h"
-#include "tests/temp_dir.h"
+#include "tests/server_fixture.h"
 
 namespace wxroute::server {
 namespace {
@@ -32,18 +32,13 @@ std::string SamplePath(std::string templ) {
   return out + templ;
 }
 
-TEST(OpenApi, EveryRegisteredRouteIsDocumentedAndEveryDocumentedOneRegistered) {
-  spdlog::set_level(spdlog::level::warn);
-  const testing_support::ScopedTempDir tmp;
-  ServerConfig c;
-  c.grpc_listen = "127.0.0.1:0";
-  c.http_listen = "127.0.0.1:0";
-  c.db_path = tmp.path() + "/runs.db";
-  c.data_dir = WXROUTE_DATA_DIR;
+using OpenApi = ServerFixture;
+
+TEST_F(OpenApi, EveryRegisteredRouteIsDocumentedAndEveryDocumentedOneRegistered) {
+  ServerConfig c = Config();
   c.workers = 1;
-  auto server = WxrouteServer::Start(c);
-  ASSERT_TRUE(server.ok()) << server.status();
-  const std::vector<RegisteredRoute>& registered = (*server)->rest_routes();
+  ASSERT_NO_FATAL_FAILURE(Start(c));
+  const std::vector<RegisteredRoute>& registered = server_->rest_routes();
   ASSERT_GE(registered.size(), 15u);
 
   std::vector<int> documented_matches(registered.size(), 0);
@@ -65,8 +60,7 @@ TEST(OpenApi, EveryRegisteredRouteIsDocumentedAndEveryDocumentedOneRegistered) {
         << (documented_matches[i] ? "documented more than once" : "not documented");
   }
 
-  httplib::Client http("127.0.0.1", (*server)->http_port());
-  auto res = http.Get("/v1/openapi.json");
+  auto res = http_->Get("/v1/openapi.json");
   ASSERT_TRUE(res);
   EXPECT_EQ(res->status, 200);
   EXPECT_EQ(res->body, OpenApiDocument());
@@ -81,7 +75,6 @@ TEST(OpenApi, EveryRegisteredRouteIsDocumentedAndEveryDocumentedOneRegistered) {
   const auto& run = doc["components"]["schemas"]["wxroute.v1.Run"]["properties"];
   EXPECT_EQ(run["arcs"]["pattern"], "^-?[0-9]+$");
   EXPECT_EQ(run["received"]["format"], "date-time");
-  (*server)->Shutdown();
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "server/wxroute_server.h"
+#include "tests/server_fixture.h"
 
 namespace wxroute::server {
 namespace {
@@ -19,31 +20,11 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-class ServerPassageTest : public ::testing::Test {
+class ServerPassageTest : public ServerFixture {
  protected:
   void SetUp() override {
-    spdlog::set_level(spdlog::level::warn);
-    std::string pattern = (fs::temp_directory_path() / "wxroute_passage_XXXXXX").string();
-    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
-    c.db_path = (dir_ / "runs.db").string();
-    c.data_dir = WXROUTE_DATA_DIR;
-    c.workers = 2;
-    auto s = WxrouteServer::Start(c);
-    ASSERT_TRUE(s.ok()) << s.status();
-    server_ = std::move(*s);
-    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    http_->set_read_timeout(120);
-  }
-  void TearDown() override {
-    if (server_) server_->Shutdown();
-    server_.reset();
-    http_.reset();
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
+    ServerFixture::SetUp();
+    Start(Config());
   }
   // West of Tahiti to east of it, at d_n 5, through `via` (a JSON array).
   httplib::Result Solve(const std::string& from, const std::string& to, const std::string& via) {
@@ -54,10 +35,6 @@ class ServerPassageTest : public ::testing::Test {
                            via + "}",
                        "application/json");
   }
-
-  fs::path dir_;
-  std::unique_ptr<WxrouteServer> server_;
-  std::unique_ptr<httplib::Client> http_;
 };
 
 constexpr char kWest[] = R"({"lat":-17.65,"lon":-149.75})";

@@ -26,9 +26,11 @@
 
 #include "google/protobuf/util/time_util.h"
 #include "nlohmann/json.hpp"
+#include "tests/http_client.h"
 #include "tests/pg_fixture.h"
 #include "tests/process_support.h"
 #include "tests/server_test_support.h"
+#include "tests/wait_until.h"
 
 namespace wxroute::server {
 namespace {
@@ -49,41 +51,16 @@ class PgServer {
   PgServer(const std::string& url, const std::string& password_file,
            const std::vector<std::string>& extra = {})
       : tmp_("pgserver"), dir_(tmp_.path()) {
-    std::string binary = WXROUTE_CLI_PATH;
-    binary.replace(binary.rfind("client/wxroute"), std::string("client/wxroute").size(),
-                   "server/wxroute-server");
+    const std::string binary = testing_support::ServerBinary();
     const std::string port_file = dir_ + "/ports";
     std::vector<std::string> args{
-        binary, "--grpc-listen",      "127.0.0.1:0", "--http-listen", "127.0.0.1:0", "--db",
-        url,    "--db-password-file", password_file, "--port-file",   port_file,     "--workers",
-        "2",    "--drain-ms",         "1000"};
+        "--grpc-listen",      "127.0.0.1:0", "--http-listen", "127.0.0.1:0", "--db",      url,
+        "--db-password-file", password_file, "--port-file",   port_file,     "--workers", "2",
+        "--drain-ms",         "1000"};
     args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const std::string log = log_path();
-    pid_ = fork();
-    if (pid_ == 0) {
-      const int out = open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      if (out >= 0) {
-        dup2(out, 1);
-        dup2(out, 2);
-      }
-      if (chdir(dir_.c_str()) != 0) _exit(126);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    for (int i = 0; i < 600 && pid_ > 0; ++i) {  // 30 s
-      std::ifstream in(port_file);
-      if (in >> grpc_port_ >> http_port_) break;
-      grpc_port_ = http_port_ = 0;
-      int status = 0;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        break;
-      }
-      usleep(50'000);
-    }
+    pid_ = testing_support::Spawn(binary, args, log_path(), log_path(), dir_);
+    int exit_code = 0;
+    testing_support::WaitForPortFile(port_file, &pid_, &grpc_port_, &http_port_, &exit_code);
   }
   ~PgServer() { Kill(SIGTERM); }
   PgServer(const PgServer&) = delete;
@@ -93,10 +70,7 @@ class PgServer {
   std::string log_path() const { return dir_ + "/server.log"; }
   std::string log() const { return testing_support::ReadFile(log_path()); }
   std::unique_ptr<httplib::Client> Http() const {
-    auto c = std::make_unique<httplib::Client>("127.0.0.1", http_port_);
-    c->set_read_timeout(60);
-    c->set_connection_timeout(10);
-    return c;
+    return testing_support::LoopbackHttpClient(http_port_, 60);
   }
   // The value of a metric line starting with `prefix` (then a space), -1 when absent.
   double Metric(const std::string& prefix) const {
@@ -252,23 +226,7 @@ TEST_F(ServerPostgresTest, DatabaseRestartedMidLoadFailsCleanlyAndLosesNothing) 
   EXPECT_THAT(a->log(), Not(HasSubstr(PostgresServer::kPassword)));
 }
 
-// Moorea to Hiva Oa over ERA-Interim July 2000, 3 factors on the default ladder of 5 grids: a
-// departure takes a few tenths of a second.
-std::string TahitiStudyJson(int departures) {
-  using google::protobuf::util::TimeUtil;
-  v1::StudySpec s;
-  s.mutable_start()->set_lat(-17.53);
-  s.mutable_start()->set_lon(-149.83);
-  s.mutable_finish()->set_lat(-9.80);
-  s.mutable_finish()->set_lon(-139.03);
-  TimeUtil::FromString("2000-07-01T00:00:00Z", s.mutable_depart_from());
-  *s.mutable_depart_to() = TimeUtil::MillisecondsToTimestamp(
-      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(departures - 1) * 6 * 3600000);
-  s.set_every_hours(6);
-  for (double f : {0.9, 1.0, 1.1}) s.add_factors(f);
-  s.set_dataset_id("tahiti-2000-07");
-  return ToJson(s);
-}
+std::string TahitiStudyJson(int departures) { return ToJson(TahitiStudy(departures)); }
 
 // A short lease, so that a dead replica's chunks are taken over within seconds.
 const std::vector<std::string> kShortLease{"--study-lease-ms", "2000"};
@@ -276,12 +234,8 @@ constexpr const char* kSolved = "wxroute_study_departures_total{source=\"solved\
 
 // Polls `done` every 50 ms until it holds or `seconds` pass.
 bool WaitUntil(const std::function<bool()>& done, int seconds) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(seconds);
-  while (std::chrono::steady_clock::now() < until) {
-    if (done()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return done();
+  return testing_support::WaitUntil(done, std::chrono::seconds(seconds),
+                                    std::chrono::milliseconds(50));
 }
 
 nlohmann::json GetStudy(const PgServer& server, const std::string& id) {

@@ -34,6 +34,8 @@
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
 #include "server/run_log.h"
+#include "tests/http_client.h"
+#include "tests/process_support.h"
 #include "tests/server_test_support.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.grpc.pb.h"
@@ -48,22 +50,8 @@ using ::google::protobuf::util::TimeUtil;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
 
-// The server binary sits next to the CLI's directory: <build>/server/wxroute-server.
-std::string ServerBinary() {
-  std::string path = WXROUTE_CLI_PATH;
-  const std::string cli = "client/wxroute";
-  const size_t at = path.rfind(cli);
-  if (at == std::string::npos) return "";
-  path.replace(at, cli.size(), "server/wxroute-server");
-  return path;
-}
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing_support::ReadFile;
+using testing_support::ServerBinary;
 
 // The server's own refusals while it stops (as opposed to a transport failure, which the
 // server never saw and never logged).
@@ -176,10 +164,7 @@ class ServerShutdownTest : public ::testing::Test {
     ASSERT_GT(grpc_port_, 0);
     ASSERT_GT(http_port_, 0);
     for (;;) {
-      httplib::Client c("127.0.0.1", http_port_);
-      c.set_connection_timeout(1);
-      c.set_read_timeout(2);
-      auto res = c.Get("/healthz");
+      auto res = testing_support::LoopbackHttpClient(http_port_, 2, 1)->Get("/healthz");
       if (res && res->status == 200) break;
       ASSERT_LT(MsSince(t0), 20000.0) << "/healthz never answered 200";
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -191,11 +176,7 @@ class ServerShutdownTest : public ::testing::Test {
                                grpc::InsecureChannelCredentials());
   }
   std::unique_ptr<httplib::Client> NewHttpClient(int read_timeout_s) const {
-    auto c = std::make_unique<httplib::Client>("127.0.0.1", http_port_);
-    c->set_connection_timeout(2);
-    c->set_read_timeout(read_timeout_s);
-    c->set_write_timeout(5);
-    return c;
+    return testing_support::LoopbackHttpClient(http_port_, read_timeout_s, 2, 5);
   }
 
   const testing_support::ScopedTempDir tmp_;

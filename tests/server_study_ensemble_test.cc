@@ -25,6 +25,8 @@
 #include "nlohmann/json.hpp"
 #include "server/server_config.h"
 #include "server/wxroute_server.h"
+#include "tests/ensemble_data_dir.h"
+#include "tests/server_fixture.h"
 #include "tests/server_test_support.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.grpc.pb.h"
@@ -35,15 +37,6 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::ElementsAre;
 using ::testing::HasSubstr;
-
-constexpr char kGfsFile[] = "gfs_1p00_2017090618_f000-f144_caribbean.grib2";
-constexpr char kEnsFile[] = "gfs_ens3_caribbean.grib2";
-
-void WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-  ASSERT_TRUE(out.good()) << path;
-}
 
 // Type 7 percentile of sorted values (+inf for members that did not arrive); NaN when it needs
 // one of those.
@@ -82,57 +75,23 @@ v1::StudySpec CaribbeanStudy(const std::string& dataset) {
   return s;
 }
 
-class ServerStudyEnsembleTest : public ::testing::Test {
+class ServerStudyEnsembleTest : public ServerFixture {
  protected:
   void SetUp() override {
-    spdlog::set_level(spdlog::level::warn);
-    const fs::path data = dir_ / "data";
-    fs::create_directories(data / "weather");
-    fs::copy(fs::path(WXROUTE_DATA_DIR) / "polars", data / "polars");
-    fs::copy_file(fs::path(WXROUTE_DATA_DIR) / "weather" / kGfsFile, data / "weather" / kGfsFile);
-    fs::copy_file(fs::path(WXROUTE_TEST_DATA_DIR) / "weather" / "ensemble" / kEnsFile,
-                  data / "weather" / kEnsFile);
-    const std::string common =
-        R"("description": "test", "licence": "public domain, NOAA/NCEP", "attribution": "NOAA")";
-    // Members 0, 1, 2: the forecast, its wind x 1.1 and x 0.9 (member-keyed GRIB messages).
-    WriteFile(data / "weather" / "ens3.json",
-              R"({"id": "ens3", )" + common + R"(, "files": [{"path": ")" + kEnsFile + R"("}]})");
-    // Three members that are each the same real forecast file.
-    std::string same = R"({"id": "same3", )" + common + R"(, "members": [)";
-    for (int m = 0; m < 3; ++m) {
-      same += absl::StrFormat(R"(%s{"number": %d, "files": [{"path": "%s"}]})", m ? ", " : "", m,
-                              kGfsFile);
-    }
-    WriteFile(data / "weather" / "same3.json", same + "]}");
-    WriteFile(data / "weather" / "det.json",
-              R"({"id": "det", )" + common + R"(, "files": [{"path": ")" + kGfsFile + R"("}]})");
-    data_dir_ = data.string();
+    ServerFixture::SetUp();
+    // No label in same3's manifest: member 0 is "control" by default.
+    testing_support::WriteCaribbeanEnsembleData(dir_ / "data");
+    ASSERT_FALSE(HasFatalFailure());
+    data_dir_ = Path("data");
   }
-  void TearDown() override { Stop(); }
 
   void Start(const std::string& study_db) {
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
-    c.db_path = (dir_ / "runs.db").string();
-    c.study_db_path = (dir_ / study_db).string();
+    ServerConfig c = Config();
+    c.study_db_path = Path(study_db);
     c.data_dir = data_dir_;
-    c.user_polar_dir = (dir_ / "polars").string();
-    c.workers = 2;
+    c.user_polar_dir = Path("polars");
     c.drain_ms = 5000;
-    auto started = WxrouteServer::Start(c);
-    ASSERT_TRUE(started.ok()) << started.status();
-    server_ = std::move(*started);
-    stub_ = v1::Routing::NewStub(grpc::CreateChannel(
-        "127.0.0.1:" + std::to_string(server_->grpc_port()), grpc::InsecureChannelCredentials()));
-    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    http_->set_read_timeout(120);
-  }
-  void Stop() {
-    if (server_) server_->Shutdown();
-    server_.reset();
-    stub_.reset();
-    http_.reset();
+    ServerFixture::Start(c);
   }
 
   // Runs the study (all departures, or `departures`) to the end of its RunStudy stream.
@@ -185,12 +144,7 @@ class ServerStudyEnsembleTest : public ::testing::Test {
     return r->body;
   }
 
-  const testing_support::ScopedTempDir tmp_;
-  const fs::path dir_{tmp_.path()};
   std::string data_dir_;
-  std::unique_ptr<WxrouteServer> server_;
-  std::unique_ptr<v1::Routing::Stub> stub_;
-  std::unique_ptr<httplib::Client> http_;
 };
 
 double FinestHours(const v1::StudySample& s) {

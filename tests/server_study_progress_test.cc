@@ -20,6 +20,7 @@
 #include "nlohmann/json.hpp"
 #include "server/study_store.h"
 #include "server/wxroute_server.h"
+#include "tests/server_fixture.h"
 #include "tests/server_test_support.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.grpc.pb.h"
@@ -33,56 +34,22 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int64_t kHourLease = 3'600'000;
 
-// Moorea to Hiva Oa over ERA-Interim July 2000 on a three-grid ladder, every 6 h from `minute`
-// past midnight (a distinct minute is a distinct study). 40 departures: 5 chunks of 8.
+// TahitiStudy on a three-grid ladder, every 6 h from `minute` past midnight (a distinct minute is
+// a distinct study). 40 departures: 5 chunks of 8.
 v1::StudySpec Study(int departures, int minute = 0) {
-  v1::StudySpec s;
-  s.mutable_start()->set_lat(-17.53);
-  s.mutable_start()->set_lon(-149.83);
-  s.mutable_finish()->set_lat(-9.80);
-  s.mutable_finish()->set_lon(-139.03);
-  TimeUtil::FromString("2000-07-01T00:00:00Z", s.mutable_depart_from());
-  *s.mutable_depart_from() = TimeUtil::MillisecondsToTimestamp(
-      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(minute) * 60000);
-  *s.mutable_depart_to() = TimeUtil::MillisecondsToTimestamp(
-      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(departures - 1) * 6 * 3600000);
-  s.set_every_hours(6);
-  for (double f : {0.9, 1.0, 1.1}) s.add_factors(f);
+  v1::StudySpec s = TahitiStudy(departures, {0.9, 1.0, 1.1}, minute);
   for (double d : {10.0, 15.0, 20.0}) s.add_ladder_nm(d);
-  s.set_dataset_id("tahiti-2000-07");
   return s;
 }
 
-class ServerStudyProgressTest : public ::testing::Test {
+class ServerStudyProgressTest : public ServerFixture {
  protected:
-  void SetUp() override { spdlog::set_level(spdlog::level::warn); }
-  void TearDown() override { Stop(); }
   ServerConfig Config() const {
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
-    c.db_path = (dir_ / "runs.db").string();
-    c.data_dir = WXROUTE_DATA_DIR;
-    c.workers = 2;
-    c.drain_ms = 2000;
+    ServerConfig c = ServerFixture::Config();
     c.study_lease_ms = kHourLease;
     return c;
   }
-  void Start() {
-    auto s = WxrouteServer::Start(Config());
-    ASSERT_TRUE(s.ok()) << s.status();
-    server_ = std::move(*s);
-    stub_ = v1::Routing::NewStub(grpc::CreateChannel(
-        "127.0.0.1:" + std::to_string(server_->grpc_port()), grpc::InsecureChannelCredentials()));
-    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    http_->set_read_timeout(60);
-  }
-  void Stop() {
-    if (server_) server_->Shutdown();
-    server_.reset();
-    stub_.reset();
-    http_.reset();
-  }
+  void Start() { ServerFixture::Start(Config()); }
   nlohmann::json Get(const std::string& id) {
     auto r = http_->Get("/v1/studies/" + id);
     EXPECT_TRUE(r);
@@ -112,12 +79,6 @@ class ServerStudyProgressTest : public ::testing::Test {
     ADD_FAILURE() << "study " << id << " did not finish: " << j.dump();
     return j;
   }
-
-  const testing_support::ScopedTempDir tmp_;
-  const fs::path dir_{tmp_.path()};
-  std::unique_ptr<WxrouteServer> server_;
-  std::unique_ptr<v1::Routing::Stub> stub_;
-  std::unique_ptr<httplib::Client> http_;
 };
 
 TEST_F(ServerStudyProgressTest, OneServerRunsEveryChunkToTheEndWithRateAndEta) {

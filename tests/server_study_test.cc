@@ -29,6 +29,7 @@
 #include "server/run_log.h"
 #include "server/study_store.h"
 #include "server/wxroute_server.h"
+#include "tests/server_fixture.h"
 #include "tests/server_test_support.h"
 #include "tests/temp_dir.h"
 #include "wxroute/v1/routing.grpc.pb.h"
@@ -41,54 +42,8 @@ using ::google::protobuf::util::TimeUtil;
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
 
-// Moorea to Hiva Oa over ERA-Interim July 2000 on the default ladder (10, 12.5, 15, 17.5, 20 nm,
-// least-squares error bars): a departure at 3 factors takes a few tenths of a second.
-v1::StudySpec TahitiStudy(int departures, std::vector<double> factors = {0.9, 1.0, 1.1}) {
-  v1::StudySpec s;
-  s.mutable_start()->set_lat(-17.53);
-  s.mutable_start()->set_lon(-149.83);
-  s.mutable_finish()->set_lat(-9.80);
-  s.mutable_finish()->set_lon(-139.03);
-  TimeUtil::FromString("2000-07-01T00:00:00Z", s.mutable_depart_from());
-  *s.mutable_depart_to() = TimeUtil::MillisecondsToTimestamp(
-      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(departures - 1) * 6 * 3600000);
-  s.set_every_hours(6);
-  for (double f : factors) s.add_factors(f);
-  s.set_dataset_id("tahiti-2000-07");
-  return s;
-}
-
-class ServerStudyTest : public ::testing::Test {
+class ServerStudyTest : public ServerFixture {
  protected:
-  void SetUp() override { spdlog::set_level(spdlog::level::warn); }
-  void TearDown() override {
-    Stop();  // before tmp_ goes
-  }
-  ServerConfig Config() const {
-    ServerConfig c;
-    c.grpc_listen = "127.0.0.1:0";
-    c.http_listen = "127.0.0.1:0";
-    c.db_path = (dir_ / "runs.db").string();
-    c.data_dir = WXROUTE_DATA_DIR;
-    c.workers = 2;
-    c.drain_ms = 2000;
-    return c;
-  }
-  void Start(const ServerConfig& c) {
-    auto s = WxrouteServer::Start(c);
-    ASSERT_TRUE(s.ok()) << s.status();
-    server_ = std::move(*s);
-    stub_ = v1::Routing::NewStub(grpc::CreateChannel(
-        "127.0.0.1:" + std::to_string(server_->grpc_port()), grpc::InsecureChannelCredentials()));
-    http_ = std::make_unique<httplib::Client>("127.0.0.1", server_->http_port());
-    http_->set_read_timeout(60);
-  }
-  void Stop() {
-    if (server_) server_->Shutdown();
-    server_.reset();
-    stub_.reset();
-    http_.reset();
-  }
   // Reads a RunStudy stream to its end.
   grpc::Status Stream(const v1::RunStudyRequest& request, std::vector<v1::StudyEvent>* events) {
     grpc::ClientContext ctx;
@@ -128,12 +83,6 @@ class ServerStudyTest : public ::testing::Test {
     }
     return -1;
   }
-
-  const testing_support::ScopedTempDir tmp_;
-  const fs::path dir_{tmp_.path()};
-  std::unique_ptr<WxrouteServer> server_;
-  std::unique_ptr<v1::Routing::Stub> stub_;
-  std::unique_ptr<httplib::Client> http_;
 };
 
 // Specs stored before the arc model and estimator existed (as the server wrote them then) read

@@ -1,5 +1,5 @@
-// Helpers shared by the server tests (server_e2e_test, server_shutdown_test): building requests,
-// JSON, gRPC deadlines and tokens, and the gRPC health check without the health proto.
+// Helpers shared by the server tests: building route and study requests, JSON, gRPC deadlines and
+// tokens, and the gRPC health check without the health proto.
 #pragma once
 
 #include <grpcpp/generic/generic_stub.h>
@@ -36,6 +36,29 @@ inline v1::SolveRouteRequest Route(double start_lat, double start_lon, double fi
   r.set_dn_nm(dn_nm);
   r.set_dataset_id(dataset);
   return r;
+}
+
+// Moorea to Hiva Oa over ERA-Interim July 2000 (tahiti-2000-07), `departures` departures every
+// 6 h from 2000-07-01T00:00Z plus `minute` minutes (a distinct minute is a distinct study), at
+// `factors`, on the default ladder of 5 grids: a departure at 3 factors takes a few tenths of a
+// second.
+inline v1::StudySpec TahitiStudy(int departures, std::vector<double> factors = {0.9, 1.0, 1.1},
+                                 int minute = 0) {
+  using google::protobuf::util::TimeUtil;
+  v1::StudySpec s;
+  s.mutable_start()->set_lat(-17.53);
+  s.mutable_start()->set_lon(-149.83);
+  s.mutable_finish()->set_lat(-9.80);
+  s.mutable_finish()->set_lon(-139.03);
+  EXPECT_TRUE(TimeUtil::FromString("2000-07-01T00:00:00Z", s.mutable_depart_from()));
+  *s.mutable_depart_from() = TimeUtil::MillisecondsToTimestamp(
+      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(minute) * 60000);
+  *s.mutable_depart_to() = TimeUtil::MillisecondsToTimestamp(
+      TimeUtil::TimestampToMilliseconds(s.depart_from()) + int64_t(departures - 1) * 6 * 3600000);
+  s.set_every_hours(6);
+  for (double f : factors) s.add_factors(f);
+  s.set_dataset_id("tahiti-2000-07");
+  return s;
 }
 
 inline std::string ToJson(const google::protobuf::Message& m) {

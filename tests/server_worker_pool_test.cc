@@ -11,6 +11,7 @@
 
 #include "gtest/gtest.h"
 #include "server/worker_pool.h"
+#include "tests/wait_until.h"
 
 namespace wxroute::server {
 namespace {
@@ -21,12 +22,7 @@ using Clock = std::chrono::steady_clock;
 // Polls `done` every millisecond for up to 10 s.
 template <typename F>
 bool WaitFor(F done) {
-  const auto deadline = Clock::now() + std::chrono::seconds(10);
-  while (Clock::now() < deadline) {
-    if (done()) return true;
-    std::this_thread::sleep_for(milliseconds(1));
-  }
-  return done();
+  return testing_support::WaitUntil(done, std::chrono::seconds(10), milliseconds(1));
 }
 
 TEST(WorkerPool, BurstAdmitsExactlyWorkersPlusQueueAndRejectsTheRestAtOnce) {

@@ -12,25 +12,14 @@
 #include "core/polar/polar_catalog.h"
 #include "core/study/study_stats.h"
 #include "core/weather/weather_spec.h"
+#include "tests/study_test_support.h"
 
 namespace wxroute {
 namespace {
 
 using ::testing::HasSubstr;
 
-// Open sea east of Tahiti (no land near), 60-odd nm.
-StudySpec OpenSeaSpec(const std::string& weather) {
-  StudySpec s;
-  s.start = {-20.0, -150.0};
-  s.finish = {-19.2, -149.3};
-  s.schedule = {ParseUtcHours("2000-07-01T00:00Z").value(),
-                ParseUtcHours("2000-07-01T12:00Z").value(), 6};
-  s.factors = {0.8, 1.0, 1.25};
-  s.ladder_nm = {2, 3, 4};
-  s.weather = weather;
-  s.land.reset();
-  return NormalizedStudySpec(s);
-}
+using testing_support::OpenSeaSpec;
 
 Status Check(StudySpec s, int64_t max_solves = 200000) {
   StudyLimits limits;

@@ -15,6 +15,8 @@
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -66,6 +68,20 @@ class ScopedTempDir {
   std::string path_;
   pid_t owner_ = -1;
 };
+
+// The whole content of a file ("" when it cannot be read).
+inline std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// Writes `text` to `path`, replacing it (a failure fails the test).
+inline void WriteTextFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+  out.close();
+  EXPECT_TRUE(out.good()) << "could not write " << path;
+}
 
 // One directory for the whole test process, removed at exit. Under CTest every test case runs in
 // its own process (gtest_discover_tests), so this is still a directory per test; helpers that
