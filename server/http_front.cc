@@ -238,16 +238,122 @@ void HttpFront::Dispatch(Conn conn) {
   cv_.notify_one();
 }
 
+// Deadlines: a connection that has not started a request may wait keep_alive_ms; one whose
+// headers are arriving has header_timeout_ms from their first byte. A connection whose headers
+// are complete (pipelined, or back with a whole request) goes to a worker.
+int64_t HttpFront::ExpireDeadlines(std::vector<Conn>& waiting, std::vector<Lingering>& lingering,
+                                   int64_t now) {
+  int64_t next = now + 1000;
+  for (size_t i = 0; i < waiting.size();) {
+    Conn& c = waiting[i];
+    if (c.first_byte_ms == 0 && !c.buffered.empty()) c.first_byte_ms = now;
+    if (HeadersComplete(c.buffered)) {  // pipelined, or came back with a whole request
+      Dispatch(std::move(c));
+      waiting[i] = std::move(waiting.back());
+      waiting.pop_back();
+      continue;
+    }
+    const int64_t deadline = c.first_byte_ms == 0 ? c.waiting_since_ms + options_.keep_alive_ms
+                                                  : c.first_byte_ms + options_.header_timeout_ms;
+    if (deadline <= now) {
+      if (c.first_byte_ms != 0) {
+        SendCanned(c.fd, 408, "Request Timeout", "DEADLINE_EXCEEDED",
+                   absl::StrFormat("the request headers did not arrive within %d ms "
+                                   "(http_header_timeout_ms)",
+                                   options_.header_timeout_ms));
+      }
+      Close(c);
+      waiting[i] = std::move(waiting.back());
+      waiting.pop_back();
+      continue;
+    }
+    next = std::min(next, deadline);
+    ++i;
+  }
+  for (size_t i = 0; i < lingering.size();) {
+    if (lingering[i].until_ms <= now) {
+      ::close(lingering[i].fd);
+      lingering[i] = lingering.back();
+      lingering.pop_back();
+      continue;
+    }
+    next = std::min(next, lingering[i].until_ms);
+    ++i;
+  }
+  return next;
+}
+
+// Bytes (or a close) on the waiting connections, whose pollfd entries are `fds`; indexes shift
+// as connections leave, so walk them back to front.
+void HttpFront::ReadWaiting(std::vector<Conn>& waiting, const pollfd* fds) {
+  for (size_t i = waiting.size(); i-- > 0;) {
+    if (fds[i].revents == 0) continue;
+    Conn& c = waiting[i];
+    bool keep = true;
+    char chunk[kReadChunk];
+    const ssize_t n = ::recv(c.fd, chunk, sizeof(chunk), MSG_DONTWAIT);
+    if (n > 0) {
+      if (c.first_byte_ms == 0) c.first_byte_ms = NowMs();
+      c.buffered.append(chunk, size_t(n));
+      if (HeadersComplete(c.buffered)) {
+        Dispatch(std::move(c));
+        keep = false;
+      } else if (c.buffered.size() > kMaxHeaderBytes) {
+        SendCanned(
+            c.fd, 431, "Request Header Fields Too Large", "INVALID_ARGUMENT",
+            absl::StrFormat("the request line and headers exceed %d bytes", kMaxHeaderBytes));
+        Close(c);
+        keep = false;
+      }
+    } else if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
+      Close(c);
+      keep = false;
+    }
+    if (!keep) {
+      waiting[i] = std::move(waiting.back());
+      waiting.pop_back();
+    }
+  }
+}
+
+// Accepts what the listening socket has; beyond max_connections a connection is answered 503
+// and lingers (at most kMaxLingering at once; more are closed at once).
+void HttpFront::AcceptNew(int listen_fd, std::vector<Conn>& waiting,
+                          std::vector<Lingering>& lingering) {
+  for (;;) {
+    const int fd = ::accept4(listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
+    if (fd < 0) {
+      if (errno == EINTR || errno == ECONNABORTED) continue;
+      if (errno != EAGAIN && errno != EWOULDBLOCK) {
+        spdlog::warn("HTTP: accept failed: {}", std::strerror(errno));
+      }
+      break;
+    }
+    if (open_.load() >= options_.max_connections) {
+      refused_.fetch_add(1);
+      SendCanned(fd, 503, "Service Unavailable", "UNAVAILABLE",
+                 absl::StrFormat("the server has %d HTTP connections open, its limit "
+                                 "(http_max_connections); retry later",
+                                 options_.max_connections));
+      ::shutdown(fd, SHUT_WR);
+      if (lingering.size() < kMaxLingering) {
+        lingering.push_back({fd, NowMs() + 500});
+      } else {
+        ::close(fd);
+      }
+      continue;
+    }
+    open_.fetch_add(1);
+    Conn c;
+    c.fd = fd;
+    c.waiting_since_ms = NowMs();
+    waiting.push_back(std::move(c));
+  }
+}
+
 void HttpFront::PollLoop() {
   const int listen_fd = svr_sock_.load();
   std::vector<Conn> waiting;
-  // Refused connections: answered and shut for writing, then read and dropped for a moment
-  // before the close (closing with unread data makes the kernel reset the connection, and the
-  // client could lose the answer). At most kMaxLingering at once; more are closed at once.
-  struct Lingering {
-    int fd;
-    int64_t until_ms;
-  };
   std::vector<Lingering> lingering;
   std::vector<pollfd> fds;
   while (!stopping_.load()) {
@@ -256,46 +362,8 @@ void HttpFront::PollLoop() {
       for (Conn& c : returned_) waiting.push_back(std::move(c));
       returned_.clear();
     }
-    // Deadlines: a connection that has not started a request may wait keep_alive_ms; one whose
-    // headers are arriving has header_timeout_ms from their first byte.
     const int64_t now = NowMs();
-    int64_t next = now + 1000;
-    for (size_t i = 0; i < waiting.size();) {
-      Conn& c = waiting[i];
-      if (c.first_byte_ms == 0 && !c.buffered.empty()) c.first_byte_ms = now;
-      if (HeadersComplete(c.buffered)) {  // pipelined, or came back with a whole request
-        Dispatch(std::move(c));
-        waiting[i] = std::move(waiting.back());
-        waiting.pop_back();
-        continue;
-      }
-      const int64_t deadline = c.first_byte_ms == 0 ? c.waiting_since_ms + options_.keep_alive_ms
-                                                    : c.first_byte_ms + options_.header_timeout_ms;
-      if (deadline <= now) {
-        if (c.first_byte_ms != 0) {
-          SendCanned(c.fd, 408, "Request Timeout", "DEADLINE_EXCEEDED",
-                     absl::StrFormat("the request headers did not arrive within %d ms "
-                                     "(http_header_timeout_ms)",
-                                     options_.header_timeout_ms));
-        }
-        Close(c);
-        waiting[i] = std::move(waiting.back());
-        waiting.pop_back();
-        continue;
-      }
-      next = std::min(next, deadline);
-      ++i;
-    }
-    for (size_t i = 0; i < lingering.size();) {
-      if (lingering[i].until_ms <= now) {
-        ::close(lingering[i].fd);
-        lingering[i] = lingering.back();
-        lingering.pop_back();
-        continue;
-      }
-      next = std::min(next, lingering[i].until_ms);
-      ++i;
-    }
+    const int64_t next = ExpireDeadlines(waiting, lingering, now);
     fds.clear();
     fds.push_back({wake_[0], POLLIN, 0});
     fds.push_back({listen_fd, POLLIN, 0});
@@ -312,74 +380,15 @@ void HttpFront::PollLoop() {
       while (::read(wake_[0], sink, sizeof(sink)) > 0) {
       }
     }
-    // Bytes (or a close) on the waiting connections; indexes shift as connections leave, so
-    // walk them back to front against their pollfd entries.
     const size_t lingering_base = 2 + waiting.size();
-    for (size_t i = waiting.size(); i-- > 0;) {
-      if (fds[2 + i].revents == 0) continue;
-      Conn& c = waiting[i];
-      bool keep = true;
-      char chunk[kReadChunk];
-      const ssize_t n = ::recv(c.fd, chunk, sizeof(chunk), MSG_DONTWAIT);
-      if (n > 0) {
-        if (c.first_byte_ms == 0) c.first_byte_ms = NowMs();
-        c.buffered.append(chunk, size_t(n));
-        if (HeadersComplete(c.buffered)) {
-          Dispatch(std::move(c));
-          keep = false;
-        } else if (c.buffered.size() > kMaxHeaderBytes) {
-          SendCanned(
-              c.fd, 431, "Request Header Fields Too Large", "INVALID_ARGUMENT",
-              absl::StrFormat("the request line and headers exceed %d bytes", kMaxHeaderBytes));
-          Close(c);
-          keep = false;
-        }
-      } else if (n == 0 || (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
-        Close(c);
-        keep = false;
-      }
-      if (!keep) {
-        waiting[i] = std::move(waiting.back());
-        waiting.pop_back();
-      }
-    }
+    ReadWaiting(waiting, fds.data() + 2);
     for (size_t i = lingering.size(); i-- > 0;) {
       if (fds[lingering_base + i].revents == 0 || !DrainToEof(lingering[i].fd)) continue;
       ::close(lingering[i].fd);
       lingering[i] = lingering.back();
       lingering.pop_back();
     }
-    if (fds[1].revents != 0) {
-      for (;;) {
-        const int fd = ::accept4(listen_fd, nullptr, nullptr, SOCK_CLOEXEC);
-        if (fd < 0) {
-          if (errno == EINTR || errno == ECONNABORTED) continue;
-          if (errno != EAGAIN && errno != EWOULDBLOCK) {
-            spdlog::warn("HTTP: accept failed: {}", std::strerror(errno));
-          }
-          break;
-        }
-        if (open_.load() >= options_.max_connections) {
-          refused_.fetch_add(1);
-          SendCanned(fd, 503, "Service Unavailable", "UNAVAILABLE",
-                     absl::StrFormat("the server has %d HTTP connections open, its limit "
-                                     "(http_max_connections); retry later",
-                                     options_.max_connections));
-          ::shutdown(fd, SHUT_WR);
-          if (lingering.size() < kMaxLingering) {
-            lingering.push_back({fd, NowMs() + 500});
-          } else {
-            ::close(fd);
-          }
-          continue;
-        }
-        open_.fetch_add(1);
-        Conn c;
-        c.fd = fd;
-        c.waiting_since_ms = NowMs();
-        waiting.push_back(std::move(c));
-      }
-    }
+    if (fds[1].revents != 0) AcceptNew(listen_fd, waiting, lingering);
   }
   for (Conn& c : waiting) Close(c);
   for (const Lingering& l : lingering) ::close(l.fd);

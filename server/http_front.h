@@ -15,6 +15,7 @@
 #pragma once
 
 #include <httplib.h>
+#include <poll.h>
 
 #include <atomic>
 #include <condition_variable>
@@ -61,7 +62,20 @@ class HttpFront : public httplib::Server {
     int64_t first_byte_ms = 0;     // when the current request's first byte came; 0 before
     int requests = 0;
   };
+  // A refused connection: answered and shut for writing, then read and dropped until
+  // `until_ms` before the close (closing with unread data makes the kernel reset the
+  // connection, and the client could lose the answer).
+  struct Lingering {
+    int fd;
+    int64_t until_ms;
+  };
+  // The poller thread, in its phases: expire the connections past their deadlines (returns the
+  // next deadline), read what arrived on the waiting ones, accept the new ones.
   void PollLoop();
+  int64_t ExpireDeadlines(std::vector<Conn>& waiting, std::vector<Lingering>& lingering,
+                          int64_t now);
+  void ReadWaiting(std::vector<Conn>& waiting, const pollfd* fds);
+  void AcceptNew(int listen_fd, std::vector<Conn>& waiting, std::vector<Lingering>& lingering);
   void WorkerLoop();
   void Dispatch(Conn conn);
   void Close(Conn& conn);

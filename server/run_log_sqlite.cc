@@ -255,6 +255,16 @@ class SqliteRunLog final : public RunLog {
  private:
   Status Prepare(const char* sql, sqlite3_stmt** stmt) const;
   Status Error(const std::string& what) const;  // needs mutex_ held (reads sqlite3_errmsg)
+  // Open's phases, before the log is shared: run `sql`; read the schema version without
+  // writing anything (a refused file is left untouched); refuse a newer version, or a version
+  // 0 file that is not empty (never take over somebody else's SQLite database); set WAL and
+  // synchronous=FULL; migrate from `version` to kSchemaVersion; prepare the statements.
+  Status Exec(const char* sql, const std::string& what);
+  Status ReadVersion(int* version);
+  Status CheckUsable(int version);
+  Status SetDurability();
+  Status Migrate(int version);
+  Status PrepareStatements();
 
   mutable std::mutex mutex_;
   sqlite3* db_ = nullptr;
@@ -284,28 +294,134 @@ Status SqliteRunLog::Prepare(const char* sql, sqlite3_stmt** stmt) const {
   return absl::OkStatus();
 }
 
-StatusOr<std::unique_ptr<RunLog>> SqliteRunLog::Open(const std::string& path) {
+// A run-log path that SQLite may create: not a folder, in a folder that exists.
+Status CheckRunLogPath(const std::string& path) {
   namespace fs = std::filesystem;
   if (path.empty()) return absl::InvalidArgumentError("run log path is empty");
-  if (path != ":memory:") {
-    std::error_code ec;
-    const fs::path file(path);
-    if (fs::is_directory(file, ec)) {
-      return absl::InvalidArgumentError(absl::StrFormat(
-          "run log path %s is a directory; give a database file path such as %s/runs.db", path,
-          path));
+  if (path == ":memory:") return absl::OkStatus();
+  std::error_code ec;
+  const fs::path file(path);
+  if (fs::is_directory(file, ec)) {
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "run log path %s is a directory; give a database file path such as %s/runs.db", path,
+        path));
+  }
+  const fs::path parent = file.has_parent_path() ? file.parent_path() : fs::path(".");
+  if (!fs::exists(parent, ec)) {
+    return absl::NotFoundError(absl::StrFormat(
+        "cannot open run log %s: directory %s does not exist", path, parent.string()));
+  }
+  if (!fs::is_directory(parent, ec)) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("cannot open run log %s: %s is not a directory", path, parent.string()));
+  }
+  return absl::OkStatus();
+}
+
+Status SqliteRunLog::Exec(const char* sql, const std::string& what) {
+  if (sqlite3_exec(db_, sql, nullptr, nullptr, nullptr) != SQLITE_OK) return Error(what);
+  return absl::OkStatus();
+}
+
+Status SqliteRunLog::ReadVersion(int* version) {
+  sqlite3_stmt* stmt = nullptr;
+  if (Status s = Prepare("PRAGMA user_version", &stmt); !s.ok()) return s;
+  const int rc = sqlite3_step(stmt);
+  if (rc == SQLITE_ROW) *version = sqlite3_column_int(stmt, 0);
+  Status status = rc == SQLITE_ROW ? absl::OkStatus() : Error("reading user_version");
+  sqlite3_finalize(stmt);
+  return status;
+}
+
+Status SqliteRunLog::CheckUsable(int version) {
+  if (version > kSchemaVersion) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "run log %s has schema version %d, newer than version %d that this wxroute-server "
+        "knows; refusing to open it (upgrade the server or use another file)",
+        path(), version, kSchemaVersion));
+  }
+  if (version != 0) return absl::OkStatus();
+  sqlite3_stmt* stmt = nullptr;
+  if (Status s = Prepare("SELECT count(*) FROM sqlite_schema", &stmt); !s.ok()) return s;
+  const int rc = sqlite3_step(stmt);
+  const int64_t objects = rc == SQLITE_ROW ? sqlite3_column_int64(stmt, 0) : -1;
+  Status status = rc == SQLITE_ROW ? absl::OkStatus() : Error("reading the schema");
+  sqlite3_finalize(stmt);
+  if (status.ok() && objects > 0) {
+    status = absl::FailedPreconditionError(absl::StrFormat(
+        "%s is a SQLite database with %d schema objects but no schema version: not a wxroute "
+        "run log; refusing to modify it",
+        path(), objects));
+  }
+  return status;
+}
+
+// WAL + synchronous=FULL: every commit fsyncs the WAL before Insert returns.
+Status SqliteRunLog::SetDurability() {
+  sqlite3_stmt* stmt = nullptr;
+  if (Status s = Prepare("PRAGMA journal_mode = WAL", &stmt); !s.ok()) return s;
+  const int rc = sqlite3_step(stmt);
+  const std::string mode = rc == SQLITE_ROW ? ColumnText(stmt, 0) : std::string();
+  Status status = rc == SQLITE_ROW ? absl::OkStatus() : Error("setting journal_mode=WAL");
+  sqlite3_finalize(stmt);
+  if (!status.ok()) return status;
+  if (mode != "wal") {
+    // Still durable with synchronous=FULL (rollback journal); only readers block writers.
+    spdlog::warn("run log {}: journal_mode is '{}', WAL unavailable here", path(), mode);
+  }
+  return Exec("PRAGMA synchronous = FULL", "setting synchronous=FULL");
+}
+
+Status SqliteRunLog::Migrate(int version) {
+  if (version < kSchemaVersion) {
+    // IMMEDIATE takes the write lock up front; re-read the version under it in case another
+    // process migrated the file in the meantime.
+    if (Status s = Exec("BEGIN IMMEDIATE", "starting the schema migration"); !s.ok()) return s;
+    Status status = ReadVersion(&version);
+    if (status.ok()) status = CheckUsable(version);
+    const int from_version = version;
+    for (; status.ok() && version < kSchemaVersion; ++version) {
+      status = Exec(kMigrations[version], absl::StrFormat("migrating the schema from version %d "
+                                                          "to %d",
+                                                          version, version + 1));
     }
-    const fs::path parent = file.has_parent_path() ? file.parent_path() : fs::path(".");
-    if (!fs::exists(parent, ec)) {
-      return absl::NotFoundError(absl::StrFormat(
-          "cannot open run log %s: directory %s does not exist", path, parent.string()));
+    if (status.ok()) status = Exec("COMMIT", "committing the schema migration");
+    if (!status.ok()) {
+      sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+      return status;
     }
-    if (!fs::is_directory(parent, ec)) {
-      return absl::InvalidArgumentError(
-          absl::StrFormat("cannot open run log %s: %s is not a directory", path, parent.string()));
+    if (from_version == 0) {
+      spdlog::info("run log {}: created (schema version {})", path(), version);
+    } else if (from_version != version) {
+      spdlog::info("run log {}: migrated schema version {} -> {}", path(), from_version, version);
     }
   }
+  if (Status s = ReadVersion(&version); !s.ok()) return s;
+  if (version != kSchemaVersion) {
+    return absl::InternalError(
+        absl::StrFormat("run log %s: schema version is %d after migration, expected %d", path(),
+                        version, kSchemaVersion));
+  }
+  schema_version_ = version;
+  return absl::OkStatus();
+}
 
+Status SqliteRunLog::PrepareStatements() {
+  std::string placeholders = "?";
+  for (int i = 1; i < static_cast<int>(Columns().size()); ++i) placeholders += ", ?";
+  const std::string insert_sql =
+      absl::StrCat("INSERT INTO runs (", ColumnList(), ") VALUES (", placeholders, ")");
+  const std::string get_sql = absl::StrCat("SELECT ", ColumnList(), " FROM runs WHERE id = ?");
+  if (Status s = Prepare(insert_sql.c_str(), &insert_stmt_); !s.ok()) return s;
+  if (sqlite3_bind_parameter_count(insert_stmt_) != static_cast<int>(Columns().size())) {
+    return absl::InternalError("run log: INSERT parameter count does not match the columns");
+  }
+  if (Status s = Prepare(get_sql.c_str(), &get_stmt_); !s.ok()) return s;
+  return Prepare("SELECT count(*) FROM runs", &count_stmt_);
+}
+
+StatusOr<std::unique_ptr<RunLog>> SqliteRunLog::Open(const std::string& path) {
+  if (Status s = CheckRunLogPath(path); !s.ok()) return s;
   sqlite3* db = nullptr;
   const int open_rc = sqlite3_open_v2(
       path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_NOMUTEX, nullptr);
@@ -318,111 +434,12 @@ StatusOr<std::unique_ptr<RunLog>> SqliteRunLog::Open(const std::string& path) {
   std::unique_ptr<SqliteRunLog> log(new SqliteRunLog(path, db));
   sqlite3_extended_result_codes(db, 1);
   sqlite3_busy_timeout(db, kBusyTimeoutMs);
-
-  auto exec = [&log](const char* sql, const std::string& what) -> Status {
-    if (sqlite3_exec(log->db_, sql, nullptr, nullptr, nullptr) != SQLITE_OK) {
-      return log->Error(what);
-    }
-    return absl::OkStatus();
-  };
-  // The schema version, read without writing anything (a refused file is left untouched).
-  auto read_version = [&log](int* version) -> Status {
-    sqlite3_stmt* stmt = nullptr;
-    if (Status s = log->Prepare("PRAGMA user_version", &stmt); !s.ok()) return s;
-    const int rc = sqlite3_step(stmt);
-    if (rc == SQLITE_ROW) *version = sqlite3_column_int(stmt, 0);
-    Status status = rc == SQLITE_ROW ? absl::OkStatus() : log->Error("reading user_version");
-    sqlite3_finalize(stmt);
-    return status;
-  };
-  // Newer versions are refused; version 0 must be an empty file (never take over somebody
-  // else's SQLite database).
-  auto check_usable = [&log](int version) -> Status {
-    if (version > kSchemaVersion) {
-      return absl::FailedPreconditionError(absl::StrFormat(
-          "run log %s has schema version %d, newer than version %d that this wxroute-server "
-          "knows; refusing to open it (upgrade the server or use another file)",
-          log->path(), version, kSchemaVersion));
-    }
-    if (version != 0) return absl::OkStatus();
-    sqlite3_stmt* stmt = nullptr;
-    if (Status s = log->Prepare("SELECT count(*) FROM sqlite_schema", &stmt); !s.ok()) return s;
-    const int rc = sqlite3_step(stmt);
-    const int64_t objects = rc == SQLITE_ROW ? sqlite3_column_int64(stmt, 0) : -1;
-    Status status = rc == SQLITE_ROW ? absl::OkStatus() : log->Error("reading the schema");
-    sqlite3_finalize(stmt);
-    if (status.ok() && objects > 0) {
-      status = absl::FailedPreconditionError(absl::StrFormat(
-          "%s is a SQLite database with %d schema objects but no schema version: not a wxroute "
-          "run log; refusing to modify it",
-          log->path(), objects));
-    }
-    return status;
-  };
-
   int version = 0;
-  if (Status s = read_version(&version); !s.ok()) return s;
-  if (Status s = check_usable(version); !s.ok()) return s;
-
-  // WAL + synchronous=FULL: every commit fsyncs the WAL before Insert returns.
-  {
-    sqlite3_stmt* stmt = nullptr;
-    if (Status s = log->Prepare("PRAGMA journal_mode = WAL", &stmt); !s.ok()) return s;
-    const int rc = sqlite3_step(stmt);
-    const std::string mode = rc == SQLITE_ROW ? ColumnText(stmt, 0) : std::string();
-    Status status = rc == SQLITE_ROW ? absl::OkStatus() : log->Error("setting journal_mode=WAL");
-    sqlite3_finalize(stmt);
-    if (!status.ok()) return status;
-    if (mode != "wal") {
-      // Still durable with synchronous=FULL (rollback journal); only readers block writers.
-      spdlog::warn("run log {}: journal_mode is '{}', WAL unavailable here", log->path(), mode);
-    }
-  }
-  if (Status s = exec("PRAGMA synchronous = FULL", "setting synchronous=FULL"); !s.ok()) return s;
-
-  if (version < kSchemaVersion) {
-    // IMMEDIATE takes the write lock up front; re-read the version under it in case another
-    // process migrated the file in the meantime.
-    if (Status s = exec("BEGIN IMMEDIATE", "starting the schema migration"); !s.ok()) return s;
-    Status status = read_version(&version);
-    if (status.ok()) status = check_usable(version);
-    const int from_version = version;
-    for (; status.ok() && version < kSchemaVersion; ++version) {
-      status = exec(kMigrations[version], absl::StrFormat("migrating the schema from version %d "
-                                                          "to %d",
-                                                          version, version + 1));
-    }
-    if (status.ok()) status = exec("COMMIT", "committing the schema migration");
-    if (!status.ok()) {
-      sqlite3_exec(log->db_, "ROLLBACK", nullptr, nullptr, nullptr);
-      return status;
-    }
-    if (from_version == 0) {
-      spdlog::info("run log {}: created (schema version {})", log->path(), version);
-    } else if (from_version != version) {
-      spdlog::info("run log {}: migrated schema version {} -> {}", log->path(), from_version,
-                   version);
-    }
-  }
-  if (Status s = read_version(&version); !s.ok()) return s;
-  if (version != kSchemaVersion) {
-    return absl::InternalError(
-        absl::StrFormat("run log %s: schema version is %d after migration, expected %d", path,
-                        version, kSchemaVersion));
-  }
-  log->schema_version_ = version;
-
-  std::string placeholders = "?";
-  for (int i = 1; i < static_cast<int>(Columns().size()); ++i) placeholders += ", ?";
-  const std::string insert_sql =
-      absl::StrCat("INSERT INTO runs (", ColumnList(), ") VALUES (", placeholders, ")");
-  const std::string get_sql = absl::StrCat("SELECT ", ColumnList(), " FROM runs WHERE id = ?");
-  if (Status s = log->Prepare(insert_sql.c_str(), &log->insert_stmt_); !s.ok()) return s;
-  if (sqlite3_bind_parameter_count(log->insert_stmt_) != static_cast<int>(Columns().size())) {
-    return absl::InternalError("run log: INSERT parameter count does not match the columns");
-  }
-  if (Status s = log->Prepare(get_sql.c_str(), &log->get_stmt_); !s.ok()) return s;
-  if (Status s = log->Prepare("SELECT count(*) FROM runs", &log->count_stmt_); !s.ok()) return s;
+  if (Status s = log->ReadVersion(&version); !s.ok()) return s;
+  if (Status s = log->CheckUsable(version); !s.ok()) return s;
+  if (Status s = log->SetDurability(); !s.ok()) return s;
+  if (Status s = log->Migrate(version); !s.ok()) return s;
+  if (Status s = log->PrepareStatements(); !s.ok()) return s;
   return std::unique_ptr<RunLog>(std::move(log));
 }
 
