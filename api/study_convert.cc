@@ -6,25 +6,13 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "google/protobuf/util/json_util.h"
-#include "google/protobuf/util/time_util.h"
+#include "api/ensemble_convert.h"
+#include "api/json.h"
+#include "api/set_if_finite.h"
+#include "api/timestamps.h"
 
 namespace wxroute::api {
 namespace {
-
-using google::protobuf::util::TimeUtil;
-
-double Hours(const google::protobuf::Timestamp& t) {
-  return double(TimeUtil::TimestampToMilliseconds(t)) / 3.6e6;
-}
-google::protobuf::Timestamp Stamp(double hours) {
-  return TimeUtil::MillisecondsToTimestamp(std::llround(hours * 3.6e6));
-}
-
-template <typename Setter>
-void IfFinite(double v, Setter set) {
-  if (std::isfinite(v)) set(v);
-}
 
 Status PointFrom(const char* field, bool present, const v1::LatLon& p, LatLon* out) {
   if (!present) {
@@ -70,8 +58,8 @@ StatusOr<StudySpec> ConvertStudySpec(const v1::StudySpec& in) {
         "depart_from and depart_to are required: RFC 3339 UTC times such as "
         "\"1985-01-01T00:00:00Z\"");
   }
-  s.schedule.from_hours = Hours(in.depart_from());
-  s.schedule.to_hours = Hours(in.depart_to());
+  s.schedule.from_hours = ToEpochHours(in.depart_from());
+  s.schedule.to_hours = ToEpochHours(in.depart_to());
   s.schedule.every_hours = in.every_hours() == 0 ? 6.0 : in.every_hours();
   s.factors.assign(in.factors().begin(), in.factors().end());
   s.ladder_nm.assign(in.ladder_nm().begin(), in.ladder_nm().end());
@@ -175,8 +163,8 @@ void StudySpecToProto(const StudySpec& s, v1::StudySpec* out) {
   out->mutable_start()->set_lon(s.start.lon_deg);
   out->mutable_finish()->set_lat(s.finish.lat_deg);
   out->mutable_finish()->set_lon(s.finish.lon_deg);
-  *out->mutable_depart_from() = Stamp(s.schedule.from_hours);
-  *out->mutable_depart_to() = Stamp(s.schedule.to_hours);
+  *out->mutable_depart_from() = ToTimestamp(s.schedule.from_hours);
+  *out->mutable_depart_to() = ToTimestamp(s.schedule.to_hours);
   out->set_every_hours(s.schedule.every_hours);
   for (double f : s.factors) out->add_factors(f);
   for (double d : s.ladder_nm) out->add_ladder_nm(d);
@@ -212,7 +200,7 @@ void StudySpecToProto(const StudySpec& s, v1::StudySpec* out) {
 void StudySampleToProto(const StudySpec& spec, const StudySample& s, v1::StudySample* out) {
   const SampleBar bar = ComputeSampleBar(s, StudyEstimator(spec));
   out->set_estimator(std::string(ErrorEstimatorName(bar.estimator)));
-  IfFinite(bar.half_width_hours, [&](double v) { out->set_half_width_hours(v); });
+  SetIfFinite(bar.half_width_hours, [&](double v) { out->set_half_width_hours(v); });
   out->set_bar_class(BarClassName(bar.bar_class));
   out->set_no_bar(NoBarReasonName(bar.no_bar));
   if (bar.fit != ErrorFit::kNone) out->set_fit(std::string(ErrorFitName(bar.fit)));
@@ -223,7 +211,7 @@ void StudySampleToProto(const StudySpec& spec, const StudySample& s, v1::StudySa
     }
   }
   out->set_departure(s.departure);
-  *out->mutable_departure_time() = Stamp(DepartureHours(spec.schedule, s.departure));
+  *out->mutable_departure_time() = ToTimestamp(DepartureHours(spec.schedule, s.departure));
   out->set_factor_index(s.factor);
   if (s.factor >= 0 && size_t(s.factor) < spec.factors.size()) {
     out->set_factor(spec.factors[size_t(s.factor)]);
@@ -240,7 +228,7 @@ void StudySampleToProto(const StudySpec& spec, const StudySample& s, v1::StudySa
   out->set_error(s.error);
   if (auto gci = SampleGci(s); gci.ok()) {
     out->set_convergence(std::string(ConvergenceCaseName(gci->convergence)));
-    IfFinite(gci->gci_fine, [&](double v) { out->set_gci_fine(v); });
+    SetIfFinite(gci->gci_fine, [&](double v) { out->set_gci_fine(v); });
   }
 }
 
@@ -267,68 +255,68 @@ StudySample StudySampleFromProto(const v1::StudySample& in) {
 }
 
 void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStatistics* out) {
-  IfFinite(st.reference_factor, [&](double v) { out->set_reference_factor(v); });
+  SetIfFinite(st.reference_factor, [&](double v) { out->set_reference_factor(v); });
   for (const FactorStatistics& f : st.factors) {
     v1::FactorStatistics* p = out->add_factors();
     p->set_factor(f.factor);
     p->set_n(int32_t(f.n));
     p->set_unreachable(int32_t(f.unreachable));
     p->set_failed(int32_t(f.failed));
-    IfFinite(f.mean_hours, [&](double v) { p->set_mean_hours(v); });
-    IfFinite(f.sd_hours, [&](double v) { p->set_sd_hours(v); });
-    IfFinite(f.min_hours, [&](double v) { p->set_min_hours(v); });
-    IfFinite(f.max_hours, [&](double v) { p->set_max_hours(v); });
-    IfFinite(f.nondim_mean, [&](double v) { p->set_nondim_mean(v); });
-    IfFinite(f.nondim_sd, [&](double v) { p->set_nondim_sd(v); });
+    SetIfFinite(f.mean_hours, [&](double v) { p->set_mean_hours(v); });
+    SetIfFinite(f.sd_hours, [&](double v) { p->set_sd_hours(v); });
+    SetIfFinite(f.min_hours, [&](double v) { p->set_min_hours(v); });
+    SetIfFinite(f.max_hours, [&](double v) { p->set_max_hours(v); });
+    SetIfFinite(f.nondim_mean, [&](double v) { p->set_nondim_mean(v); });
+    SetIfFinite(f.nondim_sd, [&](double v) { p->set_nondim_sd(v); });
     p->set_nondim_n(int32_t(f.nondim_n));
-    IfFinite(f.mean_gci_fine, [&](double v) { p->set_mean_gci_fine(v); });
-    IfFinite(f.mean_error_hours, [&](double v) { p->set_mean_numerical_error_hours(v); });
+    SetIfFinite(f.mean_gci_fine, [&](double v) { p->set_mean_gci_fine(v); });
+    SetIfFinite(f.mean_error_hours, [&](double v) { p->set_mean_numerical_error_hours(v); });
     p->set_bar_n(int32_t(f.bar_n));
-    IfFinite(f.mean_half_width_hours, [&](double v) { p->set_mean_half_width_hours(v); });
-    IfFinite(f.mean_half_width_fraction, [&](double v) { p->set_mean_half_width_fraction(v); });
+    SetIfFinite(f.mean_half_width_hours, [&](double v) { p->set_mean_half_width_hours(v); });
+    SetIfFinite(f.mean_half_width_fraction, [&](double v) { p->set_mean_half_width_fraction(v); });
   }
   if (full) {
     for (const DepartureStatistics& d : st.departures) {
       v1::DepartureStatistics* p = out->add_departures();
       p->set_departure(int32_t(d.index));
-      *p->mutable_time() = Stamp(d.departure_hours);
-      IfFinite(d.reference_hours, [&](double v) { p->set_reference_hours(v); });
+      *p->mutable_time() = ToTimestamp(d.departure_hours);
+      SetIfFinite(d.reference_hours, [&](double v) { p->set_reference_hours(v); });
       if (d.has_gci_analysis) {
         p->set_convergence(std::string(ConvergenceCaseName(d.convergence)));
       }
-      IfFinite(d.order, [&](double v) { p->set_order(v); });
-      IfFinite(d.gci_fine, [&](double v) { p->set_gci_fine(v); });
-      IfFinite(d.extrapolated_hours, [&](double v) { p->set_extrapolated_hours(v); });
-      IfFinite(d.error_hours, [&](double v) { p->set_numerical_error_hours(v); });
+      SetIfFinite(d.order, [&](double v) { p->set_order(v); });
+      SetIfFinite(d.gci_fine, [&](double v) { p->set_gci_fine(v); });
+      SetIfFinite(d.extrapolated_hours, [&](double v) { p->set_extrapolated_hours(v); });
+      SetIfFinite(d.error_hours, [&](double v) { p->set_numerical_error_hours(v); });
       if (d.has_bar) {
         p->set_estimator(std::string(ErrorEstimatorName(d.bar.estimator)));
-        IfFinite(d.bar.half_width_hours, [&](double v) { p->set_half_width_hours(v); });
-        IfFinite(d.bar.extrapolated_hours, [&](double v) { p->set_bar_extrapolated_hours(v); });
+        SetIfFinite(d.bar.half_width_hours, [&](double v) { p->set_half_width_hours(v); });
+        SetIfFinite(d.bar.extrapolated_hours, [&](double v) { p->set_bar_extrapolated_hours(v); });
         p->set_bar_class(BarClassName(d.bar.bar_class));
         p->set_no_bar(NoBarReasonName(d.bar.no_bar));
         if (d.bar.fit != ErrorFit::kNone) p->set_fit(std::string(ErrorFitName(d.bar.fit)));
-        IfFinite(d.bar.order, [&](double v) { p->set_fit_order(v); });
+        SetIfFinite(d.bar.order, [&](double v) { p->set_fit_order(v); });
       }
     }
   }
   const StudySummary& s = st.summary;
   v1::GciSummary* g = out->mutable_gci();
   g->set_departures(int32_t(s.departures_with_gci));
-  IfFinite(s.monotone_order_above_one_share,
-           [&](double v) { g->set_share_monotone_order_above_1(v); });
+  SetIfFinite(s.monotone_order_above_one_share,
+              [&](double v) { g->set_share_monotone_order_above_1(v); });
   for (int c = 0; c < kConvergenceCaseCount; ++c) {
     (*g->mutable_cases())[std::string(ConvergenceCaseName(static_cast<ConvergenceCase>(c)))] =
         int32_t(s.convergence_counts[size_t(c)]);
   }
-  IfFinite(s.mean_gci_fine, [&](double v) { g->set_mean_gci_fine(v); });
-  IfFinite(s.median_gci_fine, [&](double v) { g->set_median_gci_fine(v); });
-  IfFinite(s.mean_error_hours, [&](double v) { g->set_mean_numerical_error_hours(v); });
-  IfFinite(s.mean_hours, [&](double v) { g->set_mean_hours(v); });
+  SetIfFinite(s.mean_gci_fine, [&](double v) { g->set_mean_gci_fine(v); });
+  SetIfFinite(s.median_gci_fine, [&](double v) { g->set_median_gci_fine(v); });
+  SetIfFinite(s.mean_error_hours, [&](double v) { g->set_mean_numerical_error_hours(v); });
+  SetIfFinite(s.mean_hours, [&](double v) { g->set_mean_hours(v); });
   g->set_departures_trusted(int32_t(s.departures_trusted));
-  IfFinite(s.trusted_mean_gci_fine, [&](double v) { g->set_trusted_mean_gci_fine(v); });
-  IfFinite(s.trusted_median_gci_fine, [&](double v) { g->set_trusted_median_gci_fine(v); });
-  IfFinite(s.trusted_mean_error_hours,
-           [&](double v) { g->set_trusted_mean_numerical_error_hours(v); });
+  SetIfFinite(s.trusted_mean_gci_fine, [&](double v) { g->set_trusted_mean_gci_fine(v); });
+  SetIfFinite(s.trusted_median_gci_fine, [&](double v) { g->set_trusted_median_gci_fine(v); });
+  SetIfFinite(s.trusted_mean_error_hours,
+              [&](double v) { g->set_trusted_mean_numerical_error_hours(v); });
   v1::ErrorBarSummary* e = out->mutable_error_bars();
   e->set_estimator(std::string(ErrorEstimatorName(s.estimator)));
   e->set_departures(int32_t(s.departures_with_bar_analysis));
@@ -344,17 +332,18 @@ void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStati
         int32_t(s.fit_counts[f]);
   }
   e->set_fits_weighted(int32_t(s.fit_weighted));
-  IfFinite(s.mean_half_width_hours, [&](double v) { e->set_mean_half_width_hours(v); });
-  IfFinite(s.median_half_width_hours, [&](double v) { e->set_median_half_width_hours(v); });
-  IfFinite(s.mean_half_width_fraction, [&](double v) { e->set_mean_half_width_fraction(v); });
-  IfFinite(s.median_half_width_fraction, [&](double v) { e->set_median_half_width_fraction(v); });
+  SetIfFinite(s.mean_half_width_hours, [&](double v) { e->set_mean_half_width_hours(v); });
+  SetIfFinite(s.median_half_width_hours, [&](double v) { e->set_median_half_width_hours(v); });
+  SetIfFinite(s.mean_half_width_fraction, [&](double v) { e->set_mean_half_width_fraction(v); });
+  SetIfFinite(s.median_half_width_fraction,
+              [&](double v) { e->set_median_half_width_fraction(v); });
   e->set_departures_trusted(int32_t(s.departures_bar_trusted));
-  IfFinite(s.trusted_mean_half_width_fraction,
-           [&](double v) { e->set_trusted_mean_half_width_fraction(v); });
-  IfFinite(s.trusted_median_half_width_fraction,
-           [&](double v) { e->set_trusted_median_half_width_fraction(v); });
-  IfFinite(s.trusted_mean_half_width_hours,
-           [&](double v) { e->set_trusted_mean_half_width_hours(v); });
+  SetIfFinite(s.trusted_mean_half_width_fraction,
+              [&](double v) { e->set_trusted_mean_half_width_fraction(v); });
+  SetIfFinite(s.trusted_median_half_width_fraction,
+              [&](double v) { e->set_trusted_median_half_width_fraction(v); });
+  SetIfFinite(s.trusted_mean_half_width_hours,
+              [&](double v) { e->set_trusted_mean_half_width_hours(v); });
   for (int r = 0; r < kNoBarReasonCount; ++r) {
     if (s.samples_no_bar[size_t(r)] == 0) continue;
     (*e->mutable_samples_no_bar())[NoBarReasonName(static_cast<NoBarReason>(r))] =
@@ -364,39 +353,6 @@ void StudyStatisticsToProto(const StudyStatistics& st, bool full, v1::StudyStati
   out->set_samples_present(s.samples_present);
   out->set_samples_failed(s.samples_failed);
 }
-
-namespace {
-
-void ArrivalToProto(const ArrivalDistribution& a, double departure_hours,
-                    v1::ArrivalDistribution* p) {
-  p->set_members(a.members);
-  p->set_arrived(a.arrived);
-  IfFinite(a.mean_hours, [&](double v) { p->set_mean_hours(v); });
-  IfFinite(a.sd_hours, [&](double v) { p->set_sd_hours(v); });
-  if (a.p10_hours) p->set_p10_hours(*a.p10_hours);
-  if (a.p50_hours) {
-    p->set_p50_hours(*a.p50_hours);
-    *p->mutable_p50_eta() = Stamp(departure_hours + *a.p50_hours);
-  }
-  if (a.p90_hours) p->set_p90_hours(*a.p90_hours);
-  IfFinite(a.earliest_hours, [&](double v) { p->set_earliest_hours(v); });
-  IfFinite(a.latest_hours, [&](double v) { p->set_latest_hours(v); });
-}
-
-void BudgetToProto(const UncertaintyBudget& b, double low, double high, int member,
-                   v1::UncertaintyBudget* p) {
-  IfFinite(b.numerical_hours, [&](double v) { p->set_numerical_hours(v); });
-  IfFinite(b.performance_hours, [&](double v) { p->set_performance_hours(v); });
-  p->set_performance_fraction(b.performance_fraction);
-  IfFinite(b.weather_hours, [&](double v) { p->set_weather_hours(v); });
-  p->set_dominant(b.dominant);
-  p->set_verdict(b.verdict);
-  IfFinite(low, [&](double v) { p->set_performance_low_hours(v); });
-  IfFinite(high, [&](double v) { p->set_performance_high_hours(v); });
-  p->set_performance_member(member);
-}
-
-}  // namespace
 
 void EnsembleStatisticsToProto(const EnsembleStudyStatistics& st, bool full,
                                v1::EnsembleStudyStatistics* out) {
@@ -420,7 +376,7 @@ void EnsembleStatisticsToProto(const EnsembleStudyStatistics& st, bool full,
     const EnsembleDepartureStatistics& d = st.departures[i];
     v1::EnsembleDepartureStatistics* p = out->add_departures();
     p->set_departure(int32_t(d.index));
-    *p->mutable_departure_time() = Stamp(d.departure_hours);
+    *p->mutable_departure_time() = ToTimestamp(d.departure_hours);
     ArrivalToProto(d.arrival, d.departure_hours, p->mutable_arrival());
     for (const MemberArrival& m : d.members) {
       if (!m.present || m.arrived) continue;
@@ -428,7 +384,7 @@ void EnsembleStatisticsToProto(const EnsembleStudyStatistics& st, bool full,
       n->set_number(m.number);
       n->set_reason(m.why);
     }
-    IfFinite(d.p90_arrival_hours, [&](double v) { *p->mutable_p90_eta() = Stamp(v); });
+    SetIfFinite(d.p90_arrival_hours, [&](double v) { *p->mutable_p90_eta() = ToTimestamp(v); });
     p->set_rank_p50(d.rank_p50);
     p->set_rank_p90(d.rank_p90);
     BudgetToProto(d.budget, d.performance_low_hours, d.performance_high_hours, control,
@@ -436,23 +392,6 @@ void EnsembleStatisticsToProto(const EnsembleStudyStatistics& st, bool full,
   }
   BudgetToProto(st.summary, std::numeric_limits<double>::quiet_NaN(),
                 std::numeric_limits<double>::quiet_NaN(), control, out->mutable_summary());
-}
-
-std::string ProtoToJson(const google::protobuf::Message& m) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions o;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, o);
-  return out;
-}
-
-Status JsonToProto(const std::string& json, google::protobuf::Message* m) {
-  google::protobuf::util::JsonParseOptions o;
-  auto st = google::protobuf::util::JsonStringToMessage(json, m, o);
-  if (!st.ok()) {
-    return absl::InvalidArgumentError(absl::StrFormat("the body is not a valid %s in JSON: %s",
-                                                      m->GetTypeName(), std::string(st.message())));
-  }
-  return absl::OkStatus();
 }
 
 }  // namespace wxroute::api

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "api/json.h"  // ProtoToJson, JsonToProto (the study adapters use them)
 #include "core/common/status.h"
 #include "core/study/study.h"
 #include "core/study/study_ensemble.h"
@@ -33,8 +34,5 @@ void StudyStatisticsToProto(const StudyStatistics& stats, bool full, v1::StudySt
 // ranking and their rows.
 void EnsembleStatisticsToProto(const EnsembleStudyStatistics& stats, bool full,
                                v1::EnsembleStudyStatistics* out);
-
-std::string ProtoToJson(const google::protobuf::Message& m);
-Status JsonToProto(const std::string& json, google::protobuf::Message* m);
 
 }  // namespace wxroute::api

@@ -28,6 +28,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "api/timestamps.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
 #include "core/polar/polar_catalog.h"
@@ -61,8 +62,7 @@ wxroute::v1::SolveRouteRequest Request() {
   r.mutable_start()->set_lon(-149.83);
   r.mutable_finish()->set_lat(-9.80);
   r.mutable_finish()->set_lon(-139.03);
-  *r.mutable_departure() = google::protobuf::util::TimeUtil::MillisecondsToTimestamp(
-      std::llround(*wxroute::ParseUtcHours("2000-07-01T00:00Z") * 3.6e6));
+  *r.mutable_departure() = wxroute::api::ToTimestamp(*wxroute::ParseUtcHours("2000-07-01T00:00Z"));
   r.set_dn_nm(20);
   r.set_dataset_id("tahiti-2000-07");
   r.set_polar_id("boeck-v2");

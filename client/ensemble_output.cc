@@ -3,16 +3,13 @@
 #include <cmath>
 
 #include "absl/strings/str_format.h"
+#include "api/timestamps.h"
 #include "core/common/time_utc.h"
-#include "google/protobuf/util/json_util.h"
-#include "google/protobuf/util/time_util.h"
 
 namespace wxroute::cli {
 namespace {
 
-double Hours(const google::protobuf::Timestamp& t) {
-  return double(google::protobuf::util::TimeUtil::TimestampToMilliseconds(t)) / 3.6e6;
-}
+using api::ToEpochHours;
 
 std::string Figure(bool has, double hours, const char* none = "-") {
   return has ? absl::StrFormat("%.2f", hours) : std::string(none);
@@ -23,7 +20,7 @@ std::string Figure(bool has, double hours, const char* none = "-") {
 std::string EnsembleToTable(const v1::SolveEnsembleResponse& r, const std::string& polar_name) {
   const v1::ArrivalDistribution& a = r.arrival();
   const v1::UncertaintyBudget& b = r.budget();
-  const double t0 = Hours(r.departure());
+  const double t0 = ToEpochHours(r.departure());
   std::string out;
   out += absl::StrFormat("Ensemble     %s: %d members, %d arrived\n", r.dataset_id(), a.members(),
                          a.arrived());
@@ -76,14 +73,6 @@ std::string EnsembleToTable(const v1::SolveEnsembleResponse& r, const std::strin
                                                     ? std::string("no source could be quantified")
                                                     : b.dominant() + " dominates");
   if (!r.run_id().empty()) out += absl::StrFormat("Run          %s\n", r.run_id());
-  return out;
-}
-
-std::string EnsembleToJson(const v1::SolveEnsembleResponse& r) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions options;
-  options.add_whitespace = true;
-  if (!google::protobuf::util::MessageToJsonString(r, &out, options).ok()) return "{}";
   return out;
 }
 

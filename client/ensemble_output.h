@@ -1,7 +1,8 @@
 // How the CLI prints an ensemble route (`wxroute route --ensemble`, docs/ensembles.md): the
 // members' times and error bars, the arrival distribution and the uncertainty budget as a table
-// for people, the API's JSON, or GeoJSON (each member's route and the corridor). A local solve
-// is turned into the API's message first, so both print alike.
+// for people or GeoJSON (each member's route and the corridor); `--format json` is the API's
+// SolveEnsembleResponse (api::ProtoToJson). A local solve answers the API's message too, so
+// both print alike.
 #pragma once
 
 #include <string>
@@ -13,8 +14,6 @@ namespace wxroute::cli {
 
 std::string EnsembleToTable(const v1::SolveEnsembleResponse& response,
                             const std::string& polar_name);
-// The protobuf JSON mapping of the answer (lowerCamelCase, as the REST API).
-std::string EnsembleToJson(const v1::SolveEnsembleResponse& response);
 // A FeatureCollection: the corridor as a Polygon, each arrived member's route as a LineString
 // with its number, label and voyage time.
 nlohmann::json EnsembleToGeoJson(const v1::SolveEnsembleResponse& response);

@@ -4,6 +4,10 @@
 #include <fstream>
 #include <iostream>
 
+#include "api/json.h"
+#include "api/route_api.h"
+#include "api/route_convert.h"
+#include "api/timestamps.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/ensemble_output.h"
@@ -11,15 +15,10 @@
 #include "client/server_client.h"
 #include "core/common/data_dir.h"
 #include "core/common/time_utc.h"
-#include "core/ensemble/ensemble.h"
-#include "core/polar/polar_catalog.h"
 #include "core/polar/polar_io.h"
+#include "core/router/local_data_resolver.h"
 #include "core/router/router.h"
-#include "core/weather/dataset.h"
-#include "core/weather/open_weather.h"
 #include "core/weather/weather_spec.h"
-#include "google/protobuf/util/time_util.h"
-#include "server/routing_service.h"
 
 namespace wxroute::cli {
 
@@ -53,6 +52,7 @@ struct RouteArgs {
   bool ensemble = false;
   std::string members;  // N,M,...: the ensemble members to solve (default all)
   double perf_fraction = 0.05;
+  std::optional<double> isochrone_hours;
 };
 
 std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
@@ -137,6 +137,9 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
                 "With --ensemble: the budget's performance term solves the control at P x (1 -+ "
                 "F), F from 0 to 0.5 (0 leaves it out)")
       ->capture_default_str();
+  c->add_option("--isochrones", a->isochrone_hours,
+                "A line of the places reached every this many hours (above 0, at most 1000), "
+                "in the json output");
   c->add_option("--threads", a->threads, "Threads within one solve (1-64)")->capture_default_str();
   c->add_option("--max-arcs", a->max_arcs, "Arc budget per grid")->capture_default_str();
   c->add_option("--format", a->format,
@@ -152,30 +155,107 @@ std::shared_ptr<RouteArgs> AddRouteCommand(CLI::App& app) {
 
 namespace {
 
-// The wire request of a route: the dataset id and polar (a local polar file travels inline).
-StatusOr<v1::SolveRouteRequest> WireRequest(const RouteArgs& a, const RouteRequest& request) {
+// The one wire request of `wxroute route`, for the server and for --local alike: the options
+// as they are (the API layer checks and bounds them), a polar file inline as a table.
+StatusOr<v1::SolveRouteRequest> BuildRequest(const RouteArgs& a) {
+  v1::SolveRouteRequest out;
+  auto point = [](const std::string& text, const char* what, v1::LatLon* to) -> Status {
+    auto p = ParseLatLon(text, what);
+    if (!p.ok()) return p.status();
+    to->set_lat(p->lat_deg);
+    to->set_lon(p->lon_deg);
+    return absl::OkStatus();
+  };
+  if (Status s = point(a.from, "--from", out.mutable_start()); !s.ok()) return s;
+  if (Status s = point(a.to, "--to", out.mutable_finish()); !s.ok()) return s;
+  for (const std::string& v : a.via) {
+    if (Status s = point(v, "--via", out.add_via()); !s.ok()) return s;
+  }
+  auto depart = ParseUtcHours(a.depart);
+  if (!depart.ok()) return depart.status();
+  *out.mutable_departure() = api::ToTimestamp(*depart);
+  if (a.threads < 1 || a.threads > 64) {
+    return InvalidArgument("--threads %d is not allowed; use 1 to 64 threads within one solve",
+                           a.threads);
+  }
+  // 0 on the wire is the default; on the command line it is a mistake.
+  if (!(a.dn_nm > 0)) {
+    return InvalidArgument("--dn %g is not allowed: the grid spacing must be a number > 0 nm",
+                           a.dn_nm);
+  }
+  if (!(a.perf > 0)) {
+    return InvalidArgument(
+        "--perf %g is not allowed: the performance scale must be a number above 0 (1: the "
+        "polar as it is)",
+        a.perf);
+  }
+  out.set_dn_nm(a.dn_nm);
+  out.set_performance_scale(a.perf);
+  out.set_dataset_id(a.weather);
   std::error_code ec;
-  v1::SolveRouteRequest message = ToProto(request, a.weather, a.polar);
   if (std::filesystem::is_regular_file(a.polar, ec)) {
     auto polar = ReadPolarFile(a.polar);
     if (!polar.ok()) return polar.status();
-    v1::PolarTable* t = message.mutable_polar_table();
+    v1::PolarTable* t = out.mutable_polar_table();
     t->set_name(polar->name());
     for (double v : polar->twa_deg()) t->add_twa_deg(v);
     for (double v : polar->tws_kn()) t->add_tws_kn(v);
     for (double v : polar->speed_kn()) t->add_speeds_kn(v);
+  } else {
+    out.set_polar_id(a.polar);
   }
+  v1::ErrorBarOptions* bars = out.mutable_error_bars();
+  bars->set_disabled(a.no_error_bars);
+  bars->set_estimator(a.estimator);
+  if (!a.ladder.empty()) {
+    auto ladder = ParseNumberList(a.ladder, "--ladder");
+    if (!ladder.ok()) return ladder.status();
+    for (double r : *ladder) bars->add_ladder_ratios(r);
+  }
+  v1::RouteOptions* o = out.mutable_options();
+  o->set_lattice(a.lattice);
+  if (a.half_width_nm) o->set_half_width_nm(*a.half_width_nm);
+  o->set_time_interpolation(a.time_interp == "nearest" ? v1::TIME_INTERPOLATION_NEAREST
+                                                       : v1::TIME_INTERPOLATION_LINEAR);
+  o->set_land_resolution(a.land == "none" ? std::string("off") : a.land);
+  o->set_no_waves(a.no_waves);
+  o->set_no_currents(a.no_currents);
+  o->set_max_snap_nm(a.max_snap_nm);
+  if (!a.arcs.empty()) {
+    o->set_arc_model(a.arcs == "paper" ? v1::ARC_MODEL_PAPER : v1::ARC_MODEL_HULL);
+  }
+  o->set_arc_weather(a.arc_weather);
+  o->set_hold_weather(a.hold_weather);
+  o->set_beat_angle_deg(a.beat_angle_deg);
+  o->set_run_angle_deg(a.run_angle_deg);
+  if (a.isochrone_hours) out.mutable_isochrones()->set_every_hours(*a.isochrone_hours);
+  return out;
+}
+
+// The server routes on its own datasets only.
+Status CheckServedWeather(const RouteArgs& a) {
+  std::error_code ec;
   if (!IsGeneratedWeatherSpec(a.weather) && std::filesystem::exists(a.weather, ec)) {
     return InvalidArgument(
         "--weather %s is a local file: the server routes on its own datasets (see `wxroute "
         "datasets`); use --local for local files",
         a.weather);
   }
-  return message;
+  return absl::OkStatus();
 }
 
+// The API layer over the data directory, as --local solves (`threads` within one solve).
+struct LocalApi {
+  LocalApi(const RouteArgs& a, int threads)
+      : resolver(a.data_dir.empty() ? DefaultDataDir() : a.data_dir),
+        api(resolver, router, api::RequestLimits{.max_arcs_per_grid = a.max_arcs}, threads) {}
+  LocalDataResolver resolver;
+  Router router;
+  api::RouteApi api;
+};
+
 // `wxroute route --ensemble`: every member of the dataset, on the server or here.
-int RunEnsembleRoute(const RouteArgs& a, const RouteRequest& request, const std::string& data_dir) {
+int RunEnsembleRoute(const RouteArgs& a, const v1::SolveRouteRequest& route) {
   const std::string cmd = "route";
   if (a.format != "table" && a.format != "json" && a.format != "geojson") {
     return ReportError(cmd, InvalidArgument("--format %s is not available with --ensemble; use "
@@ -186,7 +266,8 @@ int RunEnsembleRoute(const RouteArgs& a, const RouteRequest& request, const std:
     return ReportError(cmd, InvalidArgument("--gpx and --csv are not available with --ensemble; "
                                             "use --geojson for the members' routes"));
   }
-  std::vector<int> numbers;
+  v1::SolveEnsembleRequest message;
+  *message.mutable_route() = route;
   if (!a.members.empty()) {
     auto list = ParseNumberList(a.members, "--members");
     if (!list.ok()) return ReportError(cmd, list.status());
@@ -196,47 +277,21 @@ int RunEnsembleRoute(const RouteArgs& a, const RouteRequest& request, const std:
                                                 "whole numbers 0 (the control) to 999",
                                                 a.members, v));
       }
-      numbers.push_back(int(v));
+      message.add_members(int(v));
     }
   }
+  message.set_performance_fraction(a.perf_fraction);
   v1::SolveEnsembleResponse response;
-  std::string polar_name = a.polar;
+  std::string polar_name;
   if (a.local) {
-    if (IsGeneratedWeatherSpec(a.weather)) {
-      return ReportError(cmd, InvalidArgument("--weather %s is generated weather, not an "
-                                              "ensemble; give an ensemble dataset, manifest or "
-                                              "GRIB file",
-                                              a.weather));
+    LocalApi local(a, 1);  // each member on one thread, --threads members side by side
+    api::RunFacts facts;
+    if (Status s = local.api.SolveEnsemble(message, a.threads, &response, &facts); !s.ok()) {
+      return ReportError(cmd, s);
     }
-    auto polar = LoadPolar(a.polar, data_dir);
-    if (!polar.ok()) return ReportError(cmd, polar.status());
-    polar_name = polar->name();
-    auto dataset = LoadDataset(a.weather, data_dir);
-    if (!dataset.ok()) return ReportError(cmd, dataset.status());
-    auto members = ChooseMembers(a.weather, (*dataset)->members(), numbers);
-    if (!members.ok()) return ReportError(cmd, members.status());
-    EnsembleOptions options;
-    options.threads = a.threads;
-    options.performance_fraction = a.perf_fraction;
-    Router router;
-    auto result = SolveEnsemble(router, request, *polar, *members, options);
-    if (!result.ok()) return ReportError(cmd, result.status());
-    server::EnsemblePlan plan;
-    plan.departure_hours = request.departure_hours;
-    plan.head.set_dataset_id((*dataset)->manifest().id);
-    *plan.head.mutable_departure() = google::protobuf::util::TimeUtil::MillisecondsToTimestamp(
-        std::llround(request.departure_hours * 3.6e6));
-    plan.head.set_dn_nm(request.dn_nm);
-    plan.head.set_performance_scale(request.solve.performance_scale);
-    server::RunRecord unused;
-    server::RoutingService::FinishEnsemble(*result, plan, &response, &unused);
+    polar_name = facts.polar_name;
   } else {
-    auto route = WireRequest(a, request);
-    if (!route.ok()) return ReportError(cmd, route.status());
-    v1::SolveEnsembleRequest message;
-    *message.mutable_route() = *route;
-    for (int n : numbers) message.add_members(n);
-    message.set_performance_fraction(a.perf_fraction);
+    if (Status s = CheckServedWeather(a); !s.ok()) return ReportError(cmd, s);
     ServerClient client(a.server, a.token);
     auto answer = client.SolveEnsemble(message);
     if (!answer.ok()) return ReportError(cmd, answer.status());
@@ -251,7 +306,7 @@ int RunEnsembleRoute(const RouteArgs& a, const RouteRequest& request, const std:
     }
   }
   if (a.format == "json") {
-    std::cout << EnsembleToJson(response) << "\n";
+    std::cout << api::ProtoToJson(response) << "\n";
   } else if (a.format == "geojson") {
     std::cout << EnsembleToGeoJson(response).dump(1) << "\n";
   } else {
@@ -260,130 +315,75 @@ int RunEnsembleRoute(const RouteArgs& a, const RouteRequest& request, const std:
   return response.arrival().arrived() > 0 ? kExitOk : kExitNoRoute;
 }
 
-}  // namespace
-
-int RunRoute(const RouteArgs& a) {
+// The route in the format asked for, and the files asked for.
+int PrintRoute(const RouteArgs& a, const v1::SolveRouteResponse& response,
+               const RouteResult& result, const RouteContext& context) {
   const std::string cmd = "route";
-  RouteRequest request;
-  auto from = ParseLatLon(a.from, "--from");
-  if (!from.ok()) return ReportError(cmd, from.status());
-  auto to = ParseLatLon(a.to, "--to");
-  if (!to.ok()) return ReportError(cmd, to.status());
-  auto depart = ParseUtcHours(a.depart);
-  if (!depart.ok()) return ReportError(cmd, depart.status());
-  request.start = *from;
-  request.finish = *to;
-  for (size_t i = 0; i < a.via.size(); ++i) {
-    auto v = ParseLatLon(a.via[i], "--via");
-    if (!v.ok()) return ReportError(cmd, v.status());
-    request.via.push_back(*v);
-  }
-  request.departure_hours = *depart;
-  request.dn_nm = a.dn_nm;
-  request.half_width_nm = a.half_width_nm;
-  request.solve.performance_scale = a.perf;
-  request.solve.time_interpolation =
-      a.time_interp == "nearest" ? TimeInterpolation::kNearest : TimeInterpolation::kLinear;
-  request.solve.use_waves = !a.no_waves;
-  if (!a.arcs.empty() && a.arcs != "hull" && a.arcs != "paper") {
-    return ReportError(cmd, InvalidArgument("--arcs %s is not allowed; use hull or paper", a.arcs));
-  }
-  const std::string arcs = a.arcs.empty() ? (a.lattice == "paper" ? "paper" : "hull") : a.arcs;
-  request.solve.arc_model = arcs == "paper" ? ArcModel::kPaper : ArcModel::kHull;
-  auto arc_weather = ParseArcWeather(
-      a.arc_weather.empty() ? (a.lattice == "paper" ? "start" : "trapezoid") : a.arc_weather);
-  if (!arc_weather.ok()) return ReportError(cmd, arc_weather.status());
-  request.solve.arc_weather = *arc_weather;
-  request.solve.use_currents = !a.no_currents;
-  request.solve.hold_weather = a.hold_weather;
-  request.angles = {a.beat_angle_deg, a.run_angle_deg};  // bounded by Router::Plan
-  request.solve.threads = a.threads;
-  request.error_bars = !a.no_error_bars;
-  request.max_arcs = a.max_arcs;
-  request.max_snap_nm = a.max_snap_nm;
-  if (a.land == "off" || a.land == "none") {
-    request.land.reset();
-  } else {
-    auto resolution = ParseCoastResolution(a.land);
-    if (!resolution.ok()) return ReportError(cmd, resolution.status());
-    request.land = *resolution;
-  }
-  auto lattice = ParseLattice(a.lattice);
-  if (!lattice.ok()) return ReportError(cmd, lattice.status());
-  request.lattice = *lattice;
-  if (*lattice == Lattice::kPaper) request.estimator = ErrorEstimator::kCelikGci;
-  if (!a.estimator.empty()) {
-    auto estimator = ParseErrorEstimator(a.estimator);
-    if (!estimator.ok()) return ReportError(cmd, estimator.status());
-    request.estimator = *estimator;
-  }
-  if (!a.ladder.empty()) {
-    auto ladder = ParseNumberList(a.ladder, "--ladder");
-    if (!ladder.ok()) return ReportError(cmd, ladder.status());
-    request.ladder_ratios = *ladder;
-  }
-
-  const std::string data_dir = a.data_dir.empty() ? DefaultDataDir() : a.data_dir;
-  if (a.ensemble) return RunEnsembleRoute(a, request, data_dir);
-  StatusOr<RouteResult> result = absl::UnknownError("not solved");
-  RouteContext context{a.polar, a.weather, a.perf};
-  if (a.local) {
-    auto polar = LoadPolar(a.polar, data_dir);
-    if (!polar.ok()) return ReportError(cmd, polar.status());
-    Router router;
-    auto region = router.Region(request);
-    if (!region.ok()) return ReportError(cmd, region.status());
-    auto opened = OpenWeather(a.weather, data_dir, *region, request.departure_hours);
-    if (!opened.ok()) return ReportError(cmd, opened.status());
-    const std::shared_ptr<const WeatherSource> weather = *opened;
-    result = router.Solve(request, *polar, *weather);
-    context = {polar->name(), weather->Describe(), a.perf};
-  } else {
-    auto message = WireRequest(a, request);
-    if (!message.ok()) return ReportError(cmd, message.status());
-    ServerClient client(a.server, a.token);
-    auto response = client.SolveRoute(*message);
-    if (!response.ok()) return ReportError(cmd, response.status());
-    result = FromProto(*response);
-    context = {response->provenance().polar_id(), response->provenance().dataset_id(), a.perf};
-    if (a.format == "table")
-      std::cout << "Run          " << response->run_id() << " on " << a.server << "\n";
-  }
-  if (!result.ok()) return ReportError(cmd, result.status());
   for (const auto& [path, kind] : {std::pair{&a.geojson_out, "geojson"},
                                    std::pair{&a.gpx_out, "gpx"}, std::pair{&a.csv_out, "csv"}}) {
     if (path->empty()) continue;
     std::ofstream f(*path);
-    if (std::string(kind) == "geojson") f << RouteResultToGeoJson(*result, context).dump(1) << "\n";
-    if (std::string(kind) == "gpx") f << RouteResultToGpx(*result, context);
-    if (std::string(kind) == "csv") f << RouteResultToCsv(*result);
+    if (std::string(kind) == "geojson") f << RouteResultToGeoJson(result, context).dump(1) << "\n";
+    if (std::string(kind) == "gpx") f << RouteResultToGpx(result, context);
+    if (std::string(kind) == "csv") f << RouteResultToCsv(result);
     if (!f) return ReportError(cmd, InvalidArgument("cannot write %s to \"%s\"", kind, *path));
   }
   if (a.format == "json") {
-    std::cout << RouteResultToJson(*result, context).dump(2) << "\n";
+    std::cout << api::ProtoToJson(response) << "\n";
   } else if (a.format == "geojson") {
-    std::cout << RouteResultToGeoJson(*result, context).dump(1) << "\n";
+    std::cout << RouteResultToGeoJson(result, context).dump(1) << "\n";
   } else if (a.format == "gpx") {
-    std::cout << RouteResultToGpx(*result, context);
+    std::cout << RouteResultToGpx(result, context);
   } else if (a.format == "csv") {
-    std::cout << RouteResultToCsv(*result);
+    std::cout << RouteResultToCsv(result);
   } else {
-    std::cout << RouteResultToTable(*result, context);
+    std::cout << RouteResultToTable(result, context);
   }
-  if (!result->route.reachable) {
+  if (!result.route.reachable) {
     if (a.format != "table") {
-      if (result->no_route) {
-        std::cerr << "wxroute route: " << result->no_route->message << "\n";
+      if (result.no_route) {
+        std::cerr << "wxroute route: " << result.no_route->message << "\n";
       } else {
         std::cerr << "wxroute route: no route: the finish cannot be reached ("
-                  << result->route.stats.infeasible.land << " arcs across land, "
-                  << result->route.stats.infeasible.no_speed << " without speed, "
-                  << result->route.stats.infeasible.no_data << " without weather data)\n";
+                  << result.route.stats.infeasible.land << " arcs across land, "
+                  << result.route.stats.infeasible.no_speed << " without speed, "
+                  << result.route.stats.infeasible.no_data << " without weather data)\n";
       }
     }
     return kExitNoRoute;
   }
   return kExitOk;
+}
+
+}  // namespace
+
+int RunRoute(const RouteArgs& a) {
+  const std::string cmd = "route";
+  auto request = BuildRequest(a);
+  if (!request.ok()) return ReportError(cmd, request.status());
+  if (a.ensemble) return RunEnsembleRoute(a, *request);
+  v1::SolveRouteResponse response;
+  RouteResult result;
+  RouteContext context{a.polar, a.weather, a.perf};
+  if (a.local) {
+    LocalApi local(a, a.threads);
+    api::RunFacts facts;
+    if (Status s = local.api.SolveRoute(*request, nullptr, &response, &facts, &result); !s.ok()) {
+      return ReportError(cmd, s);
+    }
+    context = {facts.polar_name, facts.weather_description, a.perf};
+  } else {
+    if (Status s = CheckServedWeather(a); !s.ok()) return ReportError(cmd, s);
+    ServerClient client(a.server, a.token);
+    auto answer = client.SolveRoute(*request);
+    if (!answer.ok()) return ReportError(cmd, answer.status());
+    response = *std::move(answer);
+    result = api::RouteResultFromProto(response);
+    context = {response.provenance().polar_id(), response.provenance().dataset_id(), a.perf};
+    if (a.format == "table")
+      std::cout << "Run          " << response.run_id() << " on " << a.server << "\n";
+  }
+  return PrintRoute(a, response, result, context);
 }
 
 }  // namespace wxroute::cli

@@ -53,30 +53,63 @@ nlohmann::json GciToJson(const GciAnalysis& g) {
           {"iterations", g.iterations}};
 }
 
-nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
+namespace {
+
+nlohmann::json WaypointJson(const Waypoint& w) {
+  return nlohmann::json{{"time", FormatUtcHours(w.time_hours, true)},
+                        {"lat", w.position.lat_deg},
+                        {"lon", w.position.lon_deg},
+                        {"headingDeg", Num(w.heading_deg)},
+                        {"cogDeg", Num(w.cog_deg)},
+                        {"sogKn", Num(w.sog_kn)},
+                        {"stwKn", Num(w.stw_kn)},
+                        {"twsKn", Num(w.tws_kn)},
+                        {"twdDeg", Num(w.twd_deg)},
+                        {"twaDeg", Num(w.twa_deg)},
+                        {"heading2Deg", Num(w.heading2_deg)},
+                        {"stw2Kn", Num(w.stw2_kn)},
+                        {"twa2Deg", Num(w.twa2_deg)},
+                        {"share1", Num(w.share1)},
+                        {"hsM", Num(w.hs_m)},
+                        {"currentKn", Num(w.current_kn)},
+                        {"currentTowardsDeg", Num(w.current_towards_deg)},
+                        {"legNm", w.leg_nm},
+                        {"part", PathPartName(w.part)}};
+}
+
+nlohmann::json ErrorBarJson(const ErrorBar& b) {
+  nlohmann::json bar = GciToJson(b.gci);  // the GCI fields of the three finest grids
+  bar["estimator"] = std::string(ErrorEstimatorName(b.estimator));
+  bar["verdict"] = b.verdict;
+  bar["halfWidthHours"] = Num(b.half_width_hours);
+  bar["extrapolatedHours"] = Num(b.extrapolated_hours);
+  bar["grids"] = nlohmann::json::array();
+  for (const GridRun& g : b.grids) {
+    bar["grids"].push_back({{"dnNm", g.dn_nm},
+                            {"voyageHours", Num(g.reachable ? g.voyage_hours : std::nan(""))},
+                            {"stats", StatsToJson(g.stats)}});
+  }
+  if (b.least_squares) {
+    const LeastSquaresUncertainty& l = *b.least_squares;
+    bar["leastSquares"] = {{"boundAvailable", l.bound_available},
+                           {"reason", l.reason},
+                           {"warning", l.warning},
+                           {"fit", std::string(ErrorFitName(l.fit))},
+                           {"weighted", l.weighted},
+                           {"order", Num(l.order)},
+                           {"observedOrder", Num(l.observed_order)},
+                           {"safetyFactor", Num(l.safety_factor)},
+                           {"stdDevHours", Num(l.std_dev)},
+                           {"uncertaintyHours", Num(l.uncertainty)}};
+  }
+  return bar;
+}
+
+// The route as the GeoJSON's properties: lowerCamelCase fields (the names the API uses).
+nlohmann::json RouteSummaryJson(const RouteResult& r, const RouteContext& c) {
   const RouteSolution& s = r.route;
   nlohmann::json waypoints = nlohmann::json::array();
-  for (const Waypoint& w : s.waypoints) {
-    waypoints.push_back({{"time", FormatUtcHours(w.time_hours, true)},
-                         {"lat", w.position.lat_deg},
-                         {"lon", w.position.lon_deg},
-                         {"headingDeg", Num(w.heading_deg)},
-                         {"cogDeg", Num(w.cog_deg)},
-                         {"sogKn", Num(w.sog_kn)},
-                         {"stwKn", Num(w.stw_kn)},
-                         {"twsKn", Num(w.tws_kn)},
-                         {"twdDeg", Num(w.twd_deg)},
-                         {"twaDeg", Num(w.twa_deg)},
-                         {"heading2Deg", Num(w.heading2_deg)},
-                         {"stw2Kn", Num(w.stw2_kn)},
-                         {"twa2Deg", Num(w.twa2_deg)},
-                         {"share1", Num(w.share1)},
-                         {"hsM", Num(w.hs_m)},
-                         {"currentKn", Num(w.current_kn)},
-                         {"currentTowardsDeg", Num(w.current_towards_deg)},
-                         {"legNm", w.leg_nm},
-                         {"part", PathPartName(w.part)}});
-  }
+  for (const Waypoint& w : s.waypoints) waypoints.push_back(WaypointJson(w));
   nlohmann::json out = {
       {"reachable", s.reachable},
       {"departure", FormatUtcHours(s.departure_hours, true)},
@@ -161,40 +194,17 @@ nlohmann::json RouteResultToJson(const RouteResult& r, const RouteContext& c) {
     out["land"] = nullptr;
   }
   if (r.error_bar) {
-    const ErrorBar& b = *r.error_bar;
-    nlohmann::json bar = GciToJson(b.gci);  // the GCI fields of the three finest grids
-    bar["estimator"] = std::string(ErrorEstimatorName(b.estimator));
-    bar["verdict"] = b.verdict;
-    bar["halfWidthHours"] = Num(b.half_width_hours);
-    bar["extrapolatedHours"] = Num(b.extrapolated_hours);
-    bar["grids"] = nlohmann::json::array();
-    for (const GridRun& g : b.grids) {
-      bar["grids"].push_back({{"dnNm", g.dn_nm},
-                              {"voyageHours", Num(g.reachable ? g.voyage_hours : std::nan(""))},
-                              {"stats", StatsToJson(g.stats)}});
-    }
-    if (b.least_squares) {
-      const LeastSquaresUncertainty& l = *b.least_squares;
-      bar["leastSquares"] = {{"boundAvailable", l.bound_available},
-                             {"reason", l.reason},
-                             {"warning", l.warning},
-                             {"fit", std::string(ErrorFitName(l.fit))},
-                             {"weighted", l.weighted},
-                             {"order", Num(l.order)},
-                             {"observedOrder", Num(l.observed_order)},
-                             {"safetyFactor", Num(l.safety_factor)},
-                             {"stdDevHours", Num(l.std_dev)},
-                             {"uncertaintyHours", Num(l.uncertainty)}};
-    }
-    out["errorBar"] = bar;
+    out["errorBar"] = ErrorBarJson(*r.error_bar);
   } else {
     out["errorBar"] = nullptr;
   }
   return out;
 }
 
+}  // namespace
+
 nlohmann::json RouteResultToGeoJson(const RouteResult& r, const RouteContext& c) {
-  const nlohmann::json full = RouteResultToJson(r, c);
+  const nlohmann::json full = RouteSummaryJson(r, c);
   nlohmann::json features = nlohmann::json::array();
   nlohmann::json line = nlohmann::json::array();
   for (const Waypoint& w : r.route.waypoints)

@@ -1,5 +1,5 @@
-// How the CLI prints results: JSON with lowerCamelCase fields (the names the API uses) and a
-// table for people.
+// How the CLI prints routes: GeoJSON and a table for people, GPX and CSV (its JSON is the API's
+// SolveRouteResponse, printed by api::ProtoToJson).
 #pragma once
 
 #include <string>
@@ -18,9 +18,10 @@ struct RouteContext {
 };
 
 nlohmann::json GciToJson(const GciAnalysis& gci);
-nlohmann::json RouteResultToJson(const RouteResult& result, const RouteContext& context);
 
-// A FeatureCollection: the path as a LineString, the waypoints as Points with their detail.
+// A FeatureCollection: the path as a LineString (the route's summary in its properties), the
+// waypoints as Points with their detail. (`--format json` prints the API's SolveRouteResponse,
+// api/json.h.)
 nlohmann::json RouteResultToGeoJson(const RouteResult& result, const RouteContext& context);
 // GPX 1.1: a route (rtept) and a track (trkpt) with times; TWS, TWA, STW, SOG in extensions.
 // Every point where a leg starts also carries the leg's second heading in the extensions

@@ -3,6 +3,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "api/timestamps.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/server_client.h"
@@ -63,7 +64,7 @@ int RunRuns(const RunsArgs& a) {
     auto t = ParseUtcHours(text);
     if (!t.ok()) return ReportError("runs list", t.status());
     *(from ? request.mutable_received_from() : request.mutable_received_to()) =
-        google::protobuf::util::TimeUtil::MillisecondsToTimestamp(std::llround(*t * 3.6e6));
+        api::ToTimestamp(*t);
   }
   request.set_route_key(a.route);
   request.set_status_code(a.status);

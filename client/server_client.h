@@ -1,12 +1,11 @@
-// The CLI's gRPC side: requests to wxroute-server and the answers turned back into the core's
-// result types, so every output format prints a served route exactly like a local one.
+// The CLI's gRPC side: requests to wxroute-server (the conversions of its messages are the API
+// layer's, api/route_convert.h).
 #pragma once
 
 #include <memory>
 #include <string>
 
 #include "core/common/status.h"
-#include "core/router/router.h"
 #include "wxroute/v1/routing.grpc.pb.h"
 
 namespace wxroute::cli {
@@ -38,12 +37,5 @@ class ServerClient {
   double deadline_seconds_ = 600;
   std::unique_ptr<v1::Routing::Stub> stub_;
 };
-
-// The request message for a core route request plus the ids the server resolves.
-v1::SolveRouteRequest ToProto(const RouteRequest& request, const std::string& dataset_id,
-                              const std::string& polar_id);
-
-// The server's answer as the core's result (NaN where a field is absent).
-RouteResult FromProto(const v1::SolveRouteResponse& response);
 
 }  // namespace wxroute::cli

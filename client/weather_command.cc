@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "api/timestamps.h"
 #include "client/cli_common.h"
 #include "client/commands.h"
 #include "client/fetch/fetcher.h"
@@ -210,11 +211,8 @@ int DatasetsFromServer(const WeatherArgs& a) {
       std::cout << absl::StrFormat(
           "  %-8s %d x %d, lat %.2f..%.2f, lon %.2f..%.2f\n           %d step%s %s to %s%s\n",
           f.kind(), f.nlat(), f.nlon(), f.lat_min(), f.lat_max(), f.lon_min(), f.lon_max(),
-          f.steps(), f.steps() == 1 ? "" : "s",
-          FormatUtcHours(
-              double(google::protobuf::util::TimeUtil::TimestampToMilliseconds(f.begin())) / 3.6e6),
-          FormatUtcHours(
-              double(google::protobuf::util::TimeUtil::TimestampToMilliseconds(f.end())) / 3.6e6),
+          f.steps(), f.steps() == 1 ? "" : "s", FormatUtcHours(api::ToEpochHours(f.begin())),
+          FormatUtcHours(api::ToEpochHours(f.end())),
           f.step_hours() > 0 ? absl::StrFormat(" every %g h", f.step_hours()) : std::string());
     }
     for (const std::string& h : d.sha256()) std::cout << "  file sha256 " << h << "\n";

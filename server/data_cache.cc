@@ -626,4 +626,14 @@ Status DataCache::PutPolar(const std::string& id, const std::string& text) {
   return absl::OkStatus();
 }
 
+StatusOr<ResolvedPolar> DataCacheResolver::FindPolar(const std::string& id) {
+  auto h = cache_->GetPolar(id);
+  if (!h.ok()) return h.status();
+  return ResolvedPolar{h->polar, id, h->sha256};
+}
+
+StatusOr<std::shared_ptr<const Dataset>> DataCacheResolver::FindDataset(const std::string& id) {
+  return cache_->GetDataset(id);
+}
+
 }  // namespace wxroute::server

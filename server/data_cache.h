@@ -50,6 +50,7 @@
 
 #include "core/common/status.h"
 #include "core/polar/polar.h"
+#include "core/router/data_resolver.h"
 #include "core/weather/dataset.h"
 
 namespace wxroute::server {
@@ -241,6 +242,17 @@ class DataCache {
   std::atomic<int64_t> rescan_ns_{kDefaultRescanMs * 1'000'000};
 
   std::atomic<uint64_t> put_serial_{0};  // makes PutPolar's temporary file names unique
+};
+
+// The cache as the API layer's resolver: polars and datasets by id only (never a path).
+class DataCacheResolver : public DataResolver {
+ public:
+  explicit DataCacheResolver(DataCache* cache) : cache_(cache) {}
+  StatusOr<ResolvedPolar> FindPolar(const std::string& id) override;
+  StatusOr<std::shared_ptr<const Dataset>> FindDataset(const std::string& id) override;
+
+ private:
+  DataCache* cache_;
 };
 
 }  // namespace wxroute::server

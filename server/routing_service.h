@@ -1,12 +1,13 @@
-// The server's one way into the core: turns wxroute.v1 messages into core requests, resolves
-// datasets and polars through the cache, solves through the Router, fills the response and
-// the run-log record. The gRPC and REST adapters both call it, so they answer alike.
+// The server's one way into the core: route and ensemble solves go through the API layer
+// (api/route_api.h) with the data cache as its resolver, and what the API reports of each solve
+// becomes the run-log record. The gRPC and REST adapters both call it, so they answer alike.
 #pragma once
 
 #include <memory>
 #include <string>
 
 #include "absl/status/status.h"
+#include "api/route_api.h"
 #include "core/ensemble/ensemble.h"
 #include "core/router/router.h"
 #include "core/solver/cancel.h"
@@ -16,20 +17,10 @@
 
 namespace wxroute::server {
 
-struct ServiceLimits {
-  int64_t max_arcs_per_grid = kDefaultMaxArcs;
-  size_t max_request_bytes = 1 << 20;
-  // Arcs of one SolveEnsemble over all its members (EnsembleOptions::max_total_arcs).
-  int64_t max_ensemble_arcs = kDefaultMaxEnsembleArcs;
-};
-
-// A SolveEnsemble request checked and loaded: the jobs to run (one per member, and the two
-// performance solves) and the head of the answer.
-struct EnsemblePlan {
-  std::unique_ptr<EnsembleRun> run;
-  double departure_hours = 0;
-  v1::SolveEnsembleResponse head;  // dataset, departure, d_n, P, provenance
-};
+// The bounds of a request (api/route_convert.h).
+using ServiceLimits = api::RequestLimits;
+// A SolveEnsemble request checked and loaded (api/route_api.h).
+using EnsemblePlan = api::EnsemblePlan;
 
 class RoutingService {
  public:
@@ -81,12 +72,14 @@ class RoutingService {
   Router& router() { return router_; }
 
  private:
-  static void RecordDiscretisation(const RouteRequest& request, RunRecord* record);
-  StatusOr<Polar> ResolvePolar(const v1::SolveRouteRequest& request, RunRecord* record);
+  // The API's facts of a solve into the run-log record.
+  static void ApplyFacts(const api::RunFacts& facts, RunRecord* record);
 
   DataCache* cache_;
   ServiceLimits limits_;
   Router router_;
+  DataCacheResolver resolver_;
+  api::RouteApi api_;
 };
 
 // Run-log record <-> API message.

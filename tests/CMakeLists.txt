@@ -13,7 +13,7 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     WXROUTE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     WXROUTE_CLI_PATH="${PROJECT_BINARY_DIR}/client/wxroute")
-  if(test_name MATCHES "^(server_|cli_study|cli_ensemble|fetch_server)")
+  if(test_name MATCHES "^(server_|cli_study|cli_ensemble|cli_api|fetch_server)")
     target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_study reads stores;
     # cli_ensemble starts a server in process
   endif()

@@ -95,6 +95,32 @@ TEST_F(CliEnsembleTest, LocalAndServedEnsemblesAgree) {
   (*started)->Shutdown();
 }
 
+// `--ensemble --format json` is the API's SolveEnsembleResponse, the same document through the
+// server and with --local on the same data directory, but for what must differ between two runs:
+// runId (the run log's id of the served run; a local run has none) and totalMs (wall-clock time
+// from the first member's start to the last's end). Compared byte for byte after re-serialising
+// with one formatter.
+TEST_F(CliEnsembleTest, ServedAndLocalJsonAreOneDocument) {
+  testing_support::ServerProcess server({"--data-dir", dir_.string()});
+  ASSERT_GT(server.grpc_port(), 0) << server.log();
+  const std::string route = kRoute + " --weather ens3 --members 0,2 --format json";
+  const CliRun served = Wxroute(route + " --server " + server.address());
+  ASSERT_EQ(served.exit_code, 0) << served.err;
+  const CliRun local = Wxroute(route + " --local --data-dir " + dir_.string());
+  ASSERT_EQ(local.exit_code, 0) << local.err;
+  auto s = nlohmann::json::parse(served.out), l = nlohmann::json::parse(local.out);
+  ASSERT_EQ(l["members"].size(), 2u);
+  EXPECT_EQ(l["provenance"]["datasetId"], "ens3");
+  EXPECT_FALSE(s["runId"].get<std::string>().empty());
+  EXPECT_FALSE(l.contains("runId"));
+  for (auto* j : {&s, &l}) {
+    ASSERT_TRUE(j->contains("totalMs")) << j->dump().substr(0, 300);
+    j->erase("runId");
+    j->erase("totalMs");
+  }
+  EXPECT_EQ(s.dump(1), l.dump(1));
+}
+
 TEST_F(CliEnsembleTest, BadArgumentsExitWithTwo) {
   const std::string local = kRoute + " --local --weather " + Grib();
   for (const auto& [args, message] : {
@@ -102,8 +128,9 @@ TEST_F(CliEnsembleTest, BadArgumentsExitWithTwo) {
                                                "has no member 9; its members are 0, 1, 2"},
            {local + " --members 1.5", "1.5 is not a member number"},
            {local + " --format gpx", "--format gpx is not available with --ensemble"},
-           {local + " --perf-fraction 0.9", "performance fraction 0.9 is not allowed"},
-           {kRoute + " --local --weather uniform:tws=10,twd=90", "is generated weather"},
+           // --local refuses as the server does, with its message (api/route_api.h).
+           {local + " --perf-fraction 0.9", "performance_fraction = 0.9 is not allowed"},
+           {kRoute + " --local --weather uniform:tws=10,twd=90", "is not an ensemble dataset"},
        }) {
     const CliRun r = Wxroute(args);
     EXPECT_EQ(r.exit_code, 2) << args << ": " << r.err;

@@ -88,7 +88,7 @@ TEST(CliForecast, HoldWeatherLocallyAndThroughTheServer) {
       "route --local --from 15.5,-37.5 --to 15.0,-40.0 --depart 2023-06-01T12:00Z --dn 20 "
       "--land off --no-error-bars --weather uniform:tws=12,twd=60 --format json");
   ASSERT_EQ(unheld.exit_code, 0) << unheld.err;
-  EXPECT_TRUE(nlohmann::json::parse(unheld.out)["heldWeather"].is_null());
+  EXPECT_FALSE(nlohmann::json::parse(unheld.out).contains("heldWeather"));
 
   ServerProcess server;
   ASSERT_GT(server.grpc_port(), 0) << "wxroute-server did not start";

@@ -26,7 +26,7 @@ TEST(CliPassage, ViaPointsLocally) {
   ASSERT_EQ(j["passage"]["via"].size(), 1u);
   EXPECT_DOUBLE_EQ(j["passage"]["via"][0]["lat"].get<double>(), -17.95);
   EXPECT_DOUBLE_EQ(j["passage"]["via"][0]["lon"].get<double>(), -149.40);
-  EXPECT_TRUE(j["passage"]["spine"].empty());
+  EXPECT_FALSE(j["passage"].contains("spine"));  // none: empty lists are left out
   bool through = false;
   for (const auto& w : j["waypoints"]) {
     EXPECT_EQ(w["part"], "lattice");

@@ -31,6 +31,8 @@ const std::string kRoute =
     "--depart 1985-01-01T00:00Z --polar " +
     kPolar;
 
+// `--format json` is the API's SolveRouteResponse (api/json.h; cli_api_json_test compares it with
+// the REST answer): its fields as docs/api.md names them.
 TEST(Cli, RouteJsonHasTheDocumentedFields) {
   const CliRun r = Wxroute(kRoute + " --dn 20 --weather synthetic:seed=7 --format json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
@@ -50,7 +52,8 @@ TEST(Cli, RouteJsonHasTheDocumentedFields) {
   EXPECT_EQ(bar["grids"][1]["dnNm"], 25.0);
   EXPECT_EQ(bar["grids"][4]["dnNm"], 40.0);
   EXPECT_EQ(bar["estimator"], "least_squares");
-  EXPECT_TRUE(bar.contains("leastSquares"));
+  EXPECT_TRUE(bar.contains("fit"));  // the least-squares fit
+  EXPECT_TRUE(bar.contains("safetyFactor"));
   EXPECT_EQ(bar["grids"][0]["voyageHours"], j["voyageHours"]);
   for (const char* key :
        {"order", "extrapolatedHours", "gciFine", "halfWidthHours", "eA", "eExt", "convergence"}) {
@@ -73,8 +76,8 @@ TEST(Cli, UniformWeatherWithoutErrorBars) {
                            "--format json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto j = nlohmann::json::parse(r.out);
-  EXPECT_TRUE(j["errorBar"].is_null());
-  EXPECT_EQ(j["waypoints"].back()["stwKn"], nullptr);  // no leg from the finish
+  EXPECT_FALSE(j.contains("errorBar"));
+  EXPECT_FALSE(j["waypoints"].back().contains("stwKn"));  // no leg from the finish
 }
 
 TEST(Cli, NoRouteExitsWithThree) {
@@ -219,7 +222,7 @@ TEST(Cli, DatasetsAndRoutesOnRealWeather) {
   ASSERT_EQ(route.exit_code, 0) << route.err;
   const auto j = nlohmann::json::parse(route.out);
   EXPECT_TRUE(j["reachable"].get<bool>());
-  EXPECT_THAT(j["weather"].get<std::string>(), testing::HasSubstr("tahiti-2000-07"));
+  EXPECT_EQ(j["provenance"]["datasetId"], "tahiti-2000-07");
   const CliRun unknown = Wxroute(kRoute + " --weather atlantis-1999");
   EXPECT_EQ(unknown.exit_code, 2);
   EXPECT_THAT(unknown.err, testing::HasSubstr("not known"));
