@@ -13,9 +13,9 @@ foreach(test_source IN LISTS WXROUTE_TEST_SOURCES)
     WXROUTE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     WXROUTE_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
     WXROUTE_CLI_PATH="${PROJECT_BINARY_DIR}/client/wxroute")
-  if(test_name MATCHES "^(server_|cli_ensemble|fetch_server)")
-    target_link_libraries(${test_name} PRIVATE wxroute_server_lib)  # cli_ensemble starts a server
-    # in process
+  if(test_name MATCHES "^(server_|cli_ensemble|cli_api|fetch_server)")
+    # cli_ensemble and cli_api start a server in process
+    target_link_libraries(${test_name} PRIVATE wxroute_server_lib)
   endif()
   if(test_name MATCHES "^(store_|cli_study)")
     target_link_libraries(${test_name} PRIVATE wxroute_store)  # cli_study reads the stores
