@@ -22,11 +22,10 @@ add_library(wxroute_cli STATIC
   study_remote.cc
   server_client.cc)
 target_include_directories(wxroute_cli PUBLIC "${PROJECT_SOURCE_DIR}")
-# The study store (store/) and the message conversions (api/) are shared with the server.
-# wxroute_server_lib: only route_command.cc still reaches into server/ (the API layer's work
-# removes it); the study command needs none of it.
+# The study store (store/) and the wire conversions (api/) are shared with the server; the CLI
+# links nothing of server/.
 target_link_libraries(wxroute_cli PUBLIC wxroute::core wxroute_proto wxroute_api wxroute_store
-                                          wxroute_server_lib gRPC::grpc++
+                                          gRPC::grpc++
                                           nlohmann_json::nlohmann_json CLI11::CLI11
                                           wxroute_fetch)
 

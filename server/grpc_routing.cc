@@ -8,6 +8,7 @@
 #include <mutex>
 #include <string>
 
+#include "api/json.h"
 #include "server/request_checks.h"
 #include "server/server_calls.h"
 
@@ -131,7 +132,8 @@ class GrpcRouting final : public v1::Routing::CallbackService {
                                                      const v1::RunStudyRequest* request) override {
     auto token = TokenFor(ctx);
     auto* stream = new StudyStream(token, &s_->stopping);
-    WxrouteServer::Impl::Call call{"RunStudy", "grpc", ctx->peer(), ToJson(*request), NowUnixMs()};
+    WxrouteServer::Impl::Call call{"RunStudy", "grpc", ctx->peer(), api::ProtoToJson(*request),
+                                   NowUnixMs()};
     absl::Status auth = s_->Authorize(Authorization(ctx));
     if (auth.ok() && s_->stopping.load())
       auth = absl::UnavailableError("the server is shutting down");
@@ -206,7 +208,8 @@ class GrpcRouting final : public v1::Routing::CallbackService {
                                   const Request* request, Response* response, Submit submit) {
     auto token = TokenFor(ctx);
     auto* reactor = new SolveReactor(token);
-    WxrouteServer::Impl::Call call{method, "grpc", ctx->peer(), ToJson(*request), NowUnixMs()};
+    WxrouteServer::Impl::Call call{method, "grpc", ctx->peer(), api::ProtoToJson(*request),
+                                   NowUnixMs()};
     absl::Status auth = s_->Authorize(Authorization(ctx));
     if (auth.ok()) auth = CheckTimestamps(*request);
     if (!auth.ok()) {
@@ -276,7 +279,8 @@ class GrpcRouting final : public v1::Routing::CallbackService {
   grpc::ServerUnaryReactor* Inline(grpc::CallbackServerContext* ctx, const char* method,
                                    const google::protobuf::Message& request, Fn fn) {
     auto* reactor = ctx->DefaultReactor();
-    WxrouteServer::Impl::Call call{method, "grpc", ctx->peer(), ToJson(request), NowUnixMs()};
+    WxrouteServer::Impl::Call call{method, "grpc", ctx->peer(), api::ProtoToJson(request),
+                                   NowUnixMs()};
     absl::Status s;
     try {
       s = s_->Quick(call, [&]() -> absl::Status {

@@ -14,6 +14,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "api/json.h"
 #include "api/study_convert.h"
 #include "google/protobuf/util/json_util.h"
 #include "google/protobuf/util/time_util.h"
@@ -139,7 +140,7 @@ void RunQuick(Impl& s, const char* method, const httplib::Request& req, httplib:
     if (!media_type_ok) res.status = 415;
     return;
   }
-  res.set_content(message ? ToJson(*message) : "{}", "application/json");
+  res.set_content(message ? api::ProtoToJson(*message) : "{}", "application/json");
 }
 
 // A solve over REST: checked (authorisation, media type, UTF-8, JSON), run on the pool
@@ -180,7 +181,7 @@ void RunSolve(Impl& s, const char* method, const char* body_name, const httplib:
   });
   auto [status, answer] = future.get();
   if (!status.ok()) return ReplyError(res, status);
-  res.set_content(ToJson(answer), "application/json");
+  res.set_content(api::ProtoToJson(answer), "application/json");
 }
 
 // pageSize=N, when given, into `set_page_size` of `in`; `allowed` says the range in the error.

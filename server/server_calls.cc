@@ -27,18 +27,6 @@ int64_t NowUnixMs() {
       .count();
 }
 
-std::string ToJson(const google::protobuf::Message& m) {
-  std::string out;
-  JsonPrintOptions options;
-  options.preserve_proto_field_names = false;  // lowerCamelCase, as the CLI prints
-  const auto printed = google::protobuf::util::MessageToJsonString(m, &out, options);
-  if (!printed.ok()) {  // e.g. a Timestamp out of range from the binary transport
-    return nlohmann::json{{"unprintable", std::string(printed.message())}}.dump(
-        -1, ' ', false, nlohmann::json::error_handler_t::replace);
-  }
-  return out;
-}
-
 RunRecord StudyRunRecord(const v1::StudySpec& proto) {
   RunRecord record;
   record.route_key = MakeRouteKey(proto.start().lat(), proto.start().lon(), proto.finish().lat(),

@@ -35,11 +35,6 @@ namespace wxroute::server {
 
 int64_t NowUnixMs();
 
-// A message in protobuf's JSON mapping with lowerCamelCase names (as the CLI prints); a message
-// that cannot be printed (a Timestamp out of range from the binary transport) becomes
-// {"unprintable": why}.
-std::string ToJson(const google::protobuf::Message& m);
-
 // A study's run-log row before it runs: its route, dataset and polar, and its discretisation
 // (the lattice, arc model and estimator its samples use and the grids of its ladder; left unset
 // when the spec is refused). RunStudy and POST /v1/studies both start from it.
