@@ -230,178 +230,229 @@ std::string Pos(const LatLon& p) {
   return absl::StrFormat("(%.4f, %.4f)", p.lat_deg, NormalizeLonDeg(p.lon_deg));
 }
 
-// Reads why the fine grid found no route from its labels (scratch.earliest after the solve).
-NoRoute DiagnoseNoRoute(const RouteGrid& grid, const GridLand* land,
-                        const std::vector<double>& earliest, const Polar& polar,
-                        const WeatherSource& weather, const RouteRequest& request,
-                        const RouteSolution& solution) {
-  const int n = grid.ranks(), m = grid.nodes_per_rank();
-  NoRoute out;
-  out.ranks = n;
-  const TimeCoverage coverage = weather.wind_time_coverage();
-  out.weather_end_hours = coverage.end_hours;
-  int last = -1;  // 0-based rank
-  for (int k = n - 1; k >= 0 && last < 0; --k) {
+// The last rank (0-based) with a node reached in the labels `earliest`; -1 when none is.
+int LastReachedRank(const std::vector<double>& earliest, int n, int m) {
+  for (int k = n - 1; k >= 0; --k) {
     for (int j = 0; j < m; ++j) {
-      if (earliest[size_t(k) * m + j] < std::numeric_limits<double>::infinity()) {
-        last = k;
-        break;
+      if (earliest[size_t(k) * m + j] < std::numeric_limits<double>::infinity()) return k;
+    }
+  }
+  return -1;
+}
+
+// One onward arc: where it ends and its geometry in the source's frame.
+struct Onward {
+  LatLon to;
+  double distance_nm, bearing_deg, bearing_sin, bearing_cos;
+};
+
+Onward RowArc(const RouteGrid::ArcRow& row, const LatLon& to, int a) {
+  return Onward{to, row.distance_nm[a], row.frame_bearing_deg[a], row.frame_bearing_sin[a],
+                row.frame_bearing_cos[a]};
+}
+
+// Sorts the arcs onward from the nodes a solve reached last into land, no weather and no speed
+// (NoRoute's onward counts), and counts those without weather because the data had ended.
+class OnwardCounter {
+ public:
+  OnwardCounter(const Polar& polar, const WeatherSource& weather, const RouteRequest& request,
+                NoRoute* out)
+      : polar_(polar),
+        weather_(weather),
+        request_(request),
+        coverage_(weather.wind_time_coverage()),
+        fields_{request.solve.use_waves, request.solve.use_currents},
+        out_(out) {}
+
+  // The arcs out of one source at time t (north offset `offset`): a destination's land flag in
+  // `is_land(a)`, its geometry in `arc_of(a)`.
+  template <typename IsLand, typename ArcOf>
+  void Count(const LatLon& at, double offset, double t, int arcs, IsLand&& is_land,
+             ArcOf&& arc_of) {
+    WeatherSample sample;
+    const bool data = weather_.Sample(at.lat_deg, NormalizeLonDeg(at.lon_deg), t,
+                                      request_.solve.time_interpolation, fields_, &sample);
+    NodeCost node;
+    const bool both_ends = data && request_.solve.arc_weather == ArcWeather::kTrapezoid;
+    if (both_ends) {
+      MakeNodeCost(ConditionsFromSample(sample), polar_, request_.solve.performance_scale, offset,
+                   request_.solve.arc_model, &node);
+    }
+    for (int a = 0; a < arcs; ++a) {
+      bool ended = t >= coverage_.end_hours;
+      if (is_land(a)) {
+        ++out_->onward_land;
+      } else if (!data || (both_ends && NoWeatherAtEnd(node, t, arc_of(a), &ended))) {
+        ++out_->onward_no_data;
+        weather_ended_ += ended;
+      } else {
+        ++out_->onward_no_speed;
       }
     }
   }
-  out.last_rank = last + 1;
-  out.position = grid.start();
-  out.time_hours = request.departure_hours;
-  const FieldSelection fields{request.solve.use_waves, request.solve.use_currents};
-  int64_t weather_ended = 0;
-  // One onward arc: where it ends and its geometry in the source's frame.
-  struct Onward {
-    LatLon to;
-    double distance_nm, bearing_deg, bearing_sin, bearing_cos;
-  };
-  auto row_arc = [](const RouteGrid::ArcRow& row, const LatLon& to, int a) {
-    return Onward{to, row.distance_nm[a], row.frame_bearing_deg[a], row.frame_bearing_sin[a],
-                  row.frame_bearing_cos[a]};
-  };
+
+  int64_t weather_ended() const { return weather_ended_; }
+
+ private:
   // With the weather at both ends of an arc (ArcWeather::kTrapezoid) an arc also needs weather
   // where it ends, when the boat gets there: an arc with weather at its start can still end
   // after the data do. True when the arc from a source with weather `node` has none at its end.
-  auto no_weather_at_end = [&](const NodeCost& node, double t, const Onward& arc, bool* ended) {
+  bool NoWeatherAtEnd(const NodeCost& node, double t, const Onward& arc, bool* ended) const {
     const ArcSailing sail =
         SailArc(node, arc.distance_nm, arc.bearing_deg, arc.bearing_sin, arc.bearing_cos);
     if (!sail.feasible) return false;
     const double arrival = t + sail.hours;
     WeatherSample at_end;
-    if (weather.Sample(arc.to.lat_deg, NormalizeLonDeg(arc.to.lon_deg), arrival,
-                       request.solve.time_interpolation, fields, &at_end)) {
+    if (weather_.Sample(arc.to.lat_deg, NormalizeLonDeg(arc.to.lon_deg), arrival,
+                        request_.solve.time_interpolation, fields_, &at_end)) {
       return false;
     }
-    *ended = arrival >= coverage.end_hours;
+    *ended = arrival >= coverage_.end_hours;
     return true;
-  };
-  // The arcs out of one source at time t (north offset `offset`): a destination's land flag in
-  // `is_land(a)`, its geometry in `arc_of(a)`.
-  auto count = [&](const LatLon& at, double offset, double t, int arcs, auto&& is_land,
-                   auto&& arc_of) {
-    WeatherSample sample;
-    const bool data = weather.Sample(at.lat_deg, NormalizeLonDeg(at.lon_deg), t,
-                                     request.solve.time_interpolation, fields, &sample);
-    NodeCost node;
-    const bool both_ends = data && request.solve.arc_weather == ArcWeather::kTrapezoid;
-    if (both_ends) {
-      MakeNodeCost(ConditionsFromSample(sample), polar, request.solve.performance_scale, offset,
-                   request.solve.arc_model, &node);
-    }
-    for (int a = 0; a < arcs; ++a) {
-      bool ended = t >= coverage.end_hours;
-      if (is_land(a)) {
-        ++out.onward_land;
-      } else if (!data || (both_ends && no_weather_at_end(node, t, arc_of(a), &ended))) {
-        ++out.onward_no_data;
-        weather_ended += ended;
-      } else {
-        ++out.onward_no_speed;
-      }
-    }
-  };
+  }
+
+  const Polar& polar_;
+  const WeatherSource& weather_;
+  const RouteRequest& request_;
+  const TimeCoverage coverage_;
+  const FieldSelection fields_;
+  NoRoute* out_;
+  int64_t weather_ended_ = 0;
+};
+
+// Counts the arcs onward from the start (last < 0) or from every node reached at rank `last`,
+// and sets out->position and time_hours to the earliest of those nodes.
+void CountOnward(const RouteGrid& grid, const GridLand* land, const std::vector<double>& earliest,
+                 int last, double departure_hours, OnwardCounter* counter, NoRoute* out) {
+  const int n = grid.ranks(), m = grid.nodes_per_rank();
   if (last < 0) {
     const uint8_t* row = land ? land->BlockedFromStart() : nullptr;
     const RouteGrid::ArcRow start = grid.start_row();
-    count(
-        grid.start(), grid.start_north_offset_deg(), request.departure_hours, m,
+    counter->Count(
+        grid.start(), grid.start_north_offset_deg(), departure_hours, m,
         [&](int j) { return land && (land->NodeOnLand(0, j) || (row && row[j])); },
-        [&](int j) { return row_arc(start, grid.node(0, j), j); });
-  } else {
-    double best = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < m; ++i) {
-      const double t = earliest[size_t(last) * m + i];
-      if (!(t < std::numeric_limits<double>::infinity())) continue;
-      if (t < best) {
-        best = t;
-        out.position = grid.node(last, i);
-        out.time_hours = t;
-      }
-      const double offset = grid.north_offset_deg(last, i);
-      if (last == n - 1) {
-        const RouteGrid::Arc f = grid.finish_arc(i);
-        count(
-            grid.node(last, i), offset, t, 1, [&](int) { return land && land->BlockedToFinish(i); },
-            [&](int) {
-              return Onward{grid.finish(), f.distance_nm, f.frame_bearing_deg, f.frame_bearing_sin,
-                            f.frame_bearing_cos};
-            });
-      } else {
-        const uint8_t* row = land ? land->BlockedArcs(last, i) : nullptr;
-        const RouteGrid::ArcRow arcs = grid.row(i);
-        count(
-            grid.node(last, i), offset, t, arcs.len,
-            [&](int a) {
-              return land && (land->NodeOnLand(last + 1, arcs.lo + a) || (row && row[a]));
-            },
-            [&](int a) { return row_arc(arcs, grid.node(last + 1, arcs.lo + a), a); });
-      }
+        [&](int j) { return RowArc(start, grid.node(0, j), j); });
+    return;
+  }
+  double best = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < m; ++i) {
+    const double t = earliest[size_t(last) * m + i];
+    if (!(t < std::numeric_limits<double>::infinity())) continue;
+    if (t < best) {
+      best = t;
+      out->position = grid.node(last, i);
+      out->time_hours = t;
+    }
+    const double offset = grid.north_offset_deg(last, i);
+    if (last == n - 1) {
+      const RouteGrid::Arc f = grid.finish_arc(i);
+      counter->Count(
+          grid.node(last, i), offset, t, 1, [&](int) { return land && land->BlockedToFinish(i); },
+          [&](int) {
+            return Onward{grid.finish(), f.distance_nm, f.frame_bearing_deg, f.frame_bearing_sin,
+                          f.frame_bearing_cos};
+          });
+    } else {
+      const uint8_t* row = land ? land->BlockedArcs(last, i) : nullptr;
+      const RouteGrid::ArcRow arcs = grid.row(i);
+      counter->Count(
+          grid.node(last, i), offset, t, arcs.len,
+          [&](int a) {
+            return land && (land->NodeOnLand(last + 1, arcs.lo + a) || (row && row[a]));
+          },
+          [&](int a) { return RowArc(arcs, grid.node(last + 1, arcs.lo + a), a); });
     }
   }
-  const int64_t onward = out.onward_land + out.onward_no_data + out.onward_no_speed;
+}
+
+// The cause and message when every arc onward crosses land: at the start, into the finish or
+// in the corridor between.
+void ExplainLandNoRoute(const RouteGrid& grid, int last, const std::string& where,
+                        const std::string& counts, NoRoute* out) {
+  const int n = grid.ranks(), m = grid.nodes_per_rank();
+  if (last < 0) {
+    out->cause = NoRouteCause::kLandAtStart;
+    out->message = absl::StrFormat(
+        "no route: land lies between the start %s and the open sea: every arc from it to the "
+        "first rank (%.3g nm on) crosses land or ends on it (%s). Give a start nearer open "
+        "water, or a finer grid (a smaller d_n) so that the first arcs fit between the "
+        "land",
+        Pos(grid.start()), grid.rank_spacing_nm(), counts);
+  } else if (last == n - 1) {
+    out->cause = NoRouteCause::kLandAtFinish;
+    out->message = absl::StrFormat(
+        "no route: land lies between the open sea and the finish %s: every arc into it from "
+        "the last rank (reached %s) crosses land (%s). Give a finish nearer open water, or a "
+        "finer grid (a smaller d_n)",
+        Pos(grid.finish()), where, counts);
+  } else {
+    out->cause = NoRouteCause::kLandCorridor;
+    out->message = absl::StrFormat(
+        "no route: the corridor is closed by land %s: every arc onward crosses land or ends "
+        "on it (%s). The lattice follows the great circle within %.4g nm of it; a wider "
+        "corridor (half width) or a finer grid may find a way round",
+        where, counts, grid.spec().half_width_nm.value_or((m - 1) * 0.5 * grid.node_spacing_nm()));
+  }
+}
+
+// The cause and message from the onward counts (out's) and the arcs that met the data's end.
+void ExplainNoRoute(const RouteGrid& grid, int last, int64_t weather_ended,
+                    const RouteSolution& solution, NoRoute* out) {
+  const int n = grid.ranks();
+  const int64_t onward = out->onward_land + out->onward_no_data + out->onward_no_speed;
   const std::string where =
       last < 0 ? absl::StrFormat("at the start %s", Pos(grid.start()))
-               : absl::StrFormat("at rank %d of %d, %s at %s", last + 1, n, Pos(out.position),
-                                 FormatUtcHours(out.time_hours));
+               : absl::StrFormat("at rank %d of %d, %s at %s", last + 1, n, Pos(out->position),
+                                 FormatUtcHours(out->time_hours));
   const std::string counts = absl::StrFormat(
       "%d of the %d arcs onward from there cross land, %d have no weather, %d no boat speed; "
       "on the whole %.4g nm grid %d arcs were refused for land, %d for weather, %d for speed",
-      out.onward_land, onward, out.onward_no_data, out.onward_no_speed, grid.dn_nm(),
+      out->onward_land, onward, out->onward_no_data, out->onward_no_speed, grid.dn_nm(),
       solution.stats.infeasible.land, solution.stats.infeasible.no_data,
       solution.stats.infeasible.no_speed);
-  if (onward > 0 && out.onward_land == onward) {
-    if (last < 0) {
-      out.cause = NoRouteCause::kLandAtStart;
-      out.message = absl::StrFormat(
-          "no route: land lies between the start %s and the open sea: every arc from it to the "
-          "first rank (%.3g nm on) crosses land or ends on it (%s). Give a start nearer open "
-          "water, or a finer grid (a smaller d_n) so that the first arcs fit between the "
-          "land",
-          Pos(grid.start()), grid.rank_spacing_nm(), counts);
-    } else if (last == n - 1) {
-      out.cause = NoRouteCause::kLandAtFinish;
-      out.message = absl::StrFormat(
-          "no route: land lies between the open sea and the finish %s: every arc into it from "
-          "the last rank (reached %s) crosses land (%s). Give a finish nearer open water, or a "
-          "finer grid (a smaller d_n)",
-          Pos(grid.finish()), where, counts);
-    } else {
-      out.cause = NoRouteCause::kLandCorridor;
-      out.message = absl::StrFormat(
-          "no route: the corridor is closed by land %s: every arc onward crosses land or ends "
-          "on it (%s). The lattice follows the great circle within %.4g nm of it; a wider "
-          "corridor (half width) or a finer grid may find a way round",
-          where, counts,
-          grid.spec().half_width_nm.value_or((m - 1) * 0.5 * grid.node_spacing_nm()));
-    }
-  } else if (out.onward_no_data > 0 && weather_ended > 0) {
-    out.cause = NoRouteCause::kWeatherEnds;
-    out.message = absl::StrFormat(
+  if (onward > 0 && out->onward_land == onward) {
+    ExplainLandNoRoute(grid, last, where, counts, out);
+  } else if (out->onward_no_data > 0 && weather_ended > 0) {
+    out->cause = NoRouteCause::kWeatherEnds;
+    out->message = absl::StrFormat(
         "no route: the weather data end at %s, and the route had got only %s (%s). Choose an "
         "earlier departure, weather that lasts longer, or a faster boat (performance scale)",
-        FormatUtcHours(coverage.end_hours),
+        FormatUtcHours(out->weather_end_hours),
         last < 0 ? "as far as the start"
-                 : absl::StrFormat("to rank %d of %d, %s, by %s", last + 1, n, Pos(out.position),
-                                   FormatUtcHours(out.time_hours)),
+                 : absl::StrFormat("to rank %d of %d, %s, by %s", last + 1, n, Pos(out->position),
+                                   FormatUtcHours(out->time_hours)),
         counts);
-  } else if (out.onward_no_data > 0) {
-    out.cause = NoRouteCause::kNoWeather;
-    out.message = absl::StrFormat(
+  } else if (out->onward_no_data > 0) {
+    out->cause = NoRouteCause::kNoWeather;
+    out->message = absl::StrFormat(
         "no route: there is no weather %s (outside the dataset's area or a masked value) "
         "(%s). Choose weather that covers the whole route",
         where, counts);
   } else {
-    out.cause = NoRouteCause::kNoSpeed;
-    out.message = absl::StrFormat(
+    out->cause = NoRouteCause::kNoSpeed;
+    out->message = absl::StrFormat(
         "no route: the boat has no speed over ground %s: the polar gives no speed towards "
         "the next rank in the wind (and current) there (%s). Choose another departure time, "
         "another polar, or check the polar's light-wind and upwind rows",
         where, counts);
   }
+}
+
+// Reads why the fine grid found no route from its labels (scratch.earliest after the solve).
+NoRoute DiagnoseNoRoute(const RouteGrid& grid, const GridLand* land,
+                        const std::vector<double>& earliest, const Polar& polar,
+                        const WeatherSource& weather, const RouteRequest& request,
+                        const RouteSolution& solution) {
+  NoRoute out;
+  out.ranks = grid.ranks();
+  out.weather_end_hours = weather.wind_time_coverage().end_hours;
+  const int last = LastReachedRank(earliest, grid.ranks(), grid.nodes_per_rank());
+  out.last_rank = last + 1;
+  out.position = grid.start();
+  out.time_hours = request.departure_hours;
+  OnwardCounter counter(polar, weather, request, &out);
+  CountOnward(grid, land, earliest, last, request.departure_hours, &counter, &out);
+  ExplainNoRoute(grid, last, counter.weather_ended(), solution, &out);
   return out;
 }
 
@@ -848,23 +899,18 @@ constexpr double kLegLevels[] = {0, 0.5, 1, 2};
 constexpr double kMaxLegSearchNm = 250;
 }  // namespace
 
-StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool skip_plain_first) {
-  const RouteRequest& request = chain.request;
-  ChainRun run;
-  RouteSolution& total = run.route;
-  total.dn_nm = dn_nm;
-  total.departure_hours = request.departure_hours;
-  total.arc_model = chain.options.arc_model;
-  total.arc_weather = chain.options.arc_weather;
-  total.voyage_hours = std::numeric_limits<double>::infinity();
-  const size_t segments = chain.points.size() - 1;
-  // Each segment's lattice (short segments of a chain scaled, PlanSegment), and the grid's arc
-  // budget over all of them before anything is solved.
+namespace {
+// Each segment's lattice at the ladder grid's d_n (short segments of a chain scaled,
+// PlanSegment), and the grid's arc budget over all of them, before anything is solved.
+StatusOr<std::vector<SegmentLattice>> PlanChainLattices(const RouteRequest& request,
+                                                        const std::vector<LatLon>& points,
+                                                        double dn_nm, double coarsest_nm) {
+  const size_t segments = points.size() - 1;
   std::vector<SegmentLattice> lattices;
   int64_t arcs = 0;
   for (size_t s = 0; s < segments; ++s) {
-    auto lattice = PlanSegment(request, chain.points[s], chain.points[s + 1], dn_nm,
-                               std::max(chain.coarsest_nm, dn_nm), segments > 1);
+    auto lattice = PlanSegment(request, points[s], points[s + 1], dn_nm,
+                               std::max(coarsest_nm, dn_nm), segments > 1);
     if (!lattice.ok()) return lattice.status();
     arcs = lattice->plan.arcs > std::numeric_limits<int64_t>::max() - arcs
                ? std::numeric_limits<int64_t>::max()
@@ -878,49 +924,153 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
         "choose a larger d_n or fewer via points",
         segments, dn_nm, arcs, request.max_arcs));
   }
-  double t = request.departure_hours;
-  std::vector<Waypoint> waypoints;
-  // The water path out of point i to clearance r, towards `toward` (nullopt: none).
-  auto path_out = [&](size_t i, double r,
-                      const LatLon& toward) -> std::optional<std::vector<LatLon>> {
-    return LegPath(*chain.mask, chain.points[i], r, toward,
+  return lattices;
+}
+
+// A later segment departing from `from` at t, after the weather ends.
+NoRoute WeatherEndsBefore(const TimeCoverage& coverage, const LatLon& from, double t) {
+  NoRoute no;
+  no.cause = NoRouteCause::kWeatherEnds;
+  no.position = from;
+  no.time_hours = t;
+  no.weather_end_hours = coverage.end_hours;
+  no.message = absl::StrFormat(
+      "no route: the weather data end at %s, before the route gets away from %s at %s",
+      FormatUtcHours(coverage.end_hours), Pos(from), FormatUtcHours(t));
+  return no;
+}
+
+// A segment's arc counts and solve time added to the chain's.
+void AddSolveCounts(const SolveStats& s, SolveStats* total) {
+  total->arcs_evaluated += s.arcs_evaluated;
+  total->infeasible.land += s.infeasible.land;
+  total->infeasible.no_data += s.infeasible.no_data;
+  total->infeasible.no_speed += s.infeasible.no_speed;
+  total->solve_ms += s.solve_ms;
+}
+}  // namespace
+
+// One segment of a chain (SolveChain): the plain lattice, then departure and arrival legs out
+// to each of kLegLevels from land, until one routes it.
+struct Router::SegmentSolve {
+  SegmentSolve(Router& router, Chain& chain, ChainRun& run, std::vector<Waypoint>& waypoints,
+               double& t, size_t s, size_t segments, const SegmentLattice& lattice, bool skip_plain)
+      : router(router),
+        chain(chain),
+        run(run),
+        waypoints(waypoints),
+        t(t),
+        s(s),
+        segments(segments),
+        lattice(lattice),
+        skip_plain(skip_plain) {}
+
+  Router& router;
+  Chain& chain;
+  ChainRun& run;
+  std::vector<Waypoint>& waypoints;
+  double& t;  // the departure, moved to the arrival when routed
+  size_t s;   // the segment: chain.points[s] -> chain.points[s + 1]
+  size_t segments;
+  const SegmentLattice& lattice;
+  bool skip_plain;  // the caller saw the plain lattice fail for land
+  std::optional<NoRoute> failure;
+  bool land_blocked = false;
+
+  // The segment's ends with legs; false when this level gives no lattice to solve (no path, no
+  // leg needed, or the legs meet).
+  bool LegEnds(double r, double rank_spacing, LatLon* a2, LatLon* b2, std::vector<LatLon>* dep,
+               std::vector<LatLon>* arr) {
+    // The water path out of point i to clearance r, towards `toward` (nullopt: none).
+    auto path_out = [&](size_t i, const LatLon& toward) -> std::optional<std::vector<LatLon>> {
+      return router
+          .LegPath(*chain.mask, chain.points[i], r, toward,
                    std::min(chain.leg_search_nm, 3 * r + 30))
-        ->points;
-  };
-  for (size_t s = 0; s < segments; ++s) {
-    const LatLon a = chain.points[s], b = chain.points[s + 1];
-    const GridPlan* plan = &lattices[s].plan;
-    const double seg_dn = lattices[s].dn_nm;
-    if (lattices[s].scale < 1) {
-      run.scaled.push_back(
-          {static_cast<int>(s), a, b, plan->route_nm, lattices[s].scale, seg_dn, plan->ranks});
+          ->points;
+    };
+    if (chain.mask->ClearanceNm(chain.points[s]) < r) {
+      auto path = path_out(s, chain.points[s + 1]);
+      if (!path || path->size() < 2) return false;
+      *dep = std::move(*path);
+      *a2 = dep->back();
     }
+    if (chain.mask->ClearanceNm(chain.points[s + 1]) < r) {
+      auto path = path_out(s + 1, *a2);
+      if (!path || path->size() < 2) return false;
+      arr->assign(path->rbegin(), path->rend());
+      *b2 = arr->front();
+    }
+    if (dep->empty() && arr->empty()) return false;
+    return !(HaversineNm(*a2, *b2) < 2 * rank_spacing);  // the legs meet: no lattice
+  }
+
+  // The segment's grid and its land flags (the chain's raster widened when the grid leaves it).
+  Status GridAndLand(const GridSpec& spec, std::shared_ptr<const RouteGrid>* grid,
+                     std::shared_ptr<const GridLand>* land) {
+    auto g = router.Grid(spec);
+    if (!g.ok()) return g.status();
+    *grid = *g;
+    if (!chain.mask) return absl::OkStatus();
+    if (!chain.mask->ContainsBox((*grid)->bounding_box())) {
+      chain.region = Union(chain.region, (*grid)->bounding_box());
+      double ms = 0;
+      auto wider = router.Mask(*chain.request.land, chain.region, &ms);
+      if (!wider.ok()) return wider.status();
+      chain.mask = *wider;
+    }
+    auto l = router.LandFor(GridKey(spec), **grid, *chain.mask, &chain.grid_land_ms);
+    if (!l.ok()) return l.status();
+    *land = *l;
+    return absl::OkStatus();
+  }
+
+  // The routed segment's legs and lattice route added to the chain's.
+  void Append(const SailedLeg& dep, const RouteSolution& solution, const SailedLeg& arr,
+              const GridLand* land, double t2, const std::vector<LatLon>& dep_points,
+              const std::vector<LatLon>& arr_points) {
+    RouteSolution& total = run.route;
+    waypoints.insert(waypoints.end(), dep.waypoints.begin(), dep.waypoints.end());
+    waypoints.insert(waypoints.end(), solution.waypoints.begin(), solution.waypoints.end() - 1);
+    waypoints.insert(waypoints.end(), arr.waypoints.begin(), arr.waypoints.end());
+    total.distance_nm += dep.distance_nm + solution.distance_nm + arr.distance_nm;
+    total.stats.ranks += solution.stats.ranks;
+    total.stats.nodes_per_rank =
+        std::max(total.stats.nodes_per_rank, solution.stats.nodes_per_rank);
+    total.stats.arcs_in_grid += solution.stats.arcs_in_grid;
+    if (land) {
+      run.land_nodes += land->land_node_count();
+      run.blocked_arcs += land->blocked_arc_count();
+    }
+    t = t2 + arr.hours;
+    if (s == 0 && !dep_points.empty()) {
+      run.departure_leg = Leg{dep_points, dep.distance_nm, dep.hours};
+    }
+    if (s + 1 == segments && !arr_points.empty()) {
+      run.arrival_leg = Leg{arr_points, arr.distance_nm, arr.hours};
+    }
+    if (s + 1 == segments) {
+      waypoints.push_back(
+          FinishWaypoint(chain.points[s + 1], t, chain.weather, chain.options,
+                         arr_points.empty() ? PathPart::kLattice : PathPart::kArrivalLeg));
+    }
+  }
+
+  // True when routed; false with `failure` and `land_blocked` set when no level routes it.
+  StatusOr<bool> Solve() {
+    const RouteRequest& request = chain.request;
+    const LatLon a = chain.points[s], b = chain.points[s + 1];
+    const GridPlan* plan = &lattice.plan;
+    const double seg_dn = lattice.dn_nm;
     const double rank_spacing = plan->route_nm / (plan->ranks + 1);
-    bool routed = false;
-    std::optional<NoRoute> failure;
-    // The caller skips the plain lattice of a grid it saw fail for land.
-    bool land_blocked = skip_plain_first && segments == 1;
+    land_blocked = skip_plain && segments == 1;
     for (double level : kLegLevels) {
-      if (level == 0 && skip_plain_first && segments == 1) continue;
+      if (level == 0 && skip_plain && segments == 1) continue;
       if (level > 0 && (!chain.mask || !request.passages)) break;
       LatLon a2 = a, b2 = b;
       std::vector<LatLon> dep_points, arr_points;
-      if (level > 0) {
-        const double r = level * rank_spacing;
-        if (chain.mask->ClearanceNm(a) < r) {
-          auto path = path_out(s, r, b);
-          if (!path || path->size() < 2) continue;
-          dep_points = std::move(*path);
-          a2 = dep_points.back();
-        }
-        if (chain.mask->ClearanceNm(b) < r) {
-          auto path = path_out(s + 1, r, a2);
-          if (!path || path->size() < 2) continue;
-          arr_points.assign(path->rbegin(), path->rend());
-          b2 = arr_points.front();
-        }
-        if (dep_points.empty() && arr_points.empty()) continue;
-        if (HaversineNm(a2, b2) < 2 * rank_spacing) continue;  // the legs meet: no lattice
+      if (level > 0 &&
+          !LegEnds(level * rank_spacing, rank_spacing, &a2, &b2, &dep_points, &arr_points)) {
+        continue;
       }
       const double piece_nm = 0.5 * std::min(seg_dn, rank_spacing);
       SailedLeg dep, arr;
@@ -932,53 +1082,29 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
         t1 += dep.hours;
       }
       const GridSpec spec = SpecFor(request, a2, b2, seg_dn);
-      auto grid = Grid(spec);
-      if (!grid.ok()) return grid.status();
+      std::shared_ptr<const RouteGrid> grid;
       std::shared_ptr<const GridLand> land;
-      if (chain.mask) {
-        if (!chain.mask->ContainsBox((*grid)->bounding_box())) {
-          chain.region = Union(chain.region, (*grid)->bounding_box());
-          double ms = 0;
-          auto wider = Mask(*request.land, chain.region, &ms);
-          if (!wider.ok()) return wider.status();
-          chain.mask = *wider;
-        }
-        auto l = LandFor(GridKey(spec), **grid, *chain.mask, &chain.grid_land_ms);
-        if (!l.ok()) return l.status();
-        land = *l;
-      }
+      if (Status st = GridAndLand(spec, &grid, &land); !st.ok()) return st;
       const TimeCoverage coverage = chain.weather.wind_time_coverage();
-      SolverScratch scratch;
-      RouteRequest at = request;
-      at.start = a2;
-      at.finish = b2;
-      at.departure_hours = t1;
-      if (!coverage.Contains(t1)) {  // a later segment departing after the weather ends
-        NoRoute no;
-        no.cause = NoRouteCause::kWeatherEnds;
-        no.position = a2;
-        no.time_hours = t1;
-        no.weather_end_hours = coverage.end_hours;
-        no.message = absl::StrFormat(
-            "no route: the weather data end at %s, before the route gets away from %s at %s",
-            FormatUtcHours(coverage.end_hours), Pos(a2), FormatUtcHours(t1));
-        failure = no;
+      if (!coverage.Contains(t1)) {
+        failure = WeatherEndsBefore(coverage, a2, t1);
         land_blocked = false;
-        break;
+        return false;
       }
-      auto solution = SolveOnGrid(**grid, chain.polar, chain.weather, t1, chain.options,
+      SolverScratch scratch;
+      auto solution = SolveOnGrid(*grid, chain.polar, chain.weather, t1, chain.options,
                                   chain.cancel, &scratch, land.get());
       if (!solution.ok()) return solution.status();
-      total.stats.arcs_evaluated += solution->stats.arcs_evaluated;
-      total.stats.infeasible.land += solution->stats.infeasible.land;
-      total.stats.infeasible.no_data += solution->stats.infeasible.no_data;
-      total.stats.infeasible.no_speed += solution->stats.infeasible.no_speed;
-      total.stats.solve_ms += solution->stats.solve_ms;
+      AddSolveCounts(solution->stats, &run.route.stats);
       if (!solution->reachable) {
-        failure = DiagnoseNoRoute(**grid, land.get(), scratch.earliest, chain.polar, chain.weather,
+        RouteRequest at = request;
+        at.start = a2;
+        at.finish = b2;
+        at.departure_hours = t1;
+        failure = DiagnoseNoRoute(*grid, land.get(), scratch.earliest, chain.polar, chain.weather,
                                   at, *solution);
         land_blocked = IsLandCause(failure->cause);
-        if (!land_blocked) break;  // no leg can help
+        if (!land_blocked) return false;  // no leg can help
         continue;
       }
       const double t2 = t1 + solution->voyage_hours;
@@ -987,41 +1113,46 @@ StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool s
                            PathPart::kArrivalLeg);
         if (!arr.feasible) continue;
       }
-      waypoints.insert(waypoints.end(), dep.waypoints.begin(), dep.waypoints.end());
-      waypoints.insert(waypoints.end(), solution->waypoints.begin(), solution->waypoints.end() - 1);
-      waypoints.insert(waypoints.end(), arr.waypoints.begin(), arr.waypoints.end());
-      total.distance_nm += dep.distance_nm + solution->distance_nm + arr.distance_nm;
-      total.stats.ranks += solution->stats.ranks;
-      total.stats.nodes_per_rank =
-          std::max(total.stats.nodes_per_rank, solution->stats.nodes_per_rank);
-      total.stats.arcs_in_grid += solution->stats.arcs_in_grid;
-      if (land) {
-        run.land_nodes += land->land_node_count();
-        run.blocked_arcs += land->blocked_arc_count();
-      }
-      t = t2 + arr.hours;
-      if (s == 0 && !dep_points.empty()) {
-        run.departure_leg = Leg{dep_points, dep.distance_nm, dep.hours};
-      }
-      if (s + 1 == segments && !arr_points.empty()) {
-        run.arrival_leg = Leg{arr_points, arr.distance_nm, arr.hours};
-      }
-      if (s + 1 == segments) {
-        waypoints.push_back(
-            FinishWaypoint(b, t, chain.weather, chain.options,
-                           arr_points.empty() ? PathPart::kLattice : PathPart::kArrivalLeg));
-      }
-      routed = true;
-      break;
+      Append(dep, *solution, arr, land.get(), t2, dep_points, arr_points);
+      return true;
     }
-    if (!routed) {
+    return false;
+  }
+};
+
+StatusOr<Router::ChainRun> Router::SolveChain(Chain& chain, double dn_nm, bool skip_plain_first) {
+  const RouteRequest& request = chain.request;
+  ChainRun run;
+  RouteSolution& total = run.route;
+  total.dn_nm = dn_nm;
+  total.departure_hours = request.departure_hours;
+  total.arc_model = chain.options.arc_model;
+  total.arc_weather = chain.options.arc_weather;
+  total.voyage_hours = std::numeric_limits<double>::infinity();
+  const size_t segments = chain.points.size() - 1;
+  auto lattices = PlanChainLattices(request, chain.points, dn_nm, chain.coarsest_nm);
+  if (!lattices.ok()) return lattices.status();
+  double t = request.departure_hours;
+  std::vector<Waypoint> waypoints;
+  for (size_t s = 0; s < segments; ++s) {
+    const SegmentLattice& lattice = (*lattices)[s];
+    const LatLon a = chain.points[s], b = chain.points[s + 1];
+    if (lattice.scale < 1) {
+      run.scaled.push_back({static_cast<int>(s), a, b, lattice.plan.route_nm, lattice.scale,
+                            lattice.dn_nm, lattice.plan.ranks});
+    }
+    SegmentSolve segment(*this, chain, run, waypoints, t, s, segments, lattice, skip_plain_first);
+    auto routed = segment.Solve();
+    if (!routed.ok()) return routed.status();
+    if (!*routed) {
       run.failed_segment = static_cast<int>(s);
-      run.land_blocked = land_blocked;
-      if (failure && segments > 1) {
-        failure->message = absl::StrFormat("segment %d of %d, %s to %s: %s", s + 1, segments,
-                                           Pos(a), Pos(b), failure->message);
+      run.land_blocked = segment.land_blocked;
+      if (segment.failure && segments > 1) {
+        segment.failure->message =
+            absl::StrFormat("segment %d of %d, %s to %s: %s", s + 1, segments, Pos(a), Pos(b),
+                            segment.failure->message);
       }
-      run.no_route = failure;
+      run.no_route = segment.failure;
       return run;
     }
   }
@@ -1185,72 +1316,125 @@ void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, E
   bar->verdict += note;
 }
 
-StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& given_polar,
-                                    const WeatherSource& weather, const CancelToken* cancel) {
-  const auto started = Clock::now();
-  RouteRequest request = original;
-  RouteResult result;
-  auto plan = Plan(request);
-  if (!plan.ok()) return plan.status();
+// The phases of Solve on one request's ladder, with the state they share: the polar with the
+// request's angles, the land raster and the ends moved off it, every grid built, flagged and
+// solved, the passages (a chain through via points, legs and spines round land), the result.
+struct Router::LadderSolve {
+  LadderSolve(Router& router, RouteRequest& request, const WeatherSource& weather,
+              const CancelToken* cancel, const std::vector<double>& ladder, RouteResult& result)
+      : router(router),
+        request(request),
+        weather(weather),
+        cancel(cancel),
+        ladder(ladder),
+        result(result) {}
+
+  Router& router;
+  RouteRequest& request;  // its ends and via points as moved off the land
+  const WeatherSource& weather;
+  const CancelToken* cancel;
+  const std::vector<double>& ladder;  // the grids' d_n, finest first
+  RouteResult& result;
+
+  std::shared_ptr<const Polar> angled;  // the polar with the request's angles, when it has any
+  const Polar* polar = nullptr;         // the polar solved with
+  Clock::time_point phase;              // the start of the phase being timed
+  std::shared_ptr<const LandMask> mask;
+
+  int n_grids = 0, threads = 1, plain_grids = 0;
+  bool chained = false;   // via points: solved as a chain of segments, not from S to F
+  bool by_grid = false;   // one thread per grid
+  bool pipeline = false;  // each grid built, flagged and solved in one go
+  std::vector<std::shared_ptr<const RouteGrid>> grids;
+  std::vector<std::shared_ptr<const GridLand>> lands;
+  std::vector<double> land_ms, grid_ms, solve_ms;
+  std::atomic<bool> built{false}, failed{false};
+  SolveOptions options;
+  std::vector<SolverScratch> scratch;
+  std::vector<std::optional<RouteSolution>> solutions;
+  // Grids that found no route for land (a land cause of DiagnoseNoRoute).
+  std::vector<uint8_t> land_failed;
+  double pipeline_solve_ms = 0;  // the solves' share of the pipeline's wall time
+
   // The request's beat and run angles: the polar rebuilt with them, cached with its hull.
-  std::shared_ptr<const Polar> angled;
-  if (request.angles.any()) {
-    const std::string key = PolarKey(given_polar, request.angles);
+  Status UsePolar(const Polar& given) {
+    polar = &given;
+    if (!request.angles.any()) return absl::OkStatus();
+    const std::string key = PolarKey(given, request.angles);
     {
-      std::lock_guard lock(mu_);
-      angled = polars_.Get(key);
+      std::lock_guard lock(router.mu_);
+      angled = router.polars_.Get(key);
     }
     if (!angled) {
-      auto p = WithRequestAngles(given_polar, request.angles);
+      auto p = WithRequestAngles(given, request.angles);
       if (!p.ok()) return p.status();
       angled = std::make_shared<const Polar>(std::move(*p));
-      std::lock_guard lock(mu_);
-      polars_.Put(key, angled);
+      std::lock_guard lock(router.mu_);
+      router.polars_.Put(key, angled);
     }
+    polar = angled.get();
+    return absl::OkStatus();
   }
-  const Polar& polar = angled ? *angled : given_polar;
-  const std::vector<double>* ladder = &plan->grids_nm;
 
   // The polar's hull (built once per polar): with a second thread and land on, on the land
   // raster's helper thread while this one loads the coastline (LandMaskOptions::alongside);
-  // else first.
-  const bool hull = request.solve.arc_model == ArcModel::kHull;
-  const bool hull_alongside = hull && request.land && request.solve.threads > 1;
-  Clock::time_point phase = Clock::now();
-  if (hull && !hull_alongside) {
-    polar.hull();
-    result.timings.hull_ms = MsSince(phase);
+  // else first. Then the land.
+  Status HullAndLand() {
+    const bool hull = request.solve.arc_model == ArcModel::kHull;
+    const bool hull_alongside = hull && request.land && request.solve.threads > 1;
+    phase = Clock::now();
+    if (hull && !hull_alongside) {
+      polar->hull();
+      result.timings.hull_ms = MsSince(phase);
+    }
+    if (request.land) {
+      if (Status s = Land(hull_alongside); !s.ok()) return s;
+    }
+    if (hull_alongside) {
+      // Built on the raster's helper, unless the raster came from the cache.
+      phase = Clock::now();
+      polar->hull();
+      result.timings.hull_ms = MsSince(phase);
+    }
+    return absl::OkStatus();
   }
 
   // Land: one raster over the region of every grid (with a margin that also covers grids whose
   // ends moved off the land), then the start and finish moved to the sea if they are on land.
-  std::shared_ptr<const LandMask> mask;
-  if (request.land) {
+  Status Land(bool hull_alongside) {
     phase = Clock::now();
-    auto region = Region(request);
+    auto region = router.Region(request);
     if (!region.ok()) return region.status();
     result.timings.region_ms = MsSince(phase);
     phase = Clock::now();
     LandReport report;
     report.resolution = *request.land;
-    LandMaskOptions options;
+    LandMaskOptions mask_options;
     if (request.solve.threads > 1) {
       // Two threads: the raster's memory first touched and its distance field computed on a
       // helper, the hull there too, the water graph here (docs/lattice.md, "The first request").
-      options.threads = 2;
-      options.water_points = ChainPoints(request);
-      if (hull_alongside) options.alongside = [&polar] { polar.hull(); };
+      mask_options.threads = 2;
+      mask_options.water_points = ChainPoints(request);
+      if (hull_alongside) mask_options.alongside = [p = polar] { p->hull(); };
     }
-    auto m = Mask(*request.land, *region, &report.mask_ms, options);
+    auto m = router.Mask(*request.land, *region, &report.mask_ms, mask_options);
     if (!m.ok()) return m.status();
     mask = *m;
     const double water_before = mask->water_build_ms();
+    if (Status s = SnapToWater(&report); !s.ok()) return s;
+    report.water_ms = mask->water_build_ms() - water_before;
+    result.land = report;
+    result.timings.land_mask_ms = report.mask_ms > 0 ? MsSince(phase) : 0;
+    return absl::OkStatus();
+  }
+
+  // The ends, then the via points on land or in enclosed water moved like the ends (to water
+  // connected to the open sea or to the start's).
+  Status SnapToWater(LandReport* report) {
     auto snap_to_sea = [&](const LatLon& p, int32_t other) {
-      return SnapToSea(*mask, p, request.max_snap_nm, other);
+      return router.SnapToSea(*mask, p, request.max_snap_nm, other);
     };
-    if (Status s = SnapEnds(*mask, snap_to_sea, &request, &report); !s.ok()) return s;
-    // Via points on land or in enclosed water move like the ends (to water connected to the
-    // open sea or to the start's).
+    if (Status s = SnapEnds(*mask, snap_to_sea, &request, report); !s.ok()) return s;
     const int32_t start_component =
         mask->InOpenSeaCell(request.start) || mask->IsLand(request.start)
             ? -1
@@ -1263,143 +1447,120 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& g
       }
       request.via[i] = v->to;
     }
-    report.water_ms = mask->water_build_ms() - water_before;
-    result.land = report;
-    result.timings.land_mask_ms = report.mask_ms > 0 ? MsSince(phase) : 0;
-  }
-  if (hull_alongside) {
-    // Built on the raster's helper, unless the raster came from the cache.
-    phase = Clock::now();
-    polar.hull();
-    result.timings.hull_ms = MsSince(phase);
+    return absl::OkStatus();
   }
 
-  // Build (or fetch) every grid first so that a budget error comes before any solving; then
-  // their land flags. Each grid and each set of flags is built by one thread, several at a time
-  // when the request has threads to spare.
-  const int n_grids = static_cast<int>(ladder->size());
-  const int threads = request.solve.threads;
-  // A request with via points is solved as a chain of segments (below), not from S to F.
-  const bool chained = !request.via.empty();
-  const int plain_grids = chained ? 0 : n_grids;
-  std::vector<std::shared_ptr<const RouteGrid>> grids(n_grids);
-  std::vector<std::shared_ptr<const GridLand>> lands(n_grids);
-  std::vector<double> land_ms(n_grids, 0.0);
-  // With threads to spare the ladder's grids are built, flagged and solved side by side, one
-  // thread each (the fine grid first, the others taken in turn), as one pipeline per grid:
-  // each grid's answer is the one its serial solve gives, bit for bit, and this costs no
-  // barrier per rank nor between the phases. A single grid uses the threads within it.
-  const bool by_grid = threads > 1 && n_grids > 1;
-  const bool pipeline = by_grid && !chained;
-  std::vector<double> grid_ms(n_grids, 0.0), solve_ms(n_grids, 0.0);
-  std::atomic<bool> built{false};
-  auto build_grid = [&](int g) -> Status {
+  Status BuildGrid(int g) {
     const auto t0 = Clock::now();
-    const GridSpec spec = SpecFor(request, (*ladder)[g]);
+    const GridSpec spec = SpecFor(request, ladder[g]);
     {
-      std::lock_guard lock(mu_);
-      if (auto cached = grids_.Get(GridKey(spec))) {
+      std::lock_guard lock(router.mu_);
+      if (auto cached = router.grids_.Get(GridKey(spec))) {
         grids[g] = cached;
         return absl::OkStatus();
       }
     }
-    auto grid = Grid(spec);
+    auto grid = router.Grid(spec);
     if (!grid.ok()) return grid.status();
     grids[g] = *grid;
     built = true;
     grid_ms[g] = MsSince(t0);
     return absl::OkStatus();
-  };
-  auto build_land = [&](int g) -> Status {
-    auto land = LandFor(GridKey(SpecFor(request, (*ladder)[g])), *grids[g], *mask, &land_ms[g]);
+  }
+
+  Status BuildLand(int g) {
+    auto land = router.LandFor(GridKey(SpecFor(request, ladder[g])), *grids[g], *mask, &land_ms[g]);
     if (!land.ok()) return land.status();
     lands[g] = *land;
     return absl::OkStatus();
-  };
-  auto land_report = [&] {
+  }
+
+  void ReportLand() {
     for (double ms : land_ms) result.land->grid_land_ms += ms;
     result.land->land_nodes = lands[0]->land_node_count();
     result.land->blocked_arcs = lands[0]->blocked_arc_count();
-  };
-  phase = Clock::now();
-  Status status;
-  if (!pipeline) {
-    status = ParallelFor(threads, plain_grids, build_grid);
+  }
+
+  // Every grid built (or fetched) first so that a budget error comes before any solving; then
+  // their land flags. Each grid and each set of flags is built by one thread, several at a time
+  // when the request has threads to spare.
+  Status BuildGeometry() {
+    Status status = ParallelFor(threads, plain_grids, [this](int g) { return BuildGrid(g); });
     if (!status.ok()) return status;
     if (built) result.timings.grids_ms = MsSince(phase);
     if (mask && !chained) {
       phase = Clock::now();
-      status = ParallelFor(threads, plain_grids, build_land);
+      status = ParallelFor(threads, plain_grids, [this](int g) { return BuildLand(g); });
       if (!status.ok()) return status;
-      land_report();
+      ReportLand();
       if (result.land->grid_land_ms > 0) result.timings.grid_land_ms = MsSince(phase);
     }
     phase = Clock::now();
+    return absl::OkStatus();
   }
-  SolveOptions options = request.solve;
-  if (by_grid) options.threads = 1;
-  std::vector<SolverScratch> scratch(by_grid ? size_t(n_grids) : 1);
-  std::vector<std::optional<RouteSolution>> solutions(n_grids);
-  std::atomic<bool> failed{false};
-  // Grids that found no route for land (a land cause of DiagnoseNoRoute).
-  std::vector<uint8_t> land_failed(n_grids, 0);
-  auto solve_grid = [&](int g) -> Status {
+
+  // Reads the fine grid's labels before another grid reuses the scratch: why it found no
+  // route, its isochrones.
+  void ReadFineLabels(const SolverScratch& buf, const RouteSolution& solution) {
+    if (!solution.reachable) {
+      // Diagnosed on the weather the solve saw (held beyond its end when asked).
+      std::optional<HeldWeather> held;
+      if (request.solve.hold_weather) held.emplace(weather);
+      result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), buf.earliest, *polar,
+                                        held ? static_cast<const WeatherSource&>(*held) : weather,
+                                        request, solution);
+      land_failed[0] = IsLandCause(result.no_route->cause);
+    }
+    if (request.isochrone_every_hours > 0) {
+      result.isochrones = TraceIsochrones(*grids[0], buf.earliest, request.departure_hours,
+                                          request.isochrone_every_hours);
+    }
+  }
+
+  Status SolveGrid(int g) {
     if (failed) return absl::OkStatus();  // an earlier grid's error is the answer
     const auto t0 = Clock::now();
     SolverScratch& buf = scratch[by_grid ? size_t(g) : 0];
     // The coarser grids give the error bar their voyage times only: their routes are not
     // described.
-    auto solution = SolveOnGrid(*grids[g], polar, weather, request.departure_hours, options, cancel,
-                                &buf, lands[g].get(), /*describe=*/g == 0);
+    auto solution = SolveOnGrid(*grids[g], *polar, weather, request.departure_hours, options,
+                                cancel, &buf, lands[g].get(), /*describe=*/g == 0);
     if (!solution.ok()) {
       failed = true;
       return solution.status();
     }
-    if (g == 0) {  // read the fine grid's labels before another grid reuses the scratch
-      if (!solution->reachable) {
-        // Diagnosed on the weather the solve saw (held beyond its end when asked).
-        std::optional<HeldWeather> held;
-        if (request.solve.hold_weather) held.emplace(weather);
-        result.no_route = DiagnoseNoRoute(*grids[0], lands[0].get(), buf.earliest, polar,
-                                          held ? static_cast<const WeatherSource&>(*held) : weather,
-                                          request, *solution);
-        land_failed[0] = IsLandCause(result.no_route->cause);
-      }
-      if (request.isochrone_every_hours > 0) {
-        result.isochrones = TraceIsochrones(*grids[0], buf.earliest, request.departure_hours,
-                                            request.isochrone_every_hours);
-      }
-    }
+    if (g == 0) ReadFineLabels(buf, *solution);
     if (g > 0 && !solution->reachable && mask && request.passages &&
         solution->stats.infeasible.land > 0) {
-      land_failed[g] = IsLandCause(DiagnoseNoRoute(*grids[g], lands[g].get(), buf.earliest, polar,
+      land_failed[g] = IsLandCause(DiagnoseNoRoute(*grids[g], lands[g].get(), buf.earliest, *polar,
                                                    weather, request, *solution)
                                        .cause);
     }
     solutions[g] = std::move(*solution);
     solve_ms[g] = MsSince(t0);
     return absl::OkStatus();
-  };
-  double pipeline_solve_ms = 0;  // the solves' share of the pipeline's wall time
-  if (pipeline) {
-    // A grid's build or land error is the answer, in the ladder's order, before any solve's.
+  }
+
+  // Each grid built, flagged and solved by one thread; a grid's build or land error is the
+  // answer, in the ladder's order, before any solve's.
+  Status Pipeline() {
     std::vector<Status> geometry(n_grids);
-    status = ParallelFor(threads, plain_grids, [&](int g) -> Status {
+    Status status = ParallelFor(threads, plain_grids, [&](int g) -> Status {
       if (failed) return absl::OkStatus();
-      Status s = build_grid(g);
-      if (s.ok() && mask) s = build_land(g);
+      Status s = BuildGrid(g);
+      if (s.ok() && mask) s = BuildLand(g);
       if (!s.ok()) {
         failed = true;
         geometry[g] = s;
         return s;
       }
-      return solve_grid(g);
+      return SolveGrid(g);
     });
     for (const Status& s : geometry) {
       if (!s.ok()) return s;
     }
     if (!status.ok()) return status;
-    if (mask) land_report();
+    if (mask) ReportLand();
     // The pipeline's wall time, shared out by the parts' sums over the grids.
     const double wall = MsSince(phase);
     double sums[3] = {0, 0, 0};
@@ -1415,22 +1576,53 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& g
     }
     pipeline_solve_ms = total > 0 ? wall * sums[2] / total : 0;
     phase = Clock::now();
-  } else {
-    status = ParallelFor(by_grid ? threads : 1, plain_grids, solve_grid);
+    return absl::OkStatus();
   }
-  if (!status.ok()) return status;
-  result.passage.via = request.via;
+
+  // With threads to spare the ladder's grids are built, flagged and solved side by side, one
+  // thread each (the fine grid first, the others taken in turn), as one pipeline per grid:
+  // each grid's answer is the one its serial solve gives, bit for bit, and this costs no
+  // barrier per rank nor between the phases. A single grid uses the threads within it.
+  Status SolveGrids() {
+    n_grids = static_cast<int>(ladder.size());
+    threads = request.solve.threads;
+    chained = !request.via.empty();
+    plain_grids = chained ? 0 : n_grids;
+    grids.resize(n_grids);
+    lands.resize(n_grids);
+    land_ms.assign(n_grids, 0.0);
+    by_grid = threads > 1 && n_grids > 1;
+    pipeline = by_grid && !chained;
+    grid_ms.assign(n_grids, 0.0);
+    solve_ms.assign(n_grids, 0.0);
+    phase = Clock::now();
+    if (!pipeline) {
+      if (Status s = BuildGeometry(); !s.ok()) return s;
+    }
+    options = request.solve;
+    if (by_grid) options.threads = 1;
+    scratch.resize(by_grid ? size_t(n_grids) : 1);
+    solutions.resize(n_grids);
+    land_failed.assign(n_grids, 0);
+    Status status = pipeline ? Pipeline()
+                             : ParallelFor(by_grid ? threads : 1, plain_grids,
+                                           [this](int g) { return SolveGrid(g); });
+    if (!status.ok()) return status;
+    result.passage.via = request.via;
+    return absl::OkStatus();
+  }
 
   // Passages: a request with via points is solved as a chain of segments on every grid; with
   // land on, a grid that found no route for land is solved again with departure and arrival
   // legs, and if that fails too, through a spine of via points around the land on every grid
   // (docs/land.md). A route the lattice alone solves is not touched.
-  bool any_land_failure = false;
-  for (int g = 0; g < n_grids; ++g) any_land_failure |= land_failed[g] != 0;
-  const bool passages = mask && request.passages;
-  if (chained || (passages && any_land_failure)) {
+  Status Passages() {
+    bool any_land_failure = false;
+    for (int g = 0; g < n_grids; ++g) any_land_failure |= land_failed[g] != 0;
+    const bool passages = mask && request.passages;
+    if (!(chained || (passages && any_land_failure))) return absl::OkStatus();
     Chain chain{request,
-                polar,
+                *polar,
                 weather,
                 cancel,
                 mask,
@@ -1440,41 +1632,60 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& g
                 0,
                 0};
     // Legs reach out to twice the coarsest grid's rank spacing (about its d_n) from land.
-    chain.leg_search_nm = std::min(kMaxLegSearchNm, 4 * ladder->back() + 30);
-    chain.coarsest_nm = ladder->back();
+    chain.leg_search_nm = std::min(kMaxLegSearchNm, 4 * ladder.back() + 30);
+    chain.coarsest_nm = ladder.back();
     std::vector<bool> is_spine(chain.points.size(), false);
     std::vector<std::optional<ChainRun>> chain_runs(n_grids);
-    auto solve_all = [&](bool plain_done) -> Status {
-      for (int g = 0; g < n_grids; ++g) {
-        if (plain_done && !land_failed[g]) continue;
-        auto run = SolveChain(chain, (*ladder)[g], plain_done);
-        if (!run.ok()) return run.status();
-        chain_runs[g] = std::move(*run);
-      }
-      return absl::OkStatus();
-    };
-    if (Status s = solve_all(!chained); !s.ok()) return s;
-    // A spine around the land where a segment stays blocked on some grid (a few rounds: each
-    // adds the spine of one segment, and every grid is solved again through it).
-    for (int round = 0; passages && round < 3; ++round) {
-      int segment = -1;
-      for (int g = 0; g < n_grids && segment < 0; ++g) {
-        if (chain_runs[g] && chain_runs[g]->land_blocked) segment = chain_runs[g]->failed_segment;
-      }
-      if (segment < 0) break;
-      const auto found = Spine(*chain.mask, chain.points[segment], chain.points[segment + 1]);
-      const auto& spine = found->points;
-      if (!spine || spine->empty()) break;
-      chain.points.insert(chain.points.begin() + segment + 1, spine->begin(), spine->end());
-      is_spine.insert(is_spine.begin() + segment + 1, spine->size(), true);
-      if (Status s = solve_all(false); !s.ok()) return s;
+    if (Status s = SolveChains(chain, !chained, &chain_runs); !s.ok()) return s;
+    if (passages) {
+      if (Status s = AddSpines(chain, &is_spine, &chain_runs); !s.ok()) return s;
     }
     for (size_t i = 0; i < chain.points.size(); ++i) {
       if (is_spine[i]) result.passage.spine.push_back(chain.points[i]);
     }
+    TakeChainRuns(&chain_runs);
+    if (result.land) result.land->grid_land_ms += chain.grid_land_ms;
+    return absl::OkStatus();
+  }
+
+  // Every grid solved as the chain (only those that failed for land when the plain lattice
+  // has been solved).
+  Status SolveChains(Chain& chain, bool plain_done, std::vector<std::optional<ChainRun>>* runs) {
     for (int g = 0; g < n_grids; ++g) {
-      if (!chain_runs[g]) continue;
-      ChainRun& run = *chain_runs[g];
+      if (plain_done && !land_failed[g]) continue;
+      auto run = router.SolveChain(chain, ladder[g], plain_done);
+      if (!run.ok()) return run.status();
+      (*runs)[g] = std::move(*run);
+    }
+    return absl::OkStatus();
+  }
+
+  // A spine around the land where a segment stays blocked on some grid (a few rounds: each
+  // adds the spine of one segment, and every grid is solved again through it).
+  Status AddSpines(Chain& chain, std::vector<bool>* is_spine,
+                   std::vector<std::optional<ChainRun>>* runs) {
+    for (int round = 0; round < 3; ++round) {
+      int segment = -1;
+      for (int g = 0; g < n_grids && segment < 0; ++g) {
+        if ((*runs)[g] && (*runs)[g]->land_blocked) segment = (*runs)[g]->failed_segment;
+      }
+      if (segment < 0) break;
+      const auto found =
+          router.Spine(*chain.mask, chain.points[segment], chain.points[segment + 1]);
+      const auto& spine = found->points;
+      if (!spine || spine->empty()) break;
+      chain.points.insert(chain.points.begin() + segment + 1, spine->begin(), spine->end());
+      is_spine->insert(is_spine->begin() + segment + 1, spine->size(), true);
+      if (Status s = SolveChains(chain, false, runs); !s.ok()) return s;
+    }
+    return absl::OkStatus();
+  }
+
+  // The chain's routes in place of the grids' own.
+  void TakeChainRuns(std::vector<std::optional<ChainRun>>* runs) {
+    for (int g = 0; g < n_grids; ++g) {
+      if (!(*runs)[g]) continue;
+      ChainRun& run = *(*runs)[g];
       // A grid the lattice alone solved keeps its route unless the chain (via points) is the
       // request itself.
       if (!run.route.reachable && !chained && solutions[g]->reachable) continue;
@@ -1491,24 +1702,43 @@ StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& g
       }
       solutions[g] = std::move(run.route);
     }
-    if (result.land) result.land->grid_land_ms += chain.grid_land_ms;
   }
-  std::vector<GridRun> runs;
-  for (int g = 0; g < n_grids; ++g) {
-    const RouteSolution& solution = *solutions[g];
-    runs.push_back({(*ladder)[g], solution.reachable, solution.voyage_hours, solution.stats});
+
+  // The fine grid's route, its TWA, and the error bar over the grids.
+  Status Assemble() {
+    std::vector<GridRun> runs;
+    for (int g = 0; g < n_grids; ++g) {
+      const RouteSolution& solution = *solutions[g];
+      runs.push_back({ladder[g], solution.reachable, solution.voyage_hours, solution.stats});
+    }
+    result.route = std::move(*solutions[0]);
+    if (result.route.reachable) {
+      result.sailed_twa = DescribeSailedTwa(result.route, *polar, request.angles);
+    }
+    if (request.error_bars) {
+      auto bar = EstimateErrorBar(runs, request.estimator);
+      if (!bar.ok()) return bar.status();
+      result.error_bar = std::move(*bar);
+      if (result.route.reachable) AddChainVerdict(result.passage, runs, &*result.error_bar);
+    }
+    return absl::OkStatus();
   }
-  result.route = std::move(*solutions[0]);
-  if (result.route.reachable) {
-    result.sailed_twa = DescribeSailedTwa(result.route, polar, request.angles);
-  }
-  if (request.error_bars) {
-    auto bar = EstimateErrorBar(runs, request.estimator);
-    if (!bar.ok()) return bar.status();
-    result.error_bar = std::move(*bar);
-    if (result.route.reachable) AddChainVerdict(result.passage, runs, &*result.error_bar);
-  }
-  result.timings.solve_ms = MsSince(phase) + pipeline_solve_ms;
+};
+
+StatusOr<RouteResult> Router::Solve(const RouteRequest& original, const Polar& given_polar,
+                                    const WeatherSource& weather, const CancelToken* cancel) {
+  const auto started = Clock::now();
+  RouteRequest request = original;
+  RouteResult result;
+  auto plan = Plan(request);
+  if (!plan.ok()) return plan.status();
+  LadderSolve solve(*this, request, weather, cancel, plan->grids_nm, result);
+  if (Status s = solve.UsePolar(given_polar); !s.ok()) return s;
+  if (Status s = solve.HullAndLand(); !s.ok()) return s;
+  if (Status s = solve.SolveGrids(); !s.ok()) return s;
+  if (Status s = solve.Passages(); !s.ok()) return s;
+  if (Status s = solve.Assemble(); !s.ok()) return s;
+  result.timings.solve_ms = MsSince(solve.phase) + solve.pipeline_solve_ms;
   result.total_ms = MsSince(started);
   return result;
 }

@@ -312,6 +312,9 @@ class Router {
   struct Chain;
   struct ChainRun;
   StatusOr<ChainRun> SolveChain(Chain& chain, double dn_nm, bool skip_plain_first);
+  // The phases of Solve and of one segment of SolveChain, with the state they share (router.cc).
+  struct LadderSolve;
+  struct SegmentSolve;
 
   // A water path (a departure or arrival leg, or a spine), or none; cached per land raster and
   // ends so that a repeated solve runs no water search (docs/land.md, "Passages").
