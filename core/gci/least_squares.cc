@@ -360,9 +360,12 @@ double LeastSquaresFit::At(double h) const {
   return kLeastSquaresUndefined;
 }
 
-StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<const double> h,
-                                                                  std::span<const double> values,
-                                                                  std::string_view unit) {
+namespace {
+
+// The spacings and values as the estimator allows them; the spacings of the grids with no
+// route (a value of +inf) in `no_route`.
+Status ValidateLadder(std::span<const double> h, std::span<const double> values,
+                      std::vector<std::string>* no_route) {
   if (h.size() != values.size()) {
     return InvalidArgument("%d grid spacings but %d values: give one value per grid spacing",
                            h.size(), values.size());
@@ -394,7 +397,6 @@ StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<cons
     return InvalidArgument("grid spacings span a ratio h[%d]/h[0] = %g: at most %g is allowed",
                            n - 1, h[n - 1] / h[0], kLeastSquaresMaxSpacingRatio);
   }
-  std::vector<std::string> no_route;
   for (int i = 0; i < n; ++i) {
     if (std::isnan(values[i])) {
       return InvalidArgument(
@@ -408,52 +410,34 @@ StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<cons
           "which no route was found",
           i, values[i], h[i]);
     }
-    if (std::isinf(values[i])) no_route.push_back(absl::StrFormat("%g", h[i]));
+    if (std::isinf(values[i])) no_route->push_back(absl::StrFormat("%g", h[i]));
   }
+  return absl::OkStatus();
+}
 
-  LeastSquaresUncertainty result;
-  result.h.assign(h.begin(), h.end());
-  result.value.assign(values.begin(), values.end());
-  if (!no_route.empty()) {
-    result.reason =
-        absl::StrCat("no route was found on the grid", no_route.size() > 1 ? "s" : "",
-                     " with h = ", absl::StrJoin(no_route, ", "), ": there is no error estimate");
-    result.verdict = result.reason;
-    return result;
-  }
-  if (n < kLeastSquaresMinGrids) {
-    result.reason = absl::StrFormat(
-        "%d grid%s: the least-squares estimator needs at least %d (three grids: use the "
-        "three-grid GCI)",
-        n, n > 1 ? "s" : "", kLeastSquaresMinGrids);
-    result.verdict = result.reason;
-    return result;
-  }
+// The result when every grid agrees to kLeastSquaresAgreement: U = 0, with its warning.
+void SetAllAgree(int n, double phi1, std::string_view unit, LeastSquaresUncertainty* result) {
+  result->phi0 = phi1;
+  result->error_estimate = 0.0;
+  result->fit_deviation = 0.0;
+  result->std_dev = 0.0;
+  result->data_range = 0.0;
+  result->uncertainty = 0.0;
+  result->relative_uncertainty = 0.0;
+  result->fit_reason = "all grids agree: no fit is needed";
+  result->warning = absl::StrFormat(
+      "all %d grids agree to %g relative: U = 0. The answer may be grid-independent, but no "
+      "grid ladder can see a bias that every grid shares",
+      n, kLeastSquaresAgreement);
+  result->verdict = absl::StrCat("all grids agree; U = ", WithUnit(0.0, unit),
+                                 " (a bias shared by every grid would not show)");
+}
 
+// Scaled ladders, unweighted and weighted (E&H §2.3: w_i = (1/h_i)/sum(1/h_j)).
+std::array<Ladder, 2> ScaledLadders(std::span<const double> h, std::span<const double> values) {
+  const int n = static_cast<int>(h.size());
   const double phi1 = values[0];
   const double h1 = h[0];
-  const auto [min_it, max_it] = std::minmax_element(values.begin(), values.end());
-  const double spread = *max_it - *min_it;
-  result.bound_available = true;
-  if (spread <= kLeastSquaresAgreement * phi1) {
-    result.phi0 = phi1;
-    result.error_estimate = 0.0;
-    result.fit_deviation = 0.0;
-    result.std_dev = 0.0;
-    result.data_range = 0.0;
-    result.uncertainty = 0.0;
-    result.relative_uncertainty = 0.0;
-    result.fit_reason = "all grids agree: no fit is needed";
-    result.warning = absl::StrFormat(
-        "all %d grids agree to %g relative: U = 0. The answer may be grid-independent, but no "
-        "grid ladder can see a bias that every grid shares",
-        n, kLeastSquaresAgreement);
-    result.verdict = absl::StrCat("all grids agree; U = ", WithUnit(0.0, unit),
-                                  " (a bias shared by every grid would not show)");
-    return result;
-  }
-
-  // Scaled ladders, unweighted and weighted (E&H §2.3: w_i = (1/h_i)/sum(1/h_j)).
   std::array<Ladder, 2> ladders;
   double inverse_sum = 0.0;
   for (int i = 0; i < n; ++i) inverse_sum += h1 / h[i];
@@ -467,9 +451,12 @@ StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<cons
       d.w[i] = weighted ? (1.0 / d.x[i]) / inverse_sum : 1.0 / n;
     }
   }
+  return ladders;
+}
 
-  // All eight candidate fits: power, first_order, second_order, first_and_second, each
-  // unweighted then weighted.
+// All eight candidate fits: power, first_order, second_order, first_and_second, each
+// unweighted then weighted.
+std::vector<Candidate> FitCandidates(const std::array<Ladder, 2>& ladders, double phi1, double h1) {
   std::vector<Candidate> candidates;
   std::array<bool, 2> power_at_limit{};
   for (int weighted = 0; weighted < 2; ++weighted) {
@@ -491,50 +478,33 @@ StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<cons
       candidates.push_back(FitFixed(kind, weighted == 1, ladders[weighted], phi1, h1));
     }
   }
-  for (const Candidate& candidate : candidates) {
-    if (!candidate.ok) {
-      // Cannot happen for distinct spacings within kLeastSquaresMaxSpacingRatio; said plainly
-      // rather than hidden if it ever does.
-      result.bound_available = false;
-      result.reason = absl::StrCat("the ", std::string(ErrorFitName(candidate.fit.kind)),
-                                   " fit is singular for these grid spacings: no error estimate");
-      result.verdict = result.reason;
-      return result;
-    }
-    result.fits.push_back(candidate.fit);
-  }
+  return candidates;
+}
 
-  // The observed order: the power fit (weighted or not) with the smaller U_s (E&H §2.4).
-  const int power_index = candidates[1].fit.std_dev < candidates[0].fit.std_dev ? 1 : 0;
-  const LeastSquaresFit& power = candidates[power_index].fit;
-  const double p = power.order;
-  const bool at_limit = power.order_at_limit;
-  result.observed_order = p;
-  result.observed_order_weighted = power.weighted;
-  result.observed_order_at_limit = at_limit;
-
-  // The error estimate (E&H §2.4): the power fit for 0.5 <= p <= 2; the best first- or
-  // second-order fit for p > 2; the best of those and the two-term fit for p < 0.5.
-  // The rules compare p with a tolerance of kOrderTolerance: an order found by the root search
-  // as 2 + 1e-14 on exact second-order data is order 2.
+// The candidate that gives the error estimate (E&H §2.4), and the rule that chose it in
+// `rule`: the power fit for 0.5 <= p <= 2; the best first- or second-order fit for p > 2; the
+// best of those and the two-term fit for p < 0.5. The rules compare p with a tolerance of
+// kOrderTolerance: an order found by the root search as 2 + 1e-14 on exact second-order data
+// is order 2.
+int ChooseFit(const std::vector<Candidate>& candidates, int power_index, double p, bool at_limit,
+              std::string* rule) {
   const bool in_power_range = !at_limit && p >= kLeastSquaresLowOrder - kOrderTolerance &&
                               p <= kLeastSquaresHighOrder + kOrderTolerance;
   std::vector<int> pool;
-  std::string rule;
   if (in_power_range) {
     pool = {power_index};
-    rule = absl::StrFormat(
+    *rule = absl::StrFormat(
         "observed order %.2f is in [%g, %g], so the power fit gives the error (E&H 2014 §2.4)", p,
         kLeastSquaresLowOrder, kLeastSquaresHighOrder);
   } else if (p > kLeastSquaresHighOrder) {
     pool = {2, 3, 4, 5};
-    rule = absl::StrFormat(
+    *rule = absl::StrFormat(
         "observed order %.2f%s is above %g, so the error comes from the first- or second-order "
         "fit with the smallest standard deviation (E&H 2014 §2.4)",
         p, at_limit ? " (the upper end of the search)" : "", kLeastSquaresHighOrder);
   } else {
     pool = {2, 3, 4, 5, 6, 7};
-    rule = absl::StrFormat(
+    *rule = absl::StrFormat(
         "observed order %.2f%s is below %g, so the error comes from the first-order, "
         "second-order or two-term fit with the smallest standard deviation (E&H 2014 §2.4)",
         p, at_limit ? " (the lower end of the search)" : "", kLeastSquaresLowOrder);
@@ -543,40 +513,42 @@ StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<cons
   for (int index : pool) {
     if (candidates[index].fit.std_dev < candidates[chosen].fit.std_dev) chosen = index;
   }
-  const Candidate& selected = candidates[chosen];
-  result.fit = selected.fit.kind;
-  result.weighted = selected.fit.weighted;
-  result.order = selected.fit.order;
-  result.phi0 = selected.fit.phi0;
-  result.fit_reason =
-      absl::StrCat(rule, "; chosen: the ", result.weighted ? "weighted" : "unweighted", " ",
-                   std::string(ErrorFitName(result.fit)), " fit");
+  return chosen;
+}
 
+// The error, the safety factor and the uncertainty from the selected fit (E&H §3, Eqs.
+// 19-21); true when the observed order is good (in [0.5, kLeastSquaresSafeOrderLimit)).
+bool SetUncertainty(const Candidate& selected, double spread, int n, double p, bool at_limit,
+                    double phi1, LeastSquaresUncertainty* result) {
   // At the finest grid x = 1 and y = 0: fit(h_1) - phi_0 = c1 (+ c2), phi_1 - fit(h_1) = -(c0 +
   // c1 + c2).
   const double error = selected.co.c[1] + (selected.columns == 3 ? selected.co.c[2] : 0.0);
-  result.error_estimate = std::fabs(error);
-  result.fit_deviation = std::fabs(selected.co.c[0] + error);
-  result.std_dev = selected.fit.std_dev;
-  result.data_range = spread / (n - 1);  // E&H Eq. 19.
+  result->error_estimate = std::fabs(error);
+  result->fit_deviation = std::fabs(selected.co.c[0] + error);
+  result->std_dev = selected.fit.std_dev;
+  result->data_range = spread / (n - 1);  // E&H Eq. 19.
 
   // Safety factor and uncertainty (E&H §3, Eqs. 20-21).
   const bool order_good = !at_limit && p >= kLeastSquaresLowOrder - kOrderTolerance &&
                           p < kLeastSquaresSafeOrderLimit - kOrderTolerance;
-  const bool fit_good = result.std_dev < result.data_range;
-  result.safety_factor =
+  const bool fit_good = result->std_dev < result->data_range;
+  result->safety_factor =
       order_good && fit_good ? kLeastSquaresGoodSafetyFactor : kLeastSquaresPoorSafetyFactor;
   if (fit_good) {
-    result.uncertainty =
-        result.safety_factor * result.error_estimate + result.std_dev + result.fit_deviation;
+    result->uncertainty =
+        result->safety_factor * result->error_estimate + result->std_dev + result->fit_deviation;
   } else {
-    result.scatter_dominated = true;
-    result.uncertainty = kLeastSquaresPoorSafetyFactor * (result.std_dev / result.data_range) *
-                         (result.error_estimate + result.std_dev + result.fit_deviation);
+    result->scatter_dominated = true;
+    result->uncertainty = kLeastSquaresPoorSafetyFactor * (result->std_dev / result->data_range) *
+                          (result->error_estimate + result->std_dev + result->fit_deviation);
   }
-  result.relative_uncertainty = result.uncertainty / phi1;
+  result->relative_uncertainty = result->uncertainty / phi1;
+  return order_good;
+}
 
-  // The verdict in words.
+// The verdict in words.
+std::string Verdict(const LeastSquaresUncertainty& result, double p, bool at_limit, bool order_good,
+                    double phi1, std::string_view unit) {
   std::string behaviour;
   const std::string_view weighting = result.weighted ? "weighted" : "unweighted";
   if (result.fit == ErrorFit::kPower) {
@@ -604,9 +576,82 @@ StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<cons
   } else {
     why_fs = "safety factor 1.25";
   }
-  result.verdict = absl::StrFormat(
-      "%s; U = %s (%.2g %% of %s), %s", behaviour, WithUnit(result.uncertainty, unit),
-      100.0 * result.relative_uncertainty, WithUnit(phi1, unit), why_fs);
+  return absl::StrFormat("%s; U = %s (%.2g %% of %s), %s", behaviour,
+                         WithUnit(result.uncertainty, unit), 100.0 * result.relative_uncertainty,
+                         WithUnit(phi1, unit), why_fs);
+}
+
+}  // namespace
+
+StatusOr<LeastSquaresUncertainty> EstimateLeastSquaresUncertainty(std::span<const double> h,
+                                                                  std::span<const double> values,
+                                                                  std::string_view unit) {
+  std::vector<std::string> no_route;
+  if (Status s = ValidateLadder(h, values, &no_route); !s.ok()) return s;
+  const int n = static_cast<int>(h.size());
+  LeastSquaresUncertainty result;
+  result.h.assign(h.begin(), h.end());
+  result.value.assign(values.begin(), values.end());
+  if (!no_route.empty()) {
+    result.reason =
+        absl::StrCat("no route was found on the grid", no_route.size() > 1 ? "s" : "",
+                     " with h = ", absl::StrJoin(no_route, ", "), ": there is no error estimate");
+    result.verdict = result.reason;
+    return result;
+  }
+  if (n < kLeastSquaresMinGrids) {
+    result.reason = absl::StrFormat(
+        "%d grid%s: the least-squares estimator needs at least %d (three grids: use the "
+        "three-grid GCI)",
+        n, n > 1 ? "s" : "", kLeastSquaresMinGrids);
+    result.verdict = result.reason;
+    return result;
+  }
+
+  const double phi1 = values[0];
+  const double h1 = h[0];
+  const auto [min_it, max_it] = std::minmax_element(values.begin(), values.end());
+  const double spread = *max_it - *min_it;
+  result.bound_available = true;
+  if (spread <= kLeastSquaresAgreement * phi1) {
+    SetAllAgree(n, phi1, unit, &result);
+    return result;
+  }
+
+  const std::vector<Candidate> candidates = FitCandidates(ScaledLadders(h, values), phi1, h1);
+  for (const Candidate& candidate : candidates) {
+    if (!candidate.ok) {
+      // Cannot happen for distinct spacings within kLeastSquaresMaxSpacingRatio; said plainly
+      // rather than hidden if it ever does.
+      result.bound_available = false;
+      result.reason = absl::StrCat("the ", std::string(ErrorFitName(candidate.fit.kind)),
+                                   " fit is singular for these grid spacings: no error estimate");
+      result.verdict = result.reason;
+      return result;
+    }
+    result.fits.push_back(candidate.fit);
+  }
+
+  // The observed order: the power fit (weighted or not) with the smaller U_s (E&H §2.4).
+  const int power_index = candidates[1].fit.std_dev < candidates[0].fit.std_dev ? 1 : 0;
+  const LeastSquaresFit& power = candidates[power_index].fit;
+  const double p = power.order;
+  const bool at_limit = power.order_at_limit;
+  result.observed_order = p;
+  result.observed_order_weighted = power.weighted;
+  result.observed_order_at_limit = at_limit;
+
+  std::string rule;
+  const Candidate& selected = candidates[ChooseFit(candidates, power_index, p, at_limit, &rule)];
+  result.fit = selected.fit.kind;
+  result.weighted = selected.fit.weighted;
+  result.order = selected.fit.order;
+  result.phi0 = selected.fit.phi0;
+  result.fit_reason =
+      absl::StrCat(rule, "; chosen: the ", result.weighted ? "weighted" : "unweighted", " ",
+                   std::string(ErrorFitName(result.fit)), " fit");
+  const bool order_good = SetUncertainty(selected, spread, n, p, at_limit, phi1, &result);
+  result.verdict = Verdict(result, p, at_limit, order_good, phi1, unit);
   return result;
 }
 
