@@ -27,6 +27,24 @@ struct Counters {
   int64_t land = 0;
 };
 
+// Runs work(t) for t in 0..threads-1, t = 0 on this thread, then adds each thread's counters
+// to *total.
+template <typename Work>
+void RunTeam(int threads, Work& work, const std::vector<Counters>& counters, Counters* total) {
+  {
+    std::vector<std::jthread> team;
+    team.reserve(threads - 1);
+    for (int t = 1; t < threads; ++t) team.emplace_back(work, t);
+    work(0);
+  }
+  for (const Counters& c : counters) {
+    total->arcs += c.arcs;
+    total->no_speed += c.no_speed;
+    total->no_data += c.no_data;
+    total->land += c.land;
+  }
+}
+
 // Relaxes the `m` arcs of one table row whose arcs cross land: the kernel fills (tmp_f,
 // tmp_pred) and only the arcs that stay at sea are merged into (f_out, pred_out), all three
 // aligned with the row (entry 0 = the row's first destination). Returns the no-speed count of
@@ -520,18 +538,8 @@ bool SolveTrapezoidRanks(const Trapezoid& trap, int n, int m, int stride, int th
       sync.ArriveAndWait();
     }
   };
-  if (!stop) {
-    std::vector<std::jthread> team;
-    team.reserve(threads - 1);
-    for (int t = 1; t < threads; ++t) team.emplace_back(work, t);
-    work(0);
-  }
-  for (const Counters& c : counters) {
-    total->arcs += c.arcs;
-    total->no_speed += c.no_speed;
-    total->no_data += c.no_data;
-    total->land += c.land;
-  }
+  // Counters of threads that never ran are zero: adding them or not is the same.
+  if (!stop) RunTeam(threads, work, counters, total);
   return !cancelled;
 }
 
@@ -588,6 +596,211 @@ Status ValidateSolveOptions(const SolveOptions& options) {
   return absl::OkStatus();
 }
 
+namespace {
+
+// The departure inside the weather's time coverage, and land flags built for this grid.
+Status CheckSolveInputs(const RouteGrid& grid, const GridLand* land, const WeatherSource& weather,
+                        double departure_hours) {
+  if (!std::isfinite(departure_hours)) {
+    return InvalidArgument("departure time is not a finite time");
+  }
+  const TimeCoverage coverage = weather.wind_time_coverage();
+  if (!coverage.Contains(departure_hours)) {
+    return absl::OutOfRangeError(absl::StrFormat(
+        "departure %s is outside the weather's time coverage (%s to %s); choose a departure "
+        "inside it or other weather",
+        FormatUtcHours(departure_hours), FormatUtcHours(coverage.begin_hours),
+        FormatUtcHours(coverage.end_hours)));
+  }
+  if (land && (land->ranks() != grid.ranks() || land->nodes_per_rank() != grid.nodes_per_rank() ||
+               land->cone_half_nodes() != grid.cone_half_nodes())) {
+    return InvalidArgument("the land flags were built for a %d x %d grid, not this %d x %d one",
+                           land->ranks(), land->nodes_per_rank(), grid.ranks(),
+                           grid.nodes_per_rank());
+  }
+  return absl::OkStatus();
+}
+
+// The solution's description of the solve, before any arc is relaxed.
+RouteSolution EmptySolution(const RouteGrid& grid, double departure_hours,
+                            const SolveOptions& options, const HeldWeather* held) {
+  RouteSolution result;
+  result.dn_nm = grid.dn_nm();
+  result.departure_hours = departure_hours;
+  result.arc_model = options.arc_model;
+  result.arc_weather = options.arc_weather;
+  result.hold_weather = options.hold_weather;
+  if (held) result.held_from_hours = held->held_from_hours();
+  result.stats.ranks = grid.ranks();
+  result.stats.nodes_per_rank = grid.nodes_per_rank();
+  result.stats.arcs_in_grid = grid.arc_count();
+  return result;
+}
+
+// S -> rank 1: S is the centre node of a virtual rank 0, joined to every node of rank 1.
+void RelaxFromStart(const RouteGrid& grid, const GridLand* land, const NodeCostMaker& maker,
+                    double departure_hours, SolverScratch& buf, Counters* total) {
+  const int m = grid.nodes_per_rank();
+  NodeCost node;
+  total->arcs += m;
+  if (!maker.Make(grid.start(), departure_hours, grid.start_north_offset_deg(), &node)) {
+    total->no_data += m;
+  } else {
+    RelaxRow(grid.start_row(), node, departure_hours, kFromStart,
+             land ? land->BlockedFromStart() : nullptr, buf.earliest.data(), buf.pred.data(),
+             buf.masked_f.data(), buf.masked_pred.data(), total);
+  }
+  DropLandNodes(land, 0, m, buf.earliest.data());
+}
+
+// Rank k -> rank k+1 on one thread; false when cancelled.
+bool RelaxRanksSerial(const RouteGrid& grid, const GridLand* land, const NodeCostMaker& maker,
+                      const CancelToken* cancel, SolverScratch& buf, Counters* total) {
+  const int n = grid.ranks(), m = grid.nodes_per_rank();
+  for (int k = 0; k + 1 < n; ++k) {
+    if (cancel && cancel->IsCancelled()) return false;
+    RelaxRange(grid, land, maker, &buf.earliest[size_t(k) * m], k, 0, m,
+               &buf.earliest[size_t(k + 1) * m], &buf.pred[size_t(k + 1) * m], buf.masked_f.data(),
+               buf.masked_pred.data(), total);
+    DropLandNodes(land, k + 1, m, &buf.earliest[size_t(k + 1) * m]);
+  }
+  return true;
+}
+
+// Rank k -> rank k+1 on `threads` threads, each relaxing a slice of rank k's nodes into rows of
+// its own, merged at a barrier per rank; false when cancelled.
+bool RelaxRanksThreaded(const RouteGrid& grid, const GridLand* land, const NodeCostMaker& maker,
+                        int threads, int stride, const CancelToken* cancel, SolverScratch& buf,
+                        Counters* total) {
+  const int n = grid.ranks(), m = grid.nodes_per_rank();
+  bool cancelled = false;
+  buf.thread_f.assign(size_t(threads) * m, kInf);
+  buf.thread_pred.assign(size_t(threads) * m, kFromStart);
+  std::vector<Counters> counters(threads);
+  int k = 0;  // the rank being relaxed; advanced by the barrier's completion step
+  bool stop = cancel && cancel->IsCancelled();
+  auto merge = [&]() noexcept {
+    double* f_next = &buf.earliest[size_t(k + 1) * m];
+    int64_t* p_next = &buf.pred[size_t(k + 1) * m];
+    for (int t = 0; t < threads; ++t) {
+      double* tf = &buf.thread_f[size_t(t) * m];
+      int64_t* tp = &buf.thread_pred[size_t(t) * m];
+      for (int j = 0; j < m; ++j) {
+        if (tf[j] < f_next[j]) {
+          f_next[j] = tf[j];
+          p_next[j] = tp[j];
+        }
+        tf[j] = kInf;
+      }
+    }
+    DropLandNodes(land, k + 1, m, f_next);
+    ++k;
+    stop = k + 1 >= n || (cancel && cancel->IsCancelled());
+    if (k + 1 < n && stop) cancelled = true;
+  };
+  SpinBarrier sync(threads, merge);
+  auto work = [&](int t) {
+    const int begin = int(int64_t{t} * m / threads), end = int(int64_t{t + 1} * m / threads);
+    while (!stop) {
+      RelaxRange(grid, land, maker, &buf.earliest[size_t(k) * m], k, begin, end,
+                 &buf.thread_f[size_t(t) * m], &buf.thread_pred[size_t(t) * m],
+                 &buf.masked_f[size_t(t) * stride], &buf.masked_pred[size_t(t) * stride],
+                 &counters[t]);
+      sync.ArriveAndWait();
+    }
+  };
+  if (stop) return false;
+  RunTeam(threads, work, counters, total);
+  return !cancelled;
+}
+
+// Rank n -> F: F is the centre node of a virtual rank n+1, reached from every node of rank n.
+// The earliest arrival at F in *best_finish, from node *best_i of rank n.
+void RelaxToFinish(const RouteGrid& grid, const GridLand* land, const NodeCostMaker& maker,
+                   const SolverScratch& buf, Counters* total, double* best_finish, int* best_i) {
+  const int n = grid.ranks(), m = grid.nodes_per_rank();
+  NodeCost node;
+  const double* last = &buf.earliest[size_t(n - 1) * m];
+  for (int i = 0; i < m; ++i) {
+    if (!(last[i] < kInf)) continue;
+    ++total->arcs;
+    if (land && land->BlockedToFinish(i)) {
+      ++total->land;
+      continue;
+    }
+    if (!maker.Make(grid.node(n - 1, i), last[i], grid.north_offset_deg(n - 1, i), &node)) {
+      ++total->no_data;
+      continue;
+    }
+    const RouteGrid::Arc arc = grid.finish_arc(i);
+    const ArcSailing s = SailArc(node, arc.distance_nm, arc.frame_bearing_deg,
+                                 arc.frame_bearing_sin, arc.frame_bearing_cos);
+    if (!s.feasible) {
+      ++total->no_speed;
+      continue;
+    }
+    if (last[i] + s.hours < *best_finish) {
+      *best_finish = last[i] + s.hours;
+      *best_i = i;
+    }
+  }
+}
+
+// The route read back through the predecessors from node best_i of the last rank: its
+// waypoints (S, one per rank, F), each describing the leg sailed from it, and its distance.
+void DescribeRoute(const RouteGrid& grid, const NodeCostMaker& maker, const SolverScratch& buf,
+                   const Trapezoid* trap, double departure_hours, int best_i, double best_finish,
+                   RouteSolution* result) {
+  const int n = grid.ranks(), m = grid.nodes_per_rank();
+  std::vector<int> path(n);
+  path[n - 1] = best_i;
+  for (int k = n - 1; k > 0; --k) path[k - 1] = int(buf.pred[size_t(k) * m + path[k]]);
+  result->waypoints.resize(size_t(n) + 2);
+  Waypoint& s = result->waypoints.front();
+  s.time_hours = departure_hours;
+  s.position = grid.start();
+  if (trap) {
+    DescribeTrapezoidLeg(grid.start_arc(path[0]), maker, grid.start_north_offset_deg(),
+                         departure_hours, ArrivalFrom(grid.finish_arc(path[0])),
+                         grid.node(0, path[0]), grid.north_offset_deg(0, path[0]),
+                         buf.predicted[size_t(path[0])], &s);
+  } else {
+    DescribeLeg(grid.start_arc(path[0]), maker, grid.start_north_offset_deg(), &s);
+  }
+  double distance = s.leg_nm;
+  for (int k = 0; k < n; ++k) {
+    Waypoint& w = result->waypoints[size_t(k) + 1];
+    w.time_hours = buf.earliest[size_t(k) * m + path[k]];
+    w.position = grid.node(k, path[k]);
+    const RouteGrid::Arc arc =
+        k + 1 < n ? grid.arc(path[k], path[k + 1]) : grid.finish_arc(path[k]);
+    if (trap) {
+      const double sampled = buf.predicted[size_t(k) * m + path[k]];
+      if (k + 1 < n) {
+        DescribeTrapezoidLeg(arc, maker, grid.north_offset_deg(k, path[k]), sampled,
+                             ArrivalFrom(grid.arc(path[k + 1], path[k])),
+                             grid.node(k + 1, path[k + 1]),
+                             grid.north_offset_deg(k + 1, path[k + 1]),
+                             buf.predicted[size_t(k + 1) * m + path[k + 1]], &w);
+      } else {
+        DescribeTrapezoidLeg(arc, maker, grid.north_offset_deg(k, path[k]), sampled,
+                             ArrivalAtFinish(grid, path[k]), grid.finish(), 0.0,
+                             trap->finish_predicted(), &w);
+      }
+    } else {
+      DescribeLeg(arc, maker, grid.north_offset_deg(k, path[k]), &w);
+    }
+    distance += w.leg_nm;
+  }
+  Waypoint& f = result->waypoints.back();
+  f.time_hours = best_finish;
+  f.position = grid.finish();
+  DescribeFinish(maker, &f);
+  result->distance_nm = distance;
+}
+
+}  // namespace
+
 StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
                                     const WeatherSource& data, double departure_hours,
                                     const SolveOptions& options, const CancelToken* cancel,
@@ -600,24 +813,8 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   if (options.hold_weather) held.emplace(data);
   const WeatherSource& weather = held ? static_cast<const WeatherSource&>(*held) : data;
   if (options.arc_model == ArcModel::kHull) polar.hull();  // built once, before the threads
-  if (!std::isfinite(departure_hours)) {
-    return InvalidArgument("departure time is not a finite time");
-  }
-  const TimeCoverage coverage = weather.wind_time_coverage();
-  if (!coverage.Contains(departure_hours)) {
-    return absl::OutOfRangeError(absl::StrFormat(
-        "departure %s is outside the weather's time coverage (%s to %s); choose a departure "
-        "inside it or other weather",
-        FormatUtcHours(departure_hours), FormatUtcHours(coverage.begin_hours),
-        FormatUtcHours(coverage.end_hours)));
-  }
+  if (Status s = CheckSolveInputs(grid, land, weather, departure_hours); !s.ok()) return s;
 
-  if (land && (land->ranks() != grid.ranks() || land->nodes_per_rank() != grid.nodes_per_rank() ||
-               land->cone_half_nodes() != grid.cone_half_nodes())) {
-    return InvalidArgument("the land flags were built for a %d x %d grid, not this %d x %d one",
-                           land->ranks(), land->nodes_per_rank(), grid.ranks(),
-                           grid.nodes_per_rank());
-  }
   SolverScratch local_scratch;
   SolverScratch& buf = scratch ? *scratch : local_scratch;
   const int n = grid.ranks();
@@ -630,16 +827,7 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   buf.masked_pred.resize(size_t(threads) * stride);
   const NodeCostMaker maker(polar, weather, options);
 
-  RouteSolution result;
-  result.dn_nm = grid.dn_nm();
-  result.departure_hours = departure_hours;
-  result.arc_model = options.arc_model;
-  result.arc_weather = options.arc_weather;
-  result.hold_weather = options.hold_weather;
-  if (held) result.held_from_hours = held->held_from_hours();
-  result.stats.ranks = n;
-  result.stats.nodes_per_rank = m;
-  result.stats.arcs_in_grid = grid.arc_count();
+  RouteSolution result = EmptySolution(grid, departure_hours, options, held ? &*held : nullptr);
   Counters total;
 
   const bool trapezoid = options.arc_weather == ArcWeather::kTrapezoid;
@@ -652,117 +840,16 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
       cancelled = !SolveTrapezoidRanks(trap, n, m, grid.row_stride(), threads, cancel, buf, &total);
       if (!cancelled) best_i = trap.Finish(&total, &best_finish);
     }
-  }
-
-  // S -> rank 1: S is the centre node of a virtual rank 0, joined to every node of rank 1.
-  if (!trapezoid) {
-    NodeCost node;
-    total.arcs += m;
-    if (!maker.Make(grid.start(), departure_hours, grid.start_north_offset_deg(), &node)) {
-      total.no_data += m;
-    } else {
-      RelaxRow(grid.start_row(), node, departure_hours, kFromStart,
-               land ? land->BlockedFromStart() : nullptr, buf.earliest.data(), buf.pred.data(),
-               buf.masked_f.data(), buf.masked_pred.data(), &total);
-    }
-    DropLandNodes(land, 0, m, buf.earliest.data());
-  }
-
-  // Rank k -> rank k+1.
-  if (trapezoid) {
-    // Done above.
-  } else if (threads == 1) {
-    for (int k = 0; k + 1 < n; ++k) {
-      if (cancel && cancel->IsCancelled()) {
-        cancelled = true;
-        break;
-      }
-      RelaxRange(grid, land, maker, &buf.earliest[size_t(k) * m], k, 0, m,
-                 &buf.earliest[size_t(k + 1) * m], &buf.pred[size_t(k + 1) * m],
-                 buf.masked_f.data(), buf.masked_pred.data(), &total);
-      DropLandNodes(land, k + 1, m, &buf.earliest[size_t(k + 1) * m]);
-    }
-  } else if (n > 1) {
-    buf.thread_f.assign(size_t(threads) * m, kInf);
-    buf.thread_pred.assign(size_t(threads) * m, kFromStart);
-    std::vector<Counters> counters(threads);
-    int k = 0;  // the rank being relaxed; advanced by the barrier's completion step
-    bool stop = cancel && cancel->IsCancelled();
-    auto merge = [&]() noexcept {
-      double* f_next = &buf.earliest[size_t(k + 1) * m];
-      int64_t* p_next = &buf.pred[size_t(k + 1) * m];
-      for (int t = 0; t < threads; ++t) {
-        double* tf = &buf.thread_f[size_t(t) * m];
-        int64_t* tp = &buf.thread_pred[size_t(t) * m];
-        for (int j = 0; j < m; ++j) {
-          if (tf[j] < f_next[j]) {
-            f_next[j] = tf[j];
-            p_next[j] = tp[j];
-          }
-          tf[j] = kInf;
-        }
-      }
-      DropLandNodes(land, k + 1, m, f_next);
-      ++k;
-      stop = k + 1 >= n || (cancel && cancel->IsCancelled());
-      if (k + 1 < n && stop) cancelled = true;
-    };
-    SpinBarrier sync(threads, merge);
-    auto work = [&](int t) {
-      const int begin = int(int64_t{t} * m / threads), end = int(int64_t{t + 1} * m / threads);
-      while (!stop) {
-        RelaxRange(grid, land, maker, &buf.earliest[size_t(k) * m], k, begin, end,
-                   &buf.thread_f[size_t(t) * m], &buf.thread_pred[size_t(t) * m],
-                   &buf.masked_f[size_t(t) * stride], &buf.masked_pred[size_t(t) * stride],
-                   &counters[t]);
-        sync.ArriveAndWait();
-      }
-    };
-    if (stop) {
-      cancelled = true;
-    } else {
-      std::vector<std::jthread> team;
-      team.reserve(threads - 1);
-      for (int t = 1; t < threads; ++t) team.emplace_back(work, t);
-      work(0);
-    }
-    for (const Counters& c : counters) {
-      total.arcs += c.arcs;
-      total.no_speed += c.no_speed;
-      total.no_data += c.no_data;
-      total.land += c.land;
+  } else {
+    RelaxFromStart(grid, land, maker, departure_hours, buf, &total);
+    if (threads == 1) {
+      cancelled = !RelaxRanksSerial(grid, land, maker, cancel, buf, &total);
+    } else if (n > 1) {
+      cancelled = !RelaxRanksThreaded(grid, land, maker, threads, stride, cancel, buf, &total);
     }
   }
   if (cancelled) return absl::CancelledError("the solve was cancelled");
-
-  // Rank n -> F: F is the centre node of a virtual rank n+1, reached from every node of rank n.
-  if (!trapezoid) {
-    NodeCost node;
-    const double* last = &buf.earliest[size_t(n - 1) * m];
-    for (int i = 0; i < m; ++i) {
-      if (!(last[i] < kInf)) continue;
-      ++total.arcs;
-      if (land && land->BlockedToFinish(i)) {
-        ++total.land;
-        continue;
-      }
-      if (!maker.Make(grid.node(n - 1, i), last[i], grid.north_offset_deg(n - 1, i), &node)) {
-        ++total.no_data;
-        continue;
-      }
-      const RouteGrid::Arc arc = grid.finish_arc(i);
-      const ArcSailing s = SailArc(node, arc.distance_nm, arc.frame_bearing_deg,
-                                   arc.frame_bearing_sin, arc.frame_bearing_cos);
-      if (!s.feasible) {
-        ++total.no_speed;
-        continue;
-      }
-      if (last[i] + s.hours < best_finish) {
-        best_finish = last[i] + s.hours;
-        best_i = i;
-      }
-    }
-  }
+  if (!trapezoid) RelaxToFinish(grid, land, maker, buf, &total, &best_finish, &best_i);
 
   result.stats.arcs_evaluated = total.arcs;
   result.stats.infeasible.no_speed = total.no_speed;
@@ -771,52 +858,8 @@ StatusOr<RouteSolution> SolveOnGrid(const RouteGrid& grid, const Polar& polar,
   result.reachable = best_i >= 0;
   result.voyage_hours = result.reachable ? best_finish - departure_hours : kInf;
   if (result.reachable && describe) {
-    // Read the path back through the predecessors.
-    std::vector<int> path(n);
-    path[n - 1] = best_i;
-    for (int k = n - 1; k > 0; --k) path[k - 1] = int(buf.pred[size_t(k) * m + path[k]]);
-    result.waypoints.resize(size_t(n) + 2);
-    Waypoint& s = result.waypoints.front();
-    s.time_hours = departure_hours;
-    s.position = grid.start();
-    if (trapezoid) {
-      DescribeTrapezoidLeg(grid.start_arc(path[0]), maker, grid.start_north_offset_deg(),
-                           departure_hours, ArrivalFrom(grid.finish_arc(path[0])),
-                           grid.node(0, path[0]), grid.north_offset_deg(0, path[0]),
-                           buf.predicted[size_t(path[0])], &s);
-    } else {
-      DescribeLeg(grid.start_arc(path[0]), maker, grid.start_north_offset_deg(), &s);
-    }
-    double distance = s.leg_nm;
-    for (int k = 0; k < n; ++k) {
-      Waypoint& w = result.waypoints[size_t(k) + 1];
-      w.time_hours = buf.earliest[size_t(k) * m + path[k]];
-      w.position = grid.node(k, path[k]);
-      const RouteGrid::Arc arc =
-          k + 1 < n ? grid.arc(path[k], path[k + 1]) : grid.finish_arc(path[k]);
-      if (trapezoid) {
-        const double sampled = buf.predicted[size_t(k) * m + path[k]];
-        if (k + 1 < n) {
-          DescribeTrapezoidLeg(arc, maker, grid.north_offset_deg(k, path[k]), sampled,
-                               ArrivalFrom(grid.arc(path[k + 1], path[k])),
-                               grid.node(k + 1, path[k + 1]),
-                               grid.north_offset_deg(k + 1, path[k + 1]),
-                               buf.predicted[size_t(k + 1) * m + path[k + 1]], &w);
-        } else {
-          DescribeTrapezoidLeg(arc, maker, grid.north_offset_deg(k, path[k]), sampled,
-                               ArrivalAtFinish(grid, path[k]), grid.finish(), 0.0,
-                               trap.finish_predicted(), &w);
-        }
-      } else {
-        DescribeLeg(arc, maker, grid.north_offset_deg(k, path[k]), &w);
-      }
-      distance += w.leg_nm;
-    }
-    Waypoint& f = result.waypoints.back();
-    f.time_hours = best_finish;
-    f.position = grid.finish();
-    DescribeFinish(maker, &f);
-    result.distance_nm = distance;
+    DescribeRoute(grid, maker, buf, trapezoid ? &trap : nullptr, departure_hours, best_i,
+                  best_finish, &result);
     if (held) {
       result.held_hours = HeldHours(departure_hours, best_finish, result.held_from_hours);
     }
