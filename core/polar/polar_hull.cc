@@ -110,130 +110,161 @@ std::vector<double> SideAngles(const std::vector<double>& twa, double start) {
   return a;
 }
 
+// The TWS of the tables: every tabulated TWS, kSubdivisions steps between neighbours, and TWS
+// 0 where the table starts above it.
+std::vector<double> HullTwsAxis(const std::vector<double>& cols) {
+  std::vector<double> tws;
+  if (cols.front() > 0) tws.push_back(0.0);
+  for (size_t i = 0; i < cols.size(); ++i) {
+    tws.push_back(cols[i]);
+    if (i + 1 < cols.size()) {
+      for (int s = 1; s < PolarHull::kSubdivisions; ++s) {
+        tws.push_back(cols[i] + (cols[i + 1] - cols[i]) * s / PolarHull::kSubdivisions);
+      }
+    }
+  }
+  if (tws.size() == 1) tws.push_back(tws[0] + 1.0);  // held above the last TWS anyway
+  return tws;
+}
+
+// The hull's tables, one TWS after another, with the buffers reused between them.
+class HullTabler {
+ public:
+  static constexpr int kSteps = PolarHull::kSteps;
+  static constexpr double kStepDeg = PolarHull::kStepDeg;
+
+  // What does not depend on the TWS, computed once: the table's angles (where the curve is on
+  // the hull, its speed is read there). The samples' directions change only with the angles.
+  explicit HullTabler(const Polar& polar)
+      : polar_(polar),
+        grid_deg_(kSteps + 1),
+        grid_cos_(kSteps + 1),
+        grid_sin_(kSteps + 1),
+        grid_speed_(kSteps + 1) {
+    for (int g = 0; g <= kSteps; ++g) {
+      grid_deg_[g] = g * kStepDeg;
+      const double rad = DegToRad(g * kStepDeg);
+      grid_cos_[g] = std::cos(rad);
+      grid_sin_[g] = std::sin(rad);
+    }
+  }
+
+  // The table at `tws`: the hull's speed r per angle, and where the hull is an edge between
+  // two headings, their TWAs t1 and t2 (NaN where it is the curve).
+  void Table(double tws, double* r, float* t1, float* t2) {
+    SetAngles(std::max(polar_.twa_deg().front(), polar_.BeatDegAt(tws)));
+    SetDirections();
+    pts_.resize(size_t(n_) + 1);
+    polar_.SpeedsAtTws(tws, theta_.data(), theta_.size(), speed_.data());
+    polar_.SpeedsAtTws(tws, grid_deg_.data(), grid_deg_.size(), grid_speed_.data());
+    for (int c = 0; c < n_; ++c) {
+      const double p = speed_[c];
+      pts_[c] = {p * cos_theta_[c], p * sin_theta_[c], theta_[c], c};
+    }
+    pts_[n_] = {0.0, 0.0, 0.0, -1};
+    SortPoints(pts_, &order_, &sorted_);
+    ConvexHull(sorted_, &v_);
+    const int hn = int(v_.size());
+    phi_.resize(hn);
+    for (int e = 0; e < hn; ++e) phi_[e] = RadToDeg(std::atan2(v_[e].y, v_[e].x));
+    for (int e = 0; hn >= 3 && e < hn; ++e)
+      Edge(v_[e], v_[(e + 1) % hn], phi_[e], phi_[(e + 1) % hn], r, t1, t2);
+    r[kSteps + 1] = r[kSteps];
+  }
+
+ private:
+  // The curve's points in cyclic order of their angle: +a0 .. +180, then -a(J-2) .. -a0 (the
+  // duplicate of a0 = 0 left out). Neighbours along this order are joined by the curve itself,
+  // except -a0 and +a0 across the no-go zone. a0 is the first tabulated angle, or the polar's
+  // beat angle at the table's TWS when it states one above that (so the angles depend on TWS).
+  void SetAngles(double start) {
+    if (start == theta_start_) return;
+    theta_start_ = start;
+    const std::vector<double> side = SideAngles(polar_.twa_deg(), start);
+    theta_.assign(side.begin(), side.end());
+    for (size_t j = side.size() - 1; j-- > 0;) {
+      if (j == 0 && side[0] == 0) break;
+      theta_.push_back(-side[j]);
+    }
+    n_ = int(theta_.size());
+    gap_ = side[0] > 0;
+  }
+
+  void SetDirections() {
+    if (directions_start_ == theta_start_) return;
+    directions_start_ = theta_start_;
+    cos_theta_.resize(size_t(n_));
+    sin_theta_.resize(size_t(n_));
+    speed_.resize(size_t(n_));
+    order_.resize(size_t(n_) + 1);
+    for (int c = 0; c <= n_; ++c) order_[size_t(c)] = c;
+    for (int c = 0; c < n_; ++c) {
+      const double rad = DegToRad(theta_[c]);
+      cos_theta_[c] = std::cos(rad);
+      sin_theta_[c] = std::sin(rad);
+    }
+  }
+
+  bool Joined(int c1, int c2) const {
+    if (c1 < 0 || c2 < 0) return false;
+    const int d = ((c2 - c1) % n_ + n_) % n_;
+    if (d != 1 && d != n_ - 1) return false;
+    if (gap_ && ((c1 == 0 && c2 == n_ - 1) || (c1 == n_ - 1 && c2 == 0))) return false;
+    return true;
+  }
+
+  // The table's angles from a's angle counter-clockwise to b's (less than 180 degrees), on the
+  // hull's edge a -> b.
+  void Edge(const Point& a, const Point& b, double phi_a, double phi_b, double* r, float* t1,
+            float* t2) const {
+    const double cab = Cross(a.x, a.y, b.x, b.y);
+    if (!(cab > 0)) return;  // an edge through the origin: nothing beyond it
+    const double span = Wrap360(phi_b - phi_a);
+    const bool curve = Joined(a.c, b.c);
+    for (int s = int(std::ceil(phi_a / kStepDeg)); s * kStepDeg <= phi_a + span; ++s) {
+      const double beta = Wrap360(s * kStepDeg);
+      if (beta > 180 + 1e-9) continue;
+      const int g = std::clamp(int(std::lround(beta / kStepDeg)), 0, kSteps);
+      const double ux = grid_cos_[g], uy = grid_sin_[g];
+      if (curve) {
+        r[g] = grid_speed_[g];
+        t1[g] = t2[g] = kNaNf;
+      } else {
+        const double denom = Cross(ux, uy, b.x - a.x, b.y - a.y);
+        r[g] = denom > 0 ? cab / denom : 0.0;
+        t1[g] = float(a.theta);
+        t2[g] = float(b.theta);
+      }
+    }
+  }
+
+  const Polar& polar_;
+  std::vector<double> theta_;
+  int n_ = 0;
+  bool gap_ = false;
+  double theta_start_ = -1;
+  std::vector<double> grid_deg_, grid_cos_, grid_sin_, grid_speed_;
+  std::vector<double> cos_theta_, sin_theta_, speed_, phi_;
+  std::vector<Point> pts_, sorted_, v_;
+  std::vector<int> order_;  // SortPoints' order from the previous table; reset with the angles
+  double directions_start_ = -1;
+};
+
 }  // namespace
 
 std::shared_ptr<const PolarHull> PolarHull::Build(const Polar& polar) {
   auto hull = std::shared_ptr<PolarHull>(new PolarHull());
   PolarHull& h = *hull;
-  const std::vector<double>& cols = polar.tws_kn();
-  if (cols.front() > 0) h.tws_.push_back(0.0);
-  for (size_t i = 0; i < cols.size(); ++i) {
-    h.tws_.push_back(cols[i]);
-    if (i + 1 < cols.size()) {
-      for (int s = 1; s < kSubdivisions; ++s) {
-        h.tws_.push_back(cols[i] + (cols[i + 1] - cols[i]) * s / kSubdivisions);
-      }
-    }
-  }
-  if (h.tws_.size() == 1) h.tws_.push_back(h.tws_[0] + 1.0);  // held above the last TWS anyway
+  h.tws_ = HullTwsAxis(polar.tws_kn());
   h.speed_.assign(h.tws_.size() * kTableSize, 0.0);
   h.twa1_.assign(h.tws_.size() * kTableSize, kNaNf);
   h.twa2_.assign(h.tws_.size() * kTableSize, kNaNf);
-
-  // The curve's points in cyclic order of their angle: +a0 .. +180, then -a(J-2) .. -a0 (the
-  // duplicate of a0 = 0 left out). Neighbours along this order are joined by the curve itself,
-  // except -a0 and +a0 across the no-go zone. a0 is the first tabulated angle, or the polar's
-  // beat angle at the table's TWS when it states one above that (so the angles depend on TWS).
-  std::vector<double> theta;
-  int n = 0;
-  bool gap = false;
-  double theta_start = -1;
-  auto set_angles = [&](double start) {
-    if (start == theta_start) return;
-    theta_start = start;
-    const std::vector<double> side = SideAngles(polar.twa_deg(), start);
-    theta.assign(side.begin(), side.end());
-    for (size_t j = side.size() - 1; j-- > 0;) {
-      if (j == 0 && side[0] == 0) break;
-      theta.push_back(-side[j]);
-    }
-    n = int(theta.size());
-    gap = side[0] > 0;
-  };
-  auto joined = [&](int c1, int c2) {
-    if (c1 < 0 || c2 < 0) return false;
-    const int d = ((c2 - c1) % n + n) % n;
-    if (d != 1 && d != n - 1) return false;
-    if (gap && ((c1 == 0 && c2 == n - 1) || (c1 == n - 1 && c2 == 0))) return false;
-    return true;
-  };
-
-  // What does not depend on the TWS, computed once: the table's angles (where the curve is on
-  // the hull, its speed is read there). The samples' directions change only with the angles.
-  std::vector<double> grid_deg(kSteps + 1);
-  std::vector<double> grid_cos(kSteps + 1), grid_sin(kSteps + 1);
-  for (int g = 0; g <= kSteps; ++g) {
-    grid_deg[g] = g * kStepDeg;
-    const double rad = DegToRad(g * kStepDeg);
-    grid_cos[g] = std::cos(rad);
-    grid_sin[g] = std::sin(rad);
-  }
-  std::vector<double> cos_theta, sin_theta, speed, grid_speed(kSteps + 1), phi;
-  std::vector<Point> pts, sorted, v;
-  std::vector<int> order;  // SortPoints' order from the previous table; reset with the angles
-  double directions_start = -1;
-  auto set_directions = [&]() {
-    if (directions_start == theta_start) return;
-    directions_start = theta_start;
-    cos_theta.resize(size_t(n));
-    sin_theta.resize(size_t(n));
-    speed.resize(size_t(n));
-    order.resize(size_t(n) + 1);
-    for (int c = 0; c <= n; ++c) order[size_t(c)] = c;
-    for (int c = 0; c < n; ++c) {
-      const double rad = DegToRad(theta[c]);
-      cos_theta[c] = std::cos(rad);
-      sin_theta[c] = std::sin(rad);
-    }
-  };
-
+  HullTabler tabler(polar);
   for (size_t k = 0; k < h.tws_.size(); ++k) {
-    const double tws = h.tws_[k];
-    set_angles(std::max(polar.twa_deg().front(), polar.BeatDegAt(tws)));
-    set_directions();
-    pts.resize(size_t(n) + 1);
-    double* r = &h.speed_[k * kTableSize];
-    float* t1 = &h.twa1_[k * kTableSize];
-    float* t2 = &h.twa2_[k * kTableSize];
-    polar.SpeedsAtTws(tws, theta.data(), theta.size(), speed.data());
-    polar.SpeedsAtTws(tws, grid_deg.data(), grid_deg.size(), grid_speed.data());
-    for (int c = 0; c < n; ++c) {
-      const double p = speed[c];
-      pts[c] = {p * cos_theta[c], p * sin_theta[c], theta[c], c};
-    }
-    pts[n] = {0.0, 0.0, 0.0, -1};
-    SortPoints(pts, &order, &sorted);
-    ConvexHull(sorted, &v);
-    const int hn = int(v.size());
-    phi.resize(hn);
-    for (int e = 0; e < hn; ++e) phi[e] = RadToDeg(std::atan2(v[e].y, v[e].x));
-    for (int e = 0; hn >= 3 && e < hn; ++e) {
-      const Point& a = v[e];
-      const Point& b = v[(e + 1) % hn];
-      const double cab = Cross(a.x, a.y, b.x, b.y);
-      if (!(cab > 0)) continue;  // an edge through the origin: nothing beyond it
-      // Directions from a's angle counter-clockwise to b's (less than 180 degrees).
-      const double phi_a = phi[e];
-      const double span = Wrap360(phi[(e + 1) % hn] - phi_a);
-      const bool curve = joined(a.c, b.c);
-      for (int s = int(std::ceil(phi_a / kStepDeg)); s * kStepDeg <= phi_a + span; ++s) {
-        const double beta = Wrap360(s * kStepDeg);
-        if (beta > 180 + 1e-9) continue;
-        const int g = std::clamp(int(std::lround(beta / kStepDeg)), 0, kSteps);
-        const double ux = grid_cos[g], uy = grid_sin[g];
-        if (curve) {
-          r[g] = grid_speed[g];
-          t1[g] = t2[g] = kNaNf;
-        } else {
-          const double denom = Cross(ux, uy, b.x - a.x, b.y - a.y);
-          r[g] = denom > 0 ? cab / denom : 0.0;
-          t1[g] = float(a.theta);
-          t2[g] = float(b.theta);
-        }
-      }
-    }
-    r[kSteps + 1] = r[kSteps];
+    tabler.Table(h.tws_[k], &h.speed_[k * kTableSize], &h.twa1_[k * kTableSize],
+                 &h.twa2_[k * kTableSize]);
   }
+  // The table pairs (Blend::pair) and Bracket's buckets.
   h.pair_.resize((h.tws_.size() - 1) * kTableSize * 2);
   for (size_t k = 0; k + 1 < h.tws_.size(); ++k) {
     const double* a = h.table(k);

@@ -541,18 +541,30 @@ bool AllNumbers(const std::vector<Cell>& cells) {
   return !cells.empty();
 }
 
-void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* report,
-              Table* table) {
-  report->dialect = "unknown";
-  // Find the header: title lines (their first cell neither a number nor a label) may come
-  // before it.
-  size_t h = 0;
-  int first_title_line = 0;
+// A grid's header line: where it is, which way the table runs and its cells.
+struct GridHeader {
+  size_t h = 0;  // index of the header line
   bool transposed = false;
   size_t label_cells = 0;  // cells of the header before its first value
-  std::vector<Cell> header_cells;
-  bool header_too_long = false;
-  for (;; ++h) {
+  std::vector<Cell> cells;
+  bool too_long = false;
+};
+
+// A header without a corner cell ("    6   8   10" over "52 5.3 6.1 6.9"): every cell of the
+// line at h is a number and the next content row has one cell more.
+bool IsBareHeader(const std::vector<Line>& lines, size_t h, const std::vector<Cell>& cells) {
+  size_t next = h + 1;
+  while (next < lines.size() && !IsContent(lines[next])) ++next;
+  if (!AllNumbers(cells) || next >= lines.size()) return false;
+  const std::vector<Cell> row = Tokenize(lines[next].text, DefaultCommaMode(lines[next].text));
+  return row.size() == cells.size() + 1 && AllNumbers(row);
+}
+
+// Finds the header: title lines (their first cell neither a number nor a label) may come
+// before it. False (with the defect added) when there is none.
+bool FindGridHeader(const std::vector<Line>& lines, Checker* check, GridHeader* out) {
+  int first_title_line = 0;
+  for (size_t& h = out->h;; ++h) {
     while (h < lines.size() && !IsContent(lines[h])) ++h;
     if (h == lines.size()) {
       if (first_title_line == 0) {
@@ -563,35 +575,28 @@ void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* r
                    Cat("no header found after the title line(s) starting on line ",
                        first_title_line, "; ", kHeaderHelp));
       }
-      return;
+      return false;
     }
-    header_cells = Tokenize(lines[h].text, DefaultCommaMode(lines[h].text), &header_too_long);
-    if (header_cells.empty()) continue;  // a line of bare delimiters
-    const Cell& first = header_cells[0];
+    out->cells = Tokenize(lines[h].text, DefaultCommaMode(lines[h].text), &out->too_long);
+    if (out->cells.empty()) continue;  // a line of bare delimiters
+    const Cell& first = out->cells[0];
     if (first.text.empty()) {
-      label_cells = 1;  // ";6;8;10": an empty corner cell
-      break;
+      out->label_cells = 1;  // ";6;8;10": an empty corner cell
+      return true;
     }
     if (IsTwaLabel(first.text) || IsTwsLabel(first.text)) {
-      transposed = IsTwsLabel(first.text);
-      label_cells = 1;
-      while (label_cells < header_cells.size() && IsLabelPart(header_cells[label_cells].text)) {
-        ++label_cells;
+      out->transposed = IsTwsLabel(first.text);
+      out->label_cells = 1;
+      while (out->label_cells < out->cells.size() &&
+             IsLabelPart(out->cells[out->label_cells].text)) {
+        ++out->label_cells;
       }
-      break;
+      return true;
     }
     if (IsNumber(first.text)) {
-      // A header without a corner cell ("    6   8   10" over "52 5.3 6.1 6.9") if every cell
-      // is a number and the next row has one cell more.
-      size_t next = h + 1;
-      while (next < lines.size() && !IsContent(lines[next])) ++next;
-      if (AllNumbers(header_cells) && next < lines.size()) {
-        const std::vector<Cell> row =
-            Tokenize(lines[next].text, DefaultCommaMode(lines[next].text));
-        if (row.size() == header_cells.size() + 1 && AllNumbers(row)) {
-          label_cells = 0;
-          break;
-        }
+      if (IsBareHeader(lines, h, out->cells)) {
+        out->label_cells = 0;
+        return true;
       }
       if (first_title_line == 0) {
         check->Add(lines[h].number, first.column,
@@ -603,164 +608,221 @@ void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* r
             Cat("no header found: found ", Quote(first.text),
                 " after the title line(s) starting on line ", first_title_line, "; ", kHeaderHelp));
       }
-      return;
+      return false;
     }
     if (first_title_line == 0) first_title_line = lines[h].number;  // a title line
   }
+}
 
-  const Line& header = lines[h];
-  report->dialect = DialectName(header.text, transposed);
-  // The header's axis: TWS values (TWA rows), or TWA values (TWS rows).
-  const Quantity& column_q = transposed ? kTwa : kTws;
-  const Quantity& row_q = transposed ? kTws : kTwa;
-  const size_t column_max = transposed ? Polar::kMaxTwaRows : Polar::kMaxTwsColumns;
-  const size_t row_max = transposed ? Polar::kMaxTwsColumns : Polar::kMaxTwaRows;
-  const size_t value_count = header_cells.size() - label_cells;
-  if (value_count == 0) {
-    check->Add(header.number, header_cells.back().end_column,
-               Cat("header has no ", column_q.name, " columns; ", kHeaderHelp));
-    return;
-  }
-  if (value_count > column_max) {
-    check->Add(header.number, header_cells[label_cells + column_max].column,
-               absl::StrFormat("the header has %s%d %s values; at most %d are allowed",
-                               header_too_long ? "more than " : "",
-                               std::min(value_count, kMaxCellsPerLine), column_q.name, column_max));
-    return;
-  }
-  std::vector<double> columns;
-  std::optional<AxisValue> previous;
-  for (size_t j = label_cells; j < header_cells.size(); ++j) {
-    const Cell& cell = header_cells[j];
-    double v;
-    const bool ok =
-        transposed ? check->Twa(header.number, cell, &v) : check->Tws(header.number, cell, &v);
-    if (ok) {
-      const std::string where = previous ? Cat("column ", previous->column) : "";
-      check->Increasing(header.number, cell, v, column_q.name, &previous, where,
-                        transposed ? "the TWA axis must be strictly increasing"
-                                   : "the TWS axis must be strictly increasing");
-      columns.push_back(v);
-    } else {
-      columns.push_back(kNaN);
+// The rows of a grid after its header: the axis values, the speeds, the stated beat and run
+// angle rows, with a defect for each bad cell.
+class GridBody {
+ public:
+  GridBody(const GridHeader& header, const Line& line, Checker* check, Table* table)
+      : header_(header),
+        line_(line),
+        check_(check),
+        table_(table),
+        transposed_(header.transposed),
+        column_q_(transposed_ ? kTwa : kTws),
+        row_q_(transposed_ ? kTws : kTwa),
+        column_max_(transposed_ ? Polar::kMaxTwaRows : Polar::kMaxTwsColumns),
+        row_max_(transposed_ ? Polar::kMaxTwsColumns : Polar::kMaxTwaRows),
+        value_count_(header.cells.size() - header.label_cells),
+        expected_(value_count_ + 1) {}
+
+  // The header's axis: TWS values (TWA rows), or TWA values (TWS rows). False (with the
+  // defect) when it has none or too many.
+  bool ReadAxis() {
+    const std::vector<Cell>& cells = header_.cells;
+    if (value_count_ == 0) {
+      check_->Add(line_.number, cells.back().end_column,
+                  Cat("header has no ", column_q_.name, " columns; ", kHeaderHelp));
+      return false;
     }
-    if (transposed) table->twa_origin.push_back({header.number, cell.column});
+    if (value_count_ > column_max_) {
+      check_->Add(
+          line_.number, cells[header_.label_cells + column_max_].column,
+          absl::StrFormat("the header has %s%d %s values; at most %d are allowed",
+                          header_.too_long ? "more than " : "",
+                          std::min(value_count_, kMaxCellsPerLine), column_q_.name, column_max_));
+      return false;
+    }
+    std::optional<AxisValue> previous;
+    for (size_t j = header_.label_cells; j < cells.size(); ++j) {
+      const Cell& cell = cells[j];
+      double v;
+      const bool ok =
+          transposed_ ? check_->Twa(line_.number, cell, &v) : check_->Tws(line_.number, cell, &v);
+      if (ok) {
+        const std::string where = previous ? Cat("column ", previous->column) : "";
+        check_->Increasing(line_.number, cell, v, column_q_.name, &previous, where,
+                           transposed_ ? "the TWA axis must be strictly increasing"
+                                       : "the TWS axis must be strictly increasing");
+        columns_.push_back(v);
+      } else {
+        columns_.push_back(kNaN);
+      }
+      if (transposed_) table_->twa_origin.push_back({line_.number, cell.column});
+    }
+    count_rule_ = absl::StrFormat(
+        "expected %d: the %s then one speed for each of the %d %s values of the header (line %d)",
+        expected_, row_q_.name, value_count_, column_q_.name, line_.number);
+    return true;
   }
 
-  const size_t expected = value_count + 1;
-  const std::string count_rule = absl::StrFormat(
-      "expected %d: the %s then one speed for each of the %d %s values of the header (line %d)",
-      expected, row_q.name, value_count, column_q.name, header.number);
-  std::vector<double> rows;
-  std::vector<double> speeds;  // [row][column]
-  size_t too_many_rows_defect = 0;
-  previous.reset();
-  for (size_t i = h + 1; i < lines.size(); ++i) {
-    const Line& line = lines[i];
-    if (!IsContent(line)) continue;
+  // One line after the header.
+  void ReadLine(const Line& line) {
+    if (!IsContent(line)) return;
     bool too_many_cells = false;
-    const std::vector<Cell> cells = RowCells(line.text, expected, &too_many_cells);
-    if (cells.empty()) continue;  // a line of bare delimiters, as spreadsheets write
+    const std::vector<Cell> cells = RowCells(line.text, expected_, &too_many_cells);
+    if (cells.empty()) return;  // a line of bare delimiters, as spreadsheets write
     size_t value_start = 0;
     std::string label;
     const RowLabel kind = ClassifyRowLabel(cells, &value_start, &label);
-    if (kind == RowLabel::kIgnored) continue;
+    if (kind == RowLabel::kIgnored) return;
     if (kind == RowLabel::kBeat || kind == RowLabel::kRun) {
-      StatedAngles& stated = kind == RowLabel::kBeat ? table->beat : table->run;
-      const char* what = kind == RowLabel::kBeat ? "beat" : "run";
-      if (transposed) {
-        check->Add(line.number, cells[0].column,
-                   Cat("a ", Quote(label),
-                       " row is read in tables with TWA rows only; in a table with TWS rows state "
-                       "the angles with a line \"# wxroute ",
-                       what, " ANGLE...\""));
-        continue;
-      }
-      if (stated.line != 0) {
-        check->Add(
-            line.number, cells[0].column,
-            Cat("a second ", what, " angle row; the first is on line ", stated.line, "; keep one"));
-        continue;
-      }
-      stated.line = line.number;
-      stated.source = Cat("the ", Quote(label), " row");
-      stated.cells.assign(cells.begin() + static_cast<std::ptrdiff_t>(value_start), cells.end());
-      if (stated.cells.size() != value_count) {
-        const int column = stated.cells.size() < value_count ? cells.back().end_column
-                                                             : stated.cells[value_count].column;
-        check->Add(line.number, column,
-                   absl::StrFormat("%s row has %d angles; expected one for each of the %d TWS "
-                                   "values of the header (line %d)",
-                                   Quote(label), stated.cells.size(), value_count, header.number));
-        stated.cells.clear();
-      }
-      continue;
+      ReadAngleRow(kind, line, cells, value_start, label);
+      return;
     }
     if (kind == RowLabel::kUnknown && value_start > 1) {
-      check->Add(
+      check_->Add(
           line.number, cells[0].column,
-          Cat("row label ", Quote(label), " is not known; a row starts with its ", row_q.name,
+          Cat("row label ", Quote(label), " is not known; a row starts with its ", row_q_.name,
               ", or is a \"beat angle\" or \"run angle\" row (\"beat VMG\" and \"run "
               "VMG\" rows are skipped)"));
-      continue;
+      return;
     }
-    rows.push_back(kNaN);
-    if (rows.size() == row_max + 1) {
-      too_many_rows_defect = check->count();
-      check->Add(line.number, 1, "");  // message set below, once the row count is known
-    }
-    if (rows.size() > row_max) continue;  // counted only: memory stays bounded
-    double v;
-    const bool ok =
-        transposed ? check->Tws(line.number, cells[0], &v) : check->Twa(line.number, cells[0], &v);
-    if (ok) {
-      const std::string where = previous ? Cat("line ", previous->line) : "";
-      check->Increasing(line.number, cells[0], v, row_q.name, &previous, where,
-                        transposed ? "the TWS axis must be strictly increasing"
-                                   : "the TWA axis must be strictly increasing");
-      rows.back() = v;
-    }
-    if (!transposed) table->twa_origin.push_back({line.number, cells[0].column});
-    if (cells.size() < expected) {
-      check->Add(line.number, cells.back().end_column,
-                 absl::StrFormat("row has %d cells; %s", cells.size(), count_rule));
-    } else if (cells.size() > expected) {
-      check->Add(line.number, cells[expected].column,
-                 absl::StrFormat("row has %s%d cells; %s", too_many_cells ? "more than " : "",
-                                 std::min(cells.size(), kMaxCellsPerLine), count_rule));
-    }
-    for (size_t j = 1; j < expected; ++j) {
-      double speed = kNaN;
-      if (j < cells.size() && !check->Speed(line.number, cells[j], &speed)) speed = kNaN;
-      speeds.push_back(speed);
-    }
+    ReadDataRow(line, cells, too_many_cells);
   }
-  if (rows.empty()) {
-    check->Add(header.number, 1,
-               Cat("no data rows after the header; expected one row per ", row_q.name, ": the ",
-                   row_q.name, " then one speed per ", column_q.name, " value of the header"));
-    return;
-  }
-  if (rows.size() > row_max) {
-    check->at(too_many_rows_defect).message =
-        absl::StrFormat("the table has %d %s rows; at most %d are allowed (this is row %d)%s",
-                        rows.size(), row_q.name, row_max, row_max + 1,
-                        transposed ? "" : " (0.5 degree steps over 0-180 need 361)");
-    return;
-  }
-  if (!transposed) {
-    table->twa_deg = std::move(rows);
-    table->tws_kn = std::move(columns);
-    table->speed_kn = std::move(speeds);
-  } else {
-    table->twa_deg = std::move(columns);
-    table->tws_kn = std::move(rows);
-    const size_t nt = table->twa_deg.size(), ns = table->tws_kn.size();
-    table->speed_kn.assign(nt * ns, kNaN);
+
+  // The table from the rows read; false (with the defect) when there are none or too many.
+  bool Finish() {
+    if (rows_.empty()) {
+      check_->Add(line_.number, 1,
+                  Cat("no data rows after the header; expected one row per ", row_q_.name, ": the ",
+                      row_q_.name, " then one speed per ", column_q_.name, " value of the header"));
+      return false;
+    }
+    if (rows_.size() > row_max_) {
+      check_->at(too_many_rows_defect_).message =
+          absl::StrFormat("the table has %d %s rows; at most %d are allowed (this is row %d)%s",
+                          rows_.size(), row_q_.name, row_max_, row_max_ + 1,
+                          transposed_ ? "" : " (0.5 degree steps over 0-180 need 361)");
+      return false;
+    }
+    if (!transposed_) {
+      table_->twa_deg = std::move(rows_);
+      table_->tws_kn = std::move(columns_);
+      table_->speed_kn = std::move(speeds_);
+      return true;
+    }
+    table_->twa_deg = std::move(columns_);
+    table_->tws_kn = std::move(rows_);
+    const size_t nt = table_->twa_deg.size(), ns = table_->tws_kn.size();
+    table_->speed_kn.assign(nt * ns, kNaN);
     for (size_t s = 0; s < ns; ++s) {
-      for (size_t a = 0; a < nt; ++a) table->speed_kn[a * ns + s] = speeds[s * nt + a];
+      for (size_t a = 0; a < nt; ++a) table_->speed_kn[a * ns + s] = speeds_[s * nt + a];
+    }
+    return true;
+  }
+
+ private:
+  // A "beat angle" or "run angle" row: the angles stated per TWS (tables with TWA rows only).
+  void ReadAngleRow(RowLabel kind, const Line& line, const std::vector<Cell>& cells,
+                    size_t value_start, const std::string& label) {
+    StatedAngles& stated = kind == RowLabel::kBeat ? table_->beat : table_->run;
+    const char* what = kind == RowLabel::kBeat ? "beat" : "run";
+    if (transposed_) {
+      check_->Add(line.number, cells[0].column,
+                  Cat("a ", Quote(label),
+                      " row is read in tables with TWA rows only; in a table with TWS rows state "
+                      "the angles with a line \"# wxroute ",
+                      what, " ANGLE...\""));
+      return;
+    }
+    if (stated.line != 0) {
+      check_->Add(
+          line.number, cells[0].column,
+          Cat("a second ", what, " angle row; the first is on line ", stated.line, "; keep one"));
+      return;
+    }
+    stated.line = line.number;
+    stated.source = Cat("the ", Quote(label), " row");
+    stated.cells.assign(cells.begin() + static_cast<std::ptrdiff_t>(value_start), cells.end());
+    if (stated.cells.size() != value_count_) {
+      const int column = stated.cells.size() < value_count_ ? cells.back().end_column
+                                                            : stated.cells[value_count_].column;
+      check_->Add(line.number, column,
+                  absl::StrFormat("%s row has %d angles; expected one for each of the %d TWS "
+                                  "values of the header (line %d)",
+                                  Quote(label), stated.cells.size(), value_count_, line_.number));
+      stated.cells.clear();
     }
   }
+
+  // A row of speeds after its TWA (or TWS).
+  void ReadDataRow(const Line& line, const std::vector<Cell>& cells, bool too_many_cells) {
+    rows_.push_back(kNaN);
+    if (rows_.size() == row_max_ + 1) {
+      too_many_rows_defect_ = check_->count();
+      check_->Add(line.number, 1, "");  // message set in Finish, once the row count is known
+    }
+    if (rows_.size() > row_max_) return;  // counted only: memory stays bounded
+    double v;
+    const bool ok = transposed_ ? check_->Tws(line.number, cells[0], &v)
+                                : check_->Twa(line.number, cells[0], &v);
+    if (ok) {
+      const std::string where = previous_row_ ? Cat("line ", previous_row_->line) : "";
+      check_->Increasing(line.number, cells[0], v, row_q_.name, &previous_row_, where,
+                         transposed_ ? "the TWS axis must be strictly increasing"
+                                     : "the TWA axis must be strictly increasing");
+      rows_.back() = v;
+    }
+    if (!transposed_) table_->twa_origin.push_back({line.number, cells[0].column});
+    if (cells.size() < expected_) {
+      check_->Add(line.number, cells.back().end_column,
+                  absl::StrFormat("row has %d cells; %s", cells.size(), count_rule_));
+    } else if (cells.size() > expected_) {
+      check_->Add(line.number, cells[expected_].column,
+                  absl::StrFormat("row has %s%d cells; %s", too_many_cells ? "more than " : "",
+                                  std::min(cells.size(), kMaxCellsPerLine), count_rule_));
+    }
+    for (size_t j = 1; j < expected_; ++j) {
+      double speed = kNaN;
+      if (j < cells.size() && !check_->Speed(line.number, cells[j], &speed)) speed = kNaN;
+      speeds_.push_back(speed);
+    }
+  }
+
+  const GridHeader& header_;
+  const Line& line_;  // the header's
+  Checker* check_;
+  Table* table_;
+  const bool transposed_;
+  const Quantity& column_q_;
+  const Quantity& row_q_;
+  const size_t column_max_, row_max_;
+  const size_t value_count_, expected_;
+  std::string count_rule_;
+  std::vector<double> columns_;
+  std::vector<double> rows_;
+  std::vector<double> speeds_;  // [row][column]
+  size_t too_many_rows_defect_ = 0;
+  std::optional<AxisValue> previous_row_;
+};
+
+void ReadGrid(const std::vector<Line>& lines, Checker* check, PolarLintReport* report,
+              Table* table) {
+  report->dialect = "unknown";
+  GridHeader header;
+  if (!FindGridHeader(lines, check, &header)) return;
+  const Line& line = lines[header.h];
+  report->dialect = DialectName(line.text, header.transposed);
+  GridBody body(header, line, check, table);
+  if (!body.ReadAxis()) return;
+  for (size_t i = header.h + 1; i < lines.size(); ++i) body.ReadLine(lines[i]);
+  body.Finish();
 }
 
 bool IsExpeditionHeader(const Line& line) {
