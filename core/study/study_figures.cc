@@ -485,6 +485,129 @@ int ReachableGrids(const StudySample& s) {
   return n;
 }
 
+// The sample the figure shows: the reference factor's at the asked departure, else its first
+// departure with at least 3 grids reached.
+const StudySample* VtVsDnSample(const StudyStatistics& stats,
+                                const std::vector<StudySample>& samples,
+                                const FigureOptions& options) {
+  const int32_t ref = stats.reference_factor_index;
+  if (options.departure.has_value()) return FindSample(samples, *options.departure, ref);
+  for (const DepartureStatistics& d : stats.departures) {  // by increasing index
+    const StudySample* s = FindSample(samples, d.index, ref);
+    if (s != nullptr && ReachableGrids(*s) >= 3) return s;
+  }
+  return nullptr;
+}
+
+// A sample's error bar as the figure draws it.
+struct SampleBarView {
+  double half_width = kGciUndefined, extrapolated = kGciUndefined, order = kGciUndefined;
+  std::string verdict = "no GCI";
+  std::optional<LeastSquaresFit> lsq_fit;  // the least-squares fit that gave the bar
+  bool least_squares = false;              // the bar is a least-squares one
+};
+
+// A least-squares study draws its own bar and the fit that gave it; a GCI study its GCI and
+// Richardson extrapolation.
+SampleBarView ViewSampleBar(const StudySpec& spec, const StudySample& sample,
+                            const StudyGridResult* finest) {
+  SampleBarView view;
+  const StatusOr<GciAnalysis> analysis = SampleGci(sample);
+  const StatusOr<ErrorBar> bar = SampleErrorBar(sample, StudyEstimator(spec));
+  view.least_squares = bar.ok() && bar->least_squares;
+  if (bar.ok() && bar->estimator == ErrorEstimator::kLeastSquares && bar->least_squares) {
+    const LeastSquaresUncertainty& l = *bar->least_squares;
+    view.verdict = absl::StrFormat("least squares over %d grids: ", bar->grids.size());
+    if (l.bound_available && finest != nullptr && finest->reachable) {
+      view.half_width = l.uncertainty;
+      view.extrapolated = l.phi0;
+      for (const LeastSquaresFit& f : l.fits) {
+        if (f.kind == l.fit && f.weighted == l.weighted) view.lsq_fit = f;
+      }
+      view.verdict += absl::StrFormat("%s fit%s, U %.3f %% of V_1, safety factor %.3g",
+                                      ErrorFitName(l.fit), l.weighted ? " (weighted)" : "",
+                                      100.0 * l.relative_uncertainty, l.safety_factor);
+      if (std::isfinite(l.order)) view.verdict += absl::StrFormat(", order %.2f", l.order);
+    } else {
+      view.verdict += "no bound";
+    }
+  } else if (analysis.ok()) {
+    view.verdict = CaseName(analysis->convergence);
+    if (finest != nullptr && finest->reachable && std::isfinite(analysis->gci_fine)) {
+      view.half_width = analysis->gci_fine * finest->voyage_hours;
+      view.verdict += absl::StrFormat(", GCI_fine %.3f %%", 100.0 * analysis->gci_fine);
+    }
+    if (std::isfinite(analysis->extrapolated) && std::isfinite(analysis->order)) {
+      view.extrapolated = analysis->extrapolated;
+      view.order = analysis->order;
+      view.verdict += absl::StrFormat(", order %.2f", view.order);
+    }
+  }
+  return view;
+}
+
+// The least-squares fit that gave the bar, or the Richardson fit V(h) = V_ext + (V_1 - V_ext)
+// (h / h_1)^p through the two finest grids, from d_n = 0 to the coarsest grid.
+std::vector<std::pair<double, double>> VtFitCurve(
+    const SampleBarView& view, const StudyGridResult* finest,
+    const std::vector<std::pair<double, double>>& points, Plot* plot) {
+  std::vector<std::pair<double, double>> fit;
+  if (!(std::isfinite(view.extrapolated) && finest != nullptr && finest->dn_nm > 0 &&
+        (view.lsq_fit || std::isfinite(view.order)))) {
+    return fit;
+  }
+  double h_max = 0;
+  for (const auto& [h, v] : points) h_max = std::max(h_max, h);
+  constexpr int kSteps = 60;
+  for (int i = 0; i <= kSteps; ++i) {
+    const double h = h_max * static_cast<double>(i) / kSteps;
+    const double v = view.lsq_fit ? view.lsq_fit->At(h)
+                                  : view.extrapolated + (finest->voyage_hours - view.extrapolated) *
+                                                            std::pow(h / finest->dn_nm, view.order);
+    if (!std::isfinite(v)) continue;
+    fit.emplace_back(h, v);
+    plot->y().Include(v);
+  }
+  return fit;
+}
+
+// The grids' points, the fit and the bar drawn on the plot, whose data ranges are set.
+void DrawVtVsDn(const SampleBarView& view, const StudyGridResult* finest,
+                const std::vector<std::pair<double, double>>& points, Plot* plot) {
+  const double half_width = view.half_width, extrapolated = view.extrapolated;
+  plot->x().Include(0.0);
+  plot->y().Include(extrapolated);
+  if (std::isfinite(half_width)) {
+    plot->y().Include(finest->voyage_hours - half_width);
+    plot->y().Include(finest->voyage_hours + half_width);
+  }
+  const std::vector<std::pair<double, double>> fit = VtFitCurve(view, finest, points, plot);
+  plot->DrawAxes();
+  std::vector<LegendEntry> legend = {{kBlue, "solved grids", false, false, true}};
+  if (std::isfinite(extrapolated)) {
+    plot->Curve(fit, kOrange, 1.5, "6,4");
+    plot->Diamond(0.0, extrapolated, kOrange);
+    legend.push_back(
+        {kOrange,
+         absl::StrFormat(
+             "%s %.2f h",
+             view.lsq_fit ? absl::StrCat("least-squares fit (",
+                                         std::string(ErrorFitName(view.lsq_fit->kind)), "), phi_0")
+                          : std::string("Richardson extrapolation"),
+             extrapolated),
+         false, true});
+  }
+  if (std::isfinite(half_width)) {
+    plot->ErrorBar(finest->dn_nm, finest->voyage_hours - half_width,
+                   finest->voyage_hours + half_width, kBlue);
+    legend.push_back({kBlue, view.lsq_fit || view.least_squares
+                                 ? absl::StrFormat("± U = %.2f h", half_width)
+                                 : absl::StrFormat("± GCI_fine V_1 = %.2f h", half_width)});
+  }
+  for (const auto& [x, y] : points) plot->Marker(x, y, kBlue);
+  plot->Legend(legend);
+}
+
 StudyFigure VtVsDn(const StudySpec& spec, const StudyStatistics& stats,
                    const std::vector<StudySample>& samples, const FigureOptions& options) {
   StudyFigure fig;
@@ -492,19 +615,7 @@ StudyFigure VtVsDn(const StudySpec& spec, const StudyStatistics& stats,
   fig.title = "Voyage time against grid spacing";
   fig.csv = Row({"departure", "departure_utc", "kind", "grid", "dn_nm", "reachable", "voyage_hours",
                  "half_width_hours"});
-  const int32_t ref = stats.reference_factor_index;
-  const StudySample* sample = nullptr;
-  if (options.departure.has_value()) {
-    sample = FindSample(samples, *options.departure, ref);
-  } else {
-    for (const DepartureStatistics& d : stats.departures) {  // by increasing index
-      const StudySample* s = FindSample(samples, d.index, ref);
-      if (s != nullptr && ReachableGrids(*s) >= 3) {
-        sample = s;
-        break;
-      }
-    }
-  }
+  const StudySample* sample = VtVsDnSample(stats, samples, options);
   std::string subtitle = Subtitle(spec, stats);
   if (sample == nullptr) {
     Plot plot(options, fig.title, subtitle, "grid spacing d_n (nm)", "voyage time V_t (h)");
@@ -513,115 +624,35 @@ StudyFigure VtVsDn(const StudySpec& spec, const StudyStatistics& stats,
   }
   const std::string departure_utc =
       FormatUtcHours(DepartureHours(spec.schedule, sample->departure));
-  const StatusOr<GciAnalysis> analysis = SampleGci(*sample);
   const StudyGridResult* finest = FinestGrid(*sample);
-  double half_width = kGciUndefined, extrapolated = kGciUndefined, order = kGciUndefined;
-  std::string verdict = "no GCI";
-  // A least-squares study draws its own bar and the fit that gave it.
-  const StatusOr<ErrorBar> bar = SampleErrorBar(*sample, StudyEstimator(spec));
-  const LeastSquaresFit* lsq_fit = nullptr;
-  if (bar.ok() && bar->estimator == ErrorEstimator::kLeastSquares && bar->least_squares) {
-    const LeastSquaresUncertainty& l = *bar->least_squares;
-    verdict = absl::StrFormat("least squares over %d grids: ", bar->grids.size());
-    if (l.bound_available && finest != nullptr && finest->reachable) {
-      half_width = l.uncertainty;
-      extrapolated = l.phi0;
-      for (const LeastSquaresFit& f : l.fits) {
-        if (f.kind == l.fit && f.weighted == l.weighted) lsq_fit = &f;
-      }
-      verdict += absl::StrFormat("%s fit%s, U %.3f %% of V_1, safety factor %.3g",
-                                 ErrorFitName(l.fit), l.weighted ? " (weighted)" : "",
-                                 100.0 * l.relative_uncertainty, l.safety_factor);
-      if (std::isfinite(l.order)) verdict += absl::StrFormat(", order %.2f", l.order);
-    } else {
-      verdict += "no bound";
-    }
-  } else if (analysis.ok()) {
-    verdict = CaseName(analysis->convergence);
-    if (finest != nullptr && finest->reachable && std::isfinite(analysis->gci_fine)) {
-      half_width = analysis->gci_fine * finest->voyage_hours;
-      verdict += absl::StrFormat(", GCI_fine %.3f %%", 100.0 * analysis->gci_fine);
-    }
-    if (std::isfinite(analysis->extrapolated) && std::isfinite(analysis->order)) {
-      extrapolated = analysis->extrapolated;
-      order = analysis->order;
-      verdict += absl::StrFormat(", order %.2f", order);
-    }
-  }
+  const SampleBarView view = ViewSampleBar(spec, *sample, finest);
   Plot plot(options,
             absl::StrFormat("%s: departure %d (%s), %s", fig.title, sample->departure,
                             departure_utc, ReferenceText(stats)),
-            subtitle + "; " + verdict, "grid spacing d_n (nm)", "voyage time V_t (h)");
+            subtitle + "; " + view.verdict, "grid spacing d_n (nm)", "voyage time V_t (h)");
   const std::string dep = Count(sample->departure);
   std::vector<std::pair<double, double>> points;
   for (size_t i = 0; i < sample->grids.size(); ++i) {
     const StudyGridResult& g = sample->grids[i];
     const bool ok = g.reachable && std::isfinite(g.voyage_hours);
     const bool is_finest = &g == finest;
-    fig.csv +=
-        Row({dep, departure_utc, "grid", Count(static_cast<int64_t>(i)), Num(g.dn_nm, 3),
-             ok ? "1" : "0", ok ? Hours(g.voyage_hours) : "", is_finest ? Hours(half_width) : ""});
+    fig.csv += Row({dep, departure_utc, "grid", Count(static_cast<int64_t>(i)), Num(g.dn_nm, 3),
+                    ok ? "1" : "0", ok ? Hours(g.voyage_hours) : "",
+                    is_finest ? Hours(view.half_width) : ""});
     if (!ok || !std::isfinite(g.dn_nm)) continue;
     points.emplace_back(g.dn_nm, g.voyage_hours);
     plot.x().Include(g.dn_nm);
     plot.y().Include(g.voyage_hours);
   }
-  if (std::isfinite(extrapolated)) {
-    fig.csv +=
-        Row({dep, departure_utc, "extrapolated", "", Num(0.0, 3), "", Hours(extrapolated), ""});
+  if (std::isfinite(view.extrapolated)) {
+    fig.csv += Row(
+        {dep, departure_utc, "extrapolated", "", Num(0.0, 3), "", Hours(view.extrapolated), ""});
   }
   if (!plot.HasData()) {
     fig.svg = plot.NoData();
     return fig;
   }
-  plot.x().Include(0.0);
-  plot.y().Include(extrapolated);
-  if (std::isfinite(half_width)) {
-    plot.y().Include(finest->voyage_hours - half_width);
-    plot.y().Include(finest->voyage_hours + half_width);
-  }
-  // The least-squares fit that gave the bar, or the Richardson fit V(h) = V_ext + (V_1 - V_ext)
-  // (h / h_1)^p through the two finest grids, from d_n = 0 to the coarsest grid.
-  std::vector<std::pair<double, double>> fit;
-  if (std::isfinite(extrapolated) && finest != nullptr && finest->dn_nm > 0 &&
-      (lsq_fit != nullptr || std::isfinite(order))) {
-    double h_max = 0;
-    for (const auto& [h, v] : points) h_max = std::max(h_max, h);
-    constexpr int kSteps = 60;
-    for (int i = 0; i <= kSteps; ++i) {
-      const double h = h_max * static_cast<double>(i) / kSteps;
-      const double v = lsq_fit != nullptr ? lsq_fit->At(h)
-                                          : extrapolated + (finest->voyage_hours - extrapolated) *
-                                                               std::pow(h / finest->dn_nm, order);
-      if (!std::isfinite(v)) continue;
-      fit.emplace_back(h, v);
-      plot.y().Include(v);
-    }
-  }
-  plot.DrawAxes();
-  std::vector<LegendEntry> legend = {{kBlue, "solved grids", false, false, true}};
-  if (std::isfinite(extrapolated)) {
-    plot.Curve(fit, kOrange, 1.5, "6,4");
-    plot.Diamond(0.0, extrapolated, kOrange);
-    legend.push_back(
-        {kOrange,
-         absl::StrFormat("%s %.2f h",
-                         lsq_fit != nullptr
-                             ? absl::StrCat("least-squares fit (",
-                                            std::string(ErrorFitName(lsq_fit->kind)), "), phi_0")
-                             : std::string("Richardson extrapolation"),
-                         extrapolated),
-         false, true});
-  }
-  if (std::isfinite(half_width)) {
-    plot.ErrorBar(finest->dn_nm, finest->voyage_hours - half_width,
-                  finest->voyage_hours + half_width, kBlue);
-    legend.push_back({kBlue, lsq_fit != nullptr || (bar.ok() && bar->least_squares)
-                                 ? absl::StrFormat("± U = %.2f h", half_width)
-                                 : absl::StrFormat("± GCI_fine V_1 = %.2f h", half_width)});
-  }
-  for (const auto& [x, y] : points) plot.Marker(x, y, kBlue);
-  plot.Legend(legend);
+  DrawVtVsDn(view, finest, points, &plot);
   fig.svg = plot.str();
   return fig;
 }

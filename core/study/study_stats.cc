@@ -182,6 +182,202 @@ int32_t ReferenceFactorIndex(const std::vector<double>& factors) {
   return best;
 }
 
+namespace {
+
+// Departure -> one sample per factor (nullptr where missing). A map, not a dense table: a
+// study in progress of 100000 departures may hold a handful of samples. Samples outside the
+// study or repeated are counted in summary->samples_ignored.
+std::map<int32_t, std::vector<const StudySample*>> SampleTable(
+    const std::vector<StudySample>& samples, int64_t departure_count, size_t factor_count,
+    StudySummary* summary) {
+  std::map<int32_t, std::vector<const StudySample*>> table;
+  for (const StudySample& sample : samples) {
+    if (sample.departure < 0 || sample.departure >= departure_count || sample.factor < 0 ||
+        static_cast<size_t>(sample.factor) >= factor_count) {
+      ++summary->samples_ignored;
+      continue;
+    }
+    std::vector<const StudySample*>& row = table[sample.departure];
+    if (row.empty()) row.assign(factor_count, nullptr);
+    const StudySample*& slot = row[static_cast<size_t>(sample.factor)];
+    if (slot != nullptr) {
+      ++summary->samples_ignored;
+      continue;
+    }
+    slot = &sample;
+  }
+  return table;
+}
+
+// The values gathered over the departures: per factor, and of the reference-factor samples
+// for the summary.
+struct Gathered {
+  explicit Gathered(size_t factor_count)
+      : hours(factor_count),
+        nondim(factor_count),
+        gci(factor_count),
+        error_hours(factor_count),
+        bar_hours(factor_count),
+        bar_fraction(factor_count) {}
+
+  std::vector<std::vector<double>> hours, nondim, gci, error_hours, bar_hours, bar_fraction;
+  std::vector<double> summary_bar_hours, summary_bar_fraction, trusted_bar_hours,
+      trusted_bar_fraction;
+  std::vector<double> summary_gci, summary_error, summary_hours, trusted_gci, trusted_error;
+  int64_t monotone_above_one = 0;
+};
+
+// The samples of one departure, factor by factor (d's bar from the reference factor's).
+void AddDepartureSamples(const std::vector<const StudySample*>& row, size_t ref,
+                         ErrorEstimator estimator, DepartureStatistics* d, StudyStatistics* stats,
+                         Gathered* g) {
+  StudySummary& summary = stats->summary;
+  const double reference_hours = d->reference_hours;
+  for (size_t f = 0; f < row.size(); ++f) {
+    const StudySample* sample = row[f];
+    FactorStatistics& fs = stats->factors[f];
+    const SampleState state = StateOf(sample);
+    if (state == SampleState::kMissing) continue;
+    ++summary.samples_present;
+    // One estimate per sample (the least squares cost about 0.2 ms each).
+    const SampleBar bar = ComputeSampleBar(*sample, estimator);
+    ++summary.samples_no_bar[static_cast<size_t>(bar.no_bar)];
+    if (f == ref) {
+      d->has_bar = state != SampleState::kFailed;
+      d->bar = bar;
+    }
+    if (state == SampleState::kFailed) {
+      ++fs.failed;
+      ++summary.samples_failed;
+      continue;
+    }
+    if (state == SampleState::kReachable && std::isfinite(bar.half_width_hours)) {
+      g->bar_hours[f].push_back(bar.half_width_hours);
+      g->bar_fraction[f].push_back(bar.half_width_hours / VoyageHours(sample));
+    }
+    if (state == SampleState::kUnreachable) {
+      ++fs.unreachable;
+    } else {
+      const double v = VoyageHours(sample);
+      g->hours[f].push_back(v);
+      if (std::isfinite(reference_hours)) {
+        d->nondim[f] = v / reference_hours;
+        g->nondim[f].push_back(d->nondim[f]);
+      }
+    }
+    const StatusOr<GciAnalysis> analysis = SampleGci(*sample);
+    if (analysis.ok() && std::isfinite(analysis->gci_fine) && state == SampleState::kReachable) {
+      g->gci[f].push_back(analysis->gci_fine);
+      g->error_hours[f].push_back(analysis->gci_fine * VoyageHours(sample));
+    }
+  }
+}
+
+// The GCI of the reference-factor sample.
+void AddReferenceGci(const StudySample* reference, DepartureStatistics* d, StudySummary* summary,
+                     Gathered* g) {
+  const SampleState reference_state = StateOf(reference);
+  if (reference_state != SampleState::kReachable && reference_state != SampleState::kUnreachable) {
+    return;
+  }
+  const double reference_hours = d->reference_hours;
+  for (const StudyGridResult& grid : reference->grids) {
+    if (grid.reachable && std::isfinite(grid.voyage_hours)) ++d->reachable_grids;
+  }
+  const StatusOr<GciAnalysis> analysis = SampleGci(*reference);
+  if (!analysis.ok()) return;
+  d->has_gci_analysis = true;
+  d->convergence = analysis->convergence;
+  d->order = analysis->order;
+  d->extrapolated_hours = analysis->extrapolated;
+  ++summary->departures_with_gci_analysis;
+  const int c = static_cast<int>(analysis->convergence);
+  if (c >= 0 && c < kConvergenceCaseCount) ++summary->convergence_counts[static_cast<size_t>(c)];
+  if (std::isfinite(analysis->gci_fine) && std::isfinite(reference_hours)) {
+    d->gci_fine = analysis->gci_fine;
+    d->error_hours = analysis->gci_fine * reference_hours;
+    ++summary->departures_with_gci;
+    g->summary_gci.push_back(d->gci_fine);
+    g->summary_error.push_back(d->error_hours);
+    if (d->convergence == ConvergenceCase::kMonotone && d->order > 1.0) ++g->monotone_above_one;
+    if (d->convergence == ConvergenceCase::kMonotone && analysis->order_plausible) {
+      g->trusted_gci.push_back(d->gci_fine);
+      g->trusted_error.push_back(d->error_hours);
+    }
+  }
+}
+
+// The error bar of the reference-factor sample.
+void AddReferenceBar(const DepartureStatistics& d, StudySummary* summary, Gathered* g) {
+  if (!d.has_bar) return;
+  ++summary->departures_with_bar_analysis;
+  ++summary->bar_class_counts[static_cast<size_t>(d.bar.bar_class)];
+  if (!std::isfinite(d.bar.half_width_hours) || !std::isfinite(d.reference_hours)) return;
+  ++summary->departures_with_bar;
+  if (d.bar.estimator == ErrorEstimator::kLeastSquares) {
+    ++summary->fit_counts[static_cast<size_t>(d.bar.fit)];
+    if (d.bar.fit_weighted) ++summary->fit_weighted;
+  }
+  const double fraction = d.bar.half_width_hours / d.reference_hours;
+  g->summary_bar_hours.push_back(d.bar.half_width_hours);
+  g->summary_bar_fraction.push_back(fraction);
+  if (BarClassTrusted(d.bar.bar_class)) {
+    g->trusted_bar_hours.push_back(d.bar.half_width_hours);
+    g->trusted_bar_fraction.push_back(fraction);
+  }
+}
+
+// Each factor's moments over the departures.
+void SummarizeFactors(const Gathered& g, std::vector<FactorStatistics>* factors) {
+  for (size_t f = 0; f < factors->size(); ++f) {
+    FactorStatistics& fs = (*factors)[f];
+    const Moments m = ComputeMoments(g.hours[f]);
+    fs.n = m.n;
+    fs.mean_hours = m.mean;
+    fs.sd_hours = m.sd;
+    fs.min_hours = m.min;
+    fs.max_hours = m.max;
+    const Moments nd = ComputeMoments(g.nondim[f]);
+    fs.nondim_n = nd.n;
+    fs.nondim_mean = nd.mean;
+    fs.nondim_sd = nd.sd;
+    fs.gci_n = static_cast<int64_t>(g.gci[f].size());
+    fs.mean_gci_fine = Mean(g.gci[f]);
+    fs.mean_error_hours = Mean(g.error_hours[f]);
+    fs.bar_n = static_cast<int64_t>(g.bar_hours[f].size());
+    fs.mean_half_width_hours = Mean(g.bar_hours[f]);
+    fs.mean_half_width_fraction = Mean(g.bar_fraction[f]);
+  }
+}
+
+// The summary's means and medians over the reference-factor samples.
+void Summarize(const Gathered& g, StudySummary* summary) {
+  summary->mean_half_width_hours = Mean(g.summary_bar_hours);
+  summary->median_half_width_hours = Median(g.summary_bar_hours);
+  summary->mean_half_width_fraction = Mean(g.summary_bar_fraction);
+  summary->median_half_width_fraction = Median(g.summary_bar_fraction);
+  summary->departures_bar_trusted = static_cast<int64_t>(g.trusted_bar_hours.size());
+  summary->trusted_mean_half_width_hours = Mean(g.trusted_bar_hours);
+  summary->trusted_mean_half_width_fraction = Mean(g.trusted_bar_fraction);
+  summary->trusted_median_half_width_fraction = Median(g.trusted_bar_fraction);
+
+  if (summary->departures_with_gci > 0) {
+    summary->monotone_order_above_one_share = static_cast<double>(g.monotone_above_one) /
+                                              static_cast<double>(summary->departures_with_gci);
+  }
+  summary->mean_gci_fine = Mean(g.summary_gci);
+  summary->median_gci_fine = Median(g.summary_gci);
+  summary->mean_error_hours = Mean(g.summary_error);
+  summary->departures_trusted = static_cast<int64_t>(g.trusted_gci.size());
+  summary->trusted_mean_gci_fine = Mean(g.trusted_gci);
+  summary->trusted_median_gci_fine = Median(g.trusted_gci);
+  summary->trusted_mean_error_hours = Mean(g.trusted_error);
+  summary->reference_reachable = static_cast<int64_t>(g.summary_hours.size());
+  summary->mean_hours = Mean(g.summary_hours);
+}
+
+}  // namespace
+
 StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
                                        const std::vector<StudySample>& samples) {
   StudyStatistics stats;
@@ -195,182 +391,30 @@ StudyStatistics ComputeStudyStatistics(const StudySpec& spec,
   StudySummary& summary = stats.summary;
   summary.departures = departure_count;
   summary.samples_expected = departure_count * static_cast<int64_t>(factor_count);
-
-  // Departure -> one sample per factor (nullptr where missing). A map, not a dense table: a
-  // study in progress of 100000 departures may hold a handful of samples.
-  std::map<int32_t, std::vector<const StudySample*>> table;
-  for (const StudySample& sample : samples) {
-    if (sample.departure < 0 || sample.departure >= departure_count || sample.factor < 0 ||
-        static_cast<size_t>(sample.factor) >= factor_count) {
-      ++summary.samples_ignored;
-      continue;
-    }
-    std::vector<const StudySample*>& row = table[sample.departure];
-    if (row.empty()) row.assign(factor_count, nullptr);
-    const StudySample*& slot = row[static_cast<size_t>(sample.factor)];
-    if (slot != nullptr) {
-      ++summary.samples_ignored;
-      continue;
-    }
-    slot = &sample;
-  }
+  const std::map<int32_t, std::vector<const StudySample*>> table =
+      SampleTable(samples, departure_count, factor_count, &summary);
 
   // Per-factor values, gathered over departures.
-  std::vector<std::vector<double>> hours(factor_count), nondim(factor_count), gci(factor_count),
-      error_hours(factor_count), bar_hours(factor_count), bar_fraction(factor_count);
+  Gathered gathered(factor_count);
   const ErrorEstimator estimator = StudyEstimator(spec);
   summary.estimator = estimator;
-  std::vector<double> summary_bar_hours, summary_bar_fraction, trusted_bar_hours,
-      trusted_bar_fraction;
   stats.factors.resize(factor_count);
   for (size_t f = 0; f < factor_count; ++f) stats.factors[f].factor = spec.factors[f];
-
-  std::vector<double> summary_gci, summary_error, summary_hours, trusted_gci, trusted_error;
-  int64_t monotone_above_one = 0;
   const size_t ref = static_cast<size_t>(std::max(0, stats.reference_factor_index));
-
   for (const auto& [departure, row] : table) {
     DepartureStatistics d;
     d.index = departure;
     d.departure_hours = DepartureHours(spec.schedule, departure);
     d.nondim.assign(factor_count, kNaN);
-    const double reference_hours = VoyageHours(row[ref]);
-    d.reference_hours = reference_hours;
-
-    for (size_t f = 0; f < factor_count; ++f) {
-      const StudySample* sample = row[f];
-      FactorStatistics& fs = stats.factors[f];
-      const SampleState state = StateOf(sample);
-      if (state == SampleState::kMissing) continue;
-      ++summary.samples_present;
-      // One estimate per sample (the least squares cost about 0.2 ms each).
-      const SampleBar bar = ComputeSampleBar(*sample, estimator);
-      ++summary.samples_no_bar[static_cast<size_t>(bar.no_bar)];
-      if (f == ref) {
-        d.has_bar = state != SampleState::kFailed;
-        d.bar = bar;
-      }
-      if (state == SampleState::kFailed) {
-        ++fs.failed;
-        ++summary.samples_failed;
-        continue;
-      }
-      if (state == SampleState::kReachable && std::isfinite(bar.half_width_hours)) {
-        bar_hours[f].push_back(bar.half_width_hours);
-        bar_fraction[f].push_back(bar.half_width_hours / VoyageHours(sample));
-      }
-      if (state == SampleState::kUnreachable) {
-        ++fs.unreachable;
-      } else {
-        const double v = VoyageHours(sample);
-        hours[f].push_back(v);
-        if (std::isfinite(reference_hours)) {
-          d.nondim[f] = v / reference_hours;
-          nondim[f].push_back(d.nondim[f]);
-        }
-      }
-      const StatusOr<GciAnalysis> analysis = SampleGci(*sample);
-      if (analysis.ok() && std::isfinite(analysis->gci_fine) && state == SampleState::kReachable) {
-        gci[f].push_back(analysis->gci_fine);
-        error_hours[f].push_back(analysis->gci_fine * VoyageHours(sample));
-      }
-    }
-
-    // The GCI of the reference-factor sample.
-    const StudySample* reference = row[ref];
-    const SampleState reference_state = StateOf(reference);
-    if (reference_state == SampleState::kReachable ||
-        reference_state == SampleState::kUnreachable) {
-      for (const StudyGridResult& grid : reference->grids) {
-        if (grid.reachable && std::isfinite(grid.voyage_hours)) ++d.reachable_grids;
-      }
-      const StatusOr<GciAnalysis> analysis = SampleGci(*reference);
-      if (analysis.ok()) {
-        d.has_gci_analysis = true;
-        d.convergence = analysis->convergence;
-        d.order = analysis->order;
-        d.extrapolated_hours = analysis->extrapolated;
-        ++summary.departures_with_gci_analysis;
-        const int c = static_cast<int>(analysis->convergence);
-        if (c >= 0 && c < kConvergenceCaseCount)
-          ++summary.convergence_counts[static_cast<size_t>(c)];
-        if (std::isfinite(analysis->gci_fine) && std::isfinite(reference_hours)) {
-          d.gci_fine = analysis->gci_fine;
-          d.error_hours = analysis->gci_fine * reference_hours;
-          ++summary.departures_with_gci;
-          summary_gci.push_back(d.gci_fine);
-          summary_error.push_back(d.error_hours);
-          if (d.convergence == ConvergenceCase::kMonotone && d.order > 1.0) ++monotone_above_one;
-          if (d.convergence == ConvergenceCase::kMonotone && analysis->order_plausible) {
-            trusted_gci.push_back(d.gci_fine);
-            trusted_error.push_back(d.error_hours);
-          }
-        }
-      }
-    }
-    if (d.has_bar) {
-      ++summary.departures_with_bar_analysis;
-      ++summary.bar_class_counts[static_cast<size_t>(d.bar.bar_class)];
-      if (std::isfinite(d.bar.half_width_hours) && std::isfinite(reference_hours)) {
-        ++summary.departures_with_bar;
-        if (d.bar.estimator == ErrorEstimator::kLeastSquares) {
-          ++summary.fit_counts[static_cast<size_t>(d.bar.fit)];
-          if (d.bar.fit_weighted) ++summary.fit_weighted;
-        }
-        const double fraction = d.bar.half_width_hours / reference_hours;
-        summary_bar_hours.push_back(d.bar.half_width_hours);
-        summary_bar_fraction.push_back(fraction);
-        if (BarClassTrusted(d.bar.bar_class)) {
-          trusted_bar_hours.push_back(d.bar.half_width_hours);
-          trusted_bar_fraction.push_back(fraction);
-        }
-      }
-    }
-    if (std::isfinite(reference_hours)) summary_hours.push_back(reference_hours);
+    d.reference_hours = VoyageHours(row[ref]);
+    AddDepartureSamples(row, ref, estimator, &d, &stats, &gathered);
+    AddReferenceGci(row[ref], &d, &summary, &gathered);
+    AddReferenceBar(d, &summary, &gathered);
+    if (std::isfinite(d.reference_hours)) gathered.summary_hours.push_back(d.reference_hours);
     stats.departures.push_back(std::move(d));
   }
-
-  for (size_t f = 0; f < factor_count; ++f) {
-    FactorStatistics& fs = stats.factors[f];
-    const Moments m = ComputeMoments(hours[f]);
-    fs.n = m.n;
-    fs.mean_hours = m.mean;
-    fs.sd_hours = m.sd;
-    fs.min_hours = m.min;
-    fs.max_hours = m.max;
-    const Moments nd = ComputeMoments(nondim[f]);
-    fs.nondim_n = nd.n;
-    fs.nondim_mean = nd.mean;
-    fs.nondim_sd = nd.sd;
-    fs.gci_n = static_cast<int64_t>(gci[f].size());
-    fs.mean_gci_fine = Mean(gci[f]);
-    fs.mean_error_hours = Mean(error_hours[f]);
-    fs.bar_n = static_cast<int64_t>(bar_hours[f].size());
-    fs.mean_half_width_hours = Mean(bar_hours[f]);
-    fs.mean_half_width_fraction = Mean(bar_fraction[f]);
-  }
-  summary.mean_half_width_hours = Mean(summary_bar_hours);
-  summary.median_half_width_hours = Median(summary_bar_hours);
-  summary.mean_half_width_fraction = Mean(summary_bar_fraction);
-  summary.median_half_width_fraction = Median(summary_bar_fraction);
-  summary.departures_bar_trusted = static_cast<int64_t>(trusted_bar_hours.size());
-  summary.trusted_mean_half_width_hours = Mean(trusted_bar_hours);
-  summary.trusted_mean_half_width_fraction = Mean(trusted_bar_fraction);
-  summary.trusted_median_half_width_fraction = Median(trusted_bar_fraction);
-
-  if (summary.departures_with_gci > 0) {
-    summary.monotone_order_above_one_share =
-        static_cast<double>(monotone_above_one) / static_cast<double>(summary.departures_with_gci);
-  }
-  summary.mean_gci_fine = Mean(summary_gci);
-  summary.median_gci_fine = Median(summary_gci);
-  summary.mean_error_hours = Mean(summary_error);
-  summary.departures_trusted = static_cast<int64_t>(trusted_gci.size());
-  summary.trusted_mean_gci_fine = Mean(trusted_gci);
-  summary.trusted_median_gci_fine = Median(trusted_gci);
-  summary.trusted_mean_error_hours = Mean(trusted_error);
-  summary.reference_reachable = static_cast<int64_t>(summary_hours.size());
-  summary.mean_hours = Mean(summary_hours);
+  SummarizeFactors(gathered, &stats.factors);
+  Summarize(gathered, &summary);
   return stats;
 }
 
