@@ -19,12 +19,11 @@ bool Clear(const LandMask& mask, const LatLon& a, const LatLon& b) {
   return mask.ArcIsClear(a, b, HaversineNm(a, b) * 1.0001 + 1e-9);
 }
 
-}  // namespace
-
-StatusOr<WaterSearch> WaterSearch::Run(const LandMask& mask, const LatLon& origin, double radius_nm,
-                                       double step_nm, const WaterSearchOptions& options) {
+// The search's arguments within their bounds; the lattice's half side (nodes from the origin
+// to an edge) in *half.
+Status ValidateWaterSearch(const LandMask& mask, const LatLon& origin, double radius_nm,
+                           double step_nm, const WaterSearchOptions& options, double* half) {
   const double min_clearance_nm = options.min_clearance_nm;
-  const double stop_clearance_nm = options.stop_clearance_nm;
   if (!std::isfinite(origin.lat_deg) || !std::isfinite(origin.lon_deg) ||
       std::fabs(origin.lat_deg) > 80) {
     return InvalidArgument("a water path needs a finite origin within 80 degrees of the equator");
@@ -39,16 +38,58 @@ StatusOr<WaterSearch> WaterSearch::Run(const LandMask& mask, const LatLon& origi
     return InvalidArgument("water path margin %g nm is not allowed; use 0 to 100 nm",
                            min_clearance_nm);
   }
-  const double half = std::ceil(radius_nm / step_nm);
-  if ((2 * half + 1) * (2 * half + 1) > double(kMaxNodes)) {
+  *half = std::ceil(radius_nm / step_nm);
+  if ((2 * *half + 1) * (2 * *half + 1) > double(kMaxNodes)) {
     return InvalidArgument(
         "a water path over %g nm in %g nm steps needs %.0f lattice nodes; at most %d are allowed",
-        radius_nm, step_nm, (2 * half + 1) * (2 * half + 1), kMaxNodes);
+        radius_nm, step_nm, (2 * *half + 1) * (2 * *half + 1), kMaxNodes);
   }
   if (!mask.Contains(origin) || mask.IsLand(origin)) {
     return absl::FailedPreconditionError(
         absl::StrFormat("the water path's origin (%.4f, %.4f) is on land or outside the raster",
                         origin.lat_deg, origin.lon_deg));
+  }
+  return absl::OkStatus();
+}
+
+using QueueItem = std::pair<double, int32_t>;
+using Queue = std::priority_queue<QueueItem, std::vector<QueueItem>, std::greater<QueueItem>>;
+
+// The origin joined to every water node within `reach_nm` (and the radius) that a land-free
+// arc reaches, nodes at most 20 steps off: `node(r, c)` is a node's position, `water(r, c)`
+// whether it may be sailed.
+template <typename NodeAt, typename Water>
+void JoinOriginReach(const LandMask& mask, const LatLon& origin, double reach_nm, double radius_nm,
+                     double step_nm, int half, int side, int32_t start, NodeAt&& node,
+                     Water&& water, std::vector<double>* dist, std::vector<int32_t>* pred,
+                     Queue* queue) {
+  const int reach = std::min(20, static_cast<int>(reach_nm / step_nm));
+  for (int dr = -reach; dr <= reach; ++dr) {
+    for (int dc = -reach; dc <= reach; ++dc) {
+      const int r = half + dr, c = half + dc;
+      if ((dr == 0 && dc == 0) || r < 0 || c < 0 || r >= side || c >= side) continue;
+      const LatLon q = node(r, c);
+      const double d = HaversineNm(origin, q);
+      if (d > reach_nm || d > radius_nm || !water(r, c) || !Clear(mask, origin, q)) continue;
+      const int32_t j = r * side + c;
+      if (d < (*dist)[size_t(j)]) {
+        (*dist)[size_t(j)] = d;
+        (*pred)[size_t(j)] = start;
+        queue->push({d, j});
+      }
+    }
+  }
+}
+
+}  // namespace
+
+StatusOr<WaterSearch> WaterSearch::Run(const LandMask& mask, const LatLon& origin, double radius_nm,
+                                       double step_nm, const WaterSearchOptions& options) {
+  const double min_clearance_nm = options.min_clearance_nm;
+  const double stop_clearance_nm = options.stop_clearance_nm;
+  double half = 0;
+  if (Status st = ValidateWaterSearch(mask, origin, radius_nm, step_nm, options, &half); !st.ok()) {
+    return st;
   }
   WaterSearch s;
   s.mask_ = &mask;
@@ -77,31 +118,16 @@ StatusOr<WaterSearch> WaterSearch::Run(const LandMask& mask, const LatLon& origi
     }
     return st == 1;
   };
-  using Item = std::pair<double, int32_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  Queue queue;
   const int32_t start = s.half_ * s.side_ + s.half_;
   state[size_t(start)] = 1;
   s.dist_[size_t(start)] = 0;
   queue.push({0.0, start});
   std::vector<uint8_t> done(count, 0);
   if (std::isfinite(options.origin_reach_nm) && options.origin_reach_nm > 0) {
-    const int reach = std::min(20, static_cast<int>(options.origin_reach_nm / step_nm));
-    for (int dr = -reach; dr <= reach; ++dr) {
-      for (int dc = -reach; dc <= reach; ++dc) {
-        const int r = s.half_ + dr, c = s.half_ + dc;
-        if ((dr == 0 && dc == 0) || r < 0 || c < 0 || r >= s.side_ || c >= s.side_) continue;
-        const LatLon q = s.Node(r, c);
-        const double d = HaversineNm(origin, q);
-        if (d > options.origin_reach_nm || d > radius_nm || !water(r, c) || !Clear(mask, origin, q))
-          continue;
-        const int32_t j = r * s.side_ + c;
-        if (d < s.dist_[size_t(j)]) {
-          s.dist_[size_t(j)] = d;
-          s.pred_[size_t(j)] = start;
-          queue.push({d, j});
-        }
-      }
-    }
+    JoinOriginReach(
+        mask, origin, options.origin_reach_nm, radius_nm, step_nm, s.half_, s.side_, start,
+        [&](int r, int c) { return s.Node(r, c); }, water, &s.dist_, &s.pred_, &queue);
   }
   static constexpr int kDr[8] = {-1, -1, -1, 0, 0, 1, 1, 1};
   static constexpr int kDc[8] = {-1, 0, 1, -1, 1, -1, 0, 1};
