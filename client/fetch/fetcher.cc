@@ -549,7 +549,8 @@ struct Fetcher {
         req.model.name, req.probe_cycles, tried.front(), tried.back()));
   }
 
-  StatusOr<FetchReport> Go() {
+  // The request's options, checked before anything is fetched.
+  Status Validate() const {
     if (Status s = ValidateHttpOptions(req.http); !s.ok()) return s;
     if (req.steps.empty()) return InvalidArgument("--steps lists no step");
     if (req.probe_cycles < 1 || req.probe_cycles > 40) {
@@ -572,6 +573,11 @@ struct Fetcher {
           req.model.name);
     }
     if (req.out_dir.empty()) return InvalidArgument("--out (the weather folder) is required");
+    return absl::OkStatus();
+  }
+
+  // The run (the request's, or the latest published) and the dataset's id.
+  Status RunAndId() {
     if (req.run) {
       report.run = *req.run;
     } else {
@@ -588,6 +594,12 @@ struct Fetcher {
       return InvalidArgument("--id '%s' is not allowed; use 1-64 letters, digits, '-' or '_'",
                              report.id);
     }
+    return absl::OkStatus();
+  }
+
+  // The weather folder (created), with the manifest's path in the report; an error when the
+  // dataset exists already.
+  StatusOr<std::string> OutFolder() {
     std::error_code ec;
     fs::create_directories(req.out_dir, ec);
     if (!fs::is_directory(req.out_dir, ec)) {
@@ -600,10 +612,13 @@ struct Fetcher {
           absl::StrFormat("dataset %s already exists (%s); choose another --id or remove it first",
                           report.id, report.manifest_path));
     }
-    const std::string staging = out + "/." + report.id + ".partial";
-    const std::string work = staging + "/work";
-    const std::string files = staging + "/" + report.id;
-    // A different request left in the staging folder is not resumed.
+    return out;
+  }
+
+  // The staging folder with its work and files folders; a different request left in it is not
+  // resumed.
+  Status Stage(const std::string& staging, const std::string& work, const std::string& files) {
+    std::error_code ec;
     nlohmann::json sig = {{"model", req.model.name},
                           {"run", report.run.Text()},
                           {"steps", req.steps},
@@ -624,8 +639,11 @@ struct Fetcher {
     }
     fs::create_directories(work, ec);
     fs::create_directories(files, ec);
-    if (Status s = WriteAtomically(work + "/request.json", sig_text); !s.ok()) return s;
+    return WriteAtomically(work + "/request.json", sig_text);
+  }
 
+  // Every step fetched into `files`, with progress after each.
+  Status Steps(const std::string& work, const std::string& files) {
     const std::string member_tag = req.member ? "_m" + Pad(*req.member, 2) : "";
     int done = 0;
     for (int step : req.steps) {
@@ -647,6 +665,11 @@ struct Fetcher {
                                      : std::string()));
       }
     }
+    return absl::OkStatus();
+  }
+
+  // The dataset's manifest (with the files' SHA-256) written to `path` in the staging folder.
+  Status WriteManifest(const std::string& staging, const std::string& path) {
     nlohmann::json manifest;
     manifest["id"] = report.id;
     manifest["description"] = absl::StrFormat(
@@ -672,24 +695,31 @@ struct Fetcher {
       manifest["bbox"] = {req.bbox->south, req.bbox->west, req.bbox->north, req.bbox->east};
       manifest["subset"] = req.grib_filter ? "GRIB filter (server)" : "ecCodes (after download)";
     }
-    const std::string staged_manifest = staging + "/" + report.id + ".json";
-    if (Status s = WriteAtomically(staged_manifest, manifest.dump(2) + "\n"); !s.ok()) return s;
+    return WriteAtomically(path, manifest.dump(2) + "\n");
+  }
+
+  // The same check a solve makes: the files load as one dataset (when they hold the wind).
+  Status CheckLoads(const std::string& staged_manifest, const std::string& staging) const {
     const bool wind =
         req.variables.empty() ||
         std::all_of(req.model.wind.begin(), req.model.wind.end(), [&](const auto& w) {
           return std::any_of(req.variables.begin(), req.variables.end(),
                              [&](const VariableWanted& v) { return v.variable == w.variable; });
         });
-    if (wind) {
-      // The same check a solve makes: the files load as one dataset.
-      auto loaded = Dataset::FromManifest(staged_manifest);
-      if (!loaded.ok()) {
-        return absl::DataLossError(absl::StrFormat(
-            "the fetched files do not load as a dataset (%s); kept in %s for inspection",
-            loaded.status().message(), staging));
-      }
+    if (!wind) return absl::OkStatus();
+    auto loaded = Dataset::FromManifest(staged_manifest);
+    if (!loaded.ok()) {
+      return absl::DataLossError(absl::StrFormat(
+          "the fetched files do not load as a dataset (%s); kept in %s for inspection",
+          loaded.status().message(), staging));
     }
-    // Publish: the files' folder, then the manifest (what makes the dataset visible).
+    return absl::OkStatus();
+  }
+
+  // Publish: the files' folder, then the manifest (what makes the dataset visible).
+  Status Publish(const std::string& out, const std::string& files,
+                 const std::string& staged_manifest, const std::string& staging) {
+    std::error_code ec;
     const std::string final_files = out + "/" + report.id;
     if (fs::exists(final_files, ec)) fs::remove_all(final_files, ec);  // a crash's leftover
     fs::rename(files, final_files, ec);
@@ -703,6 +733,23 @@ struct Fetcher {
           "cannot move %s to %s: %s", staged_manifest, report.manifest_path, ec.message()));
     }
     fs::remove_all(staging, ec);
+    return absl::OkStatus();
+  }
+
+  StatusOr<FetchReport> Go() {
+    if (Status s = Validate(); !s.ok()) return s;
+    if (Status s = RunAndId(); !s.ok()) return s;
+    auto out = OutFolder();
+    if (!out.ok()) return out.status();
+    const std::string staging = *out + "/." + report.id + ".partial";
+    const std::string work = staging + "/work";
+    const std::string files = staging + "/" + report.id;
+    if (Status s = Stage(staging, work, files); !s.ok()) return s;
+    if (Status s = Steps(work, files); !s.ok()) return s;
+    const std::string staged_manifest = staging + "/" + report.id + ".json";
+    if (Status s = WriteManifest(staging, staged_manifest); !s.ok()) return s;
+    if (Status s = CheckLoads(staged_manifest, staging); !s.ok()) return s;
+    if (Status s = Publish(*out, files, staged_manifest, staging); !s.ok()) return s;
     return report;
   }
 };
