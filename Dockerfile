@@ -9,16 +9,35 @@
 # tests/deploy/dockerfile_test.sh checks that they stay the same as the Makefile's.
 # See deploy/README.md for compose and Kubernetes.
 
+# Build arguments, both optional: the CMake preset the build stage builds with, release (make
+# build's) or ci (the same build with warnings as errors, make build's with CI=true); and where
+# the build stage puts the source tree. The compiler cache below hits only when both are those of
+# the tree that filled it: the binaries' built-in data and web directories are its paths (the
+# runtime stage points them at /opt/wxroute instead).
+ARG WXROUTE_PRESET=release
+ARG WXROUTE_SRC=/src
+
 # ---- build: toolchain and -dev packages, the C++ build, the web build
 FROM debian:bookworm AS build
+ARG WXROUTE_PRESET
+ARG WXROUTE_SRC
 # WXROUTE_SETUP=build: setup.sh (and `make web`, which runs it) installs the build dependencies
 # only, not the test, browser and container tools.
 ENV DEBIAN_FRONTEND=noninteractive WXROUTE_SETUP=build
-WORKDIR /src
+WORKDIR $WXROUTE_SRC
 COPY scripts/setup.sh scripts/setup.sh
 RUN bash scripts/setup.sh && rm -rf /var/lib/apt/lists/*
 COPY . .
-RUN cmake --preset release && cmake --build build/release -j "$(nproc)" --target wxroute-server wxroute
+# A compiler cache, used only when given: a ccache directory mounted at /ccache (for instance
+# `podman build -v ~/.cache/ccache:/ccache`, as tests/deploy/podman_compose_test.sh does with
+# the one `make build` fills, the same commands and flags); this build's hits and misses are
+# shown after it. Without it, the plain build.
+RUN if [ -d /ccache ]; then export CCACHE_DIR=/ccache CCACHE_BASEDIR="$PWD" CCACHE_NOHASHDIR=1 \
+      CCACHE_STATSLOG=/tmp/ccache-stats.log \
+      CMAKE_C_COMPILER_LAUNCHER=ccache CMAKE_CXX_COMPILER_LAUNCHER=ccache; fi \
+ && cmake --preset "$WXROUTE_PRESET" \
+ && cmake --build "build/$WXROUTE_PRESET" -j "$(nproc)" --target wxroute-server wxroute \
+ && if [ -s /tmp/ccache-stats.log ]; then ccache --show-log-stats && rm /tmp/ccache-stats.log; fi
 # Behind a TLS-inspecting proxy npm needs the proxy's CA: pass the trust store as the build secret
 # ca_bundle (`--secret id=ca_bundle,src=/etc/ssl/certs/ca-certificates.crt`). Used only when given
 # (node then trusts it besides its own CAs); never stored in a layer.
@@ -33,7 +52,8 @@ RUN apt-get update -qq \
  && apt-get install -y -qq --no-install-recommends nginx curl \
  && rm -rf /var/lib/apt/lists/* /etc/nginx/sites-enabled/default
 COPY deploy/nginx/ /etc/wxroute-nginx/
-COPY --from=build /src/client/web/dist /usr/share/wxroute/web
+ARG WXROUTE_SRC
+COPY --from=build ${WXROUTE_SRC}/client/web/dist /usr/share/wxroute/web
 ENV WXROUTE_REST_UPSTREAM=wxroute-server-1:8080,wxroute-server-2:8080 \
     WXROUTE_GRPC_UPSTREAM=wxroute-server-1:50051,wxroute-server-2:50051 \
     NGINX_HTTP_LISTEN=8080 \
@@ -59,11 +79,14 @@ RUN apt-get update -qq \
  && install -d -o wxroute -g wxroute /var/lib/wxroute /var/lib/wxroute/runs \
       /var/lib/wxroute/data /var/lib/wxroute/studies \
       /var/lib/wxroute/polars
-COPY --from=build /src/build/release/server/wxroute-server /src/build/release/client/wxroute \
+ARG WXROUTE_PRESET
+ARG WXROUTE_SRC
+COPY --from=build ${WXROUTE_SRC}/build/${WXROUTE_PRESET}/server/wxroute-server \
+     ${WXROUTE_SRC}/build/${WXROUTE_PRESET}/client/wxroute \
      /usr/local/bin/
-COPY --from=build /src/data /opt/wxroute/data
-COPY --from=build /src/client/web/dist /opt/wxroute/web
-# The binaries' built-in data directory is the build stage's /src/data; point them here instead.
+COPY --from=build ${WXROUTE_SRC}/data /opt/wxroute/data
+COPY --from=build ${WXROUTE_SRC}/client/web/dist /opt/wxroute/web
+# The binaries' built-in data directory is the build stage's (/src/data); point them here instead.
 ENV WXROUTE_DATA_DIR=/opt/wxroute/data
 USER wxroute:wxroute
 WORKDIR /var/lib/wxroute

@@ -7,6 +7,17 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 FUZZ_SECONDS ?= 30
 
+# Compiled through ccache when it is installed (scripts/setup.sh installs it): rebuilds, and the
+# image's build stage in tests/deploy/podman_compose_test.sh (make build's commands, in this
+# tree's path), hit the cache. CMake takes the launchers from the environment when it first
+# configures a build directory.
+ifneq ($(shell command -v ccache 2>/dev/null),)
+export CMAKE_C_COMPILER_LAUNCHER ?= ccache
+export CMAKE_CXX_COMPILER_LAUNCHER ?= ccache
+export CCACHE_BASEDIR ?= $(CURDIR)
+export CCACHE_NOHASHDIR ?= 1
+endif
+
 .PHONY: all setup configure build test test-quick test-podman demo demo-forecast bench fuzz format clean web
 
 all: build
@@ -36,10 +47,10 @@ $(WEB_DIR)/dist/index.html: $(WEB_DIR)/node_modules/.package-lock.json $(WEB_SOU
 test: build
 	@ctest --preset $(PRESET) -j $(JOBS)
 
-# The deployment built and run for real with podman (root; long: deploy/README.md). Not yet part of
-# `make test`.
-test-podman:
-	@tests/deploy/podman_compose_test.sh
+# The deployment built and run for real with podman (root; deploy/README.md) on its own, after
+# make build (whose compiler cache the image's build stage reuses).
+test-podman: build
+	@tests/deploy/podman_compose_test.sh $(PRESET)
 
 # The unit tests alone (CTest label unit: no servers, browser or nginx; no web build needed).
 # The other labels: integration, browser, deploy (ctest --preset $(PRESET) -L LABEL).

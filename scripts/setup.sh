@@ -6,8 +6,9 @@
 set -euo pipefail
 
 PACKAGES=(
-  # toolchain
-  build-essential cmake ninja-build pkg-config
+  # toolchain (ccache: `make build` compiles through it when it is installed, and so does the
+  # image's build stage when given a cache)
+  build-essential cmake ninja-build pkg-config ccache
   # core and CLI
   libabsl-dev nlohmann-json3-dev libcli11-dev
   # weather files (GRIB through ecCodes, whose CMake package also needs its tools; NetCDF; HDF5,

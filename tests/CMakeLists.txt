@@ -61,9 +61,10 @@ set_tests_properties(deploy_dockerfile PROPERTIES TIMEOUT 120 LABELS deploy)
 # The deployment for real (tests/deploy/podman_compose_test.sh: base images by debootstrap, the
 # Dockerfile's images and a PostgreSQL image built with podman, deploy/compose.yaml run with
 # podman-compose, a solve, a replica killed, the run read through the other) is run by
-# `make test-podman`, not by `make test`: a clean run took 56 min on this 2-core machine
-# (2026-12-17: base images by debootstrap 24 min, network-bound; the server image 31 min;
-# deploy/README.md), several times the rest of `make test` together.
+# `make test-podman`, not by `make test`: the packages it fetches are now fetched once and the
+# host's compiler cache is mounted into the image build, but on a machine whose -dev packages
+# are older than the archive's (as here) the image still compiles the server itself, which is
+# most of a clean run (deploy/README.md has the figures).
 
 # Browser tests (client/web)
 # Headless Debian Chromium driven by playwright-core loads the page from wxroute-server

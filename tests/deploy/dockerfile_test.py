@@ -64,10 +64,22 @@ def parse_dockerfile(path):
         cur += s
         lines.append(cur)
         cur = ""
-    stages = []
+    stages, defaults = [], {}
     for line in lines:
         instr, _, args = line.partition(" ")
         instr = instr.upper()
+        if instr == "ARG":
+            # Build arguments as they are without --build-arg: their defaults substituted below.
+            name, eq, value = args.strip().partition("=")
+            if eq:
+                defaults[name] = value.strip('"')
+            elif name not in defaults:
+                fail(f"ARG {name} has no default")
+            continue
+        for name, value in defaults.items():
+            var = rf"\$(?:\{{{name}\}}|{name}\b)"
+            args = re.sub(rf'"([^"\s]*){var}([^"\s]*)"', rf"\g<1>{value}\g<2>", args)
+            args = re.sub(var, value, args)
         if instr == "FROM":
             m = re.match(r"(\S+)(?:\s+AS\s+(\S+))?", args, re.I)
             stages.append({"image": m.group(1), "name": m.group(2) or str(len(stages)), "ins": []})

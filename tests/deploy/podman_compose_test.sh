@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
 # The deployment built and run for real: the Dockerfile's images built with podman, and
 # deploy/compose.yaml run with podman-compose: PostgreSQL, two wxroute-server replicas, nginx.
-#   usage: podman_compose_test.sh
+#   usage: podman_compose_test.sh [PRESET]
+# PRESET: the CMake preset the image's build stage builds with, release (the default) or ci: the
+# one the host's build tree was made with, so that the build stage hits the compiler cache that
+# build filled.
 # Needs root (podman, runc, podman-compose, debootstrap: scripts/setup.sh) and the Debian archive.
 #
 # 1. debian:bookworm and debian:bookworm-slim made here (no image registry is reachable):
@@ -29,8 +32,17 @@ repo=$(cd "$here/../.." && pwd)
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 ok() { echo "ok   $*"; }
+preset=${1:-release}
+case "$preset" in
+  release | ci) ;;
+  *) fail "PRESET is '$preset'; allowed: release, ci (the Dockerfile's WXROUTE_PRESET)" ;;
+esac
 if [ "$(id -u)" -ne 0 ]; then
   echo "SKIP: needs root (podman with its own storage, debootstrap); CI runs as root" >&2
+  exit 77
+fi
+if ! command -v podman >/dev/null; then
+  echo "SKIP: no podman (scripts/setup.sh installs it)" >&2
   exit 77
 fi
 for c in podman runc podman-compose debootstrap curl python3; do
@@ -68,6 +80,43 @@ graphroot = "$tmp/root"
 runroot = "$tmp/runroot"
 EOF
 export CONTAINERS_CONF="$tmp/containers.conf" CONTAINERS_STORAGE_CONF="$tmp/storage.conf"
+
+# Nothing downloaded twice. One package archive for the whole run: the .debs the host's apt kept
+# (/var/cache/apt/archives, filled by scripts/setup.sh; WXROUTE_APT_ARCHIVES names another, ""
+# none) hard-linked into $tmp/apt-archives, which debootstrap takes as its --cache-dir and every
+# image build's apt as its /var/cache/apt/archives (a build volume: in no layer). A package is
+# used only when its checksum is the one in the archive's index (debootstrap and apt check it;
+# a stale one is fetched again); what one step fetches is there for the next.
+# The packages fetched (those of debootstrap's base system: the host's apt never downloaded
+# them; Node.js for the web build) are kept for the next run in a per-user cache
+# (WXROUTE_PODMAN_CACHE, "" none), by the same name and checked the same way.
+apt_archives="$tmp/apt-archives"
+mkdir -p "$apt_archives/partial"
+host_archives=${WXROUTE_APT_ARCHIVES-/var/cache/apt/archives}
+deb_cache=${WXROUTE_PODMAN_CACHE-${XDG_CACHE_HOME:-$HOME/.cache}/wxroute-podman}
+deb_cache=${deb_cache:+$deb_cache/debs}
+for d in "$host_archives" "$deb_cache"; do
+  if [ -n "$d" ] && compgen -G "$d/*.deb" >/dev/null; then
+    cp -l -n "$d/"*.deb "$apt_archives/" 2>/dev/null || cp -n "$d/"*.deb "$apt_archives/"
+  fi
+done
+echo "NOTE $(find "$apt_archives" -maxdepth 1 -name '*.deb' | wc -l) packages from ${host_archives:-nowhere} and ${deb_cache:-nowhere} in the run's package archive"
+keep_debs() {  # the packages this run fetched, into the per-user cache
+  [ -n "$deb_cache" ] && mkdir -p "$deb_cache" || return 0
+  find "$apt_archives" -maxdepth 1 -name '*.deb' -links 1 -exec cp -l -n {} "$deb_cache/" \; 2>/dev/null
+}
+# The compiler cache: the host's ccache directory (`make build` fills it: the Makefile compiles
+# through ccache), mounted at /ccache, which the build stage uses when it is there. The build
+# stage runs make build's cmake commands with this tree's preset and in this tree's path
+# (WXROUTE_PRESET, WXROUTE_SRC), so the compiler runs with the same arguments as here; an object
+# is reused when the headers it was compiled with are the same too (not when the host's -dev
+# packages are older than the archive's, which the image installs), and the image's own objects
+# are kept there for the next run. WXROUTE_CCACHE_DIR names another cache directory, "" none.
+ccache_dir=${WXROUTE_CCACHE_DIR-$(ccache -k cache_dir 2>/dev/null || true)}
+[ -n "$ccache_dir" ] && [ ! -d "$ccache_dir" ] && ccache_dir=""
+volumes=(-v "$apt_archives:/var/cache/apt/archives")
+[ -n "$ccache_dir" ] && volumes+=(-v "$ccache_dir:/ccache")
+echo "NOTE compiler cache: ${ccache_dir:-none}"
 export TMPDIR="$tmp/tmp"
 PM=(podman --root "$tmp/root" --runroot "$tmp/runroot")
 pm() { "${PM[@]}" "$@"; }
@@ -97,6 +146,7 @@ cleanup() {
     # The dnsname plugin's rule letting the network's containers ask its dnsmasq stays behind.
     [ -n "$br" ] && iptables -D INPUT -i "$br" -p udp -m udp --dport 53 -j ACCEPT 2>/dev/null
   done
+  keep_debs
   if [ -z "$keep" ]; then
     # The images go with the directory (quicker than `podman rmi`); first whatever podman left
     # mounted under it (its storage's own bind mount, overlay layers, shm), deepest first.
@@ -121,7 +171,7 @@ mkdir -p "$tmp/tmp"
 if [ -n "$keep" ] && pm image exists "debian:$suite" && pm image exists "debian:$suite-slim"; then
   echo "NOTE reusing debian:$suite and debian:$suite-slim from $keep"
 else
-timeout 1800 debootstrap --variant=minbase "$suite" "$tmp/rootfs" "$mirror" >"$tmp/debootstrap.log" 2>&1 ||
+timeout 1800 debootstrap --variant=minbase --cache-dir="$apt_archives" "$suite" "$tmp/rootfs" "$mirror" >"$tmp/debootstrap.log" 2>&1 ||
   { tail -30 "$tmp/debootstrap.log" >&2; fail "debootstrap $suite $mirror"; }
 # The official images' sources (with security updates) and no apt lists or caches.
 rm -f "$tmp/rootfs/etc/apt/sources.list"
@@ -138,6 +188,9 @@ Suites: $suite-security
 Components: main
 Signed-By: /usr/share/keyrings/debian-archive-keyring.gpg
 EOF
+# As in the official images: dpkg without a sync per file (a container's file system is thrown
+# away if the machine crashes mid-install).
+echo force-unsafe-io >"$tmp/rootfs/etc/dpkg/dpkg.cfg.d/docker-apt-speedup"
 rm -rf "$tmp/rootfs/var/lib/apt/lists/"* "$tmp/rootfs/var/cache/apt/"*.bin \
   "$tmp/rootfs/var/cache/apt/archives/"*.deb "$tmp/rootfs/var/log/"*.log
 tar -C "$tmp/rootfs" -c . | pm import -q --change 'CMD ["bash"]' - "debian:$suite" >/dev/null
@@ -170,7 +223,7 @@ build() {  # build LOG ARG...
   local log=$1
   shift
   timeout 5400 "${PM[@]}" build --runtime runc --network host --format docker --layers "${secret[@]}" \
-    "$@" >"$tmp/$log" 2>&1 || { tail -60 "$tmp/$log" >&2; fail "podman build $* (log above)"; }
+    "${volumes[@]}" "$@" >"$tmp/$log" 2>&1 || { tail -60 "$tmp/$log" >&2; fail "podman build $* (log above)"; }
 }
 build_image() {  # build_image IMAGE LOG ARG...: built, or (WXROUTE_PODMAN_KEEP) reused if there
   local image=$1 log=$2
@@ -181,9 +234,12 @@ build_image() {  # build_image IMAGE LOG ARG...: built, or (WXROUTE_PODMAN_KEEP)
     build "$log" -t "$image" "$@"
   fi
 }
-build_image localhost/wxroute:latest build-runtime.log --target runtime "$repo"
+build_image localhost/wxroute:latest build-runtime.log --target runtime \
+  --build-arg "WXROUTE_PRESET=$preset" --build-arg "WXROUTE_SRC=$repo" "$repo"
+grep -A12 '^Cacheable calls' "$tmp/build-runtime.log" | grep -E 'Hits|Misses|Cacheable' | sed 's/^/NOTE ccache in the build stage: /' || true
 phase image-runtime
-build_image localhost/wxroute-web:latest build-web.log --target web "$repo"
+build_image localhost/wxroute-web:latest build-web.log --target web \
+  --build-arg "WXROUTE_PRESET=$preset" --build-arg "WXROUTE_SRC=$repo" "$repo"
 phase image-web
 build_image localhost/wxroute-test-postgres:15 build-postgres.log "$here/postgres"
 phase image-postgres
