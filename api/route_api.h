@@ -14,7 +14,7 @@
 #include "core/ensemble/ensemble.h"
 #include "core/router/data_resolver.h"
 #include "core/router/router.h"
-#include "core/solver/cancel.h"
+#include "core/common/cancel.h"
 #include "wxroute/v1/routing.pb.h"
 
 namespace wxroute::api {

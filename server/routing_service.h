@@ -10,7 +10,7 @@
 #include "api/route_api.h"
 #include "core/ensemble/ensemble.h"
 #include "core/router/router.h"
-#include "core/solver/cancel.h"
+#include "core/common/cancel.h"
 #include "server/data_cache.h"
 #include "server/run_log.h"
 #include "wxroute/v1/routing.pb.h"

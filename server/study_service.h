@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
-#include "core/solver/cancel.h"
+#include "core/common/cancel.h"
 #include "core/study/study.h"
 #include "core/study/study_ensemble.h"
 #include "core/study/study_runner.h"

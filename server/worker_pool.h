@@ -8,7 +8,7 @@
 // logged.
 //
 // A running job cannot be pre-empted: Shutdown waits for it. Long jobs (solves) should carry a
-// CancelToken (core/solver/cancel.h) that the owner cancels when the drain bound is near.
+// CancelToken (core/common/cancel.h) that the owner cancels when the drain bound is near.
 //
 // Thread safety: every member function may be called from any thread, except that Shutdown
 // (and the destructor) must not be called from inside a job (it joins the workers).

@@ -25,7 +25,7 @@
 #include "core/land/grid_land.h"
 #include "core/land/land_mask.h"
 #include "core/polar/polar.h"
-#include "core/solver/cancel.h"
+#include "core/common/cancel.h"
 #include "core/solver/earliest_arrival.h"
 #include "core/solver/isochrones.h"
 #include "core/weather/weather.h"

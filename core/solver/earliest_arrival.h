@@ -12,7 +12,7 @@
 #include "core/grid/route_grid.h"
 #include "core/land/grid_land.h"
 #include "core/polar/polar.h"
-#include "core/solver/cancel.h"
+#include "core/common/cancel.h"
 #include "core/weather/weather.h"
 
 namespace wxroute {

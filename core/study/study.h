@@ -15,7 +15,7 @@
 #include "core/land/coastline.h"
 #include "core/polar/polar.h"
 #include "core/router/router.h"
-#include "core/solver/cancel.h"
+#include "core/common/cancel.h"
 #include "core/weather/weather.h"
 
 namespace wxroute {

@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "core/common/status.h"
-#include "core/solver/cancel.h"
+#include "core/common/cancel.h"
 #include "core/study/study.h"
 
 namespace wxroute {
