@@ -953,17 +953,18 @@ void AddSolveCounts(const SolveStats& s, SolveStats* total) {
 // One segment of a chain (SolveChain): the plain lattice, then departure and arrival legs out
 // to each of kLegLevels from land, until one routes it.
 struct Router::SegmentSolve {
-  SegmentSolve(Router& router, Chain& chain, ChainRun& run, std::vector<Waypoint>& waypoints,
-               double& t, size_t s, size_t segments, const SegmentLattice& lattice, bool skip_plain)
-      : router(router),
-        chain(chain),
-        run(run),
-        waypoints(waypoints),
-        t(t),
-        s(s),
-        segments(segments),
-        lattice(lattice),
-        skip_plain(skip_plain) {}
+  SegmentSolve(Router& router_in, Chain& chain_in, ChainRun& run_in,
+               std::vector<Waypoint>& waypoints_in, double& t_in, size_t s_in, size_t segments_in,
+               const SegmentLattice& lattice_in, bool skip_plain_in)
+      : router(router_in),
+        chain(chain_in),
+        run(run_in),
+        waypoints(waypoints_in),
+        t(t_in),
+        s(s_in),
+        segments(segments_in),
+        lattice(lattice_in),
+        skip_plain(skip_plain_in) {}
 
   Router& router;
   Chain& chain;
@@ -1320,14 +1321,15 @@ void AddChainVerdict(const Passage& passage, const std::vector<GridRun>& runs, E
 // request's angles, the land raster and the ends moved off it, every grid built, flagged and
 // solved, the passages (a chain through via points, legs and spines round land), the result.
 struct Router::LadderSolve {
-  LadderSolve(Router& router, RouteRequest& request, const WeatherSource& weather,
-              const CancelToken* cancel, const std::vector<double>& ladder, RouteResult& result)
-      : router(router),
-        request(request),
-        weather(weather),
-        cancel(cancel),
-        ladder(ladder),
-        result(result) {}
+  LadderSolve(Router& router_in, RouteRequest& request_in, const WeatherSource& weather_in,
+              const CancelToken* cancel_in, const std::vector<double>& ladder_in,
+              RouteResult& result_in)
+      : router(router_in),
+        request(request_in),
+        weather(weather_in),
+        cancel(cancel_in),
+        ladder(ladder_in),
+        result(result_in) {}
 
   Router& router;
   RouteRequest& request;  // its ends and via points as moved off the land
