@@ -103,7 +103,7 @@ uint64_t ClassicTypeSize(uint64_t type, int version) {
 
 namespace netcdf_internal {
 
-// One function (about 120 lines) on purpose: it reads the header in the order the format
+// long: one function (122 lines) on purpose: it reads the header in the order the format
 // specification lays it out (magic, numrecs, dim_list, gatt_list, var_list, then the data's
 // extent), and its lambdas share the cursor, the version's count width and the "incomplete"
 // versus "bad" outcome; split, each part would need all of them passed in.
