@@ -269,7 +269,10 @@ StatusOr<std::vector<StudySample>> StudyStore::Load(const std::string& id, int32
   return LoadWhere(id, begin, end);
 }
 
-StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& path) {
+namespace {
+
+// A path the study store can be created at: not empty, not a folder, in a folder that exists.
+Status CheckStorePath(const std::string& path) {
   if (path.empty()) return absl::InvalidArgumentError("study store: the path is empty");
   const std::filesystem::path p(path);
   std::error_code ec;
@@ -282,17 +285,12 @@ StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& 
     return absl::NotFoundError(
         absl::StrFormat("study store: the folder %s does not exist", parent.string()));
   }
-  sqlite3* db = nullptr;
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
-      SQLITE_OK) {
-    Status s = SqlError(db, "open " + path);
-    sqlite3_close(db);
-    return s;
-  }
-  std::unique_ptr<StudyStore> store(new SqliteStudyStore(db));
-  sqlite3_busy_timeout(db, 5000);
-  // Switching a new file to WAL takes an exclusive lock, refused at once (no busy wait) while
-  // another connection opens the same file: try again for up to 5 s.
+  return absl::OkStatus();
+}
+
+// WAL with full syncs. Switching a new file to WAL takes an exclusive lock, refused at once (no
+// busy wait) while another connection opens the same file: try again for up to 5 s.
+Status SetWalMode(sqlite3* db, const std::string& path) {
   int rc = SQLITE_BUSY;
   for (int attempt = 0; attempt < 250; ++attempt) {
     rc = sqlite3_exec(db, "PRAGMA journal_mode=WAL; PRAGMA synchronous=FULL;", nullptr, nullptr,
@@ -305,97 +303,132 @@ StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& 
     return absl::FailedPreconditionError(
         absl::StrFormat("study store: %s is not a SQLite database (%s)", path, sqlite3_errmsg(db)));
   }
-  // One number from a query; the statement is finalized before the next one (a statement left
-  // open keeps a read transaction, and a write lock is then refused without waiting).
-  auto read_int = [db](const char* sql, int64_t* out) {
-    Stmt q(db, sql);
-    if (!q.ok() || q.Step() != SQLITE_ROW) return false;
-    *out = q.ColInt(0);
-    return true;
-  };
-  auto newer = [&](int64_t version) {
-    return absl::FailedPreconditionError(
-        absl::StrFormat("study store: %s has schema version %d, newer than this program's %d", path,
-                        version, kSchemaVersion));
-  };
-  int64_t version = 0;
-  if (!read_int("PRAGMA user_version", &version)) return SqlError(db, "read the schema version");
-  if (version > kSchemaVersion) return newer(version);
-  if (version == 0) {
-    // Create the schema under the write lock, looking again once it is held: another process
-    // (a second CLI, a reader) may have created it since.
-    if (sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
-      return SqlError(db, "lock " + path + " to create the schema");
-    }
-    auto rollback = [db] { sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr); };
-    int64_t tables = 0;
-    if (!read_int("PRAGMA user_version", &version) ||
-        !read_int("SELECT count(*) FROM sqlite_master WHERE type = 'table'", &tables)) {
-      Status s = SqlError(db, "inspect " + path);
-      rollback();
-      return s;
-    }
-    if (version == 0) {
-      if (tables != 0) {
-        rollback();
-        return absl::FailedPreconditionError(absl::StrFormat(
-            "study store: %s holds other tables and is not a study store; give another file",
-            path));
-      }
-      char* err = nullptr;
-      if (sqlite3_exec(db, kSchema, nullptr, nullptr, &err) != SQLITE_OK) {
-        const std::string msg = err ? err : "";
-        sqlite3_free(err);
-        rollback();
-        return absl::InternalError("study store: create the schema: " + msg);
-      }
-    }
-    if (sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
-      Status s = SqlError(db, "create the schema");
-      rollback();
-      return s;
-    }
-    if (version > kSchemaVersion) return newer(version);
+  return absl::OkStatus();
+}
+
+// One number from a query; the statement is finalized before the next one (a statement left
+// open keeps a read transaction, and a write lock is then refused without waiting).
+bool ReadInt(sqlite3* db, const char* sql, int64_t* out) {
+  Stmt q(db, sql);
+  if (!q.ok() || q.Step() != SQLITE_ROW) return false;
+  *out = q.ColInt(0);
+  return true;
+}
+
+Status NewerSchema(const std::string& path, int64_t version) {
+  return absl::FailedPreconditionError(
+      absl::StrFormat("study store: %s has schema version %d, newer than this program's %d", path,
+                      version, StudyStore::kSchemaVersion));
+}
+
+// Creates the schema under the write lock, looking again once it is held: another process (a
+// second CLI, a reader) may have created it since.
+Status CreateSchema(sqlite3* db, const std::string& path) {
+  if (sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
+    return SqlError(db, "lock " + path + " to create the schema");
   }
-  // One upgrade step, `from` to `from + 1`, under the write lock, looking again once it is held
-  // (another process may have run it since).
-  auto upgrade = [&](int64_t from, const char* sql) -> Status {
-    if (sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
-      return SqlError(db, "lock " + path + " to upgrade the schema");
+  auto rollback = [db] { sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr); };
+  int64_t version = 0, tables = 0;
+  if (!ReadInt(db, "PRAGMA user_version", &version) ||
+      !ReadInt(db, "SELECT count(*) FROM sqlite_master WHERE type = 'table'", &tables)) {
+    Status s = SqlError(db, "inspect " + path);
+    rollback();
+    return s;
+  }
+  if (version == 0) {
+    if (tables != 0) {
+      rollback();
+      return absl::FailedPreconditionError(absl::StrFormat(
+          "study store: %s holds other tables and is not a study store; give another file", path));
     }
     char* err = nullptr;
-    if (read_int("PRAGMA user_version", &version) && version == from &&
-        sqlite3_exec(db, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    if (sqlite3_exec(db, kSchema, nullptr, nullptr, &err) != SQLITE_OK) {
       const std::string msg = err ? err : "";
       sqlite3_free(err);
-      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
-      return absl::InternalError(
-          absl::StrFormat("study store: upgrade the schema to version %d: %s", from + 1, msg));
+      rollback();
+      return absl::InternalError("study store: create the schema: " + msg);
     }
-    if (sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
-      Status s = SqlError(db, "upgrade the schema");
-      sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
-      return s;
-    }
-    return absl::OkStatus();
-  };
+  }
+  if (sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
+    Status s = SqlError(db, "create the schema");
+    rollback();
+    return s;
+  }
+  if (version > StudyStore::kSchemaVersion) return NewerSchema(path, version);
+  return absl::OkStatus();
+}
+
+// One upgrade step, `from` to `from + 1`, under the write lock, looking again once it is held
+// (another process may have run it since).
+Status UpgradeStep(sqlite3* db, const std::string& path, int64_t from, const char* sql) {
+  if (sqlite3_exec(db, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) != SQLITE_OK) {
+    return SqlError(db, "lock " + path + " to upgrade the schema");
+  }
+  char* err = nullptr;
+  int64_t version = 0;
+  if (ReadInt(db, "PRAGMA user_version", &version) && version == from &&
+      sqlite3_exec(db, sql, nullptr, nullptr, &err) != SQLITE_OK) {
+    const std::string msg = err ? err : "";
+    sqlite3_free(err);
+    sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+    return absl::InternalError(
+        absl::StrFormat("study store: upgrade the schema to version %d: %s", from + 1, msg));
+  }
+  if (sqlite3_exec(db, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK) {
+    Status s = SqlError(db, "upgrade the schema");
+    sqlite3_exec(db, "ROLLBACK", nullptr, nullptr, nullptr);
+    return s;
+  }
+  return absl::OkStatus();
+}
+
+// The schema at this program's version: created in a new file, upgraded step by step in an
+// older one, refused when newer; then the three tables checked.
+Status MigrateSchema(sqlite3* db, const std::string& path) {
+  int64_t version = 0;
+  if (!ReadInt(db, "PRAGMA user_version", &version)) {
+    return SqlError(db, "read the schema version");
+  }
+  if (version > StudyStore::kSchemaVersion) return NewerSchema(path, version);
+  if (version == 0) {
+    if (Status s = CreateSchema(db, path); !s.ok()) return s;
+  }
   const std::pair<int64_t, const char*> steps[] = {
       {1, kSqliteTo2}, {2, kSqliteTo3}, {3, kSqliteTo4}};
   for (const auto& [from, sql] : steps) {
-    if (!read_int("PRAGMA user_version", &version)) {
+    if (!ReadInt(db, "PRAGMA user_version", &version)) {
       return SqlError(db, "read the schema version");
     }
     if (version != from) continue;
-    if (Status s = upgrade(from, sql); !s.ok()) return s;
+    if (Status s = UpgradeStep(db, path, from, sql); !s.ok()) return s;
   }
   int64_t known = 0;
-  if (!read_int("SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results',"
-                "'study_leases')",
-                &known) ||
+  if (!ReadInt(db,
+               "SELECT count(*) FROM sqlite_master WHERE name IN ('studies','study_results',"
+               "'study_leases')",
+               &known) ||
       known != 3) {
     return absl::FailedPreconditionError(
         absl::StrFormat("study store: %s is not a study store", path));
   }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+StatusOr<std::unique_ptr<StudyStore>> SqliteStudyStore::Open(const std::string& path) {
+  if (Status s = CheckStorePath(path); !s.ok()) return s;
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
+      SQLITE_OK) {
+    Status s = SqlError(db, "open " + path);
+    sqlite3_close(db);
+    return s;
+  }
+  std::unique_ptr<StudyStore> store(new SqliteStudyStore(db));
+  sqlite3_busy_timeout(db, 5000);
+  if (Status s = SetWalMode(db, path); !s.ok()) return s;
+  if (Status s = MigrateSchema(db, path); !s.ok()) return s;
   return store;
 }
 
