@@ -359,9 +359,28 @@ StatusOr<std::shared_ptr<const Dataset>> DataCache::GetDataset(const std::string
   const int64_t now = std::chrono::duration_cast<std::chrono::nanoseconds>(
                           std::chrono::steady_clock::now().time_since_epoch())
                           .count();
+  std::shared_ptr<const DatasetProbe> probe = QuickProbe(id, weather_dir, now);
+  if (!probe) {
+    StatusOr<std::shared_ptr<const DatasetProbe>> full = FullProbe(id, weather_dir, now);
+    if (!full.ok()) return full.status();
+    if ((*full)->key.empty()) {
+      // A file is missing or unreadable: let the loader say so (nothing is cached).
+      {
+        std::lock_guard<std::mutex> lock(mu_);
+        ++counters_[kDataset].misses;
+      }
+      return Dataset::FromManifest((*full)->manifest_path);
+    }
+    probe = *std::move(full);
+  }
+  return LoadProbed(id, *probe);
+}
 
-  // The quick check: the folder, the manifest and the files as they were at the last full
-  // lookup of this id (a probe is only kept for files older than the racy window).
+// The quick check: the folder, the manifest and the files as they were at the last full lookup
+// of this id (a probe is only kept for files older than the racy window).
+std::shared_ptr<const DataCache::DatasetProbe> DataCache::QuickProbe(const std::string& id,
+                                                                     const std::string& weather_dir,
+                                                                     int64_t now) {
   std::shared_ptr<const DatasetProbe> probe;
   {
     std::lock_guard<std::mutex> lock(probe_mu_);
@@ -370,103 +389,87 @@ StatusOr<std::shared_ptr<const Dataset>> DataCache::GetDataset(const std::string
       probe = it->second;  // shared: no copy of the manifest per request
     }
   }
-  if (probe) {
-    auto same = [](const std::string& path, const FileSig& sig, bool dir) {
-      StatusOr<FileSig> now_sig = Stat(path, dir);
-      return now_sig.ok() && *now_sig == sig;
-    };
-    bool fresh = same(weather_dir, probe->dir, true) &&
-                 same(probe->manifest_path, probe->manifest_sig, false);
-    for (size_t i = 0; fresh && i < probe->resolved.size(); ++i) {
-      fresh = same(probe->resolved[i], probe->file_sigs[i], false);
-    }
-    if (!fresh) probe.reset();
+  if (!probe) return nullptr;
+  auto same = [](const std::string& path, const FileSig& sig, bool dir) {
+    StatusOr<FileSig> now_sig = Stat(path, dir);
+    return now_sig.ok() && *now_sig == sig;
+  };
+  bool fresh =
+      same(weather_dir, probe->dir, true) && same(probe->manifest_path, probe->manifest_sig, false);
+  for (size_t i = 0; fresh && i < probe->resolved.size(); ++i) {
+    fresh = same(probe->resolved[i], probe->file_sigs[i], false);
   }
+  return fresh ? probe : nullptr;
+}
 
-  if (!probe) {
-    // The full lookup: the folder's signature first (a change after it shows next time), then
-    // the listing, the manifest's files resolved, and every file's hash.
-    auto made = std::make_shared<DatasetProbe>();
-    DatasetProbe& full = *made;
-    full.scanned_ns = now;
-    StatusOr<FileSig> dir_sig = Stat(weather_dir, true);
-    const auto manifests = ScanManifests();
-    const DatasetManifest* manifest = nullptr;
-    std::vector<std::string> ids;
-    for (const auto& [m, path] : manifests) {
-      ids.push_back(m.id);
-      if (m.id == id) {
-        manifest = &m;
-        full.manifest_path = path;
-      }
+// The full lookup: the folder's signature first (a change after it shows next time), then the
+// listing, the manifest's files resolved, and every file's hash.
+StatusOr<std::shared_ptr<const DataCache::DatasetProbe>> DataCache::FullProbe(
+    const std::string& id, const std::string& weather_dir, int64_t now) {
+  auto made = std::make_shared<DatasetProbe>();
+  DatasetProbe& full = *made;
+  full.scanned_ns = now;
+  StatusOr<FileSig> dir_sig = Stat(weather_dir, true);
+  const auto manifests = ScanManifests();
+  const DatasetManifest* manifest = nullptr;
+  std::vector<std::string> ids;
+  for (const auto& [m, path] : manifests) {
+    ids.push_back(m.id);
+    if (m.id == id) {
+      manifest = &m;
+      full.manifest_path = path;
     }
-    if (manifest == nullptr) {
-      std::lock_guard<std::mutex> lock(probe_mu_);
-      probes_.erase(id);
-      return absl::NotFoundError(
-          absl::StrFormat("dataset '%s' is not known; known datasets (in %s/weather): %s", id,
-                          data_dir_, ids.empty() ? std::string("none") : absl::StrJoin(ids, ", ")));
-    }
-    full.manifest = *manifest;
+  }
+  if (manifest == nullptr) {
+    std::lock_guard<std::mutex> lock(probe_mu_);
+    probes_.erase(id);
+    return absl::NotFoundError(
+        absl::StrFormat("dataset '%s' is not known; known datasets (in %s/weather): %s", id,
+                        data_dir_, ids.empty() ? std::string("none") : absl::StrJoin(ids, ", ")));
+  }
+  full.manifest = *manifest;
 
-    // The content key: id, manifest hash, file hashes (remembered by stat signature).
-    StatusOr<std::string> manifest_sha =
-        FileSha256(full.manifest_path, kDataset, &full.manifest_sig);
-    full.resolved = ResolveFiles(full.manifest_path, *manifest);
-    bool keyed = manifest_sha.ok();
+  // The content key: id, manifest hash, file hashes (remembered by stat signature).
+  StatusOr<std::string> manifest_sha = FileSha256(full.manifest_path, kDataset, &full.manifest_sig);
+  full.resolved = ResolveFiles(full.manifest_path, *manifest);
+  bool keyed = manifest_sha.ok();
+  if (keyed) {
+    full.manifest_sha = *manifest_sha;
+    full.key = absl::StrCat("dataset:", id, "|", *manifest_sha);
+  }
+  for (size_t i = 0; keyed && i < full.resolved.size(); ++i) {
+    FileSig sig;
+    StatusOr<std::string> sha = FileSha256(full.resolved[i], kDataset, &sig);
+    keyed = sha.ok();
     if (keyed) {
-      full.manifest_sha = *manifest_sha;
-      full.key = absl::StrCat("dataset:", id, "|", *manifest_sha);
+      absl::StrAppend(&full.key, "|", *sha);
+      full.file_sigs.push_back(sig);
     }
-    for (size_t i = 0; keyed && i < full.resolved.size(); ++i) {
-      FileSig sig;
-      StatusOr<std::string> sha = FileSha256(full.resolved[i], kDataset, &sig);
-      keyed = sha.ok();
-      if (keyed) {
-        absl::StrAppend(&full.key, "|", *sha);
-        full.file_sigs.push_back(sig);
-      }
-    }
-    if (!keyed) {
-      {
-        std::lock_guard<std::mutex> lock(probe_mu_);
-        probes_.erase(id);
-      }
-      // A file is missing or unreadable: let the loader say so (nothing is cached).
-      {
-        std::lock_guard<std::mutex> lock(mu_);
-        ++counters_[kDataset].misses;
-      }
-      return Dataset::FromManifest(full.manifest_path);
-    }
-    // Remembered only when nothing is within the racy window (a change in the same timestamp
-    // tick would otherwise keep the signatures).
-    const int64_t racy_after = NowNs() - kRacyWindowNs;
-    auto quiet = [&](const FileSig& sig) {
-      return std::max(sig.mtime_ns, sig.ctime_ns) <= racy_after;
-    };
-    bool keep = dir_sig.ok() && quiet(*dir_sig) && quiet(full.manifest_sig);
-    for (const FileSig& sig : full.file_sigs) keep = keep && quiet(sig);
-    {
-      std::lock_guard<std::mutex> lock(probe_mu_);
-      if (keep) {
-        full.dir = *dir_sig;
-        probes_[id] = made;
-      } else {
-        probes_.erase(id);
-      }
-    }
-    probe = std::move(made);
   }
+  // Remembered only when keyed and nothing is within the racy window (a change in the same
+  // timestamp tick would otherwise keep the signatures).
+  const int64_t racy_after = NowNs() - kRacyWindowNs;
+  auto quiet = [&](const FileSig& sig) {
+    return std::max(sig.mtime_ns, sig.ctime_ns) <= racy_after;
+  };
+  bool keep = keyed && dir_sig.ok() && quiet(*dir_sig) && quiet(full.manifest_sig);
+  for (const FileSig& sig : full.file_sigs) keep = keep && quiet(sig);
+  if (!keyed) full.key.clear();
+  std::lock_guard<std::mutex> lock(probe_mu_);
+  if (keep) {
+    full.dir = *dir_sig;
+    probes_[id] = made;
+  } else {
+    probes_.erase(id);
+  }
+  return std::shared_ptr<const DatasetProbe>(std::move(made));
+}
 
-  const std::string& manifest_path = probe->manifest_path;
-  const std::vector<std::string>& resolved = probe->resolved;
-  const std::string& key = probe->key;
-  const std::string* manifest_sha = &probe->manifest_sha;
-  const DatasetManifest* manifest = &probe->manifest;
-  const DatasetManifest expected = *manifest;
+// The dataset under the probe's key, cached under the hashes of what was actually read.
+StatusOr<std::shared_ptr<const Dataset>> DataCache::LoadProbed(const std::string& id,
+                                                               const DatasetProbe& probe) {
   auto load = [&]() -> StatusOr<Loaded> {
-    StatusOr<std::shared_ptr<const Dataset>> d = Dataset::FromManifest(manifest_path);
+    StatusOr<std::shared_ptr<const Dataset>> d = Dataset::FromManifest(probe.manifest_path);
     if (!d.ok()) return d.status();
     Loaded loaded;
     loaded.value.dataset = *d;
@@ -474,16 +477,17 @@ StatusOr<std::shared_ptr<const Dataset>> DataCache::GetDataset(const std::string
     // Cache under the hashes of what was actually read (the loader hashes every file it
     // reads); if the manifest changed under us, do not cache at all.
     const std::vector<DatasetFile>& files = (*d)->files();
-    bool same = SameManifest((*d)->manifest(), expected) && files.size() == resolved.size();
-    std::string actual = absl::StrCat("dataset:", id, "|", *manifest_sha);
+    bool same =
+        SameManifest((*d)->manifest(), probe.manifest) && files.size() == probe.resolved.size();
+    std::string actual = absl::StrCat("dataset:", id, "|", probe.manifest_sha);
     for (size_t i = 0; same && i < files.size(); ++i) {
-      same = files[i].path == resolved[i];
+      same = files[i].path == probe.resolved[i];
       absl::StrAppend(&actual, "|", files[i].sha256);
     }
     if (same) loaded.cache_key = actual;
     return loaded;
   };
-  StatusOr<Value> value = Lookup(kDataset, id, key, load);
+  StatusOr<Value> value = Lookup(kDataset, id, probe.key, load);
   if (!value.ok()) return value.status();
   return value->dataset;
 }

@@ -198,6 +198,18 @@ class DataCache {
     std::string key;
   };
 
+  // GetDataset's phases: the last full lookup of `id` if its folder, manifest and files are
+  // unchanged (else null); a full lookup (NotFound listing the known ids; a probe with an empty
+  // key when a file is missing or unreadable, which is then loaded uncached); the load under the
+  // probe's key.
+  std::shared_ptr<const DatasetProbe> QuickProbe(const std::string& id,
+                                                 const std::string& weather_dir, int64_t now);
+  StatusOr<std::shared_ptr<const DatasetProbe>> FullProbe(const std::string& id,
+                                                          const std::string& weather_dir,
+                                                          int64_t now);
+  StatusOr<std::shared_ptr<const Dataset>> LoadProbed(const std::string& id,
+                                                      const DatasetProbe& probe);
+
   // The signature of a file (a regular file unless `dir`).
   static StatusOr<FileSig> Stat(const std::string& path, bool dir = false);
   // The SHA-256 of a file, remembered by stat signature; `sig` gets the signature it is for.
