@@ -289,6 +289,277 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::Load(CoastResolution r,
   return LoadFile(*path, r, region);
 }
 
+namespace {
+
+// The header scalars of a binned GSHHG file.
+struct GshhgHeader {
+  int bin_minutes = 0, nx = 0, ny = 0, n_bins = 0, n_seg = 0, n_pt = 0;
+};
+
+// Reads the header scalars and checks that they describe a whole-globe grid of bins.
+Status ReadGshhgHeader(GshhgFile& file, const std::string& path, GshhgHeader* h) {
+  for (auto [name, value] :
+       {std::pair{"Bin_size_in_minutes", &h->bin_minutes},
+        std::pair{"N_bins_in_360_longitude_range", &h->nx},
+        std::pair{"N_bins_in_180_degree_latitude_range", &h->ny},
+        std::pair{"N_bins_in_file", &h->n_bins}, std::pair{"N_segments_in_file", &h->n_seg},
+        std::pair{"N_points_in_file", &h->n_pt}}) {
+    if (Status s = file.Scalar(name, value); !s.ok()) return s;
+  }
+  if (h->bin_minutes <= 0 || h->nx <= 0 || h->ny <= 0 || int64_t{h->nx} * h->bin_minutes != 21600 ||
+      int64_t{h->ny} * h->bin_minutes != 10800 || int64_t{h->n_bins} != int64_t{h->nx} * h->ny ||
+      h->n_seg < 0 || h->n_pt < 0) {
+    return InvalidArgument(
+        "GSHHG file %s is inconsistent: bins of %d minutes, %d x %d bins, %d bins in file", path,
+        h->bin_minutes, h->nx, h->ny, h->n_bins);
+  }
+  return absl::OkStatus();
+}
+
+// Handles of the per-bin and per-segment variables.
+struct GshhgVars {
+  int levels = -1, nseg = -1, first = -1, info = -1, start = -1, dx = -1, dy = -1;
+};
+
+Status OpenGshhgVars(GshhgFile& file, GshhgVars* v) {
+  for (auto [name, var] : {std::pair{"Embedded_node_levels_in_a_bin", &v->levels},
+                           std::pair{"N_segments_in_a_bin", &v->nseg},
+                           std::pair{"Id_of_first_segment_in_a_bin", &v->first},
+                           std::pair{"Embedded_npts_levels_exit_entry_for_a_segment", &v->info},
+                           std::pair{"Id_of_first_point_in_a_segment", &v->start},
+                           std::pair{"Relative_longitude_from_SW_corner_of_bin", &v->dx},
+                           std::pair{"Relative_latitude_from_SW_corner_of_bin", &v->dy}}) {
+    if (Status s = file.Var(name, var); !s.ok()) return s;
+  }
+  return absl::OkStatus();
+}
+
+// The per-bin tables of the whole file.
+struct BinTables {
+  std::vector<short> levels, nseg;
+  std::vector<int> first;
+};
+
+Status ReadBinTables(GshhgFile& file, const GshhgVars& v, int n_bins, BinTables* t) {
+  if (Status s = file.Range(v.levels, "Embedded_node_levels_in_a_bin", 0, n_bins, &t->levels);
+      !s.ok())
+    return s;
+  if (Status s = file.Range(v.nseg, "N_segments_in_a_bin", 0, n_bins, &t->nseg); !s.ok()) return s;
+  if (Status s = file.Range(v.first, "Id_of_first_segment_in_a_bin", 0, n_bins, &t->first); !s.ok())
+    return s;
+  return absl::OkStatus();
+}
+
+// The loaded frame: whole bin columns from the region's west edge, and the bin rows it spans.
+struct BinFrame {
+  double bs = 0;  // bin size, degrees
+  int nx = 0;     // bins in 360 degrees of longitude
+  double west = 0;
+  int cols = 0, row_north = 0, row_south = 0;
+
+  // The GSHHG bin number of frame column q in bin row `row`.
+  int Index(int row, int q) const {
+    int gcol = static_cast<int>(std::lround((west + q * bs) / bs)) % nx;
+    if (gcol < 0) gcol += nx;
+    return row * nx + gcol;
+  }
+};
+
+BinFrame ComputeFrame(const BoundingBox& region, double bs, int nx, int ny) {
+  BinFrame f;
+  f.bs = bs;
+  f.nx = nx;
+  const double width = region.lon_max_deg - region.lon_min_deg;
+  f.west = std::floor(region.lon_min_deg / bs) * bs;
+  if (width >= 360.0 - 1e-9) {
+    f.cols = nx;
+  } else {
+    const double east = std::ceil(region.lon_max_deg / bs) * bs;
+    f.cols = std::clamp(static_cast<int>(std::lround((east - f.west) / bs)), 1, nx);
+    if (f.west + f.cols * bs < region.lon_max_deg && f.cols < nx) ++f.cols;
+  }
+  f.row_north =
+      std::clamp(static_cast<int>(std::floor((90.0 - region.lat_max_deg) / bs)), 0, ny - 1);
+  f.row_south =
+      std::clamp(static_cast<int>(std::floor((90.0 - region.lat_min_deg) / bs)), 0, ny - 1);
+  return f;
+}
+
+// Whether bin `index` has segments and they lie within the file's n_seg.
+bool BinSegmentsOk(const BinTables& t, int n_seg, int index) {
+  const int ns = t.nseg[index], fs = t.first[index];
+  return ns > 0 && fs >= 0 && int64_t{fs} + ns <= n_seg;
+}
+
+// The segment info and first points of every loaded bin whose segments are valid, segments
+// lo..hi-1 of the file.
+struct SegmentSpan {
+  int64_t lo = std::numeric_limits<int64_t>::max(), hi = 0;
+  std::vector<int> info, start;
+};
+
+// Each netCDF read costs tens of microseconds whatever its size, so the segments of every
+// loaded bin are read in one span and the points of each bin row in one span, rather than
+// four reads per bin; the checks in LoadBin are the same, in the same order.
+Status ReadSegmentSpan(GshhgFile& file, const GshhgVars& v, const BinTables& t, const BinFrame& f,
+                       int n_seg, SegmentSpan* span) {
+  for (int row = f.row_north; row <= f.row_south; ++row) {
+    for (int q = 0; q < f.cols; ++q) {
+      const int index = f.Index(row, q);
+      if (!BinSegmentsOk(t, n_seg, index)) continue;
+      span->lo = std::min<int64_t>(span->lo, t.first[index]);
+      span->hi = std::max<int64_t>(span->hi, int64_t{t.first[index]} + t.nseg[index]);
+    }
+  }
+  if (span->hi > span->lo) {
+    if (Status s = file.Range(v.info, "segment info", span->lo, span->hi - span->lo, &span->info);
+        !s.ok())
+      return s;
+    if (Status s =
+            file.Range(v.start, "segment points", span->lo, span->hi - span->lo, &span->start);
+        !s.ok())
+      return s;
+  }
+  return absl::OkStatus();
+}
+
+// What loading the bins reads from and appends to.
+struct LoadContext {
+  const std::string& path;
+  const GshhgHeader& header;
+  const BinTables& tables;
+  const SegmentSpan& span;
+  const BinFrame& frame;
+  double scale;
+  std::vector<CoastVertex>* vertices;
+  std::vector<CoastEdge>* edges;
+};
+
+// The points of one bin row's bins (those whose segments are valid), points p0..p1-1 of the file.
+struct RowPoints {
+  int64_t p0 = std::numeric_limits<int64_t>::max(), p1 = 0;
+  std::vector<short> dx, dy;
+};
+
+Status ReadRowPoints(GshhgFile& file, const GshhgVars& v, const LoadContext& c, int row,
+                     RowPoints* rp) {
+  const BinTables& t = c.tables;
+  for (int q = 0; q < c.frame.cols; ++q) {
+    const int index = c.frame.Index(row, q);
+    if (!BinSegmentsOk(t, c.header.n_seg, index)) continue;
+    for (int s = 0; s < t.nseg[index]; ++s) {
+      const int64_t st = c.span.start[size_t(t.first[index] - c.span.lo + s)];
+      const int64_t n =
+          static_cast<unsigned>(c.span.info[size_t(t.first[index] - c.span.lo + s)]) >> 9;
+      if (st < 0 || st + n > c.header.n_pt) continue;
+      rp->p0 = std::min(rp->p0, st);
+      rp->p1 = std::max(rp->p1, st + n);
+    }
+  }
+  if (rp->p1 > rp->p0) {
+    if (Status s = file.Range(v.dx, "point longitudes", rp->p0, rp->p1 - rp->p0, &rp->dx); !s.ok())
+      return s;
+    if (Status s = file.Range(v.dy, "point latitudes", rp->p0, rp->p1 - rp->p0, &rp->dy); !s.ok())
+      return s;
+  }
+  return absl::OkStatus();
+}
+
+// One bin's segment info, first points and point offsets, reused from bin to bin.
+struct BinScratch {
+  std::vector<int> info, start;
+  std::vector<short> dx, dy;
+};
+
+// Appends segment s of the bin (file segment fs + s; its points from p0 in scratch) to the
+// vertices and edges, and its west-side endpoints to bin->west.
+Status AppendSegment(const LoadContext& c, const BinScratch& b, int fs, int s, int64_t p0,
+                     Coastline::Bin* bin) {
+  const unsigned u = static_cast<unsigned>(b.info[s]);
+  const int n = static_cast<int>(u >> 9);
+  const int level = (u >> 6) & 7;
+  const int entry = (u >> 3) & 7;
+  const int exit = u & 7;
+  if (level < 1 || level > 4 || n < 2) return absl::OkStatus();  // 5-6: Antarctic grounding line
+  if (entry > 4 || exit > 4) {
+    return InvalidArgument("GSHHG file %s is inconsistent: segment %d has sides %d, %d", c.path,
+                           fs + s, entry, exit);
+  }
+  std::vector<CoastVertex>& vertices = *c.vertices;
+  std::vector<CoastEdge>& edges = *c.edges;
+  const uint32_t v0 = static_cast<uint32_t>(vertices.size());
+  for (int k = 0; k < n; ++k) {
+    const size_t idx = size_t(b.start[s] - p0 + k);
+    CoastVertex cv;
+    cv.lon_deg = bin->lon_w + static_cast<unsigned short>(b.dx[idx]) * c.scale;
+    cv.lat_deg = bin->lat_s + static_cast<unsigned short>(b.dy[idx]) * c.scale;
+    cv.v = VecFromLatLon({cv.lat_deg, cv.lon_deg});
+    vertices.push_back(cv);
+  }
+  const auto lv = static_cast<uint8_t>(level);
+  for (int k = 0; k + 1 < n; ++k) {
+    edges.push_back({v0 + k, v0 + k + 1, lv});
+  }
+  if (entry == 4) {  // closed polygon: close it if the file does not repeat the point
+    const CoastVertex& a = vertices[v0 + n - 1];
+    const CoastVertex& z = vertices[v0];
+    if (a.lon_deg != z.lon_deg || a.lat_deg != z.lat_deg) edges.push_back({v0 + n - 1, v0, lv});
+  } else {
+    if (entry == 3) bin->west.emplace_back(vertices[v0].lat_deg, lv);
+    if (exit == 3) bin->west.emplace_back(vertices[v0 + n - 1].lat_deg, lv);
+  }
+  return absl::OkStatus();
+}
+
+// Loads frame column q of bin row `row` (its points in rp) into *bin, appending its vertices
+// and edges.
+Status LoadBin(const LoadContext& c, const RowPoints& rp, int row, int q, BinScratch* b,
+               Coastline::Bin* bin) {
+  const double bs = c.frame.bs;
+  bin->lon_w = c.frame.west + q * bs;
+  bin->lat_s = 90.0 - (row + 1) * bs;
+  bin->index = c.frame.Index(row, q);
+  const unsigned bits = static_cast<unsigned short>(c.tables.levels[bin->index]);
+  bin->corner[0] = (bits >> 9) & 7;
+  bin->corner[1] = (bits >> 6) & 7;
+  bin->corner[2] = (bits >> 3) & 7;
+  bin->corner[3] = bits & 7;
+  bin->edge_begin = static_cast<uint32_t>(c.edges->size());
+  const int ns = c.tables.nseg[bin->index], fs = c.tables.first[bin->index];
+  const int n_seg = c.header.n_seg, n_pt = c.header.n_pt;
+  if (ns < 0 || (ns > 0 && (fs < 0 || int64_t{fs} + ns > n_seg))) {
+    return InvalidArgument("GSHHG file %s is inconsistent: bin %d has segments %d..%d of %d",
+                           c.path, bin->index, fs, fs + ns, n_seg);
+  }
+  if (ns > 0) {
+    const int64_t lo = c.span.lo;
+    b->info.assign(c.span.info.begin() + (fs - lo), c.span.info.begin() + (fs - lo + ns));
+    b->start.assign(c.span.start.begin() + (fs - lo), c.span.start.begin() + (fs - lo + ns));
+    int64_t p0 = std::numeric_limits<int64_t>::max(), p1 = 0;
+    for (int s = 0; s < ns; ++s) {
+      const int64_t n = static_cast<unsigned>(b->info[s]) >> 9;
+      if (b->start[s] < 0 || b->start[s] + n > n_pt) {
+        return InvalidArgument("GSHHG file %s is inconsistent: segment %d has points %d..%d of %d",
+                               c.path, fs + s, b->start[s], b->start[s] + n, n_pt);
+      }
+      p0 = std::min<int64_t>(p0, b->start[s]);
+      p1 = std::max<int64_t>(p1, b->start[s] + n);
+    }
+    if (p1 > p0) {
+      b->dx.assign(rp.dx.begin() + (p0 - rp.p0), rp.dx.begin() + (p1 - rp.p0));
+      b->dy.assign(rp.dy.begin() + (p0 - rp.p0), rp.dy.begin() + (p1 - rp.p0));
+    }
+    for (int s = 0; s < ns; ++s) {
+      if (Status st = AppendSegment(c, *b, fs, s, p0, bin); !st.ok()) return st;
+    }
+  }
+  bin->edge_end = static_cast<uint32_t>(c.edges->size());
+  std::sort(bin->west.begin(), bin->west.end());
+  return absl::OkStatus();
+}
+
+}  // namespace
+
 StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string& path,
                                                                CoastResolution r,
                                                                const BoundingBox& region) {
@@ -307,190 +578,39 @@ StatusOr<std::shared_ptr<const Coastline>> Coastline::LoadFile(const std::string
   std::lock_guard<std::mutex> lock(NetcdfMutex());
   GshhgFile file(path);
   if (Status s = file.Open(); !s.ok()) return s;
-  int bin_minutes = 0, nx = 0, ny = 0, n_bins = 0, n_seg = 0, n_pt = 0;
-  for (auto [name, value] :
-       {std::pair{"Bin_size_in_minutes", &bin_minutes},
-        std::pair{"N_bins_in_360_longitude_range", &nx},
-        std::pair{"N_bins_in_180_degree_latitude_range", &ny}, std::pair{"N_bins_in_file", &n_bins},
-        std::pair{"N_segments_in_file", &n_seg}, std::pair{"N_points_in_file", &n_pt}}) {
-    if (Status s = file.Scalar(name, value); !s.ok()) return s;
-  }
-  if (bin_minutes <= 0 || nx <= 0 || ny <= 0 || int64_t{nx} * bin_minutes != 21600 ||
-      int64_t{ny} * bin_minutes != 10800 || int64_t{n_bins} != int64_t{nx} * ny || n_seg < 0 ||
-      n_pt < 0) {
-    return InvalidArgument(
-        "GSHHG file %s is inconsistent: bins of %d minutes, %d x %d bins, %d bins in file", path,
-        bin_minutes, nx, ny, n_bins);
-  }
-  const double bs = bin_minutes / 60.0;
+  GshhgHeader header;
+  if (Status s = ReadGshhgHeader(file, path, &header); !s.ok()) return s;
+  const double bs = header.bin_minutes / 60.0;
   const double scale = bs / 65535.0;
   coast->bin_deg_ = bs;
-  coast->bins_per_row_ = nx;
-  coast->bin_rows_ = ny;
+  coast->bins_per_row_ = header.nx;
+  coast->bin_rows_ = header.ny;
 
-  int v_levels = -1, v_nseg = -1, v_first = -1, v_info = -1, v_start = -1, v_dx = -1, v_dy = -1;
-  for (auto [name, var] : {std::pair{"Embedded_node_levels_in_a_bin", &v_levels},
-                           std::pair{"N_segments_in_a_bin", &v_nseg},
-                           std::pair{"Id_of_first_segment_in_a_bin", &v_first},
-                           std::pair{"Embedded_npts_levels_exit_entry_for_a_segment", &v_info},
-                           std::pair{"Id_of_first_point_in_a_segment", &v_start},
-                           std::pair{"Relative_longitude_from_SW_corner_of_bin", &v_dx},
-                           std::pair{"Relative_latitude_from_SW_corner_of_bin", &v_dy}}) {
-    if (Status s = file.Var(name, var); !s.ok()) return s;
-  }
-  std::vector<short> levels, nseg;
-  std::vector<int> first;
-  if (Status s = file.Range(v_levels, "Embedded_node_levels_in_a_bin", 0, n_bins, &levels); !s.ok())
-    return s;
-  if (Status s = file.Range(v_nseg, "N_segments_in_a_bin", 0, n_bins, &nseg); !s.ok()) return s;
-  if (Status s = file.Range(v_first, "Id_of_first_segment_in_a_bin", 0, n_bins, &first); !s.ok())
-    return s;
+  GshhgVars vars;
+  if (Status s = OpenGshhgVars(file, &vars); !s.ok()) return s;
+  BinTables tables;
+  if (Status s = ReadBinTables(file, vars, header.n_bins, &tables); !s.ok()) return s;
 
-  // The loaded frame: whole bin columns from the region's west edge.
-  const double width = region.lon_max_deg - region.lon_min_deg;
-  coast->frame_west_ = std::floor(region.lon_min_deg / bs) * bs;
-  if (width >= 360.0 - 1e-9) {
-    coast->frame_cols_ = nx;
-  } else {
-    const double east = std::ceil(region.lon_max_deg / bs) * bs;
-    coast->frame_cols_ =
-        std::clamp(static_cast<int>(std::lround((east - coast->frame_west_) / bs)), 1, nx);
-    if (coast->frame_west_ + coast->frame_cols_ * bs < region.lon_max_deg &&
-        coast->frame_cols_ < nx)
-      ++coast->frame_cols_;
-  }
-  coast->row_north_ =
-      std::clamp(static_cast<int>(std::floor((90.0 - region.lat_max_deg) / bs)), 0, ny - 1);
-  coast->row_south_ =
-      std::clamp(static_cast<int>(std::floor((90.0 - region.lat_min_deg) / bs)), 0, ny - 1);
+  const BinFrame frame = ComputeFrame(region, bs, header.nx, header.ny);
+  coast->frame_west_ = frame.west;
+  coast->frame_cols_ = frame.cols;
+  coast->row_north_ = frame.row_north;
+  coast->row_south_ = frame.row_south;
   const int rows = coast->row_south_ - coast->row_north_ + 1;
   coast->bin_slot_.assign(size_t(rows) * coast->frame_cols_, -1);
 
-  // Each netCDF read costs tens of microseconds whatever its size, so the segments of every
-  // loaded bin are read in one span and the points of each bin row in one span, rather than
-  // four reads per bin; the checks below are the same, in the same order.
-  auto bin_index = [&](int row, int q) {
-    int gcol = static_cast<int>(std::lround((coast->frame_west_ + q * bs) / bs)) % nx;
-    if (gcol < 0) gcol += nx;
-    return row * nx + gcol;
-  };
-  auto bin_segments_ok = [&](int index) {
-    const int ns = nseg[index], fs = first[index];
-    return ns > 0 && fs >= 0 && int64_t{fs} + ns <= n_seg;
-  };
-  int64_t seg_lo = std::numeric_limits<int64_t>::max(), seg_hi = 0;
-  for (int row = coast->row_north_; row <= coast->row_south_; ++row) {
-    for (int q = 0; q < coast->frame_cols_; ++q) {
-      const int index = bin_index(row, q);
-      if (!bin_segments_ok(index)) continue;
-      seg_lo = std::min<int64_t>(seg_lo, first[index]);
-      seg_hi = std::max<int64_t>(seg_hi, int64_t{first[index]} + nseg[index]);
-    }
-  }
-  std::vector<int> info_span, start_span;
-  if (seg_hi > seg_lo) {
-    if (Status s = file.Range(v_info, "segment info", seg_lo, seg_hi - seg_lo, &info_span); !s.ok())
-      return s;
-    if (Status s = file.Range(v_start, "segment points", seg_lo, seg_hi - seg_lo, &start_span);
-        !s.ok())
-      return s;
-  }
+  SegmentSpan span;
+  if (Status s = ReadSegmentSpan(file, vars, tables, frame, header.n_seg, &span); !s.ok()) return s;
 
-  std::vector<int> info, start;
-  std::vector<short> dx, dy;
+  const LoadContext context{path,          header, tables, span, frame, scale, &coast->vertices_,
+                            &coast->edges_};
+  BinScratch scratch;
   for (int row = coast->row_north_; row <= coast->row_south_; ++row) {
-    // The points of this row's bins (those whose segments are valid), in one span.
-    int64_t row_p0 = std::numeric_limits<int64_t>::max(), row_p1 = 0;
-    for (int q = 0; q < coast->frame_cols_; ++q) {
-      const int index = bin_index(row, q);
-      if (!bin_segments_ok(index)) continue;
-      for (int s = 0; s < nseg[index]; ++s) {
-        const int64_t st = start_span[size_t(first[index] - seg_lo + s)];
-        const int64_t n = static_cast<unsigned>(info_span[size_t(first[index] - seg_lo + s)]) >> 9;
-        if (st < 0 || st + n > n_pt) continue;
-        row_p0 = std::min(row_p0, st);
-        row_p1 = std::max(row_p1, st + n);
-      }
-    }
-    std::vector<short> row_dx, row_dy;
-    if (row_p1 > row_p0) {
-      if (Status s = file.Range(v_dx, "point longitudes", row_p0, row_p1 - row_p0, &row_dx);
-          !s.ok())
-        return s;
-      if (Status s = file.Range(v_dy, "point latitudes", row_p0, row_p1 - row_p0, &row_dy); !s.ok())
-        return s;
-    }
+    RowPoints points;
+    if (Status s = ReadRowPoints(file, vars, context, row, &points); !s.ok()) return s;
     for (int q = 0; q < coast->frame_cols_; ++q) {
       Bin bin;
-      bin.lon_w = coast->frame_west_ + q * bs;
-      bin.lat_s = 90.0 - (row + 1) * bs;
-      bin.index = bin_index(row, q);
-      const unsigned bits = static_cast<unsigned short>(levels[bin.index]);
-      bin.corner[0] = (bits >> 9) & 7;
-      bin.corner[1] = (bits >> 6) & 7;
-      bin.corner[2] = (bits >> 3) & 7;
-      bin.corner[3] = bits & 7;
-      bin.edge_begin = static_cast<uint32_t>(coast->edges_.size());
-      const int ns = nseg[bin.index], fs = first[bin.index];
-      if (ns < 0 || (ns > 0 && (fs < 0 || int64_t{fs} + ns > n_seg))) {
-        return InvalidArgument("GSHHG file %s is inconsistent: bin %d has segments %d..%d of %d",
-                               path, bin.index, fs, fs + ns, n_seg);
-      }
-      if (ns > 0) {
-        info.assign(info_span.begin() + (fs - seg_lo), info_span.begin() + (fs - seg_lo + ns));
-        start.assign(start_span.begin() + (fs - seg_lo), start_span.begin() + (fs - seg_lo + ns));
-        int64_t p0 = std::numeric_limits<int64_t>::max(), p1 = 0;
-        for (int s = 0; s < ns; ++s) {
-          const int64_t n = static_cast<unsigned>(info[s]) >> 9;
-          if (start[s] < 0 || start[s] + n > n_pt) {
-            return InvalidArgument(
-                "GSHHG file %s is inconsistent: segment %d has points %d..%d of %d", path, fs + s,
-                start[s], start[s] + n, n_pt);
-          }
-          p0 = std::min<int64_t>(p0, start[s]);
-          p1 = std::max<int64_t>(p1, start[s] + n);
-        }
-        if (p1 > p0) {
-          dx.assign(row_dx.begin() + (p0 - row_p0), row_dx.begin() + (p1 - row_p0));
-          dy.assign(row_dy.begin() + (p0 - row_p0), row_dy.begin() + (p1 - row_p0));
-        }
-        for (int s = 0; s < ns; ++s) {
-          const unsigned u = static_cast<unsigned>(info[s]);
-          const int n = static_cast<int>(u >> 9);
-          const int level = (u >> 6) & 7;
-          const int entry = (u >> 3) & 7;
-          const int exit = u & 7;
-          if (level < 1 || level > 4 || n < 2) continue;  // 5-6: Antarctic grounding line
-          if (entry > 4 || exit > 4) {
-            return InvalidArgument("GSHHG file %s is inconsistent: segment %d has sides %d, %d",
-                                   path, fs + s, entry, exit);
-          }
-          const uint32_t v0 = static_cast<uint32_t>(coast->vertices_.size());
-          for (int k = 0; k < n; ++k) {
-            const size_t idx = size_t(start[s] - p0 + k);
-            CoastVertex cv;
-            cv.lon_deg = bin.lon_w + static_cast<unsigned short>(dx[idx]) * scale;
-            cv.lat_deg = bin.lat_s + static_cast<unsigned short>(dy[idx]) * scale;
-            cv.v = VecFromLatLon({cv.lat_deg, cv.lon_deg});
-            coast->vertices_.push_back(cv);
-          }
-          const auto lv = static_cast<uint8_t>(level);
-          for (int k = 0; k + 1 < n; ++k) {
-            coast->edges_.push_back({v0 + k, v0 + k + 1, lv});
-          }
-          if (entry == 4) {  // closed polygon: close it if the file does not repeat the point
-            const CoastVertex& a = coast->vertices_[v0 + n - 1];
-            const CoastVertex& b = coast->vertices_[v0];
-            if (a.lon_deg != b.lon_deg || a.lat_deg != b.lat_deg)
-              coast->edges_.push_back({v0 + n - 1, v0, lv});
-          } else {
-            if (entry == 3) bin.west.emplace_back(coast->vertices_[v0].lat_deg, lv);
-            if (exit == 3) bin.west.emplace_back(coast->vertices_[v0 + n - 1].lat_deg, lv);
-          }
-        }
-      }
-      bin.edge_end = static_cast<uint32_t>(coast->edges_.size());
-      std::sort(bin.west.begin(), bin.west.end());
+      if (Status s = LoadBin(context, points, row, q, &scratch, &bin); !s.ok()) return s;
       coast->bin_slot_[size_t(row - coast->row_north_) * coast->frame_cols_ + q] =
           static_cast<int32_t>(coast->bins_.size());
       coast->bins_.push_back(std::move(bin));
