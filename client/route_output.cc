@@ -351,10 +351,11 @@ std::string GciToTable(const GciAnalysis& g) {
   return out;
 }
 
-std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
+namespace {
+
+// The departure and either the ETA, voyage time and distance or why there is no route.
+void AppendOutcome(const RouteResult& r, std::string& out) {
   const RouteSolution& s = r.route;
-  std::string out;
-  const Waypoint* first = s.waypoints.empty() ? nullptr : &s.waypoints.front();
   out += absl::StrFormat("Departure    %s\n", FormatUtcHours(s.departure_hours));
   if (!s.reachable) {
     out += absl::StrFormat(
@@ -365,88 +366,100 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
       out += absl::StrFormat("Why          %s: %s\n", NoRouteCauseName(r.no_route->cause),
                              r.no_route->message);
     }
-  } else {
-    const double half = r.error_bar ? r.error_bar->half_width_hours : std::nan("");
-    out += absl::StrFormat("ETA          %s\n", FormatUtcHours(s.departure_hours + s.voyage_hours));
-    if (std::isfinite(half)) {
-      out +=
-          absl::StrFormat("Voyage time  %.1f h ± %.1f h  (%.2f days, ±%.3f %%, %s)\n",
-                          s.voyage_hours, half, s.voyage_hours / 24.0, 100 * half / s.voyage_hours,
-                          ErrorEstimatorName(r.error_bar->estimator));
-    } else {
-      out += absl::StrFormat("Voyage time  %.1f h  (%.2f days)%s\n", s.voyage_hours,
-                             s.voyage_hours / 24.0, r.error_bar ? ", no error bar" : "");
-    }
-    out += absl::StrFormat("Distance     %.1f nm sailed\n", s.distance_nm);
+    return;
   }
-  if (r.error_bar) {
-    const GciAnalysis& g = r.error_bar->gci;
-    out += absl::StrFormat("Error bar    %s\n", r.error_bar->verdict);
-    std::string grids;
-    for (const GridRun& run : r.error_bar->grids) {
-      grids += absl::StrFormat("%s%.1f nm: %s", grids.empty() ? "" : ", ", run.dn_nm,
-                               Hours(run.voyage_hours));
-    }
-    out += absl::StrFormat("Grids        %s\n", grids);
-    if (r.error_bar->least_squares) {
-      const LeastSquaresUncertainty& l = *r.error_bar->least_squares;
-      if (l.bound_available) {
-        out += absl::StrFormat("             %s fit%s, order %.2f, extrapolated %s\n",
-                               ErrorFitName(l.fit), l.weighted ? " (weighted)" : "", l.order,
-                               Hours(l.phi0));
-      }
-    } else if (std::isfinite(g.order)) {
-      out += absl::StrFormat("             observed order %.2f%s, extrapolated %s\n", g.order,
-                             g.order_plausible ? "" : " (implausible)", Hours(g.extrapolated));
-    }
-  }
-  if (r.land) {
-    out += absl::StrFormat(
-        "Land         avoided (GSHHG %s): %d nodes on land dropped, %d arcs "
-        "across land refused\n",
-        CoastResolutionName(r.land->resolution), r.land->land_nodes, r.land->blocked_arcs);
-    for (const auto& [what, m] :
-         {std::pair{"start", &r.land->start_moved}, std::pair{"finish", &r.land->finish_moved}}) {
-      if (!*m) continue;
-      out += absl::StrFormat(
-          "             the %s (%.4f, %.4f) is %s: moved %.2f nm to connected water at "
-          "(%.4f, %.4f)\n",
-          what, (*m)->from.lat_deg, (*m)->from.lon_deg,
-          (*m)->reason == SnapReason::kEnclosedWater ? "in enclosed water" : "on land",
-          (*m)->distance_nm, (*m)->to.lat_deg, (*m)->to.lon_deg);
-    }
+  const double half = r.error_bar ? r.error_bar->half_width_hours : std::nan("");
+  out += absl::StrFormat("ETA          %s\n", FormatUtcHours(s.departure_hours + s.voyage_hours));
+  if (std::isfinite(half)) {
+    out += absl::StrFormat("Voyage time  %.1f h ± %.1f h  (%.2f days, ±%.3f %%, %s)\n",
+                           s.voyage_hours, half, s.voyage_hours / 24.0, 100 * half / s.voyage_hours,
+                           ErrorEstimatorName(r.error_bar->estimator));
   } else {
+    out += absl::StrFormat("Voyage time  %.1f h  (%.2f days)%s\n", s.voyage_hours,
+                           s.voyage_hours / 24.0, r.error_bar ? ", no error bar" : "");
+  }
+  out += absl::StrFormat("Distance     %.1f nm sailed\n", s.distance_nm);
+}
+
+// The error bar's verdict, its grids and the fit or observed order behind it.
+void AppendErrorBar(const ErrorBar& e, std::string& out) {
+  const GciAnalysis& g = e.gci;
+  out += absl::StrFormat("Error bar    %s\n", e.verdict);
+  std::string grids;
+  for (const GridRun& run : e.grids) {
+    grids += absl::StrFormat("%s%.1f nm: %s", grids.empty() ? "" : ", ", run.dn_nm,
+                             Hours(run.voyage_hours));
+  }
+  out += absl::StrFormat("Grids        %s\n", grids);
+  if (e.least_squares) {
+    const LeastSquaresUncertainty& l = *e.least_squares;
+    if (l.bound_available) {
+      out += absl::StrFormat("             %s fit%s, order %.2f, extrapolated %s\n",
+                             ErrorFitName(l.fit), l.weighted ? " (weighted)" : "", l.order,
+                             Hours(l.phi0));
+    }
+  } else if (std::isfinite(g.order)) {
+    out += absl::StrFormat("             observed order %.2f%s, extrapolated %s\n", g.order,
+                           g.order_plausible ? "" : " (implausible)", Hours(g.extrapolated));
+  }
+}
+
+// The land check: what it dropped and refused, and the ends it moved off land.
+void AppendLand(const RouteResult& r, std::string& out) {
+  if (!r.land) {
     out += "Land         not checked (--land off)\n";
+    return;
   }
-  const Passage& p = r.passage;
-  if (!p.via.empty() || !p.spine.empty() || p.departure_leg || p.arrival_leg) {
-    auto list = [](const std::vector<LatLon>& v) {
-      std::string t;
-      for (const LatLon& q : v) {
-        absl::StrAppend(&t, t.empty() ? "" : ", ",
-                        absl::StrFormat("(%.4f, %.4f)", q.lat_deg, q.lon_deg));
-      }
-      return t;
-    };
-    std::string head = "Passage      ";
-    auto line = [&](const std::string& text) {
-      out += head + text + "\n";
-      head = "             ";
-    };
-    if (!p.via.empty())
-      line(absl::StrFormat("through %d via point(s): %s", p.via.size(), list(p.via)));
-    if (!p.spine.empty()) {
-      line(absl::StrFormat("round land through %d spine point(s): %s", p.spine.size(),
-                           list(p.spine)));
-    }
-    for (const auto& [what, leg] :
-         {std::pair{"departure", &p.departure_leg}, std::pair{"arrival", &p.arrival_leg}}) {
-      if (!*leg) continue;
-      line(absl::StrFormat(
-          "%s leg %.2f nm, %.2f h, %d turning points (out of the lattice's reach of land)", what,
-          (*leg)->distance_nm, (*leg)->hours, (*leg)->points.size()));
-    }
+  out += absl::StrFormat(
+      "Land         avoided (GSHHG %s): %d nodes on land dropped, %d arcs "
+      "across land refused\n",
+      CoastResolutionName(r.land->resolution), r.land->land_nodes, r.land->blocked_arcs);
+  for (const auto& [what, m] :
+       {std::pair{"start", &r.land->start_moved}, std::pair{"finish", &r.land->finish_moved}}) {
+    if (!*m) continue;
+    out += absl::StrFormat(
+        "             the %s (%.4f, %.4f) is %s: moved %.2f nm to connected water at "
+        "(%.4f, %.4f)\n",
+        what, (*m)->from.lat_deg, (*m)->from.lon_deg,
+        (*m)->reason == SnapReason::kEnclosedWater ? "in enclosed water" : "on land",
+        (*m)->distance_nm, (*m)->to.lat_deg, (*m)->to.lon_deg);
   }
+}
+
+// The passage's via points, spine round land and legs outside the lattice, if any.
+void AppendPassage(const Passage& p, std::string& out) {
+  if (p.via.empty() && p.spine.empty() && !p.departure_leg && !p.arrival_leg) return;
+  auto list = [](const std::vector<LatLon>& v) {
+    std::string t;
+    for (const LatLon& q : v) {
+      absl::StrAppend(&t, t.empty() ? "" : ", ",
+                      absl::StrFormat("(%.4f, %.4f)", q.lat_deg, q.lon_deg));
+    }
+    return t;
+  };
+  std::string head = "Passage      ";
+  auto line = [&](const std::string& text) {
+    out += head + text + "\n";
+    head = "             ";
+  };
+  if (!p.via.empty())
+    line(absl::StrFormat("through %d via point(s): %s", p.via.size(), list(p.via)));
+  if (!p.spine.empty()) {
+    line(
+        absl::StrFormat("round land through %d spine point(s): %s", p.spine.size(), list(p.spine)));
+  }
+  for (const auto& [what, leg] :
+       {std::pair{"departure", &p.departure_leg}, std::pair{"arrival", &p.arrival_leg}}) {
+    if (!*leg) continue;
+    line(absl::StrFormat(
+        "%s leg %.2f nm, %.2f h, %d turning points (out of the lattice's reach of land)", what,
+        (*leg)->distance_nm, (*leg)->hours, (*leg)->points.size()));
+  }
+}
+
+// The polar, the weather (and its hold past the end) and the angles sailed.
+void AppendConditions(const RouteResult& r, const RouteContext& c, std::string& out) {
+  const RouteSolution& s = r.route;
   out += absl::StrFormat("Polar        %s at P = %.2f\n", c.polar_name, c.performance_scale);
   out += absl::StrFormat("Weather      %s\n", c.weather);
   if (s.hold_weather) {
@@ -466,6 +479,11 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
                                                  : std::string("nothing there"));
     out += absl::StrFormat("             angles: %s\n", t.angles_note);
   }
+}
+
+// The solve's size and time (arcs over all the error bar's grids) and the arc model.
+void AppendSolve(const RouteResult& r, std::string& out) {
+  const RouteSolution& s = r.route;
   int64_t arcs = s.stats.arcs_evaluated;
   if (r.error_bar) {
     arcs = 0;
@@ -479,31 +497,46 @@ std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
       s.arc_model == ArcModel::kHull ? "hull (tacking within arcs)" : "paper (one heading)",
       s.arc_weather == ArcWeather::kTrapezoid ? "at both ends (trapezoid)"
                                               : "at the start node (the paper's)");
-  if (s.reachable && first) {
-    out += "\n";
-    out += absl::StrFormat("%4s  %-17s %8s %9s %5s %5s %5s %5s %5s %5s %5s %5s %5s  %s\n", "#",
-                           "time (UTC)", "lat", "lon", "hdg", "cog", "sog", "stw", "tws", "twd",
-                           "twa", "hs", "cur", "tack/gybe: hdg2 twa2 (time on hdg2)");
-    for (size_t i = 0; i < s.waypoints.size(); ++i) {
-      const Waypoint& w = s.waypoints[i];
-      auto d1 = [](double v) {
-        return std::isfinite(v) ? absl::StrFormat("%.1f", v) : std::string("-");
-      };
-      auto d0 = [](double v) {
-        return std::isfinite(v) ? absl::StrFormat("%.0f", v) : std::string("-");
-      };
-      // A leg sailed on two headings (the hull's arcs) names the second and its share of time.
-      const std::string second = std::isfinite(w.share1) && w.share1 < 1
-                                     ? absl::StrFormat("  %3.0f %3.0f (%2.0f %%)", w.heading2_deg,
-                                                       w.twa2_deg, 100 * (1 - w.share1))
-                                     : std::string();
-      out += absl::StrFormat("%4d  %-17s %8.3f %9.3f %5s %5s %5s %5s %5s %5s %5s %5s %5s%s\n", i,
-                             FormatUtcHours(w.time_hours), w.position.lat_deg, w.position.lon_deg,
-                             d0(w.heading_deg), d0(w.cog_deg), d1(w.sog_kn), d1(w.stw_kn),
-                             d1(w.tws_kn), d0(w.twd_deg), d0(w.twa_deg), d1(w.hs_m),
-                             d1(w.current_kn), second);
-    }
+}
+
+// One row a waypoint, after a blank line and the column heads.
+void AppendWaypointTable(const std::vector<Waypoint>& waypoints, std::string& out) {
+  out += "\n";
+  out += absl::StrFormat("%4s  %-17s %8s %9s %5s %5s %5s %5s %5s %5s %5s %5s %5s  %s\n", "#",
+                         "time (UTC)", "lat", "lon", "hdg", "cog", "sog", "stw", "tws", "twd",
+                         "twa", "hs", "cur", "tack/gybe: hdg2 twa2 (time on hdg2)");
+  auto d1 = [](double v) {
+    return std::isfinite(v) ? absl::StrFormat("%.1f", v) : std::string("-");
+  };
+  auto d0 = [](double v) {
+    return std::isfinite(v) ? absl::StrFormat("%.0f", v) : std::string("-");
+  };
+  for (size_t i = 0; i < waypoints.size(); ++i) {
+    const Waypoint& w = waypoints[i];
+    // A leg sailed on two headings (the hull's arcs) names the second and its share of time.
+    const std::string second = std::isfinite(w.share1) && w.share1 < 1
+                                   ? absl::StrFormat("  %3.0f %3.0f (%2.0f %%)", w.heading2_deg,
+                                                     w.twa2_deg, 100 * (1 - w.share1))
+                                   : std::string();
+    out +=
+        absl::StrFormat("%4d  %-17s %8.3f %9.3f %5s %5s %5s %5s %5s %5s %5s %5s %5s%s\n", i,
+                        FormatUtcHours(w.time_hours), w.position.lat_deg, w.position.lon_deg,
+                        d0(w.heading_deg), d0(w.cog_deg), d1(w.sog_kn), d1(w.stw_kn), d1(w.tws_kn),
+                        d0(w.twd_deg), d0(w.twa_deg), d1(w.hs_m), d1(w.current_kn), second);
   }
+}
+
+}  // namespace
+
+std::string RouteResultToTable(const RouteResult& r, const RouteContext& c) {
+  std::string out;
+  AppendOutcome(r, out);
+  if (r.error_bar) AppendErrorBar(*r.error_bar, out);
+  AppendLand(r, out);
+  AppendPassage(r.passage, out);
+  AppendConditions(r, c, out);
+  AppendSolve(r, out);
+  if (r.route.reachable && !r.route.waypoints.empty()) AppendWaypointTable(r.route.waypoints, out);
   return out;
 }
 
