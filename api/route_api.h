@@ -10,11 +10,11 @@
 #include <string>
 
 #include "api/route_convert.h"
+#include "core/common/cancel.h"
 #include "core/common/status.h"
 #include "core/ensemble/ensemble.h"
 #include "core/router/data_resolver.h"
 #include "core/router/router.h"
-#include "core/common/cancel.h"
 #include "wxroute/v1/routing.pb.h"
 
 namespace wxroute::api {

@@ -8,9 +8,9 @@
 
 #include "absl/status/status.h"
 #include "api/route_api.h"
+#include "core/common/cancel.h"
 #include "core/ensemble/ensemble.h"
 #include "core/router/router.h"
-#include "core/common/cancel.h"
 #include "server/data_cache.h"
 #include "server/run_log.h"
 #include "wxroute/v1/routing.pb.h"

@@ -18,6 +18,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/common/cancel.h"
 #include "core/common/status.h"
 #include "core/gci/gci.h"
 #include "core/gci/least_squares.h"
@@ -25,7 +26,6 @@
 #include "core/land/grid_land.h"
 #include "core/land/land_mask.h"
 #include "core/polar/polar.h"
-#include "core/common/cancel.h"
 #include "core/solver/earliest_arrival.h"
 #include "core/solver/isochrones.h"
 #include "core/weather/weather.h"

@@ -6,13 +6,13 @@
 #include <limits>
 #include <vector>
 
+#include "core/common/cancel.h"
 #include "core/common/status.h"
 #include "core/cost/arc_cost.h"
 #include "core/geodesy/great_circle.h"
 #include "core/grid/route_grid.h"
 #include "core/land/grid_land.h"
 #include "core/polar/polar.h"
-#include "core/common/cancel.h"
 #include "core/weather/weather.h"
 
 namespace wxroute {

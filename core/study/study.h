@@ -10,12 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "core/common/cancel.h"
 #include "core/common/status.h"
 #include "core/geodesy/great_circle.h"
 #include "core/land/coastline.h"
 #include "core/polar/polar.h"
 #include "core/router/router.h"
-#include "core/common/cancel.h"
 #include "core/weather/weather.h"
 
 namespace wxroute {

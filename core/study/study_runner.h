@@ -14,8 +14,8 @@
 #include <set>
 #include <vector>
 
-#include "core/common/status.h"
 #include "core/common/cancel.h"
+#include "core/common/status.h"
 #include "core/study/study.h"
 
 namespace wxroute {
